@@ -1,0 +1,166 @@
+//! towcable command line: `steady` and `simulate` a scene file.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use nalgebra::Vector3;
+
+use towcable::disc::{Discretisation, Grid};
+use towcable::output::{self, RunInfo};
+use towcable::sim::{self, Observer, Shape, SimResult, StepRecord, Stepper};
+use towcable::{Scene, Setup};
+
+#[derive(Parser)]
+#[command(name = "towcable", version, about = "Simulate and plan the maneuvers of a towed cable and array")]
+struct Cli {
+    /// No progress output on stderr.
+    #[arg(long, short, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// The steady straight tow at the initial speed: DIR/summary.json and DIR/shape.csv.
+    Steady {
+        /// Scene file (JSON).
+        scene: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Simulate the maneuver: DIR/summary.json, DIR/timeseries.csv and DIR/shapes.csv.
+    Simulate {
+        /// Scene file (JSON).
+        scene: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+}
+
+struct Progress {
+    bar: ProgressBar,
+}
+
+impl Observer for Progress {
+    fn on_init(&mut self, duration: f64) {
+        self.bar.set_length((duration * 10.0).round() as u64);
+    }
+    fn on_step(&mut self, r: &StepRecord, _: &sim::StateView<'_>) {
+        self.bar.set_position((r.t * 10.0).round() as u64);
+        self.bar.set_message(format!("t {:>7.1} s  tail depth {:>6.1} m  tow tension {:>8.0} N", r.t, r.tail_depth, r.tow_tension));
+    }
+    fn on_final(&mut self, _: &SimResult) {
+        self.bar.finish_and_clear();
+    }
+}
+
+fn load(path: &Path) -> Result<(Scene, Setup), ExitCode> {
+    let scene = Scene::from_file(path).and_then(|s| s.build().map(|b| (s, b)));
+    scene.map_err(|e| {
+        eprintln!("error: {}: {e}", path.display());
+        ExitCode::from(2)
+    })
+}
+
+fn ensure_dir(dir: &Path) -> Result<(), ExitCode> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        eprintln!("error: cannot create output directory {}: {e}", dir.display());
+        ExitCode::from(2)
+    })
+}
+
+fn io_fail(e: std::io::Error) -> ExitCode {
+    eprintln!("error: writing results: {e}");
+    ExitCode::from(1)
+}
+
+fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
+    match cli.command {
+        Command::Steady { scene, out } => {
+            let (_, setup) = load(&scene)?;
+            ensure_dir(&out)?;
+            let start = std::time::Instant::now();
+            let model = &setup.model;
+            let disc = Discretisation::new(model, Grid::new(model, setup.segments));
+            let mut stepper = Stepper::new(model, disc, setup.settings.rho_infinity, setup.settings.newton_tolerance, setup.settings.max_newton_iterations);
+            let v = setup.motion.state(0.0);
+            let vel = Vector3::new(v.vx, v.vy, v.vz);
+            let res = sim::steady(&mut stepper, vel);
+            let disc = &stepper.disc;
+            let mut result = SimResult { status: sim::Status::Failed, failure: None, records: vec![], shapes: vec![], steps: 0, newton_iterations: 0, step_cuts: 0, wall_time_s: 0.0, nodes: disc.grid.nodes(), final_state: vec![] };
+            match &res {
+                Ok(y) => {
+                    let top = Vector3::new(v.x, v.y, v.heave - model.tow_depth);
+                    let r = disc.positions(model, y, top);
+                    let tension: Vec<f64> = (0..disc.grid.nodes()).map(|j| disc.tension(y, j)).collect();
+                    let tail = r[r.len() - 1];
+                    let min = tension[..tension.len() - 1].iter().cloned().fold(f64::INFINITY, f64::min);
+                    let max = tension.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                    result.records.push(StepRecord { t: 0.0, tow: [top.x, top.y, top.z], tail: [tail.x, tail.y, tail.z], tail_depth: -tail.z, tow_tension: tension[0], min_tension: min, min_tension_node: 0, max_tension: max, newton_iterations: 0 });
+                    result.shapes.push(Shape { t: 0.0, s: disc.grid.s.clone(), r: r.iter().map(|p| [p.x, p.y, p.z]).collect(), tension });
+                    result.status = sim::Status::Completed;
+                }
+                Err(e) => {
+                    result.failure = Some(sim::Failure { time_s: 0.0, node: e.node, residual: e.residual, reason: e.reason.clone() });
+                }
+            }
+            result.wall_time_s = start.elapsed().as_secs_f64();
+            let info = RunInfo { command: "steady", scene: &scene.display().to_string(), effects: model.effects.iter().map(|e| e.name()).collect(), time_step_s: setup.settings.time_step };
+            output::write_json(&out.join("summary.json"), &output::summary(&info, &result)).map_err(io_fail)?;
+            if let Some(sh) = result.shapes.first() {
+                output::write_shapes(&out.join("shape.csv"), std::slice::from_ref(sh), false).map_err(io_fail)?;
+            }
+            match res {
+                Ok(_) => {
+                    let r = &result.records[0];
+                    if !cli.quiet {
+                        eprintln!("steady tow: tail depth {:.2} m, tow tension {:.1} N -> {}", r.tail_depth, r.tow_tension, out.display());
+                    }
+                    Ok(ExitCode::SUCCESS)
+                }
+                Err(e) => {
+                    eprintln!("failed: {e}");
+                    Ok(ExitCode::from(1))
+                }
+            }
+        }
+        Command::Simulate { scene, out } => {
+            let (_, setup) = load(&scene)?;
+            ensure_dir(&out)?;
+            let bar = if cli.quiet { ProgressBar::hidden() } else { ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr()) };
+            bar.set_style(ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} [{elapsed_precise}]").unwrap_or_else(|_| ProgressStyle::default_bar()));
+            let mut progress = Progress { bar };
+            let result = sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut [&mut progress]);
+            let info = RunInfo { command: "simulate", scene: &scene.display().to_string(), effects: setup.model.effects.iter().map(|e| e.name()).collect(), time_step_s: setup.settings.time_step };
+            output::write_json(&out.join("summary.json"), &output::summary(&info, &result)).map_err(io_fail)?;
+            output::write_timeseries(&out.join("timeseries.csv"), &result).map_err(io_fail)?;
+            output::write_shapes(&out.join("shapes.csv"), &result.shapes, true).map_err(io_fail)?;
+            match &result.failure {
+                None => {
+                    if !cli.quiet {
+                        let last = result.records.last().expect("a completed run has records");
+                        eprintln!(
+                            "completed {:.0} s in {:.2} s ({:.0}x real time): tail depth {:.2} m, tow tension {:.1} N -> {}",
+                            last.t, result.wall_time_s, last.t / result.wall_time_s.max(1e-9), last.tail_depth, last.tow_tension, out.display()
+                        );
+                    }
+                    Ok(ExitCode::SUCCESS)
+                }
+                Some(f) => {
+                    eprintln!("failed {f}\nresults up to t = {:.2} s are in {}", result.records.last().map(|r| r.t).unwrap_or(0.0), out.display());
+                    Ok(ExitCode::from(1))
+                }
+            }
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    run(cli).unwrap_or_else(|code| code)
+}

@@ -1,0 +1,124 @@
+//! Continuous physics of the towed cable: one module per effect, no grid.
+//!
+//! The state at a point of the cable is the unit tangent `q = e3`, the velocity `u`, the
+//! tension `T` and, when the current is sheared, the height `z`. With the stretch
+//! `e = 1 + T/EA` (or `e = 1` without the `extension` effect) the reduced model is
+//!
+//! ```text
+//!   (T q)' - w0 z^ + e D(u - u_c(z), q) - M(q) du/dt = 0          momentum (66)-(68)
+//!   u' - d(e q)/dt = 0                                             compatibility (69)-(71)
+//!   |q| = 1,  z' = e q_z
+//! ```
+//!
+//! where `'` is `d/ds0`, `D` is the drag law and `M(q) = mu0 I + m_n (I - q q^T) + m_t q q^T` the
+//! mass with added mass. A unit vector has no chart, so a vertical tangent is an ordinary state.
+
+pub mod current;
+pub mod drag;
+pub mod reduced;
+
+use std::sync::Arc;
+
+pub use current::CurrentProfile;
+pub use drag::{AddedMass, AddedMassLaw, DragEval, DragLaw, HydroSection, IsotropicAddedMass, Morison};
+
+/// An effect a scene can ask for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Effect {
+    /// Hydrodynamic drag (always on).
+    Drag,
+    /// Added mass of the entrained water.
+    AddedMass,
+    /// Axial stretch `e = 1 + T/EA`.
+    Extension,
+}
+
+impl Effect {
+    /// The name used in scene files and outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Effect::Drag => "drag",
+            Effect::AddedMass => "added_mass",
+            Effect::Extension => "extension",
+        }
+    }
+
+    /// Every effect this build knows.
+    pub const ALL: [Effect; 3] = [Effect::Drag, Effect::AddedMass, Effect::Extension];
+
+    /// Parses a scene-file name.
+    pub fn from_name(name: &str) -> Option<Effect> {
+        Effect::ALL.into_iter().find(|e| e.name() == name)
+    }
+}
+
+/// The physical properties of one cable section, with the optional effects already bound.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SectionModel {
+    /// Section name, for reports.
+    pub name: String,
+    /// Unstretched length, m.
+    pub length: f64,
+    /// Mass per unit unstretched length `mu0`, kg/m.
+    pub mass: f64,
+    /// Weight in water per unit unstretched length `w0`, N/m.
+    pub weight: f64,
+    /// Axial compliance `1/EA`, 1/N, when `extension` is on.
+    pub compliance: Option<f64>,
+    /// Added mass, when `added_mass` is on.
+    pub added_mass: Option<AddedMass>,
+    /// Drag inputs.
+    pub hydro: HydroSection,
+}
+
+/// What is at the tail of the cable.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TailModel {
+    /// A free end: zero tension, and the tangent continues the last segment's.
+    Free,
+    /// A drogue or tow body: a point with quadratic drag, weight in water and mass.
+    Drogue {
+        /// `0.5 rho Cd A`, kg/m: drag force is `-k |U| U`.
+        drag_factor: f64,
+        /// Weight in water, N.
+        weight: f64,
+        /// Mass including any added mass, kg.
+        mass: f64,
+    },
+}
+
+/// A cable system built from a scene: only the effects the scene asked for are bound.
+#[derive(Clone, Debug)]
+pub struct CableModel {
+    /// Sections from the tow point to the tail.
+    pub sections: Vec<SectionModel>,
+    /// Drag law for the cable.
+    pub drag: Arc<dyn DragLaw>,
+    /// Current by depth.
+    pub current: CurrentProfile,
+    /// Tail termination.
+    pub tail: TailModel,
+    /// Depth of the tow point below the surface, m.
+    pub tow_depth: f64,
+    /// Water density, kg/m^3.
+    pub density: f64,
+    /// Effects that are on, sorted.
+    pub effects: Vec<Effect>,
+}
+
+impl CableModel {
+    /// Total unstretched length, m.
+    pub fn length(&self) -> f64 {
+        self.sections.iter().map(|s| s.length).sum()
+    }
+
+    /// Whether the depth must be carried in the state (a sheared current).
+    pub fn needs_depth(&self) -> bool {
+        self.current.is_sheared()
+    }
+
+    /// Whether an effect is on.
+    pub fn has(&self, effect: Effect) -> bool {
+        self.effects.contains(&effect)
+    }
+}

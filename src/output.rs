@@ -1,0 +1,124 @@
+//! Results on disk: `summary.json`, `timeseries.csv`, `shapes.csv` (simulate) and `shape.csv`
+//! (steady). Depth is positive down in every file; positions are x east, y north.
+
+use std::io::Write;
+use std::path::Path;
+
+use serde::Serialize;
+use serde_json::json;
+
+use crate::sim::{Failure, Shape, SimResult, Status};
+
+/// Extremes of a run's time series.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Extremes {
+    /// `[min, max]` tail depth, m.
+    pub tail_depth_m: [f64; 2],
+    /// `[min, max]` tow-point tension, N.
+    pub tow_tension_n: [f64; 2],
+    /// `[min, max]` tension anywhere on the cable, N.
+    pub tension_n: [f64; 2],
+}
+
+/// The extremes over a run's records.
+pub fn extremes(result: &SimResult) -> Extremes {
+    let mut e = Extremes { tail_depth_m: [f64::INFINITY, f64::NEG_INFINITY], tow_tension_n: [f64::INFINITY, f64::NEG_INFINITY], tension_n: [f64::INFINITY, f64::NEG_INFINITY] };
+    for r in &result.records {
+        e.tail_depth_m = [e.tail_depth_m[0].min(r.tail_depth), e.tail_depth_m[1].max(r.tail_depth)];
+        e.tow_tension_n = [e.tow_tension_n[0].min(r.tow_tension), e.tow_tension_n[1].max(r.tow_tension)];
+        e.tension_n = [e.tension_n[0].min(r.min_tension), e.tension_n[1].max(r.max_tension)];
+    }
+    e
+}
+
+/// Common header fields of a summary.
+#[derive(Clone, Debug)]
+pub struct RunInfo<'a> {
+    /// `steady` or `simulate`.
+    pub command: &'a str,
+    /// Scene file or name.
+    pub scene: &'a str,
+    /// Effect names.
+    pub effects: Vec<&'static str>,
+    /// Time step, s.
+    pub time_step_s: f64,
+}
+
+fn failure_json(f: &Option<Failure>) -> serde_json::Value {
+    match f {
+        Some(f) => json!({"time_s": f.time_s, "node": f.node, "reason": f.reason, "residual": if f.residual.is_finite() { json!(f.residual) } else { json!(null) }}),
+        None => serde_json::Value::Null,
+    }
+}
+
+/// The summary of a simulation as JSON.
+pub fn summary(info: &RunInfo<'_>, result: &SimResult) -> serde_json::Value {
+    let last = result.records.last();
+    let ex = extremes(result);
+    let mut v = json!({
+        "command": info.command,
+        "scene": info.scene,
+        "status": match result.status { Status::Completed => "completed", Status::Failed => "failed" },
+        "effects": info.effects,
+        "nodes": result.nodes,
+        "segments": result.nodes.saturating_sub(1),
+        "time_step_s": info.time_step_s,
+        "steps": result.steps,
+        "newton_iterations": result.newton_iterations,
+        "step_cuts": result.step_cuts,
+        "wall_time_s": result.wall_time_s,
+        "simulated_time_s": last.map(|r| r.t).unwrap_or(0.0),
+        "real_time_factor": last.map(|r| r.t / result.wall_time_s.max(1e-12)).unwrap_or(0.0),
+        "final": {
+            "time_s": last.map(|r| r.t),
+            "tail_depth_m": last.map(|r| r.tail_depth),
+            "tow_tension_n": last.map(|r| r.tow_tension),
+            "min_tension_n": last.map(|r| r.min_tension),
+            "tail_position_m": last.map(|r| r.tail),
+        },
+        "extremes": ex,
+    });
+    if result.failure.is_some() {
+        v["failure"] = failure_json(&result.failure);
+    }
+    v
+}
+
+/// Writes `value` as pretty JSON to `path`.
+pub fn write_json(path: &Path, value: &serde_json::Value) -> std::io::Result<()> {
+    let mut f = std::fs::File::create(path)?;
+    serde_json::to_writer_pretty(&mut f, value)?;
+    writeln!(f)
+}
+
+/// Writes the time series.
+pub fn write_timeseries(path: &Path, result: &SimResult) -> std::io::Result<()> {
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(w, "t_s,tow_x_m,tow_y_m,tow_depth_m,tail_x_m,tail_y_m,tail_depth_m,tow_tension_n,min_tension_n,min_tension_node,max_tension_n,newton_iterations")?;
+    for r in &result.records {
+        writeln!(
+            w,
+            "{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{:.6},{}",
+            r.t, r.tow[0], r.tow[1], -r.tow[2], r.tail[0], r.tail[1], r.tail_depth, r.tow_tension, r.min_tension, r.min_tension_node, r.max_tension, r.newton_iterations
+        )?;
+    }
+    w.flush()
+}
+
+/// Writes shapes, one row per node and time (`t_s` first), or a single shape without `t_s`.
+pub fn write_shapes(path: &Path, shapes: &[Shape], with_time: bool) -> std::io::Result<()> {
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    if with_time {
+        write!(w, "t_s,")?;
+    }
+    writeln!(w, "s_m,x_m,y_m,depth_m,tension_n")?;
+    for sh in shapes {
+        for j in 0..sh.s.len() {
+            if with_time {
+                write!(w, "{},", sh.t)?;
+            }
+            writeln!(w, "{:.6},{:.6},{:.6},{:.6},{:.6}", sh.s[j], sh.r[j][0], sh.r[j][1], -sh.r[j][2], sh.tension[j])?;
+        }
+    }
+    w.flush()
+}

@@ -1,0 +1,387 @@
+//! Scene files: serde types, validation with JSON paths, and the build into a model.
+//!
+//! A scene is read once and built once: [`Scene::build`] binds only the effects it asks for into a
+//! [`CableModel`], resolves the maneuver into a [`TowMotion`], and checks every value, so that bad
+//! input fails here with the field and the reason, never later in the solver.
+
+mod types;
+
+use std::path::Path;
+use std::sync::Arc;
+
+pub use types::*;
+
+use crate::model::{AddedMassLaw, CableModel, CurrentProfile, Effect, HydroSection, Morison, SectionModel, TailModel};
+use crate::motion::{Leg, LegPath, SeriesPath, TowMotion, VesselState};
+use crate::sim::SimSettings;
+
+/// Why a scene could not be read or built. Every variant names where the problem is.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("cannot read scene file {path}: {source}")]
+    Io {
+        /// File path.
+        path: String,
+        /// Underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The text is not valid JSON.
+    #[error("scene is not valid JSON at line {line}, column {column}: {message}")]
+    Syntax {
+        /// Line, from 1.
+        line: usize,
+        /// Column, from 1.
+        column: usize,
+        /// Parser message.
+        message: String,
+    },
+    /// Valid JSON, but a field is unknown, missing, or of the wrong type.
+    #[error("scene field `{path}`: {message}")]
+    Schema {
+        /// JSON path of the field.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A value is out of range or inconsistent.
+    #[error("scene field `{path}`: {reason}")]
+    Invalid {
+        /// JSON path of the field.
+        path: String,
+        /// Why the value is rejected.
+        reason: String,
+    },
+}
+
+impl SceneError {
+    /// The JSON path the error refers to (empty for I/O and syntax errors).
+    pub fn path(&self) -> &str {
+        match self {
+            SceneError::Schema { path, .. } | SceneError::Invalid { path, .. } => path,
+            _ => "",
+        }
+    }
+}
+
+fn invalid(path: impl Into<String>, reason: impl Into<String>) -> SceneError {
+    SceneError::Invalid { path: path.into(), reason: reason.into() }
+}
+
+/// Everything a run needs, built from a scene.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// The cable model with its bound effects.
+    pub model: CableModel,
+    /// The tow-point motion.
+    pub motion: Arc<dyn TowMotion>,
+    /// Time stepping and solver settings.
+    pub settings: SimSettings,
+    /// Requested number of segments.
+    pub segments: usize,
+}
+
+impl Scene {
+    /// Parses a scene from JSON text.
+    pub fn from_json(text: &str) -> Result<Scene, SceneError> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            match inner.classify() {
+                serde_json::error::Category::Syntax | serde_json::error::Category::Eof => {
+                    SceneError::Syntax { line: inner.line(), column: inner.column(), message: inner.to_string() }
+                }
+                _ => SceneError::Schema { path, message: strip_position(&inner.to_string()) },
+            }
+        })?;
+        Ok(scene)
+    }
+
+    /// Reads a scene file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Scene, SceneError> {
+        let p = path.as_ref();
+        let text = std::fs::read_to_string(p).map_err(|source| SceneError::Io { path: p.display().to_string(), source })?;
+        Scene::from_json(&text)
+    }
+
+    /// Validates every value and builds the model, motion and settings.
+    pub fn build(&self) -> Result<Setup, SceneError> {
+        let water = &self.water;
+        positive("water.density_kg_m3", water.density_kg_m3)?;
+        positive("water.gravity_m_s2", water.gravity_m_s2)?;
+        let effects = self.effects()?;
+        let added_mass_on = effects.contains(&Effect::AddedMass);
+        let extension_on = effects.contains(&Effect::Extension);
+
+        if self.cable.sections.is_empty() {
+            return Err(invalid("cable.sections", "the cable needs at least one section"));
+        }
+        let mut sections = Vec::new();
+        for (k, s) in self.cable.sections.iter().enumerate() {
+            let p = |f: &str| format!("cable.sections[{k}].{f}");
+            positive(&p("length_m"), s.length_m)?;
+            positive(&p("diameter_m"), s.diameter_m)?;
+            positive(&p("mass_kg_m"), s.mass_kg_m)?;
+            finite(&p("weight_in_water_n_m"), s.weight_in_water_n_m)?;
+            positive(&p("ea_n"), s.ea_n)?;
+            non_negative(&p("ei_n_m2"), s.ei_n_m2)?;
+            non_negative(&p("gj_n_m2"), s.gj_n_m2)?;
+            non_negative(&p("cn"), s.cn)?;
+            non_negative(&p("ct"), s.ct)?;
+            non_negative(&p("ca"), s.ca)?;
+            let hydro = HydroSection { density: water.density_kg_m3, diameter: s.diameter_m, cn: s.cn, ct: s.ct, ca: s.ca };
+            sections.push(SectionModel {
+                name: s.name.clone().unwrap_or_else(|| format!("section {}", k + 1)),
+                length: s.length_m,
+                mass: s.mass_kg_m,
+                weight: s.weight_in_water_n_m,
+                compliance: extension_on.then(|| 1.0 / s.ea_n),
+                added_mass: added_mass_on.then(|| Morison.added_mass(&hydro)),
+                hydro,
+            });
+        }
+
+        let tail = match &self.tail {
+            TailSpec::Free => TailModel::Free,
+            TailSpec::Drogue(d) => {
+                non_negative("tail.drogue.drag_area_m2", d.drag_area_m2)?;
+                finite("tail.drogue.weight_in_water_n", d.weight_in_water_n)?;
+                non_negative("tail.drogue.mass_kg", d.mass_kg)?;
+                TailModel::Drogue { drag_factor: 0.5 * water.density_kg_m3 * d.drag_area_m2, weight: d.weight_in_water_n, mass: d.mass_kg }
+            }
+        };
+
+        let mut last_depth = f64::NEG_INFINITY;
+        let mut points = Vec::new();
+        for (k, c) in water.current.iter().enumerate() {
+            let p = format!("water.current[{k}].depth_m");
+            non_negative(&p, c.depth_m)?;
+            if c.depth_m <= last_depth {
+                return Err(invalid(p, "depths must increase strictly down the profile"));
+            }
+            for (j, v) in c.velocity_m_s.iter().enumerate() {
+                finite(&format!("water.current[{k}].velocity_m_s[{j}]"), *v)?;
+            }
+            last_depth = c.depth_m;
+            points.push((c.depth_m, c.velocity_m_s));
+        }
+
+        let tp = &self.tow_point;
+        non_negative("tow_point.depth_m", tp.depth_m)?;
+        let motion = self.build_motion()?;
+
+        let d = &self.discretisation;
+        let total: f64 = sections.iter().map(|s| s.length).sum();
+        let segments = match (d.segments, d.nodes, d.segment_length_m) {
+            (Some(n), None, None) => n,
+            (None, Some(n), None) => n.saturating_sub(1),
+            (None, None, Some(h)) => {
+                positive("discretisation.segment_length_m", h)?;
+                (total / h).round() as usize
+            }
+            (None, None, None) => return Err(invalid("discretisation", "give one of `segments`, `nodes` or `segment_length_m`")),
+            _ => return Err(invalid("discretisation", "give only one of `segments`, `nodes` or `segment_length_m`")),
+        };
+        if segments < sections.len() || segments < 2 {
+            return Err(invalid("discretisation.segments", format!("needs at least 2 segments and one per section (got {segments})")));
+        }
+        if segments > 200_000 {
+            return Err(invalid("discretisation.segments", "more than 200000 segments is not supported"));
+        }
+        positive("discretisation.time_step_s", d.time_step_s)?;
+        non_negative("discretisation.duration_s", d.duration_s)?;
+        let output_interval = d.output_interval_s.unwrap_or_else(|| (d.duration_s / 20.0).max(d.time_step_s));
+        positive("discretisation.output_interval_s", output_interval)?;
+        if !(0.0..=1.0).contains(&d.rho_infinity) {
+            return Err(invalid("discretisation.rho_infinity", "high-frequency spectral radius must lie in [0, 1]"));
+        }
+        if d.duration_s / d.time_step_s > 1e8 {
+            return Err(invalid("discretisation.time_step_s", "more than 1e8 steps"));
+        }
+        let sv = &self.solver;
+        positive("solver.newton_tolerance", sv.newton_tolerance)?;
+        if sv.max_newton_iterations == 0 {
+            return Err(invalid("solver.max_newton_iterations", "must be at least 1"));
+        }
+        finite("solver.slack_tension_n", sv.slack_tension_n)?;
+
+        let model = CableModel {
+            sections,
+            drag: Arc::new(Morison),
+            current: CurrentProfile::new(points),
+            tail,
+            tow_depth: tp.depth_m,
+            density: water.density_kg_m3,
+            effects,
+        };
+        let settings = SimSettings {
+            time_step: d.time_step_s,
+            duration: d.duration_s,
+            output_interval,
+            rho_infinity: d.rho_infinity,
+            newton_tolerance: sv.newton_tolerance,
+            max_newton_iterations: sv.max_newton_iterations,
+            max_step_cuts: sv.max_step_cuts,
+            slack_tension: sv.slack_tension_n,
+        };
+        Ok(Setup { model, motion, settings, segments })
+    }
+
+    /// The effects the scene asks for, sorted, drag always included.
+    pub fn effects(&self) -> Result<Vec<Effect>, SceneError> {
+        let mut out = vec![Effect::Drag];
+        for (k, name) in self.effects.iter().enumerate() {
+            let path = format!("effects[{k}]");
+            match Effect::from_name(name) {
+                Some(e) => {
+                    if !out.contains(&e) {
+                        out.push(e)
+                    }
+                }
+                None if ["bending", "torsion", "rotary_inertia", "shear"].contains(&name.as_str()) => {
+                    return Err(invalid(path, format!("effect `{name}` belongs to the complete field equations, which this version does not have yet")))
+                }
+                None => {
+                    return Err(invalid(path, format!("unknown effect `{name}` (known: drag, added_mass, extension)")));
+                }
+            }
+        }
+        out.sort();
+        Ok(out)
+    }
+
+    fn build_motion(&self) -> Result<Arc<dyn TowMotion>, SceneError> {
+        let tp = &self.tow_point;
+        match (&tp.start, &tp.series) {
+            (Some(_), Some(_)) => Err(invalid("tow_point", "give either `start` with `legs`, or `series`, not both")),
+            (None, None) => Err(invalid("tow_point", "give `start` (with optional `legs`) or `series`")),
+            (None, Some(series)) => {
+                if !tp.legs.is_empty() {
+                    return Err(invalid("tow_point.legs", "legs need `start`, not `series`"));
+                }
+                if series.len() < 2 {
+                    return Err(invalid("tow_point.series", "needs at least two samples"));
+                }
+                let mut last = f64::NEG_INFINITY;
+                for (k, s) in series.iter().enumerate() {
+                    finite(&format!("tow_point.series[{k}].x_m"), s.x_m)?;
+                    finite(&format!("tow_point.series[{k}].y_m"), s.y_m)?;
+                    if !s.t_s.is_finite() || s.t_s <= last {
+                        return Err(invalid(format!("tow_point.series[{k}].t_s"), "times must be finite and increase strictly"));
+                    }
+                    last = s.t_s;
+                }
+                if series[0].t_s > 0.0 {
+                    return Err(invalid("tow_point.series[0].t_s", "the series must start at or before t = 0"));
+                }
+                if last < self.discretisation.duration_s {
+                    return Err(invalid("tow_point.series", format!("ends at t = {last} s, before duration_s = {}", self.discretisation.duration_s)));
+                }
+                let samples: Vec<_> = series.iter().map(|s| (s.t_s, s.x_m, s.y_m)).collect();
+                Ok(Arc::new(SeriesPath::new(&samples)))
+            }
+            (Some(start), None) => {
+                non_negative("tow_point.start.speed_m_s", start.speed_m_s)?;
+                finite("tow_point.start.heading_deg", start.heading_deg)?;
+                finite("tow_point.start.x_m", start.x_m)?;
+                finite("tow_point.start.y_m", start.y_m)?;
+                let mut speed = start.speed_m_s;
+                let mut heading = start.heading_deg;
+                let mut legs = Vec::new();
+                for (k, leg) in tp.legs.iter().enumerate() {
+                    let p = |f: &str| format!("tow_point.legs[{k}].{f}");
+                    legs.push(match leg {
+                        LegSpec::Hold(h) => {
+                            non_negative(&p("hold.duration_s"), h.duration_s)?;
+                            Leg::Hold { duration: h.duration_s }
+                        }
+                        LegSpec::Speed(s) => {
+                            non_negative(&p("speed.to_m_s"), s.to_m_s)?;
+                            positive(&p("speed.accel_m_s2"), s.accel_m_s2)?;
+                            let dv = s.to_m_s - speed;
+                            speed = s.to_m_s;
+                            Leg::Speed { accel: s.accel_m_s2 * dv.signum(), duration: dv.abs() / s.accel_m_s2 }
+                        }
+                        LegSpec::Turn(t) => {
+                            let sign = match t.direction.as_deref() {
+                                None | Some("starboard") => 1.0,
+                                Some("port") => -1.0,
+                                Some(other) => return Err(invalid(p("turn.direction"), format!("`{other}` is neither `starboard` nor `port`"))),
+                            };
+                            let angle = match (t.by_deg, t.to_heading_deg) {
+                                (Some(by), None) => {
+                                    positive(&p("turn.by_deg"), by)?;
+                                    by
+                                }
+                                (None, Some(to)) => {
+                                    finite(&p("turn.to_heading_deg"), to)?;
+                                    let a = (sign * (to - heading)).rem_euclid(360.0);
+                                    if a == 0.0 {
+                                        return Err(invalid(p("turn.to_heading_deg"), "already on that heading"));
+                                    }
+                                    a
+                                }
+                                (None, None) => return Err(invalid(p("turn"), "a turn needs `by_deg` or `to_heading_deg`")),
+                                _ => return Err(invalid(p("turn"), "give only one of `by_deg` and `to_heading_deg`")),
+                            };
+                            let rate = match (t.rate_deg_s, t.radius_m) {
+                                (Some(r), None) => {
+                                    positive(&p("turn.rate_deg_s"), r)?;
+                                    r
+                                }
+                                (None, Some(radius)) => {
+                                    positive(&p("turn.radius_m"), radius)?;
+                                    if speed <= 0.0 {
+                                        return Err(invalid(p("turn.radius_m"), "a turn of given radius needs a moving vessel"));
+                                    }
+                                    (speed / radius).to_degrees()
+                                }
+                                (None, None) => return Err(invalid(p("turn"), "a turn needs `rate_deg_s` or `radius_m`")),
+                                _ => return Err(invalid(p("turn"), "give only one of `rate_deg_s` and `radius_m`")),
+                            };
+                            heading += sign * angle;
+                            Leg::Turn { rate_deg_s: sign * rate, duration: angle / rate }
+                        }
+                    });
+                }
+                let st = VesselState { x: start.x_m, y: start.y_m, vx: 0.0, vy: 0.0, heading_deg: start.heading_deg, speed: start.speed_m_s, turn_rate_deg_s: 0.0, heave: 0.0, vz: 0.0 };
+                Ok(Arc::new(LegPath::new(st, &legs)))
+            }
+        }
+    }
+}
+
+fn strip_position(msg: &str) -> String {
+    match msg.find(" at line ") {
+        Some(k) => msg[..k].to_string(),
+        None => msg.to_string(),
+    }
+}
+
+fn finite(path: &str, v: f64) -> Result<(), SceneError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(path, "must be a finite number"))
+    }
+}
+
+fn positive(path: &str, v: f64) -> Result<(), SceneError> {
+    finite(path, v)?;
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(path, format!("must be greater than zero (got {v})")))
+    }
+}
+
+fn non_negative(path: &str, v: f64) -> Result<(), SceneError> {
+    finite(path, v)?;
+    if v >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(path, format!("must not be negative (got {v})")))
+    }
+}

@@ -1,0 +1,287 @@
+//! The simulation loop: owns time, step cutting, slack detection, records and observers.
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use super::stepper::{NewtonError, Stepper};
+use super::{steady, Failure, SimSettings};
+use crate::disc::{Discretisation, Grid, TopBc};
+use crate::model::{CableModel, TailModel};
+use crate::motion::TowMotion;
+
+/// One row of the time series, at the end of a nominal step.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct StepRecord {
+    /// Time, s.
+    pub t: f64,
+    /// Tow point position (x east, y north, z up), m.
+    pub tow: [f64; 3],
+    /// Tail position, m.
+    pub tail: [f64; 3],
+    /// Tail depth (positive down), m.
+    pub tail_depth: f64,
+    /// Tension at the tow point, N.
+    pub tow_tension: f64,
+    /// Least tension over the nodes, N.
+    pub min_tension: f64,
+    /// Node of the least tension.
+    pub min_tension_node: usize,
+    /// Greatest tension over the nodes, N.
+    pub max_tension: f64,
+    /// Newton iterations spent on this step (all sub-steps).
+    pub newton_iterations: usize,
+}
+
+/// The cable's shape at one output time.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Shape {
+    /// Time, s.
+    pub t: f64,
+    /// Unstretched arc length of each node, m.
+    pub s: Vec<f64>,
+    /// Node positions (x, y, z up), m.
+    pub r: Vec<[f64; 3]>,
+    /// Node tensions, N.
+    pub tension: Vec<f64>,
+}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Reached the end time.
+    Completed,
+    /// Stopped early; see the failure.
+    Failed,
+}
+
+/// Everything a run computed, kept even when it fails.
+#[derive(Clone, Debug, Serialize)]
+pub struct SimResult {
+    /// Completed or failed.
+    pub status: Status,
+    /// Where and why it failed.
+    pub failure: Option<Failure>,
+    /// Time series, one row per nominal step, from t = 0.
+    pub records: Vec<StepRecord>,
+    /// Shapes at output times.
+    pub shapes: Vec<Shape>,
+    /// Accepted steps (sub-steps included).
+    pub steps: usize,
+    /// Newton iterations in all.
+    pub newton_iterations: usize,
+    /// Step halvings.
+    pub step_cuts: usize,
+    /// Wall time of the run, s.
+    pub wall_time_s: f64,
+    /// Nodes of the grid.
+    pub nodes: usize,
+    /// Last state reached (unknowns in node order).
+    #[serde(skip)]
+    pub final_state: Vec<f64>,
+}
+
+/// The state at the end of a step, for observers that need more than the record.
+#[derive(Clone, Copy, Debug)]
+pub struct StateView<'a> {
+    /// The discretisation (layout of `y`).
+    pub disc: &'a Discretisation,
+    /// Unknowns in node order.
+    pub y: &'a [f64],
+    /// Node positions, m.
+    pub positions: &'a [Vector3<f64>],
+}
+
+/// Hooks into a run: the CLI's progress bar, a test's recorder.
+pub trait Observer {
+    /// Before the first step.
+    fn on_init(&mut self, _duration: f64) {}
+    /// After each nominal step, with the state reached.
+    fn on_step(&mut self, _record: &StepRecord, _state: &StateView<'_>) {}
+    /// After the run.
+    fn on_final(&mut self, _result: &SimResult) {}
+}
+
+fn record(model: &CableModel, disc: &Discretisation, y: &[f64], t: f64, top: Vector3<f64>, iters: usize) -> (StepRecord, Vec<Vector3<f64>>) {
+    let r = disc.positions(model, y, top);
+    let nn = disc.grid.nodes();
+    let (mut tmin, mut jmin, mut tmax) = (f64::INFINITY, 0, f64::NEG_INFINITY);
+    for j in 0..nn {
+        let tj = disc.tension(y, j);
+        if j == nn - 1 && model.tail == TailModel::Free {
+            continue;
+        }
+        if tj < tmin {
+            tmin = tj;
+            jmin = j;
+        }
+        tmax = tmax.max(tj);
+    }
+    let tail = r[nn - 1];
+    let rec = StepRecord {
+        t,
+        tow: [top.x, top.y, top.z],
+        tail: [tail.x, tail.y, tail.z],
+        tail_depth: -tail.z,
+        tow_tension: disc.tension(y, 0),
+        min_tension: tmin,
+        min_tension_node: jmin,
+        max_tension: tmax,
+        newton_iterations: iters,
+    };
+    (rec, r)
+}
+
+fn shape(disc: &Discretisation, y: &[f64], t: f64, r: &[Vector3<f64>]) -> Shape {
+    Shape {
+        t,
+        s: disc.grid.s.clone(),
+        r: r.iter().map(|p| [p.x, p.y, p.z]).collect(),
+        tension: (0..disc.grid.nodes()).map(|j| disc.tension(y, j)).collect(),
+    }
+}
+
+fn tow_point(motion: &dyn TowMotion, model: &CableModel, t: f64) -> (Vector3<f64>, Vector3<f64>) {
+    let s = motion.state(t);
+    (Vector3::new(s.x, s.y, s.heave - model.tow_depth), Vector3::new(s.vx, s.vy, s.vz))
+}
+
+fn describe(e: &NewtonError, t: f64, min_tension: f64, t_ref: f64) -> Failure {
+    let hint = if min_tension < 0.02 * t_ref {
+        format!(" The tension fell to {min_tension:.1} N: a slack cable makes the tension-and-drag model ill-posed; this scene needs bending.")
+    } else {
+        String::new()
+    };
+    match *e {
+        NewtonError::NoConvergence { node, update, residual } => Failure { time_s: t, node, residual, reason: format!("Newton did not converge after the step was cut to its limit (scaled update {update:.2e}).{hint}") },
+        NewtonError::Singular { node } => Failure { time_s: t, node, residual: f64::NAN, reason: format!("singular Newton matrix.{hint}") },
+        NewtonError::NonFinite { node } => Failure { time_s: t, node, residual: f64::NAN, reason: format!("non-finite value in the solve.{hint}") },
+    }
+}
+
+/// Runs a scene's simulation from its steady tow at t = 0.
+pub fn simulate(model: &CableModel, motion: &dyn TowMotion, settings: &SimSettings, segments: usize, observers: &mut [&mut dyn Observer]) -> SimResult {
+    let start = Instant::now();
+    let disc = Discretisation::new(model, Grid::new(model, segments));
+    let nodes = disc.grid.nodes();
+    let mut stepper = Stepper::new(model, disc, settings.rho_infinity, settings.newton_tolerance, settings.max_newton_iterations);
+    let mut result = SimResult { status: Status::Failed, failure: None, records: Vec::new(), shapes: Vec::new(), steps: 0, newton_iterations: 0, step_cuts: 0, wall_time_s: 0.0, nodes, final_state: Vec::new() };
+    for o in observers.iter_mut() {
+        o.on_init(settings.duration);
+    }
+    let (top0, vel0) = tow_point(motion, model, 0.0);
+    let mut y = match steady(&mut stepper, vel0) {
+        Ok(y) => y,
+        Err(e) => {
+            result.failure = Some(Failure { time_s: 0.0, node: e.node, residual: e.residual, reason: format!("initial steady tow: {}", e.reason) });
+            result.wall_time_s = start.elapsed().as_secs_f64();
+            for o in observers.iter_mut() {
+                o.on_final(&result);
+            }
+            return result;
+        }
+    };
+    let disc = stepper.disc.clone();
+    let (rec, r) = record(model, &disc, &y, 0.0, top0, 0);
+    let t_ref = rec.max_tension.max(1.0);
+    stepper.set_scales(vel0.norm().max(motion.state(settings.duration).speed).max(1.0), t_ref);
+    result.shapes.push(shape(&disc, &y, 0.0, &r));
+    result.records.push(rec);
+    for o in observers.iter_mut() {
+        o.on_step(&rec, &StateView { disc: &disc, y: &y, positions: &r });
+    }
+    let n = disc.n();
+    let mut ydot = vec![0.0; n];
+    let mut y_new = vec![0.0; n];
+    let mut ydot_new = vec![0.0; n];
+    let mut t = 0.0;
+    let dt = settings.time_step;
+    let n_steps = (settings.duration / dt - 1e-9).ceil().max(0.0) as usize;
+    let mut next_output = settings.output_interval;
+    let mut h = dt;
+    let mut min_tension = rec.min_tension;
+    'steps: for k in 0..n_steps {
+        let t_target = ((k + 1) as f64 * dt).min(settings.duration);
+        let mut iters = 0;
+        let mut cuts = 0;
+        while t < t_target - 1e-12 * dt {
+            h = h.min(t_target - t);
+            let (pos, vel) = tow_point(motion, model, t + h);
+            match stepper.step(&y, &ydot, h, TopBc { velocity: vel, z: pos.z }, &mut y_new, &mut ydot_new) {
+                Ok(it) => {
+                    iters += it;
+                    t += h;
+                    std::mem::swap(&mut y, &mut y_new);
+                    std::mem::swap(&mut ydot, &mut ydot_new);
+                    result.steps += 1;
+                    h = (2.0 * h).min(dt);
+                    // Slack: the reduced model loses its transverse stiffness.
+                    let (mut tmin, mut jmin) = (f64::INFINITY, 0);
+                    for j in 0..nodes {
+                        if j == nodes - 1 && model.tail == TailModel::Free {
+                            continue;
+                        }
+                        let tj = disc.tension(&y, j);
+                        if tj < tmin {
+                            tmin = tj;
+                            jmin = j;
+                        }
+                    }
+                    min_tension = tmin;
+                    if tmin <= settings.slack_tension {
+                        result.failure = Some(Failure {
+                            time_s: t,
+                            node: jmin,
+                            residual: 0.0,
+                            reason: format!("the cable went slack (tension {tmin:.1} N at node {jmin}); the tension-and-drag model is ill-posed without tension, and this scene needs bending"),
+                        });
+                        result.newton_iterations += iters;
+                        break 'steps;
+                    }
+                }
+                Err(e) => {
+                    cuts += 1;
+                    result.step_cuts += 1;
+                    if cuts > settings.max_step_cuts {
+                        result.failure = Some(describe(&e, t + h, min_tension, t_ref));
+                        result.newton_iterations += iters;
+                        break 'steps;
+                    }
+                    h *= 0.5;
+                }
+            }
+        }
+        result.newton_iterations += iters;
+        let (top, _) = tow_point(motion, model, t);
+        let (rec, r) = record(model, &disc, &y, t, top, iters);
+        if t >= next_output - 1e-9 * dt || k + 1 == n_steps {
+            result.shapes.push(shape(&disc, &y, t, &r));
+            while next_output <= t + 1e-9 * dt {
+                next_output += settings.output_interval;
+            }
+        }
+        result.records.push(rec);
+        for o in observers.iter_mut() {
+            o.on_step(&rec, &StateView { disc: &disc, y: &y, positions: &r });
+        }
+    }
+    if result.failure.is_some() {
+        // Keep the last state reached, including a slack one, for the record.
+        let (top, _) = tow_point(motion, model, t);
+        let (rec, r) = record(model, &disc, &y, t, top, 0);
+        if result.records.last().map(|l| l.t) != Some(t) {
+            result.records.push(rec);
+        }
+        result.shapes.push(shape(&disc, &y, t, &r));
+    } else {
+        result.status = Status::Completed;
+    }
+    result.final_state = y;
+    result.wall_time_s = start.elapsed().as_secs_f64();
+    for o in observers.iter_mut() {
+        o.on_final(&result);
+    }
+    result
+}

@@ -1,0 +1,192 @@
+//! One implicit time step: generalized-alpha (Jansen, Whiting and Hulbert's first-order form) on
+//! the box-discretised residual, solved by Newton with the exact banded Jacobian.
+//!
+//! For each nodal unknown, with `y_{n+1}` the Newton unknown:
+//! `ydot_{n+1} = (y_{n+1} - y_n)/(gamma dt) - (1 - gamma)/gamma ydot_n`,
+//! `Y = y_n + alpha_f (y_{n+1} - y_n)`, `Ydot = ydot_n + alpha_m (ydot_{n+1} - ydot_n)`,
+//! and the residual is evaluated at `(Y, Ydot)`. With `alpha_m = (3 - rho)/(2 (1 + rho))`,
+//! `alpha_f = 1/(1 + rho)`, `gamma = 1/2 + alpha_m - alpha_f` the scheme is second order and
+//! A-stable, and `rho` (rho_infinity) is the amplification of the highest frequencies:
+//! `rho = 1` is the undamped trapezoidal box scheme.
+
+use crate::disc::{var, Discretisation, Levels, TopBc};
+use crate::linalg::BandMatrix;
+use crate::model::CableModel;
+
+/// Generalized-alpha parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GenAlpha {
+    /// Weight of the new rate.
+    pub alpha_m: f64,
+    /// Weight of the new state.
+    pub alpha_f: f64,
+    /// Newmark-type rate weight.
+    pub gamma: f64,
+}
+
+impl GenAlpha {
+    /// Second-order parameters for a high-frequency spectral radius `rho` in [0, 1].
+    pub fn from_rho(rho: f64) -> Self {
+        let alpha_m = 0.5 * (3.0 - rho) / (1.0 + rho);
+        let alpha_f = 1.0 / (1.0 + rho);
+        Self { alpha_m, alpha_f, gamma: 0.5 + alpha_m - alpha_f }
+    }
+}
+
+/// Why a Newton solve did not converge.
+#[derive(Clone, Debug, PartialEq)]
+pub enum NewtonError {
+    /// No convergence within the iteration limit.
+    NoConvergence {
+        /// Node with the largest update in the last iteration.
+        node: usize,
+        /// Largest scaled update.
+        update: f64,
+        /// Largest residual entry.
+        residual: f64,
+    },
+    /// The Newton matrix is singular.
+    Singular {
+        /// Node whose column had no pivot.
+        node: usize,
+    },
+    /// A residual or update is not finite.
+    NonFinite {
+        /// First node with a non-finite value.
+        node: usize,
+    },
+}
+
+/// Newton solver over a discretisation with preallocated work arrays, reused across steps.
+#[derive(Debug)]
+pub struct Stepper<'a> {
+    /// The model.
+    pub model: &'a CableModel,
+    /// The discretisation.
+    pub disc: Discretisation,
+    /// Generalized-alpha parameters.
+    pub ga: GenAlpha,
+    /// Reference magnitude of each unknown, for the scaled convergence test.
+    pub scale: Vec<f64>,
+    /// Convergence tolerance on the scaled update.
+    pub tol: f64,
+    /// Newton iteration limit.
+    pub max_iter: usize,
+    jac: BandMatrix,
+    piv: Vec<usize>,
+    res: Vec<f64>,
+    y_mid: Vec<f64>,
+    ydot_mid: Vec<f64>,
+}
+
+impl<'a> Stepper<'a> {
+    /// A stepper with work arrays for `disc`.
+    pub fn new(model: &'a CableModel, disc: Discretisation, rho: f64, tol: f64, max_iter: usize) -> Self {
+        let n = disc.n();
+        let jac = disc.new_jacobian();
+        let mut s = Self {
+            model,
+            ga: GenAlpha::from_rho(rho),
+            scale: vec![1.0; n],
+            tol,
+            max_iter,
+            jac,
+            piv: Vec::with_capacity(n),
+            res: vec![0.0; n],
+            y_mid: vec![0.0; n],
+            ydot_mid: vec![0.0; n],
+            disc,
+        };
+        s.set_scales(1.0, 1.0);
+        s
+    }
+
+    /// Sets reference magnitudes: speeds `u_ref` (m/s) and tensions `t_ref` (N).
+    pub fn set_scales(&mut self, u_ref: f64, t_ref: f64) {
+        let nv = self.disc.nv;
+        let length = self.model.length();
+        for j in 0..self.disc.grid.nodes() {
+            for k in 0..nv {
+                self.scale[j * nv + k] = match k {
+                    var::T => t_ref.max(1.0),
+                    k if (var::U..var::U + 3).contains(&k) => u_ref.max(0.1),
+                    var::Z => length,
+                    _ => 1.0,
+                };
+            }
+        }
+    }
+
+    /// Residual and Jacobian at a given state (for tests and the planner's linearisation).
+    pub fn linearise(&mut self, y_new: &[f64], y_mid: &[f64], ydot_mid: &[f64], top: TopBc, lv: Levels) -> (&[f64], &BandMatrix) {
+        self.disc.assemble(self.model, y_new, y_mid, ydot_mid, top, lv, &mut self.res, Some(&mut self.jac));
+        (&self.res, &self.jac)
+    }
+
+    /// Newton on `F(y) = 0` where `levels(y)` fills `(Y, Ydot)` and returns the level coefficients.
+    fn newton(&mut self, y: &mut [f64], top: TopBc, mut levels: impl FnMut(&[f64], &mut [f64], &mut [f64]) -> Levels) -> Result<usize, NewtonError> {
+        let nv = self.disc.nv;
+        let mut last = (0usize, f64::INFINITY, f64::NAN);
+        for it in 1..=self.max_iter {
+            let lv = levels(y, &mut self.y_mid, &mut self.ydot_mid);
+            self.disc.assemble(self.model, y, &self.y_mid, &self.ydot_mid, top, lv, &mut self.res, Some(&mut self.jac));
+            if let Some(r) = self.res.iter().position(|v| !v.is_finite()) {
+                return Err(NewtonError::NonFinite { node: self.disc.row_node(r) });
+            }
+            let res_max = self.res.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if let Err(col) = self.jac.factorize(&mut self.piv) {
+                return Err(NewtonError::Singular { node: col / nv });
+            }
+            self.res.iter_mut().for_each(|v| *v = -*v);
+            self.jac.solve_in_place(&self.piv, &mut self.res);
+            let mut worst = (0usize, 0.0f64);
+            for (j, (yj, dj)) in y.iter_mut().zip(self.res.iter()).enumerate() {
+                *yj += dj;
+                let e = (dj / self.scale[j]).abs();
+                if !(e <= worst.1) {
+                    worst = (j, e);
+                }
+            }
+            if !worst.1.is_finite() {
+                return Err(NewtonError::NonFinite { node: worst.0 / nv });
+            }
+            last = (worst.0 / nv, worst.1, res_max);
+            if worst.1 <= self.tol {
+                return Ok(it);
+            }
+        }
+        Err(NewtonError::NoConvergence { node: last.0, update: last.1, residual: last.2 })
+    }
+
+    /// Solves the steady residual (`Ydot = 0`) from the guess in `y`.
+    pub fn solve_steady(&mut self, y: &mut [f64], top: TopBc) -> Result<usize, NewtonError> {
+        self.newton(y, top, |y, ym, yd| {
+            ym.copy_from_slice(y);
+            yd.iter_mut().for_each(|v| *v = 0.0);
+            Levels { cy: 1.0, cd: 0.0 }
+        })
+    }
+
+    /// One step of length `dt` from `(y_n, ydot_n)`; writes `(y, ydot)` at `n + 1`.
+    /// `top` holds the tow point's velocity and height at `t_{n+1}`.
+    pub fn step(&mut self, y_n: &[f64], ydot_n: &[f64], dt: f64, top: TopBc, y: &mut [f64], ydot: &mut [f64]) -> Result<usize, NewtonError> {
+        let GenAlpha { alpha_m, alpha_f, gamma } = self.ga;
+        for ((yj, a), b) in y.iter_mut().zip(y_n).zip(ydot_n) {
+            *yj = a + dt * b;
+        }
+        let c1 = 1.0 / (gamma * dt);
+        let c2 = (1.0 - gamma) / gamma;
+        let iters = self.newton(y, top, |y, ym, yd| {
+            for j in 0..y.len() {
+                let ydot_new = (y[j] - y_n[j]) * c1 - c2 * ydot_n[j];
+                ym[j] = y_n[j] + alpha_f * (y[j] - y_n[j]);
+                yd[j] = ydot_n[j] + alpha_m * (ydot_new - ydot_n[j]);
+            }
+            Levels { cy: alpha_f, cd: alpha_m * c1 }
+        })?;
+        for j in 0..y.len() {
+            ydot[j] = (y[j] - y_n[j]) * c1 - c2 * ydot_n[j];
+        }
+        Ok(iters)
+    }
+}

@@ -1,0 +1,38 @@
+//! Shared helpers: scenes built in code, a small random generator.
+#![allow(dead_code)]
+
+use towcable::scene::*;
+
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    /// Uniform in [lo, hi).
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
+pub fn section(length: f64, d: f64, mass: f64, weight: f64, ea: f64, cn: f64, ct: f64) -> SectionSpec {
+    SectionSpec { name: None, length_m: length, diameter_m: d, mass_kg_m: mass, weight_in_water_n_m: weight, ea_n: ea, ei_n_m2: 0.0, gj_n_m2: 0.0, cn, ct, ca: 1.0 }
+}
+
+/// The reference tow of the spine issue, straight at `speed`.
+pub fn reference_tow(speed: f64, segments: usize, effects: &[&str]) -> Scene {
+    Scene {
+        name: Some("reference tow".into()),
+        description: None,
+        cable: CableSpec {
+            sections: vec![
+                SectionSpec { ei_n_m2: 500.0, gj_n_m2: 200.0, ..section(1000.0, 0.03, 2.2, 14.5, 5e7, 1.5, 0.01) },
+                SectionSpec { ei_n_m2: 50.0, gj_n_m2: 20.0, ..section(300.0, 0.08, 5.25, 1.0, 2e6, 1.5, 0.005) },
+            ],
+        },
+        tail: TailSpec::Drogue(DrogueSpec { drag_area_m2: 0.05, weight_in_water_n: 0.0, mass_kg: 0.0 }),
+        water: WaterSpec::default(),
+        tow_point: TowPointSpec { depth_m: 0.0, start: Some(StartSpec { x_m: 0.0, y_m: 0.0, heading_deg: 0.0, speed_m_s: speed }), legs: vec![], series: None },
+        discretisation: DiscretisationSpec { segments: Some(segments), nodes: None, segment_length_m: None, time_step_s: 0.5, duration_s: 100.0, output_interval_s: None, rho_infinity: 0.8 },
+        effects: effects.iter().map(|s| s.to_string()).collect(),
+        solver: SolverSpec::default(),
+    }
+}
