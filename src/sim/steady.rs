@@ -1,7 +1,7 @@
 //! The steady straight tow: a march from the tail gives a close guess, Newton on the steady
 //! residual (the time stepper's residual with zero rates) makes it exact.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use super::stepper::{NewtonError, Stepper};
 use crate::disc::{var, Discretisation, Grid, TopBc};
@@ -113,20 +113,35 @@ fn march_once(model: &CableModel, grid: &Grid, u: Vector3<f64>, z: &[f64], nv: u
         let sec = &model.sections[grid.cell_section[i]];
         let h = grid.s[i + 1] - grid.s[i];
         let f_b = q_b * t_b;
-        let (mut q_a, mut t_a) = (q_b, t_b);
+        let tail_cell = free && i == nn - 1;
         let zm = 0.5 * (z[i] + z[i + 1]);
-        for _ in 0..100 {
-            let qb_eff = if free && i == nn - 1 { q_a } else { q_b };
-            let s = distributed_load(model, sec, &((q_a + qb_eff) * 0.5), &u, 0.5 * (t_a + t_b), zm).force;
-            let f_a = f_b + s * h;
-            let (tn, qn) = if f_a.norm() > 0.0 { (f_a.norm(), f_a / f_a.norm()) } else { (0.0, q_a) };
-            let change = (qn - q_a).norm() + (tn - t_a).abs() / (1.0 + tn);
-            q_a = qn;
-            t_a = tn;
-            if change < 1e-14 {
+        // Newton on G(F_a) = F_a - F_b - h S(q_bar, T_bar), F_a = T_a q_a: the load is stiff
+        // relative to a small tension near the tail, so a fixed point would not converge.
+        let mut f_a = f_b + distributed_load(model, sec, &q_b, &u, t_b, zm).force * h;
+        if tail_cell && f_a.norm() == 0.0 {
+            f_a = q_b * 1e-9;
+        }
+        for _ in 0..50 {
+            let t_a = f_a.norm();
+            let q_a = if t_a > 0.0 { f_a / t_a } else { q_b };
+            let (qm, wq) = if tail_cell { (q_a, 1.0) } else { ((q_a + q_b) * 0.5, 0.5) };
+            let load = distributed_load(model, sec, &qm, &u, 0.5 * (t_a + t_b), zm);
+            let g = f_a - f_b - load.force * h;
+            let dq_df = if t_a > 0.0 { (Matrix3::identity() - q_a * q_a.transpose()) / t_a } else { Matrix3::zeros() };
+            let dg = Matrix3::identity() - (load.d_q * dq_df * wq + load.d_t * q_a.transpose() * 0.5) * h;
+            let Some(step) = dg.lu().solve(&(-g)) else { break };
+            // Keep the tension from flipping sign in one step.
+            let mut lambda = 1.0;
+            while lambda > 1e-3 && (f_a + step * lambda).dot(&f_a) <= 0.0 {
+                lambda *= 0.5;
+            }
+            f_a += step * lambda;
+            if step.norm() * lambda <= 1e-13 * (1.0 + f_a.norm()) {
                 break;
             }
         }
+        let t_a = f_a.norm();
+        let q_a = if t_a > 0.0 { f_a / t_a } else { q_b };
         if free && i == nn - 1 {
             set(y, nn, q_a, 0.0);
         }
