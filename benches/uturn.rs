@@ -1,1 +1,59 @@
-fn main(){}
+//! Criterion benchmarks: the u-turn of the reference tow, and the parts of one Newton iteration.
+//!
+//! `cargo bench --bench uturn`. Figures and the command go to docs/performance.md.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::Vector3;
+use towcable::disc::{Discretisation, Grid, Levels, TopBc};
+use towcable::sim::{self, Stepper};
+use towcable::Scene;
+
+fn load(name: &str) -> towcable::Setup {
+    let path = format!("{}/problems/{name}.json", env!("CARGO_MANIFEST_DIR"));
+    Scene::from_file(path).unwrap().build().unwrap()
+}
+
+fn uturn(c: &mut Criterion) {
+    let setup = load("u-turn");
+    let mut g = c.benchmark_group("u-turn");
+    g.sample_size(10);
+    g.bench_function("reduced, 100 segments, 900 s, dt 0.5 s", |b| {
+        b.iter(|| {
+            let r = sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut []);
+            assert_eq!(r.status, sim::Status::Completed);
+            r.steps
+        })
+    });
+    g.finish();
+}
+
+fn newton_parts(c: &mut Criterion) {
+    let setup = load("u-turn");
+    let model = &setup.model;
+    let disc = Discretisation::new(model, Grid::new(model, setup.segments));
+    let mut st = Stepper::new(model, disc.clone(), 0.8, 1e-8, 8);
+    let vel = Vector3::new(0.0, 3.0, 0.0);
+    let y = sim::steady(&mut st, vel).unwrap();
+    let zero = vec![0.0; y.len()];
+    let top = TopBc { velocity: vel, z: 0.0 };
+    let lv = Levels { cy: 0.55, cd: 2.0 };
+    let mut res = vec![0.0; y.len()];
+    let mut jac = disc.new_jacobian();
+    let mut g = c.benchmark_group("newton iteration, 100 segments");
+    g.bench_function("residual only", |b| b.iter(|| disc.assemble(model, &y, &y, &zero, top, lv, &mut res, None)));
+    g.bench_function("residual and Jacobian", |b| {
+        b.iter(|| disc.assemble(model, &y, &y, &zero, top, lv, &mut res, Some(&mut jac)))
+    });
+    disc.assemble(model, &y, &y, &zero, top, lv, &mut res, Some(&mut jac));
+    let mut piv = Vec::new();
+    g.bench_function("banded LU factorisation", |b| {
+        b.iter_batched_ref(|| jac.clone(), |m| m.factorize(&mut piv).unwrap(), criterion::BatchSize::SmallInput)
+    });
+    let mut lu = jac.clone();
+    lu.factorize(&mut piv).unwrap();
+    g.bench_function("banded LU solve", |b| b.iter(|| lu.solve_in_place(&piv, &mut res)));
+    g.finish();
+}
+
+criterion_group!(benches, uturn, newton_parts);
+criterion_main!(benches);

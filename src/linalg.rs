@@ -117,13 +117,16 @@ impl BandMatrix {
             for r in 1..=km {
                 a[colj + kv + r] *= inv;
             }
+            // Rank-one update of the columns right of j: contiguous axpys the compiler vectorises.
+            let (left, right) = a.split_at_mut((j + 1) * ld);
+            let l = &left[colj + kv + 1..colj + kv + 1 + km];
             for c in (j + 1)..=ju {
-                let base = c * ld + kv;
-                let pivot_row = a[base + j - c];
+                let base = (c - j - 1) * ld + kv + j - c;
+                let col = &mut right[base..base + km + 1];
+                let pivot_row = col[0];
                 if pivot_row != 0.0 {
-                    for r in 1..=km {
-                        let l = a[colj + kv + r];
-                        a[base + j + r - c] -= l * pivot_row;
+                    for (d, &lv) in col[1..].iter_mut().zip(l) {
+                        *d -= lv * pivot_row;
                     }
                 }
             }
@@ -146,8 +149,9 @@ impl BandMatrix {
             let km = kl.min(n - 1 - j);
             let bj = b[j];
             if bj != 0.0 {
-                for r in 1..=km {
-                    b[j + r] -= a[j * ld + kv + r] * bj;
+                let l = &a[j * ld + kv + 1..j * ld + kv + 1 + km];
+                for (d, &lv) in b[j + 1..j + 1 + km].iter_mut().zip(l) {
+                    *d -= lv * bj;
                 }
             }
         }
@@ -155,8 +159,9 @@ impl BandMatrix {
             b[j] /= a[j * ld + kv];
             let bj = b[j];
             let reach = kv.min(j);
-            for r in 1..=reach {
-                b[j - r] -= a[j * ld + kv - r] * bj;
+            let u = &a[j * ld + kv - reach..j * ld + kv];
+            for (d, &uv) in b[j - reach..j].iter_mut().zip(u) {
+                *d -= uv * bj;
             }
         }
     }

@@ -120,7 +120,8 @@ impl LegPath {
     /// A path from `start` (position, heading and speed are used) through `legs`.
     pub fn new(start: VesselState, legs: &[Leg]) -> Self {
         let h0 = start.heading_deg.to_radians();
-        let mut s = VesselState { vx: start.speed * h0.sin(), vy: start.speed * h0.cos(), turn_rate_deg_s: 0.0, ..start };
+        let mut s =
+            VesselState { vx: start.speed * h0.sin(), vy: start.speed * h0.cos(), turn_rate_deg_s: 0.0, ..start };
         let mut t = 0.0;
         let mut starts = Vec::with_capacity(legs.len() + 1);
         for leg in legs {
@@ -165,7 +166,13 @@ impl SeriesPath {
         let x: Vec<f64> = samples.iter().map(|s| s.1).collect();
         let y: Vec<f64> = samples.iter().map(|s| s.2).collect();
         let slope = |v: &[f64], i: usize| {
-            let (a, b) = if i == 0 { (0, 1) } else if i == n - 1 { (n - 2, n - 1) } else { (i - 1, i + 1) };
+            let (a, b) = if i == 0 {
+                (0, 1)
+            } else if i == n - 1 {
+                (n - 2, n - 1)
+            } else {
+                (i - 1, i + 1)
+            };
             (v[b] - v[a]) / (t[b] - t[a])
         };
         let vx = (0..n).map(|i| slope(&x, i)).collect();
@@ -187,18 +194,35 @@ impl TowMotion for SeriesPath {
         let h = self.t[k + 1] - self.t[k];
         let s = (tc - self.t[k]) / h;
         // Hermite basis and derivatives.
-        let (h00, h10, h01, h11) = (2.0 * s.powi(3) - 3.0 * s * s + 1.0, s.powi(3) - 2.0 * s * s + s, -2.0 * s.powi(3) + 3.0 * s * s, s.powi(3) - s * s);
-        let (d00, d10, d01, d11) = (6.0 * s * s - 6.0 * s, 3.0 * s * s - 4.0 * s + 1.0, -6.0 * s * s + 6.0 * s, 3.0 * s * s - 2.0 * s);
+        let (h00, h10, h01, h11) = (
+            2.0 * s.powi(3) - 3.0 * s * s + 1.0,
+            s.powi(3) - 2.0 * s * s + s,
+            -2.0 * s.powi(3) + 3.0 * s * s,
+            s.powi(3) - s * s,
+        );
+        let (d00, d10, d01, d11) =
+            (6.0 * s * s - 6.0 * s, 3.0 * s * s - 4.0 * s + 1.0, -6.0 * s * s + 6.0 * s, 3.0 * s * s - 2.0 * s);
         let (dd00, dd10, dd01, dd11) = (12.0 * s - 6.0, 6.0 * s - 4.0, -12.0 * s + 6.0, 6.0 * s - 2.0);
         let pos = |p: &[f64], v: &[f64]| h00 * p[k] + h10 * h * v[k] + h01 * p[k + 1] + h11 * h * v[k + 1];
         let vel = |p: &[f64], v: &[f64]| (d00 * p[k] + d10 * h * v[k] + d01 * p[k + 1] + d11 * h * v[k + 1]) / h;
-        let acc = |p: &[f64], v: &[f64]| (dd00 * p[k] + dd10 * h * v[k] + dd01 * p[k + 1] + dd11 * h * v[k + 1]) / (h * h);
+        let acc =
+            |p: &[f64], v: &[f64]| (dd00 * p[k] + dd10 * h * v[k] + dd01 * p[k + 1] + dd11 * h * v[k + 1]) / (h * h);
         let (vx, vy) = (vel(&self.x, &self.vx), vel(&self.y, &self.vy));
         let (ax, ay) = (acc(&self.x, &self.vx), acc(&self.y, &self.vy));
         let speed = vx.hypot(vy);
         let heading = vx.atan2(vy).to_degrees().rem_euclid(360.0);
         let turn = if speed > 1e-9 { ((vy * ax - vx * ay) / (speed * speed)).to_degrees() } else { 0.0 };
-        VesselState { x: pos(&self.x, &self.vx), y: pos(&self.y, &self.vy), vx, vy, heading_deg: heading, speed, turn_rate_deg_s: turn, heave: 0.0, vz: 0.0 }
+        VesselState {
+            x: pos(&self.x, &self.vx),
+            y: pos(&self.y, &self.vy),
+            vx,
+            vy,
+            heading_deg: heading,
+            speed,
+            turn_rate_deg_s: turn,
+            heave: 0.0,
+            vz: 0.0,
+        }
     }
 }
 
@@ -208,7 +232,17 @@ mod tests {
 
     #[test]
     fn u_turn_ends_reversed_and_offset_by_the_diameter() {
-        let start = VesselState { x: 0.0, y: 0.0, vx: 0.0, vy: 0.0, heading_deg: 0.0, speed: 3.0, turn_rate_deg_s: 0.0, heave: 0.0, vz: 0.0 };
+        let start = VesselState {
+            x: 0.0,
+            y: 0.0,
+            vx: 0.0,
+            vy: 0.0,
+            heading_deg: 0.0,
+            speed: 3.0,
+            turn_rate_deg_s: 0.0,
+            heave: 0.0,
+            vz: 0.0,
+        };
         let path = LegPath::new(start, &[Leg::Hold { duration: 60.0 }, Leg::Turn { rate_deg_s: 0.3, duration: 600.0 }]);
         let s = path.state(660.0);
         let r = 3.0 / 0.3f64.to_radians();

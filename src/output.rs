@@ -22,7 +22,11 @@ pub struct Extremes {
 
 /// The extremes over a run's records.
 pub fn extremes(result: &SimResult) -> Extremes {
-    let mut e = Extremes { tail_depth_m: [f64::INFINITY, f64::NEG_INFINITY], tow_tension_n: [f64::INFINITY, f64::NEG_INFINITY], tension_n: [f64::INFINITY, f64::NEG_INFINITY] };
+    let mut e = Extremes {
+        tail_depth_m: [f64::INFINITY, f64::NEG_INFINITY],
+        tow_tension_n: [f64::INFINITY, f64::NEG_INFINITY],
+        tension_n: [f64::INFINITY, f64::NEG_INFINITY],
+    };
     for r in &result.records {
         e.tail_depth_m = [e.tail_depth_m[0].min(r.tail_depth), e.tail_depth_m[1].max(r.tail_depth)];
         e.tow_tension_n = [e.tow_tension_n[0].min(r.tow_tension), e.tow_tension_n[1].max(r.tow_tension)];
@@ -46,7 +50,9 @@ pub struct RunInfo<'a> {
 
 fn failure_json(f: &Option<Failure>) -> serde_json::Value {
     match f {
-        Some(f) => json!({"time_s": f.time_s, "node": f.node, "reason": f.reason, "residual": if f.residual.is_finite() { json!(f.residual) } else { json!(null) }}),
+        Some(f) => {
+            json!({"time_s": f.time_s, "node": f.node, "reason": f.reason, "residual": if f.residual.is_finite() { json!(f.residual) } else { json!(null) }})
+        }
         None => serde_json::Value::Null,
     }
 }
@@ -66,6 +72,7 @@ pub fn summary(info: &RunInfo<'_>, result: &SimResult) -> serde_json::Value {
         "steps": result.steps,
         "newton_iterations": result.newton_iterations,
         "step_cuts": result.step_cuts,
+        "factorizations": result.factorizations,
         "wall_time_s": result.wall_time_s,
         "simulated_time_s": last.map(|r| r.t).unwrap_or(0.0),
         "real_time_factor": last.map(|r| r.t / result.wall_time_s.max(1e-12)).unwrap_or(0.0),
@@ -99,7 +106,18 @@ pub fn write_timeseries(path: &Path, result: &SimResult) -> std::io::Result<()> 
         writeln!(
             w,
             "{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{:.6},{}",
-            r.t, r.tow[0], r.tow[1], -r.tow[2], r.tail[0], r.tail[1], r.tail_depth, r.tow_tension, r.min_tension, r.min_tension_node, r.max_tension, r.newton_iterations
+            r.t,
+            r.tow[0],
+            r.tow[1],
+            -r.tow[2],
+            r.tail[0],
+            r.tail[1],
+            r.tail_depth,
+            r.tow_tension,
+            r.min_tension,
+            r.min_tension_node,
+            r.max_tension,
+            r.newton_iterations
         )?;
     }
     w.flush()

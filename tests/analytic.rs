@@ -42,7 +42,12 @@ fn critical_angle_of_a_long_heavy_cable() {
     for j in 0..n - 5 {
         let q = disc.q(&y, j);
         let phi = q.dot(&flow).abs().acos();
-        assert!((phi - phi_c).abs().to_degrees() < 0.1, "node {j}: angle {} deg, critical {} deg", phi.to_degrees(), phi_c.to_degrees());
+        assert!(
+            (phi - phi_c).abs().to_degrees() < 0.1,
+            "node {j}: angle {} deg, critical {} deg",
+            phi.to_degrees(),
+            phi_c.to_degrees()
+        );
     }
     assert!(phi_c.to_degrees() > 20.0 && phi_c.to_degrees() < 70.0);
 }
@@ -96,8 +101,22 @@ struct Pulse {
 impl TowMotion for Pulse {
     fn state(&self, t: f64) -> VesselState {
         let w = 2.0 * std::f64::consts::PI / self.width;
-        let (d, v) = if t < self.width { (self.peak * 0.5 * (t - (w * t).sin() / w), self.peak * 0.5 * (1.0 - (w * t).cos())) } else { (self.peak * 0.5 * self.width, 0.0) };
-        let mut s = VesselState { x: 0.0, y: 0.0, vx: 0.0, vy: 0.0, heading_deg: 0.0, speed: 0.0, turn_rate_deg_s: 0.0, heave: 0.0, vz: 0.0 };
+        let (d, v) = if t < self.width {
+            (self.peak * 0.5 * (t - (w * t).sin() / w), self.peak * 0.5 * (1.0 - (w * t).cos()))
+        } else {
+            (self.peak * 0.5 * self.width, 0.0)
+        };
+        let mut s = VesselState {
+            x: 0.0,
+            y: 0.0,
+            vx: 0.0,
+            vy: 0.0,
+            heading_deg: 0.0,
+            speed: 0.0,
+            turn_rate_deg_s: 0.0,
+            heave: 0.0,
+            vz: 0.0,
+        };
         match self.axis {
             0 => {
                 s.x = d;
@@ -128,7 +147,8 @@ impl Observer for PeakTimes {
 
 impl PeakTimes {
     fn peak(&self, k: usize) -> f64 {
-        let i = (1..self.samples.len() - 1).max_by(|&a, &b| self.samples[a].1[k].total_cmp(&self.samples[b].1[k])).unwrap();
+        let i =
+            (1..self.samples.len() - 1).max_by(|&a, &b| self.samples[a].1[k].total_cmp(&self.samples[b].1[k])).unwrap();
         // Parabola through the three samples around the largest.
         let (t0, y0) = (self.samples[i - 1].0, self.samples[i - 1].1[k]);
         let (t1, y1) = (self.samples[i].0, self.samples[i].1[k]);
@@ -139,7 +159,8 @@ impl PeakTimes {
 }
 
 fn taut_vertical(extension: bool) -> Scene {
-    let mut scene = common::reference_tow(0.0, 400, if extension { &["extension", "added_mass"] } else { &["added_mass"] });
+    let mut scene =
+        common::reference_tow(0.0, 400, if extension { &["extension", "added_mass"] } else { &["added_mass"] });
     scene.cable.sections = vec![common::section(200.0, 0.03, 2.0, 0.0, 1e7, 0.0, 0.0)];
     scene.tail = TailSpec::Drogue(DrogueSpec { drag_area_m2: 0.0, weight_in_water_n: 1e4, mass_kg: 1e4 / 9.81 });
     scene
@@ -192,7 +213,10 @@ fn steady_is_the_long_time_limit_of_simulate() {
     let r = disc.positions(&setup.model, &y, Vector3::zeros());
     let depth = -r[r.len() - 1].z;
     let tension = disc.tension(&y, 0);
-    eprintln!("long-time tail depth {:.4} m vs steady {depth:.4} m; tow tension {:.3} N vs {tension:.3} N", last.tail_depth, last.tow_tension);
+    eprintln!(
+        "long-time tail depth {:.4} m vs steady {depth:.4} m; tow tension {:.3} N vs {tension:.3} N",
+        last.tail_depth, last.tow_tension
+    );
     assert!((last.tail_depth / depth - 1.0).abs() < 1e-3, "tail depth {} vs steady {depth}", last.tail_depth);
     assert!((last.tow_tension / tension - 1.0).abs() < 1e-3, "tow tension {} vs steady {tension}", last.tow_tension);
     // And it really moved: at 2 m/s the array is much deeper.
@@ -212,6 +236,9 @@ fn starts_from_a_vertical_hang_and_tows_away() {
     let first = res.records[0];
     let last = res.records.last().unwrap();
     assert!((first.tail_depth - 1300.0).abs() < 5.0, "hangs vertically first: {}", first.tail_depth);
-    assert!(last.tail_depth < first.tail_depth && last.tail[1] < last.tow[1] - 10.0, "the tail trails behind: {last:?}");
+    assert!(
+        last.tail_depth < first.tail_depth && last.tail[1] < last.tow[1] - 10.0,
+        "the tail trails behind: {last:?}"
+    );
     assert!(res.records.iter().all(|r| r.tail_depth.is_finite() && r.min_tension > 0.0));
 }

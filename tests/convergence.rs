@@ -23,7 +23,17 @@ impl TowMotion for Sway {
         let c = (self.w * t).cos();
         let (x, vx) = (self.amp * s.powi(3), 3.0 * self.amp * self.w * s * s * c);
         let vy = self.speed;
-        VesselState { x, y: self.speed * t, vx, vy, heading_deg: vx.atan2(vy).to_degrees(), speed: vx.hypot(vy), turn_rate_deg_s: 0.0, heave: 0.0, vz: 0.0 }
+        VesselState {
+            x,
+            y: self.speed * t,
+            vx,
+            vy,
+            heading_deg: vx.atan2(vy).to_degrees(),
+            speed: vx.hypot(vy),
+            turn_rate_deg_s: 0.0,
+            heave: 0.0,
+            vz: 0.0,
+        }
     }
 }
 
@@ -32,7 +42,15 @@ fn run(segments: usize, coarse: usize, dt: f64, rho: f64) -> Vec<f64> {
     let scene = common::reference_tow(2.5, segments, &["added_mass", "extension"]);
     let setup = scene.build().unwrap();
     let motion = Sway { speed: 2.5, amp: 60.0, w: 2.0 * std::f64::consts::PI / 200.0 };
-    let settings = SimSettings { time_step: dt, duration: 100.0, output_interval: 100.0, rho_infinity: rho, newton_tolerance: 1e-11, max_newton_iterations: 12, ..Default::default() };
+    let settings = SimSettings {
+        time_step: dt,
+        duration: 100.0,
+        output_interval: 100.0,
+        rho_infinity: rho,
+        newton_tolerance: 1e-11,
+        max_newton_iterations: 12,
+        ..Default::default()
+    };
     let res = sim::simulate(&setup.model, &motion, &settings, segments, &mut []);
     assert_eq!(res.status, sim::Status::Completed, "{:?}", res.failure);
     let shape = res.shapes.last().unwrap();
@@ -59,7 +77,11 @@ fn second_order_in_space() {
     let dt = 0.5;
     let runs: Vec<_> = [52, 104, 208].iter().map(|&n| run(n, 52, dt, 0.8)).collect();
     let p = order(&runs[0], &runs[1], &runs[2]);
-    eprintln!("observed order in space: {p:.3} (differences {:.3e}, {:.3e})", max_diff(&runs[0], &runs[1]), max_diff(&runs[1], &runs[2]));
+    eprintln!(
+        "observed order in space: {p:.3} (differences {:.3e}, {:.3e})",
+        max_diff(&runs[0], &runs[1]),
+        max_diff(&runs[1], &runs[2])
+    );
     assert!((1.8..2.3).contains(&p), "observed order in space {p}");
 }
 
@@ -68,7 +90,11 @@ fn second_order_in_time() {
     for rho in [0.8, 1.0, 0.3] {
         let runs: Vec<_> = [2.0, 1.0, 0.5].iter().map(|&dt| run(52, 52, dt, rho)).collect();
         let p = order(&runs[0], &runs[1], &runs[2]);
-        eprintln!("observed order in time (rho_infinity {rho}): {p:.3} (differences {:.3e}, {:.3e})", max_diff(&runs[0], &runs[1]), max_diff(&runs[1], &runs[2]));
+        eprintln!(
+            "observed order in time (rho_infinity {rho}): {p:.3} (differences {:.3e}, {:.3e})",
+            max_diff(&runs[0], &runs[1]),
+            max_diff(&runs[1], &runs[2])
+        );
         assert!((1.8..2.3).contains(&p), "observed order in time {p} at rho_infinity {rho}");
     }
 }

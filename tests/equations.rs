@@ -13,8 +13,17 @@ use towcable::scene::{CurrentPoint, DrogueSpec, TailSpec};
 
 fn test_model(compliance: Option<f64>, added: Option<AddedMass>) -> (CableModel, SectionModel) {
     let hydro = HydroSection { density: 1025.0, diameter: 0.04, cn: 1.4, ct: 0.02, ca: 1.0 };
-    let sec = SectionModel { name: "s".into(), length: 100.0, mass: 2.5, weight: 11.0, compliance, added_mass: added, hydro };
-    let model = CableModel { sections: vec![sec.clone()], drag: Arc::new(Morison), current: CurrentProfile::default(), tail: TailModel::Free, tow_depth: 0.0, density: 1025.0, effects: vec![Effect::Drag] };
+    let sec =
+        SectionModel { name: "s".into(), length: 100.0, mass: 2.5, weight: 11.0, compliance, added_mass: added, hydro };
+    let model = CableModel {
+        sections: vec![sec.clone()],
+        drag: Arc::new(Morison),
+        current: CurrentProfile::default(),
+        tail: TailModel::Free,
+        tow_depth: 0.0,
+        density: 1025.0,
+        effects: vec![Effect::Drag],
+    };
     (model, sec)
 }
 
@@ -22,23 +31,41 @@ fn test_model(compliance: Option<f64>, added: Option<AddedMass>) -> (CableModel,
 /// in Euler angles exactly as transcribed in field-equations.md.
 #[allow(clippy::too_many_arguments)]
 fn seed_residual(
-    phi: f64, th: f64, phi_s: f64, th_s: f64, phi_t: f64, th_t: f64,
-    t: f64, t_s: f64, e: f64, e_t: f64,
-    uvw: [f64; 3], uvw_s: [f64; 3], uvw_t: [f64; 3],
-    mu: f64, w0: f64, dn: f64, dt: f64, u_sin_alpha: f64,
+    phi: f64,
+    th: f64,
+    phi_s: f64,
+    th_s: f64,
+    phi_t: f64,
+    th_t: f64,
+    t: f64,
+    t_s: f64,
+    e: f64,
+    e_t: f64,
+    uvw: [f64; 3],
+    uvw_s: [f64; 3],
+    uvw_t: [f64; 3],
+    mu: f64,
+    w0: f64,
+    dn: f64,
+    dt: f64,
+    u_sin_alpha: f64,
 ) -> [f64; 6] {
     let (sp, cp, st, ct) = (phi.sin(), phi.cos(), th.sin(), th.cos());
     let [uu, vv, ww] = uvw;
     let k = if u_sin_alpha > 0.0 { e * dn / u_sin_alpha } else { 0.0 };
-    let x = t_s * sp * st + t * (phi_s * cp * st + th_s * sp * ct)
+    let x = t_s * sp * st
+        + t * (phi_s * cp * st + th_s * sp * ct)
         + k * (-uu * cp * cp * st * st - uu * ct * ct - vv * cp * sp * st * st + ww * sp * ct * st)
         + e * dt * sp * st
         - mu * uvw_t[0];
-    let y = -t_s * cp * st + t * (phi_s * sp * st - th_s * cp * ct)
+    let y = -t_s * cp * st
+        + t * (phi_s * sp * st - th_s * cp * ct)
         + k * (-uu * cp * sp * st * st - vv * sp * sp * st * st - vv * ct * ct - ww * cp * ct * st)
         - e * dt * cp * st
         - mu * uvw_t[1];
-    let z = t_s * ct - t * th_s * st + k * (uu * sp * ct * st - vv * cp * ct * st - ww * st * st) + e * dt * ct - w0 - mu * uvw_t[2];
+    let z = t_s * ct - t * th_s * st + k * (uu * sp * ct * st - vv * cp * ct * st - ww * st * st) + e * dt * ct
+        - w0
+        - mu * uvw_t[2];
     // (60)-(62): u' = d/dt(e sin(phi) sin(theta)), v' = -d/dt(e cos(phi) sin(theta)), w' = d/dt(e cos(theta)).
     let c1 = uvw_s[0] - (e_t * sp * st + e * (cp * st * phi_t + sp * ct * th_t));
     let c2 = uvw_s[1] + (e_t * cp * st + e * (-sp * st * phi_t + cp * ct * th_t));
@@ -53,7 +80,8 @@ fn check_against_seed(compliance: Option<f64>, seed: u64) {
     for _ in 0..200 {
         let phi = rng.uniform(0.0, 6.28);
         let th = rng.uniform(0.2, 2.9);
-        let (phi_s, th_s, phi_t, th_t) = (rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2));
+        let (phi_s, th_s, phi_t, th_t) =
+            (rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2));
         let t = rng.uniform(10.0, 5e4);
         let t_s = rng.uniform(-20.0, 20.0);
         let t_t = rng.uniform(-100.0, 100.0);
@@ -83,8 +111,30 @@ fn check_against_seed(compliance: Option<f64>, seed: u64) {
         let un = (u - q * a).norm();
         let kn = 0.5 * 1025.0 * sec.hydro.cn * sec.hydro.diameter;
         let kt = 0.5 * 1025.0 * sec.hydro.ct * std::f64::consts::PI * sec.hydro.diameter;
-        let (e, e_t) = match compliance { Some(c) => (1.0 + c * t, c * t_t), None => (1.0, 0.0) };
-        let theirs = seed_residual(phi, th, phi_s, th_s, phi_t, th_t, t, t_s, e, e_t, uvw, uvw_s, uvw_t, sec.mass + mu_a, sec.weight, kn * un * un, -kt * a.abs() * a, un);
+        let (e, e_t) = match compliance {
+            Some(c) => (1.0 + c * t, c * t_t),
+            None => (1.0, 0.0),
+        };
+        let theirs = seed_residual(
+            phi,
+            th,
+            phi_s,
+            th_s,
+            phi_t,
+            th_t,
+            t,
+            t_s,
+            e,
+            e_t,
+            uvw,
+            uvw_s,
+            uvw_t,
+            sec.mass + mu_a,
+            sec.weight,
+            kn * un * un,
+            -kt * a.abs() * a,
+            un,
+        );
         for k in 0..6 {
             let scale = if k < 3 { 1.0 + t * 0.1 + t_s.abs() } else { 1.0 };
             assert!((ours[k] - theirs[k]).abs() < 1e-11 * scale, "eq {k}: ours {} seed {}", ours[k], theirs[k]);
@@ -109,7 +159,18 @@ fn morison_added_mass_acts_on_the_normal_acceleration_only() {
     let q = Vector3::new(0.6, 0.0, -0.8);
     let acc = Vector3::new(0.3, -0.2, 0.5);
     let zero = Vector3::zeros();
-    let jet = PointJet { q, q_s: zero, q_t: zero, u: zero, u_s: zero, u_t: acc, tension: 0.0, tension_s: 0.0, tension_t: 0.0, z: 0.0 };
+    let jet = PointJet {
+        q,
+        q_s: zero,
+        q_t: zero,
+        u: zero,
+        u_s: zero,
+        u_t: acc,
+        tension: 0.0,
+        tension_s: 0.0,
+        tension_t: 0.0,
+        z: 0.0,
+    };
     let r = point_residual(&model, &sec, &jet);
     let expect = -(acc * sec.mass + (acc - q * acc.dot(&q)) * m_n) - Vector3::new(0.0, 0.0, sec.weight);
     for k in 0..3 {
@@ -121,7 +182,18 @@ fn morison_added_mass_acts_on_the_normal_acceleration_only() {
 fn vertical_tangent_is_an_ordinary_state() {
     let (model, sec) = test_model(Some(1e-6), None);
     let zero = Vector3::zeros();
-    let jet = PointJet { q: Vector3::new(0.0, 0.0, -1.0), q_s: zero, q_t: zero, u: zero, u_s: zero, u_t: zero, tension: 1000.0, tension_s: -11.0, tension_t: 0.0, z: -5.0 };
+    let jet = PointJet {
+        q: Vector3::new(0.0, 0.0, -1.0),
+        q_s: zero,
+        q_t: zero,
+        u: zero,
+        u_s: zero,
+        u_t: zero,
+        tension: 1000.0,
+        tension_s: -11.0,
+        tension_t: 0.0,
+        z: -5.0,
+    };
     let r = point_residual(&model, &sec, &jet);
     // Hanging at rest: T' q - w0 z^ = 0 when T' = w0 along a downward tangent.
     assert!(r.iter().all(|v| v.abs() < 1e-12), "{r:?}");
@@ -140,7 +212,8 @@ fn check_jacobian(scene: &towcable::Scene, seed: u64) {
     let mut yn = vec![0.0; n];
     let mut yd = vec![0.0; n];
     for j in 0..disc.grid.nodes() {
-        let q = Vector3::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, -0.2)).normalize() * rng.uniform(0.95, 1.05);
+        let q = Vector3::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, -0.2)).normalize()
+            * rng.uniform(0.95, 1.05);
         for k in 0..nv {
             let v = match k {
                 0..=2 => q[k],
@@ -187,7 +260,10 @@ fn check_jacobian(scene: &towcable::Scene, seed: u64) {
 #[test]
 fn jacobian_matches_finite_differences_drogue_all_effects_sheared_current() {
     let mut s = common::reference_tow(3.0, 12, &["added_mass", "extension"]);
-    s.water.current = vec![CurrentPoint { depth_m: 0.0, velocity_m_s: [0.0, 0.0] }, CurrentPoint { depth_m: 200.0, velocity_m_s: [1.5, 0.2] }];
+    s.water.current = vec![
+        CurrentPoint { depth_m: 0.0, velocity_m_s: [0.0, 0.0] },
+        CurrentPoint { depth_m: 200.0, velocity_m_s: [1.5, 0.2] },
+    ];
     s.tail = TailSpec::Drogue(DrogueSpec { drag_area_m2: 0.3, weight_in_water_n: 40.0, mass_kg: 25.0 });
     check_jacobian(&s, 11);
 }

@@ -52,7 +52,10 @@ impl Observer for Progress {
     }
     fn on_step(&mut self, r: &StepRecord, _: &sim::StateView<'_>) {
         self.bar.set_position((r.t * 10.0).round() as u64);
-        self.bar.set_message(format!("t {:>7.1} s  tail depth {:>6.1} m  tow tension {:>8.0} N", r.t, r.tail_depth, r.tow_tension));
+        self.bar.set_message(format!(
+            "t {:>7.1} s  tail depth {:>6.1} m  tow tension {:>8.0} N",
+            r.t, r.tail_depth, r.tow_tension
+        ));
     }
     fn on_final(&mut self, _: &SimResult) {
         self.bar.finish_and_clear();
@@ -87,12 +90,30 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
             let start = std::time::Instant::now();
             let model = &setup.model;
             let disc = Discretisation::new(model, Grid::new(model, setup.segments));
-            let mut stepper = Stepper::new(model, disc, setup.settings.rho_infinity, setup.settings.newton_tolerance, setup.settings.max_newton_iterations);
+            let mut stepper = Stepper::new(
+                model,
+                disc,
+                setup.settings.rho_infinity,
+                setup.settings.newton_tolerance,
+                setup.settings.max_newton_iterations,
+            );
             let v = setup.motion.state(0.0);
             let vel = Vector3::new(v.vx, v.vy, v.vz);
             let res = sim::steady(&mut stepper, vel);
             let disc = &stepper.disc;
-            let mut result = SimResult { status: sim::Status::Failed, failure: None, records: vec![], shapes: vec![], steps: 0, newton_iterations: 0, step_cuts: 0, wall_time_s: 0.0, nodes: disc.grid.nodes(), final_state: vec![] };
+            let mut result = SimResult {
+                status: sim::Status::Failed,
+                failure: None,
+                records: vec![],
+                shapes: vec![],
+                steps: 0,
+                newton_iterations: 0,
+                step_cuts: 0,
+                factorizations: 0,
+                wall_time_s: 0.0,
+                nodes: disc.grid.nodes(),
+                final_state: vec![],
+            };
             match &res {
                 Ok(y) => {
                     let top = Vector3::new(v.x, v.y, v.heave - model.tow_depth);
@@ -101,16 +122,41 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
                     let tail = r[r.len() - 1];
                     let min = tension[..tension.len() - 1].iter().cloned().fold(f64::INFINITY, f64::min);
                     let max = tension.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-                    result.records.push(StepRecord { t: 0.0, tow: [top.x, top.y, top.z], tail: [tail.x, tail.y, tail.z], tail_depth: -tail.z, tow_tension: tension[0], min_tension: min, min_tension_node: 0, max_tension: max, newton_iterations: 0 });
-                    result.shapes.push(Shape { t: 0.0, s: disc.grid.s.clone(), r: r.iter().map(|p| [p.x, p.y, p.z]).collect(), tension });
+                    result.records.push(StepRecord {
+                        t: 0.0,
+                        tow: [top.x, top.y, top.z],
+                        tail: [tail.x, tail.y, tail.z],
+                        tail_depth: -tail.z,
+                        tow_tension: tension[0],
+                        min_tension: min,
+                        min_tension_node: 0,
+                        max_tension: max,
+                        newton_iterations: 0,
+                    });
+                    result.shapes.push(Shape {
+                        t: 0.0,
+                        s: disc.grid.s.clone(),
+                        r: r.iter().map(|p| [p.x, p.y, p.z]).collect(),
+                        tension,
+                    });
                     result.status = sim::Status::Completed;
                 }
                 Err(e) => {
-                    result.failure = Some(sim::Failure { time_s: 0.0, node: e.node, residual: e.residual, reason: e.reason.clone() });
+                    result.failure = Some(sim::Failure {
+                        time_s: 0.0,
+                        node: e.node,
+                        residual: e.residual,
+                        reason: e.reason.clone(),
+                    });
                 }
             }
             result.wall_time_s = start.elapsed().as_secs_f64();
-            let info = RunInfo { command: "steady", scene: &scene.display().to_string(), effects: model.effects.iter().map(|e| e.name()).collect(), time_step_s: setup.settings.time_step };
+            let info = RunInfo {
+                command: "steady",
+                scene: &scene.display().to_string(),
+                effects: model.effects.iter().map(|e| e.name()).collect(),
+                time_step_s: setup.settings.time_step,
+            };
             output::write_json(&out.join("summary.json"), &output::summary(&info, &result)).map_err(io_fail)?;
             if let Some(sh) = result.shapes.first() {
                 output::write_shapes(&out.join("shape.csv"), std::slice::from_ref(sh), false).map_err(io_fail)?;
@@ -119,7 +165,12 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
                 Ok(_) => {
                     let r = &result.records[0];
                     if !cli.quiet {
-                        eprintln!("steady tow: tail depth {:.2} m, tow tension {:.1} N -> {}", r.tail_depth, r.tow_tension, out.display());
+                        eprintln!(
+                            "steady tow: tail depth {:.2} m, tow tension {:.1} N -> {}",
+                            r.tail_depth,
+                            r.tow_tension,
+                            out.display()
+                        );
                     }
                     Ok(ExitCode::SUCCESS)
                 }
@@ -132,11 +183,29 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
         Command::Simulate { scene, out } => {
             let (_, setup) = load(&scene)?;
             ensure_dir(&out)?;
-            let bar = if cli.quiet { ProgressBar::hidden() } else { ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr()) };
-            bar.set_style(ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} [{elapsed_precise}]").unwrap_or_else(|_| ProgressStyle::default_bar()));
+            let bar = if cli.quiet {
+                ProgressBar::hidden()
+            } else {
+                ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr())
+            };
+            bar.set_style(
+                ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} [{elapsed_precise}]")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
             let mut progress = Progress { bar };
-            let result = sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut [&mut progress]);
-            let info = RunInfo { command: "simulate", scene: &scene.display().to_string(), effects: setup.model.effects.iter().map(|e| e.name()).collect(), time_step_s: setup.settings.time_step };
+            let result = sim::simulate(
+                &setup.model,
+                setup.motion.as_ref(),
+                &setup.settings,
+                setup.segments,
+                &mut [&mut progress],
+            );
+            let info = RunInfo {
+                command: "simulate",
+                scene: &scene.display().to_string(),
+                effects: setup.model.effects.iter().map(|e| e.name()).collect(),
+                time_step_s: setup.settings.time_step,
+            };
             output::write_json(&out.join("summary.json"), &output::summary(&info, &result)).map_err(io_fail)?;
             output::write_timeseries(&out.join("timeseries.csv"), &result).map_err(io_fail)?;
             output::write_shapes(&out.join("shapes.csv"), &result.shapes, true).map_err(io_fail)?;
@@ -152,7 +221,11 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
                     Ok(ExitCode::SUCCESS)
                 }
                 Some(f) => {
-                    eprintln!("failed {f}\nresults up to t = {:.2} s are in {}", result.records.last().map(|r| r.t).unwrap_or(0.0), out.display());
+                    eprintln!(
+                        "failed {f}\nresults up to t = {:.2} s are in {}",
+                        result.records.last().map(|r| r.t).unwrap_or(0.0),
+                        out.display()
+                    );
                     Ok(ExitCode::from(1))
                 }
             }

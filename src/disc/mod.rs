@@ -66,7 +66,7 @@ impl Grid {
 }
 
 /// Time-level coefficients of one residual evaluation.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Levels {
     /// `dY/dy_{n+1}` (alpha_f; 1 for steady).
     pub cy: f64,
@@ -96,17 +96,19 @@ pub struct Discretisation {
     pub ntop: usize,
     /// Whether depth is carried.
     pub with_depth: bool,
+    /// Whether the tail is free (its boundary rows reach back to node N-1).
+    free_tail: bool,
     kl: usize,
     ku: usize,
 }
-
 
 impl Discretisation {
     /// Lays out the unknowns for `model` on `grid`.
     pub fn new(model: &CableModel, grid: Grid) -> Self {
         let with_depth = model.needs_depth();
         let nv = if with_depth { 8 } else { 7 };
-        let mut d = Self { grid, nv, nc: nv - 1, ntop: nv - 4, with_depth, kl: 0, ku: 0 };
+        let free_tail = model.tail == TailModel::Free;
+        let mut d = Self { grid, nv, nc: nv - 1, ntop: nv - 4, with_depth, free_tail, kl: 0, ku: 0 };
         let (mut kl, mut ku) = (0usize, 0usize);
         for row in 0..d.n() {
             let (lo, hi) = d.row_columns(row);
@@ -116,6 +118,11 @@ impl Discretisation {
         d.kl = kl;
         d.ku = ku;
         d
+    }
+
+    /// Lower and upper bandwidths of the Jacobian.
+    pub fn bandwidths(&self) -> (usize, usize) {
+        (self.kl, self.ku)
     }
 
     /// Number of unknowns (= equations).
@@ -144,7 +151,8 @@ impl Discretisation {
             return (0, nv - 1);
         }
         if row >= self.bottom_row() {
-            return ((n_cells - 1) * nv, (n_cells + 1) * nv - 1);
+            let first = if self.free_tail { n_cells - 1 } else { n_cells };
+            return (first * nv, (n_cells + 1) * nv - 1);
         }
         let i = (row - self.ntop) / (1 + self.nc);
         let k = (row - self.ntop) % (1 + self.nc);
@@ -259,7 +267,17 @@ impl Discretisation {
                 }
             }
             let sec = &model.sections[self.grid.cell_section[i]];
-            self.cell(model, sec, i, y_mid, ydot_mid, lv, &mut res[row + 1..row + 1 + self.nc], jac.as_deref_mut(), row + 1);
+            self.cell(
+                model,
+                sec,
+                i,
+                y_mid,
+                ydot_mid,
+                lv,
+                &mut res[row + 1..row + 1 + self.nc],
+                jac.as_deref_mut(),
+                row + 1,
+            );
         }
         let row = self.bottom_row();
         let nn = n_cells;

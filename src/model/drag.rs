@@ -125,10 +125,7 @@ pub trait AddedMassLaw: Send + Sync + std::fmt::Debug {
 impl AddedMassLaw for Morison {
     /// `Ca rho pi d^2 / 4` on the normal acceleration, none along the axis (seed section 4.2 remark).
     fn added_mass(&self, sec: &HydroSection) -> AddedMass {
-        AddedMass {
-            normal: sec.ca * sec.density * std::f64::consts::PI * sec.diameter.powi(2) / 4.0,
-            tangential: 0.0,
-        }
+        AddedMass { normal: sec.ca * sec.density * std::f64::consts::PI * sec.diameter.powi(2) / 4.0, tangential: 0.0 }
     }
 }
 
@@ -159,7 +156,8 @@ mod tests {
     fn morison_derivatives_match_differences() {
         let sec = HydroSection { density: 1025.0, diameter: 0.03, cn: 1.5, ct: 0.01, ca: 1.0 };
         let t = Vector3::new(0.3, -0.5, 0.4).normalize();
-        for rel in [Vector3::new(2.0, 0.3, -0.4), Vector3::new(-0.1, 1.0, 0.7), t * 0.8 + Vector3::new(0.0, 0.0, 1e-3)] {
+        for rel in [Vector3::new(2.0, 0.3, -0.4), Vector3::new(-0.1, 1.0, 0.7), t * 0.8 + Vector3::new(0.0, 0.0, 1e-3)]
+        {
             let exact = Morison.eval(&sec, &rel, &t);
             let fd = ByDifferences.eval(&sec, &rel, &t);
             let scale = 1.0 + exact.d_rel_velocity.norm() + exact.d_tangent.norm();

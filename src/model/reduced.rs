@@ -68,11 +68,7 @@ pub struct InertiaEval {
 /// Inertia of a section with its added mass, if bound.
 pub fn inertia(sec: &SectionModel, q: &Vector3<f64>, a: &Vector3<f64>) -> InertiaEval {
     match sec.added_mass {
-        None => InertiaEval {
-            force: a * sec.mass,
-            d_a: Matrix3::identity() * sec.mass,
-            d_q: Matrix3::zeros(),
-        },
+        None => InertiaEval { force: a * sec.mass, d_a: Matrix3::identity() * sec.mass, d_q: Matrix3::zeros() },
         Some(am) => {
             let qn = q.norm();
             let t = q / qn;

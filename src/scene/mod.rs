@@ -102,7 +102,8 @@ impl Scene {
     /// Reads a scene file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Scene, SceneError> {
         let p = path.as_ref();
-        let text = std::fs::read_to_string(p).map_err(|source| SceneError::Io { path: p.display().to_string(), source })?;
+        let text =
+            std::fs::read_to_string(p).map_err(|source| SceneError::Io { path: p.display().to_string(), source })?;
         Scene::from_json(&text)
     }
 
@@ -131,7 +132,8 @@ impl Scene {
             non_negative(&p("cn"), s.cn)?;
             non_negative(&p("ct"), s.ct)?;
             non_negative(&p("ca"), s.ca)?;
-            let hydro = HydroSection { density: water.density_kg_m3, diameter: s.diameter_m, cn: s.cn, ct: s.ct, ca: s.ca };
+            let hydro =
+                HydroSection { density: water.density_kg_m3, diameter: s.diameter_m, cn: s.cn, ct: s.ct, ca: s.ca };
             sections.push(SectionModel {
                 name: s.name.clone().unwrap_or_else(|| format!("section {}", k + 1)),
                 length: s.length_m,
@@ -149,7 +151,11 @@ impl Scene {
                 non_negative("tail.drogue.drag_area_m2", d.drag_area_m2)?;
                 finite("tail.drogue.weight_in_water_n", d.weight_in_water_n)?;
                 non_negative("tail.drogue.mass_kg", d.mass_kg)?;
-                TailModel::Drogue { drag_factor: 0.5 * water.density_kg_m3 * d.drag_area_m2, weight: d.weight_in_water_n, mass: d.mass_kg }
+                TailModel::Drogue {
+                    drag_factor: 0.5 * water.density_kg_m3 * d.drag_area_m2,
+                    weight: d.weight_in_water_n,
+                    mass: d.mass_kg,
+                }
             }
         };
 
@@ -181,11 +187,16 @@ impl Scene {
                 positive("discretisation.segment_length_m", h)?;
                 (total / h).round() as usize
             }
-            (None, None, None) => return Err(invalid("discretisation", "give one of `segments`, `nodes` or `segment_length_m`")),
+            (None, None, None) => {
+                return Err(invalid("discretisation", "give one of `segments`, `nodes` or `segment_length_m`"))
+            }
             _ => return Err(invalid("discretisation", "give only one of `segments`, `nodes` or `segment_length_m`")),
         };
         if segments < sections.len() || segments < 2 {
-            return Err(invalid("discretisation.segments", format!("needs at least 2 segments and one per section (got {segments})")));
+            return Err(invalid(
+                "discretisation.segments",
+                format!("needs at least 2 segments and one per section (got {segments})"),
+            ));
         }
         if segments > 200_000 {
             return Err(invalid("discretisation.segments", "more than 200000 segments is not supported"));
@@ -269,7 +280,10 @@ impl Scene {
                     finite(&format!("tow_point.series[{k}].x_m"), s.x_m)?;
                     finite(&format!("tow_point.series[{k}].y_m"), s.y_m)?;
                     if !s.t_s.is_finite() || s.t_s <= last {
-                        return Err(invalid(format!("tow_point.series[{k}].t_s"), "times must be finite and increase strictly"));
+                        return Err(invalid(
+                            format!("tow_point.series[{k}].t_s"),
+                            "times must be finite and increase strictly",
+                        ));
                     }
                     last = s.t_s;
                 }
@@ -277,7 +291,10 @@ impl Scene {
                     return Err(invalid("tow_point.series[0].t_s", "the series must start at or before t = 0"));
                 }
                 if last < self.discretisation.duration_s {
-                    return Err(invalid("tow_point.series", format!("ends at t = {last} s, before duration_s = {}", self.discretisation.duration_s)));
+                    return Err(invalid(
+                        "tow_point.series",
+                        format!("ends at t = {last} s, before duration_s = {}", self.discretisation.duration_s),
+                    ));
                 }
                 let samples: Vec<_> = series.iter().map(|s| (s.t_s, s.x_m, s.y_m)).collect();
                 Ok(Arc::new(SeriesPath::new(&samples)))
@@ -308,7 +325,12 @@ impl Scene {
                             let sign = match t.direction.as_deref() {
                                 None | Some("starboard") => 1.0,
                                 Some("port") => -1.0,
-                                Some(other) => return Err(invalid(p("turn.direction"), format!("`{other}` is neither `starboard` nor `port`"))),
+                                Some(other) => {
+                                    return Err(invalid(
+                                        p("turn.direction"),
+                                        format!("`{other}` is neither `starboard` nor `port`"),
+                                    ))
+                                }
                             };
                             let angle = match (t.by_deg, t.to_heading_deg) {
                                 (Some(by), None) => {
@@ -323,7 +345,9 @@ impl Scene {
                                     }
                                     a
                                 }
-                                (None, None) => return Err(invalid(p("turn"), "a turn needs `by_deg` or `to_heading_deg`")),
+                                (None, None) => {
+                                    return Err(invalid(p("turn"), "a turn needs `by_deg` or `to_heading_deg`"))
+                                }
                                 _ => return Err(invalid(p("turn"), "give only one of `by_deg` and `to_heading_deg`")),
                             };
                             let rate = match (t.rate_deg_s, t.radius_m) {
@@ -334,11 +358,16 @@ impl Scene {
                                 (None, Some(radius)) => {
                                     positive(&p("turn.radius_m"), radius)?;
                                     if speed <= 0.0 {
-                                        return Err(invalid(p("turn.radius_m"), "a turn of given radius needs a moving vessel"));
+                                        return Err(invalid(
+                                            p("turn.radius_m"),
+                                            "a turn of given radius needs a moving vessel",
+                                        ));
                                     }
                                     (speed / radius).to_degrees()
                                 }
-                                (None, None) => return Err(invalid(p("turn"), "a turn needs `rate_deg_s` or `radius_m`")),
+                                (None, None) => {
+                                    return Err(invalid(p("turn"), "a turn needs `rate_deg_s` or `radius_m`"))
+                                }
                                 _ => return Err(invalid(p("turn"), "give only one of `rate_deg_s` and `radius_m`")),
                             };
                             heading += sign * angle;
@@ -346,7 +375,17 @@ impl Scene {
                         }
                     });
                 }
-                let st = VesselState { x: start.x_m, y: start.y_m, vx: 0.0, vy: 0.0, heading_deg: start.heading_deg, speed: start.speed_m_s, turn_rate_deg_s: 0.0, heave: 0.0, vz: 0.0 };
+                let st = VesselState {
+                    x: start.x_m,
+                    y: start.y_m,
+                    vx: 0.0,
+                    vy: 0.0,
+                    heading_deg: start.heading_deg,
+                    speed: start.speed_m_s,
+                    turn_rate_deg_s: 0.0,
+                    heave: 0.0,
+                    vz: 0.0,
+                };
                 Ok(Arc::new(LegPath::new(st, &legs)))
             }
         }

@@ -295,6 +295,11 @@ fn cuts_default() -> usize {
 
 impl Default for SolverSpec {
     fn default() -> Self {
-        Self { newton_tolerance: tol_default(), max_newton_iterations: iters_default(), max_step_cuts: cuts_default(), slack_tension_n: 0.0 }
+        Self {
+            newton_tolerance: tol_default(),
+            max_newton_iterations: iters_default(),
+            max_step_cuts: cuts_default(),
+            slack_tension_n: 0.0,
+        }
     }
 }

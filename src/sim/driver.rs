@@ -74,6 +74,8 @@ pub struct SimResult {
     pub newton_iterations: usize,
     /// Step halvings.
     pub step_cuts: usize,
+    /// LU factorisations of the Newton matrix.
+    pub factorizations: usize,
     /// Wall time of the run, s.
     pub wall_time_s: f64,
     /// Nodes of the grid.
@@ -104,7 +106,14 @@ pub trait Observer {
     fn on_final(&mut self, _result: &SimResult) {}
 }
 
-fn record(model: &CableModel, disc: &Discretisation, y: &[f64], t: f64, top: Vector3<f64>, iters: usize) -> (StepRecord, Vec<Vector3<f64>>) {
+fn record(
+    model: &CableModel,
+    disc: &Discretisation,
+    y: &[f64],
+    t: f64,
+    top: Vector3<f64>,
+    iters: usize,
+) -> (StepRecord, Vec<Vector3<f64>>) {
     let r = disc.positions(model, y, top);
     let nn = disc.grid.nodes();
     let (mut tmin, mut jmin, mut tmax) = (f64::INFINITY, 0, f64::NEG_INFINITY);
@@ -155,19 +164,49 @@ fn describe(e: &NewtonError, t: f64, min_tension: f64, t_ref: f64) -> Failure {
         String::new()
     };
     match *e {
-        NewtonError::NoConvergence { node, update, residual } => Failure { time_s: t, node, residual, reason: format!("Newton did not converge after the step was cut to its limit (scaled update {update:.2e}).{hint}") },
-        NewtonError::Singular { node } => Failure { time_s: t, node, residual: f64::NAN, reason: format!("singular Newton matrix.{hint}") },
-        NewtonError::NonFinite { node } => Failure { time_s: t, node, residual: f64::NAN, reason: format!("non-finite value in the solve.{hint}") },
+        NewtonError::NoConvergence { node, update, residual } => Failure {
+            time_s: t,
+            node,
+            residual,
+            reason: format!(
+                "Newton did not converge after the step was cut to its limit (scaled update {update:.2e}).{hint}"
+            ),
+        },
+        NewtonError::Singular { node } => {
+            Failure { time_s: t, node, residual: f64::NAN, reason: format!("singular Newton matrix.{hint}") }
+        }
+        NewtonError::NonFinite { node } => {
+            Failure { time_s: t, node, residual: f64::NAN, reason: format!("non-finite value in the solve.{hint}") }
+        }
     }
 }
 
 /// Runs a scene's simulation from its steady tow at t = 0.
-pub fn simulate(model: &CableModel, motion: &dyn TowMotion, settings: &SimSettings, segments: usize, observers: &mut [&mut dyn Observer]) -> SimResult {
+pub fn simulate(
+    model: &CableModel,
+    motion: &dyn TowMotion,
+    settings: &SimSettings,
+    segments: usize,
+    observers: &mut [&mut dyn Observer],
+) -> SimResult {
     let start = Instant::now();
     let disc = Discretisation::new(model, Grid::new(model, segments));
     let nodes = disc.grid.nodes();
-    let mut stepper = Stepper::new(model, disc, settings.rho_infinity, settings.newton_tolerance, settings.max_newton_iterations);
-    let mut result = SimResult { status: Status::Failed, failure: None, records: Vec::new(), shapes: Vec::new(), steps: 0, newton_iterations: 0, step_cuts: 0, wall_time_s: 0.0, nodes, final_state: Vec::new() };
+    let mut stepper =
+        Stepper::new(model, disc, settings.rho_infinity, settings.newton_tolerance, settings.max_newton_iterations);
+    let mut result = SimResult {
+        status: Status::Failed,
+        failure: None,
+        records: Vec::new(),
+        shapes: Vec::new(),
+        steps: 0,
+        newton_iterations: 0,
+        step_cuts: 0,
+        factorizations: 0,
+        wall_time_s: 0.0,
+        nodes,
+        final_state: Vec::new(),
+    };
     for o in observers.iter_mut() {
         o.on_init(settings.duration);
     }
@@ -175,7 +214,12 @@ pub fn simulate(model: &CableModel, motion: &dyn TowMotion, settings: &SimSettin
     let mut y = match steady(&mut stepper, vel0) {
         Ok(y) => y,
         Err(e) => {
-            result.failure = Some(Failure { time_s: 0.0, node: e.node, residual: e.residual, reason: format!("initial steady tow: {}", e.reason) });
+            result.failure = Some(Failure {
+                time_s: 0.0,
+                node: e.node,
+                residual: e.residual,
+                reason: format!("initial steady tow: {}", e.reason),
+            });
             result.wall_time_s = start.elapsed().as_secs_f64();
             for o in observers.iter_mut() {
                 o.on_final(&result);
@@ -278,6 +322,7 @@ pub fn simulate(model: &CableModel, motion: &dyn TowMotion, settings: &SimSettin
     } else {
         result.status = Status::Completed;
     }
+    result.factorizations = stepper.factorizations;
     result.final_state = y;
     result.wall_time_s = start.elapsed().as_secs_f64();
     for o in observers.iter_mut() {

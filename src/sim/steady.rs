@@ -23,9 +23,17 @@ pub struct SteadyError {
 impl From<NewtonError> for SteadyError {
     fn from(e: NewtonError) -> Self {
         match e {
-            NewtonError::NoConvergence { node, update, residual } => SteadyError { node, residual, reason: format!("Newton did not converge (last scaled update {update:.2e})") },
-            NewtonError::Singular { node } => SteadyError { node, residual: f64::NAN, reason: "singular Newton matrix".into() },
-            NewtonError::NonFinite { node } => SteadyError { node, residual: f64::NAN, reason: "non-finite value".into() },
+            NewtonError::NoConvergence { node, update, residual } => SteadyError {
+                node,
+                residual,
+                reason: format!("Newton did not converge (last scaled update {update:.2e})"),
+            },
+            NewtonError::Singular { node } => {
+                SteadyError { node, residual: f64::NAN, reason: "singular Newton matrix".into() }
+            }
+            NewtonError::NonFinite { node } => {
+                SteadyError { node, residual: f64::NAN, reason: "non-finite value".into() }
+            }
         }
     }
 }

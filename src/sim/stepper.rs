@@ -72,6 +72,15 @@ pub struct Stepper<'a> {
     pub tol: f64,
     /// Newton iteration limit.
     pub max_iter: usize,
+    /// Keep the factored Jacobian across iterations and steps while Newton converges fast
+    /// (refreshed when the step size changes or the contraction rate drops); `false` is full
+    /// Newton, a fresh factorisation every iteration.
+    pub reuse_jacobian: bool,
+    /// Factorisations so far.
+    pub factorizations: usize,
+    /// Newton iterations so far.
+    pub iterations: usize,
+    factored: Option<Levels>,
     jac: BandMatrix,
     piv: Vec<usize>,
     res: Vec<f64>,
@@ -90,6 +99,10 @@ impl<'a> Stepper<'a> {
             scale: vec![1.0; n],
             tol,
             max_iter,
+            reuse_jacobian: true,
+            factorizations: 0,
+            iterations: 0,
+            factored: None,
             jac,
             piv: Vec::with_capacity(n),
             res: vec![0.0; n],
@@ -118,24 +131,50 @@ impl<'a> Stepper<'a> {
     }
 
     /// Residual and Jacobian at a given state (for tests and the planner's linearisation).
-    pub fn linearise(&mut self, y_new: &[f64], y_mid: &[f64], ydot_mid: &[f64], top: TopBc, lv: Levels) -> (&[f64], &BandMatrix) {
+    pub fn linearise(
+        &mut self,
+        y_new: &[f64],
+        y_mid: &[f64],
+        ydot_mid: &[f64],
+        top: TopBc,
+        lv: Levels,
+    ) -> (&[f64], &BandMatrix) {
+        self.factored = None;
         self.disc.assemble(self.model, y_new, y_mid, ydot_mid, top, lv, &mut self.res, Some(&mut self.jac));
         (&self.res, &self.jac)
     }
 
     /// Newton on `F(y) = 0` where `levels(y)` fills `(Y, Ydot)` and returns the level coefficients.
-    fn newton(&mut self, y: &mut [f64], top: TopBc, mut levels: impl FnMut(&[f64], &mut [f64], &mut [f64]) -> Levels) -> Result<usize, NewtonError> {
+    fn newton(
+        &mut self,
+        y: &mut [f64],
+        top: TopBc,
+        reuse: bool,
+        mut levels: impl FnMut(&[f64], &mut [f64], &mut [f64]) -> Levels,
+    ) -> Result<usize, NewtonError> {
         let nv = self.disc.nv;
         let mut last = (0usize, f64::INFINITY, f64::NAN);
+        let mut refresh = !reuse;
+        let mut prev_update = f64::INFINITY;
         for it in 1..=self.max_iter {
+            self.iterations += 1;
             let lv = levels(y, &mut self.y_mid, &mut self.ydot_mid);
-            self.disc.assemble(self.model, y, &self.y_mid, &self.ydot_mid, top, lv, &mut self.res, Some(&mut self.jac));
+            let factor = refresh || self.factored != Some(lv);
+            let jac = if factor { Some(&mut self.jac) } else { None };
+            self.disc.assemble(self.model, y, &self.y_mid, &self.ydot_mid, top, lv, &mut self.res, jac);
             if let Some(r) = self.res.iter().position(|v| !v.is_finite()) {
+                self.factored = None;
                 return Err(NewtonError::NonFinite { node: self.disc.row_node(r) });
             }
             let res_max = self.res.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            if let Err(col) = self.jac.factorize(&mut self.piv) {
-                return Err(NewtonError::Singular { node: col / nv });
+            if factor {
+                self.factorizations += 1;
+                self.factored = None;
+                if let Err(col) = self.jac.factorize(&mut self.piv) {
+                    return Err(NewtonError::Singular { node: col / nv });
+                }
+                self.factored = Some(lv);
+                refresh = !reuse;
             }
             self.res.iter_mut().for_each(|v| *v = -*v);
             self.jac.solve_in_place(&self.piv, &mut self.res);
@@ -148,19 +187,27 @@ impl<'a> Stepper<'a> {
                 }
             }
             if !worst.1.is_finite() {
+                self.factored = None;
                 return Err(NewtonError::NonFinite { node: worst.0 / nv });
             }
             last = (worst.0 / nv, worst.1, res_max);
             if worst.1 <= self.tol {
                 return Ok(it);
             }
+            // A reused Jacobian that contracts slowly is refreshed at the current iterate.
+            if !factor && (worst.1 > 0.6 * prev_update || it >= 6) {
+                refresh = true;
+            }
+            prev_update = worst.1;
         }
+        self.factored = None;
         Err(NewtonError::NoConvergence { node: last.0, update: last.1, residual: last.2 })
     }
 
     /// Solves the steady residual (`Ydot = 0`) from the guess in `y`.
     pub fn solve_steady(&mut self, y: &mut [f64], top: TopBc) -> Result<usize, NewtonError> {
-        self.newton(y, top, |y, ym, yd| {
+        self.factored = None;
+        self.newton(y, top, false, |y, ym, yd| {
             ym.copy_from_slice(y);
             yd.iter_mut().for_each(|v| *v = 0.0);
             Levels { cy: 1.0, cd: 0.0 }
@@ -169,14 +216,23 @@ impl<'a> Stepper<'a> {
 
     /// One step of length `dt` from `(y_n, ydot_n)`; writes `(y, ydot)` at `n + 1`.
     /// `top` holds the tow point's velocity and height at `t_{n+1}`.
-    pub fn step(&mut self, y_n: &[f64], ydot_n: &[f64], dt: f64, top: TopBc, y: &mut [f64], ydot: &mut [f64]) -> Result<usize, NewtonError> {
+    pub fn step(
+        &mut self,
+        y_n: &[f64],
+        ydot_n: &[f64],
+        dt: f64,
+        top: TopBc,
+        y: &mut [f64],
+        ydot: &mut [f64],
+    ) -> Result<usize, NewtonError> {
         let GenAlpha { alpha_m, alpha_f, gamma } = self.ga;
         for ((yj, a), b) in y.iter_mut().zip(y_n).zip(ydot_n) {
             *yj = a + dt * b;
         }
         let c1 = 1.0 / (gamma * dt);
         let c2 = (1.0 - gamma) / gamma;
-        let iters = self.newton(y, top, |y, ym, yd| {
+        let reuse = self.reuse_jacobian;
+        let iters = self.newton(y, top, reuse, |y, ym, yd| {
             for j in 0..y.len() {
                 let ydot_new = (y[j] - y_n[j]) * c1 - c2 * ydot_n[j];
                 ym[j] = y_n[j] + alpha_f * (y[j] - y_n[j]);

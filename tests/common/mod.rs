@@ -14,7 +14,19 @@ impl Lcg {
 }
 
 pub fn section(length: f64, d: f64, mass: f64, weight: f64, ea: f64, cn: f64, ct: f64) -> SectionSpec {
-    SectionSpec { name: None, length_m: length, diameter_m: d, mass_kg_m: mass, weight_in_water_n_m: weight, ea_n: ea, ei_n_m2: 0.0, gj_n_m2: 0.0, cn, ct, ca: 1.0 }
+    SectionSpec {
+        name: None,
+        length_m: length,
+        diameter_m: d,
+        mass_kg_m: mass,
+        weight_in_water_n_m: weight,
+        ea_n: ea,
+        ei_n_m2: 0.0,
+        gj_n_m2: 0.0,
+        cn,
+        ct,
+        ca: 1.0,
+    }
 }
 
 /// The reference tow of the spine issue, straight at `speed`.
@@ -30,8 +42,21 @@ pub fn reference_tow(speed: f64, segments: usize, effects: &[&str]) -> Scene {
         },
         tail: TailSpec::Drogue(DrogueSpec { drag_area_m2: 0.05, weight_in_water_n: 0.0, mass_kg: 0.0 }),
         water: WaterSpec::default(),
-        tow_point: TowPointSpec { depth_m: 0.0, start: Some(StartSpec { x_m: 0.0, y_m: 0.0, heading_deg: 0.0, speed_m_s: speed }), legs: vec![], series: None },
-        discretisation: DiscretisationSpec { segments: Some(segments), nodes: None, segment_length_m: None, time_step_s: 0.5, duration_s: 100.0, output_interval_s: None, rho_infinity: 0.8 },
+        tow_point: TowPointSpec {
+            depth_m: 0.0,
+            start: Some(StartSpec { x_m: 0.0, y_m: 0.0, heading_deg: 0.0, speed_m_s: speed }),
+            legs: vec![],
+            series: None,
+        },
+        discretisation: DiscretisationSpec {
+            segments: Some(segments),
+            nodes: None,
+            segment_length_m: None,
+            time_step_s: 0.5,
+            duration_s: 100.0,
+            output_interval_s: None,
+            rho_infinity: 0.8,
+        },
         effects: effects.iter().map(|s| s.to_string()).collect(),
         solver: SolverSpec::default(),
     }

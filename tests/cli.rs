@@ -1,0 +1,99 @@
+//! The command line end to end on the shipped problems.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_towcable"))
+}
+
+fn problem(name: &str) -> String {
+    format!("{}/problems/{name}.json", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("towcable-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn summary(dir: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn steady_writes_summary_and_shape() {
+    let dir = out_dir("steady");
+    let o = bin().args(["steady", &problem("steady-tow"), "--out"]).arg(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&dir);
+    assert_eq!(s["status"], "completed");
+    for key in ["effects", "nodes", "time_step_s", "steps", "wall_time_s"] {
+        assert!(!s[key].is_null(), "summary lacks {key}");
+    }
+    let depth = s["final"]["tail_depth_m"].as_f64().unwrap();
+    let tension = s["final"]["tow_tension_n"].as_f64().unwrap();
+    assert!(depth > 100.0 && depth < 500.0 && tension > 1000.0 && tension < 30000.0, "{depth} {tension}");
+    let shape = std::fs::read_to_string(dir.join("shape.csv")).unwrap();
+    assert!(shape.starts_with("s_m,x_m,y_m,depth_m,tension_n\n"));
+    assert_eq!(shape.lines().count(), 1 + s["nodes"].as_u64().unwrap() as usize);
+}
+
+#[test]
+fn simulate_u_turn_writes_results_quietly() {
+    let dir = out_dir("uturn");
+    let o = bin().args(["simulate", &problem("u-turn"), "--quiet", "--out"]).arg(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(o.stderr.is_empty(), "--quiet printed: {}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&dir);
+    assert_eq!(s["status"], "completed");
+    assert_eq!(s["nodes"], 101);
+    assert_eq!(s["time_step_s"], 0.5);
+    let ex = &s["extremes"];
+    let (dmin, dmax) = (ex["tail_depth_m"][0].as_f64().unwrap(), ex["tail_depth_m"][1].as_f64().unwrap());
+    assert!(dmax > dmin + 5.0, "the turn moves the array: {dmin} .. {dmax}");
+    let ts = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let header: Vec<&str> = ts.lines().next().unwrap().split(',').collect();
+    for col in ["t_s", "tow_x_m", "tow_y_m", "tail_x_m", "tail_y_m", "tail_depth_m", "tow_tension_n", "min_tension_n"] {
+        assert!(header.contains(&col), "timeseries lacks {col}");
+    }
+    assert_eq!(ts.lines().count(), 1 + 1801);
+    let last: Vec<f64> = ts.lines().last().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+    assert_eq!(last[0], 900.0);
+    // After the 180 degree turn the vessel heads south, displaced east by the turn's diameter.
+    let r = 3.0 / 0.3f64.to_radians();
+    assert!((last[1] - 2.0 * r).abs() < 1e-3, "tow x {}", last[1]);
+    assert!(dir.join("shapes.csv").exists());
+}
+
+#[test]
+fn crash_stop_fails_as_slack_and_keeps_its_results() {
+    let dir = out_dir("stop");
+    let o = bin().args(["simulate", &problem("stop"), "--quiet", "--out"]).arg(&dir).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let s = summary(&dir);
+    assert_eq!(s["status"], "failed");
+    let f = &s["failure"];
+    let t = f["time_s"].as_f64().unwrap();
+    assert!(t > 60.0 && t < 80.0, "fails during the stop: {t}");
+    assert!(f["node"].as_u64().is_some());
+    assert!(f["reason"].as_str().unwrap().contains("bending"));
+    let ts = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let last_t: f64 = ts.lines().last().unwrap().split(',').next().unwrap().parse().unwrap();
+    assert!(last_t >= 60.0, "results up to the failure are kept: {last_t}");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("slack"));
+}
+
+#[test]
+fn bad_scene_exits_2_naming_the_field() {
+    let dir = out_dir("bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(problem("u-turn")).unwrap()).unwrap();
+    v["cable"]["sections"][0]["ea_n"] = (-1.0).into();
+    let path = dir.join("bad.json");
+    std::fs::write(&path, v.to_string()).unwrap();
+    let o = bin().arg("simulate").arg(&path).arg("--out").arg(dir.join("out")).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("cable.sections[0].ea_n"), "{err}");
+}
