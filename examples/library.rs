@@ -34,6 +34,8 @@ fn section(name: &str, length: f64, d: f64, mass: f64, weight: f64, ea: f64, ct:
         cn: 1.5,
         ct,
         ca: 1.0,
+        a2_n_m: 0.0,
+        a3_n_m: 0.0,
     }
 }
 
@@ -64,6 +66,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }),
             ],
             series: None,
+            end: EndSpec::Pinned,
         },
         discretisation: DiscretisationSpec {
             segments: Some(80),
@@ -76,6 +79,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         },
         effects: vec!["added_mass".into(), "extension".into()],
         solver: SolverSpec::default(),
+        twist_measure: None,
     };
     // Build once: validation happens here, and only the asked-for effects are bound.
     let setup = scene.build()?;

@@ -33,6 +33,7 @@
 //! [`output`] writes JSON and CSV.
 #![deny(missing_docs)]
 
+pub mod ad;
 pub mod disc;
 pub mod linalg;
 pub mod model;

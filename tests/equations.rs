@@ -14,7 +14,7 @@ use towcable::scene::{CurrentPoint, DrogueSpec, TailSpec};
 fn test_model(compliance: Option<f64>, added: Option<AddedMass>) -> (CableModel, SectionModel) {
     let hydro = HydroSection { density: 1025.0, diameter: 0.04, cn: 1.4, ct: 0.02, ca: 1.0 };
     let sec =
-        SectionModel { name: "s".into(), length: 100.0, mass: 2.5, weight: 11.0, compliance, added_mass: added, hydro };
+        SectionModel { name: "s".into(), length: 100.0, mass: 2.5, weight: 11.0, compliance, added_mass: added, hydro, bending: None, torsion: None, rotary_inertia: None };
     let model = CableModel {
         sections: vec![sec.clone()],
         drag: Arc::new(Morison),
@@ -23,6 +23,8 @@ fn test_model(compliance: Option<f64>, added: Option<AddedMass>) -> (CableModel,
         tow_depth: 0.0,
         density: 1025.0,
         effects: vec![Effect::Drag],
+        twist_measure: TwistMeasure::Geometric,
+        tow_end: TowEnd::Pinned,
     };
     (model, sec)
 }

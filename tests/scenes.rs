@@ -106,8 +106,12 @@ fn unknown_and_future_effects_are_named() {
     v["effects"] = serde_json::json!(["added_mass", "magic"]);
     expect_invalid(v, "effects[1]", "unknown effect");
     let mut v = reference();
+    v["effects"] = serde_json::json!(["torsion"]);
+    expect_invalid(v, "effects[0]", "need `bending`");
+    let mut v = reference();
     v["effects"] = serde_json::json!(["bending"]);
-    expect_invalid(v, "effects[0]", "complete field equations");
+    v["cable"]["sections"][1]["ei_n_m2"] = 0.0.into();
+    expect_invalid(v, "cable.sections[1].ei_n_m2", "bending stiffness");
 }
 
 #[test]

@@ -15,6 +15,7 @@
 
 pub mod current;
 pub mod drag;
+pub mod full;
 pub mod reduced;
 
 use std::sync::Arc;
@@ -31,6 +32,12 @@ pub enum Effect {
     AddedMass,
     /// Axial stretch `e = 1 + T/EA`.
     Extension,
+    /// Bending moments and the shear forces they imply (58)-(59).
+    Bending,
+    /// Twisting moment and roll, with the extension-twist coupling (56)-(57).
+    Torsion,
+    /// Rotary inertia of the cross-section (the `I0` terms of (53)-(55)).
+    RotaryInertia,
 }
 
 impl Effect {
@@ -40,11 +47,15 @@ impl Effect {
             Effect::Drag => "drag",
             Effect::AddedMass => "added_mass",
             Effect::Extension => "extension",
+            Effect::Bending => "bending",
+            Effect::Torsion => "torsion",
+            Effect::RotaryInertia => "rotary_inertia",
         }
     }
 
     /// Every effect this build knows.
-    pub const ALL: [Effect; 3] = [Effect::Drag, Effect::AddedMass, Effect::Extension];
+    pub const ALL: [Effect; 6] =
+        [Effect::Drag, Effect::AddedMass, Effect::Extension, Effect::Bending, Effect::Torsion, Effect::RotaryInertia];
 
     /// Parses a scene-file name.
     pub fn from_name(name: &str) -> Option<Effect> {
@@ -69,6 +80,46 @@ pub struct SectionModel {
     pub added_mass: Option<AddedMass>,
     /// Drag inputs.
     pub hydro: HydroSection,
+    /// Bending stiffness `EI`, N m^2, when `bending` is on.
+    pub bending: Option<f64>,
+    /// Torsion constants, when `torsion` is on.
+    pub torsion: Option<TorsionModel>,
+    /// Rotary inertia `I0 = mu0 r^2 / 4` per unit length, kg m, when `rotary_inertia` is on.
+    pub rotary_inertia: Option<f64>,
+}
+
+/// Constants of the extension-twist laws `T = A1 (e-1) + A2 tau`, `Mt = A4 tau + A3 (e-1)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TorsionModel {
+    /// Torsional stiffness `A4 ~ G Ip`, N m^2.
+    pub a4: f64,
+    /// Tension-twist coupling `A2`, N m (0 for a torque-balanced cable).
+    pub a2: f64,
+    /// Torque-strain coupling `A3`, N m (0 for a torque-balanced cable).
+    pub a3: f64,
+}
+
+/// The twist measure `tau` in the torsion laws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TwistMeasure {
+    /// The geometric twist `kappa3 = phi' cos(theta) + psi'` (recommended; frame-indifferent).
+    #[default]
+    Geometric,
+    /// The report's `psi'` alone (eqs 56-57 as printed); singular at a vertical tangent.
+    Report,
+}
+
+/// The cable's end at the tow point (complete model).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum TowEnd {
+    /// Free to rotate: no bending moment.
+    #[default]
+    Pinned,
+    /// The tangent is held, pointing aft of the vessel's heading and `pitch_deg` below the horizontal.
+    Clamped {
+        /// Angle below the horizontal, degrees.
+        pitch_deg: f64,
+    },
 }
 
 /// What is at the tail of the cable.
@@ -104,6 +155,10 @@ pub struct CableModel {
     pub density: f64,
     /// Effects that are on, sorted.
     pub effects: Vec<Effect>,
+    /// Twist measure of the torsion laws.
+    pub twist_measure: TwistMeasure,
+    /// The cable's end at the tow point (used with bending).
+    pub tow_end: TowEnd,
 }
 
 impl CableModel {
@@ -115,6 +170,11 @@ impl CableModel {
     /// Whether the depth must be carried in the state (a sheared current).
     pub fn needs_depth(&self) -> bool {
         self.current.is_sheared()
+    }
+
+    /// Whether the scene needs the complete field equations (bending and what builds on it).
+    pub fn is_full(&self) -> bool {
+        self.has(Effect::Bending)
     }
 
     /// Whether an effect is on.

@@ -11,7 +11,10 @@ use std::sync::Arc;
 
 pub use types::*;
 
-use crate::model::{AddedMassLaw, CableModel, CurrentProfile, Effect, HydroSection, Morison, SectionModel, TailModel};
+use crate::model::{
+    AddedMassLaw, CableModel, CurrentProfile, Effect, HydroSection, Morison, SectionModel, TailModel, TorsionModel, TowEnd,
+    TwistMeasure,
+};
 use crate::motion::{Leg, LegPath, SeriesPath, TowMotion, VesselState};
 use crate::sim::SimSettings;
 
@@ -115,6 +118,18 @@ impl Scene {
         let effects = self.effects()?;
         let added_mass_on = effects.contains(&Effect::AddedMass);
         let extension_on = effects.contains(&Effect::Extension);
+        let bending_on = effects.contains(&Effect::Bending);
+        let torsion_on = effects.contains(&Effect::Torsion);
+        let rotary_on = effects.contains(&Effect::RotaryInertia);
+        if (torsion_on || rotary_on) && !bending_on {
+            let k = self.effects.iter().position(|e| e == "torsion" || e == "rotary_inertia").unwrap_or(0);
+            return Err(invalid(format!("effects[{k}]"), "torsion and rotary_inertia need `bending` (they act on the cable's frame)"));
+        }
+        let twist_measure = match self.twist_measure.as_deref() {
+            None | Some("geometric") => TwistMeasure::Geometric,
+            Some("report") => TwistMeasure::Report,
+            Some(other) => return Err(invalid("twist_measure", format!("`{other}` is neither `geometric` nor `report`"))),
+        };
 
         if self.cable.sections.is_empty() {
             return Err(invalid("cable.sections", "the cable needs at least one section"));
@@ -142,6 +157,9 @@ impl Scene {
                 compliance: extension_on.then(|| 1.0 / s.ea_n),
                 added_mass: added_mass_on.then(|| Morison.added_mass(&hydro)),
                 hydro,
+                bending: bending_on.then_some(s.ei_n_m2),
+                torsion: torsion_on.then_some(TorsionModel { a4: s.gj_n_m2, a2: s.a2_n_m, a3: s.a3_n_m }),
+                rotary_inertia: rotary_on.then(|| s.mass_kg_m * (0.5 * s.diameter_m).powi(2) / 4.0),
             });
         }
 
@@ -177,6 +195,16 @@ impl Scene {
         let tp = &self.tow_point;
         non_negative("tow_point.depth_m", tp.depth_m)?;
         let motion = self.build_motion()?;
+        let tow_end = match &tp.end {
+            EndSpec::Pinned => TowEnd::Pinned,
+            EndSpec::Clamped(c) => {
+                finite("tow_point.end.clamped.pitch_deg", c.pitch_deg)?;
+                if !bending_on {
+                    return Err(invalid("tow_point.end", "a clamped end needs the `bending` effect"));
+                }
+                TowEnd::Clamped { pitch_deg: c.pitch_deg }
+            }
+        };
 
         let d = &self.discretisation;
         let total: f64 = sections.iter().map(|s| s.length).sum();
@@ -226,6 +254,8 @@ impl Scene {
             tow_depth: tp.depth_m,
             density: water.density_kg_m3,
             effects,
+            twist_measure,
+            tow_end,
         };
         let settings = SimSettings {
             time_step: d.time_step_s,
@@ -251,11 +281,14 @@ impl Scene {
                         out.push(e)
                     }
                 }
-                None if ["bending", "torsion", "rotary_inertia", "shear"].contains(&name.as_str()) => {
-                    return Err(invalid(path, format!("effect `{name}` belongs to the complete field equations, which this version does not have yet")))
+                None if name == "shear" => {
+                    return Err(invalid(path, "shear forces come with `bending` (they are the moments' reaction)"));
                 }
                 None => {
-                    return Err(invalid(path, format!("unknown effect `{name}` (known: drag, added_mass, extension)")));
+                    return Err(invalid(
+                        path,
+                        format!("unknown effect `{name}` (known: drag, added_mass, extension, bending, torsion, rotary_inertia)"),
+                    ));
                 }
             }
         }

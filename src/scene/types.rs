@@ -29,6 +29,9 @@ pub struct Scene {
     /// Newton solver settings.
     #[serde(default)]
     pub solver: SolverSpec,
+    /// Twist measure of the torsion laws: `"geometric"` (default) or `"report"` (psi' alone).
+    #[serde(default)]
+    pub twist_measure: Option<String>,
 }
 
 /// The cable as ordered sections.
@@ -69,6 +72,12 @@ pub struct SectionSpec {
     /// Normal added-mass coefficient.
     #[serde(default = "one")]
     pub ca: f64,
+    /// Tension-twist coupling `A2`, N m (torsion; default 0, torque balanced).
+    #[serde(default)]
+    pub a2_n_m: f64,
+    /// Torque-strain coupling `A3`, N m (torsion; default 0, torque balanced).
+    #[serde(default)]
+    pub a3_n_m: f64,
 }
 
 fn one() -> f64 {
@@ -153,6 +162,29 @@ pub struct TowPointSpec {
     /// Or: a time series of positions.
     #[serde(default)]
     pub series: Option<Vec<SampleSpec>>,
+    /// The cable's end at the tow point, with bending: `"pinned"` (default) or
+    /// `{"clamped": {"pitch_deg": 20}}` (tangent held aft, that far below the horizontal).
+    #[serde(default)]
+    pub end: EndSpec,
+}
+
+/// End condition at the tow point.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum EndSpec {
+    /// Free to rotate.
+    #[default]
+    Pinned,
+    /// Tangent held.
+    Clamped(ClampedSpec),
+}
+
+/// A clamped end.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ClampedSpec {
+    /// Angle of the tangent below the horizontal, pointing aft, degrees.
+    pub pitch_deg: f64,
 }
 
 /// Initial vessel state.

@@ -26,6 +26,8 @@ pub fn section(length: f64, d: f64, mass: f64, weight: f64, ea: f64, cn: f64, ct
         cn,
         ct,
         ca: 1.0,
+        a2_n_m: 0.0,
+        a3_n_m: 0.0,
     }
 }
 
@@ -47,6 +49,7 @@ pub fn reference_tow(speed: f64, segments: usize, effects: &[&str]) -> Scene {
             start: Some(StartSpec { x_m: 0.0, y_m: 0.0, heading_deg: 0.0, speed_m_s: speed }),
             legs: vec![],
             series: None,
+            end: EndSpec::Pinned,
         },
         discretisation: DiscretisationSpec {
             segments: Some(segments),
@@ -59,5 +62,6 @@ pub fn reference_tow(speed: f64, segments: usize, effects: &[&str]) -> Scene {
         },
         effects: effects.iter().map(|s| s.to_string()).collect(),
         solver: SolverSpec::default(),
+        twist_measure: None,
     }
 }

@@ -1,0 +1,277 @@
+//! Forward-mode dual numbers and small vector and quaternion helpers, so that a residual is
+//! written once and evaluated in `f64` or with exact derivatives (the complete model's Jacobian).
+
+use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
+
+/// A scalar the residual code can run on: `f64`, or a dual number carrying derivatives.
+pub trait Real: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self> + AddAssign + std::fmt::Debug {
+    /// A constant.
+    fn cst(v: f64) -> Self;
+    /// The value part.
+    fn val(self) -> f64;
+    /// Square root.
+    fn sqrt(self) -> Self;
+    /// Absolute value (derivative sign(x)).
+    fn abs(self) -> Self;
+    /// Multiplication by a plain number.
+    fn scale(self, k: f64) -> Self;
+}
+
+impl Real for f64 {
+    fn cst(v: f64) -> Self {
+        v
+    }
+    fn val(self) -> f64 {
+        self
+    }
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    fn scale(self, k: f64) -> Self {
+        self * k
+    }
+}
+
+/// A dual number `v + sum d_k eps_k` with `N` derivative directions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dual<const N: usize> {
+    /// Value.
+    pub v: f64,
+    /// Derivatives.
+    pub d: [f64; N],
+}
+
+impl<const N: usize> Dual<N> {
+    /// The variable with value `v`, seeded with derivative `seed` in direction `k`.
+    pub fn var(v: f64, k: usize, seed: f64) -> Self {
+        let mut d = [0.0; N];
+        d[k] = seed;
+        Self { v, d }
+    }
+    fn map(self, v: f64, dv: f64) -> Self {
+        let mut d = self.d;
+        d.iter_mut().for_each(|x| *x *= dv);
+        Self { v, d }
+    }
+}
+
+impl<const N: usize> Add for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(mut self, o: Self) -> Self {
+        self.v += o.v;
+        for k in 0..N {
+            self.d[k] += o.d[k];
+        }
+        self
+    }
+}
+impl<const N: usize> AddAssign for Dual<N> {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+impl<const N: usize> Sub for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(mut self, o: Self) -> Self {
+        self.v -= o.v;
+        for k in 0..N {
+            self.d[k] -= o.d[k];
+        }
+        self
+    }
+}
+impl<const N: usize> Neg for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        self.map(-self.v, -1.0)
+    }
+}
+impl<const N: usize> Mul for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        let mut d = [0.0; N];
+        for k in 0..N {
+            d[k] = self.d[k] * o.v + o.d[k] * self.v;
+        }
+        Self { v: self.v * o.v, d }
+    }
+}
+impl<const N: usize> Div for Dual<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, o: Self) -> Self {
+        let inv = 1.0 / o.v;
+        let v = self.v * inv;
+        let mut d = [0.0; N];
+        for k in 0..N {
+            d[k] = (self.d[k] - v * o.d[k]) * inv;
+        }
+        Self { v, d }
+    }
+}
+
+impl<const N: usize> Real for Dual<N> {
+    fn cst(v: f64) -> Self {
+        Self { v, d: [0.0; N] }
+    }
+    fn val(self) -> f64 {
+        self.v
+    }
+    fn sqrt(self) -> Self {
+        let r = self.v.sqrt();
+        self.map(r, if r > 0.0 { 0.5 / r } else { 0.0 })
+    }
+    fn abs(self) -> Self {
+        self.map(self.v.abs(), if self.v < 0.0 { -1.0 } else { 1.0 })
+    }
+    fn scale(self, k: f64) -> Self {
+        self.map(self.v * k, k)
+    }
+}
+
+/// A 3-vector over a [`Real`].
+#[derive(Clone, Copy, Debug)]
+pub struct V3<S>(pub [S; 3]);
+
+impl<S: Real> V3<S> {
+    /// The zero vector.
+    pub fn zero() -> Self {
+        V3([S::cst(0.0); 3])
+    }
+    /// From plain numbers.
+    pub fn cst(v: [f64; 3]) -> Self {
+        V3([S::cst(v[0]), S::cst(v[1]), S::cst(v[2])])
+    }
+    /// Component `k`.
+    pub fn at(&self, k: usize) -> S {
+        self.0[k]
+    }
+    /// Sum.
+    pub fn add(self, o: Self) -> Self {
+        V3([self.0[0] + o.0[0], self.0[1] + o.0[1], self.0[2] + o.0[2]])
+    }
+    /// Difference.
+    pub fn sub(self, o: Self) -> Self {
+        V3([self.0[0] - o.0[0], self.0[1] - o.0[1], self.0[2] - o.0[2]])
+    }
+    /// Times a scalar.
+    pub fn mul(self, k: S) -> Self {
+        V3([self.0[0] * k, self.0[1] * k, self.0[2] * k])
+    }
+    /// Times a plain number.
+    pub fn scale(self, k: f64) -> Self {
+        V3([self.0[0].scale(k), self.0[1].scale(k), self.0[2].scale(k)])
+    }
+    /// Dot product.
+    pub fn dot(self, o: Self) -> S {
+        self.0[0] * o.0[0] + self.0[1] * o.0[1] + self.0[2] * o.0[2]
+    }
+    /// Cross product.
+    pub fn cross(self, o: Self) -> Self {
+        let [a, b, c] = self.0;
+        let [x, y, z] = o.0;
+        V3([b * z - c * y, c * x - a * z, a * y - b * x])
+    }
+    /// Euclidean norm.
+    pub fn norm(self) -> S {
+        self.dot(self).sqrt()
+    }
+    /// Value parts.
+    pub fn val(self) -> [f64; 3] {
+        [self.0[0].val(), self.0[1].val(), self.0[2].val()]
+    }
+}
+
+/// A quaternion `(w, x, y, z)` over a [`Real`]; `p` maps body to inertial vectors.
+#[derive(Clone, Copy, Debug)]
+pub struct Quat<S>(pub [S; 4]);
+
+impl<S: Real> Quat<S> {
+    /// Hamilton product `self * o`.
+    pub fn mul(self, o: Self) -> Self {
+        let [a1, b1, c1, d1] = self.0;
+        let [a2, b2, c2, d2] = o.0;
+        Quat([
+            a1 * a2 - b1 * b2 - c1 * c2 - d1 * d2,
+            a1 * b2 + b1 * a2 + c1 * d2 - d1 * c2,
+            a1 * c2 - b1 * d2 + c1 * a2 + d1 * b2,
+            a1 * d2 + b1 * c2 - c1 * b2 + d1 * a2,
+        ])
+    }
+    /// Conjugate.
+    pub fn conj(self) -> Self {
+        let [w, x, y, z] = self.0;
+        Quat([w, -x, -y, -z])
+    }
+    /// Vector part.
+    pub fn vec(self) -> V3<S> {
+        V3([self.0[1], self.0[2], self.0[3]])
+    }
+    /// Squared norm.
+    pub fn norm2(self) -> S {
+        let [w, x, y, z] = self.0;
+        w * w + x * x + y * y + z * z
+    }
+    /// The rotation `R(p / |p|)` as columns `[e1, e2, e3]` (body axes in inertial components).
+    pub fn axes(self) -> [V3<S>; 3] {
+        let [w, x, y, z] = self.0;
+        let n = self.norm2();
+        let two = |a: S| a + a;
+        let e1 = V3([(w * w + x * x - y * y - z * z) / n, two(x * y + w * z) / n, two(x * z - w * y) / n]);
+        let e2 = V3([two(x * y - w * z) / n, (w * w - x * x + y * y - z * z) / n, two(y * z + w * x) / n]);
+        let e3 = V3([two(x * z + w * y) / n, two(y * z - w * x) / n, (w * w - x * x - y * y + z * z) / n]);
+        [e1, e2, e3]
+    }
+    /// Rotates a body vector to inertial components.
+    pub fn rotate(self, v: V3<S>) -> V3<S> {
+        let [e1, e2, e3] = self.axes();
+        e1.mul(v.0[0]).add(e2.mul(v.0[1])).add(e3.mul(v.0[2]))
+    }
+    /// Inertial vector to body components.
+    pub fn unrotate(self, v: V3<S>) -> V3<S> {
+        let [e1, e2, e3] = self.axes();
+        V3([e1.dot(v), e2.dot(v), e3.dot(v)])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dual_derivatives_of_a_composite_function() {
+        // f(x, y) = sqrt(x^2 + y) / (x - y) at (2, 3)
+        let x = Dual::<2>::var(2.0, 0, 1.0);
+        let y = Dual::<2>::var(3.0, 1, 1.0);
+        let f = (x * x + y).sqrt() / (x - y);
+        let g = |x: f64, y: f64| (x * x + y).sqrt() / (x - y);
+        let h = 1e-6;
+        assert!((f.v - g(2.0, 3.0)).abs() < 1e-15);
+        assert!((f.d[0] - (g(2.0 + h, 3.0) - g(2.0 - h, 3.0)) / (2.0 * h)).abs() < 1e-8);
+        assert!((f.d[1] - (g(2.0, 3.0 + h) - g(2.0, 3.0 - h)) / (2.0 * h)).abs() < 1e-8);
+    }
+
+    #[test]
+    fn quaternion_axes_are_a_rotation() {
+        let p = Quat([0.3f64, -0.5, 0.7, 0.2]);
+        let [e1, e2, e3] = p.axes();
+        assert!((e1.dot(e1) - 1.0).abs() < 1e-14 && e1.dot(e2).abs() < 1e-14);
+        let c = e1.cross(e2);
+        for k in 0..3 {
+            assert!((c.0[k] - e3.0[k]).abs() < 1e-14);
+        }
+        let v = V3([0.1, 0.2, -0.3]);
+        let back = p.unrotate(p.rotate(v));
+        for k in 0..3 {
+            assert!((back.0[k] - v.0[k]).abs() < 1e-14);
+        }
+    }
+}

@@ -1,0 +1,100 @@
+//! The complete field equations (seed eqs 50-62) in a singularity-free form: the body frame is a
+//! unit quaternion `p`, forces and moments are carried in body components
+//! `F_b = (V1, V2, T)`, `M_b = (M1, M2, Mt)`, and the Darboux vector is `kappa = 2 vec(p* p')`.
+//!
+//! ```text
+//!   (R F_b)' - w0 z^ + e D - M(e3) du/dt = 0                       (50)-(52)
+//!   M_b' + kappa x M_b + e z^ x F_b - tau_rot = 0                   (53)-(55), body components
+//!   e M1 = EI kappa1,  e M2 = EI kappa2                             (58)-(59)
+//!   Mt = A4 tau + A3 (e-1),  T = A1 (e-1) + A2 tau                  (56)-(57)
+//!   u' = d(e e3)/dt,  omega = 2 vec(p* dp/dt)                       (60)-(62), (33)
+//! ```
+//!
+//! `tau` is the geometric twist `kappa3` (default) or the report's `psi'`. Without `torsion` the
+//! frame is the twist-free (Bishop) frame, `kappa3 = 0` and `Mt = 0`; then only the two bending
+//! components of the moment balance are imposed, and the rotary inertia is that of a non-spinning
+//! section, `I0 e3 x d^2 e3/dt^2`.
+
+use crate::ad::{Quat, Real, V3};
+
+use super::{SectionModel, TwistMeasure};
+
+/// Axial strain `e - 1` and twist measure `tau` from tension and twisting moment, by inverting
+/// the linear laws (56)-(57). Without extension the strain is zero; without torsion so is `tau`.
+pub fn strain<S: Real>(sec: &SectionModel, tension: S, mt: S) -> (S, S) {
+    match (sec.compliance, sec.torsion) {
+        (Some(c), Some(t)) => {
+            let a1 = 1.0 / c;
+            let det = a1 * t.a4 - t.a2 * t.a3;
+            ((tension.scale(t.a4) - mt.scale(t.a2)).scale(1.0 / det), (mt.scale(a1) - tension.scale(t.a3)).scale(1.0 / det))
+        }
+        (Some(c), None) => (tension.scale(c), S::cst(0.0)),
+        (None, Some(t)) => (S::cst(0.0), mt.scale(1.0 / t.a4)),
+        (None, None) => (S::cst(0.0), S::cst(0.0)),
+    }
+}
+
+/// Derivatives `(d eps/dT, d eps/dMt)` of the strain (constants of the linear laws).
+pub fn strain_rates(sec: &SectionModel) -> (f64, f64) {
+    match (sec.compliance, sec.torsion) {
+        (Some(c), Some(t)) => {
+            let a1 = 1.0 / c;
+            let det = a1 * t.a4 - t.a2 * t.a3;
+            (t.a4 / det, -t.a2 / det)
+        }
+        (Some(c), None) => (c, 0.0),
+        _ => (0.0, 0.0),
+    }
+}
+
+/// Derivative of the tangent `e3(p)` along `dp` (any scaling of `p`).
+pub fn d_tangent<S: Real>(p: Quat<S>, dp: Quat<S>) -> V3<S> {
+    let [w, x, y, z] = p.0;
+    let [dw, dx, dy, dz] = dp.0;
+    let two = |a: S| a + a;
+    let n = p.norm2();
+    let num = V3([two(x * z + w * y), two(y * z - w * x), w * w - x * x - y * y + z * z]);
+    let dnum = V3([two(dx * z + x * dz + dw * y + w * dy), two(dy * z + y * dz - dw * x - w * dx), two(w * dw - x * dx - y * dy + z * dz)]);
+    let dn = two(w * dw + x * dx + y * dy + z * dz);
+    dnum.mul(S::cst(1.0) / n).sub(num.mul(dn / (n * n)))
+}
+
+/// Body angular rate of a frame moving as `dp`: `2 vec(p* dp) / |p|^2` (as for `kappa` along s).
+pub fn body_rate<S: Real>(p: Quat<S>, dp: Quat<S>) -> V3<S> {
+    let r = p.conj().mul(dp).vec();
+    r.mul(S::cst(2.0) / p.norm2())
+}
+
+/// Curvature-twist vector the constitutive laws give: `(e M1/EI, e M2/EI, kappa3)`, where
+/// `kappa3 = tau` (geometric), `tau + phi' cos(theta)` (report's law, `azimuth_twist` supplies
+/// `phi' cos(theta)`), or 0 without torsion.
+pub fn law_curvature<S: Real>(sec: &SectionModel, e: S, m1: S, m2: S, tau: S, azimuth_twist: S, twist: TwistMeasure) -> V3<S> {
+    let ei = sec.bending.expect("bending is on in the complete model");
+    let k3 = match (sec.torsion, twist) {
+        (None, _) => S::cst(0.0),
+        (Some(_), TwistMeasure::Geometric) => tau,
+        (Some(_), TwistMeasure::Report) => tau + azimuth_twist,
+    };
+    V3([(e * m1).scale(1.0 / ei), (e * m2).scale(1.0 / ei), k3])
+}
+
+/// `phi' cos(theta)` from the tangent and its derivative: `e3_z (e3 x e3')_z / (1 - e3_z^2)`.
+/// Singular at a vertical tangent, as the report's twist law is.
+pub fn azimuth_twist<S: Real>(e3: V3<S>, e3_s: V3<S>) -> S {
+    let c = e3.cross(e3_s).at(2);
+    let ez = e3.at(2);
+    ez * c / (S::cst(1.0) - ez * ez)
+}
+
+/// Rotary-inertia torque in body components: Euler's equations with `I = diag(I0, I0, 2 I0)`
+/// for a material (twisting) frame; for the twist-free frame, the non-spinning section's
+/// `I0 e3 x d^2 e3/dt^2`, whose body components are `I0 (w1' - w3 w2, w2' + w3 w1, 0)`.
+pub fn rotary_torque<S: Real>(i0: f64, w: V3<S>, wdot: V3<S>, material_frame: bool) -> V3<S> {
+    let [w1, w2, w3] = w.0;
+    let [a1, a2, a3] = wdot.0;
+    if material_frame {
+        V3([(a1 + w2 * w3).scale(i0), (a2 - w3 * w1).scale(i0), a3.scale(2.0 * i0)])
+    } else {
+        V3([(a1 - w3 * w2).scale(i0), (a2 + w3 * w1).scale(i0), S::cst(0.0)])
+    }
+}
