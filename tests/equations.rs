@@ -229,7 +229,7 @@ fn check_jacobian(scene: &towcable::Scene, seed: u64) {
         }
     }
     let lv = Levels { cy: 0.57, cd: 2.9 };
-    let vel = TopBc { velocity: Vector3::new(0.3, 2.9, 0.0), z: -3.0 };
+    let vel = TopBc::new(Vector3::new(0.3, 2.9, 0.0), -3.0);
     let eval = |y: &[f64], res: &mut [f64], jac: Option<&mut towcable::linalg::BandMatrix>| {
         let ym: Vec<f64> = (0..n).map(|j| yn[j] + lv.cy * (y[j] - yn[j])).collect();
         let ydm: Vec<f64> = (0..n).map(|j| yd[j] + lv.cd * (y[j] - yn[j])).collect();

@@ -7,7 +7,7 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use nalgebra::Vector3;
 
-use towcable::disc::{Discretisation, Grid};
+use towcable::disc::{AnyDisc, Grid};
 use towcable::output::{self, RunInfo};
 use towcable::sim::{self, Observer, Shape, SimResult, StepRecord, Stepper};
 use towcable::{Scene, Setup};
@@ -89,7 +89,7 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
             ensure_dir(&out)?;
             let start = std::time::Instant::now();
             let model = &setup.model;
-            let disc = Discretisation::new(model, Grid::new(model, setup.segments));
+            let disc = AnyDisc::new(model, Grid::new(model, setup.segments));
             let mut stepper = Stepper::new(
                 model,
                 disc,
@@ -111,14 +111,14 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
                 step_cuts: 0,
                 factorizations: 0,
                 wall_time_s: 0.0,
-                nodes: disc.grid.nodes(),
+                nodes: disc.grid().nodes(),
                 final_state: vec![],
             };
             match &res {
                 Ok(y) => {
                     let top = Vector3::new(v.x, v.y, v.heave - model.tow_depth);
                     let r = disc.positions(model, y, top);
-                    let tension: Vec<f64> = (0..disc.grid.nodes()).map(|j| disc.tension(y, j)).collect();
+                    let tension: Vec<f64> = (0..disc.grid().nodes()).map(|j| disc.tension(y, j)).collect();
                     let tail = r[r.len() - 1];
                     let min = tension[..tension.len() - 1].iter().cloned().fold(f64::INFINITY, f64::min);
                     let max = tension.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
@@ -135,7 +135,7 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
                     });
                     result.shapes.push(Shape {
                         t: 0.0,
-                        s: disc.grid.s.clone(),
+                        s: disc.grid().s.clone(),
                         r: r.iter().map(|p| [p.x, p.y, p.z]).collect(),
                         tension,
                     });

@@ -8,6 +8,8 @@
 //! rates `Ydot` (at `n + alpha_m`), new states `y` (at `n + 1`), with `dY/dy = cy`, `dYdot/dy = cd`.
 //! The steady problem is the same residual with `Ydot = 0`, `cy = 1`, `cd = 0`.
 
+pub mod full;
+
 use nalgebra::{Matrix3, Vector3};
 
 use crate::linalg::BandMatrix;
@@ -81,6 +83,167 @@ pub struct TopBc {
     pub velocity: Vector3<f64>,
     /// Height (z up), m: minus the tow depth, plus any heave.
     pub z: f64,
+    /// Complete model: the tow-point frame of the previous step, for the roll gauge.
+    pub frame_ref: [f64; 4],
+    /// Complete model with a clamped end: the held tangent.
+    pub clamp: Option<Vector3<f64>>,
+}
+
+impl TopBc {
+    /// Velocity and height only (the reduced model needs no more).
+    pub fn new(velocity: Vector3<f64>, z: f64) -> Self {
+        Self { velocity, z, frame_ref: [1.0, 0.0, 0.0, 0.0], clamp: None }
+    }
+}
+
+/// What an unknown measures, for scaling Newton's convergence test.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VarKind {
+    /// Direction (tangent or quaternion component): scale 1.
+    Unit,
+    /// Velocity.
+    Speed,
+    /// Force.
+    Force,
+    /// Moment.
+    Moment,
+    /// Length.
+    Length,
+    /// Angular rate.
+    Rate,
+}
+
+/// A discretisation of either model: the reduced path runs its own code, untouched by the
+/// complete model's unknowns.
+#[derive(Clone, Debug)]
+pub enum AnyDisc {
+    /// Tension and drag (6 unknowns, unit-vector tangent).
+    Reduced(Discretisation),
+    /// The complete field equations (quaternion frame).
+    Full(full::FullDiscretisation),
+}
+
+impl From<Discretisation> for AnyDisc {
+    fn from(d: Discretisation) -> Self {
+        AnyDisc::Reduced(d)
+    }
+}
+
+impl From<full::FullDiscretisation> for AnyDisc {
+    fn from(d: full::FullDiscretisation) -> Self {
+        AnyDisc::Full(d)
+    }
+}
+
+impl AnyDisc {
+    /// The discretisation the model needs.
+    pub fn new(model: &CableModel, grid: Grid) -> Self {
+        if model.is_full() {
+            AnyDisc::Full(full::FullDiscretisation::new(model, grid))
+        } else {
+            AnyDisc::Reduced(Discretisation::new(model, grid))
+        }
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &Grid {
+        match self {
+            AnyDisc::Reduced(d) => &d.grid,
+            AnyDisc::Full(d) => &d.grid,
+        }
+    }
+
+    /// Unknowns per node.
+    pub fn nv(&self) -> usize {
+        match self {
+            AnyDisc::Reduced(d) => d.nv,
+            AnyDisc::Full(d) => d.lay.nv,
+        }
+    }
+
+    /// Number of unknowns.
+    pub fn n(&self) -> usize {
+        self.nv() * self.grid().nodes()
+    }
+
+    /// A Jacobian of the right band pattern.
+    pub fn new_jacobian(&self) -> BandMatrix {
+        match self {
+            AnyDisc::Reduced(d) => d.new_jacobian(),
+            AnyDisc::Full(d) => d.new_jacobian(),
+        }
+    }
+
+    /// Residual and, if asked, Jacobian (see [`Discretisation::assemble`]).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn assemble(&self, model: &CableModel, y_new: &[f64], y_mid: &[f64], ydot_mid: &[f64], top: TopBc, lv: Levels, res: &mut [f64], jac: Option<&mut BandMatrix>) {
+        match self {
+            AnyDisc::Reduced(d) => d.assemble(model, y_new, y_mid, ydot_mid, top, lv, res, jac),
+            AnyDisc::Full(d) => d.assemble(model, y_new, y_mid, ydot_mid, top, lv, res, jac),
+        }
+    }
+
+    /// The node of an equation row.
+    pub fn row_node(&self, row: usize) -> usize {
+        match self {
+            AnyDisc::Reduced(d) => d.row_node(row),
+            AnyDisc::Full(d) => d.row_node(row),
+        }
+    }
+
+    /// Tension at node `j`.
+    pub fn tension(&self, y: &[f64], j: usize) -> f64 {
+        match self {
+            AnyDisc::Reduced(d) => d.tension(y, j),
+            AnyDisc::Full(d) => d.tension(y, j),
+        }
+    }
+
+    /// Velocity at node `j`.
+    pub fn u(&self, y: &[f64], j: usize) -> Vector3<f64> {
+        match self {
+            AnyDisc::Reduced(d) => d.u(y, j),
+            AnyDisc::Full(d) => d.u(y, j),
+        }
+    }
+
+    /// Unit tangent at node `j`.
+    pub fn tangent(&self, y: &[f64], j: usize) -> Vector3<f64> {
+        match self {
+            AnyDisc::Reduced(d) => d.q(y, j),
+            AnyDisc::Full(d) => d.tangent(y, j),
+        }
+    }
+
+    /// Node positions from the tow point at `top`.
+    pub fn positions(&self, model: &CableModel, y: &[f64], top: Vector3<f64>) -> Vec<Vector3<f64>> {
+        match self {
+            AnyDisc::Reduced(d) => d.positions(model, y, top),
+            AnyDisc::Full(d) => d.positions(model, y, top),
+        }
+    }
+
+    /// The tow-point frame (complete model), for the next step's roll gauge.
+    pub fn top_frame(&self, y: &[f64]) -> [f64; 4] {
+        match self {
+            AnyDisc::Reduced(_) => [1.0, 0.0, 0.0, 0.0],
+            AnyDisc::Full(d) => d.quaternion(y, 0),
+        }
+    }
+
+    /// What unknown `k` of a node block measures.
+    pub fn var_kind(&self, k: usize) -> VarKind {
+        match self {
+            AnyDisc::Reduced(_) => match k {
+                var::T => VarKind::Force,
+                3..=5 => VarKind::Speed,
+                var::Z => VarKind::Length,
+                _ => VarKind::Unit,
+            },
+            AnyDisc::Full(d) => d.var_kind(k),
+        }
+    }
 }
 
 /// The discretised cable: grid, layout and band pattern.

@@ -147,6 +147,17 @@ impl Scene {
             non_negative(&p("cn"), s.cn)?;
             non_negative(&p("ct"), s.ct)?;
             non_negative(&p("ca"), s.ca)?;
+            finite(&p("a2_n_m"), s.a2_n_m)?;
+            finite(&p("a3_n_m"), s.a3_n_m)?;
+            if bending_on && s.ei_n_m2 <= 0.0 {
+                return Err(invalid(p("ei_n_m2"), "the `bending` effect needs a bending stiffness greater than zero"));
+            }
+            if torsion_on && s.gj_n_m2 <= 0.0 {
+                return Err(invalid(p("gj_n_m2"), "the `torsion` effect needs a torsional stiffness greater than zero"));
+            }
+            if torsion_on && extension_on && s.ea_n * s.gj_n_m2 <= s.a2_n_m * s.a3_n_m {
+                return Err(invalid(p("a2_n_m"), "the extension-twist laws must be positive definite: EA GJ > A2 A3"));
+            }
             let hydro =
                 HydroSection { density: water.density_kg_m3, diameter: s.diameter_m, cn: s.cn, ct: s.ct, ca: s.ca };
             sections.push(SectionModel {

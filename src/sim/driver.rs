@@ -7,7 +7,8 @@ use serde::Serialize;
 
 use super::stepper::{NewtonError, Stepper};
 use super::{steady, Failure, SimSettings};
-use crate::disc::{Discretisation, Grid, TopBc};
+use super::steady::clamp_direction;
+use crate::disc::{AnyDisc, Grid, TopBc};
 use crate::model::{CableModel, TailModel};
 use crate::motion::TowMotion;
 
@@ -89,7 +90,7 @@ pub struct SimResult {
 #[derive(Clone, Copy, Debug)]
 pub struct StateView<'a> {
     /// The discretisation (layout of `y`).
-    pub disc: &'a Discretisation,
+    pub disc: &'a AnyDisc,
     /// Unknowns in node order.
     pub y: &'a [f64],
     /// Node positions, m.
@@ -108,14 +109,14 @@ pub trait Observer {
 
 fn record(
     model: &CableModel,
-    disc: &Discretisation,
+    disc: &AnyDisc,
     y: &[f64],
     t: f64,
     top: Vector3<f64>,
     iters: usize,
 ) -> (StepRecord, Vec<Vector3<f64>>) {
     let r = disc.positions(model, y, top);
-    let nn = disc.grid.nodes();
+    let nn = disc.grid().nodes();
     let (mut tmin, mut jmin, mut tmax) = (f64::INFINITY, 0, f64::NEG_INFINITY);
     for j in 0..nn {
         let tj = disc.tension(y, j);
@@ -143,12 +144,20 @@ fn record(
     (rec, r)
 }
 
-fn shape(disc: &Discretisation, y: &[f64], t: f64, r: &[Vector3<f64>]) -> Shape {
+fn shape(disc: &AnyDisc, y: &[f64], t: f64, r: &[Vector3<f64>]) -> Shape {
     Shape {
         t,
-        s: disc.grid.s.clone(),
+        s: disc.grid().s.clone(),
         r: r.iter().map(|p| [p.x, p.y, p.z]).collect(),
-        tension: (0..disc.grid.nodes()).map(|j| disc.tension(y, j)).collect(),
+        tension: (0..disc.grid().nodes()).map(|j| disc.tension(y, j)).collect(),
+    }
+}
+
+/// Largest bending or twisting moment in a state (complete model), N m; 1 for the reduced model.
+fn moment_scale(disc: &AnyDisc, y: &[f64]) -> f64 {
+    match disc {
+        AnyDisc::Reduced(_) => 1.0,
+        AnyDisc::Full(d) => (0..d.grid.nodes()).map(|j| d.force_moment(y, j).1.iter().fold(0.0f64, |m, v| m.max(v.abs()))).fold(1.0, f64::max),
     }
 }
 
@@ -190,8 +199,8 @@ pub fn simulate(
     observers: &mut [&mut dyn Observer],
 ) -> SimResult {
     let start = Instant::now();
-    let disc = Discretisation::new(model, Grid::new(model, segments));
-    let nodes = disc.grid.nodes();
+    let disc = AnyDisc::new(model, Grid::new(model, segments));
+    let nodes = disc.grid().nodes();
     let mut stepper =
         Stepper::new(model, disc, settings.rho_infinity, settings.newton_tolerance, settings.max_newton_iterations);
     let mut result = SimResult {
@@ -230,7 +239,8 @@ pub fn simulate(
     let disc = stepper.disc.clone();
     let (rec, r) = record(model, &disc, &y, 0.0, top0, 0);
     let t_ref = rec.max_tension.max(1.0);
-    stepper.set_scales(vel0.norm().max(motion.state(settings.duration).speed).max(1.0), t_ref);
+    let m_ref = moment_scale(&disc, &y);
+    stepper.set_scales(vel0.norm().max(motion.state(settings.duration).speed).max(1.0), t_ref, m_ref);
     result.shapes.push(shape(&disc, &y, 0.0, &r));
     result.records.push(rec);
     for o in observers.iter_mut() {
@@ -253,7 +263,9 @@ pub fn simulate(
         while t < t_target - 1e-12 * dt {
             h = h.min(t_target - t);
             let (pos, vel) = tow_point(motion, model, t + h);
-            match stepper.step(&y, &ydot, h, TopBc { velocity: vel, z: pos.z }, &mut y_new, &mut ydot_new) {
+            let clamp = clamp_direction(model, motion.state(t + h).heading_deg);
+            let top = TopBc { velocity: vel, z: pos.z, frame_ref: disc.top_frame(&y), clamp };
+            match stepper.step(&y, &ydot, h, top, &mut y_new, &mut ydot_new) {
                 Ok(it) => {
                     iters += it;
                     t += h;
@@ -274,7 +286,7 @@ pub fn simulate(
                         }
                     }
                     min_tension = tmin;
-                    if tmin <= settings.slack_tension {
+                    if tmin <= settings.slack_tension && !model.is_full() {
                         result.failure = Some(Failure {
                             time_s: t,
                             node: jmin,

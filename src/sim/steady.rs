@@ -4,9 +4,11 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::stepper::{NewtonError, Stepper};
-use crate::disc::{var, Discretisation, Grid, TopBc};
+use crate::ad::Quat;
+use crate::disc::full::{self, FullDiscretisation};
+use crate::disc::{var, AnyDisc, Discretisation, Grid, TopBc};
 use crate::model::reduced::{distributed_load, drogue_drag};
-use crate::model::{CableModel, TailModel};
+use crate::model::{CableModel, TailModel, TowEnd};
 
 /// Why the steady problem could not be solved.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -159,19 +161,128 @@ fn march_once(model: &CableModel, grid: &Grid, u: Vector3<f64>, z: &[f64], nv: u
     }
 }
 
+/// The tangent a clamped tow point holds: aft of the heading, `pitch_deg` below the horizontal.
+pub fn clamp_direction(model: &CableModel, heading_deg: f64) -> Option<Vector3<f64>> {
+    match model.tow_end {
+        TowEnd::Pinned => None,
+        TowEnd::Clamped { pitch_deg } => {
+            let (h, p) = (heading_deg.to_radians(), pitch_deg.to_radians());
+            Some(Vector3::new(-h.sin() * p.cos(), -h.cos() * p.cos(), -p.sin()))
+        }
+    }
+}
+
+/// The shortest rotation taking unit vector `a` to unit vector `b` (they must not be opposite).
+fn arc(a: &Vector3<f64>, b: &Vector3<f64>) -> Quat<f64> {
+    let c = a.cross(b);
+    let q = [1.0 + a.dot(b), c.x, c.y, c.z];
+    let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+    Quat([q[0] / n, q[1] / n, q[2] / n, q[3] / n])
+}
+
+/// Frames along the cable from tangents, by parallel transport from a frame whose third axis is
+/// the first tangent (so the frames carry no twist).
+pub fn frames_from_tangents(tangents: &[Vector3<f64>]) -> Vec<[f64; 4]> {
+    let z = Vector3::new(0.0, 0.0, 1.0);
+    let q0 = tangents[0];
+    let mut p = if q0.dot(&z) > -0.5 { arc(&z, &q0) } else { arc(&-z, &q0).mul(Quat([0.0, 1.0, 0.0, 0.0])) };
+    let mut out = Vec::with_capacity(tangents.len());
+    out.push(p.0);
+    for w in tangents.windows(2) {
+        p = arc(&w[0], &w[1]).mul(p);
+        out.push(p.0);
+    }
+    out
+}
+
 /// The steady state of a straight tow at `tow_velocity` (horizontal, m/s).
 pub fn steady(stepper: &mut Stepper<'_>, tow_velocity: Vector3<f64>) -> Result<Vec<f64>, SteadyError> {
-    let top = TopBc { velocity: tow_velocity, z: -stepper.model.tow_depth };
-    let mut y = march_from_tail(stepper.model, &stepper.disc, tow_velocity);
-    let t_ref = (0..stepper.disc.grid.nodes()).map(|j| stepper.disc.tension(&y, j)).fold(1.0f64, f64::max);
-    stepper.set_scales(tow_velocity.norm(), t_ref);
-    let max_iter = stepper.max_iter;
-    let tol = stepper.tol;
-    stepper.max_iter = max_iter.max(30);
+    if let AnyDisc::Full(d) = &stepper.disc {
+        let d = d.clone();
+        return steady_full(stepper, &d, tow_velocity);
+    }
+    let AnyDisc::Reduced(disc) = &stepper.disc else { unreachable!() };
+    let top = TopBc::new(tow_velocity, -stepper.model.tow_depth);
+    let mut y = march_from_tail(stepper.model, disc, tow_velocity);
+    let t_ref = (0..disc.grid.nodes()).map(|j| disc.tension(&y, j)).fold(1.0f64, f64::max);
+    stepper.set_scales(tow_velocity.norm(), t_ref, 1.0);
+    solve_exactly(stepper, &mut y, top)?;
+    Ok(y)
+}
+
+fn solve_exactly(stepper: &mut Stepper<'_>, y: &mut [f64], top: TopBc) -> Result<usize, NewtonError> {
+    let (max_iter, tol) = (stepper.max_iter, stepper.tol);
+    stepper.max_iter = max_iter.max(40);
     stepper.tol = tol.min(1e-10);
-    let out = stepper.solve_steady(&mut y, top);
+    let out = stepper.solve_steady(y, top);
     stepper.max_iter = max_iter;
     stepper.tol = tol;
-    out?;
-    Ok(y)
+    out
+}
+
+/// The complete model's steady tow: the reduced march's shape as a guess (frames by parallel
+/// transport, moments zero), then Newton; if that fails, load continuation from a straight cable.
+fn steady_full(stepper: &mut Stepper<'_>, disc: &FullDiscretisation, vel: Vector3<f64>) -> Result<Vec<f64>, SteadyError> {
+    let model = stepper.model;
+    let reduced = Discretisation::new(model, disc.grid.clone());
+    let yr = march_from_tail(model, &reduced, vel);
+    let nn = disc.grid.nodes();
+    let heading = vel.x.atan2(vel.y).to_degrees();
+    let clamp = clamp_direction(model, if vel.norm() > 0.0 { heading } else { 0.0 });
+    let build = |tangents: &[Vector3<f64>], tensions: &[f64], depths: &[f64]| {
+        let frames = frames_from_tangents(tangents);
+        let nv = disc.lay.nv;
+        let mut y = vec![0.0; disc.n()];
+        for j in 0..nn {
+            let b = j * nv;
+            y[b..b + 4].copy_from_slice(&frames[j]);
+            for k in 0..3 {
+                y[b + full::U + k] = vel[k];
+            }
+            y[b + full::F + 2] = tensions[j];
+            if let Some(o) = disc.lay.z {
+                y[b + o] = depths[j];
+            }
+        }
+        y
+    };
+    let tangents: Vec<_> = (0..nn).map(|j| reduced.q(&yr, j)).collect();
+    let tensions: Vec<_> = (0..nn).map(|j| reduced.tension(&yr, j)).collect();
+    let r = reduced.positions(model, &yr, Vector3::new(0.0, 0.0, -model.tow_depth));
+    let depths: Vec<_> = r.iter().map(|p| p.z).collect();
+    let t_ref = tensions.iter().cloned().fold(1.0f64, f64::max);
+    let m_ref = model.sections.iter().filter_map(|s| s.bending).fold(1.0f64, f64::max) * 1e-3;
+    stepper.set_scales(vel.norm(), t_ref, m_ref);
+    let mut y = build(&tangents, &tensions, &depths);
+    let top_for = |y: &[f64]| TopBc { velocity: vel, z: -model.tow_depth, frame_ref: disc.quaternion(y, 0), clamp };
+    let top = top_for(&y);
+    let first = solve_exactly(stepper, &mut y, top);
+    if first.is_ok() {
+        return Ok(y);
+    }
+    // Load continuation from a straight cable along the held (or first) tangent.
+    let dir = clamp.unwrap_or(tangents[0]);
+    let straight = vec![dir; nn];
+    let mut y = build(&straight, &vec![0.0; nn], &disc.grid.s.iter().map(|s| -model.tow_depth + dir.z * s).collect::<Vec<_>>());
+    let mut last = first.err();
+    for lambda in [0.0, 0.05, 0.1, 0.2, 0.35, 0.5, 0.7, 0.85, 1.0] {
+        if let AnyDisc::Full(d) = &mut stepper.disc {
+            d.gravity_scale = lambda;
+        }
+        let top = top_for(&y);
+        match solve_exactly(stepper, &mut y, top) {
+            Ok(_) => last = None,
+            Err(e) => {
+                last = Some(e);
+                break;
+            }
+        }
+    }
+    if let AnyDisc::Full(d) = &mut stepper.disc {
+        d.gravity_scale = 1.0;
+    }
+    match last {
+        None => Ok(y),
+        Some(e) => Err(e.into()),
+    }
 }

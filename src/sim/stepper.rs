@@ -9,7 +9,7 @@
 //! A-stable, and `rho` (rho_infinity) is the amplification of the highest frequencies:
 //! `rho = 1` is the undamped trapezoidal box scheme.
 
-use crate::disc::{var, Discretisation, Levels, TopBc};
+use crate::disc::{AnyDisc, Levels, TopBc, VarKind};
 use crate::linalg::BandMatrix;
 use crate::model::CableModel;
 
@@ -63,7 +63,7 @@ pub struct Stepper<'a> {
     /// The model.
     pub model: &'a CableModel,
     /// The discretisation.
-    pub disc: Discretisation,
+    pub disc: AnyDisc,
     /// Generalized-alpha parameters.
     pub ga: GenAlpha,
     /// Reference magnitude of each unknown, for the scaled convergence test.
@@ -90,7 +90,8 @@ pub struct Stepper<'a> {
 
 impl<'a> Stepper<'a> {
     /// A stepper with work arrays for `disc`.
-    pub fn new(model: &'a CableModel, disc: Discretisation, rho: f64, tol: f64, max_iter: usize) -> Self {
+    pub fn new(model: &'a CableModel, disc: impl Into<AnyDisc>, rho: f64, tol: f64, max_iter: usize) -> Self {
+        let disc = disc.into();
         let n = disc.n();
         let jac = disc.new_jacobian();
         let mut s = Self {
@@ -110,24 +111,28 @@ impl<'a> Stepper<'a> {
             ydot_mid: vec![0.0; n],
             disc,
         };
-        s.set_scales(1.0, 1.0);
+        s.set_scales(1.0, 1.0, 1.0);
         s
     }
 
-    /// Sets reference magnitudes: speeds `u_ref` (m/s) and tensions `t_ref` (N).
-    pub fn set_scales(&mut self, u_ref: f64, t_ref: f64) {
-        let nv = self.disc.nv;
+    /// Sets reference magnitudes: speeds `u_ref` (m/s), forces `f_ref` (N), moments `m_ref` (N m).
+    pub fn set_scales(&mut self, u_ref: f64, f_ref: f64, m_ref: f64) {
+        let nv = self.disc.nv();
         let length = self.model.length();
-        for j in 0..self.disc.grid.nodes() {
-            for k in 0..nv {
-                self.scale[j * nv + k] = match k {
-                    var::T => t_ref.max(1.0),
-                    k if (var::U..var::U + 3).contains(&k) => u_ref.max(0.1),
-                    var::Z => length,
-                    _ => 1.0,
-                };
+        for k in 0..nv {
+            let v = match self.disc.var_kind(k) {
+                VarKind::Unit => 1.0,
+                VarKind::Speed => u_ref.max(0.1),
+                VarKind::Force => f_ref.max(1.0),
+                VarKind::Moment => m_ref.max(1.0),
+                VarKind::Length => length,
+                VarKind::Rate => 0.01,
+            };
+            for j in 0..self.disc.grid().nodes() {
+                self.scale[j * nv + k] = v;
             }
         }
+        self.factored = None;
     }
 
     /// Residual and Jacobian at a given state (for tests and the planner's linearisation).
@@ -152,7 +157,7 @@ impl<'a> Stepper<'a> {
         reuse: bool,
         mut levels: impl FnMut(&[f64], &mut [f64], &mut [f64]) -> Levels,
     ) -> Result<usize, NewtonError> {
-        let nv = self.disc.nv;
+        let nv = self.disc.nv();
         let mut last = (0usize, f64::INFINITY, f64::NAN);
         let mut refresh = !reuse;
         let mut prev_update = f64::INFINITY;
