@@ -292,3 +292,92 @@ fn a_scene_without_a_sheared_current_carries_no_depth_unknown() {
     assert_eq!(disc.nv, 7);
     assert!(setup.model.sections.iter().all(|s| s.compliance.is_none() && s.added_mass.is_none()));
 }
+
+/// The complete model's Jacobian against central differences, every entry.
+fn check_full_jacobian(scene: &towcable::Scene, seed: u64) {
+    use towcable::disc::full::FullDiscretisation;
+    let setup = scene.build().unwrap();
+    let model = &setup.model;
+    let disc = FullDiscretisation::new(model, Grid::new(model, setup.segments));
+    let n = disc.n();
+    let nv = disc.lay.nv;
+    let mut rng = Lcg(seed);
+    let mut y = vec![0.0; n];
+    let mut yn = vec![0.0; n];
+    let mut yd = vec![0.0; n];
+    for j in 0..disc.grid.nodes() {
+        for k in 0..nv {
+            let v = match k {
+                0..=3 => rng.uniform(-1.0, 1.0),
+                4..=6 => rng.uniform(-3.0, 3.0),
+                7..=9 => rng.uniform(100.0, 5000.0) * if k == 9 { 1.0 } else { 0.1 },
+                10..=12 => rng.uniform(-50.0, 50.0),
+                _ => rng.uniform(-0.3, 0.3),
+            };
+            y[j * nv + k] = v;
+            yn[j * nv + k] = v * rng.uniform(0.9, 1.1);
+            yd[j * nv + k] = rng.uniform(-0.1, 0.1) * v.abs().max(1.0);
+        }
+        if let Some(o) = disc.lay.z {
+            y[j * nv + o] = rng.uniform(-300.0, -1.0);
+            yn[j * nv + o] = y[j * nv + o];
+        }
+    }
+    let lv = Levels { cy: 0.57, cd: 2.9 };
+    let top = TopBc { velocity: Vector3::new(0.3, 2.9, 0.0), z: -3.0, frame_ref: [0.9, 0.1, -0.2, 0.3], clamp: Some(Vector3::new(0.0, -0.8, -0.6)) };
+    let eval = |y: &[f64], res: &mut [f64], jac: Option<&mut towcable::linalg::BandMatrix>| {
+        let ym: Vec<f64> = (0..n).map(|j| yn[j] + lv.cy * (y[j] - yn[j])).collect();
+        let ydm: Vec<f64> = (0..n).map(|j| yd[j] + lv.cd * (y[j] - yn[j])).collect();
+        disc.assemble(model, y, &ym, &ydm, top, lv, res, jac);
+    };
+    let mut jac = disc.new_jacobian();
+    let mut r0 = vec![0.0; n];
+    eval(&y, &mut r0, Some(&mut jac));
+    let mut plain = vec![0.0; n];
+    eval(&y, &mut plain, None);
+    for r in 0..n {
+        assert!((plain[r] - r0[r]).abs() <= 1e-12 * (1.0 + r0[r].abs()), "row {r}: f64 and dual residuals differ");
+    }
+    let mut rp = vec![0.0; n];
+    let mut rm = vec![0.0; n];
+    for c in 0..n {
+        let h = 1e-6 * y[c].abs().max(1.0);
+        let mut yp = y.clone();
+        yp[c] += h;
+        eval(&yp, &mut rp, None);
+        yp[c] -= 2.0 * h;
+        eval(&yp, &mut rm, None);
+        for r in 0..n {
+            let fd = (rp[r] - rm[r]) / (2.0 * h);
+            let ex = jac.get(r, c);
+            let err = (fd - ex).abs() / (1.0 + ex.abs());
+            assert!(err < 1e-5, "row {r} (node {}) col {c} (node {}, var {}): exact {ex} fd {fd}", disc.row_node(r), c / nv, c % nv);
+        }
+    }
+}
+
+#[test]
+fn full_jacobian_bending_only_free_tail() {
+    let mut s = common::reference_tow(3.0, 8, &["bending"]);
+    s.tail = TailSpec::Free;
+    check_full_jacobian(&s, 21);
+}
+
+#[test]
+fn full_jacobian_every_effect_drogue_sheared_current_report_twist() {
+    let mut s = common::reference_tow(3.0, 8, &["bending", "torsion", "rotary_inertia", "added_mass", "extension"]);
+    s.cable.sections[0].a2_n_m = 300.0;
+    s.cable.sections[0].a3_n_m = 250.0;
+    s.water.current = vec![CurrentPoint { depth_m: 0.0, velocity_m_s: [0.0, 0.0] }, CurrentPoint { depth_m: 200.0, velocity_m_s: [1.5, 0.2] }];
+    s.tail = TailSpec::Drogue(DrogueSpec { drag_area_m2: 0.3, weight_in_water_n: 40.0, mass_kg: 25.0 });
+    check_full_jacobian(&s, 22);
+    s.twist_measure = Some("report".into());
+    check_full_jacobian(&s, 23);
+}
+
+#[test]
+fn full_jacobian_clamped_torsion_without_rotary_inertia() {
+    let mut s = common::reference_tow(3.0, 7, &["bending", "torsion", "extension"]);
+    s.tow_point.end = towcable::scene::EndSpec::Clamped(towcable::scene::ClampedSpec { pitch_deg: 30.0 });
+    check_full_jacobian(&s, 24);
+}

@@ -15,13 +15,13 @@
 //! The Jacobian comes from forward-mode dual numbers over each block, seeded with the
 //! generalized-alpha level coefficients, so it is exact for every term.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 use super::{Grid, Levels, TopBc};
 use crate::ad::{Dual, Quat, Real, V3};
 use crate::linalg::BandMatrix;
 use crate::model::full::{azimuth_twist, body_rate, d_tangent, law_curvature, rotary_torque, strain, strain_rates};
-use crate::model::reduced::drogue_drag;
+use crate::model::reduced::{drogue_drag, load_with_stretch};
 use crate::model::{CableModel, SectionModel, TailModel, TowEnd, TwistMeasure};
 
 /// Where each unknown sits in a node block.
@@ -264,23 +264,16 @@ impl FullDiscretisation {
     fn load<S: Real>(&self, model: &CableModel, sec: &SectionModel, q: V3<S>, u: V3<S>, e: S, z: S) -> V3<S> {
         let qv = Vector3::from(q.val());
         let uv = Vector3::from(u.val());
-        let qn = qv.norm();
-        let t = qv / qn;
-        let (uc, duc) = model.current.at_height(z.val());
-        let drag = model.drag.eval(&sec.hydro, &(uv - uc), &t);
-        let dt_dq = (Matrix3::identity() - t * t.transpose()) / qn;
         let ev = e.val();
-        let force = drag.force * ev - Vector3::new(0.0, 0.0, sec.weight * self.gravity_scale);
-        let d_q = drag.d_tangent * dt_dq * ev;
-        let d_u = drag.d_rel_velocity * ev;
-        let d_z = -(drag.d_rel_velocity * duc) * ev;
+        let l = load_with_stretch(model, sec, &qv, &uv, ev, z.val(), self.gravity_scale);
+        let (force, d_q, d_u, d_e, d_z) = (l.force, l.d_q, l.d_u, l.d_t, l.d_z);
         let dq = [q.0[0] - S::cst(qv.x), q.0[1] - S::cst(qv.y), q.0[2] - S::cst(qv.z)];
         let du = [u.0[0] - S::cst(uv.x), u.0[1] - S::cst(uv.y), u.0[2] - S::cst(uv.z)];
         let de = e - S::cst(ev);
         let dz = z - S::cst(z.val());
         let mut out = [S::cst(0.0); 3];
         for (i, o) in out.iter_mut().enumerate() {
-            let mut acc = S::cst(force[i]) + de.scale(drag.force[i]) + dz.scale(d_z[i]);
+            let mut acc = S::cst(force[i]) + de.scale(d_e[i]) + dz.scale(d_z[i]);
             for m in 0..3 {
                 acc += dq[m].scale(d_q[(i, m)]) + du[m].scale(d_u[(i, m)]);
             }

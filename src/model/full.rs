@@ -98,3 +98,80 @@ pub fn rotary_torque<S: Real>(i0: f64, w: V3<S>, wdot: V3<S>, material_frame: bo
         V3([(a1 - w3 * w2).scale(i0), (a2 + w3 * w1).scale(i0), S::cst(0.0)])
     }
 }
+
+/// A point state of the complete model with its derivatives along the cable (`_s`) and in time
+/// (`_t`), all in `f64`, for the continuous residual.
+#[derive(Clone, Copy, Debug)]
+pub struct FullJet {
+    /// Frame quaternion and its derivatives.
+    pub p: [f64; 4],
+    /// `dp/ds0`.
+    pub p_s: [f64; 4],
+    /// `dp/dt`.
+    pub p_t: [f64; 4],
+    /// Velocity.
+    pub u: [f64; 3],
+    /// `du/ds0`.
+    pub u_s: [f64; 3],
+    /// `du/dt`.
+    pub u_t: [f64; 3],
+    /// Body force `(V1, V2, T)`.
+    pub f: [f64; 3],
+    /// `d(V1, V2, T)/ds0`.
+    pub f_s: [f64; 3],
+    /// `d(V1, V2, T)/dt`.
+    pub f_t: [f64; 3],
+    /// Body moment `(M1, M2, Mt)`.
+    pub m: [f64; 3],
+    /// `d(M1, M2, Mt)/ds0`.
+    pub m_s: [f64; 3],
+    /// `dMt/dt` and the others.
+    pub m_t: [f64; 3],
+    /// Body angular velocity.
+    pub w: [f64; 3],
+    /// Its time derivative.
+    pub w_t: [f64; 3],
+    /// Height.
+    pub z: f64,
+}
+
+/// The continuous residual of the complete model at a point:
+/// `[momentum (3, inertial), compatibility (3, inertial), moment balance (3, body),
+///   constitutive curvature (3, body), angular velocity (3, body)]`.
+pub fn point_residual(model: &super::CableModel, sec: &SectionModel, j: &FullJet) -> [f64; 15] {
+    let p = Quat(j.p);
+    let [e1, e2, e3] = p.axes();
+    let kappa = body_rate(p, Quat(j.p_s));
+    let f = V3(j.f);
+    let (eps, tau) = strain(sec, j.f[2], j.m[2]);
+    let e = 1.0 + eps;
+    // Momentum: (R F_b)' = R (F_b' + kappa x F_b).
+    let fs = V3(j.f_s).add(kappa.cross(f));
+    let flux = e1.mul(fs.at(0)).add(e2.mul(fs.at(1))).add(e3.mul(fs.at(2)));
+    let s = super::reduced::load_with_stretch(model, sec, &nalgebra::Vector3::from(e3.0), &nalgebra::Vector3::from(j.u), e, j.z, 1.0).force;
+    let inert = super::reduced::inertia(sec, &nalgebra::Vector3::from(e3.0), &nalgebra::Vector3::from(j.u_t)).force;
+    let mom = [flux.at(0) + s.x - inert.x, flux.at(1) + s.y - inert.y, flux.at(2) + s.z - inert.z];
+    // Compatibility: u' = d(e e3)/dt.
+    let (de_dt, de_dmt) = strain_rates(sec);
+    let edot = de_dt * j.f_t[2] + de_dmt * j.m_t[2];
+    let e3dot = d_tangent(p, Quat(j.p_t));
+    let comp = V3(j.u_s).sub(e3.mul(edot).add(e3dot.mul(e)));
+    // Moment balance in body components.
+    let z = V3([0.0, 0.0, 1.0]);
+    let mut g = V3(j.m_s).add(kappa.cross(V3(j.m))).add(z.cross(f).mul(e));
+    if let Some(i0) = sec.rotary_inertia {
+        g = g.sub(rotary_torque(i0, V3(j.w), V3(j.w_t), sec.torsion.is_some()));
+    }
+    // Constitutive laws as curvature.
+    let e3_s = d_tangent(p, Quat(j.p_s));
+    let law = law_curvature(sec, e, j.m[0], j.m[1], tau, azimuth_twist(e3, e3_s), model.twist_measure);
+    let kres = kappa.sub(law);
+    let wres = body_rate(p, Quat(j.p_t)).sub(V3(j.w));
+    let mut out = [0.0; 15];
+    out[..3].copy_from_slice(&mom);
+    out[3..6].copy_from_slice(&comp.0);
+    out[6..9].copy_from_slice(&g.0);
+    out[9..12].copy_from_slice(&kres.0);
+    out[12..15].copy_from_slice(&wres.0);
+    out
+}

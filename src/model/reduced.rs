@@ -23,10 +23,36 @@ pub struct LoadEval {
     pub d_q: Matrix3<f64>,
     /// `dS/du`.
     pub d_u: Matrix3<f64>,
-    /// `dS/dT` (through the stretch).
+    /// `dS/dT` through the stretch (`dS/de` from [`load_with_stretch`]).
     pub d_t: Vector3<f64>,
     /// `dS/dz` (through a sheared current).
     pub d_z: Vector3<f64>,
+}
+
+/// The distributed load for a given stretch `e`, with `dS/de` in place of `dS/dT`; the weight is
+/// scaled by `weight_scale` (1, or less during a load continuation).
+pub fn load_with_stretch(
+    model: &CableModel,
+    sec: &SectionModel,
+    q: &Vector3<f64>,
+    u: &Vector3<f64>,
+    e: f64,
+    z: f64,
+    weight_scale: f64,
+) -> LoadEval {
+    let qn = q.norm();
+    let t = q / qn;
+    let (uc, duc) = model.current.at_height(z);
+    let rel = u - uc;
+    let drag = model.drag.eval(&sec.hydro, &rel, &t);
+    let dt_dq = (Matrix3::identity() - t * t.transpose()) / qn;
+    LoadEval {
+        force: drag.force * e - Vector3::new(0.0, 0.0, sec.weight * weight_scale),
+        d_q: drag.d_tangent * dt_dq * e,
+        d_u: drag.d_rel_velocity * e,
+        d_t: drag.force,
+        d_z: -(drag.d_rel_velocity * duc) * e,
+    }
 }
 
 /// Distributed load on a section at state `(q, u, T, z)`.
@@ -39,19 +65,9 @@ pub fn distributed_load(
     z: f64,
 ) -> LoadEval {
     let (e, de) = stretch(sec, tension);
-    let qn = q.norm();
-    let t = q / qn;
-    let (uc, duc) = model.current.at_height(z);
-    let rel = u - uc;
-    let drag = model.drag.eval(&sec.hydro, &rel, &t);
-    let dt_dq = (Matrix3::identity() - t * t.transpose()) / qn;
-    LoadEval {
-        force: drag.force * e - Vector3::new(0.0, 0.0, sec.weight),
-        d_q: drag.d_tangent * dt_dq * e,
-        d_u: drag.d_rel_velocity * e,
-        d_t: drag.force * de,
-        d_z: -(drag.d_rel_velocity * duc) * e,
-    }
+    let mut l = load_with_stretch(model, sec, q, u, e, z, 1.0);
+    l.d_t *= de;
+    l
 }
 
 /// Inertia force `M(q) a` with `M = (mu0 + m_n) I + (m_t - m_n) t t^T`, `t = q/|q|`.
