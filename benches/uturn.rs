@@ -4,7 +4,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
-use towcable::disc::{Discretisation, Grid, Levels, TopBc};
+use towcable::disc::{Boundary, Discretisation, Grid, Levels};
 use towcable::sim::{self, Stepper};
 use towcable::Scene;
 
@@ -35,7 +35,7 @@ fn newton_parts(c: &mut Criterion) {
     let vel = Vector3::new(0.0, 3.0, 0.0);
     let y = sim::steady(&mut st, vel).unwrap();
     let zero = vec![0.0; y.len()];
-    let top = TopBc::new(vel, 0.0);
+    let top = Boundary::new(vel, 0.0);
     let lv = Levels { cy: 0.55, cd: 2.0 };
     let mut res = vec![0.0; y.len()];
     let mut jac = disc.new_jacobian();

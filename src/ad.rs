@@ -4,7 +4,16 @@
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 
 /// A scalar the residual code can run on: `f64`, or a dual number carrying derivatives.
-pub trait Real: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self> + AddAssign + std::fmt::Debug {
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + std::fmt::Debug
+{
     /// A constant.
     fn cst(v: f64) -> Self;
     /// The value part.
@@ -15,6 +24,8 @@ pub trait Real: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Se
     fn abs(self) -> Self;
     /// Multiplication by a plain number.
     fn scale(self, k: f64) -> Self;
+    /// Exponential.
+    fn exp(self) -> Self;
 }
 
 impl Real for f64 {
@@ -32,6 +43,9 @@ impl Real for f64 {
     }
     fn scale(self, k: f64) -> Self {
         self * k
+    }
+    fn exp(self) -> Self {
+        f64::exp(self)
     }
 }
 
@@ -134,6 +148,10 @@ impl<const N: usize> Real for Dual<N> {
     }
     fn scale(self, k: f64) -> Self {
         self.map(self.v * k, k)
+    }
+    fn exp(self) -> Self {
+        let e = self.v.exp();
+        self.map(e, e)
     }
 }
 

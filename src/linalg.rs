@@ -166,6 +166,34 @@ impl BandMatrix {
         }
     }
 
+    /// Row equilibration: `r[i] = 1 / max_j |A_ij c_j|` (1 for an empty row), for column weights `c`.
+    pub fn row_scales(&self, c: &[f64], r: &mut [f64]) {
+        r.iter_mut().for_each(|v| *v = 0.0);
+        for j in 0..self.n {
+            let lo = j.saturating_sub(self.ku);
+            let hi = (j + self.kl).min(self.n - 1);
+            for i in lo..=hi {
+                let v = (self.data[self.idx(i, j)] * c[j]).abs();
+                if v > r[i] {
+                    r[i] = v;
+                }
+            }
+        }
+        r.iter_mut().for_each(|v| *v = if *v > 0.0 { 1.0 / *v } else { 1.0 });
+    }
+
+    /// `A <- diag(r) A diag(c)`.
+    pub fn scale(&mut self, r: &[f64], c: &[f64]) {
+        for j in 0..self.n {
+            let lo = j.saturating_sub(self.ku);
+            let hi = (j + self.kl).min(self.n - 1);
+            for i in lo..=hi {
+                let k = self.idx(i, j);
+                self.data[k] *= r[i] * c[j];
+            }
+        }
+    }
+
     /// Triplets `(row, col, value)` of the stored (unfactorised) entries that are non-zero.
     pub fn triplets(&self) -> Vec<(usize, usize, f64)> {
         let mut out = Vec::new();

@@ -6,15 +6,25 @@ use std::sync::Arc;
 
 use common::Lcg;
 use nalgebra::Vector3;
-use towcable::disc::{Discretisation, Grid, Levels, TopBc};
+use towcable::disc::{Boundary, Discretisation, Grid, Levels};
 use towcable::model::reduced::{point_residual, PointJet};
 use towcable::model::*;
 use towcable::scene::{CurrentPoint, DrogueSpec, TailSpec};
 
 fn test_model(compliance: Option<f64>, added: Option<AddedMass>) -> (CableModel, SectionModel) {
     let hydro = HydroSection { density: 1025.0, diameter: 0.04, cn: 1.4, ct: 0.02, ca: 1.0 };
-    let sec =
-        SectionModel { name: "s".into(), length: 100.0, mass: 2.5, weight: 11.0, compliance, added_mass: added, hydro, bending: None, torsion: None, rotary_inertia: None };
+    let sec = SectionModel {
+        name: "s".into(),
+        length: 100.0,
+        mass: 2.5,
+        weight: 11.0,
+        compliance,
+        added_mass: added,
+        hydro,
+        bending: None,
+        torsion: None,
+        rotary_inertia: None,
+    };
     let model = CableModel {
         sections: vec![sec.clone()],
         drag: Arc::new(Morison),
@@ -229,7 +239,7 @@ fn check_jacobian(scene: &towcable::Scene, seed: u64) {
         }
     }
     let lv = Levels { cy: 0.57, cd: 2.9 };
-    let vel = TopBc::new(Vector3::new(0.3, 2.9, 0.0), -3.0);
+    let vel = Boundary::new(Vector3::new(0.3, 2.9, 0.0), -3.0);
     let eval = |y: &[f64], res: &mut [f64], jac: Option<&mut towcable::linalg::BandMatrix>| {
         let ym: Vec<f64> = (0..n).map(|j| yn[j] + lv.cy * (y[j] - yn[j])).collect();
         let ydm: Vec<f64> = (0..n).map(|j| yd[j] + lv.cd * (y[j] - yn[j])).collect();
@@ -310,7 +320,8 @@ fn check_full_jacobian(scene: &towcable::Scene, seed: u64) {
             let v = match k {
                 0..=3 => rng.uniform(-1.0, 1.0),
                 4..=6 => rng.uniform(-3.0, 3.0),
-                7..=9 => rng.uniform(100.0, 5000.0) * if k == 9 { 1.0 } else { 0.1 },
+                7 | 8 => rng.uniform(-500.0, 500.0),
+                9 => rng.uniform(-300.0, 5000.0),
                 10..=12 => rng.uniform(-50.0, 50.0),
                 _ => rng.uniform(-0.3, 0.3),
             };
@@ -324,7 +335,13 @@ fn check_full_jacobian(scene: &towcable::Scene, seed: u64) {
         }
     }
     let lv = Levels { cy: 0.57, cd: 2.9 };
-    let top = TopBc { velocity: Vector3::new(0.3, 2.9, 0.0), z: -3.0, frame_ref: [0.9, 0.1, -0.2, 0.3], clamp: Some(Vector3::new(0.0, -0.8, -0.6)) };
+    let top = Boundary {
+        velocity: Vector3::new(0.3, 2.9, 0.0),
+        z: -3.0,
+        frame_ref: [0.9, 0.1, -0.2, 0.3],
+        clamp: Some(Vector3::new(0.0, -0.8, -0.6)),
+        tail_torque: 1.5,
+    };
     let eval = |y: &[f64], res: &mut [f64], jac: Option<&mut towcable::linalg::BandMatrix>| {
         let ym: Vec<f64> = (0..n).map(|j| yn[j] + lv.cy * (y[j] - yn[j])).collect();
         let ydm: Vec<f64> = (0..n).map(|j| yd[j] + lv.cd * (y[j] - yn[j])).collect();
@@ -351,7 +368,13 @@ fn check_full_jacobian(scene: &towcable::Scene, seed: u64) {
             let fd = (rp[r] - rm[r]) / (2.0 * h);
             let ex = jac.get(r, c);
             let err = (fd - ex).abs() / (1.0 + ex.abs());
-            assert!(err < 1e-5, "row {r} (node {}) col {c} (node {}, var {}): exact {ex} fd {fd}", disc.row_node(r), c / nv, c % nv);
+            assert!(
+                err < 1e-5,
+                "row {r} (node {}) col {c} (node {}, var {}): exact {ex} fd {fd}",
+                disc.row_node(r),
+                c / nv,
+                c % nv
+            );
         }
     }
 }
@@ -368,7 +391,10 @@ fn full_jacobian_every_effect_drogue_sheared_current_report_twist() {
     let mut s = common::reference_tow(3.0, 8, &["bending", "torsion", "rotary_inertia", "added_mass", "extension"]);
     s.cable.sections[0].a2_n_m = 300.0;
     s.cable.sections[0].a3_n_m = 250.0;
-    s.water.current = vec![CurrentPoint { depth_m: 0.0, velocity_m_s: [0.0, 0.0] }, CurrentPoint { depth_m: 200.0, velocity_m_s: [1.5, 0.2] }];
+    s.water.current = vec![
+        CurrentPoint { depth_m: 0.0, velocity_m_s: [0.0, 0.0] },
+        CurrentPoint { depth_m: 200.0, velocity_m_s: [1.5, 0.2] },
+    ];
     s.tail = TailSpec::Drogue(DrogueSpec { drag_area_m2: 0.3, weight_in_water_n: 40.0, mass_kg: 25.0 });
     check_full_jacobian(&s, 22);
     s.twist_measure = Some("report".into());

@@ -75,7 +75,14 @@ fn model(twist: TwistMeasure) -> (CableModel, SectionModel) {
         tail: TailModel::Free,
         tow_depth: 0.0,
         density: 1025.0,
-        effects: vec![Effect::Drag, Effect::AddedMass, Effect::Extension, Effect::Bending, Effect::Torsion, Effect::RotaryInertia],
+        effects: vec![
+            Effect::Drag,
+            Effect::AddedMass,
+            Effect::Extension,
+            Effect::Bending,
+            Effect::Torsion,
+            Effect::RotaryInertia,
+        ],
         twist_measure: twist,
         tow_end: TowEnd::Pinned,
     };
@@ -118,9 +125,8 @@ fn check(twist: TwistMeasure, seed: u64) {
         let ours = point_residual(&model, &sec, &jet);
 
         // The seed. Stretch from the coupled laws as the model inverts them.
-        let (eps, tau_law) = towcable::model::full::strain(&sec, f[2], m[2]);
+        let ((eps, tau_law), (de_dt, de_dmt)) = towcable::model::full::strain_and_rates(&sec, f[2], m[2]);
         let e = 1.0 + eps;
-        let (de_dt, de_dmt) = towcable::model::full::strain_rates(&sec);
         let e_t = de_dt * f_t[2] + de_dmt * m_t[2];
         let [v1, v2, t] = f;
         let [v1s, v2s, tsd] = f_s;
@@ -134,21 +140,29 @@ fn check(twist: TwistMeasure, seed: u64) {
         let (dn, dt) = (kn * un * un, -kt * a.abs() * a);
         let k = e * dn / un;
         let mu = sec.mass + sec.added_mass.unwrap().normal;
-        let x50 = tsd * (sp * st) + t * (ps * cp * st + ts * sp * ct) + v1s * (cp * cq - sp * ct * sq)
+        let x50 = tsd * (sp * st)
+            + t * (ps * cp * st + ts * sp * ct)
+            + v1s * (cp * cq - sp * ct * sq)
             + v1 * (-ps * sp * cq - qs * cp * sq - ps * cp * ct * sq + ts * sp * st * sq - qs * sp * ct * cq)
             + v2s * (-cp * sq - sp * ct * cq)
             + v2 * (ps * sp * sq - qs * cp * cq - ps * cp * ct * cq + ts * sp * st * cq + qs * sp * ct * sq)
             + k * (-uu * cp * cp * st * st - uu * ct * ct - vv * cp * sp * st * st + ww * sp * ct * st)
             + e * dt * (sp * st)
             - mu * u_t[0];
-        let y51 = tsd * (-cp * st) + t * (ps * sp * st - ts * cp * ct) + v1s * (sp * cq + cp * ct * sq)
+        let y51 = tsd * (-cp * st)
+            + t * (ps * sp * st - ts * cp * ct)
+            + v1s * (sp * cq + cp * ct * sq)
             + v1 * (ps * cp * cq - qs * sp * sq - ps * sp * ct * sq - ts * cp * st * sq + qs * cp * ct * cq)
             + v2s * (-sp * sq + cp * ct * cq)
             + v2 * (-ps * cp * sq - qs * sp * cq - ps * sp * ct * cq - ts * cp * st * cq - qs * cp * ct * sq)
             + k * (-uu * cp * sp * st * st - vv * sp * sp * st * st - vv * ct * ct - ww * cp * ct * st)
             + e * dt * (-cp * st)
             - mu * u_t[1];
-        let z52 = tsd * ct + t * (-ts * st) + v1s * (st * sq) + v1 * (ts * ct * sq + qs * st * cq) + v2s * (st * cq)
+        let z52 = tsd * ct
+            + t * (-ts * st)
+            + v1s * (st * sq)
+            + v1 * (ts * ct * sq + qs * st * cq)
+            + v2s * (st * cq)
             + v2 * (ts * ct * cq - qs * st * sq)
             + k * (uu * sp * ct * st - vv * cp * ct * st - ww * st * st)
             + e * dt * ct
@@ -156,11 +170,13 @@ fn check(twist: TwistMeasure, seed: u64) {
             - mu * u_t[2];
         let [m1, m2, mt] = m;
         let [m1s, m2s, mts] = m_s;
-        let r53 = m1s + m2 * (-ps * ct - qs) + mt * (ps * st * cq - ts * sq) - e * v2
+        let r53 = m1s + m2 * (-ps * ct - qs) + mt * (ps * st * cq - ts * sq)
+            - e * v2
             - i0 * (ptt * st * sq + ttt * cq + pt * pt * ct * st * cq + 2.0 * pt * qt * st * cq - 2.0 * tt * qt * sq);
         let r54 = m1 * (ps * ct + qs) + m2s + mt * (-ps * st * sq - ts * cq) + e * v1
             - i0 * (ptt * st * cq - ttt * sq - pt * pt * ct * st * sq - 2.0 * pt * qt * st * sq - 2.0 * tt * qt * cq);
-        let r55 = m1 * (-ps * st * cq + ts * sq) + m2 * (ps * st * sq + ts * cq) + mts - 2.0 * i0 * (ptt * ct - pt * tt * st + qtt);
+        let r55 = m1 * (-ps * st * cq + ts * sq) + m2 * (ps * st * sq + ts * cq) + mts
+            - 2.0 * i0 * (ptt * ct - pt * tt * st + qtt);
         let r58 = e * m1 - ei * (ps * st * sq + ts * cq);
         let r59 = e * m2 - ei * (ps * st * cq - ts * sq);
         let tau_seed = match twist {

@@ -17,10 +17,10 @@
 
 use nalgebra::Vector3;
 
-use super::{Grid, Levels, TopBc};
+use super::{Boundary, Grid, Levels};
 use crate::ad::{Dual, Quat, Real, V3};
 use crate::linalg::BandMatrix;
-use crate::model::full::{azimuth_twist, body_rate, d_tangent, law_curvature, rotary_torque, strain, strain_rates};
+use crate::model::full::{azimuth_twist, body_rate, d_tangent, law_curvature, rotary_torque, strain, strain_and_rates};
 use crate::model::reduced::{drogue_drag, load_with_stretch};
 use crate::model::{CableModel, SectionModel, TailModel, TowEnd, TwistMeasure};
 
@@ -103,15 +103,8 @@ impl FullDiscretisation {
         let nc = 11 + torsion as usize + depth as usize;
         let lay = FullLayout { nv, mt, w, z, nn, nc, ntop: 6 + depth as usize, nbot: 5 + torsion as usize };
         debug_assert_eq!(lay.ntop + lay.nbot, lay.nc);
-        let mut d = Self {
-            grid,
-            lay,
-            gravity_scale: 1.0,
-            twist: model.twist_measure,
-            tow_end: model.tow_end,
-            kl: 0,
-            ku: 0,
-        };
+        let mut d =
+            Self { grid, lay, gravity_scale: 1.0, twist: model.twist_measure, tow_end: model.tow_end, kl: 0, ku: 0 };
         let (mut kl, mut ku) = (0usize, 0usize);
         for row in 0..d.n() {
             let (lo, hi) = d.row_columns(row);
@@ -219,10 +212,7 @@ impl FullDiscretisation {
     /// Body force `(V1, V2, T)` and moment `(M1, M2, Mt)` at node `j`.
     pub fn force_moment(&self, y: &[f64], j: usize) -> ([f64; 3], [f64; 3]) {
         let b = j * self.lay.nv;
-        (
-            [y[b + F], y[b + F + 1], y[b + F + 2]],
-            [y[b + M], y[b + M + 1], self.lay.mt.map(|o| y[b + o]).unwrap_or(0.0)],
-        )
+        ([y[b + F], y[b + F + 1], y[b + F + 2]], [y[b + M], y[b + M + 1], self.lay.mt.map(|o| y[b + o]).unwrap_or(0.0)])
     }
 
     /// Stretch at node `j` as seen from section `sec`.
@@ -292,8 +282,8 @@ impl FullDiscretisation {
         let half = S::cst(0.5);
         let inv_h = 1.0 / h;
         let (ra, rb) = (a.p.axes(), b.p.axes());
-        let (sa, ta) = strain(sec, a.f.at(2), a.m.at(2));
-        let (sb, tb) = strain(sec, b.f.at(2), b.m.at(2));
+        let ((sa, ta), ra_rates) = strain_and_rates(sec, a.f.at(2), a.m.at(2));
+        let ((sb, tb), rb_rates) = strain_and_rates(sec, b.f.at(2), b.m.at(2));
         let one = S::cst(1.0);
         let (ea, eb) = (one + sa, one + sb);
         let fa = ra[0].mul(a.f.at(0)).add(ra[1].mul(a.f.at(1))).add(ra[2].mul(a.f.at(2)));
@@ -316,14 +306,21 @@ impl FullDiscretisation {
         };
         let mom = fb.sub(fa).scale(inv_h).add(load).sub(inertia);
         // Compatibility (60)-(62): u' = d(e e3)/dt.
-        let (de_dt, de_dmt) = strain_rates(sec);
-        let rate = |n: &Node<S>, d: &Node<S>, e3: V3<S>, e: S| {
-            let edot = d.f.at(2).scale(de_dt) + d.m.at(2).scale(de_dmt);
+        let rate = |n: &Node<S>, d: &Node<S>, e3: V3<S>, e: S, (de_dt, de_dmt): (S, S)| {
+            let edot = d.f.at(2) * de_dt + d.m.at(2) * de_dmt;
             e3.mul(edot).add(d_tangent(n.p, d.p).mul(e))
         };
-        let comp = b.u.sub(a.u).scale(inv_h).sub(rate(&a, &da, ra[2], ea).add(rate(&b, &db, rb[2], eb)).mul(half));
+        let comp =
+            b.u.sub(a.u)
+                .scale(inv_h)
+                .sub(rate(&a, &da, ra[2], ea, ra_rates).add(rate(&b, &db, rb[2], eb, rb_rates)).mul(half));
         // Moment balance (53)-(55) in the cell's body axes.
-        let pm = Quat([(a.p.0[0] + b.p.0[0]) * half, (a.p.0[1] + b.p.0[1]) * half, (a.p.0[2] + b.p.0[2]) * half, (a.p.0[3] + b.p.0[3]) * half]);
+        let pm = Quat([
+            (a.p.0[0] + b.p.0[0]) * half,
+            (a.p.0[1] + b.p.0[1]) * half,
+            (a.p.0[2] + b.p.0[2]) * half,
+            (a.p.0[3] + b.p.0[3]) * half,
+        ]);
         let rc = pm.axes();
         let fm = fa.add(fb).mul(half);
         let mut g = mb.sub(ma).scale(inv_h).add(qm.cross(fm).mul(em));
@@ -378,7 +375,7 @@ impl FullDiscretisation {
         }
     }
 
-    fn top_eqs<S: Real>(&self, model: &CableModel, yn: &[S], top: &TopBc, out: &mut [S]) {
+    fn top_eqs<S: Real>(&self, model: &CableModel, yn: &[S], top: &Boundary, out: &mut [S]) {
         let n = self.node(yn, model);
         for c in 0..3 {
             out[c] = n.u.at(c) - S::cst(top.velocity[c]);
@@ -401,11 +398,16 @@ impl FullDiscretisation {
             }
         }
         // Roll gauge: no spin about the tangent relative to the previous frame.
-        let pref = Quat([S::cst(top.frame_ref[0]), S::cst(top.frame_ref[1]), S::cst(top.frame_ref[2]), S::cst(top.frame_ref[3])]);
+        let pref = Quat([
+            S::cst(top.frame_ref[0]),
+            S::cst(top.frame_ref[1]),
+            S::cst(top.frame_ref[2]),
+            S::cst(top.frame_ref[3]),
+        ]);
         out[k + 2] = pref.conj().mul(n.p).0[3];
     }
 
-    fn bottom_eqs<S: Real>(&self, model: &CableModel, yn: &[S], ym: &[S], yd: &[S], out: &mut [S]) {
+    fn bottom_eqs<S: Real>(&self, model: &CableModel, yn: &[S], ym: &[S], yd: &[S], bc: &Boundary, out: &mut [S]) {
         let n = self.node(yn, model);
         match model.tail {
             TailModel::Free => {
@@ -434,13 +436,23 @@ impl FullDiscretisation {
         out[3] = n.m.at(0);
         out[4] = n.m.at(1);
         if let Some(o) = self.lay.mt {
-            out[5] = yn[o];
+            out[5] = yn[o] - S::cst(bc.tail_torque);
         }
     }
 
     /// Residual and, if asked, the exact Jacobian with respect to `y_new`.
     #[allow(clippy::too_many_arguments)]
-    pub fn assemble(&self, model: &CableModel, y_new: &[f64], y_mid: &[f64], ydot_mid: &[f64], top: TopBc, lv: Levels, res: &mut [f64], jac: Option<&mut BandMatrix>) {
+    pub fn assemble(
+        &self,
+        model: &CableModel,
+        y_new: &[f64],
+        y_mid: &[f64],
+        ydot_mid: &[f64],
+        top: Boundary,
+        lv: Levels,
+        res: &mut [f64],
+        jac: Option<&mut BandMatrix>,
+    ) {
         match jac {
             None => self.assemble_values(model, y_new, y_mid, ydot_mid, &top, res),
             Some(j) => match 2 * self.lay.nv {
@@ -454,7 +466,15 @@ impl FullDiscretisation {
         }
     }
 
-    fn assemble_values(&self, model: &CableModel, y_new: &[f64], y_mid: &[f64], ydot_mid: &[f64], top: &TopBc, res: &mut [f64]) {
+    fn assemble_values(
+        &self,
+        model: &CableModel,
+        y_new: &[f64],
+        y_mid: &[f64],
+        ydot_mid: &[f64],
+        top: &Boundary,
+        res: &mut [f64],
+    ) {
         let nv = self.lay.nv;
         self.top_eqs(model, &y_new[..nv], top, &mut res[..self.lay.ntop]);
         let n_cells = self.grid.cells();
@@ -465,20 +485,47 @@ impl FullDiscretisation {
             if j < n_cells {
                 let row = self.cell_row(j);
                 let (a, b) = (j * nv..(j + 1) * nv, (j + 1) * nv..(j + 2) * nv);
-                self.cell(model, j, &y_mid[a.clone()], &y_mid[b.clone()], &ydot_mid[a], &ydot_mid[b], &mut res[row..row + self.lay.nc]);
+                self.cell(
+                    model,
+                    j,
+                    &y_mid[a.clone()],
+                    &y_mid[b.clone()],
+                    &ydot_mid[a],
+                    &ydot_mid[b],
+                    &mut res[row..row + self.lay.nc],
+                );
             }
         }
         let r = n_cells * nv..(n_cells + 1) * nv;
         let row = self.bottom_row();
-        self.bottom_eqs(model, &y_new[r.clone()], &y_mid[r.clone()], &ydot_mid[r], &mut res[row..row + self.lay.nbot]);
+        self.bottom_eqs(
+            model,
+            &y_new[r.clone()],
+            &y_mid[r.clone()],
+            &ydot_mid[r],
+            top,
+            &mut res[row..row + self.lay.nbot],
+        );
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn assemble_dual<const N: usize>(&self, model: &CableModel, y_new: &[f64], y_mid: &[f64], ydot_mid: &[f64], top: &TopBc, lv: Levels, res: &mut [f64], jac: &mut BandMatrix) {
+    fn assemble_dual<const N: usize>(
+        &self,
+        model: &CableModel,
+        y_new: &[f64],
+        y_mid: &[f64],
+        ydot_mid: &[f64],
+        top: &Boundary,
+        lv: Levels,
+        res: &mut [f64],
+        jac: &mut BandMatrix,
+    ) {
         let nv = self.lay.nv;
         jac.clear();
         // Seeds: node block j's unknown k in direction `offset + k`, weighted by its level.
-        let seed = |y: &[f64], j: usize, offset: usize, w: f64| -> Vec<Dual<N>> { (0..nv).map(|k| Dual::var(y[j * nv + k], offset + k, w)).collect() };
+        let seed = |y: &[f64], j: usize, offset: usize, w: f64| -> Vec<Dual<N>> {
+            (0..nv).map(|k| Dual::var(y[j * nv + k], offset + k, w)).collect()
+        };
         let scatter = |jac: &mut BandMatrix, res: &mut [f64], row: usize, out: &[Dual<N>], cols: &[(usize, usize)]| {
             for (r, o) in out.iter().enumerate() {
                 res[row + r] = o.v;
@@ -512,7 +559,7 @@ impl FullDiscretisation {
         let j = n_cells;
         let (yn, ym, yd) = (seed(y_new, j, 0, 1.0), seed(y_mid, j, 0, lv.cy), seed(ydot_mid, j, 0, lv.cd));
         let row = self.bottom_row();
-        self.bottom_eqs(model, &yn, &ym, &yd, &mut out[..self.lay.nbot]);
+        self.bottom_eqs(model, &yn, &ym, &yd, top, &mut out[..self.lay.nbot]);
         scatter(jac, res, row, &out[..self.lay.nbot], &[(j, 0)]);
     }
 }

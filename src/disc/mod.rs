@@ -76,9 +76,9 @@ pub struct Levels {
     pub cd: f64,
 }
 
-/// The tow point's boundary values at `n + 1`.
+/// Boundary values at `n + 1`: the tow point's motion and frame, and any torque on the tail.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TopBc {
+pub struct Boundary {
     /// Velocity, m/s.
     pub velocity: Vector3<f64>,
     /// Height (z up), m: minus the tow depth, plus any heave.
@@ -87,12 +87,14 @@ pub struct TopBc {
     pub frame_ref: [f64; 4],
     /// Complete model with a clamped end: the held tangent.
     pub clamp: Option<Vector3<f64>>,
+    /// Complete model with torsion: twisting moment applied at the tail, N m.
+    pub tail_torque: f64,
 }
 
-impl TopBc {
+impl Boundary {
     /// Velocity and height only (the reduced model needs no more).
     pub fn new(velocity: Vector3<f64>, z: f64) -> Self {
-        Self { velocity, z, frame_ref: [1.0, 0.0, 0.0, 0.0], clamp: None }
+        Self { velocity, z, frame_ref: [1.0, 0.0, 0.0, 0.0], clamp: None, tail_torque: 0.0 }
     }
 }
 
@@ -177,7 +179,17 @@ impl AnyDisc {
     /// Residual and, if asked, Jacobian (see [`Discretisation::assemble`]).
     #[allow(clippy::too_many_arguments)]
     #[inline]
-    pub fn assemble(&self, model: &CableModel, y_new: &[f64], y_mid: &[f64], ydot_mid: &[f64], top: TopBc, lv: Levels, res: &mut [f64], jac: Option<&mut BandMatrix>) {
+    pub fn assemble(
+        &self,
+        model: &CableModel,
+        y_new: &[f64],
+        y_mid: &[f64],
+        ydot_mid: &[f64],
+        top: Boundary,
+        lv: Levels,
+        res: &mut [f64],
+        jac: Option<&mut BandMatrix>,
+    ) {
         match self {
             AnyDisc::Reduced(d) => d.assemble(model, y_new, y_mid, ydot_mid, top, lv, res, jac),
             AnyDisc::Full(d) => d.assemble(model, y_new, y_mid, ydot_mid, top, lv, res, jac),
@@ -393,7 +405,7 @@ impl Discretisation {
         y_new: &[f64],
         y_mid: &[f64],
         ydot_mid: &[f64],
-        top: TopBc,
+        top: Boundary,
         lv: Levels,
         res: &mut [f64],
         mut jac: Option<&mut BandMatrix>,

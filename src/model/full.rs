@@ -19,31 +19,50 @@ use crate::ad::{Quat, Real, V3};
 
 use super::{SectionModel, TwistMeasure};
 
-/// Axial strain `e - 1` and twist measure `tau` from tension and twisting moment, by inverting
-/// the linear laws (56)-(57). Without extension the strain is zero; without torsion so is `tau`.
-pub fn strain<S: Real>(sec: &SectionModel, tension: S, mt: S) -> (S, S) {
-    match (sec.compliance, sec.torsion) {
-        (Some(c), Some(t)) => {
-            let a1 = 1.0 / c;
-            let det = a1 * t.a4 - t.a2 * t.a3;
-            ((tension.scale(t.a4) - mt.scale(t.a2)).scale(1.0 / det), (mt.scale(a1) - tension.scale(t.a3)).scale(1.0 / det))
-        }
-        (Some(c), None) => (tension.scale(c), S::cst(0.0)),
-        (None, Some(t)) => (S::cst(0.0), mt.scale(1.0 / t.a4)),
-        (None, None) => (S::cst(0.0), S::cst(0.0)),
+/// Under compression a cable buckles instead of pushing: below zero tension the axial stiffness
+/// falls smoothly from `EA` to `EA / SLACK_SOFTENING` over [`SLACK_TRANSITION_N`].
+pub const SLACK_SOFTENING: f64 = 1000.0;
+/// Tension scale of the slack law's transition, N.
+pub const SLACK_TRANSITION_N: f64 = 10.0;
+
+/// Strain of the slack law for an effective tension `t` (= `EA` times the linear strain):
+/// `c t` in tension; `c_s t + (c - c_s) T0 (exp(t/T0) - 1)` in compression (C1 at zero).
+fn slack_law<S: Real>(t: S, c: f64) -> (S, S) {
+    if t.val() >= 0.0 {
+        (t.scale(c), S::cst(c))
+    } else {
+        let cs = c * SLACK_SOFTENING;
+        let x = t.scale(1.0 / SLACK_TRANSITION_N).exp();
+        (t.scale(cs) + (x - S::cst(1.0)).scale((c - cs) * SLACK_TRANSITION_N), S::cst(cs) + x.scale(c - cs))
     }
 }
 
-/// Derivatives `(d eps/dT, d eps/dMt)` of the strain (constants of the linear laws).
-pub fn strain_rates(sec: &SectionModel) -> (f64, f64) {
+/// Axial strain `e - 1` and twist measure `tau` from tension and twisting moment, by inverting
+/// the linear laws (56)-(57) and applying the slack law to the strain. Without extension the
+/// strain is zero; without torsion so is `tau`.
+pub fn strain<S: Real>(sec: &SectionModel, tension: S, mt: S) -> (S, S) {
+    strain_and_rates(sec, tension, mt).0
+}
+
+/// [`strain`] and the derivatives `(d eps/dT, d eps/dMt)`.
+pub fn strain_and_rates<S: Real>(sec: &SectionModel, tension: S, mt: S) -> ((S, S), (S, S)) {
+    let zero = S::cst(0.0);
     match (sec.compliance, sec.torsion) {
         (Some(c), Some(t)) => {
             let a1 = 1.0 / c;
             let det = a1 * t.a4 - t.a2 * t.a3;
-            (t.a4 / det, -t.a2 / det)
+            let lin = (tension.scale(t.a4) - mt.scale(t.a2)).scale(1.0 / det);
+            let tau = (mt.scale(a1) - tension.scale(t.a3)).scale(1.0 / det);
+            let (eps, slope) = slack_law(lin.scale(a1), c);
+            let k = slope.scale(a1);
+            ((eps, tau), (k.scale(t.a4 / det), k.scale(-t.a2 / det)))
         }
-        (Some(c), None) => (c, 0.0),
-        _ => (0.0, 0.0),
+        (Some(c), None) => {
+            let (eps, slope) = slack_law(tension, c);
+            ((eps, zero), (slope, zero))
+        }
+        (None, Some(t)) => ((zero, mt.scale(1.0 / t.a4)), (zero, zero)),
+        (None, None) => ((zero, zero), (zero, zero)),
     }
 }
 
@@ -54,7 +73,11 @@ pub fn d_tangent<S: Real>(p: Quat<S>, dp: Quat<S>) -> V3<S> {
     let two = |a: S| a + a;
     let n = p.norm2();
     let num = V3([two(x * z + w * y), two(y * z - w * x), w * w - x * x - y * y + z * z]);
-    let dnum = V3([two(dx * z + x * dz + dw * y + w * dy), two(dy * z + y * dz - dw * x - w * dx), two(w * dw - x * dx - y * dy + z * dz)]);
+    let dnum = V3([
+        two(dx * z + x * dz + dw * y + w * dy),
+        two(dy * z + y * dz - dw * x - w * dx),
+        two(w * dw - x * dx - y * dy + z * dz),
+    ]);
     let dn = two(w * dw + x * dx + y * dy + z * dz);
     dnum.mul(S::cst(1.0) / n).sub(num.mul(dn / (n * n)))
 }
@@ -68,7 +91,15 @@ pub fn body_rate<S: Real>(p: Quat<S>, dp: Quat<S>) -> V3<S> {
 /// Curvature-twist vector the constitutive laws give: `(e M1/EI, e M2/EI, kappa3)`, where
 /// `kappa3 = tau` (geometric), `tau + phi' cos(theta)` (report's law, `azimuth_twist` supplies
 /// `phi' cos(theta)`), or 0 without torsion.
-pub fn law_curvature<S: Real>(sec: &SectionModel, e: S, m1: S, m2: S, tau: S, azimuth_twist: S, twist: TwistMeasure) -> V3<S> {
+pub fn law_curvature<S: Real>(
+    sec: &SectionModel,
+    e: S,
+    m1: S,
+    m2: S,
+    tau: S,
+    azimuth_twist: S,
+    twist: TwistMeasure,
+) -> V3<S> {
     let ei = sec.bending.expect("bending is on in the complete model");
     let k3 = match (sec.torsion, twist) {
         (None, _) => S::cst(0.0),
@@ -143,16 +174,24 @@ pub fn point_residual(model: &super::CableModel, sec: &SectionModel, j: &FullJet
     let [e1, e2, e3] = p.axes();
     let kappa = body_rate(p, Quat(j.p_s));
     let f = V3(j.f);
-    let (eps, tau) = strain(sec, j.f[2], j.m[2]);
+    let ((eps, tau), (de_dt, de_dmt)) = strain_and_rates(sec, j.f[2], j.m[2]);
     let e = 1.0 + eps;
     // Momentum: (R F_b)' = R (F_b' + kappa x F_b).
     let fs = V3(j.f_s).add(kappa.cross(f));
     let flux = e1.mul(fs.at(0)).add(e2.mul(fs.at(1))).add(e3.mul(fs.at(2)));
-    let s = super::reduced::load_with_stretch(model, sec, &nalgebra::Vector3::from(e3.0), &nalgebra::Vector3::from(j.u), e, j.z, 1.0).force;
+    let s = super::reduced::load_with_stretch(
+        model,
+        sec,
+        &nalgebra::Vector3::from(e3.0),
+        &nalgebra::Vector3::from(j.u),
+        e,
+        j.z,
+        1.0,
+    )
+    .force;
     let inert = super::reduced::inertia(sec, &nalgebra::Vector3::from(e3.0), &nalgebra::Vector3::from(j.u_t)).force;
     let mom = [flux.at(0) + s.x - inert.x, flux.at(1) + s.y - inert.y, flux.at(2) + s.z - inert.z];
     // Compatibility: u' = d(e e3)/dt.
-    let (de_dt, de_dmt) = strain_rates(sec);
     let edot = de_dt * j.f_t[2] + de_dmt * j.m_t[2];
     let e3dot = d_tangent(p, Quat(j.p_t));
     let comp = V3(j.u_s).sub(e3.mul(edot).add(e3dot.mul(e)));

@@ -12,8 +12,8 @@ use std::sync::Arc;
 pub use types::*;
 
 use crate::model::{
-    AddedMassLaw, CableModel, CurrentProfile, Effect, HydroSection, Morison, SectionModel, TailModel, TorsionModel, TowEnd,
-    TwistMeasure,
+    AddedMassLaw, CableModel, CurrentProfile, Effect, HydroSection, Morison, SectionModel, TailModel, TorsionModel,
+    TowEnd, TwistMeasure,
 };
 use crate::motion::{Leg, LegPath, SeriesPath, TowMotion, VesselState};
 use crate::sim::SimSettings;
@@ -123,12 +123,17 @@ impl Scene {
         let rotary_on = effects.contains(&Effect::RotaryInertia);
         if (torsion_on || rotary_on) && !bending_on {
             let k = self.effects.iter().position(|e| e == "torsion" || e == "rotary_inertia").unwrap_or(0);
-            return Err(invalid(format!("effects[{k}]"), "torsion and rotary_inertia need `bending` (they act on the cable's frame)"));
+            return Err(invalid(
+                format!("effects[{k}]"),
+                "torsion and rotary_inertia need `bending` (they act on the cable's frame)",
+            ));
         }
         let twist_measure = match self.twist_measure.as_deref() {
             None | Some("geometric") => TwistMeasure::Geometric,
             Some("report") => TwistMeasure::Report,
-            Some(other) => return Err(invalid("twist_measure", format!("`{other}` is neither `geometric` nor `report`"))),
+            Some(other) => {
+                return Err(invalid("twist_measure", format!("`{other}` is neither `geometric` nor `report`")))
+            }
         };
 
         if self.cable.sections.is_empty() {
@@ -153,7 +158,10 @@ impl Scene {
                 return Err(invalid(p("ei_n_m2"), "the `bending` effect needs a bending stiffness greater than zero"));
             }
             if torsion_on && s.gj_n_m2 <= 0.0 {
-                return Err(invalid(p("gj_n_m2"), "the `torsion` effect needs a torsional stiffness greater than zero"));
+                return Err(invalid(
+                    p("gj_n_m2"),
+                    "the `torsion` effect needs a torsional stiffness greater than zero",
+                ));
             }
             if torsion_on && extension_on && s.ea_n * s.gj_n_m2 <= s.a2_n_m * s.a3_n_m {
                 return Err(invalid(p("a2_n_m"), "the extension-twist laws must be positive definite: EA GJ > A2 A3"));

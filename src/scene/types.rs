@@ -304,7 +304,7 @@ pub struct SolverSpec {
     /// Converged when every scaled Newton update is below this (default 1e-8).
     #[serde(default = "tol_default")]
     pub newton_tolerance: f64,
-    /// Newton iterations before the step is cut (default 8).
+    /// Newton iterations before the step is cut (default 12).
     #[serde(default = "iters_default")]
     pub max_newton_iterations: usize,
     /// Halvings of a failed step before the run stops (default 6).
@@ -319,7 +319,7 @@ fn tol_default() -> f64 {
     1e-8
 }
 fn iters_default() -> usize {
-    8
+    12
 }
 fn cuts_default() -> usize {
     6

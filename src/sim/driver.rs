@@ -5,10 +5,10 @@ use std::time::Instant;
 use nalgebra::Vector3;
 use serde::Serialize;
 
+use super::steady::clamp_direction;
 use super::stepper::{NewtonError, Stepper};
 use super::{steady, Failure, SimSettings};
-use super::steady::clamp_direction;
-use crate::disc::{AnyDisc, Grid, TopBc};
+use crate::disc::{AnyDisc, Boundary, Grid};
 use crate::model::{CableModel, TailModel};
 use crate::motion::TowMotion;
 
@@ -157,7 +157,9 @@ fn shape(disc: &AnyDisc, y: &[f64], t: f64, r: &[Vector3<f64>]) -> Shape {
 fn moment_scale(disc: &AnyDisc, y: &[f64]) -> f64 {
     match disc {
         AnyDisc::Reduced(_) => 1.0,
-        AnyDisc::Full(d) => (0..d.grid.nodes()).map(|j| d.force_moment(y, j).1.iter().fold(0.0f64, |m, v| m.max(v.abs()))).fold(1.0, f64::max),
+        AnyDisc::Full(d) => (0..d.grid.nodes())
+            .map(|j| d.force_moment(y, j).1.iter().fold(0.0f64, |m, v| m.max(v.abs())))
+            .fold(1.0, f64::max),
     }
 }
 
@@ -264,7 +266,7 @@ pub fn simulate(
             h = h.min(t_target - t);
             let (pos, vel) = tow_point(motion, model, t + h);
             let clamp = clamp_direction(model, motion.state(t + h).heading_deg);
-            let top = TopBc { velocity: vel, z: pos.z, frame_ref: disc.top_frame(&y), clamp };
+            let top = Boundary { velocity: vel, z: pos.z, frame_ref: disc.top_frame(&y), clamp, tail_torque: 0.0 };
             match stepper.step(&y, &ydot, h, top, &mut y_new, &mut ydot_new) {
                 Ok(it) => {
                     iters += it;

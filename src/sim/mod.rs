@@ -9,7 +9,7 @@ pub mod steady;
 pub mod stepper;
 
 pub use driver::{simulate, Observer, Shape, SimResult, StateView, Status, StepRecord};
-pub use steady::{steady, SteadyError};
+pub use steady::{steady, steady_with_tail_torque, SteadyError};
 pub use stepper::{GenAlpha, Stepper};
 
 use serde::Serialize;
@@ -43,7 +43,7 @@ impl Default for SimSettings {
             output_interval: 10.0,
             rho_infinity: 0.8,
             newton_tolerance: 1e-8,
-            max_newton_iterations: 8,
+            max_newton_iterations: 12,
             max_step_cuts: 6,
             slack_tension: 0.0,
         }

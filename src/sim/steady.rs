@@ -6,7 +6,7 @@ use nalgebra::{Matrix3, Vector3};
 use super::stepper::{NewtonError, Stepper};
 use crate::ad::Quat;
 use crate::disc::full::{self, FullDiscretisation};
-use crate::disc::{var, AnyDisc, Discretisation, Grid, TopBc};
+use crate::disc::{var, AnyDisc, Boundary, Discretisation, Grid};
 use crate::model::reduced::{distributed_load, drogue_drag};
 use crate::model::{CableModel, TailModel, TowEnd};
 
@@ -197,12 +197,21 @@ pub fn frames_from_tangents(tangents: &[Vector3<f64>]) -> Vec<[f64; 4]> {
 
 /// The steady state of a straight tow at `tow_velocity` (horizontal, m/s).
 pub fn steady(stepper: &mut Stepper<'_>, tow_velocity: Vector3<f64>) -> Result<Vec<f64>, SteadyError> {
+    steady_with_tail_torque(stepper, tow_velocity, 0.0)
+}
+
+/// The steady state with a twisting moment `tail_torque` (N m) held at the tail (torsion only).
+pub fn steady_with_tail_torque(
+    stepper: &mut Stepper<'_>,
+    tow_velocity: Vector3<f64>,
+    tail_torque: f64,
+) -> Result<Vec<f64>, SteadyError> {
     if let AnyDisc::Full(d) = &stepper.disc {
         let d = d.clone();
-        return steady_full(stepper, &d, tow_velocity);
+        return steady_full(stepper, &d, tow_velocity, tail_torque);
     }
     let AnyDisc::Reduced(disc) = &stepper.disc else { unreachable!() };
-    let top = TopBc::new(tow_velocity, -stepper.model.tow_depth);
+    let top = Boundary::new(tow_velocity, -stepper.model.tow_depth);
     let mut y = march_from_tail(stepper.model, disc, tow_velocity);
     let t_ref = (0..disc.grid.nodes()).map(|j| disc.tension(&y, j)).fold(1.0f64, f64::max);
     stepper.set_scales(tow_velocity.norm(), t_ref, 1.0);
@@ -210,7 +219,7 @@ pub fn steady(stepper: &mut Stepper<'_>, tow_velocity: Vector3<f64>) -> Result<V
     Ok(y)
 }
 
-fn solve_exactly(stepper: &mut Stepper<'_>, y: &mut [f64], top: TopBc) -> Result<usize, NewtonError> {
+fn solve_exactly(stepper: &mut Stepper<'_>, y: &mut [f64], top: Boundary) -> Result<usize, NewtonError> {
     let (max_iter, tol) = (stepper.max_iter, stepper.tol);
     stepper.max_iter = max_iter.max(40);
     stepper.tol = tol.min(1e-10);
@@ -222,7 +231,12 @@ fn solve_exactly(stepper: &mut Stepper<'_>, y: &mut [f64], top: TopBc) -> Result
 
 /// The complete model's steady tow: the reduced march's shape as a guess (frames by parallel
 /// transport, moments zero), then Newton; if that fails, load continuation from a straight cable.
-fn steady_full(stepper: &mut Stepper<'_>, disc: &FullDiscretisation, vel: Vector3<f64>) -> Result<Vec<f64>, SteadyError> {
+fn steady_full(
+    stepper: &mut Stepper<'_>,
+    disc: &FullDiscretisation,
+    vel: Vector3<f64>,
+    tail_torque: f64,
+) -> Result<Vec<f64>, SteadyError> {
     let model = stepper.model;
     let reduced = Discretisation::new(model, disc.grid.clone());
     let yr = march_from_tail(model, &reduced, vel);
@@ -254,7 +268,13 @@ fn steady_full(stepper: &mut Stepper<'_>, disc: &FullDiscretisation, vel: Vector
     let m_ref = model.sections.iter().filter_map(|s| s.bending).fold(1.0f64, f64::max) * 1e-3;
     stepper.set_scales(vel.norm(), t_ref, m_ref);
     let mut y = build(&tangents, &tensions, &depths);
-    let top_for = |y: &[f64]| TopBc { velocity: vel, z: -model.tow_depth, frame_ref: disc.quaternion(y, 0), clamp };
+    let top_for = |y: &[f64]| Boundary {
+        velocity: vel,
+        z: -model.tow_depth,
+        frame_ref: disc.quaternion(y, 0),
+        clamp,
+        tail_torque: tail_torque,
+    };
     let top = top_for(&y);
     let first = solve_exactly(stepper, &mut y, top);
     if first.is_ok() {
@@ -263,7 +283,8 @@ fn steady_full(stepper: &mut Stepper<'_>, disc: &FullDiscretisation, vel: Vector
     // Load continuation from a straight cable along the held (or first) tangent.
     let dir = clamp.unwrap_or(tangents[0]);
     let straight = vec![dir; nn];
-    let mut y = build(&straight, &vec![0.0; nn], &disc.grid.s.iter().map(|s| -model.tow_depth + dir.z * s).collect::<Vec<_>>());
+    let mut y =
+        build(&straight, &vec![0.0; nn], &disc.grid.s.iter().map(|s| -model.tow_depth + dir.z * s).collect::<Vec<_>>());
     let mut last = first.err();
     for lambda in [0.0, 0.05, 0.1, 0.2, 0.35, 0.5, 0.7, 0.85, 1.0] {
         if let AnyDisc::Full(d) = &mut stepper.disc {

@@ -9,9 +9,14 @@
 //! A-stable, and `rho` (rho_infinity) is the amplification of the highest frequencies:
 //! `rho = 1` is the undamped trapezoidal box scheme.
 
-use crate::disc::{AnyDisc, Levels, TopBc, VarKind};
+use crate::disc::{AnyDisc, Boundary, Levels, VarKind};
 use crate::linalg::BandMatrix;
 use crate::model::CableModel;
+
+/// Scaled Newton updates above this are damped by a backtracking line search.
+const LINE_SEARCH_ABOVE: f64 = 0.1;
+/// Halvings of a Newton step in the line search.
+const MAX_BACKTRACKS: usize = 8;
 
 /// Generalized-alpha parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -82,6 +87,9 @@ pub struct Stepper<'a> {
     pub iterations: usize,
     factored: Option<Levels>,
     jac: BandMatrix,
+    row_scale: Vec<f64>,
+    y_trial: Vec<f64>,
+    res_trial: Vec<f64>,
     piv: Vec<usize>,
     res: Vec<f64>,
     y_mid: Vec<f64>,
@@ -105,6 +113,9 @@ impl<'a> Stepper<'a> {
             iterations: 0,
             factored: None,
             jac,
+            row_scale: vec![1.0; n],
+            y_trial: vec![0.0; n],
+            res_trial: vec![0.0; n],
             piv: Vec::with_capacity(n),
             res: vec![0.0; n],
             y_mid: vec![0.0; n],
@@ -141,7 +152,7 @@ impl<'a> Stepper<'a> {
         y_new: &[f64],
         y_mid: &[f64],
         ydot_mid: &[f64],
-        top: TopBc,
+        top: Boundary,
         lv: Levels,
     ) -> (&[f64], &BandMatrix) {
         self.factored = None;
@@ -153,7 +164,7 @@ impl<'a> Stepper<'a> {
     fn newton(
         &mut self,
         y: &mut [f64],
-        top: TopBc,
+        top: Boundary,
         reuse: bool,
         mut levels: impl FnMut(&[f64], &mut [f64], &mut [f64]) -> Levels,
     ) -> Result<usize, NewtonError> {
@@ -175,28 +186,69 @@ impl<'a> Stepper<'a> {
             if factor {
                 self.factorizations += 1;
                 self.factored = None;
+                // Equilibrate: unknowns in their reference units, rows to unit size.
+                self.jac.row_scales(&self.scale, &mut self.row_scale);
+                self.jac.scale(&self.row_scale, &self.scale);
                 if let Err(col) = self.jac.factorize(&mut self.piv) {
                     return Err(NewtonError::Singular { node: col / nv });
                 }
                 self.factored = Some(lv);
                 refresh = !reuse;
             }
-            self.res.iter_mut().for_each(|v| *v = -*v);
+            let mut merit0 = 0.0;
+            for (v, r) in self.res.iter_mut().zip(&self.row_scale) {
+                *v = -*v * r;
+                merit0 += *v * *v;
+            }
             self.jac.solve_in_place(&self.piv, &mut self.res);
             let mut worst = (0usize, 0.0f64);
-            for (j, (yj, dj)) in y.iter_mut().zip(self.res.iter()).enumerate() {
-                *yj += dj;
-                let e = (dj / self.scale[j]).abs();
-                if !(e <= worst.1) {
-                    worst = (j, e);
+            for (j, dj) in self.res.iter().enumerate() {
+                // The solve works in scaled unknowns: dy = scale * dz.
+                if !(dj.abs() <= worst.1) {
+                    worst = (j, dj.abs());
                 }
             }
             if !worst.1.is_finite() {
                 self.factored = None;
                 return Err(NewtonError::NonFinite { node: worst.0 / nv });
             }
+            // A large step is damped until the (row-scaled) residual decreases: buckling and
+            // snap loads make the full step overshoot.
+            let mut lambda = 1.0;
+            if worst.1 > LINE_SEARCH_ABOVE {
+                self.y_trial.copy_from_slice(y);
+                for _ in 0..MAX_BACKTRACKS {
+                    for j in 0..y.len() {
+                        y[j] = self.y_trial[j] + lambda * self.res[j] * self.scale[j];
+                    }
+                    let lv = levels(y, &mut self.y_mid, &mut self.ydot_mid);
+                    self.disc.assemble(self.model, y, &self.y_mid, &self.ydot_mid, top, lv, &mut self.res_trial, None);
+                    let merit: f64 = self.res_trial.iter().zip(&self.row_scale).map(|(v, r)| (v * r) * (v * r)).sum();
+                    if merit.is_finite() && merit < (1.0 - 1e-4 * lambda) * merit0 {
+                        break;
+                    }
+                    lambda *= 0.5;
+                }
+                worst.1 *= lambda;
+            } else {
+                for (j, (yj, dj)) in y.iter_mut().zip(self.res.iter()).enumerate() {
+                    *yj += dj * self.scale[j];
+                }
+            }
             last = (worst.0 / nv, worst.1, res_max);
-            if worst.1 <= self.tol {
+            if std::env::var("TOWCABLE_TRACE_NEWTON").is_ok() {
+                eprintln!(
+                    "newton it {it} factor {factor} update {:.3e} node {} var {} lambda {lambda}",
+                    worst.1,
+                    worst.0 / nv,
+                    worst.0 % nv
+                );
+            }
+            if worst.1 <= self.tol && lambda == 1.0 {
+                return Ok(it);
+            }
+            // Round-off floor: a fresh exact Jacobian no longer halves an already tiny update.
+            if factor && it >= 2 && worst.1 <= 1e3 * self.tol && worst.1 > 0.5 * prev_update {
                 return Ok(it);
             }
             // A reused Jacobian that contracts slowly is refreshed at the current iterate.
@@ -210,7 +262,7 @@ impl<'a> Stepper<'a> {
     }
 
     /// Solves the steady residual (`Ydot = 0`) from the guess in `y`.
-    pub fn solve_steady(&mut self, y: &mut [f64], top: TopBc) -> Result<usize, NewtonError> {
+    pub fn solve_steady(&mut self, y: &mut [f64], top: Boundary) -> Result<usize, NewtonError> {
         self.factored = None;
         self.newton(y, top, false, |y, ym, yd| {
             ym.copy_from_slice(y);
@@ -226,7 +278,7 @@ impl<'a> Stepper<'a> {
         y_n: &[f64],
         ydot_n: &[f64],
         dt: f64,
-        top: TopBc,
+        top: Boundary,
         y: &mut [f64],
         ydot: &mut [f64],
     ) -> Result<usize, NewtonError> {
