@@ -310,29 +310,23 @@ fn check_full_jacobian(scene: &towcable::Scene, seed: u64) {
     let model = &setup.model;
     let disc = FullDiscretisation::new(model, Grid::new(model, setup.segments));
     let n = disc.n();
-    let nv = disc.lay.nv;
     let mut rng = Lcg(seed);
     let mut y = vec![0.0; n];
     let mut yn = vec![0.0; n];
     let mut yd = vec![0.0; n];
-    for j in 0..disc.grid.nodes() {
-        for k in 0..nv {
-            let v = match k {
-                0..=3 => rng.uniform(-1.0, 1.0),
-                4..=6 => rng.uniform(-3.0, 3.0),
-                7 | 8 => rng.uniform(-500.0, 500.0),
-                9 => rng.uniform(-300.0, 5000.0),
-                10..=12 => rng.uniform(-50.0, 50.0),
-                _ => rng.uniform(-0.3, 0.3),
-            };
-            y[j * nv + k] = v;
-            yn[j * nv + k] = v * rng.uniform(0.9, 1.1);
-            yd[j * nv + k] = rng.uniform(-0.1, 0.1) * v.abs().max(1.0);
-        }
-        if let Some(o) = disc.lay.z {
-            y[j * nv + o] = rng.uniform(-300.0, -1.0);
-            yn[j * nv + o] = y[j * nv + o];
-        }
+    use towcable::disc::VarKind;
+    for k in 0..n {
+        let v = match disc.var_kind_at(k) {
+            VarKind::Unit => rng.uniform(-1.0, 1.0),
+            VarKind::Speed => rng.uniform(-3.0, 3.0),
+            VarKind::Force => rng.uniform(-300.0, 5000.0),
+            VarKind::Moment => rng.uniform(-50.0, 50.0),
+            VarKind::Length => rng.uniform(-300.0, -1.0),
+            VarKind::Rate => rng.uniform(-0.3, 0.3),
+        };
+        y[k] = v;
+        yn[k] = v * rng.uniform(0.9, 1.1);
+        yd[k] = rng.uniform(-0.1, 0.1) * v.abs().max(1.0);
     }
     let lv = Levels { cy: 0.57, cd: 2.9 };
     let top = Boundary {
@@ -368,13 +362,7 @@ fn check_full_jacobian(scene: &towcable::Scene, seed: u64) {
             let fd = (rp[r] - rm[r]) / (2.0 * h);
             let ex = jac.get(r, c);
             let err = (fd - ex).abs() / (1.0 + ex.abs());
-            assert!(
-                err < 1e-5,
-                "row {r} (node {}) col {c} (node {}, var {}): exact {ex} fd {fd}",
-                disc.row_node(r),
-                c / nv,
-                c % nv
-            );
+            assert!(err < 1e-5, "row {r} (node {}) col {c} ({:?}): exact {ex} fd {fd}", disc.row_node(r), disc.var_kind_at(c));
         }
     }
 }

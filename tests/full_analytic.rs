@@ -46,9 +46,8 @@ fn cantilever_tip_deflection_is_w_l4_over_8_ei() {
     eprintln!("cantilever tip deflection {:.6} m, w L^4 / 8 EI = {exact:.6} m", -tip.z);
     assert!((-tip.z / exact - 1.0).abs() < 0.01, "tip deflection {} vs {exact}", -tip.z);
     assert!((tip.y + l).abs() < 0.01 && tip.x.abs() < 1e-9, "held aft: {tip:?}");
-    // The root moment balances the weight: w L^2 / 2.
-    let (_, m) = d.force_moment(&y, 0);
-    let root = (m[0].powi(2) + m[1].powi(2)).sqrt();
+    // The clamp's reaction moment (the tow-point unknowns ahead of node 0) balances the weight.
+    let root = (y[0].powi(2) + y[1].powi(2)).sqrt();
     assert!((root / (w * l * l / 2.0) - 1.0).abs() < 0.01, "root moment {root}");
 }
 
@@ -122,7 +121,6 @@ fn torsional_wave_speed_is_sqrt_gj_over_polar_inertia() {
     let y = sim::steady(&mut st, Vector3::zeros()).unwrap();
     let d = full(&st);
     let w3 = d.lay.w.unwrap() + 2;
-    let nv = d.lay.nv;
     let width = 0.02;
     let pulse =
         move |t: f64| if t < width { 0.5 * (1.0 - (2.0 * std::f64::consts::PI * t / width).cos()) } else { 0.0 };
@@ -130,8 +128,8 @@ fn torsional_wave_speed_is_sqrt_gj_over_polar_inertia() {
     let (mut sa, mut sb) = (Vec::new(), Vec::new());
     let ydot = vec![0.0; y.len()];
     run_manual(&setup, &mut st, y, ydot, 2e-4, 700, pulse, |t, y| {
-        sa.push((t, y[na * nv + w3]));
-        sb.push((t, y[nb * nv + w3]));
+        sa.push((t, y[d.node_offset(na) + w3]));
+        sb.push((t, y[d.node_offset(nb) + w3]));
     });
     let i0 = setup.model.sections[0].rotary_inertia.unwrap();
     let c_exact = (gj / (2.0 * i0)).sqrt();
@@ -167,12 +165,11 @@ fn mode_run(
     let mut st = full_stepper(&setup, rho);
     let mut y = sim::steady(&mut st, Vector3::zeros()).unwrap();
     let d = full(&st);
-    let nv = d.lay.nv;
     let k = n as f64 * std::f64::consts::PI / l;
     let m = mass + setup.model.sections[0].added_mass.unwrap().normal;
     let omega = ((t * k * k + ei * k.powi(4)) / m).sqrt();
     for j in 0..d.grid.nodes() {
-        y[j * nv + 4] = AMPLITUDE * (k * d.grid.s[j]).sin();
+        y[d.node_offset(j) + 4] = AMPLITUDE * (k * d.grid.s[j]).sin();
     }
     let steps = (periods * 2.0 * std::f64::consts::PI / omega / dt).ceil() as usize;
     let ydot = vec![0.0; y.len()];
@@ -188,7 +185,7 @@ fn flexural_waves_follow_the_beam_string_dispersion() {
         let mut last = (0.0, 0.0);
         let antinode = 400 / (2 * n);
         let (omega, k) = mode_run(n, 400, 0.01, 4.0, 0.9, true, |t, y, d, _| {
-            let v = y[antinode * d.lay.nv + 4];
+            let v = y[d.node_offset(antinode) + 4];
             if last.1 > 0.0 && v <= 0.0 || last.1 < 0.0 && v >= 0.0 {
                 crossings.push(last.0 + (t - last.0) * last.1 / (last.1 - v));
             }
@@ -220,10 +217,10 @@ fn energy_of_an_undamped_swinging_cable_stays_bounded_over_100_periods() {
                 let u = d.u(y, j);
                 let q = d.tangent(y, j);
                 let un = u - q * u.dot(&q);
-                let (_, m) = d.force_moment(y, j);
                 kinetic += 0.5 * h * (0.5 * sec.mass * u.norm_squared() + 0.5 * ma * un.norm_squared());
-                elastic += 0.5 * h * 0.5 * (m[0] * m[0] + m[1] * m[1]) / ei;
             }
+            let m = d.cell_moment(y, i);
+            elastic += h * 0.5 * (m[0] * m[0] + m[1] * m[1]) / ei;
         }
         let nn = d.grid.nodes() - 1;
         let r = d.positions(model, y, Vector3::zeros());
@@ -264,9 +261,8 @@ fn tail(model: &towcable::model::CableModel) -> TailModelParts {
 
 #[test]
 fn complete_model_tends_to_the_reduced_as_ei_and_gj_vanish() {
-    // At EI = GJ = 0 the two schemes still differ by O(h^2): the complete model's box makes the
-    // cell-mean force parallel to the cell-mean tangent (nodal shear of order h), the reduced
-    // one has nodal forces along nodal tangents. Both errors vanish as the grid is refined.
+    // On the staggered grid the complete model's discretisation tends to the reduced one's as
+    // EI -> 0, so the two must agree to solver tolerance, on every grid.
     let base = |segments: usize| {
         let mut s = Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/u-turn.json")).unwrap();
         s.discretisation.segments = Some(segments);
@@ -305,9 +301,9 @@ fn complete_model_tends_to_the_reduced_as_ei_and_gj_vanish() {
             table.push((n, scale, depth, tension));
         }
     }
-    let at = |n: usize, scale: f64| table.iter().find(|r| r.0 == n && r.1 == scale).map(|r| (r.2, r.3)).unwrap();
-    // At vanishing stiffness the difference is second order in h: about 4x less per halving.
-    let (d1, d2, d3) = (at(26, 1e-4).0, at(52, 1e-4).0, at(104, 1e-4).0);
-    assert!(d1 / d2 > 2.5 && d2 / d3 > 2.5, "depth differences {d1} {d2} {d3}");
-    assert!(d3 < 0.03 && at(104, 1e-4).1 < 2e-4, "{table:?}");
+    for n in [26usize, 52, 104] {
+        let at = |scale: f64| table.iter().find(|r| r.0 == n && r.1 == scale).map(|r| (r.2, r.3)).unwrap();
+        assert!(at(1e-2).0 < at(1.0).0, "{n} segments: less bending, closer to the reduced model");
+        assert!(at(1e-4).0 < 1e-3 && at(1e-4).1 < 1e-5, "{n} segments: {:?}", at(1e-4));
+    }
 }

@@ -230,7 +230,8 @@ fn debug_hard_stop_state() {
     let y = &r.final_state;
     for j in 0..disc.grid.nodes() {
         let sec = &setup.model.sections[disc.grid.cell_section[j.min(99)]];
-        let (f, m) = disc.force_moment(y, j);
+        let f = disc.force(y, j);
+        let m = disc.cell_moment(y, j.min(segs - 1));
         let q = disc.tangent(y, j);
         let ang = if j < 100 { q.dot(&disc.tangent(y, j + 1)).clamp(-1.0, 1.0).acos().to_degrees() } else { 0.0 };
         eprintln!(
@@ -240,7 +241,7 @@ fn debug_hard_stop_state() {
             f[1],
             m[0],
             m[1],
-            disc.stretch(sec, y, j),
+            disc.cell_stretch(sec, y, j.min(segs - 1)),
             ang,
             disc.u(y, j).iter().map(|v| (v * 1000.0).round() / 1000.0).collect::<Vec<_>>()
         );

@@ -1,58 +1,67 @@
-//! The box scheme for the complete field equations, with the unknowns of the effects asked for.
+//! The complete field equations on a staggered box grid, with the unknowns of the effects asked for.
 //!
-//! Node unknowns: quaternion `p` (4), velocity `u` (3), body force `(V1, V2, T)` (3), bending
-//! moments `(M1, M2)` (2), and with `torsion` the twisting moment `Mt`, with `rotary_inertia` the
-//! body angular velocity `omega` (3), with a sheared current the height `z`.
+//! Forces live at nodes and moments at cell centres, as in a finite-volume beam: a centred box
+//! with both at nodes lets the shear and the moment alternate from node to node (its
+//! checkerboard mode) wherever the bending boundary layer `sqrt(EI/T)` is thinner than a cell,
+//! which on a towed cable is almost everywhere. Staggering removes that mode.
 //!
-//! Node equations: `|p| = 1` at `n+1`; with rotary inertia `omega = 2 vec(p* dp/dt)`.
-//! Cell equations (box average, as in the reduced scheme): momentum (3), compatibility (3),
-//! moment balance (the two bending components in the cell's body axes, all three with torsion),
-//! the frame relation in Cayley form `vec(p_a* p_b) = (h/2) scal(p_a* p_b) kappa` (3), and `z`.
-//! Tow point: velocity (3), height, bending moments zero (pinned) or tangent held (clamped), and
-//! no spin about the tangent from one step to the next (the roll gauge). Tail: free (force and
-//! moments zero) or a drogue (force balance, moments zero).
+//! Node unknowns: quaternion `p` (4), velocity `u` (3), body force `(V1, V2, T)` (3); with
+//! `rotary_inertia` the body angular velocity `omega` (3); with a sheared current the height `z`.
+//! Cell unknowns: the body moment `(M1, M2)`, with `torsion` also `Mt`. Tow-point unknowns: the
+//! reaction moment of a clamped end (2) and, with torsion, the twisting moment held there (1).
 //!
-//! The Jacobian comes from forward-mode dual numbers over each block, seeded with the
-//! generalized-alpha level coefficients, so it is exact for every term.
+//! Cell equations: momentum (3), compatibility (3), the frame relation with the bending and twist
+//! laws in Cayley form `vec(p_a* p_b) = (h/2) scal(p_a* p_b) kappa(M)` (3), and `z`.
+//! Node equations: `|p| = 1` at `n+1`; the moment balance `M' + kappa x M + e z^ x F = tau_rot`
+//! in the node's body axes (two bending components, three with torsion) from the two adjacent
+//! cells (half cells at the ends, with the end moments); with rotary inertia
+//! `omega = 2 vec(p* dp/dt)`. Tow point: velocity (3), height, the tangent held (clamped), and no
+//! spin about the tangent from one step to the next (the roll gauge). Tail: free (force zero) or a
+//! drogue (force balance); its moments are zero but for an applied twisting moment.
+//!
+//! The Jacobian comes from forward-mode dual numbers over each equation's contiguous window of
+//! unknowns, seeded with the generalized-alpha level coefficients, so it is exact for every term.
 
 use nalgebra::Vector3;
 
 use super::{Boundary, Grid, Levels};
 use crate::ad::{Dual, Quat, Real, V3};
 use crate::linalg::BandMatrix;
-use crate::model::full::{azimuth_twist, body_rate, d_tangent, law_curvature, rotary_torque, strain, strain_and_rates};
+use crate::model::full::{azimuth_twist, body_rate, d_tangent, law_curvature, rotary_torque, strain_and_rates};
 use crate::model::reduced::{drogue_drag, load_with_stretch};
-use crate::model::{CableModel, SectionModel, TailModel, TowEnd, TwistMeasure};
+use crate::model::{CableModel, Effect, SectionModel, TailModel, TowEnd, TwistMeasure};
 
-/// Where each unknown sits in a node block.
+/// Where each unknown and equation sits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct FullLayout {
     /// Unknowns per node.
     pub nv: usize,
-    /// Offset of the twisting moment, with torsion.
-    pub mt: Option<usize>,
-    /// Offset of the angular velocity, with rotary inertia.
+    /// Offset of the angular velocity in a node block, with rotary inertia.
     pub w: Option<usize>,
-    /// Offset of the height, with a sheared current.
+    /// Offset of the height in a node block, with a sheared current.
     pub z: Option<usize>,
-    /// Equations per node (1, or 4 with rotary inertia).
-    pub nn: usize,
+    /// Unknowns per cell (2, or 3 with torsion).
+    pub ncv: usize,
+    /// Node and following cell: `nv + ncv`.
+    pub nb: usize,
+    /// Tow-point unknowns ahead of node 0.
+    pub nx: usize,
+    /// Equations per node.
+    pub nne: usize,
     /// Equations per cell.
-    pub nc: usize,
+    pub nce: usize,
     /// Tow-point equations.
     pub ntop: usize,
     /// Tail equations.
     pub nbot: usize,
 }
 
-/// Offset of the quaternion.
+/// Offset of the quaternion in a node block.
 pub const P: usize = 0;
 /// Offset of the velocity.
 pub const U: usize = 4;
 /// Offset of the body force `(V1, V2, T)`.
 pub const F: usize = 7;
-/// Offset of the bending moments `(M1, M2)`.
-pub const M: usize = 10;
 
 /// The complete model laid on a grid.
 #[derive(Clone, Debug)]
@@ -64,7 +73,8 @@ pub struct FullDiscretisation {
     /// Scale of the weights (1; smaller during the steady solve's load continuation).
     pub gravity_scale: f64,
     twist: TwistMeasure,
-    tow_end: TowEnd,
+    clamped: bool,
+    torsion: bool,
     kl: usize,
     ku: usize,
 }
@@ -74,7 +84,6 @@ struct Node<S> {
     p: Quat<S>,
     u: V3<S>,
     f: V3<S>,
-    m: V3<S>,
     w: V3<S>,
     z: S,
 }
@@ -82,15 +91,11 @@ struct Node<S> {
 impl FullDiscretisation {
     /// Lays out the complete model on `grid`.
     pub fn new(model: &CableModel, grid: Grid) -> Self {
-        use crate::model::Effect;
         let torsion = model.has(Effect::Torsion);
         let rotary = model.has(Effect::RotaryInertia);
         let depth = model.needs_depth();
-        let mut nv = 12;
-        let mt = torsion.then(|| {
-            nv += 1;
-            nv - 1
-        });
+        let clamped = matches!(model.tow_end, TowEnd::Clamped { .. });
+        let mut nv = 10;
         let w = rotary.then(|| {
             nv += 3;
             nv - 3
@@ -99,17 +104,27 @@ impl FullDiscretisation {
             nv += 1;
             nv - 1
         });
-        let nn = if rotary { 4 } else { 1 };
-        let nc = 11 + torsion as usize + depth as usize;
-        let lay = FullLayout { nv, mt, w, z, nn, nc, ntop: 6 + depth as usize, nbot: 5 + torsion as usize };
-        debug_assert_eq!(lay.ntop + lay.nbot, lay.nc);
-        let mut d =
-            Self { grid, lay, gravity_scale: 1.0, twist: model.twist_measure, tow_end: model.tow_end, kl: 0, ku: 0 };
+        let ncv = 2 + torsion as usize;
+        let lay = FullLayout {
+            nv,
+            w,
+            z,
+            ncv,
+            nb: nv + ncv,
+            nx: 2 * clamped as usize + torsion as usize,
+            nne: 3 + torsion as usize + 3 * rotary as usize,
+            nce: 9 + depth as usize,
+            ntop: 4 + depth as usize + 2 * clamped as usize,
+            nbot: 3,
+        };
+        debug_assert_eq!(lay.nne + lay.nce, lay.nb);
+        debug_assert_eq!(lay.nx + lay.nv, lay.ntop + lay.nne + lay.nbot);
+        let mut d = Self { grid, lay, gravity_scale: 1.0, twist: model.twist_measure, clamped, torsion, kl: 0, ku: 0 };
         let (mut kl, mut ku) = (0usize, 0usize);
         for row in 0..d.n() {
             let (lo, hi) = d.row_columns(row);
             kl = kl.max(row.saturating_sub(lo));
-            ku = ku.max(hi.saturating_sub(row));
+            ku = ku.max((hi - 1).saturating_sub(row));
         }
         d.kl = kl;
         d.ku = ku;
@@ -118,7 +133,7 @@ impl FullDiscretisation {
 
     /// Number of unknowns.
     pub fn n(&self) -> usize {
-        self.lay.nv * self.grid.nodes()
+        self.lay.nx + self.grid.cells() * self.lay.nb + self.lay.nv
     }
 
     /// A Jacobian of the right band pattern.
@@ -131,34 +146,54 @@ impl FullDiscretisation {
         (self.kl, self.ku)
     }
 
+    /// Offset of node `j`'s block.
+    pub fn node_offset(&self, j: usize) -> usize {
+        self.lay.nx + j * self.lay.nb
+    }
+
+    /// Offset of cell `i`'s moment unknowns.
+    pub fn cell_offset(&self, i: usize) -> usize {
+        self.node_offset(i) + self.lay.nv
+    }
+
     fn node_row(&self, j: usize) -> usize {
-        self.lay.ntop + j * (self.lay.nn + self.lay.nc)
+        self.lay.ntop + j * self.lay.nb
     }
 
     fn cell_row(&self, i: usize) -> usize {
-        self.node_row(i) + self.lay.nn
+        self.node_row(i) + self.lay.nne
     }
 
     fn bottom_row(&self) -> usize {
-        self.node_row(self.grid.cells()) + self.lay.nn
+        self.node_row(self.grid.cells()) + self.lay.nne
     }
 
-    /// First and last column a row can touch.
+    /// The column window `[lo, hi)` of node `j`'s equations.
+    fn node_window(&self, j: usize) -> (usize, usize) {
+        let lo = if j == 0 { 0 } else { self.cell_offset(j - 1) };
+        let hi = if j == self.grid.cells() { self.node_offset(j) + self.lay.nv } else { self.cell_offset(j) + self.lay.ncv };
+        (lo, hi)
+    }
+
+    /// The column window of cell `i`'s equations: node `i`, cell `i`, node `i+1`.
+    fn cell_window(&self, i: usize) -> (usize, usize) {
+        (self.node_offset(i), self.node_offset(i + 1) + self.lay.nv)
+    }
+
+    /// Column window `[lo, hi)` a row can touch (the fixed pattern).
     pub fn row_columns(&self, row: usize) -> (usize, usize) {
-        let nv = self.lay.nv;
+        let n = self.grid.cells();
         if row < self.lay.ntop {
-            return (0, nv - 1);
+            return (0, self.lay.nx + self.lay.nv);
         }
         if row >= self.bottom_row() {
-            let n = self.grid.cells();
-            return (n * nv, (n + 1) * nv - 1);
+            return (self.node_offset(n), self.node_offset(n) + self.lay.nv);
         }
-        let j = (row - self.lay.ntop) / (self.lay.nn + self.lay.nc);
-        let k = (row - self.lay.ntop) % (self.lay.nn + self.lay.nc);
-        if k < self.lay.nn {
-            (j * nv, (j + 1) * nv - 1)
+        let j = (row - self.lay.ntop) / self.lay.nb;
+        if (row - self.lay.ntop) % self.lay.nb < self.lay.nne {
+            self.node_window(j)
         } else {
-            (j * nv, (j + 2) * nv - 1)
+            self.cell_window(j)
         }
     }
 
@@ -166,29 +201,29 @@ impl FullDiscretisation {
     pub fn row_node(&self, row: usize) -> usize {
         if row < self.lay.ntop {
             0
-        } else if row >= self.bottom_row() {
-            self.grid.cells()
         } else {
-            (row - self.lay.ntop) / (self.lay.nn + self.lay.nc)
+            ((row - self.lay.ntop) / self.lay.nb).min(self.grid.cells())
         }
     }
 
     fn node<S: Real>(&self, y: &[S], model: &CableModel) -> Node<S> {
         let l = &self.lay;
-        let zero = S::cst(0.0);
         Node {
             p: Quat([y[P], y[P + 1], y[P + 2], y[P + 3]]),
             u: V3([y[U], y[U + 1], y[U + 2]]),
             f: V3([y[F], y[F + 1], y[F + 2]]),
-            m: V3([y[M], y[M + 1], l.mt.map(|o| y[o]).unwrap_or(zero)]),
             w: l.w.map(|o| V3([y[o], y[o + 1], y[o + 2]])).unwrap_or(V3::zero()),
             z: l.z.map(|o| y[o]).unwrap_or(S::cst(-model.tow_depth)),
         }
     }
 
+    fn moment<S: Real>(&self, y: &[S]) -> V3<S> {
+        V3([y[0], y[1], if self.torsion { y[2] } else { S::cst(0.0) }])
+    }
+
     /// Body frame quaternion at node `j`.
     pub fn quaternion(&self, y: &[f64], j: usize) -> [f64; 4] {
-        let b = j * self.lay.nv;
+        let b = self.node_offset(j);
         [y[b], y[b + 1], y[b + 2], y[b + 3]]
     }
 
@@ -200,25 +235,42 @@ impl FullDiscretisation {
 
     /// Velocity at node `j`.
     pub fn u(&self, y: &[f64], j: usize) -> Vector3<f64> {
-        let b = j * self.lay.nv + U;
+        let b = self.node_offset(j) + U;
         Vector3::new(y[b], y[b + 1], y[b + 2])
     }
 
     /// Tension at node `j`.
     pub fn tension(&self, y: &[f64], j: usize) -> f64 {
-        y[j * self.lay.nv + F + 2]
+        y[self.node_offset(j) + F + 2]
     }
 
-    /// Body force `(V1, V2, T)` and moment `(M1, M2, Mt)` at node `j`.
-    pub fn force_moment(&self, y: &[f64], j: usize) -> ([f64; 3], [f64; 3]) {
-        let b = j * self.lay.nv;
-        ([y[b + F], y[b + F + 1], y[b + F + 2]], [y[b + M], y[b + M + 1], self.lay.mt.map(|o| y[b + o]).unwrap_or(0.0)])
+    /// Body force `(V1, V2, T)` at node `j`.
+    pub fn force(&self, y: &[f64], j: usize) -> [f64; 3] {
+        let b = self.node_offset(j) + F;
+        [y[b], y[b + 1], y[b + 2]]
     }
 
-    /// Stretch at node `j` as seen from section `sec`.
-    pub fn stretch(&self, sec: &SectionModel, y: &[f64], j: usize) -> f64 {
-        let (f, m) = self.force_moment(y, j);
-        1.0 + strain(sec, f[2], m[2]).0
+    /// Body moment `(M1, M2, Mt)` of cell `i`.
+    pub fn cell_moment(&self, y: &[f64], i: usize) -> [f64; 3] {
+        self.moment(&y[self.cell_offset(i)..]).0
+    }
+
+    /// Stretch of cell `i`.
+    pub fn cell_stretch(&self, sec: &SectionModel, y: &[f64], i: usize) -> f64 {
+        let t = 0.5 * (self.tension(y, i) + self.tension(y, i + 1));
+        1.0 + strain_and_rates(sec, t, self.cell_moment(y, i)[2]).0 .0
+    }
+
+    /// Curvature-twist `(kappa1, kappa2, kappa3)` of cell `i` from its constitutive laws.
+    pub fn cell_curvature(&self, model: &CableModel, y: &[f64], i: usize) -> [f64; 3] {
+        let sec = &model.sections[self.grid.cell_section[i]];
+        let t = 0.5 * (self.tension(y, i) + self.tension(y, i + 1));
+        let m = self.cell_moment(y, i);
+        let ((eps, tau), _) = strain_and_rates(sec, t, m[2]);
+        let h = self.grid.s[i + 1] - self.grid.s[i];
+        let (qa, qb) = (V3(self.tangent(y, i).into()), V3(self.tangent(y, i + 1).into()));
+        let az = azimuth_twist(qa.add(qb).scale(0.5), qb.sub(qa).scale(1.0 / h));
+        law_curvature(sec, 1.0 + eps, m[0], m[1], tau, az, self.twist).0
     }
 
     /// Node positions: trapezoidal integral of `e e3` from the tow point at `top`.
@@ -228,24 +280,26 @@ impl FullDiscretisation {
         for i in 0..self.grid.cells() {
             let sec = &model.sections[self.grid.cell_section[i]];
             let h = self.grid.s[i + 1] - self.grid.s[i];
-            let pa = self.tangent(y, i) * self.stretch(sec, y, i);
-            let pb = self.tangent(y, i + 1) * self.stretch(sec, y, i + 1);
-            let next = r[i] + (pa + pb) * (0.5 * h);
+            let e = self.cell_stretch(sec, y, i);
+            let next = r[i] + (self.tangent(y, i) + self.tangent(y, i + 1)) * (0.5 * h * e);
             r.push(next);
         }
         r
     }
 
-    /// What kind of quantity unknown `k` of a node block is (for Newton's scaled test).
-    pub fn var_kind(&self, k: usize) -> super::VarKind {
+    /// What kind of quantity unknown `k` (a global index) measures, for Newton's scaled test.
+    pub fn var_kind_at(&self, k: usize) -> super::VarKind {
         use super::VarKind::*;
-        match k {
+        if k < self.lay.nx {
+            return Moment;
+        }
+        let r = (k - self.lay.nx) % self.lay.nb;
+        match r {
             0..=3 => Unit,
             4..=6 => Speed,
             7..=9 => Force,
-            10 | 11 => Moment,
-            _ if Some(k) == self.lay.mt => Moment,
-            _ if Some(k) == self.lay.z => Length,
+            _ if Some(r) == self.lay.z => Length,
+            _ if r >= self.lay.nv => Moment,
             _ => Rate,
         }
     }
@@ -256,164 +310,176 @@ impl FullDiscretisation {
         let uv = Vector3::from(u.val());
         let ev = e.val();
         let l = load_with_stretch(model, sec, &qv, &uv, ev, z.val(), self.gravity_scale);
-        let (force, d_q, d_u, d_e, d_z) = (l.force, l.d_q, l.d_u, l.d_t, l.d_z);
-        let dq = [q.0[0] - S::cst(qv.x), q.0[1] - S::cst(qv.y), q.0[2] - S::cst(qv.z)];
-        let du = [u.0[0] - S::cst(uv.x), u.0[1] - S::cst(uv.y), u.0[2] - S::cst(uv.z)];
+        let dq = q.sub(V3::cst(q.val()));
+        let du = u.sub(V3::cst(u.val()));
         let de = e - S::cst(ev);
         let dz = z - S::cst(z.val());
         let mut out = [S::cst(0.0); 3];
         for (i, o) in out.iter_mut().enumerate() {
-            let mut acc = S::cst(force[i]) + de.scale(d_e[i]) + dz.scale(d_z[i]);
+            let mut acc = S::cst(l.force[i]) + de.scale(l.d_t[i]) + dz.scale(l.d_z[i]);
             for m in 0..3 {
-                acc += dq[m].scale(d_q[(i, m)]) + du[m].scale(d_u[(i, m)]);
+                acc += dq.at(m).scale(l.d_q[(i, m)]) + du.at(m).scale(l.d_u[(i, m)]);
             }
             *o = acc;
         }
         V3(out)
     }
 
-    /// Residuals of cell `i` from its two nodes at the `(Y, Ydot)` levels.
-    #[allow(clippy::too_many_arguments)]
-    fn cell<S: Real>(&self, model: &CableModel, i: usize, ya: &[S], yb: &[S], yda: &[S], ydb: &[S], out: &mut [S]) {
+    /// Cell `i`'s equations on its window `[node i | cell i | node i+1]` at the `(Y, Ydot)` levels.
+    fn cell<S: Real>(&self, model: &CableModel, i: usize, y: &[S], yd: &[S], out: &mut [S]) {
+        let l = &self.lay;
         let sec = &model.sections[self.grid.cell_section[i]];
         let h = self.grid.s[i + 1] - self.grid.s[i];
-        let (a, b) = (self.node(ya, model), self.node(yb, model));
-        let (da, db) = (self.node(yda, model), self.node(ydb, model));
+        let (a, b) = (self.node(&y[..l.nv], model), self.node(&y[l.nb..], model));
+        let (da, db) = (self.node(&yd[..l.nv], model), self.node(&yd[l.nb..], model));
+        let (m, dm) = (self.moment(&y[l.nv..]), self.moment(&yd[l.nv..]));
         let half = S::cst(0.5);
         let inv_h = 1.0 / h;
         let (ra, rb) = (a.p.axes(), b.p.axes());
-        let ((sa, ta), ra_rates) = strain_and_rates(sec, a.f.at(2), a.m.at(2));
-        let ((sb, tb), rb_rates) = strain_and_rates(sec, b.f.at(2), b.m.at(2));
-        let one = S::cst(1.0);
-        let (ea, eb) = (one + sa, one + sb);
-        let fa = ra[0].mul(a.f.at(0)).add(ra[1].mul(a.f.at(1))).add(ra[2].mul(a.f.at(2)));
-        let fb = rb[0].mul(b.f.at(0)).add(rb[1].mul(b.f.at(1))).add(rb[2].mul(b.f.at(2)));
-        let ma = ra[0].mul(a.m.at(0)).add(ra[1].mul(a.m.at(1))).add(ra[2].mul(a.m.at(2)));
-        let mb = rb[0].mul(b.m.at(0)).add(rb[1].mul(b.m.at(1))).add(rb[2].mul(b.m.at(2)));
+        let tension = (a.f.at(2) + b.f.at(2)) * half;
+        let ((eps, tau), (de_dt, de_dmt)) = strain_and_rates(sec, tension, m.at(2));
+        let e = S::cst(1.0) + eps;
+        let fa = a.p.rotate(a.f);
+        let fb = b.p.rotate(b.f);
         let qm = ra[2].add(rb[2]).mul(half);
         let um = a.u.add(b.u).mul(half);
-        let em = (ea + eb) * half;
         let zm = (a.z + b.z) * half;
         // Momentum (50)-(52): flux of the internal force, load and inertia at the centre.
-        let load = self.load(model, sec, qm, um, em, zm);
+        let load = self.load(model, sec, qm, um, e, zm);
         let acc = da.u.add(db.u).mul(half);
         let inertia = match sec.added_mass {
             None => acc.scale(sec.mass),
             Some(am) => {
-                let t = qm.mul(one / qm.norm());
+                let t = qm.mul(S::cst(1.0) / qm.norm());
                 acc.scale(sec.mass + am.normal).add(t.mul(acc.dot(t).scale(am.tangential - am.normal)))
             }
         };
         let mom = fb.sub(fa).scale(inv_h).add(load).sub(inertia);
         // Compatibility (60)-(62): u' = d(e e3)/dt.
-        let rate = |n: &Node<S>, d: &Node<S>, e3: V3<S>, e: S, (de_dt, de_dmt): (S, S)| {
-            let edot = d.f.at(2) * de_dt + d.m.at(2) * de_dmt;
-            e3.mul(edot).add(d_tangent(n.p, d.p).mul(e))
-        };
-        let comp =
-            b.u.sub(a.u)
-                .scale(inv_h)
-                .sub(rate(&a, &da, ra[2], ea, ra_rates).add(rate(&b, &db, rb[2], eb, rb_rates)).mul(half));
-        // Moment balance (53)-(55) in the cell's body axes.
-        let pm = Quat([
-            (a.p.0[0] + b.p.0[0]) * half,
-            (a.p.0[1] + b.p.0[1]) * half,
-            (a.p.0[2] + b.p.0[2]) * half,
-            (a.p.0[3] + b.p.0[3]) * half,
-        ]);
-        let rc = pm.axes();
-        let fm = fa.add(fb).mul(half);
-        let mut g = mb.sub(ma).scale(inv_h).add(qm.cross(fm).mul(em));
-        if let Some(i0) = sec.rotary_inertia {
-            let w = a.w.add(b.w).mul(half);
-            let wd = da.w.add(db.w).mul(half);
-            let tau = rotary_torque(i0, w, wd, sec.torsion.is_some());
-            g = g.sub(rc[0].mul(tau.at(0)).add(rc[1].mul(tau.at(1))).add(rc[2].mul(tau.at(2))));
-        }
+        let edot = (da.f.at(2) + db.f.at(2)) * half * de_dt + dm.at(2) * de_dmt;
+        let e3dot = d_tangent(a.p, da.p).add(d_tangent(b.p, db.p)).mul(half);
+        let comp = b.u.sub(a.u).scale(inv_h).sub(qm.mul(edot).add(e3dot.mul(e)));
         // Frame (13) with the bending and twist laws (56)-(59), Cayley form.
         let r = a.p.conj().mul(b.p);
-        let mbar = a.m.add(b.m).mul(half);
         let azimuth = match (sec.torsion, self.twist) {
             (Some(_), TwistMeasure::Report) => azimuth_twist(qm, rb[2].sub(ra[2]).scale(inv_h)),
             _ => S::cst(0.0),
         };
-        let kappa = law_curvature(sec, em, mbar.at(0), mbar.at(1), (ta + tb) * half, azimuth, self.twist);
+        let kappa = law_curvature(sec, e, m.at(0), m.at(1), tau, azimuth, self.twist);
         let frame = r.vec().sub(kappa.mul(r.0[0]).scale(0.5 * h));
-        let mut k = 0;
-        for v in [mom, comp] {
-            for c in 0..3 {
-                out[k] = v.at(c);
-                k += 1;
-            }
-        }
-        out[k] = rc[0].dot(g);
-        out[k + 1] = rc[1].dot(g);
-        k += 2;
-        if sec.torsion.is_some() {
-            out[k] = rc[2].dot(g);
-            k += 1;
-        }
-        for c in 0..3 {
-            out[k] = frame.at(c);
-            k += 1;
-        }
-        if self.lay.z.is_some() {
-            out[k] = (b.z - a.z).scale(inv_h) - (ea * ra[2].at(2) + eb * rb[2].at(2)) * half;
+        out[..3].copy_from_slice(&mom.0);
+        out[3..6].copy_from_slice(&comp.0);
+        out[6..9].copy_from_slice(&frame.0);
+        if l.z.is_some() {
+            out[9] = (b.z - a.z).scale(inv_h) - e * qm.at(2);
         }
     }
 
-    /// Node equations: unit quaternion at n+1, and the angular velocity's definition.
-    fn node_eqs<S: Real>(&self, model: &CableModel, yn: &[S], ym: &[S], yd: &[S], out: &mut [S]) {
-        let pn = self.node(yn, model).p;
+    /// The curvature law of a cell's moment, for the node moment balance.
+    fn cell_kappa<S: Real>(&self, model: &CableModel, i: usize, m: V3<S>, tension: S) -> (V3<S>, S) {
+        let sec = &model.sections[self.grid.cell_section[i]];
+        let ((eps, tau), _) = strain_and_rates(sec, tension, m.at(2));
+        let e = S::cst(1.0) + eps;
+        // The report's azimuth term needs the neighbours' tangents; the node balance uses the
+        // geometric part, the difference being O(h) on a term of O(kappa M).
+        (law_curvature(sec, e, m.at(0), m.at(1), tau, S::cst(0.0), TwistMeasure::Geometric), e)
+    }
+
+    /// Node `j`'s equations on its window `[cell j-1 | node j | cell j]` (with the tow-point
+    /// unknowns ahead of node 0).
+    fn node_eqs<S: Real>(&self, model: &CableModel, j: usize, yn: &[S], ym: &[S], yd: &[S], bc: &Boundary, out: &mut [S]) {
+        let l = &self.lay;
+        let n_cells = self.grid.cells();
+        let at = if j == 0 { l.nx } else { l.ncv };
+        let pn = self.node(&yn[at..], model).p;
         out[0] = (pn.norm2() - S::cst(1.0)).scale(0.5);
-        if self.lay.w.is_some() {
-            let (n, d) = (self.node(ym, model), self.node(yd, model));
-            let rate = body_rate(n.p, d.p).sub(n.w);
-            for c in 0..3 {
-                out[1 + c] = rate.at(c);
+        let node = self.node(&ym[at..], model);
+        let zero = S::cst(0.0);
+        // End moments: pinned or clamped reaction at the tow point, the applied torque at the tail.
+        let top_moment = || {
+            let mut m = V3::zero();
+            if self.clamped {
+                m.0[0] = ym[0];
+                m.0[1] = ym[1];
             }
+            if self.torsion {
+                m.0[2] = ym[l.nx - 1];
+            }
+            m
+        };
+        let hprev = if j > 0 { self.grid.s[j] - self.grid.s[j - 1] } else { 0.0 };
+        let hnext = if j < n_cells { self.grid.s[j + 1] - self.grid.s[j] } else { 0.0 };
+        let t = node.f.at(2);
+        let (m_prev, k_prev, e_prev) = if j > 0 {
+            let m = self.moment(&ym[..]);
+            let (k, e) = self.cell_kappa(model, j - 1, m, t);
+            (m, Some(k), e)
+        } else {
+            (top_moment(), None, S::cst(1.0))
+        };
+        let (m_next, k_next, e_next) = if j < n_cells {
+            let m = self.moment(&ym[at + l.nv..]);
+            let (k, e) = self.cell_kappa(model, j, m, t);
+            (m, Some(k), e)
+        } else {
+            (V3([zero, zero, S::cst(if self.torsion { bc.tail_torque } else { 0.0 })]), None, S::cst(1.0))
+        };
+        let (kappa, e) = match (k_prev, k_next) {
+            (Some(a), Some(b)) => (a.add(b).scale(0.5), (e_prev + e_next).scale(0.5)),
+            (Some(a), None) => (a, e_prev),
+            (None, Some(b)) => (b, e_next),
+            (None, None) => unreachable!("a cable has at least one cell"),
+        };
+        let dual_h = 0.5 * (hprev + hnext);
+        let mbar = m_prev.add(m_next).scale(0.5);
+        let z = V3([zero, zero, S::cst(1.0)]);
+        let mut g = m_next.sub(m_prev).scale(1.0 / dual_h).add(kappa.cross(mbar)).add(z.cross(node.f).mul(e));
+        if let Some(i0) = model.sections[self.grid.cell_section[j.min(n_cells - 1)]].rotary_inertia {
+            let d = self.node(&yd[at..], model);
+            g = g.sub(rotary_torque(i0, node.w, d.w, self.torsion));
+        }
+        out[1] = g.at(0);
+        out[2] = g.at(1);
+        let mut k = 3;
+        if self.torsion {
+            out[3] = g.at(2);
+            k = 4;
+        }
+        if l.w.is_some() {
+            let d = self.node(&yd[at..], model);
+            let rate = body_rate(node.p, d.p).sub(node.w);
+            out[k..k + 3].copy_from_slice(&rate.0);
         }
     }
 
     fn top_eqs<S: Real>(&self, model: &CableModel, yn: &[S], top: &Boundary, out: &mut [S]) {
-        let n = self.node(yn, model);
+        let n = self.node(&yn[self.lay.nx..], model);
         for c in 0..3 {
             out[c] = n.u.at(c) - S::cst(top.velocity[c]);
         }
         let mut k = 3;
         if let Some(o) = self.lay.z {
-            out[k] = yn[o] - S::cst(top.z);
+            out[k] = yn[self.lay.nx + o] - S::cst(top.z);
             k += 1;
         }
-        match (self.tow_end, top.clamp) {
-            (TowEnd::Clamped { .. }, Some(t)) => {
-                let [e1, e2, _] = n.p.axes();
-                let t = V3::cst([t.x, t.y, t.z]);
-                out[k] = e1.dot(t);
-                out[k + 1] = e2.dot(t);
-            }
-            _ => {
-                out[k] = n.m.at(0);
-                out[k + 1] = n.m.at(1);
-            }
-        }
         // Roll gauge: no spin about the tangent relative to the previous frame.
-        let pref = Quat([
-            S::cst(top.frame_ref[0]),
-            S::cst(top.frame_ref[1]),
-            S::cst(top.frame_ref[2]),
-            S::cst(top.frame_ref[3]),
-        ]);
-        out[k + 2] = pref.conj().mul(n.p).0[3];
+        let r = top.frame_ref;
+        let pref = Quat([S::cst(r[0]), S::cst(r[1]), S::cst(r[2]), S::cst(r[3])]);
+        out[k] = pref.conj().mul(n.p).0[3];
+        if self.clamped {
+            let t = top.clamp.unwrap_or(Vector3::new(0.0, 0.0, -1.0));
+            let [e1, e2, _] = n.p.axes();
+            let t = V3::cst([t.x, t.y, t.z]);
+            out[k + 1] = e1.dot(t);
+            out[k + 2] = e2.dot(t);
+        }
     }
 
-    fn bottom_eqs<S: Real>(&self, model: &CableModel, yn: &[S], ym: &[S], yd: &[S], bc: &Boundary, out: &mut [S]) {
-        let n = self.node(yn, model);
+    fn bottom_eqs<S: Real>(&self, model: &CableModel, yn: &[S], ym: &[S], yd: &[S], out: &mut [S]) {
         match model.tail {
             TailModel::Free => {
-                for c in 0..3 {
-                    out[c] = n.f.at(c);
-                }
+                let n = self.node(yn, model);
+                out[..3].copy_from_slice(&n.f.0);
             }
             TailModel::Drogue { drag_factor, weight, mass } => {
                 let (m, d) = (self.node(ym, model), self.node(yd, model));
@@ -433,10 +499,45 @@ impl FullDiscretisation {
                 }
             }
         }
-        out[3] = n.m.at(0);
-        out[4] = n.m.at(1);
-        if let Some(o) = self.lay.mt {
-            out[5] = yn[o] - S::cst(bc.tail_torque);
+    }
+
+    /// Evaluates every equation group on its window: `f(row, lo, hi, group)`.
+    fn groups(&self) -> Vec<(usize, usize, usize, Group)> {
+        let n = self.grid.cells();
+        let l = &self.lay;
+        let mut g = Vec::with_capacity(2 * n + 3);
+        g.push((0, 0, l.nx + l.nv, Group::Top));
+        for j in 0..=n {
+            let (lo, hi) = self.node_window(j);
+            g.push((self.node_row(j), lo, hi, Group::Node(j)));
+            if j < n {
+                let (lo, hi) = self.cell_window(j);
+                g.push((self.cell_row(j), lo, hi, Group::Cell(j)));
+            }
+        }
+        g.push((self.bottom_row(), self.node_offset(n), self.node_offset(n) + l.nv, Group::Bottom));
+        g
+    }
+
+    fn eval_group<S: Real>(&self, model: &CableModel, group: Group, yn: &[S], ym: &[S], yd: &[S], bc: &Boundary, out: &mut [S]) -> usize {
+        let l = &self.lay;
+        match group {
+            Group::Top => {
+                self.top_eqs(model, yn, bc, &mut out[..l.ntop]);
+                l.ntop
+            }
+            Group::Node(j) => {
+                self.node_eqs(model, j, yn, ym, yd, bc, &mut out[..l.nne]);
+                l.nne
+            }
+            Group::Cell(i) => {
+                self.cell(model, i, ym, yd, &mut out[..l.nce]);
+                l.nce
+            }
+            Group::Bottom => {
+                self.bottom_eqs(model, yn, ym, yd, &mut out[..l.nbot]);
+                l.nbot
+            }
         }
     }
 
@@ -453,59 +554,20 @@ impl FullDiscretisation {
         res: &mut [f64],
         jac: Option<&mut BandMatrix>,
     ) {
+        let width = self.lay.nb + self.lay.nv;
         match jac {
-            None => self.assemble_values(model, y_new, y_mid, ydot_mid, &top, res),
-            Some(j) => match 2 * self.lay.nv {
+            None => {
+                for (row, lo, hi, g) in self.groups() {
+                    self.eval_group(model, g, &y_new[lo..hi], &y_mid[lo..hi], &ydot_mid[lo..hi], &top, &mut res[row..]);
+                }
+            }
+            Some(j) => match width {
                 0..=24 => self.assemble_dual::<24>(model, y_new, y_mid, ydot_mid, &top, lv, res, j),
-                25..=26 => self.assemble_dual::<26>(model, y_new, y_mid, ydot_mid, &top, lv, res, j),
-                27..=28 => self.assemble_dual::<28>(model, y_new, y_mid, ydot_mid, &top, lv, res, j),
-                29..=30 => self.assemble_dual::<30>(model, y_new, y_mid, ydot_mid, &top, lv, res, j),
-                31..=32 => self.assemble_dual::<32>(model, y_new, y_mid, ydot_mid, &top, lv, res, j),
-                _ => self.assemble_dual::<34>(model, y_new, y_mid, ydot_mid, &top, lv, res, j),
+                25..=28 => self.assemble_dual::<28>(model, y_new, y_mid, ydot_mid, &top, lv, res, j),
+                29..=32 => self.assemble_dual::<32>(model, y_new, y_mid, ydot_mid, &top, lv, res, j),
+                _ => self.assemble_dual::<40>(model, y_new, y_mid, ydot_mid, &top, lv, res, j),
             },
         }
-    }
-
-    fn assemble_values(
-        &self,
-        model: &CableModel,
-        y_new: &[f64],
-        y_mid: &[f64],
-        ydot_mid: &[f64],
-        top: &Boundary,
-        res: &mut [f64],
-    ) {
-        let nv = self.lay.nv;
-        self.top_eqs(model, &y_new[..nv], top, &mut res[..self.lay.ntop]);
-        let n_cells = self.grid.cells();
-        for j in 0..=n_cells {
-            let r = j * nv..(j + 1) * nv;
-            let row = self.node_row(j);
-            self.node_eqs(model, &y_new[r.clone()], &y_mid[r.clone()], &ydot_mid[r], &mut res[row..row + self.lay.nn]);
-            if j < n_cells {
-                let row = self.cell_row(j);
-                let (a, b) = (j * nv..(j + 1) * nv, (j + 1) * nv..(j + 2) * nv);
-                self.cell(
-                    model,
-                    j,
-                    &y_mid[a.clone()],
-                    &y_mid[b.clone()],
-                    &ydot_mid[a],
-                    &ydot_mid[b],
-                    &mut res[row..row + self.lay.nc],
-                );
-            }
-        }
-        let r = n_cells * nv..(n_cells + 1) * nv;
-        let row = self.bottom_row();
-        self.bottom_eqs(
-            model,
-            &y_new[r.clone()],
-            &y_mid[r.clone()],
-            &ydot_mid[r],
-            top,
-            &mut res[row..row + self.lay.nbot],
-        );
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -520,46 +582,28 @@ impl FullDiscretisation {
         res: &mut [f64],
         jac: &mut BandMatrix,
     ) {
-        let nv = self.lay.nv;
         jac.clear();
-        // Seeds: node block j's unknown k in direction `offset + k`, weighted by its level.
-        let seed = |y: &[f64], j: usize, offset: usize, w: f64| -> Vec<Dual<N>> {
-            (0..nv).map(|k| Dual::var(y[j * nv + k], offset + k, w)).collect()
-        };
-        let scatter = |jac: &mut BandMatrix, res: &mut [f64], row: usize, out: &[Dual<N>], cols: &[(usize, usize)]| {
-            for (r, o) in out.iter().enumerate() {
+        let seed = |y: &[f64], lo: usize, hi: usize, w: f64| -> Vec<Dual<N>> { (lo..hi).map(|k| Dual::var(y[k], k - lo, w)).collect() };
+        let mut out = vec![Dual::<N>::cst(0.0); self.lay.nb.max(self.lay.ntop)];
+        for (row, lo, hi, g) in self.groups() {
+            let (yn, ym, yd) = (seed(y_new, lo, hi, 1.0), seed(y_mid, lo, hi, lv.cy), seed(ydot_mid, lo, hi, lv.cd));
+            let rows = self.eval_group(model, g, &yn, &ym, &yd, top, &mut out);
+            for (r, o) in out[..rows].iter().enumerate() {
                 res[row + r] = o.v;
-                for &(node, offset) in cols {
-                    for k in 0..nv {
-                        let d = o.d[offset + k];
-                        if d != 0.0 {
-                            jac.add(row + r, node * nv + k, d);
-                        }
+                for k in 0..hi - lo {
+                    if o.d[k] != 0.0 {
+                        jac.add(row + r, lo + k, o.d[k]);
                     }
                 }
             }
-        };
-        let mut out = vec![Dual::<N>::cst(0.0); self.lay.nc.max(self.lay.ntop).max(self.lay.nbot).max(self.lay.nn)];
-        let yn0 = seed(y_new, 0, 0, 1.0);
-        self.top_eqs(model, &yn0, top, &mut out[..self.lay.ntop]);
-        scatter(jac, res, 0, &out[..self.lay.ntop], &[(0, 0)]);
-        let n_cells = self.grid.cells();
-        for j in 0..=n_cells {
-            let (yn, ym, yd) = (seed(y_new, j, 0, 1.0), seed(y_mid, j, 0, lv.cy), seed(ydot_mid, j, 0, lv.cd));
-            let row = self.node_row(j);
-            self.node_eqs(model, &yn, &ym, &yd, &mut out[..self.lay.nn]);
-            scatter(jac, res, row, &out[..self.lay.nn], &[(j, 0)]);
-            if j < n_cells {
-                let (ymb, ydb) = (seed(y_mid, j + 1, nv, lv.cy), seed(ydot_mid, j + 1, nv, lv.cd));
-                let row = self.cell_row(j);
-                self.cell(model, j, &ym, &ymb, &yd, &ydb, &mut out[..self.lay.nc]);
-                scatter(jac, res, row, &out[..self.lay.nc], &[(j, 0), (j + 1, nv)]);
-            }
         }
-        let j = n_cells;
-        let (yn, ym, yd) = (seed(y_new, j, 0, 1.0), seed(y_mid, j, 0, lv.cy), seed(ydot_mid, j, 0, lv.cd));
-        let row = self.bottom_row();
-        self.bottom_eqs(model, &yn, &ym, &yd, top, &mut out[..self.lay.nbot]);
-        scatter(jac, res, row, &out[..self.lay.nbot], &[(j, 0)]);
     }
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Group {
+    Top,
+    Node(usize),
+    Cell(usize),
+    Bottom,
 }

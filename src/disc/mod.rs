@@ -155,17 +155,20 @@ impl AnyDisc {
         }
     }
 
-    /// Unknowns per node.
-    pub fn nv(&self) -> usize {
+    /// Number of unknowns.
+    pub fn n(&self) -> usize {
         match self {
-            AnyDisc::Reduced(d) => d.nv,
-            AnyDisc::Full(d) => d.lay.nv,
+            AnyDisc::Reduced(d) => d.n(),
+            AnyDisc::Full(d) => d.n(),
         }
     }
 
-    /// Number of unknowns.
-    pub fn n(&self) -> usize {
-        self.nv() * self.grid().nodes()
+    /// The node nearest unknown `k` (for failure reports).
+    pub fn col_node(&self, k: usize) -> usize {
+        match self {
+            AnyDisc::Reduced(d) => k / d.nv,
+            AnyDisc::Full(d) => (k.saturating_sub(d.lay.nx) / d.lay.nb).min(d.grid.cells()),
+        }
     }
 
     /// A Jacobian of the right band pattern.
@@ -244,16 +247,16 @@ impl AnyDisc {
         }
     }
 
-    /// What unknown `k` of a node block measures.
+    /// What unknown `k` (global index) measures.
     pub fn var_kind(&self, k: usize) -> VarKind {
         match self {
-            AnyDisc::Reduced(_) => match k {
+            AnyDisc::Reduced(d) => match k % d.nv {
                 var::T => VarKind::Force,
                 3..=5 => VarKind::Speed,
                 var::Z => VarKind::Length,
                 _ => VarKind::Unit,
             },
-            AnyDisc::Full(d) => d.var_kind(k),
+            AnyDisc::Full(d) => d.var_kind_at(k),
         }
     }
 }

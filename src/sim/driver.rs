@@ -157,8 +157,8 @@ fn shape(disc: &AnyDisc, y: &[f64], t: f64, r: &[Vector3<f64>]) -> Shape {
 fn moment_scale(disc: &AnyDisc, y: &[f64]) -> f64 {
     match disc {
         AnyDisc::Reduced(_) => 1.0,
-        AnyDisc::Full(d) => (0..d.grid.nodes())
-            .map(|j| d.force_moment(y, j).1.iter().fold(0.0f64, |m, v| m.max(v.abs())))
+        AnyDisc::Full(d) => (0..d.grid.cells())
+            .map(|i| d.cell_moment(y, i).iter().fold(0.0f64, |m, v| m.max(v.abs())))
             .fold(1.0, f64::max),
     }
 }

@@ -245,10 +245,9 @@ fn steady_full(
     let clamp = clamp_direction(model, if vel.norm() > 0.0 { heading } else { 0.0 });
     let build = |tangents: &[Vector3<f64>], tensions: &[f64], depths: &[f64]| {
         let frames = frames_from_tangents(tangents);
-        let nv = disc.lay.nv;
         let mut y = vec![0.0; disc.n()];
         for j in 0..nn {
-            let b = j * nv;
+            let b = disc.node_offset(j);
             y[b..b + 4].copy_from_slice(&frames[j]);
             for k in 0..3 {
                 y[b + full::U + k] = vel[k];

@@ -128,10 +128,9 @@ impl<'a> Stepper<'a> {
 
     /// Sets reference magnitudes: speeds `u_ref` (m/s), forces `f_ref` (N), moments `m_ref` (N m).
     pub fn set_scales(&mut self, u_ref: f64, f_ref: f64, m_ref: f64) {
-        let nv = self.disc.nv();
         let length = self.model.length();
-        for k in 0..nv {
-            let v = match self.disc.var_kind(k) {
+        for k in 0..self.scale.len() {
+            self.scale[k] = match self.disc.var_kind(k) {
                 VarKind::Unit => 1.0,
                 VarKind::Speed => u_ref.max(0.1),
                 VarKind::Force => f_ref.max(1.0),
@@ -139,9 +138,6 @@ impl<'a> Stepper<'a> {
                 VarKind::Length => length,
                 VarKind::Rate => 0.01,
             };
-            for j in 0..self.disc.grid().nodes() {
-                self.scale[j * nv + k] = v;
-            }
         }
         self.factored = None;
     }
@@ -168,7 +164,6 @@ impl<'a> Stepper<'a> {
         reuse: bool,
         mut levels: impl FnMut(&[f64], &mut [f64], &mut [f64]) -> Levels,
     ) -> Result<usize, NewtonError> {
-        let nv = self.disc.nv();
         let mut last = (0usize, f64::INFINITY, f64::NAN);
         let mut refresh = !reuse;
         let mut prev_update = f64::INFINITY;
@@ -190,7 +185,7 @@ impl<'a> Stepper<'a> {
                 self.jac.row_scales(&self.scale, &mut self.row_scale);
                 self.jac.scale(&self.row_scale, &self.scale);
                 if let Err(col) = self.jac.factorize(&mut self.piv) {
-                    return Err(NewtonError::Singular { node: col / nv });
+                    return Err(NewtonError::Singular { node: self.disc.col_node(col) });
                 }
                 self.factored = Some(lv);
                 refresh = !reuse;
@@ -210,7 +205,7 @@ impl<'a> Stepper<'a> {
             }
             if !worst.1.is_finite() {
                 self.factored = None;
-                return Err(NewtonError::NonFinite { node: worst.0 / nv });
+                return Err(NewtonError::NonFinite { node: self.disc.col_node(worst.0) });
             }
             // A large step is damped until the (row-scaled) residual decreases: buckling and
             // snap loads make the full step overshoot.
@@ -235,15 +230,7 @@ impl<'a> Stepper<'a> {
                     *yj += dj * self.scale[j];
                 }
             }
-            last = (worst.0 / nv, worst.1, res_max);
-            if std::env::var("TOWCABLE_TRACE_NEWTON").is_ok() {
-                eprintln!(
-                    "newton it {it} factor {factor} update {:.3e} node {} var {} lambda {lambda}",
-                    worst.1,
-                    worst.0 / nv,
-                    worst.0 % nv
-                );
-            }
+            last = (self.disc.col_node(worst.0), worst.1, res_max);
             if worst.1 <= self.tol && lambda == 1.0 {
                 return Ok(it);
             }
