@@ -75,7 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             time_step_s: 0.5,
             duration_s: 400.0,
             output_interval_s: Some(50.0),
-            rho_infinity: 0.8,
+            rho_infinity: None,
         },
         effects: vec!["added_mass".into(), "extension".into()],
         solver: SolverSpec::default(),

@@ -26,6 +26,8 @@ pub trait Real:
     fn scale(self, k: f64) -> Self;
     /// Exponential.
     fn exp(self) -> Self;
+    /// Natural logarithm.
+    fn ln(self) -> Self;
 }
 
 impl Real for f64 {
@@ -46,6 +48,9 @@ impl Real for f64 {
     }
     fn exp(self) -> Self {
         f64::exp(self)
+    }
+    fn ln(self) -> Self {
+        f64::ln(self)
     }
 }
 
@@ -152,6 +157,9 @@ impl<const N: usize> Real for Dual<N> {
     fn exp(self) -> Self {
         let e = self.v.exp();
         self.map(e, e)
+    }
+    fn ln(self) -> Self {
+        self.map(self.v.ln(), 1.0 / self.v)
     }
 }
 

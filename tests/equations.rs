@@ -362,7 +362,12 @@ fn check_full_jacobian(scene: &towcable::Scene, seed: u64) {
             let fd = (rp[r] - rm[r]) / (2.0 * h);
             let ex = jac.get(r, c);
             let err = (fd - ex).abs() / (1.0 + ex.abs());
-            assert!(err < 1e-5, "row {r} (node {}) col {c} ({:?}): exact {ex} fd {fd}", disc.row_node(r), disc.var_kind_at(c));
+            assert!(
+                err < 1e-5,
+                "row {r} (node {}) col {c} ({:?}): exact {ex} fd {fd}",
+                disc.row_node(r),
+                disc.var_kind_at(c)
+            );
         }
     }
 }

@@ -102,7 +102,7 @@ fn check(twist: TwistMeasure, seed: u64) {
         let (ps, ts, qs) = (r(0.1), r(0.1), r(0.1)); // phi', theta', psi'
         let (pt, tt, qt) = (r(0.3), r(0.3), r(0.3)); // time rates
         let (ptt, ttt, qtt) = (r(0.2), r(0.2), r(0.2)); // second time derivatives
-        let f = [r(500.0), r(500.0), 1000.0 + r(900.0)];
+        let f = [r(500.0), r(500.0), 1500.0 + r(900.0)];
         let f_s = [r(20.0), r(20.0), r(20.0)];
         let f_t = [r(5.0), r(5.0), r(50.0)];
         let m = [r(40.0), r(40.0), r(30.0)];

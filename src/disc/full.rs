@@ -171,7 +171,8 @@ impl FullDiscretisation {
     /// The column window `[lo, hi)` of node `j`'s equations.
     fn node_window(&self, j: usize) -> (usize, usize) {
         let lo = if j == 0 { 0 } else { self.cell_offset(j - 1) };
-        let hi = if j == self.grid.cells() { self.node_offset(j) + self.lay.nv } else { self.cell_offset(j) + self.lay.ncv };
+        let hi =
+            if j == self.grid.cells() { self.node_offset(j) + self.lay.nv } else { self.cell_offset(j) + self.lay.ncv };
         (lo, hi)
     }
 
@@ -387,7 +388,16 @@ impl FullDiscretisation {
 
     /// Node `j`'s equations on its window `[cell j-1 | node j | cell j]` (with the tow-point
     /// unknowns ahead of node 0).
-    fn node_eqs<S: Real>(&self, model: &CableModel, j: usize, yn: &[S], ym: &[S], yd: &[S], bc: &Boundary, out: &mut [S]) {
+    fn node_eqs<S: Real>(
+        &self,
+        model: &CableModel,
+        j: usize,
+        yn: &[S],
+        ym: &[S],
+        yd: &[S],
+        bc: &Boundary,
+        out: &mut [S],
+    ) {
         let l = &self.lay;
         let n_cells = self.grid.cells();
         let at = if j == 0 { l.nx } else { l.ncv };
@@ -519,7 +529,16 @@ impl FullDiscretisation {
         g
     }
 
-    fn eval_group<S: Real>(&self, model: &CableModel, group: Group, yn: &[S], ym: &[S], yd: &[S], bc: &Boundary, out: &mut [S]) -> usize {
+    fn eval_group<S: Real>(
+        &self,
+        model: &CableModel,
+        group: Group,
+        yn: &[S],
+        ym: &[S],
+        yd: &[S],
+        bc: &Boundary,
+        out: &mut [S],
+    ) -> usize {
         let l = &self.lay;
         match group {
             Group::Top => {
@@ -583,7 +602,9 @@ impl FullDiscretisation {
         jac: &mut BandMatrix,
     ) {
         jac.clear();
-        let seed = |y: &[f64], lo: usize, hi: usize, w: f64| -> Vec<Dual<N>> { (lo..hi).map(|k| Dual::var(y[k], k - lo, w)).collect() };
+        let seed = |y: &[f64], lo: usize, hi: usize, w: f64| -> Vec<Dual<N>> {
+            (lo..hi).map(|k| Dual::var(y[k], k - lo, w)).collect()
+        };
         let mut out = vec![Dual::<N>::cst(0.0); self.lay.nb.max(self.lay.ntop)];
         for (row, lo, hi, g) in self.groups() {
             let (yn, ym, yd) = (seed(y_new, lo, hi, 1.0), seed(y_mid, lo, hi, lv.cy), seed(ydot_mid, lo, hi, lv.cd));

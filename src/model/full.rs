@@ -19,22 +19,30 @@ use crate::ad::{Quat, Real, V3};
 
 use super::{SectionModel, TwistMeasure};
 
-/// Under compression a cable buckles instead of pushing: below zero tension the axial stiffness
-/// falls smoothly from `EA` to `EA / SLACK_SOFTENING` over [`SLACK_TRANSITION_N`].
-pub const SLACK_SOFTENING: f64 = 1000.0;
+/// Under compression a cable buckles instead of pushing: below zero tension its axial compliance
+/// rises smoothly from `1/EA` to `SLACK_SOFTENING / EA` over a few [`SLACK_TRANSITION_N`].
+pub const SLACK_SOFTENING: f64 = 100.0;
 /// Tension scale of the slack law's transition, N.
 pub const SLACK_TRANSITION_N: f64 = 10.0;
 
-/// Strain of the slack law for an effective tension `t` (= `EA` times the linear strain):
-/// `c t` in tension; `c_s t + (c - c_s) T0 (exp(t/T0) - 1)` in compression (C1 at zero).
+/// The slack law: `eps(T) = c T + (c_s - c) T0 softminus(T/T0)`, `softminus(x) = -ln(1 + e^-x)`.
+/// Smooth and monotone; it equals `c T` to within `(c_s - c) T0 e^(-T/T0)` in tension, and leaves
+/// a strain of `-(c_s - c) T0 ln 2` at zero tension. Returns the strain and `d eps / dT`.
 fn slack_law<S: Real>(t: S, c: f64) -> (S, S) {
-    if t.val() >= 0.0 {
-        (t.scale(c), S::cst(c))
+    let cs = c * SLACK_SOFTENING;
+    let t0 = SLACK_TRANSITION_N;
+    let x = t.scale(1.0 / t0);
+    let one = S::cst(1.0);
+    let (soft, sig) = if x.val() > 30.0 {
+        let e = (-x).exp();
+        (-e, e)
+    } else if x.val() < -30.0 {
+        (x, one)
     } else {
-        let cs = c * SLACK_SOFTENING;
-        let x = t.scale(1.0 / SLACK_TRANSITION_N).exp();
-        (t.scale(cs) + (x - S::cst(1.0)).scale((c - cs) * SLACK_TRANSITION_N), S::cst(cs) + x.scale(c - cs))
-    }
+        let e = (-x).exp();
+        (-(one + e).ln(), e / (one + e))
+    };
+    (t.scale(c) + soft.scale((cs - c) * t0), S::cst(c) + sig.scale(cs - c))
 }
 
 /// Axial strain `e - 1` and twist measure `tau` from tension and twisting moment, by inverting

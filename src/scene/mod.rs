@@ -252,7 +252,8 @@ impl Scene {
         non_negative("discretisation.duration_s", d.duration_s)?;
         let output_interval = d.output_interval_s.unwrap_or_else(|| (d.duration_s / 20.0).max(d.time_step_s));
         positive("discretisation.output_interval_s", output_interval)?;
-        if !(0.0..=1.0).contains(&d.rho_infinity) {
+        let rho_infinity = d.rho_infinity.unwrap_or(if bending_on { 0.3 } else { 0.8 });
+        if !(0.0..=1.0).contains(&rho_infinity) {
             return Err(invalid("discretisation.rho_infinity", "high-frequency spectral radius must lie in [0, 1]"));
         }
         if d.duration_s / d.time_step_s > 1e8 {
@@ -280,7 +281,7 @@ impl Scene {
             time_step: d.time_step_s,
             duration: d.duration_s,
             output_interval,
-            rho_infinity: d.rho_infinity,
+            rho_infinity,
             newton_tolerance: sv.newton_tolerance,
             max_newton_iterations: sv.max_newton_iterations,
             max_step_cuts: sv.max_step_cuts,

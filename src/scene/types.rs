@@ -288,13 +288,10 @@ pub struct DiscretisationSpec {
     #[serde(default)]
     pub output_interval_s: Option<f64>,
     /// High-frequency spectral radius of the generalized-alpha scheme, in [0, 1]: 1 is the
-    /// undamped box (trapezoidal) scheme, smaller damps high frequencies more (default 0.8).
-    #[serde(default = "rho_default")]
-    pub rho_infinity: f64,
-}
-
-fn rho_default() -> f64 {
-    0.8
+    /// undamped box (trapezoidal) scheme, smaller damps high frequencies more (default 0.8 for
+    /// the reduced model, 0.3 for the complete one, whose slack-taut snaps ring otherwise).
+    #[serde(default)]
+    pub rho_infinity: Option<f64>,
 }
 
 /// Newton solver settings.

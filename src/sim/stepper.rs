@@ -231,6 +231,7 @@ impl<'a> Stepper<'a> {
                 }
             }
             last = (self.disc.col_node(worst.0), worst.1, res_max);
+
             if worst.1 <= self.tol && lambda == 1.0 {
                 return Ok(it);
             }

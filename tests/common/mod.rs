@@ -58,7 +58,7 @@ pub fn reference_tow(speed: f64, segments: usize, effects: &[&str]) -> Scene {
             time_step_s: 0.5,
             duration_s: 100.0,
             output_interval_s: None,
-            rho_infinity: 0.8,
+            rho_infinity: None,
         },
         effects: effects.iter().map(|s| s.to_string()).collect(),
         solver: SolverSpec::default(),
