@@ -14,16 +14,27 @@ fn load(name: &str) -> towcable::Setup {
 }
 
 fn uturn(c: &mut Criterion) {
-    let setup = load("u-turn");
     let mut g = c.benchmark_group("u-turn");
     g.sample_size(10);
-    g.bench_function("reduced, 100 segments, 900 s, dt 0.5 s", |b| {
-        b.iter(|| {
-            let r = sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut []);
-            assert_eq!(r.status, sim::Status::Completed);
-            r.steps
-        })
-    });
+    let sets: [(&str, &[&str]); 4] = [
+        ("reduced", &[]),
+        ("+ bending", &["bending"]),
+        ("+ bending + torsion", &["bending", "torsion"]),
+        ("everything", &["bending", "torsion", "rotary_inertia"]),
+    ];
+    for (name, extra) in sets {
+        let path = format!("{}/problems/u-turn.json", env!("CARGO_MANIFEST_DIR"));
+        let mut scene = Scene::from_file(path).unwrap();
+        scene.effects.extend(extra.iter().map(|e| e.to_string()));
+        let setup = scene.build().unwrap();
+        g.bench_function(format!("{name}, 100 segments, 900 s, dt 0.5 s"), |b| {
+            b.iter(|| {
+                let r = sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut []);
+                assert_eq!(r.status, sim::Status::Completed);
+                r.steps
+            })
+        });
+    }
     g.finish();
 }
 

@@ -20,17 +20,39 @@
 //! Boundary conditions: the tow point moves with the vessel (`u(0) = u_vessel`); at the tail
 //! either a free end (`T = 0`, tangent continued) or a drogue (`T q = D_drogue - W z^ - m a`).
 //!
+//! ## The complete field equations
+//! With `bending` (and optionally `torsion`, `rotary_inertia`) the body frame is a unit
+//! quaternion `p` (`R(p)` maps body to inertial components, `e3` is the tangent), the internal
+//! force and moment are carried in body components `F_b = (V1, V2, T)`, `M_b = (M1, M2, Mt)`,
+//! and the Darboux vector is `kappa = 2 vec(p* p')`:
+//!
+//! ```text
+//!   (R F_b)' - w0 z^ + e D = M(e3) du/dt                                  (50)-(52)
+//!   M_b' + kappa x M_b + e z^ x F_b = I0 (...)                            (53)-(55)
+//!   kappa1 = e M1 / EI,  kappa2 = e M2 / EI                               (58)-(59)
+//!   Mt = A4 tau + A3 (e - 1),  T = A1 (e - 1) + A2 tau                    (56)-(57)
+//!   u' = d(e e3)/dt,  omega = 2 vec(p* dp/dt)                             (60)-(62), (33)
+//! ```
+//!
+//! with `tau = kappa3` (the geometric twist) or the report's `psi'`. In Euler angles these are
+//! exactly the seed's (50)-(62) (tested at random states); the quaternion has no singularity.
+//!
 //! ## The discretisation
 //! The box scheme of Ablow and Schechter in space (fluxes differenced across a cell, loads at the
 //! cell centre: second order), generalized-alpha in time (second order, A-stable, with the
-//! high-frequency damping `rho_infinity` exposed). Each step is solved by Newton with the exact
-//! Jacobian, which is banded with a pattern fixed when the grid is built ([`disc`]), and factored
-//! by a banded LU ([`linalg`]).
+//! high-frequency damping `rho_infinity` exposed). The complete model is staggered: forces at
+//! nodes, moments at cell centres, which removes the centred box's checkerboard mode where the
+//! bending boundary layer `sqrt(EI/T)` is thinner than a cell. Each step is solved by Newton with
+//! the exact Jacobian (hand-coded for the reduced model, forward-mode dual numbers for the
+//! complete one), banded with a pattern fixed when the grid is built ([`disc`]), equilibrated
+//! and factored by a banded LU ([`linalg`]); large steps are damped by a line search, a failed
+//! step is halved and retried.
 //!
 //! ## Layers
 //! [`scene`] (serde types and validation) builds a [`model::CableModel`] holding only the effects a
-//! scene asks for; [`disc`] lays it on a grid; [`sim`] solves the steady tow and steps in time;
-//! [`output`] writes JSON and CSV.
+//! scene asks for; [`disc`] lays it on a grid (the reduced path or the complete one, each with
+//! only the unknowns its effects need); [`sim`] solves the steady tow and steps in time;
+//! [`output`] writes JSON and CSV; [`ad`] holds the dual numbers.
 #![deny(missing_docs)]
 
 pub mod ad;

@@ -18,6 +18,12 @@ pub struct Extremes {
     pub tow_tension_n: [f64; 2],
     /// `[min, max]` tension anywhere on the cable, N.
     pub tension_n: [f64; 2],
+    /// Largest bending moment anywhere, any time, N m.
+    pub max_bending_moment_n_m: f64,
+    /// Largest curvature, 1/m.
+    pub max_curvature_1_m: f64,
+    /// Largest twist, rad/m.
+    pub max_twist_rad_m: f64,
 }
 
 /// The extremes over a run's records.
@@ -26,11 +32,17 @@ pub fn extremes(result: &SimResult) -> Extremes {
         tail_depth_m: [f64::INFINITY, f64::NEG_INFINITY],
         tow_tension_n: [f64::INFINITY, f64::NEG_INFINITY],
         tension_n: [f64::INFINITY, f64::NEG_INFINITY],
+        max_bending_moment_n_m: 0.0,
+        max_curvature_1_m: 0.0,
+        max_twist_rad_m: 0.0,
     };
     for r in &result.records {
         e.tail_depth_m = [e.tail_depth_m[0].min(r.tail_depth), e.tail_depth_m[1].max(r.tail_depth)];
         e.tow_tension_n = [e.tow_tension_n[0].min(r.tow_tension), e.tow_tension_n[1].max(r.tow_tension)];
         e.tension_n = [e.tension_n[0].min(r.min_tension), e.tension_n[1].max(r.max_tension)];
+        e.max_bending_moment_n_m = e.max_bending_moment_n_m.max(r.max_bending_moment);
+        e.max_curvature_1_m = e.max_curvature_1_m.max(r.max_curvature);
+        e.max_twist_rad_m = e.max_twist_rad_m.max(r.max_twist);
     }
     e
 }
@@ -101,11 +113,11 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> std::io::Result<()>
 /// Writes the time series.
 pub fn write_timeseries(path: &Path, result: &SimResult) -> std::io::Result<()> {
     let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
-    writeln!(w, "t_s,tow_x_m,tow_y_m,tow_depth_m,tail_x_m,tail_y_m,tail_depth_m,tow_tension_n,min_tension_n,min_tension_node,max_tension_n,newton_iterations")?;
+    writeln!(w, "t_s,tow_x_m,tow_y_m,tow_depth_m,tail_x_m,tail_y_m,tail_depth_m,tow_tension_n,min_tension_n,min_tension_node,max_tension_n,max_bending_moment_n_m,max_curvature_1_m,max_twist_rad_m,newton_iterations")?;
     for r in &result.records {
         writeln!(
             w,
-            "{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{:.6},{}",
+            "{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{:.6},{:.6},{:.8},{:.8},{}",
             r.t,
             r.tow[0],
             r.tow[1],
@@ -117,6 +129,9 @@ pub fn write_timeseries(path: &Path, result: &SimResult) -> std::io::Result<()> 
             r.min_tension,
             r.min_tension_node,
             r.max_tension,
+            r.max_bending_moment,
+            r.max_curvature,
+            r.max_twist,
             r.newton_iterations
         )?;
     }

@@ -131,6 +131,9 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
                         min_tension: min,
                         min_tension_node: 0,
                         max_tension: max,
+                        max_bending_moment: 0.0,
+                        max_curvature: 0.0,
+                        max_twist: 0.0,
                         newton_iterations: 0,
                     });
                     result.shapes.push(Shape {

@@ -31,6 +31,12 @@ pub struct StepRecord {
     pub min_tension_node: usize,
     /// Greatest tension over the nodes, N.
     pub max_tension: f64,
+    /// Largest bending moment `|(M1, M2)|` over the cells, N m (0 without bending).
+    pub max_bending_moment: f64,
+    /// Largest curvature `|(kappa1, kappa2)|` over the cells, 1/m (0 without bending).
+    pub max_curvature: f64,
+    /// Largest twist `|kappa3|` over the cells, rad/m (0 without torsion).
+    pub max_twist: f64,
     /// Newton iterations spent on this step (all sub-steps).
     pub newton_iterations: usize,
 }
@@ -130,6 +136,16 @@ fn record(
         tmax = tmax.max(tj);
     }
     let tail = r[nn - 1];
+    let (mut mmax, mut kmax, mut tw) = (0.0f64, 0.0f64, 0.0f64);
+    if let AnyDisc::Full(d) = disc {
+        for i in 0..d.grid.cells() {
+            let m = d.cell_moment(y, i);
+            let k = d.cell_curvature(model, y, i);
+            mmax = mmax.max(m[0].hypot(m[1]));
+            kmax = kmax.max(k[0].hypot(k[1]));
+            tw = tw.max(k[2].abs());
+        }
+    }
     let rec = StepRecord {
         t,
         tow: [top.x, top.y, top.z],
@@ -139,6 +155,9 @@ fn record(
         min_tension: tmin,
         min_tension_node: jmin,
         max_tension: tmax,
+        max_bending_moment: mmax,
+        max_curvature: kmax,
+        max_twist: tw,
         newton_iterations: iters,
     };
     (rec, r)

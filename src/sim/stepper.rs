@@ -86,6 +86,7 @@ pub struct Stepper<'a> {
     /// Newton iterations so far.
     pub iterations: usize,
     factored: Option<Levels>,
+    equilibrate: bool,
     jac: BandMatrix,
     row_scale: Vec<f64>,
     y_trial: Vec<f64>,
@@ -112,6 +113,7 @@ impl<'a> Stepper<'a> {
             factorizations: 0,
             iterations: 0,
             factored: None,
+            equilibrate: matches!(disc, AnyDisc::Full(_)),
             jac,
             row_scale: vec![1.0; n],
             y_trial: vec![0.0; n],
@@ -181,9 +183,13 @@ impl<'a> Stepper<'a> {
             if factor {
                 self.factorizations += 1;
                 self.factored = None;
-                // Equilibrate: unknowns in their reference units, rows to unit size.
-                self.jac.row_scales(&self.scale, &mut self.row_scale);
-                self.jac.scale(&self.row_scale, &self.scale);
+                // Equilibrate the complete model (unknowns in reference units, rows to unit size):
+                // its forces, moments and angles span many decades. The reduced path solves in
+                // unknowns scaled the same way but needs no row scaling.
+                if self.equilibrate {
+                    self.jac.row_scales(&self.scale, &mut self.row_scale);
+                    self.jac.scale(&self.row_scale, &self.scale);
+                }
                 if let Err(col) = self.jac.factorize(&mut self.piv) {
                     return Err(NewtonError::Singular { node: self.disc.col_node(col) });
                 }
@@ -196,11 +202,15 @@ impl<'a> Stepper<'a> {
                 merit0 += *v * *v;
             }
             self.jac.solve_in_place(&self.piv, &mut self.res);
+            if self.equilibrate {
+                // The equilibrated solve works in scaled unknowns: dy = scale * dz.
+                self.res.iter_mut().zip(&self.scale).for_each(|(d, s)| *d *= s);
+            }
             let mut worst = (0usize, 0.0f64);
             for (j, dj) in self.res.iter().enumerate() {
-                // The solve works in scaled unknowns: dy = scale * dz.
-                if !(dj.abs() <= worst.1) {
-                    worst = (j, dj.abs());
+                let e = (dj / self.scale[j]).abs();
+                if !(e <= worst.1) {
+                    worst = (j, e);
                 }
             }
             if !worst.1.is_finite() {
@@ -214,7 +224,7 @@ impl<'a> Stepper<'a> {
                 self.y_trial.copy_from_slice(y);
                 for _ in 0..MAX_BACKTRACKS {
                     for j in 0..y.len() {
-                        y[j] = self.y_trial[j] + lambda * self.res[j] * self.scale[j];
+                        y[j] = self.y_trial[j] + lambda * self.res[j];
                     }
                     let lv = levels(y, &mut self.y_mid, &mut self.ydot_mid);
                     self.disc.assemble(self.model, y, &self.y_mid, &self.ydot_mid, top, lv, &mut self.res_trial, None);
@@ -226,8 +236,8 @@ impl<'a> Stepper<'a> {
                 }
                 worst.1 *= lambda;
             } else {
-                for (j, (yj, dj)) in y.iter_mut().zip(self.res.iter()).enumerate() {
-                    *yj += dj * self.scale[j];
+                for (yj, dj) in y.iter_mut().zip(self.res.iter()) {
+                    *yj += dj;
                 }
             }
             last = (self.disc.col_node(worst.0), worst.1, res_max);
