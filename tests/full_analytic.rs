@@ -307,3 +307,59 @@ fn complete_model_tends_to_the_reduced_as_ei_and_gj_vanish() {
         assert!(at(1e-4).0 < 1e-3 && at(1e-4).1 < 1e-5, "{n} segments: {:?}", at(1e-4));
     }
 }
+
+#[test]
+fn a_clamped_rod_bends_the_same_along_every_axis() {
+    // Tangent held along -y, -x, +y, +x (headings 0, 90, 180, 270), then straight down and, for
+    // a buoyant rod, straight up: the quaternion frame has no preferred axis.
+    let (l, w, ei): (f64, f64, f64) = (10.0, 1.0, 1e4);
+    let exact = w * l.powi(4) / (8.0 * ei);
+    for heading in [0.0, 90.0, 180.0, 270.0] {
+        let mut s = rod(l, 0.5, w, ei, 0.0, 20, &["bending"]);
+        s.tow_point.end = EndSpec::Clamped(ClampedSpec { pitch_deg: 0.0 });
+        s.tow_point.start.as_mut().unwrap().heading_deg = heading;
+        let setup = s.build().unwrap();
+        let mut st = full_stepper(&setup, 0.8);
+        let y = sim::steady(&mut st, Vector3::zeros()).unwrap();
+        let d = full(&st);
+        let tip = d.positions(&setup.model, &y, Vector3::zeros())[d.grid.nodes() - 1];
+        assert!((-tip.z / exact - 1.0).abs() < 0.01, "heading {heading}: deflection {}", -tip.z);
+        assert!(((tip.x * tip.x + tip.y * tip.y).sqrt() - l).abs() < 0.01, "heading {heading}: {tip:?}");
+    }
+    for (pitch, weight) in [(90.0, 1.0), (-90.0, -1.0)] {
+        let mut s = rod(l, 0.5, weight, ei, 0.0, 20, &["bending", "extension"]);
+        s.tow_point.end = EndSpec::Clamped(ClampedSpec { pitch_deg: pitch });
+        let setup = s.build().unwrap();
+        let mut st = full_stepper(&setup, 0.8);
+        let y = sim::steady(&mut st, Vector3::zeros()).unwrap();
+        let d = full(&st);
+        let tip = d.positions(&setup.model, &y, Vector3::zeros())[d.grid.nodes() - 1];
+        let sign = if pitch > 0.0 { -1.0 } else { 1.0 };
+        assert!((tip.z * sign - l).abs() < 0.01 && tip.x.abs() < 1e-6 && tip.y.abs() < 1e-6, "pitch {pitch}: {tip:?}");
+    }
+}
+
+#[test]
+fn the_two_twist_measures_agree_in_a_vertical_plane_and_differ_in_a_turn() {
+    // phi' cos(theta) = 0 when the cable stays in a vertical plane, so psi' = kappa3 there.
+    let run = |measure: &str, turn: bool| {
+        let mut s = Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/u-turn.json")).unwrap();
+        s.effects.extend(["bending".to_string(), "torsion".to_string()]);
+        s.twist_measure = Some(measure.into());
+        s.discretisation.segments = Some(52);
+        s.discretisation.time_step_s = 1.0;
+        s.discretisation.duration_s = if turn { 300.0 } else { 60.0 };
+        let setup = s.build().unwrap();
+        let r = sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut []);
+        assert_eq!(r.status, sim::Status::Completed, "{measure}: {:?}", r.failure);
+        r.records
+    };
+    let (g, p) = (run("geometric", false), run("report", false));
+    let straight = g.iter().zip(&p).map(|(a, b)| (a.max_twist - b.max_twist).abs()).fold(0.0, f64::max);
+    let (g, p) = (run("geometric", true), run("report", true));
+    let turning = g.iter().zip(&p).map(|(a, b)| (a.max_twist - b.max_twist).abs()).fold(0.0, f64::max);
+    let twist = g.iter().map(|a| a.max_twist).fold(0.0, f64::max);
+    eprintln!("twist measures: largest difference {straight:.2e} rad/m straight, {turning:.2e} rad/m in the turn (twist up to {twist:.2e})");
+    assert!(straight < 1e-9, "straight tow: {straight}");
+    assert!(turning > 1e-3 * twist.max(1e-12), "in a turn the report's psi' law twists differently");
+}
