@@ -155,3 +155,112 @@ pub fn write_shapes(path: &Path, shapes: &[Shape], with_time: bool) -> std::io::
     }
     w.flush()
 }
+
+/// A picture of a run: the track, the array's depth and the tensions over time (and the largest
+/// bending moment when the complete model ran).
+pub fn run_plot(result: &SimResult) -> String {
+    use crate::plot::{svg, Panel, Series};
+    let r = &result.records;
+    let pts = |f: &dyn Fn(&crate::sim::StepRecord) -> (f64, f64)| r.iter().map(f).collect::<Vec<_>>();
+    let mut panels = vec![
+        Panel {
+            title: "Track".into(),
+            x_label: "east (m)".into(),
+            y_label: "north (m)".into(),
+            series: vec![
+                Series {
+                    label: "tow point".into(),
+                    points: pts(&|x| (x.tow[0], x.tow[1])),
+                    color: "#1f77b4",
+                    dashed: false,
+                },
+                Series {
+                    label: "tail".into(),
+                    points: pts(&|x| (x.tail[0], x.tail[1])),
+                    color: "#d62728",
+                    dashed: false,
+                },
+            ],
+            equal_aspect: true,
+            ..Default::default()
+        },
+        Panel {
+            title: "Tail depth".into(),
+            x_label: "time (s)".into(),
+            y_label: "depth (m)".into(),
+            series: vec![Series {
+                label: "tail".into(),
+                points: pts(&|x| (x.t, x.tail_depth)),
+                color: "#d62728",
+                dashed: false,
+            }],
+            y_down: true,
+            ..Default::default()
+        },
+        Panel {
+            title: "Tension".into(),
+            x_label: "time (s)".into(),
+            y_label: "tension (N)".into(),
+            series: vec![
+                Series {
+                    label: "at the tow point".into(),
+                    points: pts(&|x| (x.t, x.tow_tension)),
+                    color: "#1f77b4",
+                    dashed: false,
+                },
+                Series {
+                    label: "least on the cable".into(),
+                    points: pts(&|x| (x.t, x.min_tension)),
+                    color: "#2ca02c",
+                    dashed: true,
+                },
+            ],
+            ..Default::default()
+        },
+    ];
+    if r.iter().any(|x| x.max_bending_moment > 0.0) {
+        panels.push(Panel {
+            title: "Largest bending moment".into(),
+            x_label: "time (s)".into(),
+            y_label: "moment (N m)".into(),
+            series: vec![Series {
+                label: "over the cable".into(),
+                points: pts(&|x| (x.t, x.max_bending_moment)),
+                color: "#9467bd",
+                dashed: false,
+            }],
+            ..Default::default()
+        });
+    }
+    svg(&panels, 2)
+}
+
+/// A picture of a cable shape: depth against horizontal distance from the tow point, and the
+/// tension along the cable.
+pub fn shape_plot(shape: &Shape) -> String {
+    use crate::plot::{svg, Panel, Series};
+    let (x0, y0) = (shape.r[0][0], shape.r[0][1]);
+    let horizontal: Vec<(f64, f64)> =
+        shape.r.iter().map(|p| (((p[0] - x0).powi(2) + (p[1] - y0).powi(2)).sqrt(), -p[2])).collect();
+    let tension: Vec<(f64, f64)> = shape.s.iter().zip(&shape.tension).map(|(s, t)| (*s, *t)).collect();
+    svg(
+        &[
+            Panel {
+                title: format!("Cable shape at t = {} s", shape.t),
+                x_label: "horizontal distance from the tow point (m)".into(),
+                y_label: "depth (m)".into(),
+                series: vec![Series { label: "cable".into(), points: horizontal, color: "#1f77b4", dashed: false }],
+                y_down: true,
+                ..Default::default()
+            },
+            Panel {
+                title: "Tension along the cable".into(),
+                x_label: "arc length from the tow point (m)".into(),
+                y_label: "tension (N)".into(),
+                series: vec![Series { label: "tension".into(), points: tension, color: "#d62728", dashed: false }],
+                ..Default::default()
+            },
+        ],
+        2,
+    )
+}

@@ -37,6 +37,7 @@ fn steady_writes_summary_and_shape() {
     let shape = std::fs::read_to_string(dir.join("shape.csv")).unwrap();
     assert!(shape.starts_with("s_m,x_m,y_m,depth_m,tension_n\n"));
     assert_eq!(shape.lines().count(), 1 + s["nodes"].as_u64().unwrap() as usize);
+    assert!(std::fs::read_to_string(dir.join("shape.svg")).unwrap().starts_with("<svg"));
 }
 
 #[test]
@@ -64,6 +65,11 @@ fn simulate_u_turn_writes_results_quietly() {
     let r = 3.0 / 0.3f64.to_radians();
     assert!((last[1] - 2.0 * r).abs() < 1e-3, "tow x {}", last[1]);
     assert!(dir.join("shapes.csv").exists());
+    let plot = std::fs::read_to_string(dir.join("plot.svg")).unwrap();
+    assert!(
+        plot.starts_with("<svg") && plot.matches("<path").count() >= 4,
+        "a plot with the track, depth and tensions"
+    );
 }
 
 #[test]

@@ -163,6 +163,7 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
             output::write_json(&out.join("summary.json"), &output::summary(&info, &result)).map_err(io_fail)?;
             if let Some(sh) = result.shapes.first() {
                 output::write_shapes(&out.join("shape.csv"), std::slice::from_ref(sh), false).map_err(io_fail)?;
+                std::fs::write(out.join("shape.svg"), output::shape_plot(sh)).map_err(io_fail)?;
             }
             match res {
                 Ok(_) => {
@@ -212,6 +213,7 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
             output::write_json(&out.join("summary.json"), &output::summary(&info, &result)).map_err(io_fail)?;
             output::write_timeseries(&out.join("timeseries.csv"), &result).map_err(io_fail)?;
             output::write_shapes(&out.join("shapes.csv"), &result.shapes, true).map_err(io_fail)?;
+            std::fs::write(out.join("plot.svg"), output::run_plot(&result)).map_err(io_fail)?;
             match &result.failure {
                 None => {
                     if !cli.quiet {

@@ -1,0 +1,264 @@
+//! Small, dependency-free SVG line plots: panels of series with nice ticks and optional bands.
+//!
+//! Enough for a person to look before they read: the track, the array depth and the tensions of
+//! a run, with the limits drawn.
+
+use std::fmt::Write;
+
+/// One line on a panel.
+#[derive(Clone, Debug)]
+pub struct Series {
+    /// Legend text.
+    pub label: String,
+    /// `(x, y)` points; non-finite ones break the line.
+    pub points: Vec<(f64, f64)>,
+    /// SVG colour.
+    pub color: &'static str,
+    /// Dashed line.
+    pub dashed: bool,
+}
+
+/// A horizontal reference line (a limit or a band edge).
+#[derive(Clone, Debug)]
+pub struct Band {
+    /// Its `y` value.
+    pub value: f64,
+    /// Label drawn at its right end.
+    pub label: String,
+    /// SVG colour.
+    pub color: &'static str,
+}
+
+/// One plot panel.
+#[derive(Clone, Debug, Default)]
+pub struct Panel {
+    /// Title above the panel.
+    pub title: String,
+    /// x-axis label.
+    pub x_label: String,
+    /// y-axis label.
+    pub y_label: String,
+    /// The lines.
+    pub series: Vec<Series>,
+    /// Horizontal reference lines.
+    pub bands: Vec<Band>,
+    /// Draw y growing downwards (depth).
+    pub y_down: bool,
+    /// Same scale on both axes (a track).
+    pub equal_aspect: bool,
+}
+
+/// A "nice" tick step for a range: 1, 2 or 5 times a power of ten, about `n` ticks.
+fn nice_step(span: f64, n: f64) -> f64 {
+    let raw = (span / n).max(1e-300);
+    let mag = 10f64.powf(raw.log10().floor());
+    let f = raw / mag;
+    mag * if f < 1.5 {
+        1.0
+    } else if f < 3.5 {
+        2.0
+    } else if f < 7.5 {
+        5.0
+    } else {
+        10.0
+    }
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if hi - lo < 1e-12 * (1.0 + lo.abs()) {
+        let pad = 0.5 * (1.0 + lo.abs() * 0.05);
+        return (lo - pad, hi + pad);
+    }
+    let pad = 0.04 * (hi - lo);
+    (lo - pad, hi + pad)
+}
+
+fn fmt_tick(v: f64, step: f64) -> String {
+    let v = if v.abs() < 1e-9 * step { 0.0 } else { v };
+    if step >= 1.0 || v == 0.0 {
+        format!("{v:.0}")
+    } else {
+        let digits = (-step.log10().floor()) as usize;
+        format!("{v:.digits$}")
+    }
+}
+
+/// Renders panels into one SVG document, `columns` panels per row.
+pub fn svg(panels: &[Panel], columns: usize) -> String {
+    let (pw, ph) = (520.0, 340.0);
+    let (ml, mr, mt, mb) = (72.0, 24.0, 34.0, 48.0);
+    let cols = columns.max(1);
+    let rows = panels.len().div_ceil(cols);
+    let (w, h) = (pw * cols as f64, ph * rows as f64);
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
+    );
+    let _ = writeln!(out, r#"<rect width="{w}" height="{h}" fill="white"/>"#);
+    for (k, p) in panels.iter().enumerate() {
+        let (ox, oy) = ((k % cols) as f64 * pw, (k / cols) as f64 * ph);
+        let (x0, y0, iw, ih) = (ox + ml, oy + mt, pw - ml - mr, ph - mt - mb);
+        let (mut xl, mut xh) = range(p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0)));
+        let (mut yl, mut yh) =
+            range(p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1)).chain(p.bands.iter().map(|b| b.value)));
+        if p.equal_aspect {
+            // Widen the tighter axis so one metre is as long on both.
+            let (sx, sy) = ((xh - xl) / iw, (yh - yl) / ih);
+            if sx > sy {
+                let c = 0.5 * (yl + yh);
+                yl = c - 0.5 * sx * ih;
+                yh = c + 0.5 * sx * ih;
+            } else {
+                let c = 0.5 * (xl + xh);
+                xl = c - 0.5 * sy * iw;
+                xh = c + 0.5 * sy * iw;
+            }
+        }
+        let px = |x: f64| x0 + (x - xl) / (xh - xl) * iw;
+        let py = |y: f64| if p.y_down { y0 + (y - yl) / (yh - yl) * ih } else { y0 + ih - (y - yl) / (yh - yl) * ih };
+        let _ = writeln!(
+            out,
+            r#"<text x="{}" y="{}" font-size="14" font-weight="bold">{}</text>"#,
+            x0,
+            oy + 20.0,
+            esc(&p.title)
+        );
+        let _ = writeln!(out, r##"<rect x="{x0}" y="{y0}" width="{iw}" height="{ih}" fill="none" stroke="#444"/>"##);
+        let sx = nice_step(xh - xl, 6.0);
+        let mut t = (xl / sx).ceil() * sx;
+        while t <= xh {
+            let x = px(t);
+            let _ = writeln!(
+                out,
+                r##"<line x1="{x:.1}" y1="{y0}" x2="{x:.1}" y2="{}" stroke="#ddd"/><text x="{x:.1}" y="{}" text-anchor="middle">{}</text>"##,
+                y0 + ih,
+                y0 + ih + 16.0,
+                fmt_tick(t, sx)
+            );
+            t += sx;
+        }
+        let sy = nice_step(yh - yl, 5.0);
+        let mut t = (yl / sy).ceil() * sy;
+        while t <= yh {
+            let y = py(t);
+            let _ = writeln!(
+                out,
+                r##"<line x1="{x0}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#ddd"/><text x="{}" y="{:.1}" text-anchor="end">{}</text>"##,
+                x0 + iw,
+                x0 - 6.0,
+                y + 4.0,
+                fmt_tick(t, sy)
+            );
+            t += sy;
+        }
+        let _ = writeln!(
+            out,
+            r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
+            x0 + iw / 2.0,
+            y0 + ih + 36.0,
+            esc(&p.x_label)
+        );
+        let _ = writeln!(
+            out,
+            r#"<text transform="translate({},{}) rotate(-90)" text-anchor="middle">{}</text>"#,
+            ox + 16.0,
+            y0 + ih / 2.0,
+            esc(&p.y_label)
+        );
+        for b in &p.bands {
+            let y = py(b.value);
+            let _ = writeln!(
+                out,
+                r#"<line x1="{x0}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="{}" stroke-width="1.5" stroke-dasharray="6 4"/><text x="{}" y="{:.1}" text-anchor="end" fill="{}">{}</text>"#,
+                x0 + iw,
+                b.color,
+                x0 + iw - 4.0,
+                y - 4.0,
+                b.color,
+                esc(&b.label)
+            );
+        }
+        for (i, s) in p.series.iter().enumerate() {
+            let mut d = String::new();
+            let mut pen = false;
+            for &(x, y) in &s.points {
+                if x.is_finite() && y.is_finite() {
+                    let _ = write!(d, "{}{:.1},{:.1} ", if pen { "L" } else { "M" }, px(x), py(y));
+                    pen = true;
+                } else {
+                    pen = false;
+                }
+            }
+            let dash = if s.dashed { r#" stroke-dasharray="5 3""# } else { "" };
+            let _ = writeln!(
+                out,
+                r#"<path d="{}" fill="none" stroke="{}" stroke-width="1.6"{dash}/>"#,
+                d.trim_end(),
+                s.color
+            );
+            let ly = y0 + 14.0 + 15.0 * i as f64;
+            let _ = writeln!(
+                out,
+                r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{}" stroke-width="2"{dash}/><text x="{}" y="{}">{}</text>"#,
+                x0 + 8.0,
+                x0 + 28.0,
+                s.color,
+                x0 + 32.0,
+                ly + 4.0,
+                esc(&s.label)
+            );
+        }
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nice_steps() {
+        assert_eq!(nice_step(10.0, 5.0), 2.0);
+        assert_eq!(nice_step(900.0, 6.0), 200.0);
+        assert!((nice_step(0.07, 5.0) - 0.01).abs() < 1e-15);
+    }
+
+    #[test]
+    fn renders_series_bands_and_skips_non_finite_points() {
+        let p = Panel {
+            title: "depth".into(),
+            x_label: "t".into(),
+            y_label: "m".into(),
+            series: vec![Series {
+                label: "tail <a>".into(),
+                points: vec![(0.0, 1.0), (1.0, f64::NAN), (2.0, 3.0), (3.0, 2.0)],
+                color: "blue",
+                dashed: false,
+            }],
+            bands: vec![Band { value: 2.5, label: "limit".into(), color: "red" }],
+            y_down: true,
+            equal_aspect: false,
+        };
+        let s = svg(&[p.clone(), p], 2);
+        assert!(s.starts_with("<svg") && s.trim_end().ends_with("</svg>"));
+        assert_eq!(s.matches("<path").count(), 2);
+        assert!(s.contains("tail &lt;a&gt;") && s.contains("limit"));
+        // The NaN breaks the line into two sub-paths.
+        let d = s.split("<path d=\"").nth(1).unwrap();
+        assert_eq!(d.split('"').next().unwrap().matches('M').count(), 2);
+    }
+}
