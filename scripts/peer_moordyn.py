@@ -4,6 +4,7 @@
 Not part of the tests. Installs MoorDyn from PyPI into a local virtual environment on first use:
 
     python3 scripts/peer_moordyn.py            # straight tow and u-turn, 100 segments
+    MOORDYN_DT=5e-4 SEGMENTS=200 python3 scripts/peer_moordyn.py   # other step, finer grid
 
 It builds u-turn.json's cable in MoorDyn (tension only, EI = 0, the same drag and added-mass
 coefficients, a drogue point), spins it up from rest to the steady 3 m/s tow, then drives the
@@ -140,6 +141,11 @@ def main():
     ensure_moordyn()
     problem = os.path.join(ROOT, "problems", "u-turn.json")
     scene = json.load(open(problem))
+    if "SEGMENTS" in os.environ:
+        # Both codes on a finer grid: write towcable a copy of the problem.
+        scene["discretisation"]["segments"] = int(os.environ["SEGMENTS"])
+        problem = os.path.join(ROOT, "target", "peer-problem.json")
+        json.dump(scene, open(problem, "w"))
     legs = []
     for leg in scene["tow_point"]["legs"]:
         if "hold" in leg:
@@ -150,7 +156,8 @@ def main():
     speed = scene["tow_point"]["start"]["speed_m_s"]
     segs = scene["discretisation"]["segments"]
     dt_out = scene["discretisation"]["time_step_s"]
-    dtm = float(os.environ.get("MOORDYN_DT", "5e-4"))
+    # 1 ms: stable on this grid, and the same results as 0.5 ms and 0.25 ms to 0.01 m.
+    dtm = float(os.environ.get("MOORDYN_DT", "1e-3"))
     tc, tc_wall = run_towcable(problem, os.path.join(ROOT, "target", "peer-towcable"))
     md, md_wall = run_moordyn(scene, legs, speed, segs, dtm, dt_out, spinup=1500.0)
     n = min(len(tc), len(md))

@@ -9,6 +9,7 @@
 //! The steady problem is the same residual with `Ydot = 0`, `cy = 1`, `cd = 0`.
 
 pub mod full;
+pub mod linear;
 
 use nalgebra::{Matrix3, Vector3};
 

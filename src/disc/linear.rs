@@ -1,0 +1,56 @@
+//! One step of the box scheme in time as a transcription constraint, with its exact Jacobians:
+//! the building block of the maneuver planner's linearisation.
+//!
+//! At `rho_infinity = 1` generalized-alpha is the box scheme in time, `Y = (y0 + y1)/2`,
+//! `Ydot = (y1 - y0)/dt`, so a step's residual `R(y0, y1, dt, bc)` depends on the two states
+//! only, not on the history of rates. The Jacobians come from the same assembly the simulator
+//! uses: `dR/dy1` at levels `(1/2, 1/dt)`; `dR/dy0` is the part through `(Y, Ydot)` at levels
+//! `(1/2, -1/dt)`, without the rows imposed at `n + 1`; `dR/d(dt)` is the `Ydot` part applied
+//! to `-(y1 - y0)/dt^2`.
+
+use super::{AnyDisc, Boundary, Levels};
+use crate::linalg::BandMatrix;
+use crate::model::CableModel;
+
+/// A linearised box step.
+#[derive(Clone, Debug)]
+pub struct BoxStep {
+    /// `R(y0, y1, dt, bc)`.
+    pub residual: Vec<f64>,
+    /// `dR/dy1`.
+    pub d_new: BandMatrix,
+    /// `dR/dy0`.
+    pub d_old: BandMatrix,
+    /// `dR/d(dt)`.
+    pub d_dt: Vec<f64>,
+}
+
+impl AnyDisc {
+    /// The residual of one box step from `y0` to `y1` over `dt`, and its exact Jacobians.
+    pub fn box_step(&self, model: &CableModel, y0: &[f64], y1: &[f64], dt: f64, bc: Boundary) -> BoxStep {
+        let n = self.n();
+        let ym: Vec<f64> = y0.iter().zip(y1).map(|(a, b)| 0.5 * (a + b)).collect();
+        let yd: Vec<f64> = y0.iter().zip(y1).map(|(a, b)| (b - a) / dt).collect();
+        let mut residual = vec![0.0; n];
+        let mut scratch = vec![0.0; n];
+        let mut d_new = self.new_jacobian();
+        self.assemble(model, y1, &ym, &yd, bc, Levels { cy: 0.5, cd: 1.0 / dt }, &mut residual, Some(&mut d_new));
+        // Rows imposed at n+1 (constraints, boundary values) appear at every level; remove them.
+        let mut at_new = self.new_jacobian();
+        self.assemble(model, y1, &ym, &yd, bc, Levels { cy: 0.0, cd: 0.0 }, &mut scratch, Some(&mut at_new));
+        let mut d_old = self.new_jacobian();
+        self.assemble(model, y1, &ym, &yd, bc, Levels { cy: 0.5, cd: -1.0 / dt }, &mut scratch, Some(&mut d_old));
+        for (i, j, v) in at_new.triplets() {
+            d_old.add(i, j, -v);
+        }
+        let mut rate = self.new_jacobian();
+        self.assemble(model, y1, &ym, &yd, bc, Levels { cy: 0.0, cd: 1.0 }, &mut scratch, Some(&mut rate));
+        for (i, j, v) in at_new.triplets() {
+            rate.add(i, j, -v);
+        }
+        let w: Vec<f64> = yd.iter().map(|v| -v / dt).collect();
+        let mut d_dt = vec![0.0; n];
+        rate.mul_vec(&w, &mut d_dt);
+        BoxStep { residual, d_new, d_old, d_dt }
+    }
+}
