@@ -6,6 +6,8 @@ Not part of the tests. Installs MoorDyn from PyPI into a local virtual environme
     python3 scripts/peer_moordyn.py            # straight tow and u-turn, 100 segments
     MOORDYN_DT=5e-4 SEGMENTS=200 python3 scripts/peer_moordyn.py   # other step, finer grid
 
+The cable's weights in water are set to what MoorDyn derives from mass and diameter.
+
 It builds u-turn.json's cable in MoorDyn (tension only, EI = 0, the same drag and added-mass
 coefficients, a drogue point), spins it up from rest to the steady 3 m/s tow, then drives the
 fairlead along the same 900 s u-turn, and compares the drogue depth and the fairlead tension
@@ -141,11 +143,16 @@ def main():
     ensure_moordyn()
     problem = os.path.join(ROOT, "problems", "u-turn.json")
     scene = json.load(open(problem))
+    # MoorDyn derives the weight in water from mass and diameter, (m - rho pi d^2/4) g; the
+    # scene's weights are rounded (the array's 1.0 N/m is 0.96 N/m that way). Give towcable the
+    # same weights so the two codes see the same cable.
+    rho, g = scene["water"]["density_kg_m3"], scene["water"]["gravity_m_s2"]
+    for sec in scene["cable"]["sections"]:
+        sec["weight_in_water_n_m"] = (sec["mass_kg_m"] - rho * math.pi * sec["diameter_m"] ** 2 / 4) * g
     if "SEGMENTS" in os.environ:
-        # Both codes on a finer grid: write towcable a copy of the problem.
         scene["discretisation"]["segments"] = int(os.environ["SEGMENTS"])
-        problem = os.path.join(ROOT, "target", "peer-problem.json")
-        json.dump(scene, open(problem, "w"))
+    problem = os.path.join(ROOT, "target", "peer-problem.json")
+    json.dump(scene, open(problem, "w"))
     legs = []
     for leg in scene["tow_point"]["legs"]:
         if "hold" in leg:
@@ -156,8 +163,8 @@ def main():
     speed = scene["tow_point"]["start"]["speed_m_s"]
     segs = scene["discretisation"]["segments"]
     dt_out = scene["discretisation"]["time_step_s"]
-    # 1 ms: stable on this grid, and the same results as 0.5 ms and 0.25 ms to 0.01 m.
-    dtm = float(os.environ.get("MOORDYN_DT", "1e-3"))
+    # 2 ms: stable on this grid (100 segments), and the same results as 1, 0.5 and 0.25 ms to 0.01 m.
+    dtm = float(os.environ.get("MOORDYN_DT", "2e-3"))
     tc, tc_wall = run_towcable(problem, os.path.join(ROOT, "target", "peer-towcable"))
     md, md_wall = run_moordyn(scene, legs, speed, segs, dtm, dt_out, spinup=1500.0)
     n = min(len(tc), len(md))

@@ -260,9 +260,11 @@ fn tail(model: &towcable::model::CableModel) -> TailModelParts {
 }
 
 #[test]
-fn complete_model_tends_to_the_reduced_as_ei_and_gj_vanish() {
+fn complete_model_tends_to_the_reduced_as_ei_vanishes() {
     // On the staggered grid the complete model's discretisation tends to the reduced one's as
-    // EI -> 0, so the two must agree to solver tolerance, on every grid.
+    // EI -> 0, so the two must agree to solver tolerance, on every grid, with or without a
+    // torque-balanced torsion (A2 = A3 = 0: twist does not move the cable). GJ is kept: as GJ -> 0
+    // the roll is no longer determined and that limit is ill-posed (see docs/scenes.md).
     let base = |segments: usize| {
         let mut s = Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/u-turn.json")).unwrap();
         s.discretisation.segments = Some(segments);
@@ -276,35 +278,32 @@ fn complete_model_tends_to_the_reduced_as_ei_and_gj_vanish() {
         assert_eq!(r.status, sim::Status::Completed, "{:?}", r.failure);
         r.records
     };
-    let mut table = Vec::new();
-    for n in [26usize, 52, 104] {
-        let reduced = run(&base(n));
-        for scale in [1.0, 1e-2, 1e-4] {
-            let mut s = base(n);
-            s.effects.push("bending".to_string());
-            for sec in &mut s.cable.sections {
-                sec.ei_n_m2 *= scale;
-                sec.gj_n_m2 *= scale;
+    for extra in [&["bending"][..], &["bending", "torsion"][..]] {
+        let mut table = Vec::new();
+        for n in [26usize, 52, 104] {
+            let reduced = run(&base(n));
+            for scale in [1.0, 1e-2, 1e-4] {
+                let mut s = base(n);
+                s.effects.extend(extra.iter().map(|e| e.to_string()));
+                for sec in &mut s.cable.sections {
+                    sec.ei_n_m2 *= scale;
+                }
+                let full = run(&s);
+                let (depth, tension) = full.iter().zip(reduced.iter()).fold((0.0f64, 0.0f64), |m, (a, b)| {
+                    (
+                        m.0.max((a.tail_depth - b.tail_depth).abs()),
+                        m.1.max((a.tow_tension - b.tow_tension).abs() / b.tow_tension),
+                    )
+                });
+                eprintln!("{extra:?}, {n} segments, EI x {scale:e}: largest tail-depth difference {depth:.5} m, tow tension {:.5} %", 100.0 * tension);
+                table.push((n, scale, depth, tension));
             }
-            let full = run(&s);
-            let pairs = full.iter().zip(reduced.iter());
-            let (depth, tension) = pairs.fold((0.0f64, 0.0f64), |m, (a, b)| {
-                (
-                    m.0.max((a.tail_depth - b.tail_depth).abs()),
-                    m.1.max((a.tow_tension - b.tow_tension).abs() / b.tow_tension),
-                )
-            });
-            eprintln!(
-                "{n} segments, EI x {scale:e}: largest tail-depth difference {depth:.5} m, tow tension {:.5} %",
-                100.0 * tension
-            );
-            table.push((n, scale, depth, tension));
         }
-    }
-    for n in [26usize, 52, 104] {
-        let at = |scale: f64| table.iter().find(|r| r.0 == n && r.1 == scale).map(|r| (r.2, r.3)).unwrap();
-        assert!(at(1e-2).0 < at(1.0).0, "{n} segments: less bending, closer to the reduced model");
-        assert!(at(1e-4).0 < 1e-3 && at(1e-4).1 < 1e-5, "{n} segments: {:?}", at(1e-4));
+        for n in [26usize, 52, 104] {
+            let at = |scale: f64| table.iter().find(|r| r.0 == n && r.1 == scale).map(|r| (r.2, r.3)).unwrap();
+            assert!(at(1e-2).0 < at(1.0).0, "{extra:?}, {n} segments: less bending, closer to the reduced model");
+            assert!(at(1e-4).0 < 1e-3 && at(1e-4).1 < 1e-5, "{extra:?}, {n} segments: {:?}", at(1e-4));
+        }
     }
 }
 
