@@ -187,8 +187,10 @@ fn tow_point(motion: &dyn TowMotion, model: &CableModel, t: f64) -> (Vector3<f64
     (Vector3::new(s.x, s.y, s.heave - model.tow_depth), Vector3::new(s.vx, s.vy, s.vz))
 }
 
-fn describe(e: &NewtonError, t: f64, min_tension: f64, t_ref: f64) -> Failure {
-    let hint = if min_tension < 0.02 * t_ref {
+fn describe(e: &NewtonError, t: f64, min_tension: f64, t_ref: f64, full: bool) -> Failure {
+    let hint = if full {
+        format!(" The least tension was {min_tension:.1} N. A smaller time step, more segments or a smaller rho_infinity may carry it through.")
+    } else if min_tension < 0.02 * t_ref {
         format!(" The tension fell to {min_tension:.1} N: a slack cable makes the tension-and-drag model ill-posed; this scene needs bending.")
     } else {
         String::new()
@@ -322,7 +324,7 @@ pub fn simulate(
                     cuts += 1;
                     result.step_cuts += 1;
                     if cuts > settings.max_step_cuts {
-                        result.failure = Some(describe(&e, t + h, min_tension, t_ref));
+                        result.failure = Some(describe(&e, t + h, min_tension, t_ref, model.is_full()));
                         result.newton_iterations += iters;
                         break 'steps;
                     }
