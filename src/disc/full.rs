@@ -602,16 +602,24 @@ impl FullDiscretisation {
         jac: &mut BandMatrix,
     ) {
         jac.clear();
-        let seed = |y: &[f64], lo: usize, hi: usize, w: f64| -> Vec<Dual<N>> {
-            (lo..hi).map(|k| Dual::var(y[k], k - lo, w)).collect()
-        };
+        // Seeds live in three buffers reused across groups: unknown `lo + k` in direction `k`.
+        let width = self.lay.nb + self.lay.nv;
+        let mut bufs = [vec![Dual::<N>::cst(0.0); width], vec![Dual::<N>::cst(0.0); width], vec![Dual::<N>::cst(0.0); width]];
         let mut out = vec![Dual::<N>::cst(0.0); self.lay.nb.max(self.lay.ntop)];
         for (row, lo, hi, g) in self.groups() {
-            let (yn, ym, yd) = (seed(y_new, lo, hi, 1.0), seed(y_mid, lo, hi, lv.cy), seed(ydot_mid, lo, hi, lv.cd));
-            let rows = self.eval_group(model, g, &yn, &ym, &yd, top, &mut out);
+            let w = hi - lo;
+            for (buf, (y, level)) in bufs.iter_mut().zip([(y_new, 1.0), (y_mid, lv.cy), (ydot_mid, lv.cd)]) {
+                for (k, d) in buf[..w].iter_mut().enumerate() {
+                    d.v = y[lo + k];
+                    d.d.iter_mut().for_each(|x| *x = 0.0);
+                    d.d[k] = level;
+                }
+            }
+            let [yn, ym, yd] = &bufs;
+            let rows = self.eval_group(model, g, &yn[..w], &ym[..w], &yd[..w], top, &mut out);
             for (r, o) in out[..rows].iter().enumerate() {
                 res[row + r] = o.v;
-                for k in 0..hi - lo {
+                for k in 0..w {
                     if o.d[k] != 0.0 {
                         jac.add(row + r, lo + k, o.d[k]);
                     }
