@@ -61,6 +61,7 @@ pub mod linalg;
 pub mod model;
 pub mod motion;
 pub mod output;
+pub mod plan;
 pub mod plot;
 pub mod scene;
 pub mod sim;

@@ -180,6 +180,15 @@ impl SeriesPath {
         Self { t, x, y, vx, vy }
     }
 
+    /// From samples `(t, x, y)` with their velocities `(vx, vy)` (Hermite interpolation through
+    /// both), e.g. a planned trajectory.
+    pub fn with_velocities(samples: &[(f64, f64, f64)], velocities: &[(f64, f64)]) -> Self {
+        let mut p = Self::new(samples);
+        p.vx = velocities.iter().map(|v| v.0).collect();
+        p.vy = velocities.iter().map(|v| v.1).collect();
+        p
+    }
+
     /// Last sample time, s.
     pub fn end(&self) -> f64 {
         *self.t.last().unwrap_or(&0.0)

@@ -604,7 +604,8 @@ impl FullDiscretisation {
         jac.clear();
         // Seeds live in three buffers reused across groups: unknown `lo + k` in direction `k`.
         let width = self.lay.nb + self.lay.nv;
-        let mut bufs = [vec![Dual::<N>::cst(0.0); width], vec![Dual::<N>::cst(0.0); width], vec![Dual::<N>::cst(0.0); width]];
+        let mut bufs =
+            [vec![Dual::<N>::cst(0.0); width], vec![Dual::<N>::cst(0.0); width], vec![Dual::<N>::cst(0.0); width]];
         let mut out = vec![Dual::<N>::cst(0.0); self.lay.nb.max(self.lay.ntop)];
         for (row, lo, hi, g) in self.groups() {
             let w = hi - lo;
