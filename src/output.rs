@@ -264,3 +264,109 @@ pub fn shape_plot(shape: &Shape) -> String {
         2,
     )
 }
+
+/// Writes the SCP iterations.
+pub fn write_iterations(path: &Path, rounds: &[Vec<crate::plan::IterRecord>]) -> std::io::Result<()> {
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(w, "round,iteration,time_s,defect,virtual_control,trust_weight,subproblem,solve_time_s,accepted")?;
+    for (k, round) in rounds.iter().enumerate() {
+        for r in round {
+            writeln!(
+                w,
+                "{},{},{:.6},{:.6e},{:.6e},{:.6e},{},{:.6},{}",
+                k + 1,
+                r.iteration,
+                r.time_s,
+                r.defect,
+                r.virtual_control,
+                r.trust_weight,
+                r.subproblem,
+                r.solve_time_s,
+                r.accepted
+            )?;
+        }
+    }
+    w.flush()
+}
+
+/// A picture of a plan: the vessel track, the predicted depth range of the constrained section
+/// and the tow tension, with the bands drawn.
+pub fn plan_plot(plan: &crate::plan::Plan, bands: &crate::plan::Bands) -> String {
+    use crate::plot::{svg, Band, Panel, Series};
+    svg(
+        &[
+            Panel {
+                title: "Vessel track".into(),
+                x_label: "east (m)".into(),
+                y_label: "north (m)".into(),
+                series: vec![Series {
+                    label: "planned".into(),
+                    points: plan.vessel.iter().map(|v| (v[0], v[1])).collect(),
+                    color: "#1f77b4",
+                    dashed: false,
+                }],
+                equal_aspect: true,
+                ..Default::default()
+            },
+            Panel {
+                title: "Depth of the constrained section".into(),
+                x_label: "time (s)".into(),
+                y_label: "depth (m)".into(),
+                series: vec![
+                    Series {
+                        label: "deepest".into(),
+                        points: plan.t.iter().zip(&plan.depth_range).map(|(t, d)| (*t, d[0])).collect(),
+                        color: "#d62728",
+                        dashed: false,
+                    },
+                    Series {
+                        label: "shallowest".into(),
+                        points: plan.t.iter().zip(&plan.depth_range).map(|(t, d)| (*t, d[1])).collect(),
+                        color: "#ff7f0e",
+                        dashed: false,
+                    },
+                ],
+                bands: vec![
+                    Band { value: bands.depth_m[0], label: "band".into(), color: "#555" },
+                    Band { value: bands.depth_m[1], label: "band".into(), color: "#555" },
+                ],
+                y_down: true,
+                ..Default::default()
+            },
+            Panel {
+                title: "Tension at the tow point".into(),
+                x_label: "time (s)".into(),
+                y_label: "tension (N)".into(),
+                series: vec![Series {
+                    label: "planned".into(),
+                    points: plan.t.iter().zip(&plan.tow_tension).map(|(t, v)| (*t, *v)).collect(),
+                    color: "#1f77b4",
+                    dashed: false,
+                }],
+                bands: vec![Band { value: bands.max_tow_tension_n, label: "limit".into(), color: "#d62728" }],
+                ..Default::default()
+            },
+            Panel {
+                title: "Speed and turn rate".into(),
+                x_label: "time (s)".into(),
+                y_label: "m/s, deg/s x 10".into(),
+                series: vec![
+                    Series {
+                        label: "speed".into(),
+                        points: plan.t.iter().zip(&plan.vessel).map(|(t, v)| (*t, v[3])).collect(),
+                        color: "#2ca02c",
+                        dashed: false,
+                    },
+                    Series {
+                        label: "turn rate x 10".into(),
+                        points: plan.t.iter().zip(&plan.controls).map(|(t, c)| (*t, 10.0 * c[0])).collect(),
+                        color: "#9467bd",
+                        dashed: true,
+                    },
+                ],
+                ..Default::default()
+            },
+        ],
+        2,
+    )
+}

@@ -103,3 +103,19 @@ fn bad_scene_exits_2_naming_the_field() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("cable.sections[0].ea_n"), "{err}");
 }
+
+#[test]
+fn plan_reports_an_impossible_band_and_writes_its_files() {
+    let dir = out_dir("plan-impossible");
+    let o = bin().args(["plan", &problem("impossible"), "--quiet", "--out"]).arg(&dir).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    assert_eq!(plan["status"]["infeasible"]["constraint"], "depth band");
+    let check: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("verification.json")).unwrap()).unwrap();
+    assert_eq!(check["passed"], false);
+    assert!(check["max_depth_violation_m"].as_f64().unwrap() > 0.0);
+    assert!(std::fs::read_to_string(dir.join("iterations.csv")).unwrap().lines().count() > 1);
+    assert!(std::fs::read_to_string(dir.join("plan.svg")).unwrap().starts_with("<svg"));
+}

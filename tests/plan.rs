@@ -4,6 +4,7 @@
 use towcable::motion::VesselState;
 use towcable::plan::*;
 use towcable::scene::*;
+use towcable::SceneError;
 
 fn problem() -> PlanProblem {
     let mut scene = Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/steady-tow.json")).unwrap();
@@ -66,4 +67,43 @@ fn plans_a_line_turn_that_meets_goal_and_limits_and_the_simulator_confirms_it() 
     assert_eq!(check.simulation, "completed");
     assert!(check.heading_error_deg < 1e-6 && check.offset_error_m < 1e-6);
     assert!((check.deepest_m - deepest).abs() < 5.0 && (check.shallowest_m - shallowest).abs() < 5.0);
+}
+
+#[test]
+fn an_impossible_band_is_reported_infeasible_naming_the_band() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/impossible.json");
+    let (spec, scene) = ProblemSpec::from_file(path).unwrap();
+    let setup = spec.build(&scene).unwrap();
+    let plan = Planner::new(&setup.problem).unwrap().solve(&mut []);
+    match &plan.status {
+        PlanStatus::Infeasible { constraint, by } => {
+            assert_eq!(constraint, "depth band");
+            assert!(*by > 30.0, "the band misses the steady array depth by tens of metres: {by}");
+        }
+        other => panic!("expected infeasible, got {other:?}"),
+    }
+}
+
+#[test]
+fn problem_files_name_their_bad_fields() {
+    let mut v: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/line-turn.json")).unwrap(),
+    )
+    .unwrap();
+    v["limits"]["turn_rate_deg_s"] = (-1.0).into();
+    v["scene"] = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/steady-tow.json").into();
+    let dir = std::env::temp_dir().join(format!("towcable-plan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.json");
+    std::fs::write(&path, v.to_string()).unwrap();
+    let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
+    match spec.build(&scene) {
+        Err(SceneError::Invalid { path, .. }) => assert_eq!(path, "limits.turn_rate_deg_s"),
+        other => panic!("{other:?}"),
+    }
+    v["constraints"]["section"] = "no such section".into();
+    v["limits"]["turn_rate_deg_s"] = 1.0.into();
+    std::fs::write(&path, v.to_string()).unwrap();
+    let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
+    assert!(matches!(spec.build(&scene), Err(SceneError::Invalid { path, .. }) if path == "constraints.section"));
 }

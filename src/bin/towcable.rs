@@ -32,6 +32,15 @@ enum Command {
         #[arg(long, default_value = "out")]
         out: PathBuf,
     },
+    /// Plan a maneuver (SCP), check it with the simulator: DIR/plan.json, DIR/verification.json,
+    /// DIR/iterations.csv and DIR/plan.svg. Exit code 0 only for a verified plan.
+    Plan {
+        /// Problem file (JSON), see docs/problems.md.
+        problem: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
     /// Simulate the maneuver: DIR/summary.json, DIR/timeseries.csv and DIR/shapes.csv.
     Simulate {
         /// Scene file (JSON).
@@ -82,8 +91,124 @@ fn io_fail(e: std::io::Error) -> ExitCode {
     ExitCode::from(1)
 }
 
+struct IterPrinter {
+    quiet: bool,
+}
+
+impl towcable::plan::PlanObserver for IterPrinter {
+    fn on_iter(&mut self, r: &towcable::plan::IterRecord) {
+        if !self.quiet {
+            eprintln!(
+                "  iter {:2}  time {:8.1} s  defect {:8.2e}  virtual {:8.2e}  trust {:8.2e}  {} ({:.2} s){}",
+                r.iteration,
+                r.time_s,
+                r.defect,
+                r.virtual_control,
+                r.trust_weight,
+                r.subproblem,
+                r.solve_time_s,
+                if r.accepted { "" } else { "  rejected" }
+            );
+        }
+    }
+}
+
+fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
+    use towcable::plan::{verify, Planner, ProblemSpec};
+    let fail = |e: towcable::SceneError| {
+        eprintln!("error: {}: {e}", path.display());
+        ExitCode::from(2)
+    };
+    let (spec, scene) = ProblemSpec::from_file(path).map_err(fail)?;
+    let setup = spec.build(&scene).map_err(fail)?;
+    ensure_dir(out)?;
+    let start = std::time::Instant::now();
+    let mut problem = setup.problem.clone();
+    let mut rounds = Vec::new();
+    let mut last = None;
+    for round in 1..=setup.verification.rounds.max(1) {
+        if !quiet {
+            eprintln!(
+                "round {round}: planning on {} segments x {} steps, depth band {:?} m",
+                problem.segments, problem.steps, problem.bands.depth_m
+            );
+        }
+        let planner = Planner::new(&problem).map_err(|e| {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        })?;
+        let p = planner.solve(&mut [&mut IterPrinter { quiet }]);
+        let dt = setup.check_dt.unwrap_or(p.duration() / problem.steps as f64 / 4.0);
+        let check = verify(&p, &setup.problem, &setup.check_model, setup.check_segments, dt);
+        if !quiet {
+            eprintln!(
+                "round {round}: {:?}, {:.1} s; check on {} segments: passed {}, depth {:.2}..{:.2} m",
+                p.status,
+                p.duration(),
+                setup.check_segments,
+                check.passed,
+                check.shallowest_m,
+                check.deepest_m
+            );
+        }
+        rounds.push(p.iterations.clone());
+        let passed = check.passed;
+        let (deep, shallow) = (check.deepest_m, check.shallowest_m);
+        last = Some((p, check));
+        if passed {
+            break;
+        }
+        // Tighten the violated side of the band by what the check measured, plus a margin.
+        let b = &mut problem.bands;
+        let m = setup.verification.margin_m;
+        if deep > setup.problem.bands.depth_m[1] {
+            b.depth_m[1] -= deep - setup.problem.bands.depth_m[1] + m;
+        }
+        if shallow < setup.problem.bands.depth_m[0] {
+            b.depth_m[0] += setup.problem.bands.depth_m[0] - shallow + m;
+        }
+        if b.depth_m[1] <= b.depth_m[0] {
+            break;
+        }
+    }
+    let (p, check) = last.expect("at least one round");
+    let wall = start.elapsed().as_secs_f64();
+    let plan_json = serde_json::json!({
+        "status": p.status,
+        "time_s": p.duration(),
+        "wall_time_s": wall,
+        "rounds": rounds.len(),
+        "t_s": p.t,
+        "vessel": p.vessel.iter().map(|v| serde_json::json!({"x_m": v[0], "y_m": v[1], "heading_deg": v[2], "speed_m_s": v[3]})).collect::<Vec<_>>(),
+        "controls": p.controls.iter().map(|c| serde_json::json!({"turn_rate_deg_s": c[0], "accel_m_s2": c[1]})).collect::<Vec<_>>(),
+        "predicted": {"depth_deepest_m": p.depth_range.iter().map(|d| d[0]).collect::<Vec<_>>(), "depth_shallowest_m": p.depth_range.iter().map(|d| d[1]).collect::<Vec<_>>(), "tow_tension_n": p.tow_tension},
+    });
+    let io = |e: std::io::Error| io_fail(e);
+    output::write_json(&out.join("plan.json"), &plan_json).map_err(io)?;
+    output::write_json(&out.join("verification.json"), &serde_json::to_value(&check).unwrap_or_default())
+        .map_err(io)?;
+    output::write_iterations(&out.join("iterations.csv"), &rounds).map_err(io)?;
+    std::fs::write(out.join("plan.svg"), output::plan_plot(&p, &setup.problem.bands)).map_err(io)?;
+    let verified = check.passed && p.status == towcable::plan::PlanStatus::Converged;
+    if !quiet || !verified {
+        eprintln!(
+            "{}: maneuver {:.1} s, {:?}; check passed {} (depth violation {:.2} m, tension violation {:.1} N) in {:.1} s -> {}",
+            if verified { "verified plan" } else { "plan NOT verified" },
+            p.duration(),
+            p.status,
+            check.passed,
+            check.max_depth_violation_m,
+            check.max_tension_violation_n,
+            wall,
+            out.display()
+        );
+    }
+    Ok(if verified { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
 fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
     match cli.command {
+        Command::Plan { problem, out } => plan(&problem, &out, cli.quiet),
         Command::Steady { scene, out } => {
             let (_, setup) = load(&scene)?;
             ensure_dir(&out)?;

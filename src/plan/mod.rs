@@ -21,6 +21,8 @@
 //! with Clarabel (QDLDL, presolve off). The trust region is penalised (PTR): a step is kept
 //! when the merit `sigma + w_nu * defect` falls, and the penalty `w_tr` adapts.
 
+pub mod problem;
 pub mod scp;
 
+pub use problem::*;
 pub use scp::*;

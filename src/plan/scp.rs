@@ -23,7 +23,8 @@ pub fn naive_time(problem: &PlanProblem) -> f64 {
 use crate::sim::{self, Observer, SimSettings, StateView, StepRecord};
 
 /// Limits of the tow vessel.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Limits {
     /// `[min, max]` speed, m/s.
     pub speed_m_s: [f64; 2],
@@ -79,7 +80,7 @@ pub struct ScpSettings {
 
 impl Default for ScpSettings {
     fn default() -> Self {
-        Self { max_iterations: 40, defect_tol: 1e-6, step_tol: 1e-4, penalty: 1e7, trust_weight: 1.0 }
+        Self { max_iterations: 40, defect_tol: 1e-4, step_tol: 1e-3, penalty: 1e4, trust_weight: 1.0 }
     }
 }
 
@@ -441,8 +442,6 @@ impl<'a> Planner<'a> {
             }
             for (i, row) in rows.iter_mut().enumerate() {
                 row.push((lay.sigma(), step.d_dt[i] / k as f64));
-                row.push((lay.nu(kk, false) + i, 1.0));
-                row.push((lay.nu(kk, true) + i, -1.0));
             }
             // Tow-point velocity rows: R = u0 - v(heading, speed).
             let (psi, v) = (s1[2], s1[3]);
@@ -452,7 +451,12 @@ impl<'a> Planner<'a> {
                 rows[c].push((lay.s(kk + 1) + 2, dpsi[c]));
                 rows[c].push((lay.s(kk + 1) + 3, dv[c]));
             }
-            for (i, row) in rows.iter().enumerate() {
+            for (i, row) in rows.iter_mut().enumerate() {
+                // Virtual controls in the row's own scale: after equilibration they enter with
+                // coefficient one, so the penalty weighs every row alike.
+                let size = row.iter().fold(0.0f64, |m, c| m.max(c.1.abs())).max(1e-300);
+                row.push((lay.nu(kk, false) + i, size));
+                row.push((lay.nu(kk, true) + i, -size));
                 eq.push(row, -step.residual[i], "cable dynamics");
             }
         }
@@ -593,7 +597,7 @@ impl<'a> Planner<'a> {
         solver.solve();
         let time = start.elapsed().as_secs_f64();
         let status = solver.solution.status;
-        let name = format!("{status:?}");
+        let name = format!("{status:?} in {} iterations", solver.solution.iterations);
         if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
             return Err(name);
         }

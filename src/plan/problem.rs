@@ -1,0 +1,305 @@
+//! Problem files for the planner: serde types, validation with JSON paths, and the build into a
+//! [`PlanProblem`]. Documented in docs/problems.md.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::{Bands, Goal, Limits, PlanProblem, ScpSettings};
+use crate::disc::Grid;
+use crate::scene::{Scene, SceneError, Setup};
+
+/// A planning problem file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProblemSpec {
+    /// Free-text name.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Free-text description.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// The scene: a path relative to the problem file, or the scene inline.
+    pub scene: SceneRef,
+    /// The maneuver's goal.
+    pub goal: GoalSpec,
+    /// Bounds on the total time, s.
+    pub horizon: HorizonSpec,
+    /// Vessel limits.
+    pub limits: Limits,
+    /// Depth and tension bands.
+    pub constraints: ConstraintSpec,
+    /// `"min_time"` (the only objective so far).
+    #[serde(default = "min_time")]
+    pub objective: String,
+    /// Planning grid.
+    pub planning: PlanningSpec,
+    /// SCP settings.
+    #[serde(default)]
+    pub scp: ScpSpec,
+    /// Verification settings.
+    #[serde(default)]
+    pub verification: VerificationSpec,
+}
+
+fn min_time() -> String {
+    "min_time".into()
+}
+
+/// A scene by path or inline.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum SceneRef {
+    /// Path relative to the problem file.
+    Path(String),
+    /// Inline scene.
+    Inline(Box<Scene>),
+}
+
+/// The goal.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoalSpec {
+    /// Final compass heading, degrees.
+    pub heading_deg: f64,
+    /// Final cross-track offset to starboard of the initial course, m.
+    pub offset_m: f64,
+    /// Final speed, m/s.
+    pub speed_m_s: f64,
+    /// Steady at the end: largest change of any cable unknown over the last step, as a
+    /// fraction of its reference size (default 0.05).
+    #[serde(default = "steady_tol")]
+    pub steady_tol: f64,
+}
+
+fn steady_tol() -> f64 {
+    0.05
+}
+
+/// Bounds on the total time.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HorizonSpec {
+    /// Least total time, s.
+    pub min_s: f64,
+    /// Greatest total time, s.
+    pub max_s: f64,
+}
+
+/// Bands.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConstraintSpec {
+    /// `[min, max]` depth of the named section, m.
+    pub depth_band_m: [f64; 2],
+    /// Name of the section under the depth and least-tension bands (default: the last).
+    #[serde(default)]
+    pub section: Option<String>,
+    /// Largest tension at the tow point, N.
+    pub max_tow_tension_n: f64,
+    /// Least tension along the section, N.
+    pub min_tension_n: f64,
+}
+
+/// Planning grid.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanningSpec {
+    /// Cable segments.
+    pub segments: usize,
+    /// Time steps.
+    pub steps: usize,
+}
+
+/// SCP settings (defaults in [`ScpSettings`]).
+#[derive(Clone, Debug, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ScpSpec {
+    /// Iteration limit (40).
+    #[serde(default)]
+    pub max_iterations: Option<usize>,
+    /// Dynamics defect tolerance (1e-6).
+    #[serde(default)]
+    pub defect_tol: Option<f64>,
+    /// Virtual-control penalty (1e7).
+    #[serde(default)]
+    pub penalty: Option<f64>,
+}
+
+/// Verification settings.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VerificationSpec {
+    /// Cable segments of the check (default: 4 times the planning grid).
+    #[serde(default)]
+    pub segments: Option<usize>,
+    /// Time step of the check, s (default: a quarter of the planning step).
+    #[serde(default)]
+    pub time_step_s: Option<f64>,
+    /// Effects of the check (default: the scene's).
+    #[serde(default)]
+    pub effects: Option<Vec<String>>,
+    /// Re-planning rounds with the bands tightened by what the check measured (default 3).
+    #[serde(default = "rounds")]
+    pub rounds: usize,
+    /// Extra margin added when tightening, m (default 1).
+    #[serde(default = "margin")]
+    pub margin_m: f64,
+}
+
+fn rounds() -> usize {
+    3
+}
+fn margin() -> f64 {
+    1.0
+}
+
+impl Default for VerificationSpec {
+    fn default() -> Self {
+        Self { segments: None, time_step_s: None, effects: None, rounds: rounds(), margin_m: margin() }
+    }
+}
+
+fn invalid(path: &str, reason: impl Into<String>) -> SceneError {
+    SceneError::Invalid { path: path.into(), reason: reason.into() }
+}
+
+/// Everything a planning run needs.
+#[derive(Clone, Debug)]
+pub struct PlanSetup {
+    /// The planning problem.
+    pub problem: PlanProblem,
+    /// The scene's setup (model used for planning).
+    pub scene: Setup,
+    /// The model of the check.
+    pub check_model: crate::model::CableModel,
+    /// Check grid.
+    pub check_segments: usize,
+    /// Check time step fraction of the planning step.
+    pub check_dt: Option<f64>,
+    /// Verification settings.
+    pub verification: VerificationSpec,
+}
+
+impl ProblemSpec {
+    /// Reads and validates a problem file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<(ProblemSpec, Scene), SceneError> {
+        let p = path.as_ref();
+        let text =
+            std::fs::read_to_string(p).map_err(|source| SceneError::Io { path: p.display().to_string(), source })?;
+        let de = &mut serde_json::Deserializer::from_str(&text);
+        let spec: ProblemSpec = serde_path_to_error::deserialize(de)
+            .map_err(|e| SceneError::Schema { path: e.path().to_string(), message: e.inner().to_string() })?;
+        let scene = match &spec.scene {
+            SceneRef::Inline(s) => (**s).clone(),
+            SceneRef::Path(rel) => {
+                let base = p.parent().unwrap_or(Path::new("."));
+                Scene::from_file(base.join(rel)).map_err(|e| invalid("scene", format!("{e}")))?
+            }
+        };
+        Ok((spec, scene))
+    }
+
+    /// Builds the planning problem and the check.
+    pub fn build(&self, scene: &Scene) -> Result<PlanSetup, SceneError> {
+        let mut planning_scene = scene.clone();
+        planning_scene.discretisation.segments = Some(self.planning.segments);
+        planning_scene.discretisation.nodes = None;
+        planning_scene.discretisation.segment_length_m = None;
+        let setup = planning_scene.build()?;
+        if setup.model.is_full() {
+            return Err(invalid(
+                "scene.effects",
+                "the planner uses the reduced model; give the complete one in verification.effects",
+            ));
+        }
+        if self.objective != "min_time" {
+            return Err(invalid("objective", format!("`{}` is not available (known: min_time)", self.objective)));
+        }
+        if self.planning.steps < 4 {
+            return Err(invalid("planning.steps", "needs at least 4 steps"));
+        }
+        if !(self.horizon.min_s > 0.0 && self.horizon.max_s >= self.horizon.min_s) {
+            return Err(invalid("horizon", "needs 0 < min_s <= max_s"));
+        }
+        let l = &self.limits;
+        if !(l.speed_m_s[0] > 0.0 && l.speed_m_s[1] >= l.speed_m_s[0]) {
+            return Err(invalid("limits.speed_m_s", "needs 0 < min <= max"));
+        }
+        for (path, v) in [
+            ("limits.turn_rate_deg_s", l.turn_rate_deg_s),
+            ("limits.accel_m_s2", l.accel_m_s2),
+            ("limits.turn_accel_deg_s2", l.turn_accel_deg_s2),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(invalid(path, "must be greater than zero"));
+            }
+        }
+        let c = &self.constraints;
+        if !(c.depth_band_m[1] > c.depth_band_m[0]) {
+            return Err(invalid("constraints.depth_band_m", "needs min < max"));
+        }
+        let model = &setup.model;
+        let k = match &c.section {
+            None => model.sections.len() - 1,
+            Some(name) => model
+                .sections
+                .iter()
+                .position(|s| &s.name == name)
+                .ok_or_else(|| invalid("constraints.section", format!("no section named `{name}`")))?,
+        };
+        let grid = Grid::new(model, self.planning.segments);
+        let first = grid.cell_section.iter().position(|&s| s == k).unwrap_or(0);
+        let last = grid.cell_section.iter().rposition(|&s| s == k).map(|c| c + 1).unwrap_or(grid.cells());
+        let start = setup.motion.state(0.0);
+        let scp_default = ScpSettings::default();
+        let problem = PlanProblem {
+            model: setup.model.clone(),
+            segments: self.planning.segments,
+            steps: self.planning.steps,
+            time_s: [self.horizon.min_s, self.horizon.max_s],
+            start,
+            goal: Goal {
+                heading_deg: self.goal.heading_deg,
+                offset_m: self.goal.offset_m,
+                speed_m_s: self.goal.speed_m_s,
+                steady_tol: self.goal.steady_tol,
+            },
+            limits: self.limits.clone(),
+            bands: Bands {
+                depth_m: c.depth_band_m,
+                depth_nodes: [first, last],
+                max_tow_tension_n: c.max_tow_tension_n,
+                min_tension_n: c.min_tension_n,
+            },
+            scp: ScpSettings {
+                max_iterations: self.scp.max_iterations.unwrap_or(scp_default.max_iterations),
+                defect_tol: self.scp.defect_tol.unwrap_or(scp_default.defect_tol),
+                penalty: self.scp.penalty.unwrap_or(scp_default.penalty),
+                ..scp_default
+            },
+        };
+        let mut check_scene = scene.clone();
+        if let Some(e) = &self.verification.effects {
+            check_scene.effects = e.clone();
+        }
+        let check_segments = self.verification.segments.unwrap_or(4 * self.planning.segments);
+        check_scene.discretisation.segments = Some(check_segments);
+        check_scene.discretisation.nodes = None;
+        check_scene.discretisation.segment_length_m = None;
+        let check = check_scene.build().map_err(|e| match e {
+            SceneError::Invalid { path, reason } => {
+                SceneError::Invalid { path: format!("verification ({path})"), reason }
+            }
+            other => other,
+        })?;
+        Ok(PlanSetup {
+            problem,
+            scene: setup,
+            check_model: check.model,
+            check_segments,
+            check_dt: self.verification.time_step_s,
+            verification: self.verification.clone(),
+        })
+    }
+}
