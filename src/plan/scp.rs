@@ -231,19 +231,17 @@ struct Rows {
 }
 
 impl Rows {
-    /// Adds a row `sum coef x <= / = rhs`, scaled to unit size.
+    /// Adds a row `sum coef x <= / = rhs` (scaled later, with the columns).
     fn push(&mut self, coefs: &[(usize, f64)], rhs: f64, name: &'static str) {
-        let scale = coefs.iter().fold(0.0f64, |m, c| m.max(c.1.abs()));
-        let scale = if scale > 0.0 { 1.0 / scale } else { 1.0 };
         let r = self.b.len();
         for &(j, v) in coefs {
             if v != 0.0 {
                 self.i.push(r);
                 self.j.push(j);
-                self.v.push(v * scale);
+                self.v.push(v);
             }
         }
-        self.b.push(rhs * scale);
+        self.b.push(rhs);
         self.names.push(name);
     }
 }
@@ -454,9 +452,8 @@ impl<'a> Planner<'a> {
             for (i, row) in rows.iter_mut().enumerate() {
                 // Virtual controls in the row's own scale: after equilibration they enter with
                 // coefficient one, so the penalty weighs every row alike.
-                let size = row.iter().fold(0.0f64, |m, c| m.max(c.1.abs())).max(1e-300);
-                row.push((lay.nu(kk, false) + i, size));
-                row.push((lay.nu(kk, true) + i, -size));
+                row.push((lay.nu(kk, false) + i, 1.0));
+                row.push((lay.nu(kk, true) + i, -1.0));
                 eq.push(row, -step.residual[i], "cable dynamics");
             }
         }
@@ -569,12 +566,14 @@ impl<'a> Planner<'a> {
                 q[lay.nu(kk, true) + i] = p.scp.penalty;
             }
         }
-        let pdiag: Vec<f64> = (0..n)
-            .map(
-                |j| if j < lay.nu(0, false) { 2.0 * self.trust_weight / (self.scale[j] * self.scale[j]) } else { 1e-8 },
-            )
-            .collect();
-        let pm = CscMatrix::new(n, n, (0..=n).collect(), (0..n).collect(), pdiag);
+        // Solve in scaled deviations (each unknown in its reference size, so the trust penalty is
+        // uniform), with every row equilibrated; virtual controls enter each row at unit size.
+        let m_nu = lay.nu(0, false);
+        let colscale = |c: usize| if c < m_nu { self.scale[c] } else { 1.0 };
+        q[lay.sigma()] *= colscale(lay.sigma());
+        let pdiag = vec![2.0 * self.trust_weight; m_nu];
+        let colptr: Vec<usize> = (0..=n).map(|c| c.min(m_nu)).collect();
+        let pm = CscMatrix::new(n, n, colptr, (0..m_nu).collect(), pdiag);
         let m_eq = eq.b.len();
         let (mut i, mut j, mut v) = (eq.i, eq.j, eq.v);
         i.extend(ineq.i.iter().map(|r| r + m_eq));
@@ -582,6 +581,22 @@ impl<'a> Planner<'a> {
         v.extend(ineq.v);
         let mut b = eq.b;
         b.extend(ineq.b);
+        let mut rowmax = vec![0.0f64; b.len()];
+        for t in 0..v.len() {
+            if j[t] < m_nu {
+                v[t] *= colscale(j[t]);
+                rowmax[i[t]] = rowmax[i[t]].max(v[t].abs());
+            }
+        }
+        for t in 0..v.len() {
+            let m = if rowmax[i[t]] > 0.0 { rowmax[i[t]] } else { 1.0 };
+            v[t] = if j[t] < m_nu { v[t] / m } else { v[t].signum() };
+        }
+        for (r, bb) in b.iter_mut().enumerate() {
+            if rowmax[r] > 0.0 {
+                *bb /= rowmax[r];
+            }
+        }
         let a = CscMatrix::new_from_triplets(b.len(), n, i, j, v);
         let cones = [SupportedConeT::ZeroConeT(m_eq), SupportedConeT::NonnegativeConeT(b.len() - m_eq)];
         let settings = DefaultSettings {
@@ -604,7 +619,7 @@ impl<'a> Planner<'a> {
         let delta = &solver.solution.x;
         let mut cand = r.clone();
         for jj in 0..lay.nu(0, false) {
-            cand.x[jj] += delta[jj];
+            cand.x[jj] += delta[jj] * self.scale[jj];
         }
         let nu = (lay.nu(0, false)..n).fold(0.0f64, |m, jj| m.max(delta[jj].abs()));
         Ok((cand, name, time, nu))
@@ -625,7 +640,18 @@ impl<'a> Planner<'a> {
                     let defect = self.defect(&cand);
                     let dsigma = (cand.x[self.lay.sigma()] - self.reference.x[self.lay.sigma()]).abs()
                         / self.reference.x[self.lay.sigma()];
-                    let accepted = m <= best * (1.0 + 1e-12);
+                    // Ratio test: the subproblem predicts the change of time exactly (it is linear
+                    // in sigma) and no defect; the merit says what happened.
+                    let predicted = self.reference.x[self.lay.sigma()] - cand.x[self.lay.sigma()];
+                    let actual = best - m;
+                    let ratio = if predicted.abs() > 1e-9 {
+                        actual / predicted
+                    } else if actual >= 0.0 {
+                        1.0
+                    } else {
+                        -1.0
+                    };
+                    let accepted = actual >= -1e-12 * best.abs();
                     let rec = IterRecord {
                         iteration: it,
                         time_s: cand.x[self.lay.sigma()],
@@ -639,7 +665,11 @@ impl<'a> Planner<'a> {
                     if accepted {
                         best = m;
                         self.reference = cand;
-                        self.trust_weight = (self.trust_weight / 2.0).max(1e-3);
+                        if ratio > 0.75 {
+                            self.trust_weight = (self.trust_weight / 2.0).max(1e-3);
+                        } else if ratio < 0.25 {
+                            self.trust_weight *= 2.0;
+                        }
                         stalls = 0;
                         if defect < p.scp.defect_tol && dsigma < p.scp.step_tol {
                             status = PlanStatus::Converged;
