@@ -11,14 +11,18 @@ use crate::disc::{AnyDisc, Boundary, Grid, Levels, VarKind};
 use crate::model::CableModel;
 use crate::motion::{Leg, LegPath, TowMotion, VesselState};
 
+/// The starting guess holds straight after its turn for this many cable lengths: long enough for
+/// the array to settle behind the vessel, short enough to leave the SCP little to take back.
+const SETTLE_LENGTHS: f64 = 1.5;
+
 /// The time of the planner's starting guess: a constant-rate turn whose radius meets the offset,
-/// then straight for twice the cable's length.
+/// then straight for [`SETTLE_LENGTHS`] cable lengths.
 pub fn naive_time(problem: &PlanProblem) -> f64 {
     let turn = (problem.goal.heading_deg - problem.start.heading_deg).rem_euclid(360.0);
     let turn = if turn > 180.0 { 360.0 - turn } else { turn };
     let v0 = problem.start.speed.max(problem.limits.speed_m_s[0]);
     let rate = (v0 / (problem.goal.offset_m.abs() / 2.0).max(1.0)).to_degrees().min(problem.limits.turn_rate_deg_s);
-    (turn / rate + 2.0 * problem.model.length() / v0).clamp(problem.time_s[0], problem.time_s[1])
+    (turn / rate + SETTLE_LENGTHS * problem.model.length() / v0).clamp(problem.time_s[0], problem.time_s[1])
 }
 use crate::sim::{self, Observer, SimSettings, StateView, StepRecord};
 
@@ -262,7 +266,8 @@ pub struct Planner<'a> {
 
 impl<'a> Planner<'a> {
     /// Sets up the planner from the naive maneuver: a constant-rate turn onto the goal heading,
-    /// at the start speed, with the radius that meets the goal's offset, then straight.
+    /// at the start speed, with the radius that meets the goal's offset, then straight for
+    /// [`SETTLE_LENGTHS`] cable lengths ([`naive_time`]).
     pub fn new(problem: &'a PlanProblem) -> Result<Self, String> {
         if problem.model.is_full() {
             return Err("planning with the complete model is not available yet: plan with the reduced model".into());
@@ -280,7 +285,7 @@ impl<'a> Planner<'a> {
         let rate = (v0 / radius).to_degrees().min(problem.limits.turn_rate_deg_s);
         let legs = [Leg::Turn { rate_deg_s: sign * rate, duration: turn / rate }];
         let motion = LegPath::new(VesselState { speed: v0, ..start }, &legs);
-        let sigma = (turn / rate + 2.0 * model.length() / v0).clamp(problem.time_s[0], problem.time_s[1]);
+        let sigma = (turn / rate + SETTLE_LENGTHS * model.length() / v0).clamp(problem.time_s[0], problem.time_s[1]);
         let dt = sigma / k as f64;
         let settings = SimSettings {
             time_step: dt,
