@@ -77,6 +77,8 @@ pub struct FullDiscretisation {
     torsion: bool,
     kl: usize,
     ku: usize,
+    /// Equation groups `(first row, column window, group)`, fixed with the pattern.
+    groups: Vec<(usize, usize, usize, Group)>,
 }
 
 #[derive(Clone, Copy)]
@@ -119,7 +121,18 @@ impl FullDiscretisation {
         };
         debug_assert_eq!(lay.nne + lay.nce, lay.nb);
         debug_assert_eq!(lay.nx + lay.nv, lay.ntop + lay.nne + lay.nbot);
-        let mut d = Self { grid, lay, gravity_scale: 1.0, twist: model.twist_measure, clamped, torsion, kl: 0, ku: 0 };
+        let mut d = Self {
+            grid,
+            lay,
+            gravity_scale: 1.0,
+            twist: model.twist_measure,
+            clamped,
+            torsion,
+            kl: 0,
+            ku: 0,
+            groups: Vec::new(),
+        };
+        d.groups = d.build_groups();
         let (mut kl, mut ku) = (0usize, 0usize);
         for row in 0..d.n() {
             let (lo, hi) = d.row_columns(row);
@@ -511,8 +524,8 @@ impl FullDiscretisation {
         }
     }
 
-    /// Evaluates every equation group on its window: `f(row, lo, hi, group)`.
-    fn groups(&self) -> Vec<(usize, usize, usize, Group)> {
+    /// The equation groups with their first row and column window.
+    fn build_groups(&self) -> Vec<(usize, usize, usize, Group)> {
         let n = self.grid.cells();
         let l = &self.lay;
         let mut g = Vec::with_capacity(2 * n + 3);
@@ -576,7 +589,7 @@ impl FullDiscretisation {
         let width = self.lay.nb + self.lay.nv;
         match jac {
             None => {
-                for (row, lo, hi, g) in self.groups() {
+                for &(row, lo, hi, g) in &self.groups {
                     self.eval_group(model, g, &y_new[lo..hi], &y_mid[lo..hi], &ydot_mid[lo..hi], &top, &mut res[row..]);
                 }
             }
@@ -607,7 +620,7 @@ impl FullDiscretisation {
         let mut bufs =
             [vec![Dual::<N>::cst(0.0); width], vec![Dual::<N>::cst(0.0); width], vec![Dual::<N>::cst(0.0); width]];
         let mut out = vec![Dual::<N>::cst(0.0); self.lay.nb.max(self.lay.ntop)];
-        for (row, lo, hi, g) in self.groups() {
+        for &(row, lo, hi, g) in &self.groups {
             let w = hi - lo;
             for (buf, (y, level)) in bufs.iter_mut().zip([(y_new, 1.0), (y_mid, lv.cy), (ydot_mid, lv.cd)]) {
                 for (k, d) in buf[..w].iter_mut().enumerate() {
