@@ -399,6 +399,25 @@ impl<'a> Planner<'a> {
         worst
     }
 
+    /// How far a reference leaves its bands (depth in units of 10 m, tension in units of 1 kN):
+    /// the nonconvex constraints enter the merit with the defect, so a step that mends them is
+    /// worth taking.
+    fn band_violation(&self, r: &Reference) -> f64 {
+        let p = self.problem;
+        let AnyDisc::Reduced(d) = &self.disc else { unreachable!("reduced model only") };
+        let mut worst = 0.0f64;
+        for kk in 1..=self.lay.k {
+            let y = self.y(r, kk);
+            for j in p.bands.depth_nodes[0]..=p.bands.depth_nodes[1] {
+                let (depth, _) = self.depth_and_gradient(y, j);
+                worst = worst.max((depth - p.bands.depth_m[1]) / 10.0).max((p.bands.depth_m[0] - depth) / 10.0);
+                worst = worst.max((p.bands.min_tension_n - d.tension(y, j)) / 1000.0);
+            }
+            worst = worst.max((d.tension(y, 0) - p.bands.max_tow_tension_n) / 1000.0);
+        }
+        worst.max(0.0)
+    }
+
     /// Depth of every node of `y` and its gradient with respect to `y` for node `j`.
     fn depth_and_gradient(&self, y: &[f64], j: usize) -> (f64, Vec<(usize, f64)>) {
         let AnyDisc::Reduced(d) = &self.disc else { unreachable!("reduced model only") };
@@ -634,7 +653,9 @@ impl<'a> Planner<'a> {
     pub fn solve(mut self, observers: &mut [&mut dyn PlanObserver]) -> Plan {
         let p = self.problem;
         let mut records = Vec::new();
-        let merit = |pl: &Planner<'_>, r: &Reference| r.x[pl.lay.sigma()] + p.scp.penalty * pl.defect(r);
+        let merit = |pl: &Planner<'_>, r: &Reference| {
+            r.x[pl.lay.sigma()] + p.scp.penalty * (pl.defect(r) + pl.band_violation(r))
+        };
         let mut best = merit(&self, &self.reference);
         let mut status = PlanStatus::IterationLimit;
         let mut stalls = 0;
