@@ -18,11 +18,31 @@ const SETTLE_LENGTHS: f64 = 1.5;
 /// The time of the planner's starting guess: a constant-rate turn whose radius meets the offset,
 /// then straight for [`SETTLE_LENGTHS`] cable lengths.
 pub fn naive_time(problem: &PlanProblem) -> f64 {
+    naive(problem).1
+}
+
+/// The starting guess's legs and total time: the turn at the start speed, then the speed
+/// change at the largest acceleration, then straight for [`SETTLE_LENGTHS`] cable lengths.
+fn naive(problem: &PlanProblem) -> (Vec<Leg>, f64) {
     let turn = (problem.goal.heading_deg - problem.start.heading_deg).rem_euclid(360.0);
-    let turn = if turn > 180.0 { 360.0 - turn } else { turn };
+    let (turn, sign) = if turn > 180.0 { (360.0 - turn, -1.0) } else { (turn, 1.0) };
     let v0 = problem.start.speed.max(problem.limits.speed_m_s[0]);
     let rate = (v0 / (problem.goal.offset_m.abs() / 2.0).max(1.0)).to_degrees().min(problem.limits.turn_rate_deg_s);
-    (turn / rate + SETTLE_LENGTHS * problem.model.length() / v0).clamp(problem.time_s[0], problem.time_s[1])
+    let mut legs = Vec::new();
+    let mut time = 0.0;
+    if turn > 0.0 {
+        legs.push(Leg::Turn { rate_deg_s: sign * rate, duration: turn / rate });
+        time += turn / rate;
+    }
+    let dv = problem.goal.speed_m_s - v0;
+    if dv.abs() > 1e-9 {
+        let a = problem.limits.accel_m_s2;
+        legs.push(Leg::Speed { accel: a * dv.signum(), duration: dv.abs() / a });
+        time += dv.abs() / a;
+    }
+    let sigma = (time + SETTLE_LENGTHS * problem.model.length() / problem.goal.speed_m_s.max(v0))
+        .clamp(problem.time_s[0], problem.time_s[1]);
+    (legs, sigma)
 }
 use crate::sim::{self, Observer, SimSettings, StateView, StepRecord};
 
@@ -278,14 +298,9 @@ impl<'a> Planner<'a> {
         let ny = disc.n();
         let lay = Layout { ny, k };
         let start = problem.start;
-        let turn = (problem.goal.heading_deg - start.heading_deg).rem_euclid(360.0);
-        let (turn, sign) = if turn > 180.0 { (360.0 - turn, -1.0) } else { (turn, 1.0) };
         let v0 = start.speed.max(problem.limits.speed_m_s[0]);
-        let radius = (problem.goal.offset_m.abs() / 2.0).max(1.0);
-        let rate = (v0 / radius).to_degrees().min(problem.limits.turn_rate_deg_s);
-        let legs = [Leg::Turn { rate_deg_s: sign * rate, duration: turn / rate }];
+        let (legs, sigma) = naive(problem);
         let motion = LegPath::new(VesselState { speed: v0, ..start }, &legs);
-        let sigma = (turn / rate + SETTLE_LENGTHS * model.length() / v0).clamp(problem.time_s[0], problem.time_s[1]);
         let dt = sigma / k as f64;
         let settings = SimSettings {
             time_step: dt,
