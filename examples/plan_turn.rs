@@ -8,16 +8,7 @@ struct Print;
 
 impl PlanObserver for Print {
     fn on_iter(&mut self, r: &IterRecord) {
-        eprintln!(
-            "iter {:2}  time {:7.1} s  defect {:8.2e}  virtual {:8.2e}  trust {:8.2e}  {}{}",
-            r.iteration,
-            r.time_s,
-            r.defect,
-            r.virtual_control,
-            r.trust_weight,
-            r.subproblem,
-            if r.accepted { "" } else { "  (rejected)" }
-        );
+        eprintln!("{r}");
     }
 }
 

@@ -5,11 +5,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use nalgebra::Vector3;
 
-use towcable::disc::{AnyDisc, Grid};
 use towcable::output::{self, RunInfo};
-use towcable::sim::{self, Observer, Shape, SimResult, StepRecord, Stepper};
+use towcable::sim::{self, Observer, SimResult, StepRecord};
 use towcable::{Scene, Setup};
 
 #[derive(Parser)]
@@ -98,17 +96,7 @@ struct IterPrinter {
 impl towcable::plan::PlanObserver for IterPrinter {
     fn on_iter(&mut self, r: &towcable::plan::IterRecord) {
         if !self.quiet {
-            eprintln!(
-                "  iter {:2}  time {:8.1} s  defect {:8.2e}  virtual {:8.2e}  trust {:8.2e}  {} ({:.2} s){}",
-                r.iteration,
-                r.time_s,
-                r.defect,
-                r.virtual_control,
-                r.trust_weight,
-                r.subproblem,
-                r.solve_time_s,
-                if r.accepted { "" } else { "  rejected" }
-            );
+            eprintln!("  {r}");
         }
     }
 }
@@ -212,73 +200,8 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
         Command::Steady { scene, out } => {
             let (_, setup) = load(&scene)?;
             ensure_dir(&out)?;
-            let start = std::time::Instant::now();
             let model = &setup.model;
-            let disc = AnyDisc::new(model, Grid::new(model, setup.segments));
-            let mut stepper = Stepper::new(
-                model,
-                disc,
-                setup.settings.rho_infinity,
-                setup.settings.newton_tolerance,
-                setup.settings.max_newton_iterations,
-            );
-            let v = setup.motion.state(0.0);
-            let vel = Vector3::new(v.vx, v.vy, v.vz);
-            let res = sim::steady(&mut stepper, vel);
-            let disc = &stepper.disc;
-            let mut result = SimResult {
-                status: sim::Status::Failed,
-                failure: None,
-                records: vec![],
-                shapes: vec![],
-                steps: 0,
-                newton_iterations: 0,
-                step_cuts: 0,
-                factorizations: 0,
-                wall_time_s: 0.0,
-                nodes: disc.grid().nodes(),
-                final_state: vec![],
-            };
-            match &res {
-                Ok(y) => {
-                    let top = Vector3::new(v.x, v.y, v.heave - model.tow_depth);
-                    let r = disc.positions(model, y, top);
-                    let tension: Vec<f64> = (0..disc.grid().nodes()).map(|j| disc.tension(y, j)).collect();
-                    let tail = r[r.len() - 1];
-                    let min = tension[..tension.len() - 1].iter().cloned().fold(f64::INFINITY, f64::min);
-                    let max = tension.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-                    result.records.push(StepRecord {
-                        t: 0.0,
-                        tow: [top.x, top.y, top.z],
-                        tail: [tail.x, tail.y, tail.z],
-                        tail_depth: -tail.z,
-                        tow_tension: tension[0],
-                        min_tension: min,
-                        min_tension_node: 0,
-                        max_tension: max,
-                        max_bending_moment: 0.0,
-                        max_curvature: 0.0,
-                        max_twist: 0.0,
-                        newton_iterations: 0,
-                    });
-                    result.shapes.push(Shape {
-                        t: 0.0,
-                        s: disc.grid().s.clone(),
-                        r: r.iter().map(|p| [p.x, p.y, p.z]).collect(),
-                        tension,
-                    });
-                    result.status = sim::Status::Completed;
-                }
-                Err(e) => {
-                    result.failure = Some(sim::Failure {
-                        time_s: 0.0,
-                        node: e.node,
-                        residual: e.residual,
-                        reason: e.reason.clone(),
-                    });
-                }
-            }
-            result.wall_time_s = start.elapsed().as_secs_f64();
+            let result = sim::steady_tow(model, setup.motion.as_ref(), &setup.settings, setup.segments);
             let info = RunInfo {
                 command: "steady",
                 scene: &scene.display().to_string(),
@@ -290,8 +213,8 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
                 output::write_shapes(&out.join("shape.csv"), std::slice::from_ref(sh), false).map_err(io_fail)?;
                 std::fs::write(out.join("shape.svg"), output::shape_plot(sh)).map_err(io_fail)?;
             }
-            match res {
-                Ok(_) => {
+            match &result.failure {
+                None => {
                     let r = &result.records[0];
                     if !cli.quiet {
                         eprintln!(
@@ -303,8 +226,8 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
                     }
                     Ok(ExitCode::SUCCESS)
                 }
-                Err(e) => {
-                    eprintln!("failed: {e}");
+                Some(f) => {
+                    eprintln!("steady solve failed {f}");
                     Ok(ExitCode::from(1))
                 }
             }

@@ -38,14 +38,15 @@ impl AnyDisc {
         // Rows imposed at n+1 (constraints, boundary values) appear at every level; remove them.
         let mut at_new = self.new_jacobian();
         self.assemble(model, y1, &ym, &yd, bc, Levels { cy: 0.0, cd: 0.0 }, &mut scratch, Some(&mut at_new));
+        let at_new = at_new.triplets();
         let mut d_old = self.new_jacobian();
         self.assemble(model, y1, &ym, &yd, bc, Levels { cy: 0.5, cd: -1.0 / dt }, &mut scratch, Some(&mut d_old));
-        for (i, j, v) in at_new.triplets() {
+        for &(i, j, v) in &at_new {
             d_old.add(i, j, -v);
         }
         let mut rate = self.new_jacobian();
         self.assemble(model, y1, &ym, &yd, bc, Levels { cy: 0.0, cd: 1.0 }, &mut scratch, Some(&mut rate));
-        for (i, j, v) in at_new.triplets() {
+        for &(i, j, v) in &at_new {
             rate.add(i, j, -v);
         }
         let w: Vec<f64> = yd.iter().map(|v| -v / dt).collect();

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{Bands, Goal, Limits, PlanProblem, ScpSettings};
 use crate::disc::Grid;
-use crate::scene::{Scene, SceneError, Setup};
+use crate::scene::{Scene, SceneError};
 
 /// A planning problem file.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -169,8 +169,6 @@ fn invalid(path: &str, reason: impl Into<String>) -> SceneError {
 pub struct PlanSetup {
     /// The planning problem.
     pub problem: PlanProblem,
-    /// The scene's setup (model used for planning).
-    pub scene: Setup,
     /// The model of the check.
     pub check_model: crate::model::CableModel,
     /// Check grid.
@@ -295,7 +293,6 @@ impl ProblemSpec {
         })?;
         Ok(PlanSetup {
             problem,
-            scene: setup,
             check_model: check.model,
             check_segments,
             check_dt: self.verification.time_step_s,

@@ -171,6 +171,23 @@ pub struct IterRecord {
     pub accepted: bool,
 }
 
+impl std::fmt::Display for IterRecord {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "iter {:2}  time {:8.1} s  defect {:8.2e}  virtual {:8.2e}  trust {:8.2e}  {} ({:.2} s){}",
+            self.iteration,
+            self.time_s,
+            self.defect,
+            self.virtual_control,
+            self.trust_weight,
+            self.subproblem,
+            self.solve_time_s,
+            if self.accepted { "" } else { "  rejected" }
+        )
+    }
+}
+
 /// Hooks into the SCP loop.
 pub trait PlanObserver {
     /// After each iteration.
@@ -251,12 +268,12 @@ struct Rows {
     j: Vec<usize>,
     v: Vec<f64>,
     b: Vec<f64>,
-    names: Vec<&'static str>,
 }
 
 impl Rows {
-    /// Adds a row `sum coef x <= / = rhs` (scaled later, with the columns).
-    fn push(&mut self, coefs: &[(usize, f64)], rhs: f64, name: &'static str) {
+    /// Adds a row `sum coef x <= / = rhs` (scaled later, with the columns); `_what` names the
+    /// row for the reader.
+    fn push(&mut self, coefs: &[(usize, f64)], rhs: f64, _what: &'static str) {
         let r = self.b.len();
         for &(j, v) in coefs {
             if v != 0.0 {
@@ -266,7 +283,6 @@ impl Rows {
             }
         }
         self.b.push(rhs);
-        self.names.push(name);
     }
 }
 

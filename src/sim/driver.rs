@@ -213,6 +213,47 @@ fn describe(e: &NewtonError, t: f64, min_tension: f64, t_ref: f64, full: bool) -
     }
 }
 
+fn empty_result(nodes: usize) -> SimResult {
+    SimResult {
+        status: Status::Failed,
+        failure: None,
+        records: Vec::new(),
+        shapes: Vec::new(),
+        steps: 0,
+        newton_iterations: 0,
+        step_cuts: 0,
+        factorizations: 0,
+        wall_time_s: 0.0,
+        nodes,
+        final_state: Vec::new(),
+    }
+}
+
+/// The steady straight tow at the tow point's t = 0 velocity, as a run with one record and one
+/// shape (what `towcable steady` writes).
+pub fn steady_tow(model: &CableModel, motion: &dyn TowMotion, settings: &SimSettings, segments: usize) -> SimResult {
+    let start = Instant::now();
+    let disc = AnyDisc::new(model, Grid::new(model, segments));
+    let mut result = empty_result(disc.grid().nodes());
+    let mut stepper =
+        Stepper::new(model, disc, settings.rho_infinity, settings.newton_tolerance, settings.max_newton_iterations);
+    let (top, vel) = tow_point(motion, model, 0.0);
+    match steady(&mut stepper, vel) {
+        Ok(y) => {
+            let (rec, r) = record(model, &stepper.disc, &y, 0.0, top, 0);
+            result.shapes.push(shape(&stepper.disc, &y, 0.0, &r));
+            result.records.push(rec);
+            result.status = Status::Completed;
+            result.final_state = y;
+        }
+        Err(e) => result.failure = Some(Failure { time_s: 0.0, node: e.node, residual: e.residual, reason: e.reason }),
+    }
+    result.factorizations = stepper.factorizations;
+    result.newton_iterations = stepper.iterations;
+    result.wall_time_s = start.elapsed().as_secs_f64();
+    result
+}
+
 /// Runs a scene's simulation from its steady tow at t = 0.
 pub fn simulate(
     model: &CableModel,
@@ -226,19 +267,7 @@ pub fn simulate(
     let nodes = disc.grid().nodes();
     let mut stepper =
         Stepper::new(model, disc, settings.rho_infinity, settings.newton_tolerance, settings.max_newton_iterations);
-    let mut result = SimResult {
-        status: Status::Failed,
-        failure: None,
-        records: Vec::new(),
-        shapes: Vec::new(),
-        steps: 0,
-        newton_iterations: 0,
-        step_cuts: 0,
-        factorizations: 0,
-        wall_time_s: 0.0,
-        nodes,
-        final_state: Vec::new(),
-    };
+    let mut result = empty_result(nodes);
     for o in observers.iter_mut() {
         o.on_init(settings.duration);
     }

@@ -144,20 +144,6 @@ impl<'a> Stepper<'a> {
         self.factored = None;
     }
 
-    /// Residual and Jacobian at a given state (for tests and the planner's linearisation).
-    pub fn linearise(
-        &mut self,
-        y_new: &[f64],
-        y_mid: &[f64],
-        ydot_mid: &[f64],
-        top: Boundary,
-        lv: Levels,
-    ) -> (&[f64], &BandMatrix) {
-        self.factored = None;
-        self.disc.assemble(self.model, y_new, y_mid, ydot_mid, top, lv, &mut self.res, Some(&mut self.jac));
-        (&self.res, &self.jac)
-    }
-
     /// Newton on `F(y) = 0` where `levels(y)` fills `(Y, Ydot)` and returns the level coefficients.
     fn newton(
         &mut self,
