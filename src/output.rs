@@ -268,19 +268,26 @@ pub fn shape_plot(shape: &Shape) -> String {
 /// Writes the SCP iterations.
 pub fn write_iterations(path: &Path, rounds: &[Vec<crate::plan::IterRecord>]) -> std::io::Result<()> {
     let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
-    writeln!(w, "round,iteration,time_s,defect,virtual_control,trust_weight,subproblem,solve_time_s,accepted")?;
+    writeln!(
+        w,
+        "round,iteration,time_s,cost,violation,predicted,actual,trust_weight,step,subproblem,variables,solve_time_s,accepted"
+    )?;
     for (k, round) in rounds.iter().enumerate() {
         for r in round {
             writeln!(
                 w,
-                "{},{},{:.6},{:.6e},{:.6e},{:.6e},{},{:.6},{}",
+                "{},{},{:.6},{:.6},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{},{:.6},{}",
                 k + 1,
                 r.iteration,
                 r.time_s,
-                r.defect,
-                r.virtual_control,
+                r.cost,
+                r.violation,
+                r.predicted,
+                r.actual,
                 r.trust_weight,
-                r.subproblem,
+                r.step,
+                r.subproblem.replace(',', ";"),
+                r.variables,
                 r.solve_time_s,
                 r.accepted
             )?;

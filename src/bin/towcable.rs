@@ -101,8 +101,33 @@ impl towcable::plan::PlanObserver for IterPrinter {
     }
 }
 
+impl towcable::plan::RoundObserver for IterPrinter {
+    fn on_round_start(&mut self, round: usize, b: &towcable::plan::Bands) {
+        if !self.quiet {
+            eprintln!(
+                "round {round}: planning with depth band {:.1}..{:.1} m, least tension {:.0} N",
+                b.depth_m[0], b.depth_m[1], b.min_tension_n
+            );
+        }
+    }
+    fn on_round_end(&mut self, round: usize, p: &towcable::plan::Plan, c: &towcable::plan::Verification) {
+        if !self.quiet {
+            eprintln!(
+                "round {round}: {:?}, {:.1} s; check on {} segments: passed {}, depth {:.2}..{:.2} m, least tension {:.1} N",
+                p.status,
+                p.duration(),
+                c.segments,
+                c.passed,
+                c.shallowest_m,
+                c.deepest_m,
+                c.min_tension_n
+            );
+        }
+    }
+}
+
 fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
-    use towcable::plan::{verify, Planner, ProblemSpec};
+    use towcable::plan::ProblemSpec;
     let fail = |e: towcable::SceneError| {
         eprintln!("error: {}: {e}", path.display());
         ExitCode::from(2)
@@ -111,58 +136,16 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
     let setup = spec.build(&scene).map_err(fail)?;
     ensure_dir(out)?;
     let start = std::time::Instant::now();
-    let mut problem = setup.problem.clone();
-    let mut rounds = Vec::new();
-    let mut last = None;
-    for round in 1..=setup.verification.rounds.max(1) {
-        if !quiet {
-            eprintln!(
-                "round {round}: planning on {} segments x {} steps, depth band {:?} m",
-                problem.segments, problem.steps, problem.bands.depth_m
-            );
-        }
-        let planner = Planner::new(&problem).map_err(|e| {
-            eprintln!("error: {e}");
-            ExitCode::from(1)
-        })?;
-        let p = planner.solve(&mut [&mut IterPrinter { quiet }]);
-        let dt = setup.check_dt.unwrap_or(p.duration() / problem.steps as f64 / 4.0);
-        let check = verify(&p, &setup.problem, &setup.check_model, setup.check_segments, dt);
-        if !quiet {
-            eprintln!(
-                "round {round}: {:?}, {:.1} s; check on {} segments: passed {}, depth {:.2}..{:.2} m",
-                p.status,
-                p.duration(),
-                setup.check_segments,
-                check.passed,
-                check.shallowest_m,
-                check.deepest_m
-            );
-        }
-        rounds.push(p.iterations.clone());
-        let passed = check.passed;
-        let (deep, shallow) = (check.deepest_m, check.shallowest_m);
-        last = Some((p, check));
-        if passed {
-            break;
-        }
-        // Tighten the violated side of the band by what the check measured, plus a margin.
-        let b = &mut problem.bands;
-        let m = setup.verification.margin_m;
-        if deep > setup.problem.bands.depth_m[1] {
-            b.depth_m[1] -= deep - setup.problem.bands.depth_m[1] + m;
-        }
-        if shallow < setup.problem.bands.depth_m[0] {
-            b.depth_m[0] += setup.problem.bands.depth_m[0] - shallow + m;
-        }
-        if b.depth_m[1] <= b.depth_m[0] {
-            break;
-        }
-    }
-    let (p, check) = last.expect("at least one round");
+    let outcome = towcable::plan::plan_with_rounds(&setup, &mut IterPrinter { quiet }).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(1)
+    })?;
+    let (p, check, rounds) = (&outcome.plan, &outcome.check, &outcome.rounds);
     let wall = start.elapsed().as_secs_f64();
     let plan_json = serde_json::json!({
         "status": p.status,
+        "feasible": p.feasible(&setup.problem.scp),
+        "violation": p.violation,
         "time_s": p.duration(),
         "wall_time_s": wall,
         "rounds": rounds.len(),
@@ -177,7 +160,7 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
         .map_err(io)?;
     output::write_iterations(&out.join("iterations.csv"), &rounds).map_err(io)?;
     std::fs::write(out.join("plan.svg"), output::plan_plot(&p, &setup.problem.bands)).map_err(io)?;
-    let verified = check.passed && p.status == towcable::plan::PlanStatus::Converged;
+    let verified = outcome.verified(&setup);
     if !quiet || !verified {
         eprintln!(
             "{}: maneuver {:.1} s, {:?}; check passed {} (depth violation {:.2} m, tension violation {:.1} N) in {:.1} s -> {}",

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::{Bands, Goal, Limits, PlanProblem, ScpSettings};
+use super::{Bands, Goal, Limits, Objective, PlanProblem, ScpSettings};
 use crate::disc::Grid;
 use crate::scene::{Scene, SceneError};
 
@@ -29,7 +29,7 @@ pub struct ProblemSpec {
     pub limits: Limits,
     /// Depth and tension bands.
     pub constraints: ConstraintSpec,
-    /// `"min_time"` (the only objective so far).
+    /// `"min_time"` (default), or `"least_effort"` for a fixed horizon (`min_s == max_s`).
     #[serde(default = "min_time")]
     pub objective: String,
     /// Planning grid.
@@ -70,6 +70,18 @@ pub struct GoalSpec {
     /// fraction of its reference size (default 0.05).
     #[serde(default = "steady_tol")]
     pub steady_tol: f64,
+    /// The array on the new line at the end: every node of the constrained section within
+    /// this distance of the line, m (default: not asked).
+    #[serde(default)]
+    pub array_on_line_m: Option<f64>,
+    /// The array settled at the end: every node of the constrained section within this
+    /// distance of its steady depth at the final speed, m (default 2; `null` to drop).
+    #[serde(default = "steady_depth")]
+    pub steady_depth_m: Option<f64>,
+}
+
+fn steady_depth() -> Option<f64> {
+    Some(2.0)
 }
 
 fn steady_tol() -> f64 {
@@ -118,12 +130,18 @@ pub struct ScpSpec {
     /// Iteration limit (40).
     #[serde(default)]
     pub max_iterations: Option<usize>,
-    /// Dynamics defect tolerance (1e-6).
+    /// Tolerance on the summed constraint violation, in penalty units (1e-4).
     #[serde(default)]
-    pub defect_tol: Option<f64>,
-    /// Virtual-control penalty (1e7).
+    pub violation_tol: Option<f64>,
+    /// Relative change of the merit below which the SCP stops (1e-3).
+    #[serde(default)]
+    pub step_tol: Option<f64>,
+    /// Weight of the constraint violations, per penalty unit (1e4).
     #[serde(default)]
     pub penalty: Option<f64>,
+    /// Initial trust-region weight (1).
+    #[serde(default)]
+    pub trust_weight: Option<f64>,
 }
 
 /// Verification settings.
@@ -211,8 +229,27 @@ impl ProblemSpec {
                 "the planner uses the reduced model; give the complete one in verification.effects",
             ));
         }
-        if self.objective != "min_time" {
-            return Err(invalid("objective", format!("`{}` is not available (known: min_time)", self.objective)));
+        let objective = match self.objective.as_str() {
+            "min_time" => Objective::MinTime,
+            "least_effort" if self.horizon.min_s == self.horizon.max_s => Objective::LeastEffort,
+            "least_effort" => {
+                return Err(invalid("horizon", "least_effort needs a fixed horizon: min_s == max_s"));
+            }
+            other => {
+                return Err(invalid("objective", format!("`{other}` is not known (min_time, least_effort)")));
+            }
+        };
+        for (field, v) in
+            [("goal.array_on_line_m", self.goal.array_on_line_m), ("goal.steady_depth_m", self.goal.steady_depth_m)]
+        {
+            if let Some(tol) = v {
+                if !(tol > 0.0 && tol.is_finite()) {
+                    return Err(invalid(field, "must be greater than zero"));
+                }
+            }
+        }
+        if !(self.goal.steady_tol > 0.0 && self.goal.steady_tol.is_finite()) {
+            return Err(invalid("goal.steady_tol", "must be greater than zero"));
         }
         if self.planning.steps < 4 {
             return Err(invalid("planning.steps", "needs at least 4 steps"));
@@ -262,6 +299,8 @@ impl ProblemSpec {
                 offset_m: self.goal.offset_m,
                 speed_m_s: self.goal.speed_m_s,
                 steady_tol: self.goal.steady_tol,
+                array_on_line_m: self.goal.array_on_line_m,
+                steady_depth_m: self.goal.steady_depth_m,
             },
             limits: self.limits.clone(),
             bands: Bands {
@@ -270,13 +309,16 @@ impl ProblemSpec {
                 max_tow_tension_n: c.max_tow_tension_n,
                 min_tension_n: c.min_tension_n,
             },
+            objective,
             scp: ScpSettings {
                 max_iterations: self.scp.max_iterations.unwrap_or(scp_default.max_iterations),
-                defect_tol: self.scp.defect_tol.unwrap_or(scp_default.defect_tol),
+                violation_tol: self.scp.violation_tol.unwrap_or(scp_default.violation_tol),
+                step_tol: self.scp.step_tol.unwrap_or(scp_default.step_tol),
                 penalty: self.scp.penalty.unwrap_or(scp_default.penalty),
-                ..scp_default
+                trust_weight: self.scp.trust_weight.unwrap_or(scp_default.trust_weight),
             },
         };
+        problem.scp.validate().map_err(|(field, reason)| invalid(&format!("scp.{field}"), reason))?;
         let mut check_scene = scene.clone();
         if let Some(e) = &self.verification.effects {
             check_scene.effects = e.clone();

@@ -1,226 +1,27 @@
-//! The SCP loop: reference, convex subproblem (Clarabel), penalised trust region, statuses.
+//! The SCP loop: rollout, convex subproblem (Clarabel), penalised trust region, statuses.
 
 use std::time::Instant;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::Vector3;
-use serde::Serialize;
 
-use crate::disc::{AnyDisc, Boundary, Grid, Levels, VarKind};
-use crate::model::CableModel;
-use crate::motion::{Leg, LegPath, TowMotion, VesselState};
+use super::guess::{self, Naive, RADIUS_FACTORS, SETTLE_LENGTHS};
+use super::{IterRecord, Objective, Plan, PlanObserver, PlanProblem, PlanStatus};
+use crate::disc::{var, AnyDisc, Boundary, Discretisation, Grid, Levels, VarKind};
+use crate::linalg::BandMatrix;
+use crate::sim::{self, Stepper};
 
-/// The starting guess holds straight after its turn for this many cable lengths: long enough for
-/// the array to settle behind the vessel, short enough to leave the SCP little to take back.
-const SETTLE_LENGTHS: f64 = 1.5;
-
-/// The time of the planner's starting guess: a constant-rate turn whose radius meets the offset,
-/// then straight for [`SETTLE_LENGTHS`] cable lengths.
-pub fn naive_time(problem: &PlanProblem) -> f64 {
-    naive(problem).1
-}
-
-/// The starting guess's legs and total time: the turn at the start speed, then the speed
-/// change at the largest acceleration, then straight for [`SETTLE_LENGTHS`] cable lengths.
-fn naive(problem: &PlanProblem) -> (Vec<Leg>, f64) {
-    let turn = (problem.goal.heading_deg - problem.start.heading_deg).rem_euclid(360.0);
-    let (turn, sign) = if turn > 180.0 { (360.0 - turn, -1.0) } else { (turn, 1.0) };
-    let v0 = problem.start.speed.max(problem.limits.speed_m_s[0]);
-    let rate = (v0 / (problem.goal.offset_m.abs() / 2.0).max(1.0)).to_degrees().min(problem.limits.turn_rate_deg_s);
-    let mut legs = Vec::new();
-    let mut time = 0.0;
-    if turn > 0.0 {
-        legs.push(Leg::Turn { rate_deg_s: sign * rate, duration: turn / rate });
-        time += turn / rate;
-    }
-    let dv = problem.goal.speed_m_s - v0;
-    if dv.abs() > 1e-9 {
-        let a = problem.limits.accel_m_s2;
-        legs.push(Leg::Speed { accel: a * dv.signum(), duration: dv.abs() / a });
-        time += dv.abs() / a;
-    }
-    let sigma = (time + SETTLE_LENGTHS * problem.model.length() / problem.goal.speed_m_s.max(v0))
-        .clamp(problem.time_s[0], problem.time_s[1]);
-    (legs, sigma)
-}
-use crate::sim::{self, Observer, SimSettings, StateView, StepRecord};
-
-/// Limits of the tow vessel.
-#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Limits {
-    /// `[min, max]` speed, m/s.
-    pub speed_m_s: [f64; 2],
-    /// Largest turn rate, deg/s.
-    pub turn_rate_deg_s: f64,
-    /// Largest acceleration, m/s^2.
-    pub accel_m_s2: f64,
-    /// Largest rate of change of the turn rate, deg/s^2.
-    pub turn_accel_deg_s2: f64,
-}
-
-/// Where the maneuver must end.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Goal {
-    /// Final compass heading, degrees.
-    pub heading_deg: f64,
-    /// Final cross-track offset of the vessel, to starboard of the initial course, m.
-    pub offset_m: f64,
-    /// Final speed, m/s.
-    pub speed_m_s: f64,
-    /// Steady at the end: every cable unknown changes over the last step by at most this
-    /// fraction of its reference size.
-    pub steady_tol: f64,
-}
-
-/// Depth and tension bands.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Bands {
-    /// `[min, max]` depth of the constrained nodes, m.
-    pub depth_m: [f64; 2],
-    /// First and last node (inclusive) under the depth band, on the planning grid.
-    pub depth_nodes: [usize; 2],
-    /// Largest tension at the tow point, N.
-    pub max_tow_tension_n: f64,
-    /// Least tension on the constrained nodes, N.
-    pub min_tension_n: f64,
-}
-
-/// SCP settings.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct ScpSettings {
-    /// Iteration limit.
-    pub max_iterations: usize,
-    /// Converged when the scaled dynamics defect is below this ...
-    pub defect_tol: f64,
-    /// ... and the total time changed by less than this fraction.
-    pub step_tol: f64,
-    /// Weight of the virtual controls (exact L1 penalty).
-    pub penalty: f64,
-    /// Initial weight of the trust-region penalty.
-    pub trust_weight: f64,
-}
-
-impl Default for ScpSettings {
-    fn default() -> Self {
-        Self { max_iterations: 40, defect_tol: 1e-4, step_tol: 1e-3, penalty: 1e4, trust_weight: 1.0 }
-    }
-}
-
-/// A planning problem on its grid.
-#[derive(Clone, Debug)]
-pub struct PlanProblem {
-    /// The cable model (reduced: tension and drag, optional added mass and extension).
-    pub model: CableModel,
-    /// Planning grid segments.
-    pub segments: usize,
-    /// Planning time steps `K`.
-    pub steps: usize,
-    /// `[min, max]` total time, s (equal for a fixed horizon).
-    pub time_s: [f64; 2],
-    /// Initial vessel state.
-    pub start: VesselState,
-    /// The goal.
-    pub goal: Goal,
-    /// Vessel limits.
-    pub limits: Limits,
-    /// Bands.
-    pub bands: Bands,
-    /// SCP settings.
-    pub scp: ScpSettings,
-}
-
-/// How a plan ended.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PlanStatus {
-    /// Defect and step below tolerance.
-    Converged,
-    /// The subproblem stopped making progress.
-    Stalled,
-    /// The iteration limit was reached.
-    IterationLimit,
-    /// The constraints cannot all be met.
-    Infeasible {
-        /// The constraint that cannot be met.
-        constraint: String,
-        /// By how much (in its units) at the best iterate.
-        by: f64,
-    },
-}
-
-/// One SCP iteration, for progress and `iterations.csv`.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct IterRecord {
-    /// Iteration, from 1.
-    pub iteration: usize,
-    /// Total time of the candidate, s.
-    pub time_s: f64,
-    /// Scaled dynamics defect of the candidate.
-    pub defect: f64,
-    /// Largest virtual control in the subproblem's solution.
-    pub virtual_control: f64,
-    /// Trust-region weight used.
-    pub trust_weight: f64,
-    /// Clarabel's status.
-    pub subproblem: String,
-    /// Subproblem solve time, s.
-    pub solve_time_s: f64,
-    /// Whether the candidate became the reference.
-    pub accepted: bool,
-}
-
-impl std::fmt::Display for IterRecord {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "iter {:2}  time {:8.1} s  defect {:8.2e}  virtual {:8.2e}  trust {:8.2e}  {} ({:.2} s){}",
-            self.iteration,
-            self.time_s,
-            self.defect,
-            self.virtual_control,
-            self.trust_weight,
-            self.subproblem,
-            self.solve_time_s,
-            if self.accepted { "" } else { "  rejected" }
-        )
-    }
-}
-
-/// Hooks into the SCP loop.
-pub trait PlanObserver {
-    /// After each iteration.
-    fn on_iter(&mut self, _record: &IterRecord) {}
-}
-
-/// A plan: the vessel trajectory and the predicted cable states at the planning steps.
-#[derive(Clone, Debug, Serialize)]
-pub struct Plan {
-    /// How it ended.
-    pub status: PlanStatus,
-    /// Times, s.
-    pub t: Vec<f64>,
-    /// Vessel `(x, y, heading_deg, speed)` at each time.
-    pub vessel: Vec<[f64; 4]>,
-    /// `(turn rate deg/s, acceleration m/s^2)` over each step.
-    pub controls: Vec<[f64; 2]>,
-    /// Predicted depth of the deepest and shallowest constrained node, m, at each time.
-    pub depth_range: Vec<[f64; 2]>,
-    /// Predicted tension at the tow point, N, at each time.
-    pub tow_tension: Vec<f64>,
-    /// The iterations.
-    pub iterations: Vec<IterRecord>,
-    /// Cable states at each time (planning grid).
-    #[serde(skip)]
-    pub states: Vec<Vec<f64>>,
-}
-
-/// Variable layout of the subproblem.
+/// Variable layout of the subproblem: states `y_k` and `s_k` (k = 1..K), controls `c_k`
+/// (k = 0..K-1: the heading and speed increments over step k, so the heading and speed are
+/// linear in them), the total time, then one slack per soft constraint.
 #[derive(Clone, Copy, Debug)]
 struct Layout {
     ny: usize,
     k: usize,
+    /// Depth unknowns per step: nodes 1..=nz, chained node to node so a depth row touches one
+    /// unknown and the subproblem stays banded.
+    nz: usize,
 }
 
 impl Layout {
@@ -236,29 +37,65 @@ impl Layout {
     fn sigma(&self) -> usize {
         self.k * self.ny + 6 * self.k
     }
-    fn nu(&self, k: usize, minus: bool) -> usize {
-        self.sigma() + 1 + k * self.ny + if minus { self.k * self.ny } else { 0 }
+    /// Depth of node `j` (1..=nz) at step `k` (1..=K).
+    fn z(&self, k: usize, j: usize) -> usize {
+        self.sigma() + 1 + (k - 1) * self.nz + (j - 1)
     }
-    fn n(&self) -> usize {
-        self.sigma() + 1 + 2 * self.k * self.ny
-    }
-}
-
-/// Records the cable state at every step of a simulation.
-struct Capture(Vec<Vec<f64>>);
-
-impl Observer for Capture {
-    fn on_step(&mut self, _r: &StepRecord, s: &StateView<'_>) {
-        self.0.push(s.y.to_vec());
+    /// Number of non-slack variables.
+    fn base(&self) -> usize {
+        self.sigma() + 1 + self.k * self.nz
     }
 }
 
-/// The reference: fixed start, and the decision variables.
+/// A reference: controls and total time, and the states they produce (`s`, `y` at k = 0..K).
+/// Every reference is a rollout, so it meets the dynamics exactly.
 #[derive(Clone, Debug)]
 struct Reference {
-    y0: Vec<f64>,
-    s0: [f64; 4],
-    x: Vec<f64>,
+    controls: Vec<[f64; 2]>,
+    sigma: f64,
+    s: Vec<[f64; 4]>,
+    y: Vec<Vec<f64>>,
+}
+
+impl Reference {
+    /// Packs the reference into the subproblem's variable vector (`depths` per step).
+    fn pack(&self, lay: Layout, depths: &[Vec<f64>]) -> Vec<f64> {
+        let mut x = vec![0.0; lay.base()];
+        for k in 1..=lay.k {
+            for j in 1..=lay.nz {
+                x[lay.z(k, j)] = depths[k][j];
+            }
+        }
+        for k in 1..=lay.k {
+            x[lay.y(k)..lay.y(k) + lay.ny].copy_from_slice(&self.y[k]);
+            x[lay.s(k)..lay.s(k) + 4].copy_from_slice(&self.s[k]);
+        }
+        for k in 0..lay.k {
+            x[lay.c(k)..lay.c(k) + 2].copy_from_slice(&self.controls[k]);
+        }
+        x[lay.sigma()] = self.sigma;
+        x
+    }
+}
+
+/// A constraint the penalty keeps soft: `value <= 0` (or `= 0`), its gradient in subproblem
+/// columns, and the unit it is counted in.
+struct Soft {
+    what: &'static str,
+    value: f64,
+    grad: Vec<(usize, f64)>,
+    unit: f64,
+    equality: bool,
+}
+
+impl Soft {
+    fn violation(&self) -> f64 {
+        if self.equality {
+            self.value.abs() / self.unit
+        } else {
+            self.value.max(0.0) / self.unit
+        }
+    }
 }
 
 /// Linear rows collected for Clarabel: `A x + s = b`.
@@ -268,21 +105,24 @@ struct Rows {
     j: Vec<usize>,
     v: Vec<f64>,
     b: Vec<f64>,
+    /// Rows already in their units (soft constraints): not equilibrated.
+    unit_rows: Vec<bool>,
 }
 
 impl Rows {
-    /// Adds a row `sum coef x <= / = rhs` (scaled later, with the columns); `_what` names the
-    /// row for the reader.
-    fn push(&mut self, coefs: &[(usize, f64)], rhs: f64, _what: &'static str) {
+    fn push(&mut self, coefs: &[(usize, f64)], rhs: f64) {
+        self.push_row(coefs, rhs, false);
+    }
+
+    fn push_row(&mut self, coefs: &[(usize, f64)], rhs: f64, in_units: bool) {
         let r = self.b.len();
-        for &(j, v) in coefs {
-            if v != 0.0 {
-                self.i.push(r);
-                self.j.push(j);
-                self.v.push(v);
-            }
+        for &(j, v) in coefs.iter().filter(|c| c.1 != 0.0) {
+            self.i.push(r);
+            self.j.push(j);
+            self.v.push(v);
         }
         self.b.push(rhs);
+        self.unit_rows.push(in_units);
     }
 }
 
@@ -290,68 +130,105 @@ fn vel(psi: f64, v: f64) -> Vector3<f64> {
     Vector3::new(v * psi.sin(), v * psi.cos(), 0.0)
 }
 
-/// The planner: owns the grid and the reference, does one SCP iteration at a time.
+/// Why a rollout failed.
+#[derive(Clone, Debug)]
+struct RolloutFailure {
+    step: usize,
+    residual: f64,
+}
+
+/// The planner: owns the planning grid, the reference and the trust region; does one SCP
+/// iteration at a time ([`Planner::iterate`]) and [`Planner::solve`] drives the loop.
 pub struct Planner<'a> {
     problem: &'a PlanProblem,
-    disc: AnyDisc,
+    disc: Discretisation,
     lay: Layout,
     scale: Vec<f64>,
     reference: Reference,
+    /// Depth of every node in the steady tow at the goal's speed and heading.
+    steady_depths: Vec<f64>,
+    merit: f64,
     trust_weight: f64,
+    /// Newton workspace of the rollout, reused across steps and iterations.
+    jac: BandMatrix,
+    pivots: Vec<usize>,
 }
 
 impl<'a> Planner<'a> {
-    /// Sets up the planner from the naive maneuver: a constant-rate turn onto the goal heading,
-    /// at the start speed, with the radius that meets the goal's offset, then straight for
-    /// [`SETTLE_LENGTHS`] cable lengths ([`naive_time`]).
+    /// Sets up the planner from the best naive maneuver: a constant-rate turn onto the goal
+    /// (the plain arc, or for a reversal onto a close line a wider "bulb" turn: the smallest
+    /// radius of [`RADIUS_FACTORS`] whose rollout keeps the depth band), then the speed change,
+    /// then straight for [`SETTLE_LENGTHS`] cable lengths.
     pub fn new(problem: &'a PlanProblem) -> Result<Self, String> {
+        let mut planner = Self::bare(problem)?;
+        let half = problem.goal.offset_m.abs() / 2.0;
+        let mut best: Option<(f64, Reference)> = None;
+        for f in RADIUS_FACTORS {
+            let naive = guess::turn_onto_line(problem, f * half, SETTLE_LENGTHS);
+            if naive.duration >= problem.time_s[1] && best.is_some() {
+                break;
+            }
+            let Ok(r) = planner.rollout_naive(&naive) else { continue };
+            let v = planner.band_violation(&r);
+            if best.as_ref().is_none_or(|(bv, _)| v < *bv - 1e-9) {
+                best = Some((v, r));
+            }
+            if v == 0.0 || naive.radius_m == 0.0 {
+                break;
+            }
+        }
+        let (_, r) = best.ok_or("no naive maneuver could be rolled out on the planning grid")?;
+        planner.set_reference(r);
+        Ok(planner)
+    }
+
+    /// Sets up the planner from given controls (`(turn rate deg/s, acceleration m/s^2)` per
+    /// step) and total time: a warm start from an earlier plan.
+    pub fn warm(problem: &'a PlanProblem, controls: &[[f64; 2]], time_s: f64) -> Result<Self, String> {
+        if controls.len() != problem.steps {
+            return Err(format!("warm start: {} controls for {} steps", controls.len(), problem.steps));
+        }
+        let mut planner = Self::bare(problem)?;
+        let dt = time_s / problem.steps as f64;
+        let c: Vec<[f64; 2]> = controls.iter().map(|c| [c[0].to_radians() * dt, c[1] * dt]).collect();
+        let y0 = planner.reference.y[0].clone();
+        let r = planner
+            .rollout(&c, time_s, &y0, None)
+            .map_err(|f| format!("warm start: rollout failed at step {} (residual {:.2e})", f.step, f.residual))?;
+        planner.set_reference(r);
+        Ok(planner)
+    }
+
+    fn set_reference(&mut self, r: Reference) {
+        self.merit = self.merit_of(&r);
+        self.reference = r;
+    }
+
+    /// The grid, the steady start and the scales; the reference is still empty.
+    fn bare(problem: &'a PlanProblem) -> Result<Self, String> {
         if problem.model.is_full() {
-            return Err("planning with the complete model is not available yet: plan with the reduced model".into());
+            return Err("the planner uses the reduced model: verify with the complete one".into());
         }
         let model = &problem.model;
-        let disc = AnyDisc::new(model, Grid::new(model, problem.segments));
-        let k = problem.steps;
-        let ny = disc.n();
-        let lay = Layout { ny, k };
-        let start = problem.start;
-        let v0 = start.speed.max(problem.limits.speed_m_s[0]);
-        let (legs, sigma) = naive(problem);
-        let motion = LegPath::new(VesselState { speed: v0, ..start }, &legs);
-        let dt = sigma / k as f64;
-        let settings = SimSettings {
-            time_step: dt,
-            duration: sigma,
-            output_interval: sigma,
-            rho_infinity: 1.0,
-            ..Default::default()
-        };
-        let mut cap = Capture(Vec::new());
-        let run = sim::simulate(model, &motion, &settings, problem.segments, &mut [&mut cap]);
-        if run.status != sim::Status::Completed {
-            return Err(format!("the naive maneuver could not be simulated: {:?}", run.failure));
-        }
-        let mut x = vec![0.0; lay.n()];
-        for kk in 1..=k {
-            x[lay.y(kk)..lay.y(kk) + ny].copy_from_slice(&cap.0[kk]);
-            let s = motion.state(kk as f64 * dt);
-            x[lay.s(kk)..lay.s(kk) + 4].copy_from_slice(&[s.x, s.y, s.heading_deg.to_radians(), s.speed]);
-        }
-        for kk in 0..k {
-            let s = motion.state((kk as f64 + 0.5) * dt);
-            x[lay.c(kk)] = s.turn_rate_deg_s.to_radians();
-        }
-        x[lay.sigma()] = sigma;
-        let t_ref = cap.0[0]
-            .iter()
-            .enumerate()
-            .filter(|(j, _)| disc.var_kind(*j) == VarKind::Force)
-            .fold(1.0f64, |m, (_, v)| m.max(v.abs()));
-        let mut scale = vec![1.0; lay.n()];
+        let any = AnyDisc::new(model, Grid::new(model, problem.segments));
+        let start = guess::start_state(problem);
+        let psi0 = start.heading_deg.to_radians();
+        let mut stepper = Stepper::new(model, any.clone(), 1.0, 1e-10, 30);
+        let y0 = sim::steady(&mut stepper, vel(psi0, start.speed))
+            .map_err(|e| format!("the steady tow at the start: {e:?}"))?;
+        let goal_speed = problem.goal.speed_m_s.max(problem.limits.speed_m_s[0]);
+        let y_end = sim::steady(&mut stepper, vel(problem.goal.heading_deg.to_radians(), goal_speed))
+            .map_err(|e| format!("the steady tow at the goal's speed: {e:?}"))?;
+        let kinds: Vec<VarKind> = (0..any.n()).map(|j| any.var_kind(j)).collect();
+        let AnyDisc::Reduced(disc) = any else { unreachable!("checked above") };
+        let (k, ny) = (problem.steps, disc.n());
+        let lay = Layout { ny, k, nz: problem.bands.depth_nodes[1] };
+        let t_ref = (0..disc.grid.nodes()).fold(1.0f64, |m, j| m.max(disc.tension(&y0, j).abs()));
+        let mut scale = vec![1.0; lay.base()];
         for kk in 1..=k {
             for j in 0..ny {
-                scale[lay.y(kk) + j] = match disc.var_kind(j) {
+                scale[lay.y(kk) + j] = match kinds[j] {
                     VarKind::Force => t_ref,
-                    VarKind::Speed => 1.0,
                     VarKind::Length => model.length(),
                     _ => 1.0,
                 };
@@ -359,131 +236,408 @@ impl<'a> Planner<'a> {
             scale[lay.s(kk)..lay.s(kk) + 4].copy_from_slice(&[100.0, 100.0, 0.1, 0.5]);
         }
         for kk in 0..k {
-            scale[lay.c(kk)] = 0.005;
-            scale[lay.c(kk) + 1] = 0.01;
+            scale[lay.c(kk)] = 0.05;
+            scale[lay.c(kk) + 1] = 0.05;
         }
         scale[lay.sigma()] = 100.0;
-        let s0 = [start.x, start.y, start.heading_deg.to_radians(), v0];
+        for kk in 1..=k {
+            for j in 1..=lay.nz {
+                scale[lay.z(kk, j)] = 10.0;
+            }
+        }
+        let s0 = [start.x, start.y, psi0, start.speed];
+        let jac = disc.new_jacobian();
         Ok(Self {
             problem,
-            disc,
             lay,
             scale,
-            reference: Reference { y0: cap.0[0].clone(), s0, x },
+            reference: Reference { controls: Vec::new(), sigma: 0.0, s: vec![s0], y: vec![y0] },
+            steady_depths: Vec::new(),
+            merit: f64::INFINITY,
             trust_weight: problem.scp.trust_weight,
+            jac,
+            pivots: Vec::new(),
+            disc,
+        })
+        .map(|mut p| {
+            p.steady_depths = p.depths(&y_end);
+            p
         })
     }
 
-    fn y<'b>(&self, r: &'b Reference, k: usize) -> &'b [f64] {
-        if k == 0 {
-            &r.y0
-        } else {
-            &r.x[self.lay.y(k)..self.lay.y(k) + self.lay.ny]
+    fn rollout_naive(&mut self, naive: &Naive) -> Result<Reference, RolloutFailure> {
+        let controls = naive.controls(self.problem, self.lay.k);
+        let y0 = self.reference.y[0].clone();
+        self.rollout(&controls, naive.duration, &y0, None)
+    }
+
+    /// The states the controls produce: exact trapezoidal vessel kinematics, and the cable by
+    /// Newton on the simulator's box step from `guess` (or the previous step).
+    fn rollout(
+        &mut self,
+        controls: &[[f64; 2]],
+        sigma: f64,
+        y0: &[f64],
+        guess: Option<&[Vec<f64>]>,
+    ) -> Result<Reference, RolloutFailure> {
+        let (k, ny) = (self.lay.k, self.lay.ny);
+        let dt = sigma / k as f64;
+        let mut s = vec![self.reference.s[0]];
+        for c in controls {
+            let a = *s.last().expect("start");
+            let (psi, v) = (a[2] + c[0], a[3] + c[1]);
+            s.push([
+                a[0] + 0.5 * dt * (a[3] * a[2].sin() + v * psi.sin()),
+                a[1] + 0.5 * dt * (a[3] * a[2].cos() + v * psi.cos()),
+                psi,
+                v,
+            ]);
         }
-    }
-
-    fn s(&self, r: &Reference, k: usize) -> [f64; 4] {
-        if k == 0 {
-            r.s0
-        } else {
-            let o = self.lay.s(k);
-            [r.x[o], r.x[o + 1], r.x[o + 2], r.x[o + 3]]
-        }
-    }
-
-    fn boundary(&self, s: [f64; 4]) -> Boundary {
-        Boundary::new(vel(s[2], s[3]), -self.problem.model.tow_depth)
-    }
-
-    /// Scaled nonlinear defect of a reference: cable dynamics (relative to each row's size) and
-    /// vessel kinematics.
-    fn defect(&self, r: &Reference) -> f64 {
-        let (lay, k) = (self.lay, self.lay.k);
-        let dt = r.x[lay.sigma()] / k as f64;
-        let mut worst = 0.0f64;
-        let mut res = vec![0.0; lay.ny];
-        for kk in 0..k {
-            let (y0, y1) = (self.y(r, kk), self.y(r, kk + 1));
-            let ym: Vec<f64> = y0.iter().zip(y1).map(|(a, b)| 0.5 * (a + b)).collect();
-            let yd: Vec<f64> = y0.iter().zip(y1).map(|(a, b)| (b - a) / dt).collect();
-            self.disc.assemble(
-                &self.problem.model,
-                y1,
-                &ym,
-                &yd,
-                self.boundary(self.s(r, kk + 1)),
-                Levels { cy: 0.5, cd: 1.0 / dt },
-                &mut res,
-                None,
-            );
-            worst = worst.max(res.iter().fold(0.0f64, |m, v| m.max(v.abs())));
-            let (a, b) = (self.s(r, kk), self.s(r, kk + 1));
-            let c = [r.x[lay.c(kk)], r.x[lay.c(kk) + 1]];
-            let kin = [
-                b[0] - a[0] - 0.5 * dt * (a[3] * a[2].sin() + b[3] * b[2].sin()),
-                b[1] - a[1] - 0.5 * dt * (a[3] * a[2].cos() + b[3] * b[2].cos()),
-                b[2] - a[2] - dt * c[0],
-                b[3] - a[3] - dt * c[1],
-            ];
-            worst = worst.max(kin[0].abs().max(kin[1].abs()) / 10.0).max(kin[2].abs() * 10.0).max(kin[3].abs());
-        }
-        worst
-    }
-
-    /// How far a reference leaves its bands (depth in units of 10 m, tension in units of 1 kN):
-    /// the nonconvex constraints enter the merit with the defect, so a step that mends them is
-    /// worth taking.
-    fn band_violation(&self, r: &Reference) -> f64 {
-        let p = self.problem;
-        let AnyDisc::Reduced(d) = &self.disc else { unreachable!("reduced model only") };
-        let mut worst = 0.0f64;
-        for kk in 1..=self.lay.k {
-            let y = self.y(r, kk);
-            for j in p.bands.depth_nodes[0]..=p.bands.depth_nodes[1] {
-                let (depth, _) = self.depth_and_gradient(y, j);
-                worst = worst.max((depth - p.bands.depth_m[1]) / 10.0).max((p.bands.depth_m[0] - depth) / 10.0);
-                worst = worst.max((p.bands.min_tension_n - d.tension(y, j)) / 1000.0);
-            }
-            worst = worst.max((d.tension(y, 0) - p.bands.max_tow_tension_n) / 1000.0);
-        }
-        worst.max(0.0)
-    }
-
-    /// Depth of every node of `y` and its gradient with respect to `y` for node `j`.
-    fn depth_and_gradient(&self, y: &[f64], j: usize) -> (f64, Vec<(usize, f64)>) {
-        let AnyDisc::Reduced(d) = &self.disc else { unreachable!("reduced model only") };
         let model = &self.problem.model;
-        let mut depth = model.tow_depth;
-        let mut grad: Vec<(usize, f64)> = Vec::new();
+        let mut y = vec![y0.to_vec()];
+        let mut res = vec![0.0; ny];
+        let (mut ym, mut yd) = (vec![0.0; ny], vec![0.0; ny]);
+        for kk in 0..k {
+            let bc = Boundary::new(vel(s[kk + 1][2], s[kk + 1][3]), -model.tow_depth);
+            let mut converged = false;
+            let mut last = f64::INFINITY;
+            // From the guess, and failing that from the previous step's state.
+            let starts: Vec<&[f64]> = match guess {
+                Some(g) => vec![&g[kk + 1], &y[kk]],
+                None => vec![&y[kk]],
+            };
+            let mut y1 = Vec::new();
+            for start in starts {
+                if converged {
+                    break;
+                }
+                y1 = start.to_vec();
+                for _ in 0..25 {
+                    for j in 0..ny {
+                        ym[j] = 0.5 * (y[kk][j] + y1[j]);
+                        yd[j] = (y1[j] - y[kk][j]) / dt;
+                    }
+                    self.jac.clear();
+                    self.disc.assemble(
+                        model,
+                        &y1,
+                        &ym,
+                        &yd,
+                        bc,
+                        Levels { cy: 0.5, cd: 1.0 / dt },
+                        &mut res,
+                        Some(&mut self.jac),
+                    );
+                    last = res.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    if self.jac.factorize(&mut self.pivots).is_err() {
+                        break;
+                    }
+                    self.jac.solve_in_place(&self.pivots, &mut res);
+                    let mut change = 0.0f64;
+                    for j in 0..ny {
+                        y1[j] -= res[j];
+                        change = change.max(res[j].abs() / self.scale[self.lay.y(1) + j]);
+                    }
+                    if !change.is_finite() {
+                        break;
+                    }
+                    if change < 1e-11 {
+                        converged = true;
+                        break;
+                    }
+                }
+            }
+            if !converged {
+                return Err(RolloutFailure { step: kk + 1, residual: last });
+            }
+            y.push(y1);
+        }
+        Ok(Reference { controls: controls.to_vec(), sigma, s, y })
+    }
+
+    /// A second-order correction: the step's linearisation misses the vessel's final offset
+    /// (positions are nonlinear in the headings) by a little, which an exact penalty would
+    /// punish and reject (the Maratos effect). Newton on the offset alone, moving the heading
+    /// and speed increments orthogonally to their sums and the final turn (so the heading and
+    /// speed goal hold) restores it. Kept only if every vessel limit still holds.
+    fn correct_offset(&self, controls: &[[f64; 2]], sigma: f64) -> Option<Vec<[f64; 2]>> {
+        let p = self.problem;
+        let k = self.lay.k;
+        let dt = sigma / k as f64;
+        let s0 = self.reference.s[0];
+        let normal = (s0[2].cos(), -s0[2].sin());
+        let g = |psi: f64| normal.0 * psi.sin() + normal.1 * psi.cos();
+        let dg = |psi: f64| normal.0 * psi.cos() - normal.1 * psi.sin();
+        let mut c = controls.to_vec();
+        for _ in 0..4 {
+            let (mut psi, mut v) = (vec![s0[2]], vec![s0[3]]);
+            for ck in &c {
+                psi.push(psi.last().copied().unwrap_or(0.0) + ck[0]);
+                v.push(v.last().copied().unwrap_or(0.0) + ck[1]);
+            }
+            let w = |kk: usize| if kk == 0 || kk == k { 0.5 * dt } else { dt };
+            let cross: f64 = (0..=k).map(|kk| w(kk) * v[kk] * g(psi[kk])).sum();
+            let e = cross - p.goal.offset_m;
+            if e.abs() < 1e-6 {
+                break;
+            }
+            // d cross / d dpsi_j and d dv_j: every later step feels them.
+            let (mut gp, mut gv) = (vec![0.0; k], vec![0.0; k]);
+            let (mut acc_p, mut acc_v) = (0.0, 0.0);
+            for j in (0..k).rev() {
+                acc_p += w(j + 1) * v[j + 1] * dg(psi[j + 1]);
+                acc_v += w(j + 1) * g(psi[j + 1]);
+                gp[j] = acc_p;
+                gv[j] = acc_v;
+            }
+            gp[k - 1] = 0.0;
+            let mean_p = gp[..k - 1].iter().sum::<f64>() / (k - 1) as f64;
+            gp[..k - 1].iter_mut().for_each(|x| *x -= mean_p);
+            let mean_v = gv.iter().sum::<f64>() / k as f64;
+            gv.iter_mut().for_each(|x| *x -= mean_v);
+            let norm2: f64 = gp.iter().chain(&gv).map(|x| x * x).sum();
+            if norm2 <= 0.0 {
+                return None;
+            }
+            for j in 0..k {
+                c[j][0] -= e * gp[j] / norm2;
+                c[j][1] -= e * gv[j] / norm2;
+            }
+        }
+        // Every vessel limit must still hold.
+        let l = &p.limits;
+        let (rmax, amax) = (l.turn_rate_deg_s.to_radians() * dt, l.accel_m_s2 * dt);
+        let jmax = l.turn_accel_deg_s2.to_radians() * dt * dt;
+        let mut v = s0[3];
+        for j in 0..k {
+            v += c[j][1];
+            let jump = if j > 0 { (c[j][0] - c[j - 1][0]).abs() } else { 0.0 };
+            let before = if j > 0 { (controls[j][0] - controls[j - 1][0]).abs() } else { 0.0 };
+            if c[j][0].abs() > rmax.max(controls[j][0].abs()) + 1e-12
+                || c[j][1].abs() > amax.max(controls[j][1].abs()) + 1e-12
+                || jump > jmax.max(before) + 1e-12
+                || v > l.speed_m_s[1] + 1e-9
+                || v < l.speed_m_s[0] - 1e-9
+            {
+                return None;
+            }
+        }
+        Some(c)
+    }
+
+    /// Depth of every node, m (trapezoidal integral of `e q` from the tow point).
+    fn depths(&self, y: &[f64]) -> Vec<f64> {
+        let d = &self.disc;
+        let mut out = vec![self.problem.model.tow_depth];
+        for i in 0..d.grid.cells() {
+            let sec = &self.problem.model.sections[d.grid.cell_section[i]];
+            let h = d.grid.s[i + 1] - d.grid.s[i];
+            let dz: f64 =
+                [i, i + 1].iter().map(|&n| crate::model::reduced::stretch(sec, d.tension(y, n)).0 * d.q(y, n).z).sum();
+            out.push(out[i] - 0.5 * h * dz);
+        }
+        out
+    }
+
+    /// Position of node `j` along `dir` relative to the tow point, and its gradient with
+    /// respect to the cable state (columns of `y`).
+    fn along(&self, y: &[f64], j: usize, dir: Vector3<f64>) -> (f64, Vec<(usize, f64)>) {
+        let d = &self.disc;
+        let model = &self.problem.model;
+        let mut value = 0.0;
+        let mut grad = Vec::with_capacity(8 * j);
         for i in 0..j {
             let sec = &model.sections[d.grid.cell_section[i]];
             let h = d.grid.s[i + 1] - d.grid.s[i];
             for node in [i, i + 1] {
                 let (e, de) = crate::model::reduced::stretch(sec, d.tension(y, node));
-                let qz = d.q(y, node).z;
-                depth -= 0.5 * h * e * qz;
-                grad.push((node * d.nv + crate::disc::var::Q + 2, -0.5 * h * e));
-                grad.push((node * d.nv + crate::disc::var::T, -0.5 * h * de * qz));
+                let q = d.q(y, node);
+                value += 0.5 * h * e * q.dot(&dir);
+                for c in 0..3 {
+                    if dir[c] != 0.0 {
+                        grad.push((node * d.nv + var::Q + c, 0.5 * h * e * dir[c]));
+                    }
+                }
+                grad.push((node * d.nv + var::T, 0.5 * h * de * q.dot(&dir)));
             }
         }
-        (depth, grad)
+        (value, grad)
     }
 
-    /// Builds and solves the subproblem about the reference; returns the candidate.
-    fn subproblem(&self) -> Result<(Reference, String, f64, f64), String> {
+    /// The soft constraints at a reference, with their gradients: the bands at every step, the
+    /// goal and the steady, on-the-line end.
+    fn soft(&self, r: &Reference) -> Vec<Soft> {
+        let p = self.problem;
+        let (lay, k) = (self.lay, self.lay.k);
+        let b = &p.bands;
+        let d = &self.disc;
+        let mut out = Vec::new();
+        let shift = |g: &[(usize, f64)], o: usize, sgn: f64| g.iter().map(|(c, v)| (o + c, sgn * v)).collect();
+        for kk in 1..=k {
+            let y = &r.y[kk];
+            let o = lay.y(kk);
+            let depths = self.depths(y);
+            for j in b.depth_nodes[0]..=b.depth_nodes[1] {
+                let depth = depths[j];
+                // The tow point (node 0) has no depth unknown: its depth is fixed.
+                let col = |sgn: f64| if j == 0 { vec![] } else { vec![(lay.z(kk, j), sgn)] };
+                out.push(Soft {
+                    what: "depth band",
+                    value: depth - b.depth_m[1],
+                    grad: col(1.0),
+                    unit: 10.0,
+                    equality: false,
+                });
+                out.push(Soft {
+                    what: "depth band",
+                    value: b.depth_m[0] - depth,
+                    grad: col(-1.0),
+                    unit: 10.0,
+                    equality: false,
+                });
+                out.push(Soft {
+                    what: "least tension",
+                    value: b.min_tension_n - d.tension(y, j),
+                    grad: vec![(o + j * d.nv + var::T, -1.0)],
+                    unit: 1000.0,
+                    equality: false,
+                });
+            }
+            out.push(Soft {
+                what: "tow tension",
+                value: d.tension(y, 0) - b.max_tow_tension_n,
+                grad: vec![(o + var::T, 1.0)],
+                unit: 1000.0,
+                equality: false,
+            });
+        }
+        // Steady at the end: over the last step every unknown changes at a rate of at most
+        // tol x its size per settling time (cable length / final speed). Linear in sigma.
+        let settle = p.model.length() / p.goal.speed_m_s.max(p.limits.speed_m_s[0]);
+        for j in 0..lay.ny {
+            let change = r.y[k][j] - r.y[k - 1][j];
+            let size = self.scale[lay.y(k) + j];
+            let per_sigma = p.goal.steady_tol * size / (k as f64 * settle);
+            for sgn in [1.0, -1.0] {
+                out.push(Soft {
+                    what: "steady at the end",
+                    value: sgn * change - per_sigma * r.sigma,
+                    grad: vec![(lay.y(k) + j, sgn), (lay.y(k - 1) + j, -sgn), (lay.sigma(), -per_sigma)],
+                    unit: size,
+                    equality: false,
+                });
+            }
+        }
+        // The goal: heading, speed, offset of the vessel, and the array on the new line.
+        let end = r.s[k];
+        let h0 = r.s[0][2];
+        let normal = Vector3::new(h0.cos(), -h0.sin(), 0.0);
+        let so = lay.s(k);
+        let cross = (end[0] - r.s[0][0]) * normal.x + (end[1] - r.s[0][1]) * normal.y;
+        let vessel_grad = [(so, normal.x), (so + 1, normal.y)];
+        out.push(Soft {
+            what: "final offset",
+            value: cross - p.goal.offset_m,
+            grad: vessel_grad.to_vec(),
+            unit: 10.0,
+            equality: true,
+        });
+        if let Some(tol) = p.goal.steady_depth_m {
+            let depths = self.depths(&r.y[k]);
+            for j in b.depth_nodes[0].max(1)..=b.depth_nodes[1] {
+                let off = depths[j] - self.steady_depths[j];
+                for sgn in [1.0, -1.0] {
+                    out.push(Soft {
+                        what: "steady at the end",
+                        value: sgn * off - tol,
+                        grad: vec![(lay.z(k, j), sgn)],
+                        unit: 10.0,
+                        equality: false,
+                    });
+                }
+            }
+        }
+        if let Some(tol) = p.goal.array_on_line_m {
+            for j in b.depth_nodes[0]..=b.depth_nodes[1] {
+                let (side, g) = self.along(&r.y[k], j, normal);
+                let off = cross + side - p.goal.offset_m;
+                for sgn in [1.0, -1.0] {
+                    let mut grad: Vec<(usize, f64)> = shift(&g, lay.y(k), sgn);
+                    grad.extend(vessel_grad.iter().map(|(c, v)| (*c, sgn * v)));
+                    out.push(Soft {
+                        what: "array on the line",
+                        value: sgn * off - tol,
+                        grad,
+                        unit: 10.0,
+                        equality: false,
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The goal heading, rad, in the turn nearest to `psi`.
+    fn goal_heading(&self, psi: f64) -> f64 {
+        let tau = 2.0 * std::f64::consts::PI;
+        let g = self.problem.goal.heading_deg.to_radians();
+        g + ((psi - g) / tau).round() * tau
+    }
+
+    /// Violation of the depth and tension bands only, in penalty units: how the start is chosen.
+    fn band_violation(&self, r: &Reference) -> f64 {
+        self.soft(r)
+            .iter()
+            .filter(|s| matches!(s.what, "depth band" | "least tension" | "tow tension"))
+            .map(Soft::violation)
+            .sum()
+    }
+
+    fn violation(&self, r: &Reference) -> f64 {
+        self.soft(r).iter().map(Soft::violation).sum()
+    }
+
+    /// The cost: total time, or the control effort.
+    fn cost(&self, r: &Reference) -> f64 {
+        match self.problem.objective {
+            Objective::MinTime => r.sigma,
+            Objective::LeastEffort => {
+                let (w_r, w_a) = self.effort_weights();
+                let dt = r.sigma / self.lay.k as f64;
+                r.controls.iter().map(|c| (w_r * c[0] * c[0] + w_a * c[1] * c[1]) / dt).sum()
+            }
+        }
+    }
+
+    fn effort_weights(&self) -> (f64, f64) {
+        let l = &self.problem.limits;
+        (1.0 / l.turn_rate_deg_s.to_radians().powi(2), 1.0 / l.accel_m_s2.powi(2))
+    }
+
+    fn merit_of(&self, r: &Reference) -> f64 {
+        self.cost(r) + self.problem.scp.penalty * self.violation(r)
+    }
+
+    /// Builds and solves the subproblem about the reference. Returns the predicted candidate
+    /// (controls, time and linear states), the predicted merit, Clarabel's status, the solve
+    /// time and the number of variables.
+    fn subproblem(&self) -> (Option<(Reference, f64)>, String, f64, usize) {
         let p = self.problem;
         let lay = self.lay;
         let (k, ny) = (lay.k, lay.ny);
         let r = &self.reference;
-        let sigma = r.x[lay.sigma()];
+        let sigma = r.sigma;
         let dt = sigma / k as f64;
+        let model = &p.model;
+        let any = AnyDisc::Reduced(self.disc.clone());
         let mut eq = Rows::default();
         let mut ineq = Rows::default();
-        // Cable dynamics with virtual controls.
+        // Cable dynamics: the rollout meets them, so the linearisation is about a true solution.
         for kk in 0..k {
-            let (y0, y1) = (self.y(r, kk), self.y(r, kk + 1));
-            let s1 = self.s(r, kk + 1);
-            let step = self.disc.box_step(&p.model, y0, y1, dt, self.boundary(s1));
+            let (y0, y1) = (&r.y[kk], &r.y[kk + 1]);
+            let s1 = r.s[kk + 1];
+            let bc = Boundary::new(vel(s1[2], s1[3]), -model.tow_depth);
+            let step = any.box_step(model, y0, y1, dt, bc);
             let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); ny];
             for (i, j, v) in step.d_new.triplets() {
                 rows[i].push((lay.y(kk + 1) + j, v));
@@ -504,18 +658,14 @@ impl<'a> Planner<'a> {
                 rows[c].push((lay.s(kk + 1) + 2, dpsi[c]));
                 rows[c].push((lay.s(kk + 1) + 3, dv[c]));
             }
-            for (i, row) in rows.iter_mut().enumerate() {
-                // Virtual controls in the row's own scale: after equilibration they enter with
-                // coefficient one, so the penalty weighs every row alike.
-                row.push((lay.nu(kk, false) + i, 1.0));
-                row.push((lay.nu(kk, true) + i, -1.0));
-                eq.push(row, -step.residual[i], "cable dynamics");
+            for (i, row) in rows.iter().enumerate() {
+                eq.push(row, -step.residual[i]);
             }
         }
         // Vessel kinematics (trapezoidal), linearised.
         for kk in 0..k {
-            let (a, b) = (self.s(r, kk), self.s(r, kk + 1));
-            let c = [r.x[lay.c(kk)], r.x[lay.c(kk) + 1]];
+            let (a, b) = (r.s[kk], r.s[kk + 1]);
+            let c = r.controls[kk];
             let sa = |o: usize| if kk == 0 { None } else { Some(lay.s(kk) + o) };
             let sb = |o: usize| lay.s(kk + 1) + o;
             let fx = b[0] - a[0] - 0.5 * dt * (a[3] * a[2].sin() + b[3] * b[2].sin());
@@ -525,110 +675,118 @@ impl<'a> Planner<'a> {
             if let (Some(x), Some(h), Some(v)) = (sa(0), sa(2), sa(3)) {
                 row.extend([(x, -1.0), (h, -0.5 * dt * a[3] * a[2].cos()), (v, -0.5 * dt * a[2].sin())]);
             }
-            eq.push(&row, -fx, "vessel kinematics");
+            eq.push(&row, -fx);
             let mut row = vec![(sb(1), 1.0), (sb(2), 0.5 * dt * b[3] * b[2].sin()), (sb(3), -0.5 * dt * b[2].cos())];
             row.push((lay.sigma(), -0.5 / k as f64 * (a[3] * a[2].cos() + b[3] * b[2].cos())));
             if let (Some(x), Some(h), Some(v)) = (sa(1), sa(2), sa(3)) {
                 row.extend([(x, -1.0), (h, 0.5 * dt * a[3] * a[2].sin()), (v, -0.5 * dt * a[2].cos())]);
             }
-            eq.push(&row, -fy, "vessel kinematics");
+            eq.push(&row, -fy);
             for (o, ci) in [(2usize, 0usize), (3, 1)] {
-                let f = b[o] - a[o] - dt * c[ci];
-                let mut row = vec![(sb(o), 1.0), (lay.c(kk) + ci, -dt), (lay.sigma(), -c[ci] / k as f64)];
+                let f = b[o] - a[o] - c[ci];
+                let mut row = vec![(sb(o), 1.0), (lay.c(kk) + ci, -1.0)];
                 if let Some(x) = sa(o) {
                     row.push((x, -1.0));
                 }
-                eq.push(&row, -f, "vessel kinematics");
+                eq.push(&row, -f);
             }
         }
-        // Goal.
-        let end = self.s(r, k);
-        let h0 = p.start.heading_deg.to_radians();
-        let (nx, nyv) = (h0.cos(), -h0.sin());
-        let mut psi_goal = p.goal.heading_deg.to_radians();
-        while psi_goal - end[2] > std::f64::consts::PI {
-            psi_goal -= 2.0 * std::f64::consts::PI;
+        // Depth chain: z_j - z_(j-1) + h/2 (e q_z at j-1 and j) = 0, linearised.
+        for kk in 1..=k {
+            let y = &r.y[kk];
+            let depths = self.depths(y);
+            let d = &self.disc;
+            for j in 1..=lay.nz {
+                let i = j - 1;
+                let sec = &model.sections[d.grid.cell_section[i]];
+                let h = d.grid.s[j] - d.grid.s[i];
+                let mut row = vec![(lay.z(kk, j), 1.0)];
+                if j > 1 {
+                    row.push((lay.z(kk, j - 1), -1.0));
+                }
+                let mut f = depths[j] - depths[i];
+                for node in [i, j] {
+                    let (e, de) = crate::model::reduced::stretch(sec, d.tension(y, node));
+                    let qz = d.q(y, node).z;
+                    f += 0.5 * h * e * qz;
+                    row.push((lay.y(kk) + node * d.nv + var::Q + 2, 0.5 * h * e));
+                    row.push((lay.y(kk) + node * d.nv + var::T, 0.5 * h * de * qz));
+                }
+                eq.push(&row, -f);
+            }
         }
-        while end[2] - psi_goal > std::f64::consts::PI {
-            psi_goal += 2.0 * std::f64::consts::PI;
-        }
-        eq.push(&[(lay.s(k) + 2, 1.0)], psi_goal - end[2], "final heading");
-        eq.push(&[(lay.s(k) + 3, 1.0)], p.goal.speed_m_s - end[3], "final speed");
-        let cross = (end[0] - r.s0[0]) * nx + (end[1] - r.s0[1]) * nyv;
-        eq.push(&[(lay.s(k), nx), (lay.s(k) + 1, nyv)], p.goal.offset_m - cross, "final offset");
-        eq.push(&[(lay.c(k - 1), 1.0)], -r.x[lay.c(k - 1)], "straight at the end");
-        // Limits.
+        // Hard limits of the vessel and the heading and speed goal: linear in the unknowns (the
+        // turn-rate change by a tangent that under-estimates sigma^2), so every candidate and
+        // every rollout along the step meets them.
         let (vmin, vmax) = (p.limits.speed_m_s[0], p.limits.speed_m_s[1]);
-        let rmax = p.limits.turn_rate_deg_s.to_radians();
-        let jmax = p.limits.turn_accel_deg_s2.to_radians() * dt;
+        let kf = k as f64;
+        let rmax = p.limits.turn_rate_deg_s.to_radians() / kf;
+        let amax = p.limits.accel_m_s2 / kf;
+        let jmax = p.limits.turn_accel_deg_s2.to_radians() / (kf * kf);
         for kk in 1..=k {
-            let v = r.x[lay.s(kk) + 3];
-            ineq.push(&[(lay.s(kk) + 3, 1.0)], vmax - v, "maximum speed");
-            ineq.push(&[(lay.s(kk) + 3, -1.0)], v - vmin, "minimum speed");
+            let v = r.s[kk][3];
+            ineq.push(&[(lay.s(kk) + 3, 1.0)], vmax - v);
+            ineq.push(&[(lay.s(kk) + 3, -1.0)], v - vmin);
         }
         for kk in 0..k {
-            let (rr, a) = (r.x[lay.c(kk)], r.x[lay.c(kk) + 1]);
-            ineq.push(&[(lay.c(kk), 1.0)], rmax - rr, "turn rate");
-            ineq.push(&[(lay.c(kk), -1.0)], rmax + rr, "turn rate");
-            ineq.push(&[(lay.c(kk) + 1, 1.0)], p.limits.accel_m_s2 - a, "acceleration");
-            ineq.push(&[(lay.c(kk) + 1, -1.0)], p.limits.accel_m_s2 + a, "acceleration");
-            if kk > 0 {
-                let dr = rr - r.x[lay.c(kk - 1)];
-                ineq.push(&[(lay.c(kk), 1.0), (lay.c(kk - 1), -1.0)], jmax - dr, "turn-rate change");
-                ineq.push(&[(lay.c(kk), -1.0), (lay.c(kk - 1), 1.0)], jmax + dr, "turn-rate change");
+            let [dpsi, dv] = r.controls[kk];
+            for sgn in [1.0, -1.0] {
+                // |dpsi| <= r_max sigma / K and |dv| <= a_max sigma / K.
+                ineq.push(&[(lay.c(kk), sgn), (lay.sigma(), -rmax)], rmax * sigma - sgn * dpsi);
+                ineq.push(&[(lay.c(kk) + 1, sgn), (lay.sigma(), -amax)], amax * sigma - sgn * dv);
+                if kk > 0 {
+                    // |dpsi_k - dpsi_(k-1)| <= j_max (sigma / K)^2.
+                    let d2 = dpsi - r.controls[kk - 1][0];
+                    ineq.push(
+                        &[(lay.c(kk), sgn), (lay.c(kk - 1), -sgn), (lay.sigma(), -2.0 * jmax * sigma)],
+                        jmax * sigma * sigma - sgn * d2,
+                    );
+                }
             }
         }
-        ineq.push(&[(lay.sigma(), 1.0)], p.time_s[1] - sigma, "horizon");
-        ineq.push(&[(lay.sigma(), -1.0)], sigma - p.time_s[0], "horizon");
-        // Bands, at every planning time.
-        let AnyDisc::Reduced(d) = &self.disc else { unreachable!() };
-        for kk in 1..=k {
-            let y = self.y(r, kk);
-            let o = lay.y(kk);
-            for j in p.bands.depth_nodes[0]..=p.bands.depth_nodes[1] {
-                let (depth, grad) = self.depth_and_gradient(y, j);
-                let g: Vec<(usize, f64)> = grad.iter().map(|(c, v)| (o + c, *v)).collect();
-                ineq.push(&g, p.bands.depth_m[1] - depth, "depth band (deepest)");
-                let g: Vec<(usize, f64)> = grad.iter().map(|(c, v)| (o + c, -v)).collect();
-                ineq.push(&g, depth - p.bands.depth_m[0], "depth band (shallowest)");
-                let t = d.tension(y, j);
-                ineq.push(&[(o + j * d.nv + crate::disc::var::T, -1.0)], t - p.bands.min_tension_n, "least tension");
+        ineq.push(&[(lay.sigma(), 1.0)], p.time_s[1] - sigma);
+        ineq.push(&[(lay.sigma(), -1.0)], sigma - p.time_s[0]);
+        let end = r.s[k];
+        eq.push(&[(lay.s(k) + 2, 1.0)], self.goal_heading(end[2]) - end[2]);
+        eq.push(&[(lay.s(k) + 3, 1.0)], p.goal.speed_m_s - end[3]);
+        eq.push(&[(lay.c(k - 1), 1.0)], -r.controls[k - 1][0]);
+        // Soft constraints, each with its slack: g + grad d <= unit * slack (both signs for
+        // an equality), slack >= 0.
+        let soft = self.soft(r);
+        let base = lay.base();
+        let n = base + soft.len();
+        for (i, c) in soft.iter().enumerate() {
+            let slack = base + i;
+            for sgn in if c.equality { &[1.0, -1.0][..] } else { &[1.0][..] } {
+                let mut row: Vec<(usize, f64)> = c.grad.iter().map(|(j, v)| (*j, sgn * v / c.unit)).collect();
+                row.push((slack, -1.0));
+                ineq.push_row(&row, -sgn * c.value / c.unit, true);
             }
-            let t0 = d.tension(y, 0);
-            ineq.push(&[(o + crate::disc::var::T, 1.0)], p.bands.max_tow_tension_n - t0, "tow tension");
+            ineq.push_row(&[(slack, -1.0)], 0.0, true);
         }
-        // Steady at the end.
-        for j in 0..ny {
-            let (a, b) = (self.y(r, k - 1)[j], self.y(r, k)[j]);
-            let tol = p.goal.steady_tol * self.scale[lay.y(k) + j];
-            ineq.push(&[(lay.y(k) + j, 1.0), (lay.y(k - 1) + j, -1.0)], tol - (b - a), "steady at the end");
-            ineq.push(&[(lay.y(k) + j, -1.0), (lay.y(k - 1) + j, 1.0)], tol + (b - a), "steady at the end");
-        }
-        // Virtual controls are non-negative.
-        for kk in 0..k {
-            for i in 0..ny {
-                ineq.push(&[(lay.nu(kk, false) + i, -1.0)], 0.0, "virtual control");
-                ineq.push(&[(lay.nu(kk, true) + i, -1.0)], 0.0, "virtual control");
-            }
-        }
-        // Objective: time, L1 penalty on the virtual controls, penalised trust region.
-        let n = lay.n();
+        // Objective and the penalised trust region, in scaled deviations.
+        let colscale = |c: usize| if c < base { self.scale[c] } else { 1.0 };
         let mut q = vec![0.0; n];
-        q[lay.sigma()] = 1.0;
-        for kk in 0..k {
-            for i in 0..ny {
-                q[lay.nu(kk, false) + i] = p.scp.penalty;
-                q[lay.nu(kk, true) + i] = p.scp.penalty;
+        let mut pdiag = vec![2.0 * self.trust_weight; base];
+        match p.objective {
+            Objective::MinTime => q[lay.sigma()] = colscale(lay.sigma()),
+            Objective::LeastEffort => {
+                let (w_r, w_a) = self.effort_weights();
+                for kk in 0..k {
+                    for (ci, w) in [(0, w_r), (1, w_a)] {
+                        let col = lay.c(kk) + ci;
+                        let sc = colscale(col);
+                        pdiag[col] += 2.0 * w * sc * sc / dt;
+                        q[col] = 2.0 * w * sc * r.controls[kk][ci] / dt;
+                    }
+                }
             }
         }
-        // Solve in scaled deviations (each unknown in its reference size, so the trust penalty is
-        // uniform), with every row equilibrated; virtual controls enter each row at unit size.
-        let m_nu = lay.nu(0, false);
-        let colscale = |c: usize| if c < m_nu { self.scale[c] } else { 1.0 };
-        q[lay.sigma()] *= colscale(lay.sigma());
-        let pdiag = vec![2.0 * self.trust_weight; m_nu];
-        let colptr: Vec<usize> = (0..=n).map(|c| c.min(m_nu)).collect();
-        let pm = CscMatrix::new(n, n, colptr, (0..m_nu).collect(), pdiag);
+        for qi in q.iter_mut().skip(base) {
+            *qi = p.scp.penalty;
+        }
+        let colptr: Vec<usize> = (0..=n).map(|c| c.min(base)).collect();
+        let pm = CscMatrix::new(n, n, colptr, (0..base).collect(), pdiag);
         let m_eq = eq.b.len();
         let (mut i, mut j, mut v) = (eq.i, eq.j, eq.v);
         i.extend(ineq.i.iter().map(|r| r + m_eq));
@@ -636,20 +794,24 @@ impl<'a> Planner<'a> {
         v.extend(ineq.v);
         let mut b = eq.b;
         b.extend(ineq.b);
+        let mut unit_rows = eq.unit_rows;
+        unit_rows.extend(ineq.unit_rows);
+        // Equilibrate the hard rows by their largest scaled coefficient; soft rows are in units.
         let mut rowmax = vec![0.0f64; b.len()];
         for t in 0..v.len() {
-            if j[t] < m_nu {
-                v[t] *= colscale(j[t]);
+            v[t] *= colscale(j[t]);
+            if !unit_rows[i[t]] {
                 rowmax[i[t]] = rowmax[i[t]].max(v[t].abs());
             }
         }
         for t in 0..v.len() {
-            let m = if rowmax[i[t]] > 0.0 { rowmax[i[t]] } else { 1.0 };
-            v[t] = if j[t] < m_nu { v[t] / m } else { v[t].signum() };
+            if rowmax[i[t]] > 0.0 {
+                v[t] /= rowmax[i[t]];
+            }
         }
-        for (r, bb) in b.iter_mut().enumerate() {
-            if rowmax[r] > 0.0 {
-                *bb /= rowmax[r];
+        for (row, bb) in b.iter_mut().enumerate() {
+            if rowmax[row] > 0.0 {
+                *bb /= rowmax[row];
             }
         }
         let a = CscMatrix::new_from_triplets(b.len(), n, i, j, v);
@@ -662,256 +824,204 @@ impl<'a> Planner<'a> {
             ..Default::default()
         };
         let start = Instant::now();
-        let mut solver =
-            DefaultSolver::new(&pm, &q, &a, &b, &cones, settings).map_err(|e| format!("subproblem setup: {e}"))?;
+        let mut solver = match DefaultSolver::new(&pm, &q, &a, &b, &cones, settings) {
+            Ok(s) => s,
+            Err(e) => return (None, format!("setup failed: {e}"), 0.0, n),
+        };
         solver.solve();
         let time = start.elapsed().as_secs_f64();
         let status = solver.solution.status;
-        let name = format!("{status:?} in {} iterations", solver.solution.iterations);
+        let name = format!("{status:?} in {}", solver.solution.iterations);
         if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-            return Err(name);
+            return (None, name, time, n);
         }
         let delta = &solver.solution.x;
-        let mut cand = r.clone();
-        for jj in 0..lay.nu(0, false) {
-            cand.x[jj] += delta[jj] * self.scale[jj];
+        let depths: Vec<Vec<f64>> = r.y.iter().map(|y| self.depths(y)).collect();
+        let mut x = r.pack(lay, &depths);
+        for (jj, xj) in x.iter_mut().enumerate() {
+            *xj += delta[jj] * self.scale[jj];
         }
-        let nu = (lay.nu(0, false)..n).fold(0.0f64, |m, jj| m.max(delta[jj].abs()));
-        Ok((cand, name, time, nu))
+        let cand = Reference {
+            controls: (0..k).map(|kk| [x[lay.c(kk)], x[lay.c(kk) + 1]]).collect(),
+            sigma: x[lay.sigma()],
+            s: std::iter::once(r.s[0])
+                .chain((1..=k).map(|kk| [x[lay.s(kk)], x[lay.s(kk) + 1], x[lay.s(kk) + 2], x[lay.s(kk) + 3]]))
+                .collect(),
+            y: std::iter::once(r.y[0].clone()).chain((1..=k).map(|kk| x[lay.y(kk)..lay.y(kk) + ny].to_vec())).collect(),
+        };
+        let slack: f64 = delta[base..].iter().map(|s| s.max(0.0)).sum();
+        let predicted = self.cost(&cand) + p.scp.penalty * slack;
+        (Some((cand, predicted)), name, time, n)
     }
 
-    /// Runs the SCP loop to a status.
+    /// One SCP iteration: solve the subproblem, then roll out its controls along the step,
+    /// backtracking until the merit falls by a fair share of what the subproblem predicted.
+    /// The trust weight follows: loosened when the full step did as predicted, tightened
+    /// when it had to be shortened or was refused.
+    pub fn iterate(&mut self, iteration: usize) -> IterRecord {
+        let (solved, name, time, variables) = self.subproblem();
+        let mut rec = IterRecord {
+            iteration,
+            time_s: self.reference.sigma,
+            cost: self.cost(&self.reference),
+            violation: self.violation(&self.reference),
+            predicted: 0.0,
+            actual: 0.0,
+            trust_weight: self.trust_weight,
+            step: 0.0,
+            subproblem: name,
+            variables,
+            solve_time_s: time,
+            accepted: false,
+        };
+        let Some((lin, predicted_merit)) = solved else {
+            self.trust_weight *= 4.0;
+            return rec;
+        };
+        rec.predicted = self.merit - predicted_merit;
+        let y0 = self.reference.y[0].clone();
+        let mut last_failure = None;
+        for alpha in [1.0, 0.5, 0.25, 0.125] {
+            let r = &self.reference;
+            let mix = |a: f64, b: f64| a + alpha * (b - a);
+            let controls: Vec<[f64; 2]> =
+                r.controls.iter().zip(&lin.controls).map(|(a, b)| [mix(a[0], b[0]), mix(a[1], b[1])]).collect();
+            let guess: Vec<Vec<f64>> =
+                r.y.iter().zip(&lin.y).map(|(a, b)| a.iter().zip(b).map(|(x, y)| mix(*x, *y)).collect()).collect();
+            let sigma = mix(r.sigma, lin.sigma);
+            let controls = self.correct_offset(&controls, sigma).unwrap_or(controls);
+            match self.rollout(&controls, sigma, &y0, Some(&guess)) {
+                Err(f) => last_failure = Some(f),
+                Ok(cand) => {
+                    let m = self.merit_of(&cand);
+                    let actual = self.merit - m;
+                    if actual >= 0.1 * alpha * rec.predicted.max(0.0) && actual >= -1e-12 * self.merit.abs() {
+                        rec.time_s = cand.sigma;
+                        rec.cost = self.cost(&cand);
+                        rec.violation = self.violation(&cand);
+                        rec.actual = actual;
+                        rec.step = alpha;
+                        rec.accepted = true;
+                        let ratio = if rec.predicted > 0.0 { actual / rec.predicted } else { 1.0 };
+                        if alpha < 1.0 || ratio < 0.1 {
+                            self.trust_weight *= 2.0;
+                        } else if ratio > 0.4 {
+                            self.trust_weight = (self.trust_weight / 2.0).max(1e-3);
+                        }
+                        self.merit = m;
+                        self.reference = cand;
+                        return rec;
+                    }
+                }
+            }
+        }
+        if let Some(f) = last_failure {
+            rec.subproblem =
+                format!("{}; rollout failed at step {} (residual {:.1e})", rec.subproblem, f.step, f.residual);
+        }
+        self.trust_weight *= 4.0;
+        rec
+    }
+
+    /// Runs the SCP loop to a status; observers see every iteration. It stops when the
+    /// subproblem, at no more than the initial trust weight, predicts almost no gain: a
+    /// stationary point of the penalised problem.
     pub fn solve(mut self, observers: &mut [&mut dyn PlanObserver]) -> Plan {
         let p = self.problem;
         let mut records = Vec::new();
-        let merit = |pl: &Planner<'_>, r: &Reference| {
-            r.x[pl.lay.sigma()] + p.scp.penalty * (pl.defect(r) + pl.band_violation(r))
-        };
-        let mut best = merit(&self, &self.reference);
         let mut status = PlanStatus::IterationLimit;
-        let mut stalls = 0;
+        let mut rejections = 0;
         for it in 1..=p.scp.max_iterations {
-            let rec = match self.subproblem() {
-                Ok((cand, name, time, nu)) => {
-                    let m = merit(&self, &cand);
-                    let defect = self.defect(&cand);
-                    let dsigma = (cand.x[self.lay.sigma()] - self.reference.x[self.lay.sigma()]).abs()
-                        / self.reference.x[self.lay.sigma()];
-                    // Ratio test: the subproblem predicts the change of time exactly (it is linear
-                    // in sigma) and no defect; the merit says what happened.
-                    let predicted = self.reference.x[self.lay.sigma()] - cand.x[self.lay.sigma()];
-                    let actual = best - m;
-                    let ratio = if predicted.abs() > 1e-9 {
-                        actual / predicted
-                    } else if actual >= 0.0 {
-                        1.0
-                    } else {
-                        -1.0
-                    };
-                    let accepted = actual >= -1e-12 * best.abs();
-                    let rec = IterRecord {
-                        iteration: it,
-                        time_s: cand.x[self.lay.sigma()],
-                        defect,
-                        virtual_control: nu,
-                        trust_weight: self.trust_weight,
-                        subproblem: name,
-                        solve_time_s: time,
-                        accepted,
-                    };
-                    if accepted {
-                        best = m;
-                        self.reference = cand;
-                        if ratio > 0.75 {
-                            self.trust_weight = (self.trust_weight / 2.0).max(1e-3);
-                        } else if ratio < 0.25 {
-                            self.trust_weight *= 2.0;
-                        }
-                        stalls = 0;
-                        if defect < p.scp.defect_tol && dsigma < p.scp.step_tol {
-                            status = PlanStatus::Converged;
-                        }
-                    } else {
-                        self.trust_weight *= 4.0;
-                        stalls += 1;
-                    }
-                    rec
-                }
-                Err(name) => {
-                    self.trust_weight *= 4.0;
-                    stalls += 1;
-                    IterRecord {
-                        iteration: it,
-                        time_s: self.reference.x[self.lay.sigma()],
-                        defect: self.defect(&self.reference),
-                        virtual_control: f64::NAN,
-                        trust_weight: self.trust_weight,
-                        subproblem: name,
-                        solve_time_s: 0.0,
-                        accepted: false,
-                    }
-                }
-            };
+            let rec = self.iterate(it);
             for o in observers.iter_mut() {
                 o.on_iter(&rec);
             }
+            let stationary =
+                rec.subproblem.starts_with("Solved") && rec.predicted <= p.scp.step_tol * self.merit.abs().max(1.0);
+            let weight_used = rec.trust_weight;
+            let accepted = rec.accepted;
             records.push(rec);
-            if status == PlanStatus::Converged {
-                break;
+            if stationary {
+                if weight_used <= p.scp.trust_weight * (1.0 + 1e-12) {
+                    status = if self.violation(&self.reference) <= p.scp.violation_tol {
+                        PlanStatus::Converged
+                    } else {
+                        self.infeasible()
+                    };
+                    break;
+                }
+                // Small only because the trust region is tight: loosen it and look again.
+                self.trust_weight = (weight_used / 8.0).max(p.scp.trust_weight);
+                continue;
             }
-            if stalls >= 6 {
-                status = PlanStatus::Stalled;
-                break;
+            if accepted {
+                rejections = 0;
+            } else {
+                rejections += 1;
+                if rejections >= 6 {
+                    status = if self.violation(&self.reference) <= p.scp.violation_tol {
+                        PlanStatus::Stalled
+                    } else {
+                        self.infeasible()
+                    };
+                    break;
+                }
             }
+        }
+        // Stopped at the limit still missing a constraint by more than a penalty unit (10 m of
+        // depth, 1 kN of tension): the SCP could not bring it in; say which, and by how much.
+        if status == PlanStatus::IterationLimit && self.violation(&self.reference) > 1.0 {
+            status = self.infeasible();
         }
         self.finish(status, records)
     }
 
-    fn finish(self, mut status: PlanStatus, iterations: Vec<IterRecord>) -> Plan {
-        let (lay, k) = (self.lay, self.lay.k);
+    /// The constraint the reference misses by most (in penalty units), in its own units.
+    fn infeasible(&self) -> PlanStatus {
+        let soft = self.soft(&self.reference);
+        let worst = soft.iter().max_by(|a, b| a.violation().total_cmp(&b.violation()));
+        match worst {
+            Some(w) => PlanStatus::Infeasible { constraint: w.what.into(), by: w.violation() * w.unit },
+            None => PlanStatus::Stalled,
+        }
+    }
+
+    fn finish(self, status: PlanStatus, iterations: Vec<IterRecord>) -> Plan {
+        let violation = self.violation(&self.reference);
+        let k = self.lay.k;
         let r = &self.reference;
-        let dt = r.x[lay.sigma()] / k as f64;
+        let dt = r.sigma / k as f64;
         let p = self.problem;
-        let AnyDisc::Reduced(d) = &self.disc else { unreachable!() };
+        let d = &self.disc;
+        let b = &p.bands;
         let mut plan = Plan {
-            status: PlanStatus::Stalled,
+            status,
             t: Vec::new(),
             vessel: Vec::new(),
-            controls: Vec::new(),
+            controls: r.controls.iter().map(|c| [c[0].to_degrees() / dt, c[1] / dt]).collect(),
             depth_range: Vec::new(),
             tow_tension: Vec::new(),
+            min_tension: Vec::new(),
             iterations,
-            states: Vec::new(),
+            violation,
+            states: r.y.clone(),
         };
-        let mut worst_depth = 0.0f64;
         for kk in 0..=k {
-            let y = self.y(r, kk).to_vec();
-            let s = self.s(r, kk);
+            let y = &r.y[kk];
+            let s = r.s[kk];
             plan.t.push(kk as f64 * dt);
             plan.vessel.push([s[0], s[1], s[2].to_degrees().rem_euclid(360.0), s[3]]);
-            if kk < k {
-                plan.controls.push([r.x[lay.c(kk)].to_degrees(), r.x[lay.c(kk) + 1]]);
-            }
-            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            for j in p.bands.depth_nodes[0]..=p.bands.depth_nodes[1] {
-                let (depth, _) = self.depth_and_gradient(&y, j);
+            let (mut lo, mut hi, mut tmin) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY);
+            for j in b.depth_nodes[0]..=b.depth_nodes[1] {
+                let depth = p.model.tow_depth + self.along(y, j, Vector3::new(0.0, 0.0, -1.0)).0;
                 lo = lo.min(depth);
                 hi = hi.max(depth);
+                tmin = tmin.min(d.tension(y, j));
             }
-            worst_depth = worst_depth.max(hi - p.bands.depth_m[1]).max(p.bands.depth_m[0] - lo);
             plan.depth_range.push([hi, lo]);
-            plan.tow_tension.push(d.tension(&y, 0));
-            plan.states.push(y);
+            plan.tow_tension.push(d.tension(y, 0));
+            plan.min_tension.push(tmin);
         }
-        let defect = self.defect(r);
-        if status != PlanStatus::Converged && defect > 100.0 * p.scp.defect_tol {
-            // The virtual controls could not be driven out: name what the dynamics could not meet.
-            if worst_depth > 0.0 {
-                status = PlanStatus::Infeasible { constraint: "depth band".into(), by: worst_depth };
-            }
-        }
-        plan.status = status;
         plan
-    }
-}
-
-/// The forward simulator's check of a plan.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Verification {
-    /// Every band held.
-    pub passed: bool,
-    /// How far the constrained nodes went outside the depth band (0 if inside), m.
-    pub max_depth_violation_m: f64,
-    /// How far the tensions went outside their bands (0 if inside), N.
-    pub max_tension_violation_n: f64,
-    /// Deepest constrained node, m.
-    pub deepest_m: f64,
-    /// Shallowest constrained node, m.
-    pub shallowest_m: f64,
-    /// Highest tension at the tow point, N.
-    pub max_tow_tension_n: f64,
-    /// Least tension on the constrained nodes, N.
-    pub min_tension_n: f64,
-    /// Final heading error, degrees.
-    pub heading_error_deg: f64,
-    /// Final cross-track error of the vessel, m.
-    pub offset_error_m: f64,
-    /// The simulator's status.
-    pub simulation: String,
-}
-
-/// Extremes over the constrained arc lengths, recorded at every step.
-struct BandWatch {
-    s_range: [f64; 2],
-    deepest: f64,
-    shallowest: f64,
-    min_tension: f64,
-    max_tow: f64,
-}
-
-impl Observer for BandWatch {
-    fn on_step(&mut self, r: &StepRecord, s: &StateView<'_>) {
-        let g = s.disc.grid();
-        for j in 0..g.nodes() {
-            if g.s[j] >= self.s_range[0] - 1e-9 && g.s[j] <= self.s_range[1] + 1e-9 {
-                let depth = -s.positions[j].z;
-                self.deepest = self.deepest.max(depth);
-                self.shallowest = self.shallowest.min(depth);
-                self.min_tension = self.min_tension.min(s.disc.tension(s.y, j));
-            }
-        }
-        self.max_tow = self.max_tow.max(r.tow_tension);
-    }
-}
-
-/// Re-simulates a plan with the forward simulator on a grid of `segments` at time step `dt`
-/// (the vessel follows the plan's positions and velocities), and measures the margins.
-pub fn verify(plan: &Plan, problem: &PlanProblem, model: &CableModel, segments: usize, dt: f64) -> Verification {
-    let samples: Vec<(f64, f64, f64)> = plan.t.iter().zip(&plan.vessel).map(|(t, v)| (*t, v[0], v[1])).collect();
-    let vels: Vec<(f64, f64)> =
-        plan.vessel.iter().map(|v| (v[3] * v[2].to_radians().sin(), v[3] * v[2].to_radians().cos())).collect();
-    let motion = crate::motion::SeriesPath::with_velocities(&samples, &vels);
-    let duration = *plan.t.last().unwrap_or(&0.0);
-    let settings = SimSettings { time_step: dt, duration, output_interval: duration.max(dt), ..Default::default() };
-    // The constrained nodes of the planning grid, as arc lengths.
-    let plan_grid = Grid::new(&problem.model, problem.segments);
-    let s_range = [plan_grid.s[problem.bands.depth_nodes[0]], plan_grid.s[problem.bands.depth_nodes[1]]];
-    let mut watch = BandWatch {
-        s_range,
-        deepest: f64::NEG_INFINITY,
-        shallowest: f64::INFINITY,
-        min_tension: f64::INFINITY,
-        max_tow: f64::NEG_INFINITY,
-    };
-    let run = sim::simulate(model, &motion, &settings, segments, &mut [&mut watch]);
-    let b = &problem.bands;
-    let depth_violation = (watch.deepest - b.depth_m[1]).max(b.depth_m[0] - watch.shallowest).max(0.0);
-    let tension_violation = (watch.max_tow - b.max_tow_tension_n).max(b.min_tension_n - watch.min_tension).max(0.0);
-    let end = motion.state(duration);
-    let h0 = problem.start.heading_deg.to_radians();
-    let cross = (end.x - problem.start.x) * h0.cos() - (end.y - problem.start.y) * h0.sin();
-    let heading_error = ((end.heading_deg - problem.goal.heading_deg + 540.0).rem_euclid(360.0) - 180.0).abs();
-    let completed = run.status == sim::Status::Completed;
-    Verification {
-        passed: completed && depth_violation == 0.0 && tension_violation == 0.0,
-        max_depth_violation_m: depth_violation,
-        max_tension_violation_n: tension_violation,
-        deepest_m: watch.deepest,
-        shallowest_m: watch.shallowest,
-        max_tow_tension_n: watch.max_tow,
-        min_tension_n: watch.min_tension,
-        heading_error_deg: heading_error,
-        offset_error_m: (cross - problem.goal.offset_m).abs(),
-        simulation: match &run.failure {
-            None => "completed".into(),
-            Some(f) => format!("failed {f}"),
-        },
-    }
-}
-
-impl Plan {
-    /// Total time of the maneuver, s.
-    pub fn duration(&self) -> f64 {
-        *self.t.last().unwrap_or(&0.0)
     }
 }
