@@ -943,8 +943,11 @@ impl<'a> Planner<'a> {
             records.push(rec);
             if stationary {
                 if weight_used <= p.scp.trust_weight * (1.0 + 1e-12) {
-                    status = if self.violation(&self.reference) <= p.scp.violation_tol {
+                    let v = self.violation(&self.reference);
+                    status = if v <= p.scp.violation_tol {
                         PlanStatus::Converged
+                    } else if v <= super::FEASIBILITY_TOL {
+                        PlanStatus::Stalled
                     } else {
                         self.infeasible()
                     };
@@ -959,7 +962,7 @@ impl<'a> Planner<'a> {
             } else {
                 rejections += 1;
                 if rejections >= 6 {
-                    status = if self.violation(&self.reference) <= p.scp.violation_tol {
+                    status = if self.violation(&self.reference) <= super::FEASIBILITY_TOL {
                         PlanStatus::Stalled
                     } else {
                         self.infeasible()
