@@ -168,9 +168,6 @@ fn a_warm_start_from_a_plan_reproduces_it() {
     let plan = Planner::new(&p).unwrap().solve(&mut []);
     let (controls, time) = plan.controls_and_time();
     let again = Planner::warm(&p, &controls, time).unwrap();
-    let mut capped = p.clone();
-    capped.scp.max_iterations = 1;
-    let _ = capped;
     let replay = again.solve(&mut []);
     assert!((replay.duration() - plan.duration()).abs() <= p.scp.step_tol * plan.duration() * 2.0);
     for (a, b) in replay.depth_range.iter().zip(&plan.depth_range).take(1) {

@@ -142,6 +142,8 @@ struct RolloutFailure {
 pub struct Planner<'a> {
     problem: &'a PlanProblem,
     disc: Discretisation,
+    /// The same grid behind the simulator's interface, for its box step.
+    any: AnyDisc,
     lay: Layout,
     scale: Vec<f64>,
     reference: Reference,
@@ -257,6 +259,7 @@ impl<'a> Planner<'a> {
             trust_weight: problem.scp.trust_weight,
             jac,
             pivots: Vec::new(),
+            any: AnyDisc::Reduced(disc.clone()),
             disc,
         })
         .map(|mut p| {
@@ -425,18 +428,11 @@ impl<'a> Planner<'a> {
         Some(c)
     }
 
-    /// Depth of every node, m (trapezoidal integral of `e q` from the tow point).
+    /// Depth of every node, m (the discretisation's own positions from the tow point).
     fn depths(&self, y: &[f64]) -> Vec<f64> {
-        let d = &self.disc;
-        let mut out = vec![self.problem.model.tow_depth];
-        for i in 0..d.grid.cells() {
-            let sec = &self.problem.model.sections[d.grid.cell_section[i]];
-            let h = d.grid.s[i + 1] - d.grid.s[i];
-            let dz: f64 =
-                [i, i + 1].iter().map(|&n| crate::model::reduced::stretch(sec, d.tension(y, n)).0 * d.q(y, n).z).sum();
-            out.push(out[i] - 0.5 * h * dz);
-        }
-        out
+        let model = &self.problem.model;
+        let top = Vector3::new(0.0, 0.0, -model.tow_depth);
+        self.disc.positions(model, y, top).iter().map(|r| -r.z).collect()
     }
 
     /// Position of node `j` along `dir` relative to the tow point, and its gradient with
@@ -629,7 +625,7 @@ impl<'a> Planner<'a> {
         let sigma = r.sigma;
         let dt = sigma / k as f64;
         let model = &p.model;
-        let any = AnyDisc::Reduced(self.disc.clone());
+        let any = &self.any;
         let mut eq = Rows::default();
         let mut ineq = Rows::default();
         // Cable dynamics: the rollout meets them, so the linearisation is about a true solution.
@@ -1015,8 +1011,9 @@ impl<'a> Planner<'a> {
             plan.t.push(kk as f64 * dt);
             plan.vessel.push([s[0], s[1], s[2].to_degrees().rem_euclid(360.0), s[3]]);
             let (mut lo, mut hi, mut tmin) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY);
+            let depths = self.depths(y);
             for j in b.depth_nodes[0]..=b.depth_nodes[1] {
-                let depth = p.model.tow_depth + self.along(y, j, Vector3::new(0.0, 0.0, -1.0)).0;
+                let depth = depths[j];
                 lo = lo.min(depth);
                 hi = hi.max(depth);
                 tmin = tmin.min(d.tension(y, j));
