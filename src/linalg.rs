@@ -166,6 +166,71 @@ impl BandMatrix {
         }
     }
 
+    /// Solves `A X = B` in place for many right-hand sides: `b` is row-major with `stride`
+    /// columns, of which only the first `width` are touched (the rest must be zero). Rows are
+    /// contiguous, so every elimination is an axpy over the columns.
+    pub fn solve_many_in_place(&self, pivots: &[usize], b: &mut [f64], stride: usize, width: usize) {
+        let n = self.n;
+        let kl = self.kl;
+        let kv = self.kl + self.ku;
+        let ld = self.ld;
+        let a = &self.data;
+        for j in 0..n {
+            let p = pivots[j];
+            if p != j {
+                for c in 0..width {
+                    b.swap(j * stride + c, p * stride + c);
+                }
+            }
+            let km = kl.min(n - 1 - j);
+            let (head, tail) = b.split_at_mut((j + 1) * stride);
+            let bj = &head[j * stride..j * stride + width];
+            for r in 1..=km {
+                let l = a[j * ld + kv + r];
+                if l != 0.0 {
+                    let row = &mut tail[(r - 1) * stride..(r - 1) * stride + width];
+                    for (d, &s) in row.iter_mut().zip(bj) {
+                        *d -= l * s;
+                    }
+                }
+            }
+        }
+        for j in (0..n).rev() {
+            let inv = 1.0 / a[j * ld + kv];
+            let (head, tail) = b.split_at_mut(j * stride);
+            let bj = &mut tail[..width];
+            bj.iter_mut().for_each(|v| *v *= inv);
+            let reach = kv.min(j);
+            for i in 1..=reach {
+                let u = a[j * ld + kv - i];
+                if u != 0.0 {
+                    let row = &mut head[(j - i) * stride..(j - i) * stride + width];
+                    for (d, &s) in row.iter_mut().zip(bj.iter()) {
+                        *d -= u * s;
+                    }
+                }
+            }
+        }
+    }
+
+    /// `Y += A X` for many columns (before factorisation): `x` and `y` row-major with `stride`
+    /// columns, the first `width` of them used.
+    pub fn mul_many_add(&self, x: &[f64], y: &mut [f64], stride: usize, width: usize) {
+        for i in 0..self.n {
+            let lo = i.saturating_sub(self.kl);
+            let hi = (i + self.ku).min(self.n - 1);
+            let yi = &mut y[i * stride..i * stride + width];
+            for j in lo..=hi {
+                let v = self.data[self.idx(i, j)];
+                if v != 0.0 {
+                    for (d, &s) in yi.iter_mut().zip(&x[j * stride..j * stride + width]) {
+                        *d += v * s;
+                    }
+                }
+            }
+        }
+    }
+
     /// Row equilibration: `r[i] = 1 / max_j |A_ij c_j|` (1 for an empty row), for column weights `c`.
     pub fn row_scales(&self, c: &[f64], r: &mut [f64]) {
         r.iter_mut().for_each(|v| *v = 0.0);
@@ -252,5 +317,41 @@ mod tests {
         band.add(1, 1, 1.0);
         let mut piv = Vec::new();
         assert_eq!(band.factorize(&mut piv), Err(2));
+    }
+
+    #[test]
+    fn many_right_hand_sides_match_one_at_a_time() {
+        let (n, kl, ku, stride, width) = (23, 4, 2, 7, 5);
+        let mut seed = 11u64;
+        let mut band = BandMatrix::zeros(n, kl, ku);
+        for i in 0..n {
+            for j in i.saturating_sub(kl)..=(i + ku).min(n - 1) {
+                let v = if i == j { 1e-3 * lcg(&mut seed) } else { lcg(&mut seed) };
+                band.add(i, j, v);
+            }
+        }
+        let mut x = vec![0.0; n * stride];
+        for i in 0..n {
+            for c in 0..width {
+                x[i * stride + c] = lcg(&mut seed);
+            }
+        }
+        let mut ax = vec![0.0; n * stride];
+        band.mul_many_add(&x, &mut ax, stride, width);
+        let mut fact = band.clone();
+        let mut piv = Vec::new();
+        fact.factorize(&mut piv).unwrap();
+        let mut solved = ax.clone();
+        fact.solve_many_in_place(&piv, &mut solved, stride, width);
+        for c in 0..width {
+            let col: Vec<f64> = (0..n).map(|i| x[i * stride + c]).collect();
+            let mut one = vec![0.0; n];
+            band.mul_vec(&col, &mut one);
+            for i in 0..n {
+                assert!((one[i] - ax[i * stride + c]).abs() < 1e-12, "product {i},{c}");
+                assert!((solved[i * stride + c] - col[i]).abs() < 1e-8 * (1.0 + col[i].abs()), "solve {i},{c}");
+            }
+        }
+        assert!((0..n).all(|i| (width..stride).all(|c| solved[i * stride + c] == 0.0)), "untouched columns");
     }
 }

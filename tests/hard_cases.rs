@@ -207,3 +207,17 @@ fn snap_loading_after_a_stop() {
     );
     assert!(slack < 100.0 && snap > r.records[0].tow_tension, "slack {slack}, snap {snap}");
 }
+
+/// A long run at a step that is not a binary fraction: the sum of steps drifts by round-off,
+/// and the run must still take exactly one step per interval (a sliver step left over by the
+/// drift once wrecked the rates and stopped a run after about 200 steps).
+#[test]
+fn a_long_run_takes_exactly_one_step_per_interval() {
+    let mut scene = common::reference_tow(3.0, 10, &[]);
+    scene.discretisation.time_step_s = 0.3;
+    scene.discretisation.duration_s = 600.0;
+    let r = run(&scene);
+    assert_eq!(r.status, Status::Completed, "{:?}", r.failure);
+    assert_eq!(r.step_cuts, 0);
+    assert_eq!(r.steps, 2000, "steps taken for 600 s at 0.3 s");
+}

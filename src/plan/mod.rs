@@ -31,6 +31,7 @@
 //! on the rollout, with the same units; the trust-region weight `w_tr` follows the ratio of
 //! achieved to predicted merit reduction (a penalised trust region, as in PTR).
 
+mod condense;
 pub mod guess;
 pub mod problem;
 pub mod rounds;

@@ -193,6 +193,8 @@ pub struct PlanSetup {
     pub check_segments: usize,
     /// Check time step fraction of the planning step.
     pub check_dt: Option<f64>,
+    /// The check scene's generalized-alpha damping.
+    pub check_rho_infinity: f64,
     /// Verification settings.
     pub verification: VerificationSpec,
 }
@@ -338,6 +340,7 @@ impl ProblemSpec {
             check_model: check.model,
             check_segments,
             check_dt: self.verification.time_step_s,
+            check_rho_infinity: check.settings.rho_infinity,
             verification: self.verification.clone(),
         })
     }

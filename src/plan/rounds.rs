@@ -1,7 +1,7 @@
 //! The closed loop: plan, check with the forward simulator, tighten what the check found
 //! violated, re-plan warm from the last plan, for a set number of rounds.
 
-use super::{verify, Plan, PlanObserver, PlanSetup, PlanStatus, Planner, Verification};
+use super::{verify_with, Plan, PlanObserver, PlanSetup, PlanStatus, Planner, Verification};
 
 /// Hooks into the rounds (and, through [`PlanObserver`], the SCP iterations).
 pub trait RoundObserver: PlanObserver {
@@ -58,7 +58,14 @@ pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> 
             planner.solve(&mut obs)
         };
         let dt = setup.check_dt.unwrap_or(plan.duration() / problem.steps as f64 / 4.0);
-        let check = verify(&plan, &setup.problem, &setup.check_model, setup.check_segments, dt);
+        let check = verify_with(
+            &plan,
+            &setup.problem,
+            &setup.check_model,
+            setup.check_segments,
+            dt,
+            setup.check_rho_infinity,
+        );
         observer.on_round_end(round, &plan, &check);
         rounds.push(plan.iterations.clone());
         let done = check.passed && plan.feasible(&problem.scp);

@@ -6,46 +6,12 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::Vector3;
 
+use super::condense::{self, control, width, Sensitivities, SingularStep, SIGMA};
 use super::guess::{self, Naive, RADIUS_FACTORS, SETTLE_LENGTHS};
 use super::{IterRecord, Objective, Plan, PlanObserver, PlanProblem, PlanStatus};
 use crate::disc::{var, AnyDisc, Boundary, Discretisation, Grid, Levels, VarKind};
 use crate::linalg::BandMatrix;
 use crate::sim::{self, Stepper};
-
-/// Variable layout of the subproblem: states `y_k` and `s_k` (k = 1..K), controls `c_k`
-/// (k = 0..K-1: the heading and speed increments over step k, so the heading and speed are
-/// linear in them), the total time, then one slack per soft constraint.
-#[derive(Clone, Copy, Debug)]
-struct Layout {
-    ny: usize,
-    k: usize,
-    /// Depth unknowns per step: nodes 1..=nz, chained node to node so a depth row touches one
-    /// unknown and the subproblem stays banded.
-    nz: usize,
-}
-
-impl Layout {
-    fn y(&self, k: usize) -> usize {
-        (k - 1) * self.ny
-    }
-    fn s(&self, k: usize) -> usize {
-        self.k * self.ny + (k - 1) * 4
-    }
-    fn c(&self, k: usize) -> usize {
-        self.k * self.ny + 4 * self.k + 2 * k
-    }
-    fn sigma(&self) -> usize {
-        self.k * self.ny + 6 * self.k
-    }
-    /// Depth of node `j` (1..=nz) at step `k` (1..=K).
-    fn z(&self, k: usize, j: usize) -> usize {
-        self.sigma() + 1 + (k - 1) * self.nz + (j - 1)
-    }
-    /// Number of non-slack variables.
-    fn base(&self) -> usize {
-        self.sigma() + 1 + self.k * self.nz
-    }
-}
 
 /// A reference: controls and total time, and the states they produce (`s`, `y` at k = 0..K).
 /// Every reference is a rollout, so it meets the dynamics exactly.
@@ -57,33 +23,25 @@ struct Reference {
     y: Vec<Vec<f64>>,
 }
 
-impl Reference {
-    /// Packs the reference into the subproblem's variable vector (`depths` per step).
-    fn pack(&self, lay: Layout, depths: &[Vec<f64>]) -> Vec<f64> {
-        let mut x = vec![0.0; lay.base()];
-        for k in 1..=lay.k {
-            for j in 1..=lay.nz {
-                x[lay.z(k, j)] = depths[k][j];
-            }
-        }
-        for k in 1..=lay.k {
-            x[lay.y(k)..lay.y(k) + lay.ny].copy_from_slice(&self.y[k]);
-            x[lay.s(k)..lay.s(k) + 4].copy_from_slice(&self.s[k]);
-        }
-        for k in 0..lay.k {
-            x[lay.c(k)..lay.c(k) + 2].copy_from_slice(&self.controls[k]);
-        }
-        x[lay.sigma()] = self.sigma;
-        x
-    }
+/// What a soft constraint's gradient is taken in.
+#[derive(Clone, Copy, Debug)]
+enum Var {
+    /// Cable unknown `i` at step `k`.
+    Y(usize, usize),
+    /// Depth of node `j` at step `k`.
+    Z(usize, usize),
+    /// The vessel's final cross-track offset.
+    Cross,
+    /// The total time.
+    Sigma,
 }
 
-/// A constraint the penalty keeps soft: `value <= 0` (or `= 0`), its gradient in subproblem
-/// columns, and the unit it is counted in.
+/// A constraint the penalty keeps soft: `value <= 0` (or `= 0`), its gradient, and the unit
+/// it is counted in.
 struct Soft {
     what: &'static str,
     value: f64,
-    grad: Vec<(usize, f64)>,
+    grad: Vec<(Var, f64)>,
     unit: f64,
     equality: bool,
 }
@@ -130,6 +88,40 @@ fn vel(psi: f64, v: f64) -> Vector3<f64> {
     Vector3::new(v * psi.sin(), v * psi.cos(), 0.0)
 }
 
+/// A subproblem's answer: the controls and time it proposes, and the states it predicts
+/// (the starting point of the rollout's Newton iterations).
+struct Candidate {
+    controls: Vec<[f64; 2]>,
+    sigma: f64,
+    y: Vec<Vec<f64>>,
+}
+
+/// A linearisation about the reference: the condensed subproblem's data.
+struct Linear {
+    sens: Sensitivities,
+    soft: Vec<Soft>,
+    /// Gradient of every soft constraint in the subproblem's columns (natural units).
+    grads: Vec<Vec<f64>>,
+    eq: Rows,
+    hard: Rows,
+    colscale: Vec<f64>,
+    pdiag: Vec<f64>,
+    q: Vec<f64>,
+}
+
+/// A solved subproblem.
+struct Proposal {
+    cand: Candidate,
+    /// The deviation in the subproblem's columns, natural units.
+    d: Vec<f64>,
+    predicted: f64,
+    name: String,
+    variables: usize,
+}
+
+/// Soft rows more than this many units inside their bounds start out of the subproblem.
+const SCREEN_UNITS: f64 = 1.0;
+
 /// Why a rollout failed.
 #[derive(Clone, Debug)]
 struct RolloutFailure {
@@ -144,8 +136,12 @@ pub struct Planner<'a> {
     disc: Discretisation,
     /// The same grid behind the simulator's interface, for its box step.
     any: AnyDisc,
-    lay: Layout,
-    scale: Vec<f64>,
+    /// Steps, cable unknowns per step, deepest node with a depth constraint.
+    k: usize,
+    ny: usize,
+    nz: usize,
+    /// Reference size of every cable unknown (tension, length or 1).
+    y_scale: Vec<f64>,
     reference: Reference,
     /// Depth of every node in the steady tow at the goal's speed and heading.
     steady_depths: Vec<f64>,
@@ -224,35 +220,23 @@ impl<'a> Planner<'a> {
         let kinds: Vec<VarKind> = (0..any.n()).map(|j| any.var_kind(j)).collect();
         let AnyDisc::Reduced(disc) = any else { unreachable!("checked above") };
         let (k, ny) = (problem.steps, disc.n());
-        let lay = Layout { ny, k, nz: problem.bands.depth_nodes[1] };
         let t_ref = (0..disc.grid.nodes()).fold(1.0f64, |m, j| m.max(disc.tension(&y0, j).abs()));
-        let mut scale = vec![1.0; lay.base()];
-        for kk in 1..=k {
-            for j in 0..ny {
-                scale[lay.y(kk) + j] = match kinds[j] {
-                    VarKind::Force => t_ref,
-                    VarKind::Length => model.length(),
-                    _ => 1.0,
-                };
-            }
-            scale[lay.s(kk)..lay.s(kk) + 4].copy_from_slice(&[100.0, 100.0, 0.1, 0.5]);
-        }
-        for kk in 0..k {
-            scale[lay.c(kk)] = 0.05;
-            scale[lay.c(kk) + 1] = 0.05;
-        }
-        scale[lay.sigma()] = 100.0;
-        for kk in 1..=k {
-            for j in 1..=lay.nz {
-                scale[lay.z(kk, j)] = 10.0;
-            }
-        }
+        let y_scale: Vec<f64> = kinds
+            .iter()
+            .map(|kind| match kind {
+                VarKind::Force => t_ref,
+                VarKind::Length => model.length(),
+                _ => 1.0,
+            })
+            .collect();
         let s0 = [start.x, start.y, psi0, start.speed];
         let jac = disc.new_jacobian();
         Ok(Self {
             problem,
-            lay,
-            scale,
+            k,
+            ny,
+            nz: problem.bands.depth_nodes[1],
+            y_scale,
             reference: Reference { controls: Vec::new(), sigma: 0.0, s: vec![s0], y: vec![y0] },
             steady_depths: Vec::new(),
             merit: f64::INFINITY,
@@ -269,7 +253,7 @@ impl<'a> Planner<'a> {
     }
 
     fn rollout_naive(&mut self, naive: &Naive) -> Result<Reference, RolloutFailure> {
-        let controls = naive.controls(self.problem, self.lay.k);
+        let controls = naive.controls(self.problem, self.k);
         let y0 = self.reference.y[0].clone();
         self.rollout(&controls, naive.duration, &y0, None)
     }
@@ -283,7 +267,7 @@ impl<'a> Planner<'a> {
         y0: &[f64],
         guess: Option<&[Vec<f64>]>,
     ) -> Result<Reference, RolloutFailure> {
-        let (k, ny) = (self.lay.k, self.lay.ny);
+        let (k, ny) = (self.k, self.ny);
         let dt = sigma / k as f64;
         let mut s = vec![self.reference.s[0]];
         for c in controls {
@@ -339,7 +323,7 @@ impl<'a> Planner<'a> {
                     let mut change = 0.0f64;
                     for j in 0..ny {
                         y1[j] -= res[j];
-                        change = change.max(res[j].abs() / self.scale[self.lay.y(1) + j]);
+                        change = change.max(res[j].abs() / self.y_scale[j]);
                     }
                     if !change.is_finite() {
                         break;
@@ -365,7 +349,7 @@ impl<'a> Planner<'a> {
     /// speed goal hold) restores it. Kept only if every vessel limit still holds.
     fn correct_offset(&self, controls: &[[f64; 2]], sigma: f64) -> Option<Vec<[f64; 2]>> {
         let p = self.problem;
-        let k = self.lay.k;
+        let k = self.k;
         let dt = sigma / k as f64;
         let s0 = self.reference.s[0];
         let normal = (s0[2].cos(), -s0[2].sin());
@@ -464,19 +448,17 @@ impl<'a> Planner<'a> {
     /// goal and the steady, on-the-line end.
     fn soft(&self, r: &Reference) -> Vec<Soft> {
         let p = self.problem;
-        let (lay, k) = (self.lay, self.lay.k);
+        let k = self.k;
         let b = &p.bands;
         let d = &self.disc;
         let mut out = Vec::new();
-        let shift = |g: &[(usize, f64)], o: usize, sgn: f64| g.iter().map(|(c, v)| (o + c, sgn * v)).collect();
         for kk in 1..=k {
             let y = &r.y[kk];
-            let o = lay.y(kk);
             let depths = self.depths(y);
             for j in b.depth_nodes[0]..=b.depth_nodes[1] {
                 let depth = depths[j];
                 // The tow point (node 0) has no depth unknown: its depth is fixed.
-                let col = |sgn: f64| if j == 0 { vec![] } else { vec![(lay.z(kk, j), sgn)] };
+                let col = |sgn: f64| if j == 0 { vec![] } else { vec![(Var::Z(kk, j), sgn)] };
                 out.push(Soft {
                     what: "depth band",
                     value: depth - b.depth_m[1],
@@ -494,7 +476,7 @@ impl<'a> Planner<'a> {
                 out.push(Soft {
                     what: "least tension",
                     value: b.min_tension_n - d.tension(y, j),
-                    grad: vec![(o + j * d.nv + var::T, -1.0)],
+                    grad: vec![(Var::Y(kk, j * d.nv + var::T), -1.0)],
                     unit: 1000.0,
                     equality: false,
                 });
@@ -502,7 +484,7 @@ impl<'a> Planner<'a> {
             out.push(Soft {
                 what: "tow tension",
                 value: d.tension(y, 0) - b.max_tow_tension_n,
-                grad: vec![(o + var::T, 1.0)],
+                grad: vec![(Var::Y(kk, var::T), 1.0)],
                 unit: 1000.0,
                 equality: false,
             });
@@ -510,15 +492,15 @@ impl<'a> Planner<'a> {
         // Steady at the end: over the last step every unknown changes at a rate of at most
         // tol x its size per settling time (cable length / final speed). Linear in sigma.
         let settle = p.model.length() / p.goal.speed_m_s.max(p.limits.speed_m_s[0]);
-        for j in 0..lay.ny {
+        for j in 0..self.ny {
             let change = r.y[k][j] - r.y[k - 1][j];
-            let size = self.scale[lay.y(k) + j];
+            let size = self.y_scale[j];
             let per_sigma = p.goal.steady_tol * size / (k as f64 * settle);
             for sgn in [1.0, -1.0] {
                 out.push(Soft {
                     what: "steady at the end",
                     value: sgn * change - per_sigma * r.sigma,
-                    grad: vec![(lay.y(k) + j, sgn), (lay.y(k - 1) + j, -sgn), (lay.sigma(), -per_sigma)],
+                    grad: vec![(Var::Y(k, j), sgn), (Var::Y(k - 1, j), -sgn), (Var::Sigma, -per_sigma)],
                     unit: size,
                     equality: false,
                 });
@@ -528,13 +510,11 @@ impl<'a> Planner<'a> {
         let end = r.s[k];
         let h0 = r.s[0][2];
         let normal = Vector3::new(h0.cos(), -h0.sin(), 0.0);
-        let so = lay.s(k);
         let cross = (end[0] - r.s[0][0]) * normal.x + (end[1] - r.s[0][1]) * normal.y;
-        let vessel_grad = [(so, normal.x), (so + 1, normal.y)];
         out.push(Soft {
             what: "final offset",
             value: cross - p.goal.offset_m,
-            grad: vessel_grad.to_vec(),
+            grad: vec![(Var::Cross, 1.0)],
             unit: 10.0,
             equality: true,
         });
@@ -546,7 +526,7 @@ impl<'a> Planner<'a> {
                     out.push(Soft {
                         what: "steady at the end",
                         value: sgn * off - tol,
-                        grad: vec![(lay.z(k, j), sgn)],
+                        grad: vec![(Var::Z(k, j), sgn)],
                         unit: 10.0,
                         equality: false,
                     });
@@ -558,8 +538,8 @@ impl<'a> Planner<'a> {
                 let (side, g) = self.along(&r.y[k], j, normal);
                 let off = cross + side - p.goal.offset_m;
                 for sgn in [1.0, -1.0] {
-                    let mut grad: Vec<(usize, f64)> = shift(&g, lay.y(k), sgn);
-                    grad.extend(vessel_grad.iter().map(|(c, v)| (*c, sgn * v)));
+                    let mut grad: Vec<(Var, f64)> = g.iter().map(|(i, v)| (Var::Y(k, *i), sgn * v)).collect();
+                    grad.push((Var::Cross, sgn));
                     out.push(Soft {
                         what: "array on the line",
                         value: sgn * off - tol,
@@ -595,12 +575,16 @@ impl<'a> Planner<'a> {
 
     /// The cost: total time, or the control effort.
     fn cost(&self, r: &Reference) -> f64 {
+        self.cost_of(&r.controls, r.sigma)
+    }
+
+    fn cost_of(&self, controls: &[[f64; 2]], sigma: f64) -> f64 {
         match self.problem.objective {
-            Objective::MinTime => r.sigma,
+            Objective::MinTime => sigma,
             Objective::LeastEffort => {
                 let (w_r, w_a) = self.effort_weights();
-                let dt = r.sigma / self.lay.k as f64;
-                r.controls.iter().map(|c| (w_r * c[0] * c[0] + w_a * c[1] * c[1]) / dt).sum()
+                let dt = sigma / self.k as f64;
+                controls.iter().map(|c| (w_r * c[0] * c[0] + w_a * c[1] * c[1]) / dt).sum()
             }
         }
     }
@@ -614,183 +598,206 @@ impl<'a> Planner<'a> {
         self.cost(r) + self.problem.scp.penalty * self.violation(r)
     }
 
-    /// Builds and solves the subproblem about the reference. Returns the predicted candidate
-    /// (controls, time and linear states), the predicted merit, Clarabel's status, the solve
-    /// time and the number of variables.
-    fn subproblem(&self) -> (Option<(Reference, f64)>, String, f64, usize) {
+    /// A soft constraint's gradient in the subproblem's columns (natural units).
+    fn dense_grad(&self, sens: &Sensitivities, grad: &[(Var, f64)]) -> Vec<f64> {
+        let n = sens.ncol;
+        let mut g = vec![0.0; n];
+        for &(v, c) in grad {
+            let row = match v {
+                Var::Y(k, i) => &sens.y[k][i * n..i * n + width(k)],
+                Var::Z(k, j) => &sens.z[k][(j - 1) * n..(j - 1) * n + width(k)],
+                Var::Cross => &sens.cross[..],
+                Var::Sigma => {
+                    g[SIGMA] += c;
+                    continue;
+                }
+            };
+            g.iter_mut().zip(row).for_each(|(gi, ri)| *gi += c * ri);
+        }
+        g
+    }
+
+    /// The vessel limits and the heading and speed goal, linear in the decision deviations
+    /// (natural units): every candidate and every rollout along the step meets them.
+    fn hard_rows(&self) -> (Rows, Rows) {
         let p = self.problem;
-        let lay = self.lay;
-        let (k, ny) = (lay.k, lay.ny);
+        let k = self.k;
         let r = &self.reference;
         let sigma = r.sigma;
-        let dt = sigma / k as f64;
-        let model = &p.model;
-        let any = &self.any;
-        let mut eq = Rows::default();
-        let mut ineq = Rows::default();
-        // Cable dynamics: the rollout meets them, so the linearisation is about a true solution.
-        for kk in 0..k {
-            let (y0, y1) = (&r.y[kk], &r.y[kk + 1]);
-            let s1 = r.s[kk + 1];
-            let bc = Boundary::new(vel(s1[2], s1[3]), -model.tow_depth);
-            let step = any.box_step(model, y0, y1, dt, bc);
-            let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); ny];
-            for (i, j, v) in step.d_new.triplets() {
-                rows[i].push((lay.y(kk + 1) + j, v));
-            }
-            if kk > 0 {
-                for (i, j, v) in step.d_old.triplets() {
-                    rows[i].push((lay.y(kk) + j, v));
-                }
-            }
-            for (i, row) in rows.iter_mut().enumerate() {
-                row.push((lay.sigma(), step.d_dt[i] / k as f64));
-            }
-            // Tow-point velocity rows: R = u0 - v(heading, speed).
-            let (psi, v) = (s1[2], s1[3]);
-            let dpsi = [-v * psi.cos(), v * psi.sin(), 0.0];
-            let dv = [-psi.sin(), -psi.cos(), 0.0];
-            for c in 0..3 {
-                rows[c].push((lay.s(kk + 1) + 2, dpsi[c]));
-                rows[c].push((lay.s(kk + 1) + 3, dv[c]));
-            }
-            for (i, row) in rows.iter().enumerate() {
-                eq.push(row, -step.residual[i]);
-            }
-        }
-        // Vessel kinematics (trapezoidal), linearised.
-        for kk in 0..k {
-            let (a, b) = (r.s[kk], r.s[kk + 1]);
-            let c = r.controls[kk];
-            let sa = |o: usize| if kk == 0 { None } else { Some(lay.s(kk) + o) };
-            let sb = |o: usize| lay.s(kk + 1) + o;
-            let fx = b[0] - a[0] - 0.5 * dt * (a[3] * a[2].sin() + b[3] * b[2].sin());
-            let fy = b[1] - a[1] - 0.5 * dt * (a[3] * a[2].cos() + b[3] * b[2].cos());
-            let mut row = vec![(sb(0), 1.0), (sb(2), -0.5 * dt * b[3] * b[2].cos()), (sb(3), -0.5 * dt * b[2].sin())];
-            row.push((lay.sigma(), -0.5 / k as f64 * (a[3] * a[2].sin() + b[3] * b[2].sin())));
-            if let (Some(x), Some(h), Some(v)) = (sa(0), sa(2), sa(3)) {
-                row.extend([(x, -1.0), (h, -0.5 * dt * a[3] * a[2].cos()), (v, -0.5 * dt * a[2].sin())]);
-            }
-            eq.push(&row, -fx);
-            let mut row = vec![(sb(1), 1.0), (sb(2), 0.5 * dt * b[3] * b[2].sin()), (sb(3), -0.5 * dt * b[2].cos())];
-            row.push((lay.sigma(), -0.5 / k as f64 * (a[3] * a[2].cos() + b[3] * b[2].cos())));
-            if let (Some(x), Some(h), Some(v)) = (sa(1), sa(2), sa(3)) {
-                row.extend([(x, -1.0), (h, 0.5 * dt * a[3] * a[2].sin()), (v, -0.5 * dt * a[2].cos())]);
-            }
-            eq.push(&row, -fy);
-            for (o, ci) in [(2usize, 0usize), (3, 1)] {
-                let f = b[o] - a[o] - c[ci];
-                let mut row = vec![(sb(o), 1.0), (lay.c(kk) + ci, -1.0)];
-                if let Some(x) = sa(o) {
-                    row.push((x, -1.0));
-                }
-                eq.push(&row, -f);
-            }
-        }
-        // Depth chain: z_j - z_(j-1) + h/2 (e q_z at j-1 and j) = 0, linearised.
-        for kk in 1..=k {
-            let y = &r.y[kk];
-            let depths = self.depths(y);
-            let d = &self.disc;
-            for j in 1..=lay.nz {
-                let i = j - 1;
-                let sec = &model.sections[d.grid.cell_section[i]];
-                let h = d.grid.s[j] - d.grid.s[i];
-                let mut row = vec![(lay.z(kk, j), 1.0)];
-                if j > 1 {
-                    row.push((lay.z(kk, j - 1), -1.0));
-                }
-                let mut f = depths[j] - depths[i];
-                for node in [i, j] {
-                    let (e, de) = crate::model::reduced::stretch(sec, d.tension(y, node));
-                    let qz = d.q(y, node).z;
-                    f += 0.5 * h * e * qz;
-                    row.push((lay.y(kk) + node * d.nv + var::Q + 2, 0.5 * h * e));
-                    row.push((lay.y(kk) + node * d.nv + var::T, 0.5 * h * de * qz));
-                }
-                eq.push(&row, -f);
-            }
-        }
-        // Hard limits of the vessel and the heading and speed goal: linear in the unknowns (the
-        // turn-rate change by a tangent that under-estimates sigma^2), so every candidate and
-        // every rollout along the step meets them.
+        let (mut eq, mut ineq) = (Rows::default(), Rows::default());
         let (vmin, vmax) = (p.limits.speed_m_s[0], p.limits.speed_m_s[1]);
         let kf = k as f64;
         let rmax = p.limits.turn_rate_deg_s.to_radians() / kf;
         let amax = p.limits.accel_m_s2 / kf;
         let jmax = p.limits.turn_accel_deg_s2.to_radians() / (kf * kf);
+        let mut speed_row = Vec::with_capacity(k);
         for kk in 1..=k {
+            // The speed at step kk is the sum of the increments before it.
+            speed_row.push((control(kk - 1, 1), 1.0));
             let v = r.s[kk][3];
-            ineq.push(&[(lay.s(kk) + 3, 1.0)], vmax - v);
-            ineq.push(&[(lay.s(kk) + 3, -1.0)], v - vmin);
+            ineq.push(&speed_row, vmax - v);
+            let neg: Vec<(usize, f64)> = speed_row.iter().map(|(c, x)| (*c, -x)).collect();
+            ineq.push(&neg, v - vmin);
         }
         for kk in 0..k {
             let [dpsi, dv] = r.controls[kk];
             for sgn in [1.0, -1.0] {
                 // |dpsi| <= r_max sigma / K and |dv| <= a_max sigma / K.
-                ineq.push(&[(lay.c(kk), sgn), (lay.sigma(), -rmax)], rmax * sigma - sgn * dpsi);
-                ineq.push(&[(lay.c(kk) + 1, sgn), (lay.sigma(), -amax)], amax * sigma - sgn * dv);
+                ineq.push(&[(control(kk, 0), sgn), (SIGMA, -rmax)], rmax * sigma - sgn * dpsi);
+                ineq.push(&[(control(kk, 1), sgn), (SIGMA, -amax)], amax * sigma - sgn * dv);
                 if kk > 0 {
-                    // |dpsi_k - dpsi_(k-1)| <= j_max (sigma / K)^2.
+                    // |dpsi_k - dpsi_(k-1)| <= j_max (sigma / K)^2, by a tangent that
+                    // under-estimates sigma^2.
                     let d2 = dpsi - r.controls[kk - 1][0];
                     ineq.push(
-                        &[(lay.c(kk), sgn), (lay.c(kk - 1), -sgn), (lay.sigma(), -2.0 * jmax * sigma)],
+                        &[(control(kk, 0), sgn), (control(kk - 1, 0), -sgn), (SIGMA, -2.0 * jmax * sigma)],
                         jmax * sigma * sigma - sgn * d2,
                     );
                 }
             }
         }
-        ineq.push(&[(lay.sigma(), 1.0)], p.time_s[1] - sigma);
-        ineq.push(&[(lay.sigma(), -1.0)], sigma - p.time_s[0]);
+        ineq.push(&[(SIGMA, 1.0)], p.time_s[1] - sigma);
+        ineq.push(&[(SIGMA, -1.0)], sigma - p.time_s[0]);
         let end = r.s[k];
-        eq.push(&[(lay.s(k) + 2, 1.0)], self.goal_heading(end[2]) - end[2]);
-        eq.push(&[(lay.s(k) + 3, 1.0)], p.goal.speed_m_s - end[3]);
-        eq.push(&[(lay.c(k - 1), 1.0)], -r.controls[k - 1][0]);
-        // Soft constraints, each with its slack: g + grad d <= unit * slack (both signs for
-        // an equality), slack >= 0.
+        let heading: Vec<(usize, f64)> = (0..k).map(|j| (control(j, 0), 1.0)).collect();
+        let speed: Vec<(usize, f64)> = (0..k).map(|j| (control(j, 1), 1.0)).collect();
+        eq.push(&heading, self.goal_heading(end[2]) - end[2]);
+        eq.push(&speed, p.goal.speed_m_s - end[3]);
+        eq.push(&[(control(k - 1, 0), 1.0)], -r.controls[k - 1][0]);
+        (eq, ineq)
+    }
+
+    /// The condensed subproblem about the reference (see the module docs): sensitivities,
+    /// hard rows, soft rows with dense gradients, objective and trust region.
+    fn linearise(&self) -> Result<Linear, String> {
+        let p = self.problem;
+        let k = self.k;
+        let r = &self.reference;
+        let dt = r.sigma / k as f64;
+        let sens = condense::sensitivities(&p.model, &self.any, &self.disc, &r.s, &r.y, r.sigma, self.nz)
+            .map_err(|SingularStep(step)| format!("singular box step at step {step}"))?;
+        let ncol = sens.ncol;
+        let colscale: Vec<f64> = (0..ncol).map(|c| if c == SIGMA { 100.0 } else { 0.05 }).collect();
+        let (eq, hard) = self.hard_rows();
         let soft = self.soft(r);
-        let base = lay.base();
-        let n = base + soft.len();
-        for (i, c) in soft.iter().enumerate() {
-            let slack = base + i;
-            for sgn in if c.equality { &[1.0, -1.0][..] } else { &[1.0][..] } {
-                let mut row: Vec<(usize, f64)> = c.grad.iter().map(|(j, v)| (*j, sgn * v / c.unit)).collect();
-                row.push((slack, -1.0));
-                ineq.push_row(&row, -sgn * c.value / c.unit, true);
-            }
-            ineq.push_row(&[(slack, -1.0)], 0.0, true);
-        }
-        // Objective and the penalised trust region, in scaled deviations.
-        let colscale = |c: usize| if c < base { self.scale[c] } else { 1.0 };
-        let mut q = vec![0.0; n];
-        let mut pdiag = vec![2.0 * self.trust_weight; base];
+        let grads: Vec<Vec<f64>> = soft.iter().map(|c| self.dense_grad(&sens, &c.grad)).collect();
+        // Objective and trust region (diagonal, in scaled deviations).
+        let mut pdiag = vec![2.0 * self.trust_weight; ncol];
+        let mut q = vec![0.0; ncol];
         match p.objective {
-            Objective::MinTime => q[lay.sigma()] = colscale(lay.sigma()),
+            Objective::MinTime => q[SIGMA] = colscale[SIGMA],
             Objective::LeastEffort => {
                 let (w_r, w_a) = self.effort_weights();
                 for kk in 0..k {
                     for (ci, w) in [(0, w_r), (1, w_a)] {
-                        let col = lay.c(kk) + ci;
-                        let sc = colscale(col);
+                        let col = control(kk, ci);
+                        let sc = colscale[col];
                         pdiag[col] += 2.0 * w * sc * sc / dt;
                         q[col] = 2.0 * w * sc * r.controls[kk][ci] / dt;
                     }
                 }
             }
         }
-        for qi in q.iter_mut().skip(base) {
-            *qi = p.scp.penalty;
+        Ok(Linear { sens, soft, grads, eq, hard, colscale, pdiag, q })
+    }
+
+    /// Solves the subproblem with the soft constraints' values `values` (the reference's, or
+    /// a second-order correction's). The soft rows far inside their bounds are left out, and
+    /// any the solution would break are added and the subproblem solved again, so the answer
+    /// is the full subproblem's. Returns the candidate, its deviation (natural units), the
+    /// predicted merit, Clarabel's status and the number of variables.
+    fn solve_linear(&self, lin: &Linear, values: &[f64]) -> Result<Proposal, String> {
+        let p = self.problem;
+        let k = self.k;
+        let r = &self.reference;
+        let (soft, grads, colscale) = (&lin.soft, &lin.grads, &lin.colscale);
+        let ncol = colscale.len();
+        let mut included: Vec<bool> =
+            soft.iter().zip(values).map(|(c, v)| c.equality || v / c.unit > -SCREEN_UNITS).collect();
+        let mut passes = 0;
+        let (x, name, n) = loop {
+            passes += 1;
+            let rows: Vec<usize> = (0..soft.len()).filter(|&i| included[i]).collect();
+            let (x, name, n) = self.solve_qp(lin, values, &rows)?;
+            // A left-out row the step would break joins, and the subproblem is solved again.
+            let mut added = 0;
+            for i in 0..soft.len() {
+                if included[i] {
+                    continue;
+                }
+                let pred = values[i] + (0..ncol).map(|c| grads[i][c] * colscale[c] * x[c]).sum::<f64>();
+                if pred > 1e-9 * soft[i].unit {
+                    included[i] = true;
+                    added += 1;
+                }
+            }
+            if added == 0 {
+                let name = format!("{name}; {}/{} soft rows; {passes} pass(es)", rows.len(), soft.len());
+                break (x, name, n);
+            }
+        };
+        let d: Vec<f64> = (0..ncol).map(|c| x[c] * colscale[c]).collect();
+        let sens = &lin.sens;
+        let y = r
+            .y
+            .iter()
+            .enumerate()
+            .map(|(kk, yk)| {
+                let w = width(kk);
+                yk.iter()
+                    .enumerate()
+                    .map(|(i, v)| v + sens.y[kk][i * ncol..i * ncol + w].iter().zip(&d).map(|(a, b)| a * b).sum::<f64>())
+                    .collect()
+            })
+            .collect();
+        let cand = Candidate {
+            controls: (0..k).map(|kk| [r.controls[kk][0] + d[control(kk, 0)], r.controls[kk][1] + d[control(kk, 1)]]).collect(),
+            sigma: r.sigma + d[SIGMA],
+            y,
+        };
+        let slack: f64 = x[ncol..].iter().map(|s| s.max(0.0)).sum();
+        let predicted = self.cost_of(&cand.controls, cand.sigma) + p.scp.penalty * slack;
+        Ok(Proposal { cand, d, predicted, name, variables: n })
+    }
+
+    /// One Clarabel solve of the subproblem with the soft rows `rows`: returns the scaled
+    /// deviations (then the slacks), the status line and the number of variables.
+    fn solve_qp(&self, lin: &Linear, values: &[f64], rows: &[usize]) -> Result<(Vec<f64>, String, usize), String> {
+        let Linear { soft, grads, eq, hard, colscale, pdiag, q, .. } = lin;
+        let ncol = colscale.len();
+        let n = ncol + rows.len();
+        let mut ineq = Rows::default();
+        ineq.i = hard.i.clone();
+        ineq.j = hard.j.clone();
+        ineq.v = hard.v.clone();
+        ineq.b = hard.b.clone();
+        ineq.unit_rows = hard.unit_rows.clone();
+        // Soft rows, each with its slack: g + grad d <= unit * slack (both signs for an
+        // equality), slack >= 0.
+        for (s, &i) in rows.iter().enumerate() {
+            let c = &soft[i];
+            let slack = ncol + s;
+            for sgn in if c.equality { &[1.0, -1.0][..] } else { &[1.0][..] } {
+                let mut row: Vec<(usize, f64)> =
+                    grads[i].iter().enumerate().map(|(j, v)| (j, sgn * v / c.unit)).collect();
+                row.push((slack, -1.0));
+                ineq.push_row(&row, -sgn * values[i] / c.unit, true);
+            }
+            ineq.push_row(&[(slack, -1.0)], 0.0, true);
         }
-        let colptr: Vec<usize> = (0..=n).map(|c| c.min(base)).collect();
-        let pm = CscMatrix::new(n, n, colptr, (0..base).collect(), pdiag);
+        let colscale = |c: usize| if c < ncol { colscale[c] } else { 1.0 };
+        let mut qq = q.to_vec();
+        qq.resize(n, self.problem.scp.penalty);
+        let colptr: Vec<usize> = (0..=n).map(|c| c.min(ncol)).collect();
+        let pm = CscMatrix::new(n, n, colptr, (0..ncol).collect(), pdiag.to_vec());
         let m_eq = eq.b.len();
-        let (mut i, mut j, mut v) = (eq.i, eq.j, eq.v);
+        let (mut i, mut j, mut v) = (eq.i.clone(), eq.j.clone(), eq.v.clone());
         i.extend(ineq.i.iter().map(|r| r + m_eq));
         j.extend(ineq.j);
         v.extend(ineq.v);
-        let mut b = eq.b;
+        let mut b = eq.b.clone();
         b.extend(ineq.b);
-        let mut unit_rows = eq.unit_rows;
+        let mut unit_rows = eq.unit_rows.clone();
         unit_rows.extend(ineq.unit_rows);
         // Equilibrate the hard rows by their largest scaled coefficient; soft rows are in units.
         let mut rowmax = vec![0.0f64; b.len()];
@@ -819,35 +826,14 @@ impl<'a> Planner<'a> {
             max_iter: 200,
             ..Default::default()
         };
-        let start = Instant::now();
-        let mut solver = match DefaultSolver::new(&pm, &q, &a, &b, &cones, settings) {
-            Ok(s) => s,
-            Err(e) => return (None, format!("setup failed: {e}"), 0.0, n),
-        };
+        let mut solver = DefaultSolver::new(&pm, &qq, &a, &b, &cones, settings).map_err(|e| format!("setup failed: {e}"))?;
         solver.solve();
-        let time = start.elapsed().as_secs_f64();
         let status = solver.solution.status;
         let name = format!("{status:?} in {}", solver.solution.iterations);
         if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-            return (None, name, time, n);
+            return Err(name);
         }
-        let delta = &solver.solution.x;
-        let depths: Vec<Vec<f64>> = r.y.iter().map(|y| self.depths(y)).collect();
-        let mut x = r.pack(lay, &depths);
-        for (jj, xj) in x.iter_mut().enumerate() {
-            *xj += delta[jj] * self.scale[jj];
-        }
-        let cand = Reference {
-            controls: (0..k).map(|kk| [x[lay.c(kk)], x[lay.c(kk) + 1]]).collect(),
-            sigma: x[lay.sigma()],
-            s: std::iter::once(r.s[0])
-                .chain((1..=k).map(|kk| [x[lay.s(kk)], x[lay.s(kk) + 1], x[lay.s(kk) + 2], x[lay.s(kk) + 3]]))
-                .collect(),
-            y: std::iter::once(r.y[0].clone()).chain((1..=k).map(|kk| x[lay.y(kk)..lay.y(kk) + ny].to_vec())).collect(),
-        };
-        let slack: f64 = delta[base..].iter().map(|s| s.max(0.0)).sum();
-        let predicted = self.cost(&cand) + p.scp.penalty * slack;
-        (Some((cand, predicted)), name, time, n)
+        Ok((solver.solution.x.clone(), name, n))
     }
 
     /// One SCP iteration: solve the subproblem, then roll out its controls along the step,
@@ -855,7 +841,12 @@ impl<'a> Planner<'a> {
     /// The trust weight follows: loosened when the full step did as predicted, tightened
     /// when it had to be shortened or was refused.
     pub fn iterate(&mut self, iteration: usize) -> IterRecord {
-        let (solved, name, time, variables) = self.subproblem();
+        let start = Instant::now();
+        let lin = self.linearise();
+        let proposal = lin.as_ref().map_err(Clone::clone).and_then(|lin| {
+            let values: Vec<f64> = lin.soft.iter().map(|c| c.value).collect();
+            self.solve_linear(lin, &values)
+        });
         let mut rec = IterRecord {
             iteration,
             time_s: self.reference.sigma,
@@ -865,28 +856,52 @@ impl<'a> Planner<'a> {
             actual: 0.0,
             trust_weight: self.trust_weight,
             step: 0.0,
-            subproblem: name,
-            variables,
-            solve_time_s: time,
+            subproblem: String::new(),
+            variables: 0,
+            solve_time_s: start.elapsed().as_secs_f64(),
             accepted: false,
         };
-        let Some((lin, predicted_merit)) = solved else {
-            self.trust_weight *= 4.0;
-            return rec;
+        let (lin, prop) = match (lin, proposal) {
+            (Ok(lin), Ok(prop)) => (lin, prop),
+            (Err(name), _) | (_, Err(name)) => {
+                rec.subproblem = name;
+                self.trust_weight *= 4.0;
+                return rec;
+            }
         };
-        rec.predicted = self.merit - predicted_merit;
-        let y0 = self.reference.y[0].clone();
+        rec.subproblem = prop.name.clone();
+        rec.variables = prop.variables;
+        rec.predicted = self.merit - prop.predicted;
         let mut last_failure = None;
         for alpha in [1.0, 0.5, 0.25, 0.125] {
-            let r = &self.reference;
-            let mix = |a: f64, b: f64| a + alpha * (b - a);
-            let controls: Vec<[f64; 2]> =
-                r.controls.iter().zip(&lin.controls).map(|(a, b)| [mix(a[0], b[0]), mix(a[1], b[1])]).collect();
-            let guess: Vec<Vec<f64>> =
-                r.y.iter().zip(&lin.y).map(|(a, b)| a.iter().zip(b).map(|(x, y)| mix(*x, *y)).collect()).collect();
-            let sigma = mix(r.sigma, lin.sigma);
-            let controls = self.correct_offset(&controls, sigma).unwrap_or(controls);
-            match self.rollout(&controls, sigma, &y0, Some(&guess)) {
+            let mut trial = self.trial(&prop.cand, alpha);
+            if alpha == 1.0 {
+                // The full step fell short of its prediction: a second-order correction
+                // re-solves with the constraints' curvature seen at the trial point
+                // (values g(x + d) - grad g . d), which restores the fast local convergence
+                // an exact penalty otherwise loses (the Maratos effect).
+                if let Ok(t) = &trial {
+                    if self.merit - self.merit_of(t) < 0.75 * rec.predicted {
+                        let t0 = Instant::now();
+                        let values: Vec<f64> = self
+                            .soft(t)
+                            .iter()
+                            .zip(&lin.grads)
+                            .map(|(c, g)| c.value - g.iter().zip(&prop.d).map(|(a, b)| a * b).sum::<f64>())
+                            .collect();
+                        if let Ok(p2) = self.solve_linear(&lin, &values) {
+                            rec.solve_time_s += t0.elapsed().as_secs_f64();
+                            if let Ok(t2) = self.trial(&p2.cand, 1.0) {
+                                if self.merit_of(&t2) < self.merit_of(t) {
+                                    trial = Ok(t2);
+                                    rec.subproblem.push_str("; corrected");
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            match trial {
                 Err(f) => last_failure = Some(f),
                 Ok(cand) => {
                     let m = self.merit_of(&cand);
@@ -919,6 +934,21 @@ impl<'a> Planner<'a> {
         rec
     }
 
+    /// The rollout a fraction `alpha` of the way to a candidate, the vessel's final offset
+    /// corrected (see [`Planner::correct_offset`]).
+    fn trial(&mut self, cand: &Candidate, alpha: f64) -> Result<Reference, RolloutFailure> {
+        let r = &self.reference;
+        let mix = |a: f64, b: f64| a + alpha * (b - a);
+        let controls: Vec<[f64; 2]> =
+            r.controls.iter().zip(&cand.controls).map(|(a, b)| [mix(a[0], b[0]), mix(a[1], b[1])]).collect();
+        let guess: Vec<Vec<f64>> =
+            r.y.iter().zip(&cand.y).map(|(a, b)| a.iter().zip(b).map(|(x, y)| mix(*x, *y)).collect()).collect();
+        let sigma = mix(r.sigma, cand.sigma);
+        let controls = self.correct_offset(&controls, sigma).unwrap_or(controls);
+        let y0 = r.y[0].clone();
+        self.rollout(&controls, sigma, &y0, Some(&guess))
+    }
+
     /// Runs the SCP loop to a status; observers see every iteration. It stops when the
     /// subproblem, at no more than the initial trust weight, predicts almost no gain: a
     /// stationary point of the penalised problem.
@@ -927,6 +957,7 @@ impl<'a> Planner<'a> {
         let mut records = Vec::new();
         let mut status = PlanStatus::IterationLimit;
         let mut rejections = 0;
+        let mut looked_looser = false;
         for it in 1..=p.scp.max_iterations {
             let rec = self.iterate(it);
             for o in observers.iter_mut() {
@@ -937,20 +968,25 @@ impl<'a> Planner<'a> {
             let weight_used = rec.trust_weight;
             let accepted = rec.accepted;
             records.push(rec);
+            // Stationary at the initial weight, or the looser look after a stationary step
+            // was refused (so the tighter region was needed): a stationary point.
+            if (stationary && weight_used <= p.scp.trust_weight * (1.0 + 1e-12)) || (looked_looser && !accepted) {
+                let v = self.violation(&self.reference);
+                status = if v <= p.scp.violation_tol {
+                    PlanStatus::Converged
+                } else if v <= super::FEASIBILITY_TOL {
+                    PlanStatus::Stalled
+                } else {
+                    self.infeasible()
+                };
+                break;
+            }
+            looked_looser = false;
             if stationary {
-                if weight_used <= p.scp.trust_weight * (1.0 + 1e-12) {
-                    let v = self.violation(&self.reference);
-                    status = if v <= p.scp.violation_tol {
-                        PlanStatus::Converged
-                    } else if v <= super::FEASIBILITY_TOL {
-                        PlanStatus::Stalled
-                    } else {
-                        self.infeasible()
-                    };
-                    break;
-                }
-                // Small only because the trust region is tight: loosen it and look again.
+                // Small perhaps only because the trust region is tight: loosen it and look again.
                 self.trust_weight = (weight_used / 8.0).max(p.scp.trust_weight);
+                looked_looser = true;
+                rejections = 0;
                 continue;
             }
             if accepted {
@@ -987,7 +1023,7 @@ impl<'a> Planner<'a> {
 
     fn finish(self, status: PlanStatus, iterations: Vec<IterRecord>) -> Plan {
         let violation = self.violation(&self.reference);
-        let k = self.lay.k;
+        let k = self.k;
         let r = &self.reference;
         let dt = r.sigma / k as f64;
         let p = self.problem;

@@ -164,14 +164,29 @@ fn steady_reference(model: &CableModel, segments: usize, heading_deg: f64, speed
 }
 
 /// Re-simulates a plan with the forward simulator on a grid of `segments` at time step `dt`
-/// (the vessel follows the plan's positions and velocities), and measures the margins.
+/// (the vessel follows the plan's positions and velocities), and measures the margins. The
+/// simulator's damping is the scenes' default for the model (`rho_infinity` 0.3 with bending,
+/// 0.8 without); [`verify_with`] takes it from the check's scene.
 pub fn verify(plan: &Plan, problem: &PlanProblem, model: &CableModel, segments: usize, dt: f64) -> Verification {
+    let rho = if model.has(crate::model::Effect::Bending) { 0.3 } else { 0.8 };
+    verify_with(plan, problem, model, segments, dt, rho)
+}
+
+/// [`verify`] with generalized-alpha's high-frequency spectral radius `rho_infinity`.
+pub fn verify_with(
+    plan: &Plan,
+    problem: &PlanProblem,
+    model: &CableModel,
+    segments: usize,
+    dt: f64,
+    rho_infinity: f64,
+) -> Verification {
     let samples: Vec<(f64, f64, f64)> = plan.t.iter().zip(&plan.vessel).map(|(t, v)| (*t, v[0], v[1])).collect();
     let vels: Vec<(f64, f64)> =
         plan.vessel.iter().map(|v| (v[3] * v[2].to_radians().sin(), v[3] * v[2].to_radians().cos())).collect();
     let motion = SeriesPath::with_velocities(&samples, &vels);
     let duration = plan.duration();
-    let settings = SimSettings { time_step: dt, duration, output_interval: duration.max(dt), ..Default::default() };
+    let settings = SimSettings { time_step: dt, duration, output_interval: duration.max(dt), rho_infinity, ..Default::default() };
     let mut watch = BandWatch::new(problem);
     let run = sim::simulate(model, &motion, &settings, segments, &mut [&mut watch]);
     let (depth_violation, tension_violation) = watch.violations(problem);

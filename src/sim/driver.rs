@@ -320,7 +320,9 @@ pub fn simulate(
             match stepper.step(&y, &ydot, h, top, &mut y_new, &mut ydot_new) {
                 Ok(it) => {
                     iters += it;
-                    t += h;
+                    // Land exactly on the target: a sum of steps drifts by round-off, and the
+                    // sliver of a step it would leave makes the rates (y - y_n) / h blow up.
+                    t = if t_target - (t + h) <= 1e-6 * dt { t_target } else { t + h };
                     std::mem::swap(&mut y, &mut y_new);
                     std::mem::swap(&mut ydot, &mut ydot_new);
                     result.steps += 1;

@@ -1,0 +1,154 @@
+//! Condensing: the rollout's sensitivities to the decision variables, so the subproblem has
+//! only the total time and the controls as unknowns.
+//!
+//! Every reference is a rollout, so the box step holds exactly at each step; linearised,
+//! `dR/dy1 dy(k+1) + dR/dy0 dy(k) + dR/d(dt) dsigma / K + dR/ds ds(k+1) = 0`, and since `dR/dy1`
+//! is the simulator's Newton matrix (banded, factorised once per step) the states' deviations
+//! are linear maps of the decision deviations: `dy(k) = S_k d`. Propagating `S_k` costs a
+//! banded solve with `1 + 2k` right-hand sides per step; the subproblem then has `1 + 2K`
+//! columns instead of `K` cable states, and its rows are the bands and the end conditions
+//! only. Without this the KKT system of the sparse transcription is a two-dimensional grid
+//! (nodes x steps) whose factorisation grew as `K ny^3`: 27 s per subproblem at 30 nodes and
+//! 100 steps, against a fraction of a second condensed.
+
+use nalgebra::Vector3;
+
+use crate::disc::{var, AnyDisc, Boundary, Discretisation};
+use crate::model::CableModel;
+
+/// Column of the total time.
+pub(super) const SIGMA: usize = 0;
+
+/// Column of control `i` (0: heading increment, 1: speed increment) of step `k`.
+pub(super) fn control(k: usize, i: usize) -> usize {
+    1 + 2 * k + i
+}
+
+/// Number of columns the state at step `k` depends on: the time and the controls before it.
+pub(super) fn width(k: usize) -> usize {
+    1 + 2 * k
+}
+
+/// The rollout's sensitivities, row-major with `ncol` columns (only the first `width(k)` of
+/// step `k` can be non-zero).
+pub(super) struct Sensitivities {
+    pub ncol: usize,
+    /// `d y_k / d(sigma, controls)`, `ny x ncol`, for k = 0..=K.
+    pub y: Vec<Vec<f64>>,
+    /// `d depth(node j) / d(...)` for nodes 1..=nz (row `j - 1`), for k = 0..=K.
+    pub z: Vec<Vec<f64>>,
+    /// `d cross_K / d(...)`: the vessel's final offset from the initial course.
+    pub cross: Vec<f64>,
+}
+
+/// A failure to condense: the box step's Newton matrix was singular at this step.
+#[derive(Debug)]
+pub(super) struct SingularStep(pub usize);
+
+fn vel(psi: f64, v: f64) -> Vector3<f64> {
+    Vector3::new(v * psi.sin(), v * psi.cos(), 0.0)
+}
+
+/// Propagates the sensitivities along the rollout `(s, y)` of total time `sigma`; `nz` is the
+/// deepest node whose depth is constrained.
+pub(super) fn sensitivities(
+    model: &CableModel,
+    any: &AnyDisc,
+    disc: &Discretisation,
+    s: &[[f64; 4]],
+    y: &[Vec<f64>],
+    sigma: f64,
+    nz: usize,
+) -> Result<Sensitivities, SingularStep> {
+    let k_steps = y.len() - 1;
+    let ny = y[0].len();
+    let ncol = width(k_steps);
+    let dt = sigma / k_steps as f64;
+    let mut sy = vec![vec![0.0; ny * ncol]];
+    let mut pivots = Vec::new();
+    for kk in 0..k_steps {
+        let (y0, y1) = (&y[kk], &y[kk + 1]);
+        let (psi, v) = (s[kk + 1][2], s[kk + 1][3]);
+        let bc = Boundary::new(vel(psi, v), -model.tow_depth);
+        let step = any.box_step(model, y0, y1, dt, bc);
+        let w = width(kk + 1);
+        let mut rhs = vec![0.0; ny * ncol];
+        step.d_old.mul_many_add(&sy[kk], &mut rhs, ncol, width(kk));
+        for i in 0..ny {
+            rhs[i * ncol + SIGMA] += step.d_dt[i] / k_steps as f64;
+        }
+        // The tow point's velocity rows, R = u0 - v(heading, speed): heading and speed at
+        // step k+1 are the sums of the increments 0..=k.
+        let dpsi = [-v * psi.cos(), v * psi.sin(), 0.0];
+        let dv = [-psi.sin(), -psi.cos(), 0.0];
+        for c in 0..3 {
+            for j in 0..=kk {
+                rhs[c * ncol + control(j, 0)] += dpsi[c];
+                rhs[c * ncol + control(j, 1)] += dv[c];
+            }
+        }
+        let mut d_new = step.d_new;
+        d_new.factorize(&mut pivots).map_err(|_| SingularStep(kk + 1))?;
+        d_new.solve_many_in_place(&pivots, &mut rhs, ncol, w);
+        rhs.iter_mut().for_each(|x| *x = -*x);
+        sy.push(rhs);
+    }
+    let z = (0..=k_steps).map(|kk| depth_rows(model, disc, &y[kk], &sy[kk], ncol, width(kk), nz)).collect();
+    let cross = cross_row(s, sigma, ncol);
+    Ok(Sensitivities { ncol, y: sy, z, cross })
+}
+
+/// Depth sensitivities by the trapezoidal chain from the tow point (fixed):
+/// `depth_j = depth_(j-1) - h/2 (e q_z at j-1 and j)`.
+fn depth_rows(
+    model: &CableModel,
+    d: &Discretisation,
+    y: &[f64],
+    sy: &[f64],
+    ncol: usize,
+    w: usize,
+    nz: usize,
+) -> Vec<f64> {
+    let mut out = vec![0.0; nz * ncol];
+    let mut row = vec![0.0; w];
+    for j in 1..=nz {
+        let i = j - 1;
+        let sec = &model.sections[d.grid.cell_section[i]];
+        let h = d.grid.s[j] - d.grid.s[i];
+        for node in [i, j] {
+            let (e, de) = crate::model::reduced::stretch(sec, d.tension(y, node));
+            let qz = d.q(y, node).z;
+            let rq = (node * d.nv + var::Q + 2) * ncol;
+            let rt = (node * d.nv + var::T) * ncol;
+            for c in 0..w {
+                row[c] -= 0.5 * h * (e * sy[rq + c] + de * qz * sy[rt + c]);
+            }
+        }
+        out[i * ncol..i * ncol + w].copy_from_slice(&row);
+    }
+    out
+}
+
+/// The final cross-track offset of the trapezoidal vessel track,
+/// `sum_k w_k dt v_k n.(sin psi_k, cos psi_k)`, differentiated.
+fn cross_row(s: &[[f64; 4]], sigma: f64, ncol: usize) -> Vec<f64> {
+    let k_steps = s.len() - 1;
+    let dt = sigma / k_steps as f64;
+    let h0 = s[0][2];
+    let g = |psi: f64| h0.cos() * psi.sin() - h0.sin() * psi.cos();
+    let dg = |psi: f64| h0.cos() * psi.cos() + h0.sin() * psi.sin();
+    let w = |kk: usize| if kk == 0 || kk == k_steps { 0.5 * dt } else { dt };
+    let mut out = vec![0.0; ncol];
+    let cross: f64 = (0..=k_steps).map(|kk| w(kk) * s[kk][3] * g(s[kk][2])).sum();
+    out[SIGMA] = cross / sigma;
+    // Increment j moves the heading and speed of every later state.
+    let (mut acc_p, mut acc_v) = (0.0, 0.0);
+    for j in (0..k_steps).rev() {
+        let (psi, v) = (s[j + 1][2], s[j + 1][3]);
+        acc_p += w(j + 1) * v * dg(psi);
+        acc_v += w(j + 1) * g(psi);
+        out[control(j, 0)] = acc_p;
+        out[control(j, 1)] = acc_v;
+    }
+    out
+}
