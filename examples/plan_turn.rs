@@ -31,7 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("ends at x {:.1} m, y {:.1} m, heading {:.1} deg, speed {:.2} m/s", end[0], end[1], end[2], end[3]);
     // Re-simulate on the finer grid and a quarter of the planning step.
     let dt = plan.duration() / problem.steps as f64 / 4.0;
-    let check = verify(&plan, problem, &setup.check_model, setup.check_segments, dt);
+    let check = verify_with(&plan, problem, &setup.check_model, setup.check_segments, dt, setup.check_rho_infinity);
     println!(
         "check on {} segments: passed {}, array {:.1} .. {:.1} m (band {:?}), tow tension up to {:.0} N",
         setup.check_segments,

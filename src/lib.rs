@@ -48,11 +48,28 @@
 //! and factored by a banded LU ([`linalg`]); large steps are damped by a line search, a failed
 //! step is halved and retried.
 //!
+//! ## The planner
+//! [`plan`] plans the vessel's controls (heading and speed increments per step, and the total
+//! time `sigma`) by sequential convex programming. Every reference is a rollout through the
+//! simulator's box step, so its states `y_k` meet the dynamics exactly; linearised, the states
+//! are linear maps of the decision deviations, `dy_k = S_k d`, and each iteration solves with
+//! Clarabel the condensed subproblem
+//!
+//! ```text
+//!   min  J(d) + w_pen sum(v) + w_tr |d / scale|^2
+//!   s.t. vessel limits, final heading and speed          (hard, linear in d)
+//!        g_i(y_k) + grad g_i S_k d <= unit_i v_i, v >= 0  (depth and tension bands, end conditions)
+//! ```
+//!
+//! with a merit-based step (second-order correction, then halving) and a penalised trust
+//! region. Every plan is re-simulated on a finer grid (at the fidelity the problem asks for).
+//!
 //! ## Layers
 //! [`scene`] (serde types and validation) builds a [`model::CableModel`] holding only the effects a
 //! scene asks for; [`disc`] lays it on a grid (the reduced path or the complete one, each with
 //! only the unknowns its effects need); [`sim`] solves the steady tow and steps in time;
-//! [`output`] writes JSON and CSV; [`ad`] holds the dual numbers.
+//! [`plan`] plans maneuvers on top of both; [`output`] writes JSON and CSV; [`ad`] holds the
+//! dual numbers.
 #![deny(missing_docs)]
 
 pub mod ad;
@@ -65,6 +82,7 @@ pub mod plan;
 pub mod plot;
 pub mod scene;
 pub mod sim;
+pub mod study;
 
 pub use scene::{Scene, SceneError, Setup};
 pub use sim::{simulate, SimResult, SimSettings, Status};

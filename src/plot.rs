@@ -46,6 +46,12 @@ pub struct Panel {
     pub y_down: bool,
     /// Same scale on both axes (a track).
     pub equal_aspect: bool,
+    /// Scatter sets: each point a dot, no line.
+    pub markers: Vec<Series>,
+    /// Logarithmic x axis (non-positive values are left out).
+    pub log_x: bool,
+    /// Logarithmic y axis (non-positive values are left out).
+    pub log_y: bool,
 }
 
 /// A "nice" tick step for a range: 1, 2 or 5 times a power of ten, about `n` ticks.
@@ -107,9 +113,13 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
     for (k, p) in panels.iter().enumerate() {
         let (ox, oy) = ((k % cols) as f64 * pw, (k / cols) as f64 * ph);
         let (x0, y0, iw, ih) = (ox + ml, oy + mt, pw - ml - mr, ph - mt - mb);
-        let (mut xl, mut xh) = range(p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0)));
+        // On a log axis everything is placed by its log10; a non-positive value is not finite there.
+        let tx = |x: f64| if p.log_x { x.log10() } else { x };
+        let ty = |y: f64| if p.log_y { y.log10() } else { y };
+        let all = || p.series.iter().chain(&p.markers);
+        let (mut xl, mut xh) = range(all().flat_map(|s| s.points.iter().map(|q| tx(q.0))));
         let (mut yl, mut yh) =
-            range(p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1)).chain(p.bands.iter().map(|b| b.value)));
+            range(all().flat_map(|s| s.points.iter().map(|q| ty(q.1))).chain(p.bands.iter().map(|b| ty(b.value))));
         if p.equal_aspect {
             // Widen the tighter axis so one metre is as long on both.
             let (sx, sy) = ((xh - xl) / iw, (yh - yl) / ih);
@@ -124,6 +134,7 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
             }
         }
         let px = |x: f64| x0 + (x - xl) / (xh - xl) * iw;
+        let tick_label = |t: f64, step: f64, log: bool| if log { fmt_power(t) } else { fmt_tick(t, step) };
         let py = |y: f64| if p.y_down { y0 + (y - yl) / (yh - yl) * ih } else { y0 + ih - (y - yl) / (yh - yl) * ih };
         let _ = writeln!(
             out,
@@ -133,7 +144,7 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
             esc(&p.title)
         );
         let _ = writeln!(out, r##"<rect x="{x0}" y="{y0}" width="{iw}" height="{ih}" fill="none" stroke="#444"/>"##);
-        let sx = nice_step(xh - xl, 6.0);
+        let sx = if p.log_x { 1.0f64.max(nice_step(xh - xl, 6.0).round()) } else { nice_step(xh - xl, 6.0) };
         let mut t = (xl / sx).ceil() * sx;
         while t <= xh {
             let x = px(t);
@@ -142,11 +153,11 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
                 r##"<line x1="{x:.1}" y1="{y0}" x2="{x:.1}" y2="{}" stroke="#ddd"/><text x="{x:.1}" y="{}" text-anchor="middle">{}</text>"##,
                 y0 + ih,
                 y0 + ih + 16.0,
-                fmt_tick(t, sx)
+                tick_label(t, sx, p.log_x)
             );
             t += sx;
         }
-        let sy = nice_step(yh - yl, 5.0);
+        let sy = if p.log_y { 1.0f64.max(nice_step(yh - yl, 5.0).round()) } else { nice_step(yh - yl, 5.0) };
         let mut t = (yl / sy).ceil() * sy;
         while t <= yh {
             let y = py(t);
@@ -156,7 +167,7 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
                 x0 + iw,
                 x0 - 6.0,
                 y + 4.0,
-                fmt_tick(t, sy)
+                tick_label(t, sy, p.log_y)
             );
             t += sy;
         }
@@ -175,7 +186,7 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
             esc(&p.y_label)
         );
         for b in &p.bands {
-            let y = py(b.value);
+            let y = py(ty(b.value));
             let _ = writeln!(
                 out,
                 r#"<line x1="{x0}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="{}" stroke-width="1.5" stroke-dasharray="6 4"/><text x="{}" y="{:.1}" text-anchor="end" fill="{}">{}</text>"#,
@@ -191,6 +202,7 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
             let mut d = String::new();
             let mut pen = false;
             for &(x, y) in &s.points {
+                let (x, y) = (tx(x), ty(y));
                 if x.is_finite() && y.is_finite() {
                     let _ = write!(d, "{}{:.1},{:.1} ", if pen { "L" } else { "M" }, px(x), py(y));
                     pen = true;
@@ -217,9 +229,38 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
                 esc(&s.label)
             );
         }
+        for (i, s) in p.markers.iter().enumerate() {
+            for &(x, y) in &s.points {
+                let (x, y) = (tx(x), ty(y));
+                if x.is_finite() && y.is_finite() {
+                    let _ = writeln!(out, r#"<circle cx="{:.1}" cy="{:.1}" r="3.5" fill="{}"/>"#, px(x), py(y), s.color);
+                }
+            }
+            let ly = y0 + 14.0 + 15.0 * (p.series.len() + i) as f64;
+            let _ = writeln!(
+                out,
+                r#"<circle cx="{}" cy="{ly}" r="3.5" fill="{}"/><text x="{}" y="{}">{}</text>"#,
+                x0 + 18.0,
+                s.color,
+                x0 + 32.0,
+                ly + 4.0,
+                esc(&s.label)
+            );
+        }
     }
     out.push_str("</svg>\n");
     out
+}
+
+/// A tick label on a log axis: the value `10^t`.
+fn fmt_power(t: f64) -> String {
+    let v = 10f64.powf(t.round());
+    if (1e-3..1e5).contains(&v) {
+        let digits = if v < 1.0 { (-v.log10()).round() as usize } else { 0 };
+        format!("{v:.digits$}")
+    } else {
+        format!("1e{}", t.round())
+    }
 }
 
 fn esc(s: &str) -> String {
@@ -251,7 +292,7 @@ mod tests {
             }],
             bands: vec![Band { value: 2.5, label: "limit".into(), color: "red" }],
             y_down: true,
-            equal_aspect: false,
+            ..Default::default()
         };
         let s = svg(&[p.clone(), p], 2);
         assert!(s.starts_with("<svg") && s.trim_end().ends_with("</svg>"));
@@ -260,5 +301,26 @@ mod tests {
         // The NaN breaks the line into two sub-paths.
         let d = s.split("<path d=\"").nth(1).unwrap();
         assert_eq!(d.split('"').next().unwrap().matches('M').count(), 2);
+    }
+
+    #[test]
+    fn log_axes_place_markers_by_decade() {
+        let p = Panel {
+            markers: vec![Series {
+                label: "runs".into(),
+                points: vec![(0.01, 1.0), (1.0, 0.001), (-1.0, 5.0)],
+                color: "blue",
+                dashed: false,
+            }],
+            log_x: true,
+            log_y: true,
+            ..Default::default()
+        };
+        let s = svg(&[p], 1);
+        // Two dots (the non-positive x is left out) and the legend's dot.
+        assert_eq!(s.matches("<circle").count(), 3, "{s}");
+        assert!(s.contains(">0.01<") && s.contains(">0.001<"), "decade labels: {s}");
+        assert_eq!(fmt_power(2.0), "100");
+        assert_eq!(fmt_power(-7.0), "1e-7");
     }
 }

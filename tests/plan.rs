@@ -1,46 +1,11 @@
 //! The SCP planner's core on a small line turn: it converges, meets the goal and the limits,
 //! beats its naive start, is deterministic, and the forward simulator confirms its prediction.
 
-use towcable::motion::VesselState;
 use towcable::plan::*;
-use towcable::scene::*;
 use towcable::SceneError;
 
 fn problem() -> PlanProblem {
-    let mut scene = Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/steady-tow.json")).unwrap();
-    scene.cable.sections[0].length_m = 400.0;
-    scene.cable.sections[1].length_m = 100.0;
-    scene.discretisation.segments = Some(10);
-    let setup = scene.build().unwrap();
-    PlanProblem {
-        model: setup.model,
-        segments: 10,
-        steps: 30,
-        time_s: [200.0, 3000.0],
-        start: VesselState {
-            x: 0.0,
-            y: 0.0,
-            vx: 0.0,
-            vy: 3.0,
-            heading_deg: 0.0,
-            speed: 3.0,
-            turn_rate_deg_s: 0.0,
-            heave: 0.0,
-            vz: 0.0,
-        },
-        goal: Goal {
-            heading_deg: 180.0,
-            offset_m: 800.0,
-            speed_m_s: 3.0,
-            steady_tol: 0.05,
-            array_on_line_m: Some(10.0),
-            steady_depth_m: Some(2.0),
-        },
-        limits: Limits { speed_m_s: [1.5, 4.0], turn_rate_deg_s: 1.0, accel_m_s2: 0.05, turn_accel_deg_s2: 0.02 },
-        bands: Bands { depth_m: [60.0, 140.0], depth_nodes: [8, 10], max_tow_tension_n: 15000.0, min_tension_n: 100.0 },
-        objective: Objective::MinTime,
-        scp: ScpSettings::default(),
-    }
+    towcable::plan::reference::small_line_turn(10, 30)
 }
 
 #[test]

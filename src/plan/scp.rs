@@ -57,7 +57,7 @@ impl Soft {
 }
 
 /// Linear rows collected for Clarabel: `A x + s = b`.
-#[derive(Default)]
+#[derive(Clone, Default)]
 struct Rows {
     i: Vec<usize>,
     j: Vec<usize>,
@@ -119,8 +119,11 @@ struct Proposal {
     variables: usize,
 }
 
+/// The unit the least-tension rows are counted in, N.
+const LEAST_TENSION_UNIT: f64 = 10.0;
+
 /// Soft rows more than this many units inside their bounds start out of the subproblem.
-const SCREEN_UNITS: f64 = 1.0;
+const SCREEN_UNITS: f64 = 0.1;
 
 /// Why a rollout failed.
 #[derive(Clone, Debug)]
@@ -477,7 +480,8 @@ impl<'a> Planner<'a> {
                     what: "least tension",
                     value: b.min_tension_n - d.tension(y, j),
                     grad: vec![(Var::Y(kk, j * d.nv + var::T), -1.0)],
-                    unit: 1000.0,
+                    // Floors are a few hundred newtons: 10 N is what a metre of depth is.
+                    unit: LEAST_TENSION_UNIT,
                     equality: false,
                 });
             }
@@ -766,12 +770,7 @@ impl<'a> Planner<'a> {
         let Linear { soft, grads, eq, hard, colscale, pdiag, q, .. } = lin;
         let ncol = colscale.len();
         let n = ncol + rows.len();
-        let mut ineq = Rows::default();
-        ineq.i = hard.i.clone();
-        ineq.j = hard.j.clone();
-        ineq.v = hard.v.clone();
-        ineq.b = hard.b.clone();
-        ineq.unit_rows = hard.unit_rows.clone();
+        let mut ineq = hard.clone();
         // Soft rows, each with its slack: g + grad d <= unit * slack (both signs for an
         // equality), slack >= 0.
         for (s, &i) in rows.iter().enumerate() {
@@ -1059,5 +1058,62 @@ impl<'a> Planner<'a> {
             plan.min_tension.push(tmin);
         }
         plan
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The condensed linearisation (states, depths and the final offset as linear maps of the
+    /// time and the controls) matches central differences of rollouts, column by column.
+    #[test]
+    fn sensitivities_match_finite_differences_of_rollouts() {
+        let p = crate::plan::reference::small_line_turn(8, 12);
+        let mut planner = Planner::new(&p).unwrap();
+        let r = planner.reference.clone();
+        let sens =
+            condense::sensitivities(&p.model, &planner.any, &planner.disc, &r.s, &r.y, r.sigma, planner.nz).unwrap();
+        let k = planner.k;
+        let cross = |rr: &Reference| {
+            let h0 = rr.s[0][2];
+            (rr.s[k][0] - rr.s[0][0]) * h0.cos() - (rr.s[k][1] - rr.s[0][1]) * h0.sin()
+        };
+        let mut worst = 0.0f64;
+        for col in [SIGMA, control(0, 0), control(0, 1), control(5, 0), control(7, 1), control(k - 1, 0)] {
+            let eps = if col == SIGMA { 1e-3 } else { 1e-6 };
+            let mut runs = Vec::new();
+            for sgn in [1.0, -1.0] {
+                let mut c = r.controls.clone();
+                let mut sigma = r.sigma;
+                if col == SIGMA {
+                    sigma += sgn * eps;
+                } else {
+                    c[(col - 1) / 2][(col - 1) % 2] += sgn * eps;
+                }
+                let y0 = r.y[0].clone();
+                runs.push(planner.rollout(&c, sigma, &y0, Some(&r.y)).unwrap());
+            }
+            let n = sens.ncol;
+            for kk in [k / 2, k] {
+                for i in 0..planner.ny {
+                    let fd = (runs[0].y[kk][i] - runs[1].y[kk][i]) / (2.0 * eps);
+                    let an = sens.y[kk][i * n + col];
+                    let scale = planner.y_scale[i] / if col == SIGMA { 100.0 } else { 0.05 };
+                    let err = (fd - an).abs() / scale.max(fd.abs());
+                    assert!(err < 1e-5, "dy[{kk}][{i}]/d col {col}: fd {fd:e} analytic {an:e}");
+                    worst = worst.max(err);
+                }
+                let (d0, d1) = (planner.depths(&runs[0].y[kk]), planner.depths(&runs[1].y[kk]));
+                for j in 1..=planner.nz {
+                    let fd = (d0[j] - d1[j]) / (2.0 * eps);
+                    let an = sens.z[kk][(j - 1) * n + col];
+                    assert!((fd - an).abs() < 1e-5 * (1.0 + fd.abs()), "depth {j} at {kk}: fd {fd:e} analytic {an:e}");
+                }
+            }
+            let fd = (cross(&runs[0]) - cross(&runs[1])) / (2.0 * eps);
+            assert!((fd - sens.cross[col]).abs() < 1e-5 * (1.0 + fd.abs()), "cross: fd {fd:e} analytic {:e}", sens.cross[col]);
+        }
+        eprintln!("largest scaled difference {worst:e}");
     }
 }

@@ -1,4 +1,7 @@
-//! towcable command line: `steady` and `simulate` a scene file.
+//! towcable command line: `steady` and `simulate` a scene file, `plan` a maneuver, `study`
+//! accuracy and the reduced model.
+
+mod study;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -47,6 +50,9 @@ enum Command {
         #[arg(long, default_value = "out")]
         out: PathBuf,
     },
+    /// Studies: what accuracy costs in time, and when the reduced model is good enough.
+    #[command(subcommand)]
+    Study(study::Study),
 }
 
 struct Progress {
@@ -180,6 +186,7 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
 fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
     match cli.command {
         Command::Plan { problem, out } => plan(&problem, &out, cli.quiet),
+        Command::Study(s) => study::run(s, cli.quiet),
         Command::Steady { scene, out } => {
             let (_, setup) = load(&scene)?;
             ensure_dir(&out)?;

@@ -1,0 +1,257 @@
+//! `towcable study ...`: the accuracy and reduced-model studies, the speed x turn-rate sweep
+//! and its merge step.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::Subcommand;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use towcable::study::{accuracy, parse_shard, plan as plan_study, reduced, sweep};
+use towcable::Scene;
+
+use super::{ensure_dir, io_fail, IterPrinter};
+
+#[derive(Subcommand)]
+pub enum Study {
+    /// Accuracy against wall time over a grid of resolutions and effect sets:
+    /// DIR/accuracy.csv, DIR/accuracy.md, DIR/accuracy.svg, DIR/accuracy.json.
+    Accuracy {
+        /// Scene file (JSON).
+        scene: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Settings file (JSON, see docs/accuracy.md); flags override it.
+        #[arg(long)]
+        settings: Option<PathBuf>,
+        /// Segment counts, comma-separated (default: half, once and twice the scene's).
+        #[arg(long, value_delimiter = ',')]
+        segments: Vec<usize>,
+        /// Time steps in s, comma-separated (default: twice, once and half the scene's).
+        #[arg(long, value_delimiter = ',')]
+        time_steps: Vec<f64>,
+        /// Effect sets, comma-separated: reduced, all, or effects joined by + (default: reduced,
+        /// the reduced model plus each effect, all).
+        #[arg(long, value_delimiter = ',')]
+        effects: Vec<String>,
+        /// The reference's segments (default: the most in the grid).
+        #[arg(long)]
+        reference_segments: Option<usize>,
+        /// The reference's time step, s (default: the smallest in the grid).
+        #[arg(long)]
+        reference_time_step: Option<f64>,
+    },
+    /// Is the reduced model good enough? For a SCENE: reduced, complete and each effect alone
+    /// (DIR/reduced.csv, .md, .svg, .json). For a PROBLEM: plan reduced, check with both
+    /// (DIR/plan-check.csv, .md, .json).
+    Reduced {
+        /// Scene or problem file (JSON).
+        file: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Depth tolerance, m.
+        #[arg(long, default_value_t = 1.0)]
+        depth_tol: f64,
+        /// Tension tolerance, % of the largest tension.
+        #[arg(long, default_value_t = 2.0)]
+        tension_tol: f64,
+    },
+    /// The reduced model against the complete one over tow speed x turn rate: DIR/sweep.csv and
+    /// DIR/sweep.svg, or with --shard i/n only every n-th point into DIR/sweep-i-of-n.csv.
+    Sweep {
+        /// Scene file (JSON): its cable, tail, water and grid.
+        scene: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Tow speeds, m/s, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "2,3,4")]
+        speeds: Vec<f64>,
+        /// Turn rates, deg/s, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "0.1,0.2,0.3,0.5")]
+        rates: Vec<f64>,
+        /// Depth tolerance, m.
+        #[arg(long, default_value_t = 1.0)]
+        depth_tol: f64,
+        /// Tension tolerance, % of the largest tension.
+        #[arg(long, default_value_t = 2.0)]
+        tension_tol: f64,
+        /// This machine's shard, i/n (0-based), for a job array.
+        #[arg(long)]
+        shard: Option<String>,
+    },
+    /// Joins the shards in DIR (all sweep-i-of-n.csv) into DIR/sweep.csv and DIR/sweep.svg.
+    Merge {
+        /// Directory holding the shards.
+        dir: PathBuf,
+        /// Depth tolerance the map marks, m.
+        #[arg(long, default_value_t = 1.0)]
+        depth_tol: f64,
+    },
+}
+
+fn bar(quiet: bool, total: u64) -> ProgressBar {
+    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr()) };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} runs {msg} [{elapsed_precise}]")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+fn bad_input(path: &Path, e: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {}: {e}", path.display());
+    ExitCode::from(2)
+}
+
+fn write(out: &Path, name: &str, text: &str) -> Result<(), ExitCode> {
+    std::fs::write(out.join(name), text).map_err(io_fail)
+}
+
+fn json(out: &Path, name: &str, v: &impl serde::Serialize) -> Result<(), ExitCode> {
+    towcable::output::write_json(&out.join(name), &serde_json::to_value(v).unwrap_or_default()).map_err(io_fail)
+}
+
+pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
+    match study {
+        Study::Accuracy { scene, out, settings, segments, time_steps, effects, reference_segments, reference_time_step } => {
+            let sc = Scene::from_file(&scene).map_err(|e| bad_input(&scene, e))?;
+            let mut s: accuracy::AccuracySettings = match &settings {
+                Some(p) => {
+                    let text = std::fs::read_to_string(p).map_err(|e| bad_input(p, e))?;
+                    let de = &mut serde_json::Deserializer::from_str(&text);
+                    serde_path_to_error::deserialize(de).map_err(|e| bad_input(p, format!("at {}: {}", e.path(), e.inner())))?
+                }
+                None => accuracy::AccuracySettings {
+                    segments: Vec::new(),
+                    time_steps_s: Vec::new(),
+                    effect_sets: Vec::new(),
+                    reference_segments: None,
+                    reference_time_step_s: None,
+                    reference_effects: None,
+                },
+            };
+            if !segments.is_empty() {
+                s.segments = segments;
+            }
+            if !time_steps.is_empty() {
+                s.time_steps_s = time_steps;
+            }
+            if !effects.is_empty() {
+                s.effect_sets = effects;
+            }
+            s.reference_segments = reference_segments.or(s.reference_segments);
+            s.reference_time_step_s = reference_time_step.or(s.reference_time_step_s);
+            let s = s.with_defaults(&sc);
+            s.validate().map_err(|e| bad_input(&scene, e))?;
+            ensure_dir(&out)?;
+            let total = s.segments.len() * s.time_steps_s.len() * s.effect_sets.len();
+            let pb = bar(quiet, total as u64);
+            let report = accuracy::run_accuracy(&sc, &s, &|done, total, what| {
+                pb.set_length(total as u64);
+                pb.set_position(done as u64);
+                pb.set_message(what.to_string());
+            })
+            .map_err(|e| bad_input(&scene, e))?;
+            pb.finish_and_clear();
+            write(&out, "accuracy.csv", &report.csv())?;
+            write(&out, "accuracy.md", &report.markdown())?;
+            write(&out, "accuracy.svg", &report.svg())?;
+            json(&out, "accuracy.json", &report)?;
+            if !quiet {
+                let front: Vec<String> = report
+                    .rows
+                    .iter()
+                    .filter(|r| r.pareto)
+                    .map(|r| format!("{} {}x{} s ({:.2} s, {:.3} m)", r.effects, r.segments, r.time_step_s, r.wall_time_s, r.tail_depth_max_m))
+                    .collect();
+                eprintln!("{} runs against {:?}; Pareto front: {} -> {}", report.rows.len(), report.reference, front.join("; "), out.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Study::Reduced { file, out, depth_tol, tension_tol } => {
+            let tol = reduced::Tolerance { depth_m: depth_tol, tension_pct: tension_tol };
+            tol.validate().map_err(|e| bad_input(&file, e))?;
+            let text = std::fs::read_to_string(&file).map_err(|e| bad_input(&file, e))?;
+            let is_problem = serde_json::from_str::<serde_json::Value>(&text)
+                .map(|v| v.get("goal").is_some())
+                .unwrap_or(false);
+            ensure_dir(&out)?;
+            if is_problem {
+                let (spec, scene) = towcable::plan::ProblemSpec::from_file(&file).map_err(|e| bad_input(&file, e))?;
+                let r = plan_study::run_plan_study(&spec, &scene, &mut IterPrinter { quiet }).map_err(|e| {
+                    eprintln!("error: {e}");
+                    ExitCode::from(1)
+                })?;
+                write(&out, "plan-check.csv", &r.csv())?;
+                write(&out, "plan-check.md", &r.markdown())?;
+                json(&out, "plan-check.json", &r)?;
+                if !quiet {
+                    eprintln!(
+                        "plan {:.1} s: reduced check passed {}, complete check passed {}; margins lost: deep {:.2} m, shallow {:.2} m, least tension {:.1} N -> {}",
+                        r.time_s, r.reduced.passed, r.full.passed, r.lost.deep_m, r.lost.shallow_m, r.lost.least_tension_n, out.display()
+                    );
+                }
+                return Ok(ExitCode::SUCCESS);
+            }
+            let sc = Scene::from_json(&text).map_err(|e| bad_input(&file, e))?;
+            let pb = bar(quiet, 7);
+            pb.set_message("reduced, complete and each effect alone, in parallel");
+            let r = reduced::run_reduced(&sc, tol).map_err(|e| bad_input(&file, e))?;
+            pb.finish_and_clear();
+            write(&out, "reduced.csv", &r.csv())?;
+            write(&out, "reduced.md", &r.markdown())?;
+            write(&out, "reduced.svg", &r.svg())?;
+            json(&out, "reduced.json", &r)?;
+            if !quiet {
+                eprintln!(
+                    "reduced model {} (depth {:.3} m, tension {:.2} % from the complete one); effects that matter: {} -> {}",
+                    if r.reduced_good_enough { "good enough" } else { "NOT good enough" },
+                    r.reduced_vs_full.depth.value,
+                    r.reduced_vs_full.tension.value,
+                    if r.effects_that_matter.is_empty() { "none".to_string() } else { r.effects_that_matter.join(", ") },
+                    out.display()
+                );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Study::Sweep { scene, out, speeds, rates, depth_tol, tension_tol, shard } => {
+            let tol = reduced::Tolerance { depth_m: depth_tol, tension_pct: tension_tol };
+            let sc = Scene::from_file(&scene).map_err(|e| bad_input(&scene, e))?;
+            let sh = match &shard {
+                Some(s) => parse_shard(s).map_err(|e| bad_input(&scene, e))?,
+                None => (0, 1),
+            };
+            ensure_dir(&out)?;
+            let pb = bar(quiet, 0);
+            let points = sweep::run_sweep(&sc, &speeds, &rates, tol, sh, &|done, total| {
+                pb.set_length(total as u64);
+                pb.set_position(done as u64);
+            })
+            .map_err(|e| bad_input(&scene, e))?;
+            pb.finish_and_clear();
+            if shard.is_some() {
+                write(&out, &sweep::shard_file(sh), &sweep::csv(&points))?;
+            } else {
+                write(&out, "sweep.csv", &sweep::csv(&points))?;
+                write(&out, "sweep.svg", &sweep::svg(&points, depth_tol))?;
+            }
+            if !quiet {
+                let over = points.iter().filter(|p| p.exceeds).count();
+                eprintln!("{} points, {over} beyond the tolerance -> {}", points.len(), out.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Study::Merge { dir, depth_tol } => {
+            let points = sweep::merge(&dir).map_err(|e| bad_input(&dir, e))?;
+            write(&dir, "sweep.csv", &sweep::csv(&points))?;
+            write(&dir, "sweep.svg", &sweep::svg(&points, depth_tol))?;
+            if !quiet {
+                eprintln!("merged {} points -> {}", points.len(), dir.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}

@@ -1,0 +1,177 @@
+//! Studies: what accuracy costs in time ([`accuracy`]), and when the reduced model is good
+//! enough ([`reduced`], and over tow speed and turn rate, [`sweep`]).
+//!
+//! Every study is a set of independent simulations of one scene with its grid, time step or
+//! effects changed, run in parallel (rayon), then compared: tail depth and tow tension over
+//! time, and the cable's shape. A run is built from the scene exactly as `towcable simulate`
+//! builds it, so a study row is the run a user would get with those settings.
+
+pub mod accuracy;
+pub mod plan;
+pub mod reduced;
+pub mod sweep;
+
+use serde::{Deserialize, Serialize};
+
+use crate::scene::{Scene, SceneError};
+use crate::sim::{self, Observer, SimResult, StateView, StepRecord};
+
+/// The effects on top of tension and drag that the studies know, in the order they list them.
+pub const EFFECTS: [&str; 5] = ["added_mass", "extension", "bending", "torsion", "rotary_inertia"];
+
+/// A named set of effects on top of tension and drag.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EffectSet {
+    /// Label in tables and plots.
+    pub name: String,
+    /// The scene's `effects` list for this set.
+    pub effects: Vec<String>,
+}
+
+impl EffectSet {
+    /// Parses `reduced`, `all`, or effects joined by `+` (`bending+torsion`, `+extension`).
+    pub fn parse(text: &str) -> Result<Self, SceneError> {
+        let text = text.trim();
+        let effects: Vec<String> = match text {
+            "reduced" => Vec::new(),
+            "all" => EFFECTS.iter().map(|e| e.to_string()).collect(),
+            _ => text.trim_start_matches('+').split('+').map(|e| e.trim().to_string()).collect(),
+        };
+        if let Some(bad) = effects.iter().find(|e| !EFFECTS.contains(&e.as_str())) {
+            return Err(SceneError::Invalid {
+                path: "effect_sets".into(),
+                reason: format!("unknown effect `{bad}` in `{text}` (known: reduced, all, {})", EFFECTS.join(", ")),
+            });
+        }
+        Ok(Self { name: text.into(), effects })
+    }
+
+    /// Tension and drag only.
+    pub fn reduced() -> Self {
+        Self { name: "reduced".into(), effects: Vec::new() }
+    }
+
+    /// Every effect.
+    pub fn all() -> Self {
+        Self::parse("all").expect("known effects")
+    }
+
+    /// The reduced model with one effect added (with `bending` for the effects that act on
+    /// the cable's frame).
+    pub fn with_one(effect: &str) -> Self {
+        let effects: Vec<String> = match effect {
+            "torsion" | "rotary_inertia" => vec!["bending".into(), effect.into()],
+            _ => vec![effect.into()],
+        };
+        Self { name: format!("+{}", effects.join("+")), effects }
+    }
+
+    /// reduced; the reduced model plus each effect; all.
+    pub fn defaults() -> Vec<Self> {
+        let mut sets = vec![Self::reduced()];
+        sets.extend(EFFECTS.iter().map(|e| Self::with_one(e)));
+        sets.push(Self::all());
+        sets
+    }
+}
+
+/// The scene with its effects, grid and time step replaced.
+pub fn variant(scene: &Scene, effects: &[String], segments: Option<usize>, time_step_s: Option<f64>) -> Scene {
+    let mut s = scene.clone();
+    s.effects = effects.to_vec();
+    if let Some(n) = segments {
+        s.discretisation.segments = Some(n);
+        s.discretisation.nodes = None;
+        s.discretisation.segment_length_m = None;
+    }
+    if let Some(dt) = time_step_s {
+        s.discretisation.time_step_s = dt;
+        // The scene's damping default depends on the effects: let it follow them.
+    }
+    s
+}
+
+/// Node by node, step by step: depth and tension of every node, and its position.
+#[derive(Clone, Debug, Default)]
+pub struct NodeHistory {
+    /// Times, s.
+    pub t: Vec<f64>,
+    /// Depth of every node (positive down), m, per step.
+    pub depth: Vec<Vec<f64>>,
+    /// Tension at every node, N, per step.
+    pub tension: Vec<Vec<f64>>,
+    /// Position of every node, m, per step.
+    pub position: Vec<Vec<[f64; 3]>>,
+}
+
+impl Observer for NodeHistory {
+    fn on_step(&mut self, record: &StepRecord, state: &StateView<'_>) {
+        self.t.push(record.t);
+        self.depth.push(state.positions.iter().map(|p| -p.z).collect());
+        self.tension.push((0..state.positions.len()).map(|j| state.disc.tension(state.y, j)).collect());
+        self.position.push(state.positions.iter().map(|p| [p.x, p.y, p.z]).collect());
+    }
+}
+
+/// Runs a scene: the simulation, optionally recording every node.
+pub fn run(scene: &Scene, history: Option<&mut NodeHistory>) -> Result<SimResult, SceneError> {
+    let setup = scene.build()?;
+    let mut observers: Vec<&mut dyn Observer> = Vec::new();
+    if let Some(h) = history {
+        observers.push(h);
+    }
+    Ok(sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut observers))
+}
+
+/// Linear interpolation of `(t, v)` at `at` (clamped to the ends).
+pub(crate) fn interpolate(t: &[f64], v: &[f64], at: f64) -> f64 {
+    match t.len() {
+        0 => f64::NAN,
+        1 => v[0],
+        n => {
+            let k = t.partition_point(|&x| x <= at).clamp(1, n - 1);
+            let (t0, t1) = (t[k - 1], t[k]);
+            let w = if t1 > t0 { ((at - t0) / (t1 - t0)).clamp(0.0, 1.0) } else { 0.0 };
+            v[k - 1] + w * (v[k] - v[k - 1])
+        }
+    }
+}
+
+/// Parses `i/n` (0-based shard `i` of `n`).
+pub fn parse_shard(text: &str) -> Result<(usize, usize), String> {
+    let (i, n) = text.split_once('/').ok_or_else(|| format!("--shard `{text}`: expected i/n, as 0/4"))?;
+    let i: usize = i.trim().parse().map_err(|_| format!("--shard `{text}`: `{i}` is not a whole number"))?;
+    let n: usize = n.trim().parse().map_err(|_| format!("--shard `{text}`: `{n}` is not a whole number"))?;
+    if n == 0 || i >= n {
+        return Err(format!("--shard `{text}`: needs 0 <= i < n"));
+    }
+    Ok((i, n))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn effect_sets_parse_and_name_bad_effects() {
+        assert_eq!(EffectSet::parse("reduced").unwrap().effects, Vec::<String>::new());
+        assert_eq!(EffectSet::parse("all").unwrap().effects.len(), 5);
+        assert_eq!(EffectSet::parse("bending+torsion").unwrap().effects, vec!["bending", "torsion"]);
+        let e = EffectSet::parse("bending+twist").unwrap_err().to_string();
+        assert!(e.contains("twist"), "{e}");
+        assert_eq!(EffectSet::with_one("torsion").effects, vec!["bending", "torsion"]);
+        assert_eq!(EffectSet::parse("+bending+torsion").unwrap().effects, vec!["bending", "torsion"]);
+        assert_eq!(EffectSet::defaults().len(), 7);
+    }
+
+    #[test]
+    fn interpolation_and_shards() {
+        let t = [0.0, 1.0, 2.0];
+        let v = [0.0, 10.0, 0.0];
+        assert_eq!(interpolate(&t, &v, 0.5), 5.0);
+        assert_eq!(interpolate(&t, &v, 1.5), 5.0);
+        assert_eq!(interpolate(&t, &v, 3.0), 0.0);
+        assert_eq!(parse_shard("1/4"), Ok((1, 4)));
+        assert!(parse_shard("4/4").is_err() && parse_shard("x").is_err() && parse_shard("0/0").is_err());
+    }
+}

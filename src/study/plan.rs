@@ -1,0 +1,143 @@
+//! `towcable study reduced PROBLEM`: plan with the reduced model, then check the plan with the
+//! reduced model and with the complete one on the same check grid, and report the margins the
+//! complete model takes away.
+
+use serde::Serialize;
+
+use super::EFFECTS;
+use crate::plan::{plan_with_rounds, verify_with, ProblemSpec, RoundObserver, Verification};
+use crate::scene::{Scene, SceneError};
+
+/// Margins of one check: positive means inside the band.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Margins {
+    /// Band bottom minus the deepest depth, m.
+    pub deep_m: f64,
+    /// Shallowest depth minus the band top, m.
+    pub shallow_m: f64,
+    /// Least tension minus the floor, N.
+    pub least_tension_n: f64,
+    /// Tow-tension limit minus the highest tow tension, N.
+    pub tow_tension_n: f64,
+}
+
+impl Margins {
+    fn of(v: &Verification, spec: &ProblemSpec) -> Self {
+        Self {
+            deep_m: v.depth_margin_deep_m,
+            shallow_m: v.depth_margin_shallow_m,
+            least_tension_n: v.min_tension_n - spec.constraints.min_tension_n,
+            tow_tension_n: spec.constraints.max_tow_tension_n - v.max_tow_tension_n,
+        }
+    }
+}
+
+/// The plan study's result.
+#[derive(Clone, Debug, Serialize)]
+pub struct PlanStudy {
+    /// Problem name.
+    pub problem: String,
+    /// The plan's status and maneuver time, s.
+    pub status: String,
+    /// Maneuver time, s.
+    pub time_s: f64,
+    /// Check grid.
+    pub check_segments: usize,
+    /// The planning model's effects (tension and drag, and the scene's added mass and extension).
+    pub planning_effects: Vec<String>,
+    /// The check with the planning (reduced) model.
+    pub reduced: Verification,
+    /// The check with every effect.
+    pub full: Verification,
+    /// Margins with the reduced model.
+    pub reduced_margins: Margins,
+    /// Margins with the complete model.
+    pub full_margins: Margins,
+    /// Reduced minus complete: what the complete model takes away (negative: it gives).
+    pub lost: Margins,
+}
+
+/// Plans `spec` (with its own rounds and check), then checks the plan with the reduced and the
+/// complete model on the problem's check grid.
+pub fn run_plan_study(spec: &ProblemSpec, scene: &Scene, observer: &mut dyn RoundObserver) -> Result<PlanStudy, String> {
+    let setup = spec.build(scene).map_err(|e| e.to_string())?;
+    let outcome = plan_with_rounds(&setup, observer)?;
+    let plan = &outcome.plan;
+    let check = |effects: Vec<String>| -> Result<Verification, SceneError> {
+        let mut s = spec.clone();
+        s.verification.effects = Some(effects);
+        let su = s.build(scene)?;
+        let dt = su.check_dt.unwrap_or(plan.duration() / su.problem.steps as f64 / 4.0);
+        Ok(verify_with(plan, &su.problem, &su.check_model, su.check_segments, dt, su.check_rho_infinity))
+    };
+    // The planning model: the scene's effects that the reduced path carries.
+    let planning: Vec<String> =
+        scene.effects.iter().filter(|e| matches!(e.as_str(), "added_mass" | "extension")).cloned().collect();
+    let reduced = check(planning.clone()).map_err(|e| e.to_string())?;
+    let full = check(EFFECTS.iter().map(|e| e.to_string()).collect()).map_err(|e| e.to_string())?;
+    let (rm, fm) = (Margins::of(&reduced, spec), Margins::of(&full, spec));
+    Ok(PlanStudy {
+        problem: spec.name.clone().unwrap_or_else(|| "problem".into()),
+        status: format!("{:?}", plan.status),
+        time_s: plan.duration(),
+        check_segments: setup.check_segments,
+        planning_effects: planning,
+        lost: Margins {
+            deep_m: rm.deep_m - fm.deep_m,
+            shallow_m: rm.shallow_m - fm.shallow_m,
+            least_tension_n: rm.least_tension_n - fm.least_tension_n,
+            tow_tension_n: rm.tow_tension_n - fm.tow_tension_n,
+        },
+        reduced,
+        full,
+        reduced_margins: rm,
+        full_margins: fm,
+    })
+}
+
+impl PlanStudy {
+    /// The margins as CSV: one row per check, and the difference.
+    pub fn csv(&self) -> String {
+        let mut out = String::from("check,passed,deep_margin_m,shallow_margin_m,least_tension_margin_n,tow_tension_margin_n,array_off_line_m\n");
+        for (name, m, v) in [("reduced", &self.reduced_margins, Some(&self.reduced)), ("all effects", &self.full_margins, Some(&self.full)), ("lost", &self.lost, None)] {
+            out.push_str(&format!(
+                "{name},{},{:.4},{:.4},{:.3},{:.3},{}\n",
+                v.map(|v| v.passed.to_string()).unwrap_or_default(),
+                m.deep_m,
+                m.shallow_m,
+                m.least_tension_n,
+                m.tow_tension_n,
+                v.map(|v| format!("{:.3}", v.array_off_line_m)).unwrap_or_default()
+            ));
+        }
+        out
+    }
+
+    /// The report for a person.
+    pub fn markdown(&self) -> String {
+        let row = |name: &str, m: &Margins, v: Option<&Verification>| {
+            format!(
+                "| {name} | {} | {:.2} | {:.2} | {:.1} | {:.0} | {} |\n",
+                v.map(|v| if v.passed { "yes" } else { "no" }).unwrap_or(""),
+                m.deep_m,
+                m.shallow_m,
+                m.least_tension_n,
+                m.tow_tension_n,
+                v.map(|v| format!("{:.2}", v.array_off_line_m)).unwrap_or_default()
+            )
+        };
+        let mut out = format!(
+            "# Planned with the reduced model, checked with both: {}\n\nPlan: {}, {:.1} s. Checks on {} segments; \
+             the reduced model is tension and drag{}. Margins are positive inside the bands.\n\n| check | passed | deep margin (m) | shallow margin (m) | least-tension margin (N) | tow-tension margin (N) | array off the line (m) |\n|---|---|---|---|---|---|---|\n",
+            self.problem,
+            self.status,
+            self.time_s,
+            self.check_segments,
+            if self.planning_effects.is_empty() { String::new() } else { format!(" with {}", self.planning_effects.join(", ")) }
+        );
+        out.push_str(&row("reduced model", &self.reduced_margins, Some(&self.reduced)));
+        out.push_str(&row("every effect", &self.full_margins, Some(&self.full)));
+        out.push_str(&row("lost to the complete model", &self.lost, None));
+        out
+    }
+}

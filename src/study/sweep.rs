@@ -1,0 +1,292 @@
+//! `towcable study sweep`: the reduced model against the complete one over a grid of tow
+//! speed and turn rate, as a map of where its depth error exceeds the tolerance.
+//!
+//! Each point replaces the scene's maneuver by a steady tow at the speed for 60 s, a 180
+//! degree starboard turn at the rate, and a cable length's worth of straight tow after it,
+//! and runs the reduced and the complete model on the scene's grid. A sweep too large for one
+//! machine splits into shards (`--shard i/n`: every n-th point from the i-th), each writing
+//! its own CSV, and [`merge`] joins them: a batch scheduler's job array can spread it.
+
+use std::path::Path;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::reduced::{compare, record, Tolerance};
+use super::EffectSet;
+use crate::scene::{HoldSpec, LegSpec, Scene, SceneError, StartSpec, TurnSpec};
+
+/// One point of the sweep.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SweepPoint {
+    /// Index in the full grid (speed-major).
+    pub index: usize,
+    /// Tow speed, m/s.
+    pub speed_m_s: f64,
+    /// Turn rate, deg/s.
+    pub turn_rate_deg_s: f64,
+    /// Largest depth difference, reduced against complete, m.
+    pub depth_m: f64,
+    /// Largest tension difference, % of the complete model's largest tension.
+    pub tension_pct: f64,
+    /// Wall time of the reduced run, s.
+    pub reduced_wall_time_s: f64,
+    /// Wall time of the complete run, s.
+    pub full_wall_time_s: f64,
+    /// Beyond a tolerance.
+    pub exceeds: bool,
+    /// `completed`, or the failure of either run.
+    pub status: String,
+}
+
+/// The maneuver of a sweep point.
+pub fn point_scene(scene: &Scene, speed: f64, rate: f64) -> Scene {
+    let mut s = scene.clone();
+    let start = s.tow_point.start.clone().unwrap_or(StartSpec { x_m: 0.0, y_m: 0.0, heading_deg: 0.0, speed_m_s: speed });
+    s.tow_point.start = Some(StartSpec { speed_m_s: speed, ..start });
+    s.tow_point.series = None;
+    let length: f64 = s.cable.sections.iter().map(|c| c.length_m).sum();
+    let settle = length / speed;
+    s.tow_point.legs = vec![
+        LegSpec::Hold(HoldSpec { duration_s: 60.0 }),
+        LegSpec::Turn(TurnSpec {
+            by_deg: Some(180.0),
+            to_heading_deg: None,
+            direction: Some("starboard".into()),
+            rate_deg_s: Some(rate),
+            radius_m: None,
+        }),
+        LegSpec::Hold(HoldSpec { duration_s: settle }),
+    ];
+    s.discretisation.duration_s = 60.0 + 180.0 / rate + settle;
+    s.discretisation.output_interval_s = None;
+    s
+}
+
+/// Runs the points of the grid that belong to shard `i` of `n` (all for `0/1`), in parallel.
+pub fn run_sweep(
+    scene: &Scene,
+    speeds: &[f64],
+    rates: &[f64],
+    tol: Tolerance,
+    shard: (usize, usize),
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<SweepPoint>, SceneError> {
+    tol.validate()?;
+    let bad = |path: &str, v: f64| SceneError::Invalid { path: path.into(), reason: format!("must be positive (got {v})") };
+    if let Some(v) = speeds.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+        return Err(bad("speeds", *v));
+    }
+    if let Some(v) = rates.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+        return Err(bad("rates", *v));
+    }
+    let mut points = Vec::new();
+    for (a, &v) in speeds.iter().enumerate() {
+        for (b, &r) in rates.iter().enumerate() {
+            let index = a * rates.len() + b;
+            if index % shard.1 == shard.0 {
+                points.push((index, v, r));
+            }
+        }
+    }
+    let (reduced, full) = (EffectSet::reduced(), EffectSet::all());
+    for &(_, v, r) in &points {
+        for set in [&reduced, &full] {
+            super::variant(&point_scene(scene, v, r), &set.effects, None, None).build()?;
+        }
+    }
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let total = points.len();
+    Ok(points
+        .par_iter()
+        .map(|&(index, v, r)| {
+            let s = point_scene(scene, v, r);
+            let a = record(&s, &reduced.effects).expect("built above");
+            let b = record(&s, &full.effects).expect("built above");
+            let c = compare("reduced vs all", &a, &b, tol, &[]);
+            let status = match (&a.result.failure, &b.result.failure) {
+                (None, None) => "completed".to_string(),
+                (Some(f), _) => format!("reduced failed {f}"),
+                (None, Some(f)) => format!("complete failed {f}"),
+            };
+            progress(done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1, total);
+            SweepPoint {
+                index,
+                speed_m_s: v,
+                turn_rate_deg_s: r,
+                depth_m: c.depth.value,
+                tension_pct: c.tension.value,
+                reduced_wall_time_s: a.result.wall_time_s,
+                full_wall_time_s: b.result.wall_time_s,
+                exceeds: c.exceeds,
+                status,
+            }
+        })
+        .collect())
+}
+
+const HEADER: &str =
+    "index,speed_m_s,turn_rate_deg_s,depth_m,tension_pct,reduced_wall_time_s,full_wall_time_s,exceeds,status";
+
+/// Points as CSV, in index order.
+pub fn csv(points: &[SweepPoint]) -> String {
+    let mut p = points.to_vec();
+    p.sort_by_key(|x| x.index);
+    let mut out = format!("{HEADER}\n");
+    for x in &p {
+        out.push_str(&format!(
+            "{},{},{},{:.6e},{:.6e},{:.4},{:.4},{},\"{}\"\n",
+            x.index,
+            x.speed_m_s,
+            x.turn_rate_deg_s,
+            x.depth_m,
+            x.tension_pct,
+            x.reduced_wall_time_s,
+            x.full_wall_time_s,
+            x.exceeds,
+            x.status.replace('"', "'")
+        ));
+    }
+    out
+}
+
+/// Reads points back from [`csv`].
+pub fn parse_csv(text: &str, name: &str) -> Result<Vec<SweepPoint>, String> {
+    let mut lines = text.lines();
+    if lines.next() != Some(HEADER) {
+        return Err(format!("{name}: not a sweep shard (its header differs)"));
+    }
+    lines
+        .filter(|l| !l.trim().is_empty())
+        .enumerate()
+        .map(|(i, l)| {
+            let (head, status) = l.split_once(",\"").ok_or_else(|| format!("{name} line {}: no status", i + 2))?;
+            let f: Vec<&str> = head.split(',').collect();
+            let num = |k: usize| -> Result<f64, String> {
+                f.get(k).and_then(|v| v.parse().ok()).ok_or_else(|| format!("{name} line {}: field {} is not a number", i + 2, k + 1))
+            };
+            if f.len() != 8 {
+                return Err(format!("{name} line {}: expected 9 fields", i + 2));
+            }
+            Ok(SweepPoint {
+                index: num(0)? as usize,
+                speed_m_s: num(1)?,
+                turn_rate_deg_s: num(2)?,
+                depth_m: num(3)?,
+                tension_pct: num(4)?,
+                reduced_wall_time_s: num(5)?,
+                full_wall_time_s: num(6)?,
+                exceeds: f[7] == "true",
+                status: status.trim_end_matches('"').to_string(),
+            })
+        })
+        .collect()
+}
+
+/// The shard file name.
+pub fn shard_file(shard: (usize, usize)) -> String {
+    format!("sweep-{}-of-{}.csv", shard.0, shard.1)
+}
+
+/// Joins the shard files in `dir` (all `n` of them must be there) into one point list.
+pub fn merge(dir: &Path) -> Result<Vec<SweepPoint>, String> {
+    let mut found: Vec<(usize, usize, std::path::PathBuf)> = Vec::new();
+    let entries = std::fs::read_dir(dir).map_err(|e| format!("cannot read {}: {e}", dir.display()))?;
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        if let Some(rest) = name.strip_prefix("sweep-").and_then(|r| r.strip_suffix(".csv")) {
+            if let Some((i, n)) = rest.split_once("-of-") {
+                if let (Ok(i), Ok(n)) = (i.parse(), n.parse()) {
+                    found.push((i, n, e.path()));
+                }
+            }
+        }
+    }
+    let Some(&(_, n, _)) = found.first() else {
+        return Err(format!("no sweep-i-of-n.csv shard files in {}", dir.display()));
+    };
+    if found.iter().any(|f| f.1 != n) {
+        return Err("shard files of different splits (n) in one directory".into());
+    }
+    let missing: Vec<usize> = (0..n).filter(|i| !found.iter().any(|f| f.0 == *i)).collect();
+    if !missing.is_empty() {
+        return Err(format!("missing shards {missing:?} of {n}"));
+    }
+    let mut points = Vec::new();
+    for (_, _, path) in &found {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        points.extend(parse_csv(&text, &path.display().to_string())?);
+    }
+    points.sort_by_key(|p| p.index);
+    points.dedup_by_key(|p| p.index);
+    Ok(points)
+}
+
+/// The map: one cell per point (turn rate across, speed up), coloured by the depth error
+/// against the tolerance (red beyond it), the value written in each cell.
+pub fn svg(points: &[SweepPoint], tol: f64) -> String {
+    let mut speeds: Vec<f64> = points.iter().map(|p| p.speed_m_s).collect();
+    let mut rates: Vec<f64> = points.iter().map(|p| p.turn_rate_deg_s).collect();
+    for v in [&mut speeds, &mut rates] {
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+    }
+    let (cw, ch, ml, mt) = (90.0, 50.0, 90.0, 60.0);
+    let (w, h) = (ml + cw * rates.len() as f64 + 30.0, mt + ch * speeds.len() as f64 + 60.0);
+    let mut out = format!(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12"><rect width="{w}" height="{h}" fill="white"/>"#
+    );
+    out.push_str(&format!(
+        r#"<text x="{ml}" y="24" font-size="14" font-weight="bold">Reduced model's largest depth error (m); red: beyond {tol} m</text>"#
+    ));
+    for p in points {
+        let (Some(i), Some(j)) = (
+            rates.iter().position(|r| *r == p.turn_rate_deg_s),
+            speeds.iter().position(|s| *s == p.speed_m_s),
+        ) else {
+            continue;
+        };
+        let x = ml + cw * i as f64;
+        let y = mt + ch * (speeds.len() - 1 - j) as f64;
+        // Shade by the error relative to the tolerance: pale within it, red beyond.
+        let f = (p.depth_m / tol).clamp(0.0, 4.0) / 4.0;
+        let colour = if !p.status.starts_with("completed") {
+            "#bbbbbb".to_string()
+        } else if p.exceeds {
+            format!("rgb(255,{},{})", (200.0 * (1.0 - f)) as u8, (200.0 * (1.0 - f)) as u8)
+        } else {
+            format!("rgb({},{},255)", (230.0 - 120.0 * f) as u8, (240.0 - 60.0 * f) as u8)
+        };
+        out.push_str(&format!(
+            r##"<rect x="{x}" y="{y}" width="{cw}" height="{ch}" fill="{colour}" stroke="#fff"/><text x="{}" y="{}" text-anchor="middle">{:.2}</text>"##,
+            x + cw / 2.0,
+            y + ch / 2.0 + 4.0,
+            p.depth_m
+        ));
+    }
+    for (i, r) in rates.iter().enumerate() {
+        out.push_str(&format!(
+            r#"<text x="{}" y="{}" text-anchor="middle">{r}</text>"#,
+            ml + cw * (i as f64 + 0.5),
+            mt + ch * speeds.len() as f64 + 16.0
+        ));
+    }
+    out.push_str(&format!(
+        r#"<text x="{}" y="{}" text-anchor="middle">turn rate (deg/s)</text>"#,
+        ml + cw * rates.len() as f64 / 2.0,
+        mt + ch * speeds.len() as f64 + 40.0
+    ));
+    for (j, s) in speeds.iter().enumerate() {
+        out.push_str(&format!(
+            r#"<text x="{}" y="{}" text-anchor="end">{s}</text>"#,
+            ml - 8.0,
+            mt + ch * (speeds.len() - 1 - j) as f64 + ch / 2.0 + 4.0
+        ));
+    }
+    out.push_str(&format!(
+        r#"<text transform="translate(20,{}) rotate(-90)" text-anchor="middle">tow speed (m/s)</text></svg>"#,
+        mt + ch * speeds.len() as f64 / 2.0
+    ));
+    out.push('\n');
+    out
+}

@@ -1,0 +1,148 @@
+//! The studies on a small turn: the properties their tables must have.
+
+use towcable::scene::*;
+use towcable::sim;
+use towcable::study::accuracy::{run_accuracy, AccuracySettings};
+use towcable::study::reduced::{run_reduced, Tolerance};
+use towcable::study::{sweep, variant};
+
+/// A 400 m tow turning at 1 deg/s for 200 s, on 16 segments at a 1 s step.
+fn small_turn() -> Scene {
+    let mut s = Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/u-turn.json")).unwrap();
+    s.cable.sections[0].length_m = 300.0;
+    s.cable.sections[1].length_m = 100.0;
+    s.discretisation.segments = Some(16);
+    s.discretisation.time_step_s = 1.0;
+    s.discretisation.duration_s = 200.0;
+    if let LegSpec::Turn(t) = &mut s.tow_point.legs[1] {
+        t.rate_deg_s = Some(1.0);
+    }
+    s
+}
+
+fn settings(effects: &[&str]) -> AccuracySettings {
+    AccuracySettings {
+        segments: vec![8, 16, 32],
+        time_steps_s: vec![2.0, 1.0, 0.5],
+        effect_sets: effects.iter().map(|e| e.to_string()).collect(),
+        reference_segments: None,
+        reference_time_step_s: None,
+        reference_effects: None,
+    }
+}
+
+#[test]
+fn accuracy_errors_fall_with_refinement_and_the_reference_has_none() {
+    let scene = small_turn();
+    let report = run_accuracy(&scene, &settings(&["reduced", "all"]), &|_, _, _| {}).unwrap();
+    assert_eq!(report.rows.len(), 2 * 3 * 3, "every configuration is a row");
+    assert_eq!(report.reference, (32, 0.5, "all".to_string()));
+    let reference: Vec<_> = report.rows.iter().filter(|r| r.reference).collect();
+    assert_eq!(reference.len(), 1);
+    let r = reference[0];
+    assert_eq!((r.tail_depth_max_m, r.tow_tension_max_n, r.shape_end_m), (0.0, 0.0, 0.0));
+    let err = |set: &str, n: usize, dt: f64| {
+        let row = report.rows.iter().find(|r| r.effects == set && r.segments == n && r.time_step_s == dt).unwrap();
+        assert_eq!(row.status, "completed");
+        row
+    };
+    // With every effect, refining the grid at the reference's step closes in on the reference.
+    let (e8, e16, e32) = (err("all", 8, 0.5), err("all", 16, 0.5), err("all", 32, 0.5));
+    assert!(e8.tail_depth_max_m > 2.0 * e16.tail_depth_max_m, "{} {}", e8.tail_depth_max_m, e16.tail_depth_max_m);
+    assert!(e16.tail_depth_max_m > e32.tail_depth_max_m);
+    assert!(e8.shape_end_m > e16.shape_end_m && e16.shape_end_m > e32.shape_end_m);
+    assert!(e8.tow_tension_rms_n > e16.tow_tension_rms_n);
+    // And in time at the reference's grid.
+    assert!(err("all", 32, 2.0).tail_depth_max_m > err("all", 32, 1.0).tail_depth_max_m);
+    // The reduced model keeps an error of its own that refinement does not remove.
+    assert!(err("reduced", 32, 0.5).tail_depth_max_m > 10.0 * err("all", 32, 1.0).tail_depth_max_m);
+    // The front: no row on it is beaten in both time and error by another.
+    for a in report.rows.iter().filter(|r| r.pareto) {
+        assert!(!report.rows.iter().any(|b| b.wall_time_s < a.wall_time_s && b.tail_depth_max_m < a.tail_depth_max_m));
+    }
+    assert!(report.rows.iter().any(|r| r.pareto));
+    let csv = report.csv();
+    assert_eq!(csv.lines().count(), 1 + report.rows.len());
+    assert!(report.markdown().contains("| all | 32 | 0.5 |"));
+    assert!(report.svg().starts_with("<svg"));
+}
+
+#[test]
+fn accuracy_settings_name_their_bad_fields() {
+    let scene = small_turn();
+    let mut s = settings(&["reduced", "bending+twist"]);
+    let e = run_accuracy(&scene, &s, &|_, _, _| {}).unwrap_err().to_string();
+    assert!(e.contains("effect_sets") && e.contains("twist"), "{e}");
+    s = settings(&["reduced"]);
+    s.time_steps_s = vec![1.0, -0.5];
+    let e = run_accuracy(&scene, &s, &|_, _, _| {}).unwrap_err().to_string();
+    assert!(e.contains("time_steps_s"), "{e}");
+    s = settings(&["torsion"]);
+    let e = run_accuracy(&scene, &s, &|_, _, _| {}).unwrap_err().to_string();
+    assert!(e.contains("torsion") && e.contains("bending"), "{e}");
+}
+
+/// The largest node depth difference between two plain runs of the scene.
+fn depth_difference(scene: &Scene, a: &[String], b: &[String]) -> f64 {
+    let mut hist = Vec::new();
+    for effects in [a, b] {
+        let mut h = towcable::study::NodeHistory::default();
+        let setup = variant(scene, effects, None, None).build().unwrap();
+        let r = sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut [&mut h]);
+        assert_eq!(r.status, sim::Status::Completed);
+        hist.push(h);
+    }
+    hist[0].depth.iter().zip(&hist[1].depth).flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs())).fold(0.0, f64::max)
+}
+
+#[test]
+fn the_reduced_study_is_the_plain_runs_and_its_verdict_follows_the_tolerance() {
+    let scene = small_turn();
+    let report = run_reduced(&scene, Tolerance::default()).unwrap();
+    let all: Vec<String> = towcable::study::EFFECTS.iter().map(|e| e.to_string()).collect();
+    // Exactly the difference between a plain reduced run and a plain complete run.
+    let plain = depth_difference(&scene, &[], &all);
+    assert_eq!(report.reduced_vs_full.depth.value, plain);
+    assert!(plain > 0.0, "the effects change something");
+    assert_eq!(report.effects.len(), 5);
+    let ext = report.effects.iter().find(|c| c.label == "+extension vs reduced").unwrap();
+    assert_eq!(ext.depth.value, depth_difference(&scene, &["extension".into()], &[]));
+    // Loose enough: good enough, nothing matters. Tight: not good enough, and the effect with
+    // the largest depth change alone is among those that matter.
+    assert!(report.reduced_good_enough && report.effects_that_matter.is_empty(), "{report:?}");
+    let tight = run_reduced(&scene, Tolerance { depth_m: 1e-3, tension_pct: 100.0 }).unwrap();
+    assert!(!tight.reduced_good_enough);
+    let biggest = tight.effects.iter().max_by(|a, b| a.depth.value.total_cmp(&b.depth.value)).unwrap();
+    assert!(tight.effects_that_matter.contains(&biggest.label.replace(" vs reduced", "")), "{:?}", tight.effects_that_matter);
+    let d = report.reduced_vs_full.depth;
+    assert!(d.node <= 16 && d.time_s <= 200.0);
+    assert!(Tolerance { depth_m: 0.0, tension_pct: 2.0 }.validate().is_err());
+}
+
+#[test]
+fn sweep_shards_merge_into_the_whole_sweep() {
+    let scene = small_turn();
+    let tol = Tolerance::default();
+    let (speeds, rates) = ([2.0, 3.0], [0.5, 1.0, 2.0]);
+    let whole = sweep::run_sweep(&scene, &speeds, &rates, tol, (0, 1), &|_, _| {}).unwrap();
+    assert_eq!(whole.len(), 6);
+    let dir = std::env::temp_dir().join(format!("towcable-sweep-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for i in 0..4 {
+        let part = sweep::run_sweep(&scene, &speeds, &rates, tol, (i, 4), &|_, _| {}).unwrap();
+        std::fs::write(dir.join(sweep::shard_file((i, 4))), sweep::csv(&part)).unwrap();
+    }
+    let merged = sweep::merge(&dir).unwrap();
+    assert_eq!(merged.len(), whole.len());
+    for (a, b) in merged.iter().zip(&whole) {
+        assert_eq!((a.index, a.speed_m_s, a.turn_rate_deg_s, a.exceeds), (b.index, b.speed_m_s, b.turn_rate_deg_s, b.exceeds));
+        assert!((a.depth_m - b.depth_m).abs() <= 1e-6 * b.depth_m.abs().max(1e-12), "{} {}", a.depth_m, b.depth_m);
+    }
+    // A sharper turn moves the reduced model further from the complete one.
+    let at = |v: f64, r: f64| whole.iter().find(|p| p.speed_m_s == v && p.turn_rate_deg_s == r).unwrap().depth_m;
+    assert!(at(2.0, 2.0) > at(2.0, 0.5), "{} {}", at(2.0, 2.0), at(2.0, 0.5));
+    std::fs::remove_file(dir.join(sweep::shard_file((3, 4)))).unwrap();
+    assert!(sweep::merge(&dir).unwrap_err().contains("missing shards [3]"));
+    assert!(sweep::svg(&whole, 1.0).starts_with("<svg"));
+}
