@@ -119,3 +119,77 @@ fn plan_reports_an_impossible_band_and_writes_its_files() {
     assert!(std::fs::read_to_string(dir.join("iterations.csv")).unwrap().lines().count() > 1);
     assert!(std::fs::read_to_string(dir.join("plan.svg")).unwrap().starts_with("<svg"));
 }
+
+#[test]
+fn plan_writes_a_check_scene_that_replays_the_check() {
+    let dir = out_dir("plan-replay");
+    let o = bin().args(["plan", &problem("line-turn"), "--quiet", "--out"]).arg(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let check: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("verification.json")).unwrap()).unwrap();
+    let replay = dir.join("replay");
+    let o = bin().args(["simulate", "--quiet", "--out"]).arg(&replay).arg(dir.join("check-scene.json")).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&replay);
+    let (a, b) = (check["max_tow_tension_n"].as_f64().unwrap(), s["extremes"]["tow_tension_n"][1].as_f64().unwrap());
+    assert!((a - b).abs() < 1e-6 * a, "the replay is the check: {a} vs {b}");
+}
+
+/// A small turn as a scene file, for the studies.
+fn small_scene(name: &str) -> PathBuf {
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(problem("u-turn")).unwrap()).unwrap();
+    v["cable"]["sections"][0]["length_m"] = 300.0.into();
+    v["cable"]["sections"][1]["length_m"] = 100.0.into();
+    v["discretisation"]["segments"] = 16.into();
+    v["discretisation"]["time_step_s"] = 1.0.into();
+    v["discretisation"]["duration_s"] = 120.0.into();
+    let path = std::env::temp_dir().join(format!("towcable-cli-{}-{name}.json", std::process::id()));
+    std::fs::write(&path, v.to_string()).unwrap();
+    path
+}
+
+#[test]
+fn study_commands_write_their_tables_and_name_bad_input() {
+    let scene = small_scene("study");
+    let dir = out_dir("study-accuracy");
+    let o = bin()
+        .args(["study", "accuracy", "--quiet", "--segments", "8,16", "--time-steps", "1", "--effects", "reduced,all", "--out"])
+        .arg(&dir)
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(o.stderr.is_empty(), "quiet: {}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(dir.join("accuracy.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 4);
+    for f in ["accuracy.md", "accuracy.svg", "accuracy.json"] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    let o = bin().args(["study", "accuracy", "--effects", "bending+twist", "--out"]).arg(&dir).arg(&scene).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("twist"));
+
+    let dir = out_dir("study-reduced");
+    let o = bin().args(["study", "reduced", "--quiet", "--out"]).arg(&dir).arg(&scene).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(dir.join("reduced.md")).unwrap();
+    assert!(md.contains("reduced vs all") && md.contains("+bending vs reduced"), "{md}");
+
+    let dir = out_dir("study-sweep");
+    for i in 0..2 {
+        let shard = format!("{i}/2");
+        let o = bin()
+            .args(["study", "sweep", "--quiet", "--speeds", "2,3", "--rates", "1,2", "--shard", &shard, "--out"])
+            .arg(&dir)
+            .arg(&scene)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let o = bin().args(["study", "merge", "--quiet"]).arg(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(dir.join("sweep.csv")).unwrap().lines().count(), 1 + 4);
+    assert!(std::fs::read_to_string(dir.join("sweep.svg")).unwrap().starts_with("<svg"));
+    let o = bin().args(["study", "sweep", "--shard", "2/2", "--out"]).arg(&dir).arg(&scene).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}

@@ -200,6 +200,43 @@ pub struct PlanSetup {
 }
 
 impl ProblemSpec {
+    /// The check as a scene file: the check's cable, grid and effects, the vessel following the
+    /// plan's positions and velocities, over the plan's duration at time step `dt`. Simulating
+    /// it (`towcable simulate`, or any study) replays the check.
+    pub fn replay_scene(&self, scene: &Scene, plan: &super::Plan, dt: f64) -> Scene {
+        let mut s = scene.clone();
+        if let Some(e) = &self.verification.effects {
+            s.effects = e.clone();
+        }
+        s.name = Some(format!("{} (planned maneuver)", self.name.as_deref().unwrap_or("plan")));
+        s.description = Some("The plan's check: written by towcable plan.".into());
+        s.discretisation.segments = Some(self.verification.segments.unwrap_or(4 * self.planning.segments));
+        s.discretisation.nodes = None;
+        s.discretisation.segment_length_m = None;
+        s.discretisation.time_step_s = dt;
+        s.discretisation.duration_s = plan.duration();
+        s.discretisation.output_interval_s = Some((plan.duration() / 20.0).max(dt));
+        s.tow_point.start = None;
+        s.tow_point.legs = Vec::new();
+        s.tow_point.series = Some(
+            plan.t
+                .iter()
+                .zip(&plan.vessel)
+                .map(|(t, v)| {
+                    let psi = v[2].to_radians();
+                    crate::scene::SampleSpec {
+                        t_s: *t,
+                        x_m: v[0],
+                        y_m: v[1],
+                        vx_m_s: Some(v[3] * psi.sin()),
+                        vy_m_s: Some(v[3] * psi.cos()),
+                    }
+                })
+                .collect(),
+        );
+        s
+    }
+
     /// Reads and validates a problem file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<(ProblemSpec, Scene), SceneError> {
         let p = path.as_ref();

@@ -350,7 +350,26 @@ impl Scene {
                     ));
                 }
                 let samples: Vec<_> = series.iter().map(|s| (s.t_s, s.x_m, s.y_m)).collect();
-                Ok(Arc::new(SeriesPath::new(&samples)))
+                let with = series.iter().filter(|s| s.vx_m_s.is_some() && s.vy_m_s.is_some()).count();
+                let any = series.iter().filter(|s| s.vx_m_s.is_some() || s.vy_m_s.is_some()).count();
+                if with == series.len() {
+                    let mut vels = Vec::with_capacity(series.len());
+                    for (k, s) in series.iter().enumerate() {
+                        let (vx, vy) = (s.vx_m_s.unwrap_or(0.0), s.vy_m_s.unwrap_or(0.0));
+                        finite(&format!("tow_point.series[{k}].vx_m_s"), vx)?;
+                        finite(&format!("tow_point.series[{k}].vy_m_s"), vy)?;
+                        vels.push((vx, vy));
+                    }
+                    Ok(Arc::new(SeriesPath::with_velocities(&samples, &vels)))
+                } else if any > 0 {
+                    let k = series.iter().position(|s| s.vx_m_s.is_none() || s.vy_m_s.is_none()).unwrap_or(0);
+                    Err(invalid(
+                        format!("tow_point.series[{k}]"),
+                        "give vx_m_s and vy_m_s on every sample, or on none",
+                    ))
+                } else {
+                    Ok(Arc::new(SeriesPath::new(&samples)))
+                }
             }
             (Some(start), None) => {
                 non_negative("tow_point.start.speed_m_s", start.speed_m_s)?;

@@ -265,6 +265,13 @@ pub struct SampleSpec {
     pub x_m: f64,
     /// North, m.
     pub y_m: f64,
+    /// East velocity, m/s (with `vy_m_s`, on every sample or none: the path then follows the
+    /// velocities exactly, as a cubic Hermite; without, they come from the positions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vx_m_s: Option<f64>,
+    /// North velocity, m/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vy_m_s: Option<f64>,
 }
 
 /// Grid and time stepping.

@@ -166,6 +166,8 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
         .map_err(io)?;
     output::write_iterations(&out.join("iterations.csv"), &rounds).map_err(io)?;
     std::fs::write(out.join("plan.svg"), output::plan_plot(&p, &setup.problem.bands)).map_err(io)?;
+    let replay = spec.replay_scene(&scene, p, check.time_step_s);
+    output::write_json(&out.join("check-scene.json"), &serde_json::to_value(&replay).unwrap_or_default()).map_err(io)?;
     let verified = outcome.verified(&setup);
     if !quiet || !verified {
         eprintln!(
