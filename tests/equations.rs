@@ -90,7 +90,7 @@ fn check_against_seed(compliance: Option<f64>, seed: u64) {
     let (model, sec) = test_model(compliance, Some(AddedMass { normal: mu_a, tangential: mu_a }));
     let mut rng = Lcg(seed);
     for _ in 0..200 {
-        let phi = rng.uniform(0.0, 6.28);
+        let phi = rng.uniform(0.0, std::f64::consts::TAU);
         let th = rng.uniform(0.2, 2.9);
         let (phi_s, th_s, phi_t, th_t) =
             (rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2));

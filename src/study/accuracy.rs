@@ -183,6 +183,20 @@ fn errors(run: &Outcome, reference: &Outcome) -> [f64; 6] {
     [dmax, (dsq / n).sqrt(), tmax, (tsq / n).sqrt(), 100.0 * tmax / peak, shape]
 }
 
+/// A time step for a table: four significant digits at most.
+pub fn short(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let digits = (3 - x.abs().log10().floor() as i64).clamp(0, 9) as usize;
+    let t = format!("{x:.digits$}");
+    if t.contains('.') {
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        t
+    }
+}
+
 /// Marks the rows on the Pareto front of (wall time, largest tail-depth error): no other
 /// completed run is at least as fast and at least as accurate, and better in one.
 fn mark_pareto(rows: &mut [AccuracyRow]) {
@@ -343,11 +357,12 @@ impl AccuracyReport {
     pub fn markdown(&self) -> String {
         let (rn, rdt, re) = &self.reference;
         let mut out = format!(
-            "# Accuracy study: {}\n\nReference: {re}, {rn} segments, time step {rdt} s. Errors against it over the run \
+            "# Accuracy study: {}\n\nReference: {re}, {rn} segments, time step {} s. Errors against it over the run \
              (tail depth, tow tension) and at the end (shape: largest distance at equal arc length). \
              Wall times are single-threaded runs, two at a time on a 2-core machine. \
              `*` marks the Pareto front of wall time against the largest tail-depth error.\n\n",
-            self.scene
+            self.scene,
+            short(*rdt)
         );
         out.push_str("| effects | segments | dt (s) | wall (s) | tail depth max (m) | tail depth RMS (m) | tow tension max (N) | max (%) | tow tension RMS (N) | shape at end (m) | front |\n");
         out.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
@@ -358,7 +373,7 @@ impl AccuracyReport {
                     "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.2} | {:.1} | {:.3} | {front} |\n",
                     r.effects,
                     r.segments,
-                    r.time_step_s,
+                    short(r.time_step_s),
                     r.wall_time_s,
                     r.tail_depth_max_m,
                     r.tail_depth_rms_m,
@@ -370,7 +385,11 @@ impl AccuracyReport {
             } else {
                 out.push_str(&format!(
                     "| {} | {} | {} | {:.3} | {} | | | | | | |\n",
-                    r.effects, r.segments, r.time_step_s, r.wall_time_s, r.status
+                    r.effects,
+                    r.segments,
+                    short(r.time_step_s),
+                    r.wall_time_s,
+                    r.status
                 ));
             }
         }
@@ -427,5 +446,16 @@ impl AccuracyReport {
             ],
             2,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn short_time_steps() {
+        assert_eq!(super::short(8.165227760087708), "8.165");
+        assert_eq!(super::short(0.25), "0.25");
+        assert_eq!(super::short(2.0), "2");
+        assert_eq!(super::short(16.330455520175416), "16.33");
     }
 }

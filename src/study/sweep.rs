@@ -33,7 +33,7 @@ pub struct SweepPoint {
     pub reduced_wall_time_s: f64,
     /// Wall time of the complete run, s.
     pub full_wall_time_s: f64,
-    /// Beyond a tolerance.
+    /// Beyond a tolerance, or the reduced run did not complete.
     pub exceeds: bool,
     /// `completed`, or the failure of either run.
     pub status: String,
@@ -118,7 +118,8 @@ pub fn run_sweep(
                 tension_pct: c.tension.value,
                 reduced_wall_time_s: a.result.wall_time_s,
                 full_wall_time_s: b.result.wall_time_s,
-                exceeds: c.exceeds,
+                // A reduced run that stops (slack) is no answer: beyond any tolerance.
+                exceeds: c.exceeds || a.result.failure.is_some(),
                 status,
             }
         })
@@ -237,7 +238,7 @@ pub fn svg(points: &[SweepPoint], tol: f64) -> String {
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12"><rect width="{w}" height="{h}" fill="white"/>"#
     );
     out.push_str(&format!(
-        r#"<text x="{ml}" y="24" font-size="14" font-weight="bold">Reduced model's largest depth error (m); red: beyond {tol} m</text>"#
+        r#"<text x="{ml}" y="24" font-size="14" font-weight="bold">Reduced model's largest depth error (m); red: beyond {tol} m; dark red: the reduced run stops (slack); grey: the complete run failed</text>"#
     ));
     for p in points {
         let (Some(i), Some(j)) = (
@@ -250,7 +251,10 @@ pub fn svg(points: &[SweepPoint], tol: f64) -> String {
         let y = mt + ch * (speeds.len() - 1 - j) as f64;
         // Shade by the error relative to the tolerance: pale within it, red beyond.
         let f = (p.depth_m / tol).clamp(0.0, 4.0) / 4.0;
-        let colour = if !p.status.starts_with("completed") {
+        let reduced_stops = p.status.starts_with("reduced failed");
+        let colour = if reduced_stops {
+            "rgb(180,0,0)".to_string()
+        } else if !p.status.starts_with("completed") {
             "#bbbbbb".to_string()
         } else if p.exceeds {
             format!("rgb(255,{},{})", (200.0 * (1.0 - f)) as u8, (200.0 * (1.0 - f)) as u8)
@@ -258,10 +262,11 @@ pub fn svg(points: &[SweepPoint], tol: f64) -> String {
             format!("rgb({},{},255)", (230.0 - 120.0 * f) as u8, (240.0 - 60.0 * f) as u8)
         };
         out.push_str(&format!(
-            r##"<rect x="{x}" y="{y}" width="{cw}" height="{ch}" fill="{colour}" stroke="#fff"/><text x="{}" y="{}" text-anchor="middle">{:.2}</text>"##,
+            r##"<rect x="{x}" y="{y}" width="{cw}" height="{ch}" fill="{colour}" stroke="#fff"/><text x="{}" y="{}" text-anchor="middle"{}>{}</text>"##,
             x + cw / 2.0,
             y + ch / 2.0 + 4.0,
-            p.depth_m
+            if reduced_stops { r#" fill="white""# } else { "" },
+            if reduced_stops { "slack: stops".to_string() } else { format!("{:.2}", p.depth_m) }
         ));
     }
     for (i, r) in rates.iter().enumerate() {
