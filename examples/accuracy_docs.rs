@@ -175,8 +175,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     eprintln!("line-turn: planned reduced, checked with every effect");
     let ps = run_plan_study(&spec, &lt_scene, &mut Quiet)?;
+    std::fs::write(figures.join("line-turn-plan-check.svg"), ps.svg())?;
     let md = ps.markdown();
-    let _ = writeln!(doc, "## line-turn: planned with the reduced model, checked with the complete one\n\n{}\n", md.split_once("\n\n").map(|x| x.1).unwrap_or(&md));
+    let _ = writeln!(
+        doc,
+        "## line-turn: planned with the reduced model, checked with the complete one\n\n{}\n![both checks](figures/line-turn-plan-check.svg)\n",
+        md.split_once("\n\n").map(|x| x.1).unwrap_or(&md)
+    );
 
     eprintln!("sweep: reference tow, speed x turn rate");
     let base = Scene::from_file(root("problems/steady-tow.json"))?;

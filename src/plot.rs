@@ -8,7 +8,7 @@ use std::fmt::Write;
 /// One line on a panel.
 #[derive(Clone, Debug)]
 pub struct Series {
-    /// Legend text.
+    /// Legend text (empty: no legend entry).
     pub label: String,
     /// `(x, y)` points; non-finite ones break the line.
     pub points: Vec<(f64, f64)>,
@@ -217,6 +217,10 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
                 d.trim_end(),
                 s.color
             );
+            // A series without a label (the second line of a pair) has no legend entry.
+            if s.label.is_empty() {
+                continue;
+            }
             let ly = y0 + 14.0 + 15.0 * i as f64;
             let _ = writeln!(
                 out,

@@ -32,6 +32,19 @@ impl Margins {
     }
 }
 
+/// A check's time series (the check replayed as a scene).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct CheckSeries {
+    /// Times, s.
+    pub t: Vec<f64>,
+    /// Shallowest node of the constrained section, m.
+    pub shallowest_m: Vec<f64>,
+    /// Deepest node of the constrained section, m.
+    pub deepest_m: Vec<f64>,
+    /// Tow tension, N.
+    pub tow_tension_n: Vec<f64>,
+}
+
 /// The plan study's result.
 #[derive(Clone, Debug, Serialize)]
 pub struct PlanStudy {
@@ -55,6 +68,14 @@ pub struct PlanStudy {
     pub full_margins: Margins,
     /// Reduced minus complete: what the complete model takes away (negative: it gives).
     pub lost: Margins,
+    /// The reduced check over time.
+    pub reduced_series: CheckSeries,
+    /// The complete check over time.
+    pub full_series: CheckSeries,
+    /// Depth band, m.
+    pub depth_band_m: [f64; 2],
+    /// Tow-tension limit, N.
+    pub max_tow_tension_n: f64,
 }
 
 /// Plans `spec` (with its own rounds and check), then checks the plan with the reduced and the
@@ -63,18 +84,42 @@ pub fn run_plan_study(spec: &ProblemSpec, scene: &Scene, observer: &mut dyn Roun
     let setup = spec.build(scene).map_err(|e| e.to_string())?;
     let outcome = plan_with_rounds(&setup, observer)?;
     let plan = &outcome.plan;
-    let check = |effects: Vec<String>| -> Result<Verification, SceneError> {
+    let check = |effects: Vec<String>| -> Result<(Verification, CheckSeries), SceneError> {
         let mut s = spec.clone();
         s.verification.effects = Some(effects);
         let su = s.build(scene)?;
         let dt = su.check_dt.unwrap_or(plan.duration() / su.problem.steps as f64 / 4.0);
-        Ok(verify_with(plan, &su.problem, &su.check_model, su.check_segments, dt, su.check_rho_infinity))
+        let v = verify_with(plan, &su.problem, &su.check_model, su.check_segments, dt, su.check_rho_infinity);
+        // The same check replayed as a scene, for its time series over the constrained section.
+        let mut hist = super::NodeHistory::default();
+        let run = super::run(&s.replay_scene(scene, plan, dt), Some(&mut hist))?;
+        let sections = &scene.cable.sections;
+        let idx = spec
+            .constraints
+            .section
+            .as_ref()
+            .and_then(|name| sections.iter().position(|c| c.name.as_deref() == Some(name.as_str())))
+            .unwrap_or(sections.len() - 1);
+        let start: f64 = sections[..idx].iter().map(|c| c.length_m).sum();
+        let end = start + sections[idx].length_m;
+        let arc = run.shapes.first().map(|sh| sh.s.clone()).unwrap_or_default();
+        let nodes: Vec<usize> = (0..arc.len()).filter(|&j| arc[j] >= start - 1e-6 && arc[j] <= end + 1e-6).collect();
+        let over = |f: fn(f64, f64) -> f64, init: f64| -> Vec<f64> {
+            hist.depth.iter().map(|d| nodes.iter().map(|&j| d[j]).fold(init, f)).collect()
+        };
+        let series = CheckSeries {
+            t: hist.t.clone(),
+            shallowest_m: over(f64::min, f64::INFINITY),
+            deepest_m: over(f64::max, f64::NEG_INFINITY),
+            tow_tension_n: run.records.iter().map(|r| r.tow_tension).collect(),
+        };
+        Ok((v, series))
     };
     // The planning model: the scene's effects that the reduced path carries.
     let planning: Vec<String> =
         scene.effects.iter().filter(|e| matches!(e.as_str(), "added_mass" | "extension")).cloned().collect();
-    let reduced = check(planning.clone()).map_err(|e| e.to_string())?;
-    let full = check(EFFECTS.iter().map(|e| e.to_string()).collect()).map_err(|e| e.to_string())?;
+    let (reduced, reduced_series) = check(planning.clone()).map_err(|e| e.to_string())?;
+    let (full, full_series) = check(EFFECTS.iter().map(|e| e.to_string()).collect()).map_err(|e| e.to_string())?;
     let (rm, fm) = (Margins::of(&reduced, spec), Margins::of(&full, spec));
     Ok(PlanStudy {
         problem: spec.name.clone().unwrap_or_else(|| "problem".into()),
@@ -92,6 +137,10 @@ pub fn run_plan_study(spec: &ProblemSpec, scene: &Scene, observer: &mut dyn Roun
         full,
         reduced_margins: rm,
         full_margins: fm,
+        reduced_series,
+        full_series,
+        depth_band_m: spec.constraints.depth_band_m,
+        max_tow_tension_n: spec.constraints.max_tow_tension_n,
     })
 }
 
@@ -139,5 +188,51 @@ impl PlanStudy {
         out.push_str(&row("every effect", &self.full_margins, Some(&self.full)));
         out.push_str(&row("lost to the complete model", &self.lost, None));
         out
+    }
+
+    /// The section's shallowest and deepest node and the tow tension through the maneuver, both
+    /// checks, with the bands.
+    pub fn svg(&self) -> String {
+        use crate::plot::{svg, Band, Panel, Series};
+        let pts = |c: &CheckSeries, v: &[f64]| c.t.iter().copied().zip(v.iter().copied()).collect::<Vec<_>>();
+        let line = |label: &str, c: &CheckSeries, v: &[f64], color: &'static str, dashed: bool| Series {
+            label: label.into(),
+            points: pts(c, v),
+            color,
+            dashed,
+        };
+        svg(
+            &[
+                Panel {
+                    title: "The section's depth range through the planned maneuver".into(),
+                    x_label: "time (s)".into(),
+                    y_label: "depth (m)".into(),
+                    series: vec![
+                        line("reduced model", &self.reduced_series, &self.reduced_series.shallowest_m, "#1f77b4", false),
+                        line("every effect", &self.full_series, &self.full_series.shallowest_m, "#d62728", true),
+                        line("", &self.reduced_series, &self.reduced_series.deepest_m, "#1f77b4", false),
+                        line("", &self.full_series, &self.full_series.deepest_m, "#d62728", true),
+                    ],
+                    bands: vec![
+                        Band { value: self.depth_band_m[0], label: "band top".into(), color: "#444" },
+                        Band { value: self.depth_band_m[1], label: "band bottom".into(), color: "#444" },
+                    ],
+                    y_down: true,
+                    ..Default::default()
+                },
+                Panel {
+                    title: "Tow tension".into(),
+                    x_label: "time (s)".into(),
+                    y_label: "tension (N)".into(),
+                    series: vec![
+                        line("reduced model", &self.reduced_series, &self.reduced_series.tow_tension_n, "#1f77b4", false),
+                        line("every effect", &self.full_series, &self.full_series.tow_tension_n, "#d62728", true),
+                    ],
+                    bands: vec![Band { value: self.max_tow_tension_n, label: "limit".into(), color: "#444" }],
+                    ..Default::default()
+                },
+            ],
+            2,
+        )
     }
 }

@@ -44,7 +44,7 @@ pub enum Study {
     },
     /// Is the reduced model good enough? For a SCENE: reduced, complete and each effect alone
     /// (DIR/reduced.csv, .md, .svg, .json). For a PROBLEM: plan reduced, check with both
-    /// (DIR/plan-check.csv, .md, .json).
+    /// (DIR/plan-check.csv, .md, .svg, .json).
     Reduced {
         /// Scene or problem file (JSON).
         file: PathBuf,
@@ -187,6 +187,7 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
                 })?;
                 write(&out, "plan-check.csv", &r.csv())?;
                 write(&out, "plan-check.md", &r.markdown())?;
+                write(&out, "plan-check.svg", &r.svg())?;
                 json(&out, "plan-check.json", &r)?;
                 if !quiet {
                     eprintln!(
