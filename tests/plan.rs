@@ -89,6 +89,19 @@ fn problem_files_name_their_bad_fields() {
     std::fs::write(&path, v.to_string()).unwrap();
     let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
     assert!(matches!(spec.build(&scene), Err(SceneError::Invalid { path, .. }) if path == "constraints.section"));
+    // A horizon too short for the turn at the vessel's limits (180 deg at 1 deg/s, the rate
+    // ramping at 0.02 deg/s^2: at least 230 s).
+    v["constraints"]["section"] = "array".into();
+    v["horizon"] = serde_json::json!({"min_s": 100.0, "max_s": 200.0});
+    std::fs::write(&path, v.to_string()).unwrap();
+    let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
+    match spec.build(&scene) {
+        Err(SceneError::Invalid { path, reason }) => {
+            assert_eq!(path, "horizon.max_s");
+            assert!(reason.contains("230 s"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
 }
 
 fn setup(name: &str, max_iterations: usize) -> PlanSetup {

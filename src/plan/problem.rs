@@ -326,6 +326,24 @@ impl ProblemSpec {
         let first = grid.cell_section.iter().position(|&s| s == k).unwrap_or(0);
         let last = grid.cell_section.iter().rposition(|&s| s == k).map(|c| c + 1).unwrap_or(grid.cells());
         let start = setup.motion.state(0.0);
+        // The least time the vessel's limits allow for the heading and speed change: a
+        // turn-rate profile that ramps at the largest rate change (trapezoid or triangle).
+        let l = &self.limits;
+        let turn = (self.goal.heading_deg - start.heading_deg).rem_euclid(360.0);
+        let turn = turn.min(360.0 - turn);
+        let (r, j) = (l.turn_rate_deg_s, l.turn_accel_deg_s2);
+        let turn_time = if turn >= r * r / j { turn / r + r / j } else { 2.0 * (turn / j).sqrt() };
+        let speed_time = (self.goal.speed_m_s - start.speed.max(l.speed_m_s[0])).abs() / l.accel_m_s2;
+        let least = turn_time.max(speed_time);
+        if least > self.horizon.max_s {
+            return Err(invalid(
+                "horizon.max_s",
+                format!(
+                    "the vessel's limits need at least {least:.0} s to reach the goal's heading and speed (turn {turn:.0} deg at {r} deg/s, rate changing at {j} deg/s^2; speed at {} m/s^2)",
+                    l.accel_m_s2
+                ),
+            ));
+        }
         let scp_default = ScpSettings::default();
         let problem = PlanProblem {
             model: setup.model.clone(),
