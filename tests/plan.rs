@@ -112,12 +112,29 @@ fn setup(name: &str, max_iterations: usize) -> PlanSetup {
     setup
 }
 
+/// Records each starting guess's outcome.
+#[derive(Default)]
+struct Starts(Vec<(f64, f64, bool)>);
+impl PlanObserver for Starts {}
+impl RoundObserver for Starts {
+    fn on_start_end(&mut self, settle: f64, o: &Outcome, verified: bool) {
+        self.0.push((settle, o.plan.duration(), verified));
+    }
+}
+
 #[test]
 fn the_line_turn_plan_beats_the_fastest_semicircle_that_keeps_the_bands() {
     let setup = setup("line-turn.json", 15);
-    let out = plan_with_rounds(&setup, &mut Quiet).unwrap();
-    eprintln!("plan {:.1} s, {:?}, check {:?}", out.plan.duration(), out.plan.status, out.check);
+    assert_eq!(setup.starts, 4);
+    let mut starts = Starts::default();
+    let out = plan_with_rounds(&setup, &mut starts).unwrap();
+    eprintln!("plan {:.1} s, {:?}, check {:?}; starts {:?}", out.plan.duration(), out.plan.status, out.check, starts.0);
     assert!(out.verified(&setup), "{:?}", out.check);
+    // Every start was planned, and the kept plan is the fastest verified one.
+    assert_eq!(starts.0.len(), 4);
+    let fastest = starts.0.iter().filter(|s| s.2).map(|s| s.1).fold(f64::INFINITY, f64::min);
+    assert_eq!(out.plan.duration(), fastest);
+    assert!(starts.0.iter().any(|s| s.0 == out.settle_lengths && s.1 == fastest));
     let tol = setup.problem.goal.array_on_line_m.unwrap();
     let dt = out.check.time_step_s;
     let best = fastest_semicircle(&setup.problem, &setup.check_model, setup.check_segments, dt, tol).unwrap();

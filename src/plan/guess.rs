@@ -7,6 +7,10 @@ use crate::motion::{Leg, LegPath, TowMotion, VesselState};
 /// the array to settle behind the vessel, short enough to leave the SCP little to take back.
 pub const SETTLE_LENGTHS: f64 = 1.5;
 
+/// The settling lengths of the starting guesses `planning.starts` picks from, in order: the SCP
+/// is local, and from these it lands in different turns (a few per cent apart).
+pub const START_SETTLE_LENGTHS: [f64; 4] = [SETTLE_LENGTHS, 1.0, 2.0, 0.75];
+
 /// A naive maneuver: legs from the start, and the time it is given.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Naive {

@@ -121,6 +121,10 @@ pub struct PlanningSpec {
     pub segments: usize,
     /// Time steps.
     pub steps: usize,
+    /// Starting guesses (1 to 4, default 1), each planned with its rounds in parallel; the
+    /// fastest verified plan is kept.
+    #[serde(default)]
+    pub starts: Option<usize>,
 }
 
 /// SCP settings (defaults in [`ScpSettings`]).
@@ -195,6 +199,8 @@ pub struct PlanSetup {
     pub check_dt: Option<f64>,
     /// The check scene's generalized-alpha damping.
     pub check_rho_infinity: f64,
+    /// Starting guesses to plan from.
+    pub starts: usize,
     /// Verification settings.
     pub verification: VerificationSpec,
 }
@@ -292,6 +298,11 @@ impl ProblemSpec {
         }
         if self.planning.steps < 4 {
             return Err(invalid("planning.steps", "needs at least 4 steps"));
+        }
+        if let Some(n) = self.planning.starts {
+            if !(1..=super::guess::START_SETTLE_LENGTHS.len()).contains(&n) {
+                return Err(invalid("planning.starts", format!("must be 1 to 4 (got {n})")));
+            }
         }
         if !(self.horizon.min_s > 0.0 && self.horizon.max_s >= self.horizon.min_s) {
             return Err(invalid("horizon", "needs 0 < min_s <= max_s"));
@@ -396,6 +407,7 @@ impl ProblemSpec {
             check_segments,
             check_dt: self.verification.time_step_s,
             check_rho_infinity: check.settings.rho_infinity,
+            starts: self.planning.starts.unwrap_or(1),
             verification: self.verification.clone(),
         })
     }

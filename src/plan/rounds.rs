@@ -1,6 +1,9 @@
 //! The closed loop: plan, check with the forward simulator, tighten what the check found
 //! violated, re-plan warm from the last plan, for a set number of rounds.
 
+use rayon::prelude::*;
+
+use super::guess::START_SETTLE_LENGTHS;
 use super::{verify_with, Plan, PlanObserver, PlanSetup, PlanStatus, Planner, Verification};
 
 /// Hooks into the rounds (and, through [`PlanObserver`], the SCP iterations).
@@ -9,6 +12,8 @@ pub trait RoundObserver: PlanObserver {
     fn on_round_start(&mut self, _round: usize, _bands: &super::Bands) {}
     /// After a round's check.
     fn on_round_end(&mut self, _round: usize, _plan: &Plan, _check: &Verification) {}
+    /// With several starting guesses (planned in parallel, silently): each one's outcome.
+    fn on_start_end(&mut self, _settle_lengths: f64, _outcome: &Outcome, _verified: bool) {}
 }
 
 /// A silent observer.
@@ -27,6 +32,8 @@ pub struct Outcome {
     pub rounds: Vec<Vec<super::IterRecord>>,
     /// The bands the last round planned with (tightened from the problem's).
     pub planned_bands: super::Bands,
+    /// The starting guess's straight run after the turn, cable lengths.
+    pub settle_lengths: f64,
 }
 
 impl Outcome {
@@ -39,7 +46,41 @@ impl Outcome {
 /// Plans, checks, and re-plans with the violated bands tightened by what the check measured
 /// plus the margin (depth by `margin_m`, least tension by ten times that in newtons), warm
 /// from the last plan, until the check passes or the rounds run out.
+/// With `setup.starts` above 1, every starting guess runs its rounds in parallel and the
+/// fastest verified outcome (or, if none verified, the one least in violation) is kept.
 pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> Result<Outcome, String> {
+    let starts = &START_SETTLE_LENGTHS[..setup.starts.clamp(1, START_SETTLE_LENGTHS.len())];
+    if starts.len() == 1 {
+        return rounds_from(setup, starts[0], observer);
+    }
+    let outcomes: Vec<Result<Outcome, String>> = starts.par_iter().map(|&s| rounds_from(setup, s, &mut Quiet)).collect();
+    let mut best: Option<Outcome> = None;
+    let mut last_error = None;
+    for o in outcomes {
+        match o {
+            Err(e) => last_error = Some(e),
+            Ok(o) => {
+                let verified = o.verified(setup);
+                observer.on_start_end(o.settle_lengths, &o, verified);
+                let better = match &best {
+                    None => true,
+                    Some(b) => match (verified, b.verified(setup)) {
+                        (true, false) => true,
+                        (false, true) => false,
+                        (true, true) => o.plan.duration() < b.plan.duration(),
+                        (false, false) => o.plan.violation < b.plan.violation,
+                    },
+                };
+                if better {
+                    best = Some(o);
+                }
+            }
+        }
+    }
+    best.ok_or_else(|| last_error.unwrap_or_else(|| "no start planned".into()))
+}
+
+fn rounds_from(setup: &PlanSetup, settle: f64, observer: &mut dyn RoundObserver) -> Result<Outcome, String> {
     let mut problem = setup.problem.clone();
     let target = &setup.problem.bands;
     let mut rounds = Vec::new();
@@ -49,9 +90,9 @@ pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> 
         let planner = match &last {
             Some((prev, _)) => {
                 let (controls, time) = prev.controls_and_time();
-                Planner::warm(&problem, &controls, time).or_else(|_| Planner::new(&problem))
+                Planner::warm(&problem, &controls, time).or_else(|_| Planner::from_start(&problem, settle))
             }
-            None => Planner::new(&problem),
+            None => Planner::from_start(&problem, settle),
         }?;
         let plan = {
             let mut obs: [&mut dyn PlanObserver; 1] = [&mut Forward(observer)];
@@ -91,7 +132,7 @@ pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> 
         }
     }
     let (plan, check) = last.ok_or("no round ran")?;
-    Ok(Outcome { plan, check, rounds, planned_bands: problem.bands })
+    Ok(Outcome { plan, check, rounds, planned_bands: problem.bands, settle_lengths: settle })
 }
 
 /// Passes the SCP iterations on to the round observer.

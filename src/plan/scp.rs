@@ -161,11 +161,16 @@ impl<'a> Planner<'a> {
     /// radius of [`RADIUS_FACTORS`] whose rollout keeps the depth band), then the speed change,
     /// then straight for [`SETTLE_LENGTHS`] cable lengths.
     pub fn new(problem: &'a PlanProblem) -> Result<Self, String> {
+        Self::from_start(problem, SETTLE_LENGTHS)
+    }
+
+    /// [`Planner::new`] with the straight run after the turn `settle` cable lengths long.
+    pub fn from_start(problem: &'a PlanProblem, settle: f64) -> Result<Self, String> {
         let mut planner = Self::bare(problem)?;
         let half = problem.goal.offset_m.abs() / 2.0;
         let mut best: Option<(f64, Reference)> = None;
         for f in RADIUS_FACTORS {
-            let naive = guess::turn_onto_line(problem, f * half, SETTLE_LENGTHS);
+            let naive = guess::turn_onto_line(problem, f * half, settle);
             if naive.duration >= problem.time_s[1] && best.is_some() {
                 break;
             }

@@ -116,6 +116,18 @@ impl towcable::plan::RoundObserver for IterPrinter {
             );
         }
     }
+    fn on_start_end(&mut self, settle: f64, o: &towcable::plan::Outcome, verified: bool) {
+        if !self.quiet {
+            eprintln!(
+                "start settling {settle} cable lengths: {:.1} s, {:?} after {} round(s), {} SCP iterations; {}",
+                o.plan.duration(),
+                o.plan.status,
+                o.rounds.len(),
+                o.rounds.iter().map(|r| r.len()).sum::<usize>(),
+                if verified { "verified" } else { "not verified" }
+            );
+        }
+    }
     fn on_round_end(&mut self, round: usize, p: &towcable::plan::Plan, c: &towcable::plan::Verification) {
         if !self.quiet {
             eprintln!(
@@ -155,6 +167,7 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
         "time_s": p.duration(),
         "wall_time_s": wall,
         "rounds": rounds.len(),
+        "start_settle_lengths": outcome.settle_lengths,
         "t_s": p.t,
         "vessel": p.vessel.iter().map(|v| serde_json::json!({"x_m": v[0], "y_m": v[1], "heading_deg": v[2], "speed_m_s": v[3]})).collect::<Vec<_>>(),
         "controls": p.controls.iter().map(|c| serde_json::json!({"turn_rate_deg_s": c[0], "accel_m_s2": c[1]})).collect::<Vec<_>>(),
