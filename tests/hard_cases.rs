@@ -52,6 +52,11 @@ fn hard_stop_goes_slack_and_bending_runs_through() {
     let r = run(&reduced);
     assert_eq!(r.status, Status::Failed);
     assert!(r.failure.as_ref().unwrap().reason.contains("slack"));
+    // ... tension and drag alone too: Newton, damped hard at the stop's first step, is let
+    // finish while it still contracts, so the run gets to the slack instead of stopping there.
+    reduced.effects = Vec::new();
+    let r = run(&reduced);
+    assert!(r.failure.as_ref().unwrap().reason.contains("slack"), "{:?}", r.failure);
     // ... the complete model runs through the slack phase.
     let r = run(&s);
     sane(&r, &s);

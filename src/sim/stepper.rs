@@ -155,7 +155,12 @@ impl<'a> Stepper<'a> {
         let mut last = (0usize, f64::INFINITY, f64::NAN);
         let mut refresh = !reuse;
         let mut prev_update = f64::INFINITY;
-        for it in 1..=self.max_iter {
+        // A Newton still contracting fast at the limit is let finish (up to twice the limit):
+        // after a hard start with a damped line search, it may need only one or two more.
+        let mut limit = self.max_iter;
+        let mut it = 0;
+        while it < limit {
+            it += 1;
             self.iterations += 1;
             let lv = levels(y, &mut self.y_mid, &mut self.ydot_mid);
             let factor = refresh || self.factored != Some(lv);
@@ -238,6 +243,9 @@ impl<'a> Stepper<'a> {
             // A reused Jacobian that contracts slowly is refreshed at the current iterate.
             if !factor && (worst.1 > 0.6 * prev_update || it >= 6) {
                 refresh = true;
+            }
+            if it == limit && limit == self.max_iter && lambda == 1.0 && worst.1 < 1e-2 && worst.1 < 0.1 * prev_update {
+                limit = 2 * self.max_iter;
             }
             prev_update = worst.1;
         }
