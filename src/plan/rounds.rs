@@ -46,14 +46,25 @@ impl Outcome {
 /// Plans, checks, and re-plans with the violated bands tightened by what the check measured
 /// plus the margin (depth by `margin_m`, least tension by ten times that in newtons), warm
 /// from the last plan, until the check passes or the rounds run out.
-/// With `setup.starts` above 1, every starting guess runs its rounds in parallel and the
-/// fastest verified outcome (or, if none verified, the one least in violation) is kept.
+/// With `setup.starts` above 1, every starting guess runs its rounds in parallel (the observer
+/// follows the first; each start's outcome is reported) and the fastest verified outcome (or,
+/// if none verified, the one least in violation) is kept.
 pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> Result<Outcome, String> {
     let starts = &START_SETTLE_LENGTHS[..setup.starts.clamp(1, START_SETTLE_LENGTHS.len())];
     if starts.len() == 1 {
         return rounds_from(setup, starts[0], observer);
     }
-    let outcomes: Vec<Result<Outcome, String>> = starts.par_iter().map(|&s| rounds_from(setup, s, &mut Quiet)).collect();
+    // The first start runs here, with the observer (its progress is what a user sees); the
+    // others run meanwhile on the thread pool, silently.
+    let outcomes: Vec<Result<Outcome, String>> = std::thread::scope(|scope| {
+        let others = scope.spawn(|| {
+            starts[1..].par_iter().map(|&s| rounds_from(setup, s, &mut Quiet)).collect::<Vec<_>>()
+        });
+        let first = rounds_from(setup, starts[0], observer);
+        let mut all = vec![first];
+        all.extend(others.join().unwrap_or_else(|_| vec![Err("a starting guess's thread panicked".into())]));
+        all
+    });
     let mut best: Option<Outcome> = None;
     let mut last_error = None;
     for o in outcomes {

@@ -154,6 +154,9 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
     let setup = spec.build(&scene).map_err(fail)?;
     ensure_dir(out)?;
     let start = std::time::Instant::now();
+    if !quiet && setup.starts > 1 {
+        eprintln!("planning from {} starting guesses in parallel; showing the first", setup.starts);
+    }
     let outcome = towcable::plan::plan_with_rounds(&setup, &mut IterPrinter { quiet }).map_err(|e| {
         eprintln!("error: {e}");
         ExitCode::from(1)
