@@ -465,7 +465,7 @@ impl<'a> Planner<'a> {
             let depths = self.depths(y);
             for j in b.depth_nodes[0]..=b.depth_nodes[1] {
                 let depth = depths[j];
-                // The tow point (node 0) has no depth unknown: its depth is fixed.
+                // The tow point (node 0) is held at its depth: no gradient.
                 let col = |sgn: f64| if j == 0 { vec![] } else { vec![(Var::Z(kk, j), sgn)] };
                 out.push(Soft {
                     what: "depth band",

@@ -41,6 +41,9 @@ pub enum Study {
         /// The reference's time step, s (default: the smallest in the grid).
         #[arg(long)]
         reference_time_step: Option<f64>,
+        /// The reference's effect set (default: all).
+        #[arg(long)]
+        reference_effects: Option<String>,
     },
     /// Is the reduced model good enough? For a SCENE: reduced, complete and each effect alone
     /// (DIR/reduced.csv, .md, .svg, .json). For a PROBLEM: plan reduced, check with both
@@ -116,7 +119,17 @@ fn json(out: &Path, name: &str, v: &impl serde::Serialize) -> Result<(), ExitCod
 
 pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
     match study {
-        Study::Accuracy { scene, out, settings, segments, time_steps, effects, reference_segments, reference_time_step } => {
+        Study::Accuracy {
+            scene,
+            out,
+            settings,
+            segments,
+            time_steps,
+            effects,
+            reference_segments,
+            reference_time_step,
+            reference_effects,
+        } => {
             let sc = Scene::from_file(&scene).map_err(|e| bad_input(&scene, e))?;
             let mut s: accuracy::AccuracySettings = match &settings {
                 Some(p) => {
@@ -144,6 +157,7 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
             }
             s.reference_segments = reference_segments.or(s.reference_segments);
             s.reference_time_step_s = reference_time_step.or(s.reference_time_step_s);
+            s.reference_effects = reference_effects.or(s.reference_effects);
             let s = s.with_defaults(&sc);
             s.validate().map_err(|e| bad_input(&scene, e))?;
             ensure_dir(&out)?;
