@@ -304,7 +304,8 @@ pub fn fastest_semicircle(
     if top.passed {
         return Some(top);
     }
-    let mut ok = (0..=8).map(|i| vmin + (vmax - vmin) * i as f64 / 8.0).map(run).filter(|s| s.passed).last()?;
+    // The fastest passing speed of the coarse scan: from the top down, stopping at the first.
+    let mut ok = (0..8).rev().map(|i| vmin + (vmax - vmin) * i as f64 / 8.0).map(run).find(|s| s.passed)?;
     let mut hi = ok.speed_m_s + (vmax - vmin) / 8.0;
     for _ in 0..8 {
         let mid = 0.5 * (ok.speed_m_s + hi);
