@@ -89,6 +89,20 @@ fn problem_files_name_their_bad_fields() {
     std::fs::write(&path, v.to_string()).unwrap();
     let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
     assert!(matches!(spec.build(&scene), Err(SceneError::Invalid { path, .. }) if path == "constraints.section"));
+    // A node range past the planning grid's last node, and a range with a section.
+    v["constraints"]["section"] = serde_json::Value::Null;
+    v["constraints"]["nodes"] = serde_json::json!([10, 14]);
+    std::fs::write(&path, v.to_string()).unwrap();
+    let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
+    match spec.build(&scene) {
+        Err(SceneError::Invalid { path, reason }) => assert!(path == "constraints.nodes" && reason.contains("13"), "{reason}"),
+        other => panic!("{other:?}"),
+    }
+    v["constraints"]["nodes"] = serde_json::json!([10, 13]);
+    std::fs::write(&path, v.to_string()).unwrap();
+    let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
+    assert_eq!(spec.build(&scene).unwrap().problem.bands.depth_nodes, [10, 13]);
+    v["constraints"]["nodes"] = serde_json::Value::Null;
     // A horizon too short for the turn at the vessel's limits (180 deg at 1 deg/s, the rate
     // ramping at 0.02 deg/s^2: at least 230 s).
     v["constraints"]["section"] = "array".into();

@@ -107,6 +107,10 @@ pub struct ConstraintSpec {
     /// Name of the section under the depth and least-tension bands (default: the last).
     #[serde(default)]
     pub section: Option<String>,
+    /// Or a range of planning-grid nodes `[first, last]` (0 = tow point) under the bands; the
+    /// check covers the same stretch of cable on its own grid.
+    #[serde(default)]
+    pub nodes: Option<[usize; 2]>,
     /// Largest tension at the tow point, N.
     pub max_tow_tension_n: f64,
     /// Least tension along the section, N.
@@ -334,8 +338,22 @@ impl ProblemSpec {
                 .ok_or_else(|| invalid("constraints.section", format!("no section named `{name}`")))?,
         };
         let grid = Grid::new(model, self.planning.segments);
-        let first = grid.cell_section.iter().position(|&s| s == k).unwrap_or(0);
-        let last = grid.cell_section.iter().rposition(|&s| s == k).map(|c| c + 1).unwrap_or(grid.cells());
+        let (first, last) = match c.nodes {
+            None => (
+                grid.cell_section.iter().position(|&s| s == k).unwrap_or(0),
+                grid.cell_section.iter().rposition(|&s| s == k).map(|c| c + 1).unwrap_or(grid.cells()),
+            ),
+            Some(_) if c.section.is_some() => {
+                return Err(invalid("constraints.nodes", "give either `section` or `nodes`, not both"))
+            }
+            Some([a, b]) if a <= b && b <= grid.cells() => (a, b),
+            Some([a, b]) => {
+                return Err(invalid(
+                    "constraints.nodes",
+                    format!("needs first <= last <= {} (the planning grid's last node); got [{a}, {b}]", grid.cells()),
+                ))
+            }
+        };
         let start = setup.motion.state(0.0);
         // The least time the vessel's limits allow for the heading and speed change: a
         // turn-rate profile that ramps at the largest rate change (trapezoid or triangle).
