@@ -69,7 +69,7 @@ pub enum Objective {
 /// SCP settings.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ScpSettings {
-    /// Iteration limit (default 40).
+    /// Iteration limit (default 100).
     pub max_iterations: usize,
     /// Converged only when the bands and goal are missed by less than this, summed over the
     /// constraints in their units (10 m of depth, 1 kN of tension, ...; default 1e-4).
@@ -84,7 +84,7 @@ pub struct ScpSettings {
 
 impl Default for ScpSettings {
     fn default() -> Self {
-        Self { max_iterations: 40, violation_tol: 1e-4, step_tol: 1e-3, penalty: 1e4, trust_weight: 1.0 }
+        Self { max_iterations: 100, violation_tol: 1e-4, step_tol: 1e-3, penalty: 1e4, trust_weight: 1.0 }
     }
 }
 
