@@ -22,7 +22,8 @@ fn line_turn(segments: Option<usize>, steps: Option<usize>) -> PlanProblem {
 fn plan(c: &mut Criterion) {
     let mut g = c.benchmark_group("plan line-turn.json");
     g.sample_size(10);
-    for (name, segments, steps) in [("13 segments x 40 steps", None, None), ("30 segments x 100 steps", Some(30), Some(100))]
+    for (name, segments, steps) in
+        [("13 segments x 40 steps", None, None), ("30 segments x 100 steps", Some(30), Some(100))]
     {
         let problem = line_turn(segments, steps);
         let once = Planner::new(&problem).unwrap().solve(&mut []);

@@ -237,7 +237,8 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
             for &(x, y) in &s.points {
                 let (x, y) = (tx(x), ty(y));
                 if x.is_finite() && y.is_finite() {
-                    let _ = writeln!(out, r#"<circle cx="{:.1}" cy="{:.1}" r="3.5" fill="{}"/>"#, px(x), py(y), s.color);
+                    let _ =
+                        writeln!(out, r#"<circle cx="{:.1}" cy="{:.1}" r="3.5" fill="{}"/>"#, px(x), py(y), s.color);
                 }
             }
             let ly = y0 + 14.0 + 15.0 * (p.series.len() + i) as f64;

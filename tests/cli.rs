@@ -128,7 +128,8 @@ fn plan_writes_a_check_scene_that_replays_the_check() {
     let check: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("verification.json")).unwrap()).unwrap();
     let replay = dir.join("replay");
-    let o = bin().args(["simulate", "--quiet", "--out"]).arg(&replay).arg(dir.join("check-scene.json")).output().unwrap();
+    let o =
+        bin().args(["simulate", "--quiet", "--out"]).arg(&replay).arg(dir.join("check-scene.json")).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = summary(&replay);
     let (a, b) = (check["max_tow_tension_n"].as_f64().unwrap(), s["extremes"]["tow_tension_n"][1].as_f64().unwrap());
@@ -153,7 +154,18 @@ fn study_commands_write_their_tables_and_name_bad_input() {
     let scene = small_scene("study");
     let dir = out_dir("study-accuracy");
     let o = bin()
-        .args(["study", "accuracy", "--quiet", "--segments", "8,16", "--time-steps", "1", "--effects", "reduced,all", "--out"])
+        .args([
+            "study",
+            "accuracy",
+            "--quiet",
+            "--segments",
+            "8,16",
+            "--time-steps",
+            "1",
+            "--effects",
+            "reduced,all",
+            "--out",
+        ])
         .arg(&dir)
         .arg(&scene)
         .output()
@@ -165,7 +177,12 @@ fn study_commands_write_their_tables_and_name_bad_input() {
     for f in ["accuracy.md", "accuracy.svg", "accuracy.json"] {
         assert!(dir.join(f).exists(), "{f}");
     }
-    let o = bin().args(["study", "accuracy", "--effects", "bending+twist", "--out"]).arg(&dir).arg(&scene).output().unwrap();
+    let o = bin()
+        .args(["study", "accuracy", "--effects", "bending+twist", "--out"])
+        .arg(&dir)
+        .arg(&scene)
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("twist"));
 

@@ -95,7 +95,9 @@ fn problem_files_name_their_bad_fields() {
     std::fs::write(&path, v.to_string()).unwrap();
     let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
     match spec.build(&scene) {
-        Err(SceneError::Invalid { path, reason }) => assert!(path == "constraints.nodes" && reason.contains("13"), "{reason}"),
+        Err(SceneError::Invalid { path, reason }) => {
+            assert!(path == "constraints.nodes" && reason.contains("13"), "{reason}")
+        }
         other => panic!("{other:?}"),
     }
     v["constraints"]["nodes"] = serde_json::json!([10, 13]);

@@ -92,7 +92,12 @@ fn depth_difference(scene: &Scene, a: &[String], b: &[String]) -> f64 {
         assert_eq!(r.status, sim::Status::Completed);
         hist.push(h);
     }
-    hist[0].depth.iter().zip(&hist[1].depth).flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs())).fold(0.0, f64::max)
+    hist[0]
+        .depth
+        .iter()
+        .zip(&hist[1].depth)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs()))
+        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -113,7 +118,11 @@ fn the_reduced_study_is_the_plain_runs_and_its_verdict_follows_the_tolerance() {
     let tight = run_reduced(&scene, Tolerance { depth_m: 1e-3, tension_pct: 100.0 }).unwrap();
     assert!(!tight.reduced_good_enough);
     let biggest = tight.effects.iter().max_by(|a, b| a.depth.value.total_cmp(&b.depth.value)).unwrap();
-    assert!(tight.effects_that_matter.contains(&biggest.label.replace(" vs reduced", "")), "{:?}", tight.effects_that_matter);
+    assert!(
+        tight.effects_that_matter.contains(&biggest.label.replace(" vs reduced", "")),
+        "{:?}",
+        tight.effects_that_matter
+    );
     let d = report.reduced_vs_full.depth;
     assert!(d.node <= 16 && d.time_s <= 200.0);
     assert!(Tolerance { depth_m: 0.0, tension_pct: 2.0 }.validate().is_err());
@@ -136,7 +145,10 @@ fn sweep_shards_merge_into_the_whole_sweep() {
     let merged = sweep::merge(&dir).unwrap();
     assert_eq!(merged.len(), whole.len());
     for (a, b) in merged.iter().zip(&whole) {
-        assert_eq!((a.index, a.speed_m_s, a.turn_rate_deg_s, a.exceeds), (b.index, b.speed_m_s, b.turn_rate_deg_s, b.exceeds));
+        assert_eq!(
+            (a.index, a.speed_m_s, a.turn_rate_deg_s, a.exceeds),
+            (b.index, b.speed_m_s, b.turn_rate_deg_s, b.exceeds)
+        );
         assert!((a.depth_m - b.depth_m).abs() <= 1e-6 * b.depth_m.abs().max(1e-12), "{} {}", a.depth_m, b.depth_m);
     }
     // A sharper turn moves the reduced model further from the complete one.

@@ -57,9 +57,8 @@ pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> 
     // The first start runs here, with the observer (its progress is what a user sees); the
     // others run meanwhile on the thread pool, silently.
     let outcomes: Vec<Result<Outcome, String>> = std::thread::scope(|scope| {
-        let others = scope.spawn(|| {
-            starts[1..].par_iter().map(|&s| rounds_from(setup, s, &mut Quiet)).collect::<Vec<_>>()
-        });
+        let others =
+            scope.spawn(|| starts[1..].par_iter().map(|&s| rounds_from(setup, s, &mut Quiet)).collect::<Vec<_>>());
         let first = rounds_from(setup, starts[0], observer);
         let mut all = vec![first];
         all.extend(others.join().unwrap_or_else(|_| vec![Err("a starting guess's thread panicked".into())]));
@@ -110,14 +109,8 @@ fn rounds_from(setup: &PlanSetup, settle: f64, observer: &mut dyn RoundObserver)
             planner.solve(&mut obs)
         };
         let dt = setup.check_dt.unwrap_or(plan.duration() / problem.steps as f64 / 4.0);
-        let check = verify_with(
-            &plan,
-            &setup.problem,
-            &setup.check_model,
-            setup.check_segments,
-            dt,
-            setup.check_rho_infinity,
-        );
+        let check =
+            verify_with(&plan, &setup.problem, &setup.check_model, setup.check_segments, dt, setup.check_rho_infinity);
         observer.on_round_end(round, &plan, &check);
         rounds.push(plan.iterations.clone());
         let done = check.passed && plan.feasible(&problem.scp);

@@ -747,20 +747,23 @@ impl<'a> Planner<'a> {
         };
         let d: Vec<f64> = (0..ncol).map(|c| x[c] * colscale[c]).collect();
         let sens = &lin.sens;
-        let y = r
-            .y
-            .iter()
-            .enumerate()
-            .map(|(kk, yk)| {
-                let w = width(kk);
-                yk.iter()
-                    .enumerate()
-                    .map(|(i, v)| v + sens.y[kk][i * ncol..i * ncol + w].iter().zip(&d).map(|(a, b)| a * b).sum::<f64>())
-                    .collect()
-            })
-            .collect();
+        let y =
+            r.y.iter()
+                .enumerate()
+                .map(|(kk, yk)| {
+                    let w = width(kk);
+                    yk.iter()
+                        .enumerate()
+                        .map(|(i, v)| {
+                            v + sens.y[kk][i * ncol..i * ncol + w].iter().zip(&d).map(|(a, b)| a * b).sum::<f64>()
+                        })
+                        .collect()
+                })
+                .collect();
         let cand = Candidate {
-            controls: (0..k).map(|kk| [r.controls[kk][0] + d[control(kk, 0)], r.controls[kk][1] + d[control(kk, 1)]]).collect(),
+            controls: (0..k)
+                .map(|kk| [r.controls[kk][0] + d[control(kk, 0)], r.controls[kk][1] + d[control(kk, 1)]])
+                .collect(),
             sigma: r.sigma + d[SIGMA],
             y,
         };
@@ -830,7 +833,8 @@ impl<'a> Planner<'a> {
             max_iter: 200,
             ..Default::default()
         };
-        let mut solver = DefaultSolver::new(&pm, &qq, &a, &b, &cones, settings).map_err(|e| format!("setup failed: {e}"))?;
+        let mut solver =
+            DefaultSolver::new(&pm, &qq, &a, &b, &cones, settings).map_err(|e| format!("setup failed: {e}"))?;
         solver.solve();
         let status = solver.solution.status;
         let name = format!("{status:?} in {}", solver.solution.iterations);
@@ -1117,7 +1121,11 @@ mod tests {
                 }
             }
             let fd = (cross(&runs[0]) - cross(&runs[1])) / (2.0 * eps);
-            assert!((fd - sens.cross[col]).abs() < 1e-5 * (1.0 + fd.abs()), "cross: fd {fd:e} analytic {:e}", sens.cross[col]);
+            assert!(
+                (fd - sens.cross[col]).abs() < 1e-5 * (1.0 + fd.abs()),
+                "cross: fd {fd:e} analytic {:e}",
+                sens.cross[col]
+            );
         }
         eprintln!("largest scaled difference {worst:e}");
     }

@@ -186,7 +186,8 @@ pub fn verify_with(
         plan.vessel.iter().map(|v| (v[3] * v[2].to_radians().sin(), v[3] * v[2].to_radians().cos())).collect();
     let motion = SeriesPath::with_velocities(&samples, &vels);
     let duration = plan.duration();
-    let settings = SimSettings { time_step: dt, duration, output_interval: duration.max(dt), rho_infinity, ..Default::default() };
+    let settings =
+        SimSettings { time_step: dt, duration, output_interval: duration.max(dt), rho_infinity, ..Default::default() };
     let mut watch = BandWatch::new(problem);
     let run = sim::simulate(model, &motion, &settings, segments, &mut [&mut watch]);
     let (depth_violation, tension_violation) = watch.violations(problem);

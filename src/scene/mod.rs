@@ -363,10 +363,7 @@ impl Scene {
                     Ok(Arc::new(SeriesPath::with_velocities(&samples, &vels)))
                 } else if any > 0 {
                     let k = series.iter().position(|s| s.vx_m_s.is_none() || s.vy_m_s.is_none()).unwrap_or(0);
-                    Err(invalid(
-                        format!("tow_point.series[{k}]"),
-                        "give vx_m_s and vy_m_s on every sample, or on none",
-                    ))
+                    Err(invalid(format!("tow_point.series[{k}]"), "give vx_m_s and vy_m_s on every sample, or on none"))
                 } else {
                     Ok(Arc::new(SeriesPath::new(&samples)))
                 }

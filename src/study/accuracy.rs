@@ -83,8 +83,14 @@ impl AccuracySettings {
     /// The reference run: segments, time step and effect set.
     pub fn reference(&self) -> (usize, f64, EffectSet) {
         let n = self.reference_segments.unwrap_or_else(|| self.segments.iter().copied().max().unwrap_or(100));
-        let dt = self.reference_time_step_s.unwrap_or_else(|| self.time_steps_s.iter().copied().fold(f64::INFINITY, f64::min));
-        let e = self.reference_effects.as_deref().map(|s| EffectSet::parse(s).expect("validated")).unwrap_or_else(EffectSet::all);
+        let dt = self
+            .reference_time_step_s
+            .unwrap_or_else(|| self.time_steps_s.iter().copied().fold(f64::INFINITY, f64::min));
+        let e = self
+            .reference_effects
+            .as_deref()
+            .map(|s| EffectSet::parse(s).expect("validated"))
+            .unwrap_or_else(EffectSet::all);
         (n, dt, e)
     }
 }
@@ -367,7 +373,13 @@ impl AccuracyReport {
         out.push_str("| effects | segments | dt (s) | wall (s) | tail depth max (m) | tail depth RMS (m) | tow tension max (N) | max (%) | tow tension RMS (N) | shape at end (m) | front |\n");
         out.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
         for r in &self.rows {
-            let front = if r.reference { "reference" } else if r.pareto { "*" } else { "" };
+            let front = if r.reference {
+                "reference"
+            } else if r.pareto {
+                "*"
+            } else {
+                ""
+            };
             if r.status.starts_with("completed") {
                 out.push_str(&format!(
                     "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.2} | {:.1} | {:.3} | {front} |\n",
@@ -399,7 +411,8 @@ impl AccuracyReport {
     /// Error against wall time, log-log, one colour per effect set, the front as a line.
     pub fn svg(&self) -> String {
         use crate::plot::{svg, Panel, Series};
-        const COLOURS: [&str; 8] = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
+        const COLOURS: [&str; 8] =
+            ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
         let names: Vec<&str> = {
             let mut v: Vec<&str> = Vec::new();
             for r in &self.rows {
@@ -432,7 +445,12 @@ impl AccuracyReport {
                 title: title.into(),
                 x_label: "wall time (s)".into(),
                 y_label: y_label.into(),
-                series: vec![Series { label: "Pareto front (tail depth)".into(), points: front, color: "#444", dashed: true }],
+                series: vec![Series {
+                    label: "Pareto front (tail depth)".into(),
+                    points: front,
+                    color: "#444",
+                    dashed: true,
+                }],
                 markers,
                 log_x: true,
                 log_y: true,
@@ -442,7 +460,9 @@ impl AccuracyReport {
         svg(
             &[
                 panel("Tail depth error against wall time", "largest tail-depth error (m)", &|r| r.tail_depth_max_m),
-                panel("Tow tension error against wall time", "largest tow-tension error (%)", &|r| r.tow_tension_max_pct),
+                panel("Tow tension error against wall time", "largest tow-tension error (%)", &|r| {
+                    r.tow_tension_max_pct
+                }),
             ],
             2,
         )

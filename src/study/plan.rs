@@ -80,7 +80,11 @@ pub struct PlanStudy {
 
 /// Plans `spec` (with its own rounds and check), then checks the plan with the reduced and the
 /// complete model on the problem's check grid.
-pub fn run_plan_study(spec: &ProblemSpec, scene: &Scene, observer: &mut dyn RoundObserver) -> Result<PlanStudy, String> {
+pub fn run_plan_study(
+    spec: &ProblemSpec,
+    scene: &Scene,
+    observer: &mut dyn RoundObserver,
+) -> Result<PlanStudy, String> {
     let setup = spec.build(scene).map_err(|e| e.to_string())?;
     let outcome = plan_with_rounds(&setup, observer)?;
     let plan = &outcome.plan;
@@ -148,7 +152,11 @@ impl PlanStudy {
     /// The margins as CSV: one row per check, and the difference.
     pub fn csv(&self) -> String {
         let mut out = String::from("check,passed,deep_margin_m,shallow_margin_m,least_tension_margin_n,tow_tension_margin_n,array_off_line_m\n");
-        for (name, m, v) in [("reduced", &self.reduced_margins, Some(&self.reduced)), ("all effects", &self.full_margins, Some(&self.full)), ("lost", &self.lost, None)] {
+        for (name, m, v) in [
+            ("reduced", &self.reduced_margins, Some(&self.reduced)),
+            ("all effects", &self.full_margins, Some(&self.full)),
+            ("lost", &self.lost, None),
+        ] {
             out.push_str(&format!(
                 "{name},{},{:.4},{:.4},{:.3},{:.3},{}\n",
                 v.map(|v| v.passed.to_string()).unwrap_or_default(),
@@ -208,7 +216,13 @@ impl PlanStudy {
                     x_label: "time (s)".into(),
                     y_label: "depth (m)".into(),
                     series: vec![
-                        line("reduced model", &self.reduced_series, &self.reduced_series.shallowest_m, "#1f77b4", false),
+                        line(
+                            "reduced model",
+                            &self.reduced_series,
+                            &self.reduced_series.shallowest_m,
+                            "#1f77b4",
+                            false,
+                        ),
                         line("every effect", &self.full_series, &self.full_series.shallowest_m, "#d62728", true),
                         line("", &self.reduced_series, &self.reduced_series.deepest_m, "#1f77b4", false),
                         line("", &self.full_series, &self.full_series.deepest_m, "#d62728", true),
@@ -225,7 +239,13 @@ impl PlanStudy {
                     x_label: "time (s)".into(),
                     y_label: "tension (N)".into(),
                     series: vec![
-                        line("reduced model", &self.reduced_series, &self.reduced_series.tow_tension_n, "#1f77b4", false),
+                        line(
+                            "reduced model",
+                            &self.reduced_series,
+                            &self.reduced_series.tow_tension_n,
+                            "#1f77b4",
+                            false,
+                        ),
                         line("every effect", &self.full_series, &self.full_series.tow_tension_n, "#d62728", true),
                     ],
                     bands: vec![Band { value: self.max_tow_tension_n, label: "limit".into(), color: "#444" }],

@@ -162,8 +162,7 @@ pub fn run_reduced(scene: &Scene, tol: Tolerance) -> Result<ReducedReport, Scene
     for s in &sets {
         variant(scene, &s.effects, None, None).build()?;
     }
-    let runs: Vec<Recorded> =
-        sets.par_iter().map(|s| record(scene, &s.effects).expect("built above")).collect();
+    let runs: Vec<Recorded> = sets.par_iter().map(|s| record(scene, &s.effects).expect("built above")).collect();
     let reduced = &runs[0];
     let full = &runs[1];
     let reduced_vs_full = compare("reduced vs all", reduced, full, tol, &[]);
@@ -172,7 +171,8 @@ pub fn run_reduced(scene: &Scene, tol: Tolerance) -> Result<ReducedReport, Scene
         .zip(&runs[2..])
         .map(|(s, r)| compare(&format!("{} vs reduced", s.name), r, reduced, tol, &s.effects))
         .collect();
-    let effects_that_matter = effects.iter().filter(|c| c.exceeds).map(|c| c.label.replace(" vs reduced", "")).collect();
+    let effects_that_matter =
+        effects.iter().filter(|c| c.exceeds).map(|c| c.label.replace(" vs reduced", "")).collect();
     let setup = scene.build()?;
     Ok(ReducedReport {
         scene: scene.name.clone().unwrap_or_else(|| "scene".into()),

@@ -42,7 +42,8 @@ pub struct SweepPoint {
 /// The maneuver of a sweep point.
 pub fn point_scene(scene: &Scene, speed: f64, rate: f64) -> Scene {
     let mut s = scene.clone();
-    let start = s.tow_point.start.clone().unwrap_or(StartSpec { x_m: 0.0, y_m: 0.0, heading_deg: 0.0, speed_m_s: speed });
+    let start =
+        s.tow_point.start.clone().unwrap_or(StartSpec { x_m: 0.0, y_m: 0.0, heading_deg: 0.0, speed_m_s: speed });
     s.tow_point.start = Some(StartSpec { speed_m_s: speed, ..start });
     s.tow_point.series = None;
     let length: f64 = s.cable.sections.iter().map(|c| c.length_m).sum();
@@ -73,7 +74,8 @@ pub fn run_sweep(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Vec<SweepPoint>, SceneError> {
     tol.validate()?;
-    let bad = |path: &str, v: f64| SceneError::Invalid { path: path.into(), reason: format!("must be positive (got {v})") };
+    let bad =
+        |path: &str, v: f64| SceneError::Invalid { path: path.into(), reason: format!("must be positive (got {v})") };
     if let Some(v) = speeds.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
         return Err(bad("speeds", *v));
     }
@@ -164,7 +166,9 @@ pub fn parse_csv(text: &str, name: &str) -> Result<Vec<SweepPoint>, String> {
             let (head, status) = l.split_once(",\"").ok_or_else(|| format!("{name} line {}: no status", i + 2))?;
             let f: Vec<&str> = head.split(',').collect();
             let num = |k: usize| -> Result<f64, String> {
-                f.get(k).and_then(|v| v.parse().ok()).ok_or_else(|| format!("{name} line {}: field {} is not a number", i + 2, k + 1))
+                f.get(k)
+                    .and_then(|v| v.parse().ok())
+                    .ok_or_else(|| format!("{name} line {}: field {} is not a number", i + 2, k + 1))
             };
             if f.len() != 8 {
                 return Err(format!("{name} line {}: expected 9 fields", i + 2));
@@ -241,10 +245,9 @@ pub fn svg(points: &[SweepPoint], tol: f64) -> String {
         r#"<text x="{ml}" y="24" font-size="14" font-weight="bold">Reduced model's largest depth error (m); red: beyond {tol} m; dark red: the reduced run stops (slack); grey: the complete run failed</text>"#
     ));
     for p in points {
-        let (Some(i), Some(j)) = (
-            rates.iter().position(|r| *r == p.turn_rate_deg_s),
-            speeds.iter().position(|s| *s == p.speed_m_s),
-        ) else {
+        let (Some(i), Some(j)) =
+            (rates.iter().position(|r| *r == p.turn_rate_deg_s), speeds.iter().position(|s| *s == p.speed_m_s))
+        else {
             continue;
         };
         let x = ml + cw * i as f64;

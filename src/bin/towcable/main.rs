@@ -178,12 +178,12 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
     });
     let io = |e: std::io::Error| io_fail(e);
     output::write_json(&out.join("plan.json"), &plan_json).map_err(io)?;
-    output::write_json(&out.join("verification.json"), &serde_json::to_value(check).unwrap_or_default())
-        .map_err(io)?;
+    output::write_json(&out.join("verification.json"), &serde_json::to_value(check).unwrap_or_default()).map_err(io)?;
     output::write_iterations(&out.join("iterations.csv"), rounds).map_err(io)?;
     std::fs::write(out.join("plan.svg"), output::plan_plot(p, &setup.problem.bands)).map_err(io)?;
     let replay = spec.replay_scene(&scene, p, check.time_step_s);
-    output::write_json(&out.join("check-scene.json"), &serde_json::to_value(&replay).unwrap_or_default()).map_err(io)?;
+    output::write_json(&out.join("check-scene.json"), &serde_json::to_value(&replay).unwrap_or_default())
+        .map_err(io)?;
     let verified = outcome.verified(&setup);
     if !quiet || !verified {
         eprintln!(

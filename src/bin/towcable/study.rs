@@ -96,7 +96,11 @@ pub enum Study {
 }
 
 fn bar(quiet: bool, total: u64) -> ProgressBar {
-    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr()) };
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr())
+    };
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} runs {msg} [{elapsed_precise}]")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
@@ -135,7 +139,8 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
                 Some(p) => {
                     let text = std::fs::read_to_string(p).map_err(|e| bad_input(p, e))?;
                     let de = &mut serde_json::Deserializer::from_str(&text);
-                    serde_path_to_error::deserialize(de).map_err(|e| bad_input(p, format!("at {}: {}", e.path(), e.inner())))?
+                    serde_path_to_error::deserialize(de)
+                        .map_err(|e| bad_input(p, format!("at {}: {}", e.path(), e.inner())))?
                 }
                 None => accuracy::AccuracySettings {
                     segments: Vec::new(),
@@ -179,9 +184,20 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
                     .rows
                     .iter()
                     .filter(|r| r.pareto)
-                    .map(|r| format!("{} {}x{} s ({:.2} s, {:.3} m)", r.effects, r.segments, r.time_step_s, r.wall_time_s, r.tail_depth_max_m))
+                    .map(|r| {
+                        format!(
+                            "{} {}x{} s ({:.2} s, {:.3} m)",
+                            r.effects, r.segments, r.time_step_s, r.wall_time_s, r.tail_depth_max_m
+                        )
+                    })
                     .collect();
-                eprintln!("{} runs against {:?}; Pareto front: {} -> {}", report.rows.len(), report.reference, front.join("; "), out.display());
+                eprintln!(
+                    "{} runs against {:?}; Pareto front: {} -> {}",
+                    report.rows.len(),
+                    report.reference,
+                    front.join("; "),
+                    out.display()
+                );
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -189,9 +205,8 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
             let tol = reduced::Tolerance { depth_m: depth_tol, tension_pct: tension_tol };
             tol.validate().map_err(|e| bad_input(&file, e))?;
             let text = std::fs::read_to_string(&file).map_err(|e| bad_input(&file, e))?;
-            let is_problem = serde_json::from_str::<serde_json::Value>(&text)
-                .map(|v| v.get("goal").is_some())
-                .unwrap_or(false);
+            let is_problem =
+                serde_json::from_str::<serde_json::Value>(&text).map(|v| v.get("goal").is_some()).unwrap_or(false);
             ensure_dir(&out)?;
             if is_problem {
                 let (spec, scene) = towcable::plan::ProblemSpec::from_file(&file).map_err(|e| bad_input(&file, e))?;
