@@ -19,17 +19,6 @@ fn root(p: &str) -> String {
     format!("{}/{p}", env!("CARGO_MANIFEST_DIR"))
 }
 
-fn defaults() -> AccuracySettings {
-    AccuracySettings {
-        segments: Vec::new(),
-        time_steps_s: Vec::new(),
-        effect_sets: Vec::new(),
-        reference_segments: None,
-        reference_time_step_s: None,
-        reference_effects: None,
-    }
-}
-
 /// What the accuracy table says, in sentences computed from it.
 fn accuracy_summary(r: &AccuracyReport, scene: &Scene) -> String {
     let n0 = scene.discretisation.segments.unwrap_or(100);
@@ -160,7 +149,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ];
     for (name, scene) in &scenes {
         eprintln!("{name}: accuracy study");
-        let mut settings = defaults();
+        let mut settings = AccuracySettings::default();
         if *name == "stop" {
             // The complete crash stop with rotary inertia does not run through on 200 segments
             // (docs/accuracy.md): the reference is the finest grid that does.

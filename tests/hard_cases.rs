@@ -37,6 +37,20 @@ fn sane(r: &SimResult, scene: &Scene) {
     assert!(r.records.last().unwrap().t >= scene.discretisation.duration_s - 1e-9);
 }
 
+/// Straight for `hold` seconds, then a starboard turn through `by_deg` at `rate` deg/s.
+fn hold_then_turn(hold: f64, by_deg: f64, rate: f64) -> Vec<LegSpec> {
+    vec![
+        LegSpec::Hold(HoldSpec { duration_s: hold }),
+        LegSpec::Turn(TurnSpec {
+            by_deg: Some(by_deg),
+            to_heading_deg: None,
+            direction: None,
+            rate_deg_s: Some(rate),
+            radius_m: None,
+        }),
+    ]
+}
+
 fn stop_legs(decel: f64) -> Vec<LegSpec> {
     vec![LegSpec::Hold(HoldSpec { duration_s: 30.0 }), LegSpec::Speed(SpeedSpec { to_m_s: 0.0, accel_m_s2: decel })]
 }
@@ -96,16 +110,7 @@ fn vertical_hang_then_tow_away() {
 fn sharp_fast_turn() {
     let mut s = reference(FULL);
     s.tow_point.start.as_mut().unwrap().speed_m_s = 4.0;
-    s.tow_point.legs = vec![
-        LegSpec::Hold(HoldSpec { duration_s: 20.0 }),
-        LegSpec::Turn(TurnSpec {
-            by_deg: Some(180.0),
-            to_heading_deg: None,
-            direction: None,
-            rate_deg_s: Some(2.0),
-            radius_m: None,
-        }),
-    ];
+    s.tow_point.legs = hold_then_turn(20.0, 180.0, 2.0);
     s.discretisation.duration_s = 400.0;
     let r = run(&s);
     sane(&r, &s);
@@ -117,16 +122,7 @@ fn very_stiff_cable_at_one_second_steps() {
     for sec in &mut s.cable.sections {
         sec.ea_n = 1e9;
     }
-    s.tow_point.legs = vec![
-        LegSpec::Hold(HoldSpec { duration_s: 30.0 }),
-        LegSpec::Turn(TurnSpec {
-            by_deg: Some(90.0),
-            to_heading_deg: None,
-            direction: None,
-            rate_deg_s: Some(0.5),
-            radius_m: None,
-        }),
-    ];
+    s.tow_point.legs = hold_then_turn(30.0, 90.0, 0.5);
     s.discretisation.time_step_s = 1.0;
     s.discretisation.duration_s = 400.0;
     let r = run(&s);
@@ -139,16 +135,7 @@ fn very_limp_cable_with_the_complete_model() {
     for sec in &mut s.cable.sections {
         sec.ei_n_m2 = 1e-3;
     }
-    s.tow_point.legs = vec![
-        LegSpec::Hold(HoldSpec { duration_s: 30.0 }),
-        LegSpec::Turn(TurnSpec {
-            by_deg: Some(90.0),
-            to_heading_deg: None,
-            direction: None,
-            rate_deg_s: Some(0.5),
-            radius_m: None,
-        }),
-    ];
+    s.tow_point.legs = hold_then_turn(30.0, 90.0, 0.5);
     s.discretisation.duration_s = 300.0;
     let r = run(&s);
     sane(&r, &s);
@@ -158,16 +145,7 @@ fn very_limp_cable_with_the_complete_model() {
 fn a_thousand_segments() {
     let mut s = reference(FULL);
     s.discretisation.segments = Some(1000);
-    s.tow_point.legs = vec![
-        LegSpec::Hold(HoldSpec { duration_s: 20.0 }),
-        LegSpec::Turn(TurnSpec {
-            by_deg: Some(30.0),
-            to_heading_deg: None,
-            direction: None,
-            rate_deg_s: Some(0.5),
-            radius_m: None,
-        }),
-    ];
+    s.tow_point.legs = hold_then_turn(20.0, 30.0, 0.5);
     s.discretisation.duration_s = 100.0;
     let r = run(&s);
     sane(&r, &s);

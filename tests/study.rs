@@ -25,9 +25,7 @@ fn settings(effects: &[&str]) -> AccuracySettings {
         segments: vec![8, 16, 32],
         time_steps_s: vec![2.0, 1.0, 0.5],
         effect_sets: effects.iter().map(|e| e.to_string()).collect(),
-        reference_segments: None,
-        reference_time_step_s: None,
-        reference_effects: None,
+        ..Default::default()
     }
 }
 

@@ -139,10 +139,6 @@ pub struct Planner<'a> {
     disc: Discretisation,
     /// The same grid behind the simulator's interface, for its box step.
     any: AnyDisc,
-    /// Steps, cable unknowns per step, deepest node with a depth constraint.
-    k: usize,
-    ny: usize,
-    nz: usize,
     /// Reference size of every cable unknown (tension, length or 1).
     y_scale: Vec<f64>,
     reference: Reference,
@@ -156,6 +152,21 @@ pub struct Planner<'a> {
 }
 
 impl<'a> Planner<'a> {
+    /// Time steps of the plan.
+    fn k(&self) -> usize {
+        self.problem.steps
+    }
+
+    /// Cable unknowns per step.
+    fn ny(&self) -> usize {
+        self.disc.n()
+    }
+
+    /// The deepest node with a depth constraint.
+    fn nz(&self) -> usize {
+        self.problem.bands.depth_nodes[1]
+    }
+
     /// Sets up the planner from the best naive maneuver: a constant-rate turn onto the goal
     /// (the plain arc, or for a reversal onto a close line a wider "bulb" turn: the smallest
     /// radius of [`RADIUS_FACTORS`] whose rollout keeps the depth band), then the speed change,
@@ -227,7 +238,6 @@ impl<'a> Planner<'a> {
             .map_err(|e| format!("the steady tow at the goal's speed: {e:?}"))?;
         let kinds: Vec<VarKind> = (0..any.n()).map(|j| any.var_kind(j)).collect();
         let AnyDisc::Reduced(disc) = any else { unreachable!("checked above") };
-        let (k, ny) = (problem.steps, disc.n());
         let t_ref = (0..disc.grid.nodes()).fold(1.0f64, |m, j| m.max(disc.tension(&y0, j).abs()));
         let y_scale: Vec<f64> = kinds
             .iter()
@@ -241,9 +251,6 @@ impl<'a> Planner<'a> {
         let jac = disc.new_jacobian();
         Ok(Self {
             problem,
-            k,
-            ny,
-            nz: problem.bands.depth_nodes[1],
             y_scale,
             reference: Reference { controls: Vec::new(), sigma: 0.0, s: vec![s0], y: vec![y0] },
             steady_depths: Vec::new(),
@@ -261,7 +268,7 @@ impl<'a> Planner<'a> {
     }
 
     fn rollout_naive(&mut self, naive: &Naive) -> Result<Reference, RolloutFailure> {
-        let controls = naive.controls(self.problem, self.k);
+        let controls = naive.controls(self.problem, self.k());
         let y0 = self.reference.y[0].clone();
         self.rollout(&controls, naive.duration, &y0, None)
     }
@@ -275,7 +282,7 @@ impl<'a> Planner<'a> {
         y0: &[f64],
         guess: Option<&[Vec<f64>]>,
     ) -> Result<Reference, RolloutFailure> {
-        let (k, ny) = (self.k, self.ny);
+        let (k, ny) = (self.k(), self.ny());
         let dt = sigma / k as f64;
         let mut s = vec![self.reference.s[0]];
         for c in controls {
@@ -357,7 +364,7 @@ impl<'a> Planner<'a> {
     /// speed goal hold) restores it. Kept only if every vessel limit still holds.
     fn correct_offset(&self, controls: &[[f64; 2]], sigma: f64) -> Option<Vec<[f64; 2]>> {
         let p = self.problem;
-        let k = self.k;
+        let k = self.k();
         let dt = sigma / k as f64;
         let s0 = self.reference.s[0];
         let normal = (s0[2].cos(), -s0[2].sin());
@@ -456,7 +463,7 @@ impl<'a> Planner<'a> {
     /// goal and the steady, on-the-line end.
     fn soft(&self, r: &Reference) -> Vec<Soft> {
         let p = self.problem;
-        let k = self.k;
+        let k = self.k();
         let b = &p.bands;
         let d = &self.disc;
         let mut out = Vec::new();
@@ -501,7 +508,7 @@ impl<'a> Planner<'a> {
         // Steady at the end: over the last step every unknown changes at a rate of at most
         // tol x its size per settling time (cable length / final speed). Linear in sigma.
         let settle = p.model.length() / p.goal.speed_m_s.max(p.limits.speed_m_s[0]);
-        for j in 0..self.ny {
+        for j in 0..self.ny() {
             let change = r.y[k][j] - r.y[k - 1][j];
             let size = self.y_scale[j];
             let per_sigma = p.goal.steady_tol * size / (k as f64 * settle);
@@ -592,7 +599,7 @@ impl<'a> Planner<'a> {
             Objective::MinTime => sigma,
             Objective::LeastEffort => {
                 let (w_r, w_a) = self.effort_weights();
-                let dt = sigma / self.k as f64;
+                let dt = sigma / self.k() as f64;
                 controls.iter().map(|c| (w_r * c[0] * c[0] + w_a * c[1] * c[1]) / dt).sum()
             }
         }
@@ -630,7 +637,7 @@ impl<'a> Planner<'a> {
     /// (natural units): every candidate and every rollout along the step meets them.
     fn hard_rows(&self) -> (Rows, Rows) {
         let p = self.problem;
-        let k = self.k;
+        let k = self.k();
         let r = &self.reference;
         let sigma = r.sigma;
         let (mut eq, mut ineq) = (Rows::default(), Rows::default());
@@ -680,10 +687,10 @@ impl<'a> Planner<'a> {
     /// hard rows, soft rows with dense gradients, objective and trust region.
     fn linearise(&self) -> Result<Linear, String> {
         let p = self.problem;
-        let k = self.k;
+        let k = self.k();
         let r = &self.reference;
         let dt = r.sigma / k as f64;
-        let sens = condense::sensitivities(&p.model, &self.any, &self.disc, &r.s, &r.y, r.sigma, self.nz)
+        let sens = condense::sensitivities(&p.model, &self.any, &self.disc, &r.s, &r.y, r.sigma, self.nz())
             .map_err(|SingularStep(step)| format!("singular box step at step {step}"))?;
         let ncol = sens.ncol;
         let colscale: Vec<f64> = (0..ncol).map(|c| if c == SIGMA { 100.0 } else { 0.05 }).collect();
@@ -717,7 +724,7 @@ impl<'a> Planner<'a> {
     /// predicted merit, Clarabel's status and the number of variables.
     fn solve_linear(&self, lin: &Linear, values: &[f64]) -> Result<Proposal, String> {
         let p = self.problem;
-        let k = self.k;
+        let k = self.k();
         let r = &self.reference;
         let (soft, grads, colscale) = (&lin.soft, &lin.grads, &lin.colscale);
         let ncol = colscale.len();
@@ -882,14 +889,18 @@ impl<'a> Planner<'a> {
         rec.predicted = self.merit - prop.predicted;
         let mut last_failure = None;
         for alpha in [1.0, 0.5, 0.25, 0.125] {
-            let mut trial = self.trial(&prop.cand, alpha);
+            // Each trial with its merit, evaluated once.
+            let mut trial = self.trial(&prop.cand, alpha).map(|t| {
+                let m = self.merit_of(&t);
+                (t, m)
+            });
             if alpha == 1.0 {
                 // The full step fell short of its prediction: a second-order correction
                 // re-solves with the constraints' curvature seen at the trial point
                 // (values g(x + d) - grad g . d), which restores the fast local convergence
                 // an exact penalty otherwise loses (the Maratos effect).
-                if let Ok(t) = &trial {
-                    if self.merit - self.merit_of(t) < 0.75 * rec.predicted {
+                if let Ok((t, m)) = &trial {
+                    if self.merit - m < 0.75 * rec.predicted {
                         let t0 = Instant::now();
                         let values: Vec<f64> = self
                             .soft(t)
@@ -900,8 +911,9 @@ impl<'a> Planner<'a> {
                         if let Ok(p2) = self.solve_linear(&lin, &values) {
                             rec.solve_time_s += t0.elapsed().as_secs_f64();
                             if let Ok(t2) = self.trial(&p2.cand, 1.0) {
-                                if self.merit_of(&t2) < self.merit_of(t) {
-                                    trial = Ok(t2);
+                                let m2 = self.merit_of(&t2);
+                                if m2 < *m {
+                                    trial = Ok((t2, m2));
                                     rec.subproblem.push_str("; corrected");
                                 }
                             }
@@ -911,8 +923,7 @@ impl<'a> Planner<'a> {
             }
             match trial {
                 Err(f) => last_failure = Some(f),
-                Ok(cand) => {
-                    let m = self.merit_of(&cand);
+                Ok((cand, m)) => {
                     let actual = self.merit - m;
                     if actual >= 0.1 * alpha * rec.predicted.max(0.0) && actual >= -1e-12 * self.merit.abs() {
                         rec.time_s = cand.sigma;
@@ -1031,7 +1042,7 @@ impl<'a> Planner<'a> {
 
     fn finish(self, status: PlanStatus, iterations: Vec<IterRecord>) -> Plan {
         let violation = self.violation(&self.reference);
-        let k = self.k;
+        let k = self.k();
         let r = &self.reference;
         let dt = r.sigma / k as f64;
         let p = self.problem;
@@ -1082,8 +1093,8 @@ mod tests {
         let mut planner = Planner::new(&p).unwrap();
         let r = planner.reference.clone();
         let sens =
-            condense::sensitivities(&p.model, &planner.any, &planner.disc, &r.s, &r.y, r.sigma, planner.nz).unwrap();
-        let k = planner.k;
+            condense::sensitivities(&p.model, &planner.any, &planner.disc, &r.s, &r.y, r.sigma, planner.nz()).unwrap();
+        let k = planner.k();
         let cross = |rr: &Reference| {
             let h0 = rr.s[0][2];
             (rr.s[k][0] - rr.s[0][0]) * h0.cos() - (rr.s[k][1] - rr.s[0][1]) * h0.sin()
@@ -1105,7 +1116,7 @@ mod tests {
             }
             let n = sens.ncol;
             for kk in [k / 2, k] {
-                for i in 0..planner.ny {
+                for i in 0..planner.ny() {
                     let fd = (runs[0].y[kk][i] - runs[1].y[kk][i]) / (2.0 * eps);
                     let an = sens.y[kk][i * n + col];
                     let scale = planner.y_scale[i] / if col == SIGMA { 100.0 } else { 0.05 };
@@ -1114,7 +1125,7 @@ mod tests {
                     worst = worst.max(err);
                 }
                 let (d0, d1) = (planner.depths(&runs[0].y[kk]), planner.depths(&runs[1].y[kk]));
-                for j in 1..=planner.nz {
+                for j in 1..=planner.nz() {
                     let fd = (d0[j] - d1[j]) / (2.0 * eps);
                     let an = sens.z[kk][(j - 1) * n + col];
                     assert!((fd - an).abs() < 1e-5 * (1.0 + fd.abs()), "depth {j} at {kk}: fd {fd:e} analytic {an:e}");

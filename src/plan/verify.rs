@@ -168,7 +168,7 @@ fn steady_reference(model: &CableModel, segments: usize, heading_deg: f64, speed
 /// simulator's damping is the scenes' default for the model (`rho_infinity` 0.3 with bending,
 /// 0.8 without); [`verify_with`] takes it from the check's scene.
 pub fn verify(plan: &Plan, problem: &PlanProblem, model: &CableModel, segments: usize, dt: f64) -> Verification {
-    let rho = if model.has(crate::model::Effect::Bending) { 0.3 } else { 0.8 };
+    let rho = sim::default_rho_infinity(model.has(crate::model::Effect::Bending));
     verify_with(plan, problem, model, segments, dt, rho)
 }
 

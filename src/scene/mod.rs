@@ -252,7 +252,7 @@ impl Scene {
         non_negative("discretisation.duration_s", d.duration_s)?;
         let output_interval = d.output_interval_s.unwrap_or_else(|| (d.duration_s / 20.0).max(d.time_step_s));
         positive("discretisation.output_interval_s", output_interval)?;
-        let rho_infinity = d.rho_infinity.unwrap_or(if bending_on { 0.3 } else { 0.8 });
+        let rho_infinity = d.rho_infinity.unwrap_or(crate::sim::default_rho_infinity(bending_on));
         if !(0.0..=1.0).contains(&rho_infinity) {
             return Err(invalid("discretisation.rho_infinity", "high-frequency spectral radius must lie in [0, 1]"));
         }

@@ -35,6 +35,16 @@ pub struct SimSettings {
     pub slack_tension: f64,
 }
 
+/// generalized-alpha's default high-frequency damping for a scene: 0.3 with bending (its fast
+/// bending waves need it), 0.8 without.
+pub fn default_rho_infinity(bending: bool) -> f64 {
+    if bending {
+        0.3
+    } else {
+        0.8
+    }
+}
+
 impl Default for SimSettings {
     fn default() -> Self {
         Self {

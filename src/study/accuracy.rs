@@ -18,7 +18,7 @@ use crate::sim::{SimResult, Status};
 /// The study's grid. Defaults: half, once and twice the scene's segments; twice, once and half
 /// its time step; [`EffectSet::defaults`]; the reference is the finest segments and time step
 /// of the grid with every effect (so it is a row of the table, with zero error).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AccuracySettings {
     /// Segment counts.
@@ -174,12 +174,11 @@ fn errors(run: &Outcome, reference: &Outcome) -> [f64; 6] {
     let peak = rr.records.iter().map(|x| x.tow_tension.abs()).fold(0.0, f64::max).max(1e-12);
     let shape = match (r.shapes.last(), rr.shapes.last()) {
         (Some(a), Some(b)) if r.status == Status::Completed => {
+            let components: Vec<Vec<f64>> = (0..3).map(|c| b.r.iter().map(|x| x[c]).collect()).collect();
             let mut worst = 0.0f64;
             for (j, p) in a.r.iter().enumerate() {
                 let at = run.s[j];
-                let q: Vec<f64> = (0..3)
-                    .map(|c| interpolate(&reference.s, &b.r.iter().map(|x| x[c]).collect::<Vec<_>>(), at))
-                    .collect();
+                let q: Vec<f64> = components.iter().map(|v| interpolate(&reference.s, v, at)).collect();
                 worst = worst.max(((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt());
             }
             worst

@@ -142,14 +142,7 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
                     serde_path_to_error::deserialize(de)
                         .map_err(|e| bad_input(p, format!("at {}: {}", e.path(), e.inner())))?
                 }
-                None => accuracy::AccuracySettings {
-                    segments: Vec::new(),
-                    time_steps_s: Vec::new(),
-                    effect_sets: Vec::new(),
-                    reference_segments: None,
-                    reference_time_step_s: None,
-                    reference_effects: None,
-                },
+                None => accuracy::AccuracySettings::default(),
             };
             if !segments.is_empty() {
                 s.segments = segments;
