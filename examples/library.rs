@@ -66,6 +66,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }),
             ],
             series: None,
+            knots: None,
             end: EndSpec::Pinned,
         },
         discretisation: DiscretisationSpec {

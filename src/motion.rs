@@ -235,6 +235,111 @@ impl TowMotion for SeriesPath {
     }
 }
 
+/// A knot of a planned track: the vessel's state at the start of a step. Between knots the
+/// turn rate and the speed change linearly in time, the heading is their exact (quadratic)
+/// integral and the position the integral of the velocity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Knot {
+    /// Time, s.
+    pub t: f64,
+    /// East, m.
+    pub x: f64,
+    /// North, m.
+    pub y: f64,
+    /// Heading, rad (continuous, not wrapped).
+    pub psi: f64,
+    /// Speed, m/s.
+    pub v: f64,
+    /// Turn rate, rad/s.
+    pub r: f64,
+}
+
+/// Gauss-Legendre nodes and weights on `[0, 1]` (four points: exact to degree 7, so over a
+/// planning step the position is exact to round-off for any turn a vessel can make).
+const GAUSS: [(f64, f64); 4] = [
+    (0.069_431_844_202_973_71, 0.173_927_422_568_726_93),
+    (0.330_009_478_207_571_9, 0.326_072_577_431_273_07),
+    (0.669_990_521_792_428_1, 0.326_072_577_431_273_07),
+    (0.930_568_155_797_026_3, 0.173_927_422_568_726_93),
+];
+
+/// Heading at fraction `s` of a step that starts at heading `psi0` with heading increments
+/// `rho0 = r0 dt` and `rho1 = r1 dt` (the turn rates at its ends times its length).
+pub fn step_heading(psi0: f64, rho0: f64, rho1: f64, s: f64) -> f64 {
+    psi0 + rho0 * (s - 0.5 * s * s) + rho1 * 0.5 * s * s
+}
+
+/// The quadrature points of a step: `(fraction, weight)`, the weights summing to 1.
+pub fn step_quadrature() -> &'static [(f64, f64)] {
+    &GAUSS
+}
+
+/// The displacement `(east, north)` over the first fraction `s` of a step of length `dt` from
+/// a knot at heading `psi0` and speed `v0`, turn-rate increments `rho0, rho1` and speed change
+/// `dv` over the whole step.
+pub fn step_displacement(psi0: f64, v0: f64, rho0: f64, rho1: f64, dv: f64, dt: f64, s: f64) -> (f64, f64) {
+    let (mut dx, mut dy) = (0.0, 0.0);
+    for &(q, w) in &GAUSS {
+        let u = q * s;
+        let psi = step_heading(psi0, rho0, rho1, u);
+        let v = v0 + dv * u;
+        dx += w * v * psi.sin();
+        dy += w * v * psi.cos();
+    }
+    (dx * dt * s, dy * dt * s)
+}
+
+/// A planned track through knots: turn rate and speed linear between them (so both are
+/// continuous), heading and position integrated exactly from each knot. What the planner
+/// plans and the check flies.
+#[derive(Clone, Debug)]
+pub struct KnotPath {
+    knots: Vec<Knot>,
+}
+
+impl KnotPath {
+    /// From at least two knots, strictly increasing in time. Callers validate.
+    pub fn new(knots: Vec<Knot>) -> Self {
+        Self { knots }
+    }
+
+    /// The knots.
+    pub fn knots(&self) -> &[Knot] {
+        &self.knots
+    }
+}
+
+impl TowMotion for KnotPath {
+    fn state(&self, t: f64) -> VesselState {
+        let n = self.knots.len();
+        let (first, last) = (self.knots[0], self.knots[n - 1]);
+        let (psi, v, r, x, y) = if n == 1 || t <= first.t || t >= last.t {
+            // Before the first knot and after the last the vessel holds course and speed.
+            let a = if n > 1 && t >= last.t { last } else { first };
+            let tau = t - a.t;
+            (a.psi, a.v, 0.0, a.x + a.v * a.psi.sin() * tau, a.y + a.v * a.psi.cos() * tau)
+        } else {
+            let k = (self.knots.partition_point(|kn| kn.t <= t).max(1) - 1).min(n - 2);
+            let (a, b) = (self.knots[k], self.knots[k + 1]);
+            let dt = b.t - a.t;
+            let (rho0, rho1, dv, s) = (a.r * dt, b.r * dt, b.v - a.v, (t - a.t) / dt);
+            let (dx, dy) = step_displacement(a.psi, a.v, rho0, rho1, dv, dt, s);
+            (step_heading(a.psi, rho0, rho1, s), a.v + dv * s, a.r + (b.r - a.r) * s, a.x + dx, a.y + dy)
+        };
+        VesselState {
+            x,
+            y,
+            vx: v * psi.sin(),
+            vy: v * psi.cos(),
+            heading_deg: psi.to_degrees().rem_euclid(360.0),
+            speed: v,
+            turn_rate_deg_s: r.to_degrees(),
+            heave: 0.0,
+            vz: 0.0,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -270,5 +375,36 @@ mod tests {
         let p = SeriesPath::new(&samples);
         let s = p.state(3.3);
         assert!((s.x - 6.6).abs() < 1e-12 && (s.vx - 2.0).abs() < 1e-12 && (s.heading_deg - 90.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn knot_path_integrates_a_constant_turn_exactly_and_is_continuous() {
+        // A constant rate, constant speed arc from knot to knot: the circle in closed form.
+        let (v, r) = (3.0, 0.5f64.to_radians());
+        let knots: Vec<Knot> = (0..=4)
+            .map(|k| {
+                let t = 40.0 * k as f64;
+                let psi = r * t;
+                Knot { t, x: v / r * (1.0 - psi.cos()), y: v / r * psi.sin(), psi, v, r }
+            })
+            .collect();
+        let p = KnotPath::new(knots);
+        for t in [0.0, 13.0, 40.0, 99.5, 160.0] {
+            let s = p.state(t);
+            let psi = r * t;
+            assert!((s.x - v / r * (1.0 - psi.cos())).abs() < 1e-9, "x at {t}: {}", s.x);
+            assert!((s.y - v / r * psi.sin()).abs() < 1e-9, "y at {t}: {}", s.y);
+            assert!((s.turn_rate_deg_s - 0.5).abs() < 1e-12);
+        }
+        // A rate ramp: the position from the knot's integral meets the next knot's.
+        let (rho0, rho1, dv, dt) = (0.0, 0.3, 0.5, 30.0);
+        let (dx, dy) = step_displacement(0.2, 3.0, rho0, rho1, dv, dt, 1.0);
+        let fine: (f64, f64) = (0..20000).fold((0.0, 0.0), |acc, i| {
+            let u = (i as f64 + 0.5) / 20000.0;
+            let psi = step_heading(0.2, rho0, rho1, u);
+            let vv = 3.0 + dv * u;
+            (acc.0 + vv * psi.sin() * dt / 20000.0, acc.1 + vv * psi.cos() * dt / 20000.0)
+        });
+        assert!((dx - fine.0).abs() < 1e-6 && (dy - fine.1).abs() < 1e-6, "{dx} {dy} vs {fine:?}");
     }
 }

@@ -298,7 +298,7 @@ pub fn write_iterations(path: &Path, rounds: &[Vec<crate::plan::IterRecord>]) ->
 
 /// A picture of a plan: the vessel track, the predicted depth range of the constrained section
 /// and the tow tension, with the bands drawn.
-pub fn plan_plot(plan: &crate::plan::Plan, bands: &crate::plan::Bands) -> String {
+pub fn plan_plot(plan: &crate::plan::Plan, check: &crate::plan::Verification, bands: &crate::plan::Bands) -> String {
     use crate::plot::{svg, Band, Panel, Series};
     svg(
         &[
@@ -332,6 +332,18 @@ pub fn plan_plot(plan: &crate::plan::Plan, bands: &crate::plan::Bands) -> String
                         color: "#ff7f0e",
                         dashed: false,
                     },
+                    Series {
+                        label: format!("check ({} segments)", check.segments),
+                        points: check.series.t.iter().zip(&check.series.deepest_m).map(|(t, d)| (*t, *d)).collect(),
+                        color: "#d62728",
+                        dashed: true,
+                    },
+                    Series {
+                        label: String::new(),
+                        points: check.series.t.iter().zip(&check.series.shallowest_m).map(|(t, d)| (*t, *d)).collect(),
+                        color: "#ff7f0e",
+                        dashed: true,
+                    },
                 ],
                 bands: vec![
                     Band { value: bands.depth_m[0], label: "band".into(), color: "#555" },
@@ -344,12 +356,20 @@ pub fn plan_plot(plan: &crate::plan::Plan, bands: &crate::plan::Bands) -> String
                 title: "Tension at the tow point".into(),
                 x_label: "time (s)".into(),
                 y_label: "tension (N)".into(),
-                series: vec![Series {
-                    label: "planned".into(),
-                    points: plan.t.iter().zip(&plan.tow_tension).map(|(t, v)| (*t, *v)).collect(),
-                    color: "#1f77b4",
-                    dashed: false,
-                }],
+                series: vec![
+                    Series {
+                        label: "planned".into(),
+                        points: plan.t.iter().zip(&plan.tow_tension).map(|(t, v)| (*t, *v)).collect(),
+                        color: "#1f77b4",
+                        dashed: false,
+                    },
+                    Series {
+                        label: "check".into(),
+                        points: check.series.t.iter().zip(&check.series.tow_tension_n).map(|(t, v)| (*t, *v)).collect(),
+                        color: "#1f77b4",
+                        dashed: true,
+                    },
+                ],
                 bands: vec![Band { value: bands.max_tow_tension_n, label: "limit".into(), color: "#d62728" }],
                 ..Default::default()
             },
@@ -366,7 +386,7 @@ pub fn plan_plot(plan: &crate::plan::Plan, bands: &crate::plan::Bands) -> String
                     },
                     Series {
                         label: "turn rate x 10".into(),
-                        points: plan.t.iter().zip(&plan.controls).map(|(t, c)| (*t, 10.0 * c[0])).collect(),
+                        points: plan.t.iter().zip(&plan.turn_rate).map(|(t, r)| (*t, 10.0 * r)).collect(),
                         color: "#9467bd",
                         dashed: true,
                     },
@@ -376,4 +396,31 @@ pub fn plan_plot(plan: &crate::plan::Plan, bands: &crate::plan::Bands) -> String
         ],
         2,
     )
+}
+
+/// plan.json: the plan's status (a plain string, the detail in its own fields), time,
+/// smoothness, schedule and prediction.
+pub fn plan_json(outcome: &crate::plan::Outcome, setup: &crate::plan::PlanSetup, wall_time_s: f64) -> serde_json::Value {
+    let p = &outcome.plan;
+    serde_json::json!({
+        "status": p.status.as_str(),
+        "infeasible_constraint": p.infeasible.as_ref().map(|i| i.constraint),
+        "infeasible_by": p.infeasible.as_ref().map(|i| i.by),
+        "feasible": p.feasible(&setup.problem.scp),
+        "verified": outcome.verified(setup),
+        "violation": p.violation,
+        "time_s": p.duration(),
+        "wall_time_s": wall_time_s,
+        "rounds": outcome.rounds.len(),
+        "iterations": outcome.rounds.iter().map(|r| r.len()).sum::<usize>(),
+        "start_settle_lengths": outcome.settle_lengths,
+        "smoothness": p.smoothness,
+        "turn_accel_weight_s": setup.problem.turn_accel_weight,
+        "t_s": p.t,
+        "vessel": p.vessel.iter().zip(&p.turn_rate).map(|(v, r)| serde_json::json!({"x_m": v[0], "y_m": v[1], "heading_deg": v[2], "speed_m_s": v[3], "turn_rate_deg_s": r})).collect::<Vec<_>>(),
+        "controls": p.controls.iter().map(|c| serde_json::json!({"turn_accel_deg_s2": c[0], "accel_m_s2": c[1]})).collect::<Vec<_>>(),
+        "predicted": {"depth_deepest_m": p.depth_range.iter().map(|d| d[0]).collect::<Vec<_>>(), "depth_shallowest_m": p.depth_range.iter().map(|d| d[1]).collect::<Vec<_>>(), "tow_tension_n": p.tow_tension, "least_tension_n": p.min_tension},
+        "planned_bands": outcome.planned_bands,
+        "planned_goal": outcome.planned_goal,
+    })
 }

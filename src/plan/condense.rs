@@ -19,7 +19,8 @@ use crate::model::CableModel;
 /// Column of the total time.
 pub(super) const SIGMA: usize = 0;
 
-/// Column of control `i` (0: heading increment, 1: speed increment) of step `k`.
+/// Column of control `i` of step `k` (0: the turn rate at the step's end times the step
+/// length, rad; 1: the speed change over the step, m/s; see [`super::track`]).
 pub(super) fn control(k: usize, i: usize) -> usize {
     1 + 2 * k + i
 }
@@ -55,7 +56,8 @@ pub(super) fn sensitivities(
     model: &CableModel,
     any: &AnyDisc,
     disc: &Discretisation,
-    s: &[[f64; 4]],
+    s: &[super::track::Knot],
+    controls: &[[f64; 2]],
     y: &[Vec<f64>],
     sigma: f64,
     nz: usize,
@@ -77,13 +79,15 @@ pub(super) fn sensitivities(
         for i in 0..ny {
             rhs[i * ncol + SIGMA] += step.d_dt[i] / k_steps as f64;
         }
-        // The tow point's velocity rows, R = u0 - v(heading, speed): heading and speed at
-        // step k+1 are the sums of the increments 0..=k.
+        // The tow point's velocity rows, R = u0 - v(heading, speed): the speed at step k+1 is
+        // the sum of the changes 0..=k, the heading psi_0 + sum (rho_j + rho_(j+1)) / 2, so
+        // rho_1..rho_k count whole and rho_(k+1) (control k) half.
         let dpsi = [-v * psi.cos(), v * psi.sin(), 0.0];
         let dv = [-psi.sin(), -psi.cos(), 0.0];
         for c in 0..3 {
             for j in 0..=kk {
-                rhs[c * ncol + control(j, 0)] += dpsi[c];
+                let half = if j == kk { 0.5 } else { 1.0 };
+                rhs[c * ncol + control(j, 0)] += half * dpsi[c];
                 rhs[c * ncol + control(j, 1)] += dv[c];
             }
         }
@@ -94,7 +98,7 @@ pub(super) fn sensitivities(
         sy.push(rhs);
     }
     let z = (0..=k_steps).map(|kk| depth_rows(model, disc, &y[kk], &sy[kk], ncol, width(kk), nz)).collect();
-    let cross = cross_row(s, sigma, ncol);
+    let (_, cross) = super::track::cross(s, controls, sigma, ncol);
     Ok(Sensitivities { ncol, y: sy, z, cross })
 }
 
@@ -125,30 +129,6 @@ fn depth_rows(
             }
         }
         out[i * ncol..i * ncol + w].copy_from_slice(&row);
-    }
-    out
-}
-
-/// The final cross-track offset of the trapezoidal vessel track,
-/// `sum_k w_k dt v_k n.(sin psi_k, cos psi_k)`, differentiated.
-fn cross_row(s: &[[f64; 4]], sigma: f64, ncol: usize) -> Vec<f64> {
-    let k_steps = s.len() - 1;
-    let dt = sigma / k_steps as f64;
-    let h0 = s[0][2];
-    let g = |psi: f64| h0.cos() * psi.sin() - h0.sin() * psi.cos();
-    let dg = |psi: f64| h0.cos() * psi.cos() + h0.sin() * psi.sin();
-    let w = |kk: usize| if kk == 0 || kk == k_steps { 0.5 * dt } else { dt };
-    let mut out = vec![0.0; ncol];
-    let cross: f64 = (0..=k_steps).map(|kk| w(kk) * s[kk][3] * g(s[kk][2])).sum();
-    out[SIGMA] = cross / sigma;
-    // Increment j moves the heading and speed of every later state.
-    let (mut acc_p, mut acc_v) = (0.0, 0.0);
-    for j in (0..k_steps).rev() {
-        let (psi, v) = (s[j + 1][2], s[j + 1][3]);
-        acc_p += w(j + 1) * v * dg(psi);
-        acc_v += w(j + 1) * g(psi);
-        out[control(j, 0)] = acc_p;
-        out[control(j, 1)] = acc_v;
     }
     out
 }

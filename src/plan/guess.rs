@@ -28,17 +28,26 @@ impl Naive {
         LegPath::new(start_state(problem), &self.legs)
     }
 
-    /// The controls per step (heading increment rad, speed increment m/s) over `steps` equal
-    /// steps that reproduce the path's heading and speed at every step exactly.
+    /// The planner's controls (see [`super::track`]) over `steps` equal steps: the speed at
+    /// every knot as the path's, and a continuous turn rate, the average of the path's over
+    /// the steps either side of each knot, straight at both ends and scaled so the heading
+    /// changes by the path's turn exactly.
     pub fn controls(&self, problem: &PlanProblem, steps: usize) -> Vec<[f64; 2]> {
         let path = self.path(problem);
         let dt = self.duration / steps as f64;
-        (0..steps)
-            .map(|k| {
-                let (a, b) = (path.state(k as f64 * dt), path.state((k + 1) as f64 * dt));
-                [(b.heading_deg - a.heading_deg).to_radians(), b.speed - a.speed]
-            })
-            .collect()
+        let states: Vec<_> = (0..=steps).map(|k| path.state(k as f64 * dt)).collect();
+        let turn: Vec<f64> = states
+            .windows(2)
+            .map(|w| ((w[1].heading_deg - w[0].heading_deg + 540.0).rem_euclid(360.0) - 180.0).to_radians())
+            .collect();
+        let total: f64 = turn.iter().sum();
+        let mut rho: Vec<f64> = (1..steps).map(|k| 0.5 * (turn[k - 1] + turn[k])).collect();
+        let sum: f64 = rho.iter().sum();
+        if sum.abs() > 1e-12 {
+            rho.iter_mut().for_each(|r| *r *= total / sum);
+        }
+        rho.push(0.0);
+        (0..steps).map(|k| [rho[k], states[k + 1].speed - states[k].speed]).collect()
     }
 }
 
@@ -47,10 +56,14 @@ pub fn start_state(problem: &PlanProblem) -> VesselState {
     VesselState { speed: problem.start.speed.max(problem.limits.speed_m_s[0]), ..problem.start }
 }
 
-/// The signed turn (degrees, positive to starboard) from the start heading to the goal's.
+/// The signed turn (degrees, positive to starboard) from the start heading to the goal's;
+/// a reversal turns towards the new line (to port for a negative offset), so a problem and its
+/// mirror image start from mirrored guesses.
 fn turn_angle(problem: &PlanProblem) -> f64 {
     let turn = (problem.goal.heading_deg - problem.start.heading_deg).rem_euclid(360.0);
-    if turn > 180.0 {
+    if (turn - 180.0).abs() < 1e-9 && problem.goal.offset_m < 0.0 {
+        -180.0
+    } else if turn > 180.0 {
         turn - 360.0
     } else {
         turn

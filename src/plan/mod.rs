@@ -3,11 +3,14 @@
 //! The transcription: on a planning grid, the simulator's box step (generalized-alpha at
 //! `rho_infinity = 1`, see [`crate::disc::linear`]) links the cable states `y_k` and `y_{k+1}`
 //! of consecutive time steps, with the tow point's velocity from the vessel state
-//! `s = (x, y, heading, speed)` as boundary value. The vessel moves by trapezoidal kinematics
-//! under a turn rate `r` and an acceleration `a` per step. The total time `sigma` is a variable
-//! (time dilation, `dt = sigma / K`).
+//! `s = (x, y, heading, speed, turn rate)` as boundary value. The vessel's turn rate and speed
+//! are continuous, linear in time over each step (the controls are the turn acceleration and
+//! the acceleration per step, carried as the knot values `rho_(k+1) = r_(k+1) dt` and the speed
+//! changes `dv_k`, see [`track`]); heading and position are their exact integrals, and the
+//! check flies the same motion ([`crate::motion::KnotPath`]). The vessel starts and ends
+//! straight. The total time `sigma` is a variable (time dilation, `dt = sigma / K`).
 //!
-//! Every reference is a *rollout*: the controls `c = (r, a)` and `sigma` are integrated
+//! Every reference is a *rollout*: the controls `c = (rho, dv)` and `sigma` are integrated
 //! through the vessel kinematics and the box step (Newton at each step), so the reference
 //! meets the dynamics exactly and the plan's prediction is the planning grid's simulation.
 //! The linearised box step, `dR/dy1 dy(k+1) + dR/dy0 dy(k) + dR/d(dt) dsigma / K +
@@ -19,15 +22,18 @@
 //!
 //! ```text
 //!   minimise   J(c, sigma) + w_pen sum(v) + w_tr |d / scale|^2
-//!   subject to speed, turn rate, acceleration, turn-rate change, horizon,
-//!              final heading and speed                           (hard, linear in d)
+//!   subject to speed and turn rate at every knot, acceleration and turn
+//!              acceleration over every step (the first and last included),
+//!              horizon, final heading, speed and straight end    (hard, linear in d)
 //!              g_i + (grad g_i S) d <= unit_i v_i,  v_i >= 0     (soft: depth and tension
 //!                  bands at every step, final offset, steady and on-the-line end;
 //!                  equalities on both sides)
 //! ```
 //!
 //! with Clarabel (QDLDL, presolve off). `J` is `sigma` (least time) or the control effort
-//! `sum dt ((r/r_max)^2 + (a/a_max)^2)` over a fixed horizon. Only the bands and the goal can
+//! `sum dt ((r/r_max)^2 + (a/a_max)^2)` over a fixed horizon, plus a small regularisation
+//! `w integral (turn acceleration / its limit)^2 dt` (weight [`TURN_ACCEL_WEIGHT`] s by
+//! default) that keeps the turn rate from chattering on the coarse planning grid. Only the bands and the goal can
 //! make a subproblem infeasible, and their slacks (an exact L1 penalty) keep every subproblem
 //! feasible. Soft rows more than a tenth of a unit inside their bounds are left out and added
 //! back (and the subproblem solved again) if the solution would break them, so the answer is
@@ -38,17 +44,28 @@
 //! reduction (a penalised trust region, as in PTR).
 
 mod condense;
+pub mod constraints;
+pub mod export;
 pub mod guess;
 pub mod problem;
 pub mod reference;
+mod rollout;
 pub mod rounds;
 pub mod scp;
+mod step;
+pub mod subproblem;
+pub mod track;
 pub mod types;
 pub mod verify;
 
+pub use constraints::SoftKind;
 pub use guess::{naive_time, Naive};
-pub use problem::*;
-pub use rounds::*;
-pub use scp::*;
-pub use types::*;
-pub use verify::*;
+pub use problem::{OriginSpec, PlanSetup, ProblemSpec, SceneRef};
+pub use rounds::{plan_with_rounds, Outcome, Quiet, RoundObserver};
+pub use scp::Planner;
+pub use subproblem::SubproblemStatus;
+pub use types::{
+    Bands, Goal, Infeasibility, IterRecord, Limits, Objective, Plan, PlanError, PlanObserver, PlanProblem,
+    PlanStatus, Schedule, ScpSettings, Smoothness, TrustRegionSettings, FEASIBILITY_TOL, TURN_ACCEL_WEIGHT,
+};
+pub use verify::{fastest_semicircle, semicircle, verify, verify_with, Check, Semicircle, Verification};

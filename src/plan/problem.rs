@@ -29,9 +29,16 @@ pub struct ProblemSpec {
     pub limits: Limits,
     /// Depth and tension bands.
     pub constraints: ConstraintSpec,
-    /// `"min_time"` (default), or `"least_effort"` for a fixed horizon (`min_s == max_s`).
-    #[serde(default = "min_time")]
-    pub objective: String,
+    /// `"min_time"` (default), or `"least_effort"` for a fixed horizon (`min_s == max_s`); or
+    /// `{"kind": "min_time", "turn_accel_weight": 0.05}` to set the turn-acceleration
+    /// regularisation's weight (s; 0 turns it off).
+    #[serde(default)]
+    pub objective: ObjectiveSpec,
+    /// Where the start point is on the earth (x east and y north are then metres along the
+    /// geodesics from it): helm.csv gains latitude and longitude, and plan.gpx and
+    /// plan.geojson are written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<OriginSpec>,
     /// Planning grid.
     pub planning: PlanningSpec,
     /// SCP settings.
@@ -42,8 +49,61 @@ pub struct ProblemSpec {
     pub verification: VerificationSpec,
 }
 
+/// The objective: a name, or a name with settings.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ObjectiveSpec {
+    /// `"min_time"` or `"least_effort"`.
+    pub kind: String,
+    /// Weight of the turn-acceleration regularisation, s (default
+    /// [`super::TURN_ACCEL_WEIGHT`]).
+    pub turn_accel_weight: Option<f64>,
+}
+
+impl Default for ObjectiveSpec {
+    fn default() -> Self {
+        Self { kind: "min_time".into(), turn_accel_weight: None }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObjectiveObject {
+    #[serde(default = "min_time")]
+    kind: String,
+    #[serde(default)]
+    turn_accel_weight: Option<f64>,
+}
+
 fn min_time() -> String {
     "min_time".into()
+}
+
+impl<'de> Deserialize<'de> for ObjectiveSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        match serde_json::Value::deserialize(d)? {
+            serde_json::Value::String(kind) => Ok(Self { kind, turn_accel_weight: None }),
+            v @ serde_json::Value::Object(_) => {
+                let o: ObjectiveObject = serde_json::from_value(v).map_err(D::Error::custom)?;
+                Ok(Self { kind: o.kind, turn_accel_weight: o.turn_accel_weight })
+            }
+            _ => Err(D::Error::custom("expected \"min_time\", \"least_effort\" or an object {\"kind\", \"turn_accel_weight\"}")),
+        }
+    }
+}
+
+/// The start point on the earth.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OriginSpec {
+    /// Latitude, degrees north (WGS84).
+    pub lat_deg: f64,
+    /// Longitude, degrees east (WGS84).
+    pub lon_deg: f64,
+    /// When the maneuver starts, RFC 3339 (e.g. `"2026-12-14T08:00:00Z"`; default the Unix
+    /// epoch, so the times in plan.gpx are the plan's seconds from its start).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_utc: Option<String>,
 }
 
 /// A scene by path or inline.
@@ -207,6 +267,8 @@ pub struct PlanSetup {
     pub starts: usize,
     /// Verification settings.
     pub verification: VerificationSpec,
+    /// Where the start point is on the earth, and when the maneuver starts.
+    pub origin: Option<super::export::Origin>,
 }
 
 impl ProblemSpec {
@@ -228,19 +290,17 @@ impl ProblemSpec {
         s.discretisation.output_interval_s = Some((plan.duration() / 20.0).max(dt));
         s.tow_point.start = None;
         s.tow_point.legs = Vec::new();
-        s.tow_point.series = Some(
-            plan.t
+        s.tow_point.series = None;
+        s.tow_point.knots = Some(
+            plan.knots()
                 .iter()
-                .zip(&plan.vessel)
-                .map(|(t, v)| {
-                    let psi = v[2].to_radians();
-                    crate::scene::SampleSpec {
-                        t_s: *t,
-                        x_m: v[0],
-                        y_m: v[1],
-                        vx_m_s: Some(v[3] * psi.sin()),
-                        vy_m_s: Some(v[3] * psi.cos()),
-                    }
+                .map(|k| crate::scene::KnotSpec {
+                    t_s: k.t,
+                    x_m: k.x,
+                    y_m: k.y,
+                    heading_deg: k.psi.to_degrees(),
+                    speed_m_s: k.v,
+                    turn_rate_deg_s: k.r.to_degrees(),
                 })
                 .collect(),
         );
@@ -278,7 +338,7 @@ impl ProblemSpec {
                 "the planner uses the reduced model; give the complete one in verification.effects",
             ));
         }
-        let objective = match self.objective.as_str() {
+        let objective = match self.objective.kind.as_str() {
             "min_time" => Objective::MinTime,
             "least_effort" if self.horizon.min_s == self.horizon.max_s => Objective::LeastEffort,
             "least_effort" => {
@@ -287,6 +347,14 @@ impl ProblemSpec {
             other => {
                 return Err(invalid("objective", format!("`{other}` is not known (min_time, least_effort)")));
             }
+        };
+        let turn_accel_weight = self.objective.turn_accel_weight.unwrap_or(super::TURN_ACCEL_WEIGHT);
+        if !(turn_accel_weight >= 0.0 && turn_accel_weight.is_finite()) {
+            return Err(invalid("objective.turn_accel_weight", "must be a finite number, zero or more"));
+        }
+        let origin = match &self.origin {
+            None => None,
+            Some(o) => Some(super::export::Origin::new(o).map_err(|(field, reason)| invalid(&format!("origin.{field}"), reason))?),
         };
         for (field, v) in
             [("goal.array_on_line_m", self.goal.array_on_line_m), ("goal.steady_depth_m", self.goal.steady_depth_m)]
@@ -355,6 +423,12 @@ impl ProblemSpec {
             }
         };
         let start = setup.motion.state(0.0);
+        if start.turn_rate_deg_s.abs() > 1e-9 {
+            return Err(invalid(
+                "scene.tow_point",
+                format!("the plan starts from a straight course; the scene turns at {} deg/s at t = 0", start.turn_rate_deg_s),
+            ));
+        }
         // The least time the vessel's limits allow for the heading and speed change: a
         // turn-rate profile that ramps at the largest rate change (trapezoid or triangle).
         let l = &self.limits;
@@ -396,12 +470,14 @@ impl ProblemSpec {
                 min_tension_n: c.min_tension_n,
             },
             objective,
+            turn_accel_weight,
             scp: ScpSettings {
                 max_iterations: self.scp.max_iterations.unwrap_or(scp_default.max_iterations),
                 violation_tol: self.scp.violation_tol.unwrap_or(scp_default.violation_tol),
                 step_tol: self.scp.step_tol.unwrap_or(scp_default.step_tol),
                 penalty: self.scp.penalty.unwrap_or(scp_default.penalty),
                 trust_weight: self.scp.trust_weight.unwrap_or(scp_default.trust_weight),
+                trust_region: scp_default.trust_region.clone(),
             },
         };
         problem.scp.validate().map_err(|(field, reason)| invalid(&format!("scp.{field}"), reason))?;
@@ -427,6 +503,7 @@ impl ProblemSpec {
             check_rho_infinity: check.settings.rho_infinity,
             starts: self.planning.starts.unwrap_or(1),
             verification: self.verification.clone(),
+            origin,
         })
     }
 }

@@ -47,6 +47,7 @@ pub fn small_line_turn(segments: usize, steps: usize) -> PlanProblem {
             min_tension_n: 100.0,
         },
         objective: Objective::MinTime,
+        turn_accel_weight: super::TURN_ACCEL_WEIGHT,
         scp: ScpSettings::default(),
     }
 }

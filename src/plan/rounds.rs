@@ -4,12 +4,14 @@
 use rayon::prelude::*;
 
 use super::guess::START_SETTLE_LENGTHS;
-use super::{verify_with, Plan, PlanObserver, PlanSetup, PlanStatus, Planner, Verification};
+use super::verify::CheckKind;
+use super::{verify_with, Plan, PlanError, PlanObserver, PlanProblem, PlanSetup, PlanStatus, Planner, Verification};
 
 /// Hooks into the rounds (and, through [`PlanObserver`], the SCP iterations).
 pub trait RoundObserver: PlanObserver {
-    /// Before a round plans: the round (from 1) and its bands.
-    fn on_round_start(&mut self, _round: usize, _bands: &super::Bands) {}
+    /// Before a round plans: the round (from 1) and the problem it plans (its bands and end
+    /// tolerances tightened by the rounds before).
+    fn on_round_start(&mut self, _round: usize, _problem: &PlanProblem) {}
     /// After a round's check.
     fn on_round_end(&mut self, _round: usize, _plan: &Plan, _check: &Verification) {}
     /// With several starting guesses (planned in parallel, silently): each one's outcome.
@@ -32,6 +34,8 @@ pub struct Outcome {
     pub rounds: Vec<Vec<super::IterRecord>>,
     /// The bands the last round planned with (tightened from the problem's).
     pub planned_bands: super::Bands,
+    /// The end conditions the last round planned with.
+    pub planned_goal: super::Goal,
     /// The starting guess's straight run after the turn, cable lengths.
     pub settle_lengths: f64,
 }
@@ -43,25 +47,25 @@ impl Outcome {
     }
 }
 
-/// Plans, checks, and re-plans with the violated bands tightened by what the check measured
-/// plus the margin (depth by `margin_m`, least tension by ten times that in newtons), warm
-/// from the last plan, until the check passes or the rounds run out.
+/// Plans, checks, and re-plans with every failed check's own row tightened by what the check
+/// measured plus the margin (see [`tighten`]), warm from the last plan, until the check passes
+/// or the rounds run out.
 /// With `setup.starts` above 1, every starting guess runs its rounds in parallel (the observer
 /// follows the first; each start's outcome is reported) and the fastest verified outcome (or,
 /// if none verified, the one least in violation) is kept.
-pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> Result<Outcome, String> {
+pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> Result<Outcome, PlanError> {
     let starts = &START_SETTLE_LENGTHS[..setup.starts.clamp(1, START_SETTLE_LENGTHS.len())];
     if starts.len() == 1 {
         return rounds_from(setup, starts[0], observer);
     }
     // The first start runs here, with the observer (its progress is what a user sees); the
     // others run meanwhile on the thread pool, silently.
-    let outcomes: Vec<Result<Outcome, String>> = std::thread::scope(|scope| {
+    let outcomes: Vec<Result<Outcome, PlanError>> = std::thread::scope(|scope| {
         let others =
             scope.spawn(|| starts[1..].par_iter().map(|&s| rounds_from(setup, s, &mut Quiet)).collect::<Vec<_>>());
         let first = rounds_from(setup, starts[0], observer);
         let mut all = vec![first];
-        all.extend(others.join().unwrap_or_else(|_| vec![Err("a starting guess's thread panicked".into())]));
+        all.extend(others.join().unwrap_or_else(|_| vec![Err(PlanError::NoStart)]));
         all
     });
     let mut best: Option<Outcome> = None;
@@ -87,20 +91,53 @@ pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> 
             }
         }
     }
-    best.ok_or_else(|| last_error.unwrap_or_else(|| "no start planned".into()))
+    best.ok_or_else(|| last_error.unwrap_or(PlanError::NoStart))
 }
 
-fn rounds_from(setup: &PlanSetup, settle: f64, observer: &mut dyn RoundObserver) -> Result<Outcome, String> {
+/// The least a tightened end tolerance may shrink to, as a share of the problem's.
+const LEAST_TOLERANCE_SHARE: f64 = 0.25;
+
+/// Tightens, in `problem`, the row of every check that failed by the measured miss plus the
+/// margin: metres for depths and distances, ten newtons per metre of margin for tensions.
+/// The final heading and offset are exact in the plan and have no row to tighten.
+pub fn tighten(problem: &mut PlanProblem, target: &PlanProblem, check: &Verification, margin_m: f64) {
+    let margin_n = 10.0 * margin_m;
+    let b = &mut problem.bands;
+    let g = &mut problem.goal;
+    for c in check.failed() {
+        let miss = -c.margin;
+        if !miss.is_finite() {
+            continue;
+        }
+        match c.name {
+            CheckKind::DepthDeep => b.depth_m[1] -= miss + margin_m,
+            CheckKind::DepthShallow => b.depth_m[0] += miss + margin_m,
+            CheckKind::TowTension => b.max_tow_tension_n -= miss + margin_n,
+            CheckKind::LeastTension => b.min_tension_n += miss + margin_n,
+            CheckKind::ArrayOnLine => {
+                if let (Some(tol), Some(orig)) = (g.array_on_line_m.as_mut(), target.goal.array_on_line_m) {
+                    *tol = (*tol - miss - margin_m).max(LEAST_TOLERANCE_SHARE * orig);
+                }
+            }
+            CheckKind::SteadyTailDepth => {
+                if let (Some(tol), Some(orig)) = (g.steady_depth_m.as_mut(), target.goal.steady_depth_m) {
+                    *tol = (*tol - miss - margin_m).max(LEAST_TOLERANCE_SHARE * orig);
+                }
+            }
+            CheckKind::FinalHeading | CheckKind::FinalOffset => {}
+        }
+    }
+}
+
+fn rounds_from(setup: &PlanSetup, settle: f64, observer: &mut dyn RoundObserver) -> Result<Outcome, PlanError> {
     let mut problem = setup.problem.clone();
-    let target = &setup.problem.bands;
     let mut rounds = Vec::new();
     let mut last: Option<(Plan, Verification)> = None;
     for round in 1..=setup.verification.rounds.max(1) {
-        observer.on_round_start(round, &problem.bands);
+        observer.on_round_start(round, &problem);
         let planner = match &last {
             Some((prev, _)) => {
-                let (controls, time) = prev.controls_and_time();
-                Planner::warm(&problem, &controls, time).or_else(|_| Planner::from_start(&problem, settle))
+                Planner::warm(&problem, &prev.schedule()).or_else(|_| Planner::from_start(&problem, settle))
             }
             None => Planner::from_start(&problem, settle),
         }?;
@@ -114,29 +151,20 @@ fn rounds_from(setup: &PlanSetup, settle: f64, observer: &mut dyn RoundObserver)
         observer.on_round_end(round, &plan, &check);
         rounds.push(plan.iterations.clone());
         let done = check.passed && plan.feasible(&problem.scp);
-        let hopeless = matches!(plan.status, PlanStatus::Infeasible { .. });
-        let (deep, shallow, least) = (check.deepest_m, check.shallowest_m, check.min_tension_n);
+        let hopeless = plan.status == PlanStatus::Infeasible;
         last = Some((plan, check));
         if done || hopeless || round == setup.verification.rounds.max(1) {
             break;
         }
-        let b = &mut problem.bands;
-        let m = setup.verification.margin_m;
-        if deep > target.depth_m[1] {
-            b.depth_m[1] -= deep - target.depth_m[1] + m;
+        if let Some((_, check)) = &last {
+            tighten(&mut problem, &setup.problem, check, setup.verification.margin_m);
         }
-        if shallow < target.depth_m[0] {
-            b.depth_m[0] += target.depth_m[0] - shallow + m;
-        }
-        if least < target.min_tension_n {
-            b.min_tension_n += target.min_tension_n - least + 10.0 * m;
-        }
-        if b.depth_m[1] <= b.depth_m[0] {
+        if problem.bands.depth_m[1] <= problem.bands.depth_m[0] {
             break;
         }
     }
-    let (plan, check) = last.ok_or("no round ran")?;
-    Ok(Outcome { plan, check, rounds, planned_bands: problem.bands, settle_lengths: settle })
+    let (plan, check) = last.ok_or(PlanError::NoStart)?;
+    Ok(Outcome { plan, check, rounds, planned_bands: problem.bands, planned_goal: problem.goal, settle_lengths: settle })
 }
 
 /// Passes the SCP iterations on to the round observer.

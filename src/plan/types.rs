@@ -66,6 +66,13 @@ pub enum Objective {
     LeastEffort,
 }
 
+/// Default weight of the turn-acceleration regularisation, s: the cost gains
+/// `w * integral (turn acceleration / its limit)^2 dt`, so a clean turn (two ramps at the limit,
+/// each `r / j` long) costs `w` times its ramp time. Small enough to cost under 1 % of the
+/// maneuver time on the shipped turns, large enough to remove the chatter a coarse planning
+/// grid invites (docs/problems.md).
+pub const TURN_ACCEL_WEIGHT: f64 = 0.05;
+
 /// SCP settings.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ScpSettings {
@@ -80,11 +87,67 @@ pub struct ScpSettings {
     pub penalty: f64,
     /// Initial weight of the trust-region penalty (default 1).
     pub trust_weight: f64,
+    /// How the trust region follows the steps.
+    pub trust_region: TrustRegionSettings,
 }
 
 impl Default for ScpSettings {
     fn default() -> Self {
-        Self { max_iterations: 100, violation_tol: 1e-4, step_tol: 1e-3, penalty: 1e4, trust_weight: 1.0 }
+        Self {
+            max_iterations: 100,
+            violation_tol: 1e-4,
+            step_tol: 1e-3,
+            penalty: 1e4,
+            trust_weight: 1.0,
+            trust_region: TrustRegionSettings::default(),
+        }
+    }
+}
+
+/// Step acceptance and the trust-region weight's rules (a penalised trust region, as in PTR).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TrustRegionSettings {
+    /// Fractions of the subproblem's step tried in turn (default 1, 1/2, 1/4, 1/8).
+    pub step_fractions: Vec<f64>,
+    /// A step is accepted when the merit falls by at least this share of the predicted
+    /// fall, scaled by the fraction taken (default 0.1).
+    pub accept_share: f64,
+    /// A full step achieving less than this share of its prediction gets a second-order
+    /// correction (default 0.75).
+    pub correct_below: f64,
+    /// Achieved / predicted below this (or a shortened step) tightens the region (default 0.1).
+    pub poor_ratio: f64,
+    /// Achieved / predicted above this loosens it (default 0.4).
+    pub good_ratio: f64,
+    /// Factor the weight is multiplied by when tightened (default 2).
+    pub tighten: f64,
+    /// Factor it is divided by when loosened (default 2).
+    pub loosen: f64,
+    /// Factor after a refused step or a failed subproblem (default 4).
+    pub refuse: f64,
+    /// Least weight (default 1e-3).
+    pub min_weight: f64,
+    /// Factor a stationary step's weight is divided by to look again, looser (default 8).
+    pub look_looser: f64,
+    /// Refused steps in a row after which the SCP stops (default 6).
+    pub max_refusals: usize,
+}
+
+impl Default for TrustRegionSettings {
+    fn default() -> Self {
+        Self {
+            step_fractions: vec![1.0, 0.5, 0.25, 0.125],
+            accept_share: 0.1,
+            correct_below: 0.75,
+            poor_ratio: 0.1,
+            good_ratio: 0.4,
+            tighten: 2.0,
+            loosen: 2.0,
+            refuse: 4.0,
+            min_weight: 1e-3,
+            look_looser: 8.0,
+            max_refusals: 6,
+        }
     }
 }
 
@@ -129,12 +192,14 @@ pub struct PlanProblem {
     pub bands: Bands,
     /// What to minimise.
     pub objective: Objective,
+    /// Weight of the turn-acceleration regularisation, s (see [`TURN_ACCEL_WEIGHT`]).
+    pub turn_accel_weight: f64,
     /// SCP settings.
     pub scp: ScpSettings,
 }
 
-/// How a plan ended.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// How a plan ended; written as a plain string (`"converged"`, ...).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PlanStatus {
     /// Every constraint met, and the cost and step below tolerance.
@@ -144,13 +209,126 @@ pub enum PlanStatus {
     /// The iteration limit was reached.
     IterationLimit,
     /// The SCP settled (a stationary point of the penalty) with a constraint still missed, or
-    /// reached its iteration limit missing one by more than a penalty unit.
-    Infeasible {
-        /// The constraint missed by most, in its penalty units.
-        constraint: String,
-        /// By how much, in its own units (m, N, degrees, m/s or a fraction for "steady").
-        by: f64,
+    /// reached its iteration limit missing one by more than a penalty unit; the plan's
+    /// [`Plan::infeasible`] says which and by how much.
+    Infeasible,
+}
+
+impl PlanStatus {
+    /// The status as written in plan.json.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Converged => "converged",
+            Self::Stalled => "stalled",
+            Self::IterationLimit => "iteration_limit",
+            Self::Infeasible => "infeasible",
+        }
+    }
+}
+
+impl std::fmt::Display for PlanStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Converged => "converged",
+            Self::Stalled => "stalled",
+            Self::IterationLimit => "stopped at the iteration limit",
+            Self::Infeasible => "infeasible",
+        })
+    }
+}
+
+/// The constraint an infeasible plan misses by most.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Infeasibility {
+    /// Which constraint.
+    pub constraint: super::SoftKind,
+    /// By how much, in its own units (m, N, or a fraction of its size for "steady at the end").
+    pub by: f64,
+}
+
+impl std::fmt::Display for Infeasibility {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} missed by {:.3} {}", self.constraint, self.by, self.constraint.unit_name())
+    }
+}
+
+/// Why a planner could not be set up or a rollout failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// The planner plans with the reduced model.
+    #[error("the planner uses the reduced model: verify with the complete one")]
+    CompleteModel,
+    /// The steady tow at the start or at the goal's speed did not solve.
+    #[error("the steady tow {which} did not solve: {reason}")]
+    SteadyTow {
+        /// "at the start" or "at the goal's speed".
+        which: &'static str,
+        /// The solver's message.
+        reason: String,
     },
+    /// No starting guess could be rolled out.
+    #[error("no naive maneuver could be rolled out on the planning grid")]
+    NoStart,
+    /// A warm start had the wrong number of knots.
+    #[error("warm start: {given} knots for {steps} steps (needs steps + 1)")]
+    WarmStartLength {
+        /// Knots given.
+        given: usize,
+        /// Planning steps.
+        steps: usize,
+    },
+    /// A rollout's Newton failed.
+    #[error("rollout failed at step {step} (residual {residual:.2e})")]
+    Rollout {
+        /// The planning step, from 1.
+        step: usize,
+        /// The last residual.
+        residual: f64,
+    },
+}
+
+/// The smoothness of a plan's turn rate.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Smoothness {
+    /// Sign changes of the turn rate, ignoring rates below [`Smoothness::IGNORE_BELOW_DEG_S`].
+    pub turn_rate_sign_changes: usize,
+    /// Total variation of the turn rate over its peak (a turn and a hold: 2; a clean turn,
+    /// hold, turn and counter-turn: about 5.5).
+    pub turn_rate_variation_over_peak: f64,
+    /// Largest turn rate, deg/s.
+    pub peak_turn_rate_deg_s: f64,
+    /// Largest turn acceleration, deg/s^2.
+    pub peak_turn_accel_deg_s2: f64,
+}
+
+impl Smoothness {
+    /// Turn rates below this (deg/s) have no sign.
+    pub const IGNORE_BELOW_DEG_S: f64 = 0.02;
+
+    /// Of a turn-rate history at knots `rates` (deg/s, linear between them) over steps `dt` s.
+    pub fn of(rates: &[f64], dt: f64) -> Self {
+        let peak = rates.iter().fold(0.0f64, |m, r| m.max(r.abs()));
+        let variation: f64 = rates.windows(2).map(|w| (w[1] - w[0]).abs()).sum();
+        let signs: Vec<f64> =
+            rates.iter().filter(|r| r.abs() >= Self::IGNORE_BELOW_DEG_S).map(|r| r.signum()).collect();
+        Self {
+            turn_rate_sign_changes: signs.windows(2).filter(|w| w[0] != w[1]).count(),
+            turn_rate_variation_over_peak: if peak > 0.0 { variation / peak } else { 0.0 },
+            peak_turn_rate_deg_s: peak,
+            peak_turn_accel_deg_s2: rates.windows(2).fold(0.0f64, |m, w| m.max((w[1] - w[0]).abs() / dt)),
+        }
+    }
+}
+
+/// A vessel schedule at the knots: what a later round (or any warm start) starts from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Schedule {
+    /// Turn rate at each knot, deg/s (`K + 1`).
+    pub turn_rate_deg_s: Vec<f64>,
+    /// Speed at each knot, m/s (`K + 1`).
+    pub speed_m_s: Vec<f64>,
+    /// Total time, s.
+    pub time_s: f64,
 }
 
 /// One SCP iteration, for progress and `iterations.csv`.
@@ -172,8 +350,11 @@ pub struct IterRecord {
     pub trust_weight: f64,
     /// Fraction of the subproblem's step taken (0: refused).
     pub step: f64,
-    /// Clarabel's status.
+    /// The subproblem's outcome, for people (Clarabel's status, its rows, corrections).
     pub subproblem: String,
+    /// Whether the subproblem solved (Clarabel's `Solved` or `AlmostSolved`).
+    #[serde(skip)]
+    pub subproblem_status: super::SubproblemStatus,
     /// Subproblem size: variables.
     pub variables: usize,
     /// Subproblem solve time, s.
@@ -216,8 +397,14 @@ pub struct Plan {
     pub t: Vec<f64>,
     /// Vessel `(x, y, heading_deg, speed)` at each time.
     pub vessel: Vec<[f64; 4]>,
-    /// `(turn rate deg/s, acceleration m/s^2)` over each step.
+    /// Turn rate at each time, deg/s (linear between them).
+    pub turn_rate: Vec<f64>,
+    /// `(turn acceleration deg/s^2, acceleration m/s^2)` over each step.
     pub controls: Vec<[f64; 2]>,
+    /// The constraint missed by most, when infeasible.
+    pub infeasible: Option<Infeasibility>,
+    /// How smooth the turn rate is.
+    pub smoothness: Smoothness,
     /// Predicted depth of the deepest and shallowest constrained node, m, at each time.
     pub depth_range: Vec<[f64; 2]>,
     /// Predicted tension at the tow point, N, at each time.
@@ -237,8 +424,7 @@ impl Plan {
     /// The plan meets every constraint on the planning grid (it may still be improvable if
     /// the SCP stopped at its iteration limit).
     pub fn feasible(&self, scp: &ScpSettings) -> bool {
-        !matches!(self.status, PlanStatus::Infeasible { .. })
-            && self.violation <= FEASIBILITY_TOL.max(scp.violation_tol)
+        self.status != PlanStatus::Infeasible && self.violation <= FEASIBILITY_TOL.max(scp.violation_tol)
     }
 
     /// Total time of the maneuver, s.
@@ -246,9 +432,29 @@ impl Plan {
         *self.t.last().unwrap_or(&0.0)
     }
 
-    /// The vessel's control history `(rates deg/s, accelerations m/s^2)` and total time: what
-    /// a later round starts from.
-    pub fn controls_and_time(&self) -> (Vec<[f64; 2]>, f64) {
-        (self.controls.clone(), self.duration())
+    /// The vessel's schedule at the knots: what a later round starts from.
+    pub fn schedule(&self) -> Schedule {
+        Schedule {
+            turn_rate_deg_s: self.turn_rate.clone(),
+            speed_m_s: self.vessel.iter().map(|v| v[3]).collect(),
+            time_s: self.duration(),
+        }
+    }
+
+    /// The track's knots, for [`crate::motion::KnotPath`]: the motion the plan flies.
+    pub fn knots(&self) -> Vec<crate::motion::Knot> {
+        self.t
+            .iter()
+            .zip(&self.vessel)
+            .zip(&self.turn_rate)
+            .map(|((t, v), r)| crate::motion::Knot {
+                t: *t,
+                x: v[0],
+                y: v[1],
+                psi: v[2].to_radians(),
+                v: v[3],
+                r: r.to_radians(),
+            })
+            .collect()
     }
 }

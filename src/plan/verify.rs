@@ -8,14 +8,87 @@ use super::guess::start_state;
 use super::{Plan, PlanProblem};
 use crate::disc::Grid;
 use crate::model::CableModel;
-use crate::motion::{Leg, LegPath, SeriesPath, TowMotion};
+use crate::motion::{KnotPath, Leg, LegPath, TowMotion};
 use crate::sim::{self, Observer, SimSettings, StateView, StepRecord};
+
+/// What a check measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CheckKind {
+    /// Deepest constrained node against the band's deep edge, m.
+    DepthDeep,
+    /// Shallowest constrained node against the band's shallow edge, m.
+    DepthShallow,
+    /// Highest tow-point tension against its limit, N.
+    TowTension,
+    /// Least tension on the constrained nodes against the floor, N.
+    LeastTension,
+    /// Farthest constrained node from the new line at the end, m.
+    ArrayOnLine,
+    /// Tail depth at the end against the steady tow's, m.
+    SteadyTailDepth,
+    /// The vessel's final heading against the goal's, degrees.
+    FinalHeading,
+    /// The vessel's final cross-track offset against the goal's, m.
+    FinalOffset,
+}
+
+/// One checked limit: `margin` is how far inside it the value stayed (negative: missed).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Check {
+    /// What was checked.
+    pub name: CheckKind,
+    /// The limit.
+    pub limit: f64,
+    /// The value the check measured.
+    pub value: f64,
+    /// The distance inside the limit (negative: outside).
+    pub margin: f64,
+    /// `margin >= 0`.
+    pub passed: bool,
+}
+
+impl Check {
+    /// An upper limit: `value <= limit`.
+    fn at_most(name: CheckKind, value: f64, limit: f64) -> Self {
+        let margin = limit - value;
+        Self { name, limit, value, margin, passed: margin >= 0.0 }
+    }
+
+    /// A lower limit: `value >= limit`.
+    fn at_least(name: CheckKind, value: f64, limit: f64) -> Self {
+        let margin = value - limit;
+        Self { name, limit, value, margin, passed: margin >= 0.0 }
+    }
+}
+
+/// The vessel's final heading within this of the goal's, degrees (the plan's heading is exact;
+/// this catches a check that did not fly the plan).
+pub const HEADING_TOL_DEG: f64 = 0.1;
+
+/// The vessel's final offset within this of the goal's, m.
+pub const OFFSET_TOL_M: f64 = 1.0;
+
+/// The check's extremes over time: at every check step.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CheckSeries {
+    /// Time, s.
+    pub t: Vec<f64>,
+    /// Deepest constrained node, m.
+    pub deepest_m: Vec<f64>,
+    /// Shallowest constrained node, m.
+    pub shallowest_m: Vec<f64>,
+    /// Tow-point tension, N.
+    pub tow_tension_n: Vec<f64>,
+}
 
 /// The forward simulator's check of a plan.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Verification {
-    /// Every band held and the simulation completed.
+    /// The simulation completed and every check passed.
     pub passed: bool,
+    /// Every band and end condition: limit, value, margin, passed.
+    pub checks: Vec<Check>,
     /// How far the constrained nodes went outside the depth band (0 if inside), m.
     pub max_depth_violation_m: f64,
     /// How far the tensions went outside their bands (0 if inside), N.
@@ -49,6 +122,16 @@ pub struct Verification {
     pub segments: usize,
     /// Time step of the check, s.
     pub time_step_s: f64,
+    /// The extremes over time, for the plot.
+    #[serde(skip)]
+    pub series: CheckSeries,
+}
+
+impl Verification {
+    /// The checks that failed.
+    pub fn failed(&self) -> impl Iterator<Item = &Check> {
+        self.checks.iter().filter(|c| !c.passed)
+    }
 }
 
 /// Extremes over the constrained arc lengths at every step, and the array's distance from
@@ -64,6 +147,7 @@ struct BandWatch {
     off_line: Vec<(f64, f64)>,
     tail_depth: f64,
     tow_tension: f64,
+    series: CheckSeries,
 }
 
 /// The new survey line: points with cross-track `offset` from the start, along `normal`.
@@ -103,6 +187,7 @@ impl BandWatch {
             off_line: Vec::new(),
             tail_depth: f64::NAN,
             tow_tension: f64::NAN,
+            series: CheckSeries::default(),
         }
     }
 
@@ -128,9 +213,12 @@ impl Observer for BandWatch {
     fn on_step(&mut self, r: &StepRecord, s: &StateView<'_>) {
         let g = s.disc.grid();
         let mut off = 0.0f64;
+        let (mut deep, mut shallow) = (f64::NEG_INFINITY, f64::INFINITY);
         for j in 0..g.nodes() {
             if g.s[j] >= self.s_range[0] - 1e-9 && g.s[j] <= self.s_range[1] + 1e-9 {
                 let depth = -s.positions[j].z;
+                deep = deep.max(depth);
+                shallow = shallow.min(depth);
                 self.deepest = self.deepest.max(depth);
                 self.shallowest = self.shallowest.min(depth);
                 self.min_tension = self.min_tension.min(s.disc.tension(s.y, j));
@@ -138,6 +226,10 @@ impl Observer for BandWatch {
             }
         }
         self.off_line.push((r.t, off));
+        self.series.t.push(r.t);
+        self.series.deepest_m.push(deep);
+        self.series.shallowest_m.push(shallow);
+        self.series.tow_tension_n.push(r.tow_tension);
         self.max_tow = self.max_tow.max(r.tow_tension);
         self.tail_depth = -s.positions[g.nodes() - 1].z;
         self.tow_tension = r.tow_tension;
@@ -164,7 +256,8 @@ fn steady_reference(model: &CableModel, segments: usize, heading_deg: f64, speed
 }
 
 /// Re-simulates a plan with the forward simulator on a grid of `segments` at time step `dt`
-/// (the vessel follows the plan's positions and velocities), and measures the margins. The
+/// (the vessel flies the plan's track exactly: [`KnotPath`] through its knots), and measures
+/// the margins of every band and end condition. The
 /// simulator's damping is the scenes' default for the model (`rho_infinity` 0.3 with bending,
 /// 0.8 without); [`verify_with`] takes it from the check's scene.
 pub fn verify(plan: &Plan, problem: &PlanProblem, model: &CableModel, segments: usize, dt: f64) -> Verification {
@@ -181,10 +274,7 @@ pub fn verify_with(
     dt: f64,
     rho_infinity: f64,
 ) -> Verification {
-    let samples: Vec<(f64, f64, f64)> = plan.t.iter().zip(&plan.vessel).map(|(t, v)| (*t, v[0], v[1])).collect();
-    let vels: Vec<(f64, f64)> =
-        plan.vessel.iter().map(|v| (v[3] * v[2].to_radians().sin(), v[3] * v[2].to_radians().cos())).collect();
-    let motion = SeriesPath::with_velocities(&samples, &vels);
+    let motion = KnotPath::new(plan.knots());
     let duration = plan.duration();
     let settings =
         SimSettings { time_step: dt, duration, output_interval: duration.max(dt), rho_infinity, ..Default::default() };
@@ -201,8 +291,28 @@ pub fn verify_with(
         _ => (f64::NAN, f64::NAN),
     };
     let b = &problem.bands;
+    let g = &problem.goal;
+    let offset_error = line.distance(&Vector3::new(end.x, end.y, 0.0));
+    let array_off_line = watch.off_line.last().map(|x| x.1).unwrap_or(f64::NAN);
+    let mut checks = vec![
+        Check::at_most(CheckKind::DepthDeep, watch.deepest, b.depth_m[1]),
+        Check::at_least(CheckKind::DepthShallow, watch.shallowest, b.depth_m[0]),
+        Check::at_most(CheckKind::TowTension, watch.max_tow, b.max_tow_tension_n),
+        Check::at_least(CheckKind::LeastTension, watch.min_tension, b.min_tension_n),
+    ];
+    if let Some(tol) = g.array_on_line_m {
+        checks.push(Check::at_most(CheckKind::ArrayOnLine, array_off_line, tol));
+    }
+    if let Some(tol) = g.steady_depth_m {
+        checks.push(Check::at_most(CheckKind::SteadyTailDepth, tail_err.abs(), tol));
+    }
+    checks.push(Check::at_most(CheckKind::FinalHeading, heading_error, HEADING_TOL_DEG));
+    checks.push(Check::at_most(CheckKind::FinalOffset, offset_error, OFFSET_TOL_M));
+    // A NaN (a run that did not complete) fails its check.
+    checks.iter_mut().for_each(|c| c.passed = c.passed && c.value.is_finite());
     Verification {
-        passed: completed && depth_violation == 0.0 && tension_violation == 0.0,
+        passed: completed && checks.iter().all(|c| c.passed),
+        checks,
         max_depth_violation_m: depth_violation,
         max_tension_violation_n: tension_violation,
         deepest_m: watch.deepest,
@@ -212,8 +322,8 @@ pub fn verify_with(
         max_tow_tension_n: watch.max_tow,
         min_tension_n: watch.min_tension,
         heading_error_deg: heading_error,
-        offset_error_m: line.distance(&Vector3::new(end.x, end.y, 0.0)),
-        array_off_line_m: watch.off_line.last().map(|x| x.1).unwrap_or(f64::NAN),
+        offset_error_m: offset_error,
+        array_off_line_m: array_off_line,
         steady_tail_depth_error_m: tail_err,
         steady_tow_tension_error_n: tow_err,
         simulation: match &run.failure {
@@ -222,6 +332,7 @@ pub fn verify_with(
         },
         segments,
         time_step_s: dt,
+        series: watch.series,
     }
 }
 

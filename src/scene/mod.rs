@@ -318,6 +318,43 @@ impl Scene {
 
     fn build_motion(&self) -> Result<Arc<dyn TowMotion>, SceneError> {
         let tp = &self.tow_point;
+        if let Some(knots) = &tp.knots {
+            if tp.start.is_some() || tp.series.is_some() || !tp.legs.is_empty() {
+                return Err(invalid("tow_point", "give `knots` alone (not with `start`, `legs` or `series`)"));
+            }
+            if knots.len() < 2 {
+                return Err(invalid("tow_point.knots", "needs at least two knots"));
+            }
+            let mut last = f64::NEG_INFINITY;
+            let mut out = Vec::with_capacity(knots.len());
+            for (k, kn) in knots.iter().enumerate() {
+                for (f, v) in [
+                    ("x_m", kn.x_m),
+                    ("y_m", kn.y_m),
+                    ("heading_deg", kn.heading_deg),
+                    ("speed_m_s", kn.speed_m_s),
+                    ("turn_rate_deg_s", kn.turn_rate_deg_s),
+                ] {
+                    finite(&format!("tow_point.knots[{k}].{f}"), v)?;
+                }
+                if !kn.t_s.is_finite() || kn.t_s <= last {
+                    return Err(invalid(format!("tow_point.knots[{k}].t_s"), "times must be finite and increase strictly"));
+                }
+                last = kn.t_s;
+                out.push(crate::motion::Knot {
+                    t: kn.t_s,
+                    x: kn.x_m,
+                    y: kn.y_m,
+                    psi: kn.heading_deg.to_radians(),
+                    v: kn.speed_m_s,
+                    r: kn.turn_rate_deg_s.to_radians(),
+                });
+            }
+            if knots[0].t_s > 0.0 {
+                return Err(invalid("tow_point.knots[0].t_s", "the knots must start at or before t = 0"));
+            }
+            return Ok(Arc::new(crate::motion::KnotPath::new(out)));
+        }
         match (&tp.start, &tp.series) {
             (Some(_), Some(_)) => Err(invalid("tow_point", "give either `start` with `legs`, or `series`, not both")),
             (None, None) => Err(invalid("tow_point", "give `start` (with optional `legs`) or `series`")),

@@ -162,6 +162,10 @@ pub struct TowPointSpec {
     /// Or: a time series of positions.
     #[serde(default)]
     pub series: Option<Vec<SampleSpec>>,
+    /// Or: a planned track's knots (turn rate and speed linear between them, heading and
+    /// position their exact integral from each knot), as `towcable plan` writes them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub knots: Option<Vec<KnotSpec>>,
     /// The cable's end at the tow point, with bending: `"pinned"` (default) or
     /// `{"clamped": {"pitch_deg": 20}}` (tangent held aft, that far below the horizontal).
     #[serde(default)]
@@ -253,6 +257,24 @@ pub struct SpeedSpec {
     pub to_m_s: f64,
     /// Magnitude of the acceleration, m/s^2.
     pub accel_m_s2: f64,
+}
+
+/// One knot of a planned track.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct KnotSpec {
+    /// Time, s.
+    pub t_s: f64,
+    /// East, m.
+    pub x_m: f64,
+    /// North, m.
+    pub y_m: f64,
+    /// Compass heading, degrees.
+    pub heading_deg: f64,
+    /// Speed, m/s.
+    pub speed_m_s: f64,
+    /// Turn rate, deg/s (positive to starboard).
+    pub turn_rate_deg_s: f64,
 }
 
 /// One sample of a position series.

@@ -86,7 +86,7 @@ pub fn run_plan_study(
     observer: &mut dyn RoundObserver,
 ) -> Result<PlanStudy, String> {
     let setup = spec.build(scene).map_err(|e| e.to_string())?;
-    let outcome = plan_with_rounds(&setup, observer)?;
+    let outcome = plan_with_rounds(&setup, observer).map_err(|e| e.to_string())?;
     let plan = &outcome.plan;
     let check = |effects: Vec<String>| -> Result<(Verification, CheckSeries), SceneError> {
         let mut s = spec.clone();

@@ -49,6 +49,7 @@ pub fn reference_tow(speed: f64, segments: usize, effects: &[&str]) -> Scene {
             start: Some(StartSpec { x_m: 0.0, y_m: 0.0, heading_deg: 0.0, speed_m_s: speed }),
             legs: vec![],
             series: None,
+            knots: None,
             end: EndSpec::Pinned,
         },
         discretisation: DiscretisationSpec {

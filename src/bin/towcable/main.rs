@@ -108,18 +108,25 @@ impl towcable::plan::PlanObserver for IterPrinter {
 }
 
 impl towcable::plan::RoundObserver for IterPrinter {
-    fn on_round_start(&mut self, round: usize, b: &towcable::plan::Bands) {
+    fn on_round_start(&mut self, round: usize, p: &towcable::plan::PlanProblem) {
         if !self.quiet {
+            let (b, g) = (&p.bands, &p.goal);
+            let tol = |v: Option<f64>| v.map(|v| format!("{v:.2} m")).unwrap_or_else(|| "not asked".into());
             eprintln!(
-                "round {round}: planning with depth band {:.1}..{:.1} m, least tension {:.0} N",
-                b.depth_m[0], b.depth_m[1], b.min_tension_n
+                "round {round}: planning with depth band {:.1}..{:.1} m, tow tension at most {:.0} N, least tension {:.0} N, array on the line within {}, steady depth within {}",
+                b.depth_m[0],
+                b.depth_m[1],
+                b.max_tow_tension_n,
+                b.min_tension_n,
+                tol(g.array_on_line_m),
+                tol(g.steady_depth_m)
             );
         }
     }
     fn on_start_end(&mut self, settle: f64, o: &towcable::plan::Outcome, verified: bool) {
         if !self.quiet {
             eprintln!(
-                "start settling {settle} cable lengths: {:.1} s, {:?} after {} round(s), {} SCP iterations; {}",
+                "start settling {settle} cable lengths: {:.1} s, {} after {} round(s), {} SCP iterations; {}",
                 o.plan.duration(),
                 o.plan.status,
                 o.rounds.len(),
@@ -130,22 +137,27 @@ impl towcable::plan::RoundObserver for IterPrinter {
     }
     fn on_round_end(&mut self, round: usize, p: &towcable::plan::Plan, c: &towcable::plan::Verification) {
         if !self.quiet {
-            eprintln!(
-                "round {round}: {:?}, {:.1} s; check on {} segments: passed {}, depth {:.2}..{:.2} m, least tension {:.1} N",
-                p.status,
-                p.duration(),
-                c.segments,
-                c.passed,
-                c.shallowest_m,
-                c.deepest_m,
-                c.min_tension_n
-            );
+            eprintln!("round {round}: {}, {:.1} s; check on {} segments: {}", p.status, p.duration(), c.segments, if c.passed { "passed" } else { "failed" });
+            for ch in &c.checks {
+                eprintln!("  {}", check_line(ch));
+            }
         }
     }
 }
 
+fn check_line(c: &towcable::plan::Check) -> String {
+    format!(
+        "{:<18} {:>10.2} (limit {:>9.2}, margin {:>8.2}) {}",
+        serde_json::to_value(c.name).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default(),
+        c.value,
+        c.limit,
+        c.margin,
+        if c.passed { "ok" } else { "MISSED" }
+    )
+}
+
 fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
-    use towcable::plan::ProblemSpec;
+    use towcable::plan::{export, ProblemSpec};
     let fail = |e: towcable::SceneError| {
         eprintln!("error: {}: {e}", path.display());
         ExitCode::from(2)
@@ -161,42 +173,43 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
         eprintln!("error: {e}");
         ExitCode::from(1)
     })?;
-    let (p, check, rounds) = (&outcome.plan, &outcome.check, &outcome.rounds);
+    let (p, check) = (&outcome.plan, &outcome.check);
     let wall = start.elapsed().as_secs_f64();
-    let plan_json = serde_json::json!({
-        "status": p.status,
-        "feasible": p.feasible(&setup.problem.scp),
-        "violation": p.violation,
-        "time_s": p.duration(),
-        "wall_time_s": wall,
-        "rounds": rounds.len(),
-        "start_settle_lengths": outcome.settle_lengths,
-        "t_s": p.t,
-        "vessel": p.vessel.iter().map(|v| serde_json::json!({"x_m": v[0], "y_m": v[1], "heading_deg": v[2], "speed_m_s": v[3]})).collect::<Vec<_>>(),
-        "controls": p.controls.iter().map(|c| serde_json::json!({"turn_rate_deg_s": c[0], "accel_m_s2": c[1]})).collect::<Vec<_>>(),
-        "predicted": {"depth_deepest_m": p.depth_range.iter().map(|d| d[0]).collect::<Vec<_>>(), "depth_shallowest_m": p.depth_range.iter().map(|d| d[1]).collect::<Vec<_>>(), "tow_tension_n": p.tow_tension},
-    });
     let io = |e: std::io::Error| io_fail(e);
-    output::write_json(&out.join("plan.json"), &plan_json).map_err(io)?;
+    output::write_json(&out.join("plan.json"), &output::plan_json(&outcome, &setup, wall)).map_err(io)?;
     output::write_json(&out.join("verification.json"), &serde_json::to_value(check).unwrap_or_default()).map_err(io)?;
-    output::write_iterations(&out.join("iterations.csv"), rounds).map_err(io)?;
-    std::fs::write(out.join("plan.svg"), output::plan_plot(p, &setup.problem.bands)).map_err(io)?;
+    output::write_iterations(&out.join("iterations.csv"), &outcome.rounds).map_err(io)?;
+    std::fs::write(out.join("plan.svg"), output::plan_plot(p, check, &setup.problem.bands)).map_err(io)?;
     let replay = spec.replay_scene(&scene, p, check.time_step_s);
     output::write_json(&out.join("check-scene.json"), &serde_json::to_value(&replay).unwrap_or_default())
         .map_err(io)?;
+    export::write_helm(&out.join("helm.csv"), &export::helm_samples(p, setup.origin.as_ref())).map_err(io)?;
+    if let Some(origin) = &setup.origin {
+        let name = spec.name.as_deref().unwrap_or("towcable plan");
+        export::write_gpx(&out.join("plan.gpx"), p, origin, name).map_err(io)?;
+        export::write_geojson(&out.join("plan.geojson"), p, origin, name).map_err(io)?;
+    }
     let verified = outcome.verified(&setup);
     if !quiet || !verified {
+        let s = &p.smoothness;
         eprintln!(
-            "{}: maneuver {:.1} s, {:?}; check passed {} (depth violation {:.2} m, tension violation {:.1} N) in {:.1} s -> {}",
+            "{}: maneuver {:.1} s, {}; turn rate up to {:.3} deg/s, {} sign change(s), variation {:.1} x its peak; check {} in {:.1} s -> {}",
             if verified { "verified plan" } else { "plan NOT verified" },
             p.duration(),
-            p.status,
-            check.passed,
-            check.max_depth_violation_m,
-            check.max_tension_violation_n,
+            match &p.infeasible {
+                Some(i) => format!("{} ({i})", p.status),
+                None => p.status.to_string(),
+            },
+            s.peak_turn_rate_deg_s,
+            s.turn_rate_sign_changes,
+            s.turn_rate_variation_over_peak,
+            if check.passed { "passed" } else { "failed" },
             wall,
             out.display()
         );
+        for c in check.failed() {
+            eprintln!("  missed: {}", check_line(c));
+        }
     }
     Ok(if verified { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }

@@ -1,0 +1,310 @@
+//! The constraint catalogue: the soft rows (bands and end conditions, penalised) with their
+//! gradients, and the hard rows (vessel limits and the heading and speed goal, linear in the
+//! decision deviations).
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use super::condense::{control, SIGMA};
+use super::rollout::Reference;
+use super::scp::Planner;
+use super::subproblem::Rows;
+use crate::disc::var;
+
+/// What a soft constraint is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SoftKind {
+    /// The depth band, deep side.
+    DepthDeep,
+    /// The depth band, shallow side.
+    DepthShallow,
+    /// The least tension on the constrained nodes.
+    LeastTension,
+    /// The largest tension at the tow point.
+    TowTension,
+    /// Every cable unknown steady over the last step.
+    SteadyEnd,
+    /// The array at its steady depth at the end.
+    SteadyDepth,
+    /// The vessel's final cross-track offset.
+    FinalOffset,
+    /// The array on the new line at the end.
+    ArrayOnLine,
+}
+
+impl SoftKind {
+    /// The unit the constraint is measured in, for people.
+    pub fn unit_name(self) -> &'static str {
+        match self {
+            Self::LeastTension | Self::TowTension => "N",
+            Self::SteadyEnd => "of its size",
+            _ => "m",
+        }
+    }
+
+    /// Whether it is one of the depth and tension bands (not an end condition).
+    pub fn is_band(self) -> bool {
+        matches!(self, Self::DepthDeep | Self::DepthShallow | Self::LeastTension | Self::TowTension)
+    }
+}
+
+impl std::fmt::Display for SoftKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::DepthDeep => "depth band (deep side)",
+            Self::DepthShallow => "depth band (shallow side)",
+            Self::LeastTension => "least tension",
+            Self::TowTension => "tow tension",
+            Self::SteadyEnd => "steady at the end",
+            Self::SteadyDepth => "array at its steady depth at the end",
+            Self::FinalOffset => "final offset",
+            Self::ArrayOnLine => "array on the line",
+        })
+    }
+}
+
+/// What a soft constraint's gradient is taken in.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Var {
+    /// Cable unknown `i` at step `k`.
+    Y(usize, usize),
+    /// Depth of node `j` at step `k`.
+    Z(usize, usize),
+    /// The vessel's final cross-track offset.
+    Cross,
+    /// The total time.
+    Sigma,
+}
+
+/// A constraint the penalty keeps soft: `value <= 0` (or `= 0`), its gradient, and the unit
+/// it is counted in.
+pub(super) struct Soft {
+    pub kind: SoftKind,
+    pub value: f64,
+    pub grad: Vec<(Var, f64)>,
+    pub unit: f64,
+    pub equality: bool,
+}
+
+impl Soft {
+    pub fn violation(&self) -> f64 {
+        if self.equality {
+            self.value.abs() / self.unit
+        } else {
+            self.value.max(0.0) / self.unit
+        }
+    }
+}
+
+/// The unit the least-tension rows are counted in, N.
+const LEAST_TENSION_UNIT: f64 = 10.0;
+
+impl Planner<'_> {
+    /// Depth of every node, m (the discretisation's own positions from the tow point).
+    pub(super) fn depths(&self, y: &[f64]) -> Vec<f64> {
+        let model = &self.problem.model;
+        let top = Vector3::new(0.0, 0.0, -model.tow_depth);
+        self.disc.positions(model, y, top).iter().map(|r| -r.z).collect()
+    }
+
+    /// Position of node `j` along `dir` relative to the tow point, and its gradient with
+    /// respect to the cable state (columns of `y`).
+    fn along(&self, y: &[f64], j: usize, dir: Vector3<f64>) -> (f64, Vec<(usize, f64)>) {
+        let d = &self.disc;
+        let model = &self.problem.model;
+        let mut value = 0.0;
+        let mut grad = Vec::with_capacity(8 * j);
+        for i in 0..j {
+            let sec = &model.sections[d.grid.cell_section[i]];
+            let h = d.grid.s[i + 1] - d.grid.s[i];
+            for node in [i, i + 1] {
+                let (e, de) = crate::model::reduced::stretch(sec, d.tension(y, node));
+                let q = d.q(y, node);
+                value += 0.5 * h * e * q.dot(&dir);
+                for c in 0..3 {
+                    if dir[c] != 0.0 {
+                        grad.push((node * d.nv + var::Q + c, 0.5 * h * e * dir[c]));
+                    }
+                }
+                grad.push((node * d.nv + var::T, 0.5 * h * de * q.dot(&dir)));
+            }
+        }
+        (value, grad)
+    }
+
+    /// The soft constraints at a reference, with their gradients: the bands at every step, the
+    /// goal and the steady, on-the-line end.
+    pub(super) fn soft(&self, r: &Reference) -> Vec<Soft> {
+        let p = self.problem;
+        let k = self.k();
+        let b = &p.bands;
+        let d = &self.disc;
+        let mut out = Vec::new();
+        for kk in 1..=k {
+            let y = &r.y[kk];
+            let depths = self.depths(y);
+            for j in b.depth_nodes[0]..=b.depth_nodes[1] {
+                let depth = depths[j];
+                // The tow point (node 0) is held at its depth: no gradient.
+                let col = |sgn: f64| if j == 0 { vec![] } else { vec![(Var::Z(kk, j), sgn)] };
+                out.push(Soft {
+                    kind: SoftKind::DepthDeep,
+                    value: depth - b.depth_m[1],
+                    grad: col(1.0),
+                    unit: 10.0,
+                    equality: false,
+                });
+                out.push(Soft {
+                    kind: SoftKind::DepthShallow,
+                    value: b.depth_m[0] - depth,
+                    grad: col(-1.0),
+                    unit: 10.0,
+                    equality: false,
+                });
+                out.push(Soft {
+                    kind: SoftKind::LeastTension,
+                    value: b.min_tension_n - d.tension(y, j),
+                    grad: vec![(Var::Y(kk, j * d.nv + var::T), -1.0)],
+                    // Floors are a few hundred newtons: 10 N is what a metre of depth is.
+                    unit: LEAST_TENSION_UNIT,
+                    equality: false,
+                });
+            }
+            out.push(Soft {
+                kind: SoftKind::TowTension,
+                value: d.tension(y, 0) - b.max_tow_tension_n,
+                grad: vec![(Var::Y(kk, var::T), 1.0)],
+                unit: 1000.0,
+                equality: false,
+            });
+        }
+        // Steady at the end: over the last step every unknown changes at a rate of at most
+        // tol x its size per settling time (cable length / final speed). Linear in sigma.
+        let settle = p.model.length() / p.goal.speed_m_s.max(p.limits.speed_m_s[0]);
+        for j in 0..self.ny() {
+            let change = r.y[k][j] - r.y[k - 1][j];
+            let size = self.y_scale[j];
+            let per_sigma = p.goal.steady_tol * size / (k as f64 * settle);
+            for sgn in [1.0, -1.0] {
+                out.push(Soft {
+                    kind: SoftKind::SteadyEnd,
+                    value: sgn * change - per_sigma * r.sigma,
+                    grad: vec![(Var::Y(k, j), sgn), (Var::Y(k - 1, j), -sgn), (Var::Sigma, -per_sigma)],
+                    unit: size,
+                    equality: false,
+                });
+            }
+        }
+        // The goal: the vessel's offset, and the array settled and on the new line.
+        let end = r.s[k];
+        let h0 = r.s[0][2];
+        let normal = Vector3::new(h0.cos(), -h0.sin(), 0.0);
+        let cross = (end[0] - r.s[0][0]) * normal.x + (end[1] - r.s[0][1]) * normal.y;
+        out.push(Soft {
+            kind: SoftKind::FinalOffset,
+            value: cross - p.goal.offset_m,
+            grad: vec![(Var::Cross, 1.0)],
+            unit: 10.0,
+            equality: true,
+        });
+        if let Some(tol) = p.goal.steady_depth_m {
+            let depths = self.depths(&r.y[k]);
+            for j in b.depth_nodes[0].max(1)..=b.depth_nodes[1] {
+                let off = depths[j] - self.steady_depths[j];
+                for sgn in [1.0, -1.0] {
+                    out.push(Soft {
+                        kind: SoftKind::SteadyDepth,
+                        value: sgn * off - tol,
+                        grad: vec![(Var::Z(k, j), sgn)],
+                        unit: 10.0,
+                        equality: false,
+                    });
+                }
+            }
+        }
+        if let Some(tol) = p.goal.array_on_line_m {
+            for j in b.depth_nodes[0]..=b.depth_nodes[1] {
+                let (side, g) = self.along(&r.y[k], j, normal);
+                let off = cross + side - p.goal.offset_m;
+                for sgn in [1.0, -1.0] {
+                    let mut grad: Vec<(Var, f64)> = g.iter().map(|(i, v)| (Var::Y(k, *i), sgn * v)).collect();
+                    grad.push((Var::Cross, sgn));
+                    out.push(Soft { kind: SoftKind::ArrayOnLine, value: sgn * off - tol, grad, unit: 10.0, equality: false });
+                }
+            }
+        }
+        out
+    }
+
+    /// The goal heading, rad, in the turn nearest to `psi`.
+    pub(super) fn goal_heading(&self, psi: f64) -> f64 {
+        let tau = 2.0 * std::f64::consts::PI;
+        let g = self.problem.goal.heading_deg.to_radians();
+        g + ((psi - g) / tau).round() * tau
+    }
+
+    /// Violation of the depth and tension bands only, in penalty units: how the start is chosen.
+    pub(super) fn band_violation(&self, r: &Reference) -> f64 {
+        self.soft(r).iter().filter(|s| s.kind.is_band()).map(Soft::violation).sum()
+    }
+
+    /// Summed violation of every soft constraint, in penalty units.
+    pub(super) fn violation(&self, r: &Reference) -> f64 {
+        self.soft(r).iter().map(Soft::violation).sum()
+    }
+
+    /// The vessel limits at every knot and step, and the heading and speed goal and the
+    /// straight end, linear in the decision deviations (natural units): every candidate and
+    /// every rollout along the step meets them.
+    pub(super) fn hard_rows(&self) -> (Rows, Rows) {
+        let p = self.problem;
+        let k = self.k();
+        let r = &self.reference;
+        let sigma = r.sigma;
+        let (mut eq, mut ineq) = (Rows::default(), Rows::default());
+        let (vmin, vmax) = (p.limits.speed_m_s[0], p.limits.speed_m_s[1]);
+        let kf = k as f64;
+        let rmax = p.limits.turn_rate_deg_s.to_radians() / kf;
+        let amax = p.limits.accel_m_s2 / kf;
+        let jmax = p.limits.turn_accel_deg_s2.to_radians() / (kf * kf);
+        let mut speed_row = Vec::with_capacity(k);
+        for kk in 1..=k {
+            // The speed at knot kk is the sum of the changes before it.
+            speed_row.push((control(kk - 1, 1), 1.0));
+            let v = r.s[kk][3];
+            ineq.push(&speed_row, vmax - v);
+            let neg: Vec<(usize, f64)> = speed_row.iter().map(|(c, x)| (*c, -x)).collect();
+            ineq.push(&neg, v - vmin);
+        }
+        for kk in 0..k {
+            let [rho1, dv] = r.controls[kk];
+            let rho0 = if kk > 0 { r.controls[kk - 1][0] } else { 0.0 };
+            for sgn in [1.0, -1.0] {
+                // The turn rate at knot kk + 1, |rho| <= r_max sigma / K, and the acceleration,
+                // |dv| <= a_max sigma / K.
+                ineq.push(&[(control(kk, 0), sgn), (SIGMA, -rmax)], rmax * sigma - sgn * rho1);
+                ineq.push(&[(control(kk, 1), sgn), (SIGMA, -amax)], amax * sigma - sgn * dv);
+                // The turn acceleration over the step, the first (from straight) and the last
+                // (to straight) included: |rho_(k+1) - rho_k| <= j_max (sigma / K)^2, by a
+                // tangent that under-estimates sigma^2.
+                let mut row = vec![(control(kk, 0), sgn), (SIGMA, -2.0 * jmax * sigma)];
+                if kk > 0 {
+                    row.push((control(kk - 1, 0), -sgn));
+                }
+                ineq.push(&row, jmax * sigma * sigma - sgn * (rho1 - rho0));
+            }
+        }
+        ineq.push(&[(SIGMA, 1.0)], p.time_s[1] - sigma);
+        ineq.push(&[(SIGMA, -1.0)], sigma - p.time_s[0]);
+        let end = r.s[k];
+        // psi_K = psi_0 + rho_1 + ... + rho_(K-1) + rho_K / 2 (rho_0 = 0).
+        let heading: Vec<(usize, f64)> = (0..k).map(|j| (control(j, 0), if j + 1 == k { 0.5 } else { 1.0 })).collect();
+        let speed: Vec<(usize, f64)> = (0..k).map(|j| (control(j, 1), 1.0)).collect();
+        eq.push(&heading, self.goal_heading(end[2]) - end[2]);
+        eq.push(&speed, p.goal.speed_m_s - end[3]);
+        // Straight at the end.
+        eq.push(&[(control(k - 1, 0), 1.0)], -r.controls[k - 1][0]);
+        (eq, ineq)
+    }
+}

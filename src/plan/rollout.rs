@@ -1,0 +1,147 @@
+//! Rollouts: the states a set of controls produces, by the vessel's track and the simulator's
+//! own stepper on the planning grid; and the second-order correction of the final offset.
+
+use nalgebra::Vector3;
+
+use super::condense::control;
+use super::scp::Planner;
+use super::track::{self, Knot};
+use super::PlanError;
+use crate::disc::Boundary;
+use crate::sim::stepper::NewtonError;
+
+/// A reference: controls and total time, and the states they produce (`s`, `y` at k = 0..K).
+/// Every reference is a rollout, so it meets the dynamics exactly.
+#[derive(Clone, Debug)]
+pub(super) struct Reference {
+    /// `(rho_(k+1), dv_k)` per step (see [`super::track`]).
+    pub controls: Vec<[f64; 2]>,
+    pub sigma: f64,
+    pub s: Vec<Knot>,
+    pub y: Vec<Vec<f64>>,
+}
+
+pub(super) fn vel(psi: f64, v: f64) -> Vector3<f64> {
+    Vector3::new(v * psi.sin(), v * psi.cos(), 0.0)
+}
+
+/// Why a rollout failed: the planning step (from 1) and the last residual.
+#[derive(Clone, Debug)]
+pub(super) struct RolloutFailure {
+    pub step: usize,
+    pub residual: f64,
+}
+
+impl From<RolloutFailure> for PlanError {
+    fn from(f: RolloutFailure) -> Self {
+        PlanError::Rollout { step: f.step, residual: f.residual }
+    }
+}
+
+fn residual_of(e: &NewtonError) -> f64 {
+    match e {
+        NewtonError::NoConvergence { residual, .. } => *residual,
+        _ => f64::NAN,
+    }
+}
+
+impl Planner<'_> {
+    /// The states the controls produce: the vessel's exact track, and the cable by the
+    /// simulator's stepper (generalized-alpha at `rho_infinity = 1`: the box step) from
+    /// `guess` (or the previous step).
+    pub(super) fn rollout(
+        &mut self,
+        controls: &[[f64; 2]],
+        sigma: f64,
+        y0: &[f64],
+        guess: Option<&[Vec<f64>]>,
+    ) -> Result<Reference, RolloutFailure> {
+        let (k, ny) = (self.k(), self.ny());
+        let dt = sigma / k as f64;
+        let s = track::integrate(self.reference.s[0], controls, sigma);
+        let tow_height = -self.problem.model.tow_depth;
+        let mut y = vec![y0.to_vec()];
+        let mut rate = vec![0.0; ny];
+        let (mut y1, mut ydot) = (vec![0.0; ny], vec![0.0; ny]);
+        for kk in 0..k {
+            let bc = Boundary::new(vel(s[kk + 1][2], s[kk + 1][3]), tow_height);
+            // At rho_infinity = 1 the stepper's first iterate is y_n + dt ydot_n: the guess's
+            // rate starts it at the guess; failing that, from the previous step's state.
+            let mut last = f64::INFINITY;
+            let mut converged = false;
+            for start in [guess.map(|g| &g[kk + 1]), Some(&y[kk])].into_iter().flatten() {
+                rate.iter_mut().zip(start.iter().zip(&y[kk])).for_each(|(r, (g, a))| *r = (g - a) / dt);
+                match self.stepper.step(&y[kk], &rate, dt, bc, &mut y1, &mut ydot) {
+                    Ok(_) => {
+                        converged = true;
+                        break;
+                    }
+                    Err(e) => last = residual_of(&e),
+                }
+            }
+            if !converged {
+                return Err(RolloutFailure { step: kk + 1, residual: last });
+            }
+            y.push(y1.clone());
+        }
+        Ok(Reference { controls: controls.to_vec(), sigma, s, y })
+    }
+
+    /// A second-order correction: the step's linearisation misses the vessel's final offset
+    /// (positions are nonlinear in the headings) by a little, which an exact penalty would
+    /// punish and reject (the Maratos effect). Newton on the offset alone, moving the controls
+    /// orthogonally to the heading and speed goals and the straight end, restores it. Kept only
+    /// if no vessel limit gets worse.
+    pub(super) fn correct_offset(&self, controls: &[[f64; 2]], sigma: f64) -> Option<Vec<[f64; 2]>> {
+        let p = self.problem;
+        let k = self.k();
+        let dt = sigma / k as f64;
+        let s0 = self.reference.s[0];
+        let ncol = 1 + 2 * k;
+        let mut c = controls.to_vec();
+        for _ in 0..4 {
+            let s = track::integrate(s0, &c, sigma);
+            let (cross, grad) = track::cross(&s, &c, sigma, ncol);
+            let e = cross - p.goal.offset_m;
+            if e.abs() < 1e-6 {
+                break;
+            }
+            let mut gp: Vec<f64> = (0..k).map(|j| grad[control(j, 0)]).collect();
+            let mut gv: Vec<f64> = (0..k).map(|j| grad[control(j, 1)]).collect();
+            // The straight end holds rho_K; the heading goal fixes the sum of the others.
+            gp[k - 1] = 0.0;
+            let mean_p = gp[..k - 1].iter().sum::<f64>() / (k - 1) as f64;
+            gp[..k - 1].iter_mut().for_each(|x| *x -= mean_p);
+            let mean_v = gv.iter().sum::<f64>() / k as f64;
+            gv.iter_mut().for_each(|x| *x -= mean_v);
+            let norm2: f64 = gp.iter().chain(&gv).map(|x| x * x).sum();
+            if norm2 <= 0.0 {
+                return None;
+            }
+            for j in 0..k {
+                c[j][0] -= e * gp[j] / norm2;
+                c[j][1] -= e * gv[j] / norm2;
+            }
+        }
+        // No vessel limit may get worse than it was.
+        let l = &p.limits;
+        let (rmax, amax) = (l.turn_rate_deg_s.to_radians() * dt, l.accel_m_s2 * dt);
+        let jmax = l.turn_accel_deg_s2.to_radians() * dt * dt;
+        let mut v = s0[3];
+        for j in 0..k {
+            v += c[j][1];
+            let prev = |cc: &[[f64; 2]]| if j > 0 { cc[j - 1][0] } else { 0.0 };
+            let jump = (c[j][0] - prev(&c)).abs();
+            let before = (controls[j][0] - prev(controls)).abs();
+            if c[j][0].abs() > rmax.max(controls[j][0].abs()) + 1e-12
+                || c[j][1].abs() > amax.max(controls[j][1].abs()) + 1e-12
+                || jump > jmax.max(before) + 1e-12
+                || v > l.speed_m_s[1] + 1e-9
+                || v < l.speed_m_s[0] - 1e-9
+            {
+                return None;
+            }
+        }
+        Some(c)
+    }
+}

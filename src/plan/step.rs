@@ -1,0 +1,133 @@
+//! One SCP iteration: the subproblem's step, its acceptance along the step (backtracking and
+//! a second-order correction) and the trust region's weight.
+
+use std::time::Instant;
+
+use super::rollout::{Reference, RolloutFailure};
+use super::scp::Planner;
+use super::subproblem::{Candidate, Failed};
+use super::IterRecord;
+
+impl Planner<'_> {
+    /// One SCP iteration: solve the subproblem, then roll out its controls along the step,
+    /// backtracking until the merit falls by a fair share of what the subproblem predicted.
+    /// The trust weight follows: loosened when the full step did as predicted, tightened
+    /// when it had to be shortened or was refused.
+    pub fn iterate(&mut self, iteration: usize) -> IterRecord {
+        let tr = self.problem.scp.trust_region.clone();
+        let start = Instant::now();
+        let lin = self.linearise();
+        let proposal = lin.as_ref().map_err(|f| Failed(f.0)).and_then(|lin| {
+            let values: Vec<f64> = lin.soft.iter().map(|c| c.value).collect();
+            self.solve_linear(lin, &values)
+        });
+        let mut rec = IterRecord {
+            iteration,
+            time_s: self.reference.sigma,
+            cost: self.cost(&self.reference),
+            violation: self.violation(&self.reference),
+            predicted: 0.0,
+            actual: 0.0,
+            trust_weight: self.trust_weight,
+            step: 0.0,
+            subproblem: String::new(),
+            subproblem_status: Default::default(),
+            variables: 0,
+            solve_time_s: start.elapsed().as_secs_f64(),
+            accepted: false,
+        };
+        let (lin, prop) = match (lin, proposal) {
+            (Ok(lin), Ok(prop)) => (lin, prop),
+            (Err(Failed(status)), _) | (_, Err(Failed(status))) => {
+                rec.subproblem = status.to_string();
+                rec.subproblem_status = status;
+                self.trust_weight *= tr.refuse;
+                return rec;
+            }
+        };
+        rec.subproblem = prop.note.clone();
+        rec.subproblem_status = prop.status;
+        rec.variables = prop.variables;
+        rec.predicted = self.merit - prop.predicted;
+        let mut last_failure = None;
+        for &alpha in &tr.step_fractions {
+            // Each trial with its merit, evaluated once.
+            let mut trial = self.trial(&prop.cand, alpha).map(|t| {
+                let m = self.merit_of(&t);
+                (t, m)
+            });
+            if alpha == 1.0 {
+                // The full step fell short of its prediction: a second-order correction
+                // re-solves with the constraints' curvature seen at the trial point
+                // (values g(x + d) - grad g . d), which restores the fast local convergence
+                // an exact penalty otherwise loses (the Maratos effect).
+                if let Ok((t, m)) = &trial {
+                    if self.merit - m < tr.correct_below * rec.predicted {
+                        let t0 = Instant::now();
+                        let values: Vec<f64> = self
+                            .soft(t)
+                            .iter()
+                            .zip(&lin.grads)
+                            .map(|(c, g)| c.value - g.iter().zip(&prop.d).map(|(a, b)| a * b).sum::<f64>())
+                            .collect();
+                        if let Ok(p2) = self.solve_linear(&lin, &values) {
+                            rec.solve_time_s += t0.elapsed().as_secs_f64();
+                            if let Ok(t2) = self.trial(&p2.cand, 1.0) {
+                                let m2 = self.merit_of(&t2);
+                                if m2 < *m {
+                                    trial = Ok((t2, m2));
+                                    rec.subproblem.push_str("; corrected");
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            match trial {
+                Err(f) => last_failure = Some(f),
+                Ok((cand, m)) => {
+                    let actual = self.merit - m;
+                    if actual >= tr.accept_share * alpha * rec.predicted.max(0.0) && actual >= -1e-12 * self.merit.abs()
+                    {
+                        rec.time_s = cand.sigma;
+                        rec.cost = self.cost(&cand);
+                        rec.violation = self.violation(&cand);
+                        rec.actual = actual;
+                        rec.step = alpha;
+                        rec.accepted = true;
+                        let ratio = if rec.predicted > 0.0 { actual / rec.predicted } else { 1.0 };
+                        if alpha < 1.0 || ratio < tr.poor_ratio {
+                            self.trust_weight *= tr.tighten;
+                        } else if ratio > tr.good_ratio {
+                            self.trust_weight = (self.trust_weight / tr.loosen).max(tr.min_weight);
+                        }
+                        self.merit = m;
+                        self.reference = cand;
+                        return rec;
+                    }
+                }
+            }
+        }
+        if let Some(f) = last_failure {
+            rec.subproblem =
+                format!("{}; rollout failed at step {} (residual {:.1e})", rec.subproblem, f.step, f.residual);
+        }
+        self.trust_weight *= tr.refuse;
+        rec
+    }
+
+    /// The rollout a fraction `alpha` of the way to a candidate, the vessel's final offset
+    /// corrected (see [`Planner::correct_offset`]).
+    fn trial(&mut self, cand: &Candidate, alpha: f64) -> Result<Reference, RolloutFailure> {
+        let r = &self.reference;
+        let mix = |a: f64, b: f64| a + alpha * (b - a);
+        let controls: Vec<[f64; 2]> =
+            r.controls.iter().zip(&cand.controls).map(|(a, b)| [mix(a[0], b[0]), mix(a[1], b[1])]).collect();
+        let guess: Vec<Vec<f64>> =
+            r.y.iter().zip(&cand.y).map(|(a, b)| a.iter().zip(b).map(|(x, y)| mix(*x, *y)).collect()).collect();
+        let sigma = mix(r.sigma, cand.sigma);
+        let controls = self.correct_offset(&controls, sigma).unwrap_or(controls);
+        let y0 = r.y[0].clone();
+        self.rollout(&controls, sigma, &y0, Some(&guess))
+    }
+}

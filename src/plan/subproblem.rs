@@ -1,0 +1,338 @@
+//! The condensed convex subproblem about a reference, and its solution with Clarabel (the
+//! only file that touches Clarabel).
+
+use std::collections::BTreeMap;
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+
+use super::condense::{self, control, width, Sensitivities, SingularStep, SIGMA};
+use super::constraints::{Soft, Var};
+use super::scp::Planner;
+use super::Objective;
+
+/// Soft rows more than this many units inside their bounds start out of the subproblem.
+const SCREEN_UNITS: f64 = 0.1;
+
+/// How a subproblem ended.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SubproblemStatus {
+    /// Not solved (the iteration failed before it, or nothing ran yet).
+    #[default]
+    NotRun,
+    /// The box step's Newton matrix was singular at this planning step: no linearisation.
+    SingularStep(usize),
+    /// Clarabel could not be set up.
+    SetupFailed,
+    /// Clarabel's status.
+    Clarabel(SolverStatus),
+}
+
+impl SubproblemStatus {
+    /// Clarabel solved it (to full or reduced accuracy).
+    pub fn solved(self) -> bool {
+        matches!(self, Self::Clarabel(SolverStatus::Solved | SolverStatus::AlmostSolved))
+    }
+}
+
+impl std::fmt::Display for SubproblemStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::NotRun => f.write_str("not run"),
+            Self::SingularStep(k) => write!(f, "singular box step at step {k}"),
+            Self::SetupFailed => f.write_str("subproblem setup failed"),
+            Self::Clarabel(s) => write!(f, "{s:?}"),
+        }
+    }
+}
+
+/// Linear rows collected for Clarabel: `A x + s = b`.
+#[derive(Clone, Default)]
+pub(super) struct Rows {
+    i: Vec<usize>,
+    j: Vec<usize>,
+    v: Vec<f64>,
+    b: Vec<f64>,
+    /// Rows already in their units (soft constraints): not equilibrated.
+    unit_rows: Vec<bool>,
+}
+
+impl Rows {
+    pub fn push(&mut self, coefs: &[(usize, f64)], rhs: f64) {
+        self.push_row(coefs, rhs, false);
+    }
+
+    fn push_row(&mut self, coefs: &[(usize, f64)], rhs: f64, in_units: bool) {
+        let r = self.b.len();
+        for &(j, v) in coefs.iter().filter(|c| c.1 != 0.0) {
+            self.i.push(r);
+            self.j.push(j);
+            self.v.push(v);
+        }
+        self.b.push(rhs);
+        self.unit_rows.push(in_units);
+    }
+}
+
+/// A subproblem's answer: the controls and time it proposes, and the states it predicts
+/// (the starting point of the rollout's Newton iterations).
+pub(super) struct Candidate {
+    pub controls: Vec<[f64; 2]>,
+    pub sigma: f64,
+    pub y: Vec<Vec<f64>>,
+}
+
+/// A linearisation about the reference: the condensed subproblem's data.
+pub(super) struct Linear {
+    pub soft: Vec<Soft>,
+    /// Gradient of every soft constraint in the subproblem's columns (natural units).
+    pub grads: Vec<Vec<f64>>,
+    sens: Sensitivities,
+    eq: Rows,
+    hard: Rows,
+    colscale: Vec<f64>,
+    /// The objective's Hessian (upper triangle, scaled columns) and gradient.
+    hessian: BTreeMap<(usize, usize), f64>,
+    q: Vec<f64>,
+}
+
+/// A solved subproblem.
+pub(super) struct Proposal {
+    pub cand: Candidate,
+    /// The deviation in the subproblem's columns, natural units.
+    pub d: Vec<f64>,
+    pub predicted: f64,
+    pub status: SubproblemStatus,
+    /// Clarabel's status, rows and passes, for people.
+    pub note: String,
+    pub variables: usize,
+}
+
+/// A subproblem that did not give a proposal.
+pub(super) struct Failed(pub SubproblemStatus);
+
+impl Planner<'_> {
+    /// The condensed subproblem about the reference (see the module docs): sensitivities,
+    /// hard rows, soft rows with dense gradients, objective and trust region.
+    pub(super) fn linearise(&self) -> Result<Linear, Failed> {
+        let p = self.problem;
+        let k = self.k();
+        let r = &self.reference;
+        let dt = r.sigma / k as f64;
+        let sens = condense::sensitivities(&p.model, &self.any, &self.disc, &r.s, &r.controls, &r.y, r.sigma, self.nz())
+            .map_err(|SingularStep(step)| Failed(SubproblemStatus::SingularStep(step)))?;
+        let ncol = sens.ncol;
+        let colscale: Vec<f64> = (0..ncol).map(|c| if c == SIGMA { 100.0 } else { 0.05 }).collect();
+        let (eq, hard) = self.hard_rows();
+        let soft = self.soft(r);
+        let grads: Vec<Vec<f64>> = soft.iter().map(|c| self.dense_grad(&sens, &c.grad)).collect();
+        // Objective and trust region (in scaled deviations).
+        let mut hessian = BTreeMap::new();
+        let mut add = |a: usize, b: usize, v: f64| *hessian.entry((a.min(b), a.max(b))).or_insert(0.0) += v;
+        for c in 0..ncol {
+            add(c, c, 2.0 * self.trust_weight);
+        }
+        let mut q = vec![0.0; ncol];
+        if p.objective == Objective::MinTime {
+            q[SIGMA] = colscale[SIGMA];
+        }
+        if p.objective == Objective::LeastEffort {
+            let (w_r, w_a) = self.effort_weights();
+            for kk in 0..k {
+                for (ci, w) in [(0, w_r), (1, w_a)] {
+                    let col = control(kk, ci);
+                    let sc = colscale[col];
+                    add(col, col, 2.0 * w * sc * sc / dt);
+                    q[col] = 2.0 * w * sc * r.controls[kk][ci] / dt;
+                }
+            }
+        }
+        // The turn-acceleration regularisation c sum (rho_(k+1) - rho_k)^2, c = w / (j^2 dt^3),
+        // at the reference's dt; its dependence on sigma (as sigma^-3) enters the gradient.
+        let c = self.regularisation_scale(r.sigma);
+        if c > 0.0 {
+            let sc = colscale[control(0, 0)];
+            for kk in 0..k {
+                let diff = r.controls[kk][0] - if kk > 0 { r.controls[kk - 1][0] } else { 0.0 };
+                let (a, b) = (control(kk, 0), kk.checked_sub(1).map(|j| control(j, 0)));
+                add(a, a, 2.0 * c * sc * sc);
+                q[a] += 2.0 * c * sc * diff;
+                if let Some(b) = b {
+                    add(b, b, 2.0 * c * sc * sc);
+                    add(a, b, -2.0 * c * sc * sc);
+                    q[b] -= 2.0 * c * sc * diff;
+                }
+            }
+            q[SIGMA] -= 3.0 * self.regularisation(&r.controls, r.sigma) / r.sigma * colscale[SIGMA];
+        }
+        Ok(Linear { sens, soft, grads, eq, hard, colscale, hessian, q })
+    }
+
+    /// A soft constraint's gradient in the subproblem's columns (natural units).
+    fn dense_grad(&self, sens: &Sensitivities, grad: &[(Var, f64)]) -> Vec<f64> {
+        let n = sens.ncol;
+        let mut g = vec![0.0; n];
+        for &(v, c) in grad {
+            let row = match v {
+                Var::Y(k, i) => &sens.y[k][i * n..i * n + width(k)],
+                Var::Z(k, j) => &sens.z[k][(j - 1) * n..(j - 1) * n + width(k)],
+                Var::Cross => &sens.cross[..],
+                Var::Sigma => {
+                    g[SIGMA] += c;
+                    continue;
+                }
+            };
+            g.iter_mut().zip(row).for_each(|(gi, ri)| *gi += c * ri);
+        }
+        g
+    }
+
+    /// Solves the subproblem with the soft constraints' values `values` (the reference's, or
+    /// a second-order correction's). The soft rows far inside their bounds are left out, and
+    /// any the solution would break are added and the subproblem solved again, so the answer
+    /// is the full subproblem's.
+    pub(super) fn solve_linear(&self, lin: &Linear, values: &[f64]) -> Result<Proposal, Failed> {
+        let p = self.problem;
+        let k = self.k();
+        let r = &self.reference;
+        let (soft, grads, colscale) = (&lin.soft, &lin.grads, &lin.colscale);
+        let ncol = colscale.len();
+        let mut included: Vec<bool> =
+            soft.iter().zip(values).map(|(c, v)| c.equality || v / c.unit > -SCREEN_UNITS).collect();
+        let mut passes = 0;
+        let (x, status, note, n) = loop {
+            passes += 1;
+            let rows: Vec<usize> = (0..soft.len()).filter(|&i| included[i]).collect();
+            let (x, status, iterations, n) = self.solve_qp(lin, values, &rows)?;
+            // A left-out row the step would break joins, and the subproblem is solved again.
+            let mut added = 0;
+            for i in 0..soft.len() {
+                if included[i] {
+                    continue;
+                }
+                let pred = values[i] + (0..ncol).map(|c| grads[i][c] * colscale[c] * x[c]).sum::<f64>();
+                if pred > 1e-9 * soft[i].unit {
+                    included[i] = true;
+                    added += 1;
+                }
+            }
+            if added == 0 {
+                let note = format!(
+                    "{status} in {iterations}; {}/{} soft rows; {passes} pass(es)",
+                    rows.len(),
+                    soft.len()
+                );
+                break (x, status, note, n);
+            }
+        };
+        let d: Vec<f64> = (0..ncol).map(|c| x[c] * colscale[c]).collect();
+        let sens = &lin.sens;
+        let y =
+            r.y.iter()
+                .enumerate()
+                .map(|(kk, yk)| {
+                    let w = width(kk);
+                    yk.iter()
+                        .enumerate()
+                        .map(|(i, v)| {
+                            v + sens.y[kk][i * ncol..i * ncol + w].iter().zip(&d).map(|(a, b)| a * b).sum::<f64>()
+                        })
+                        .collect()
+                })
+                .collect();
+        let cand = Candidate {
+            controls: (0..k)
+                .map(|kk| [r.controls[kk][0] + d[control(kk, 0)], r.controls[kk][1] + d[control(kk, 1)]])
+                .collect(),
+            sigma: r.sigma + d[SIGMA],
+            y,
+        };
+        let slack: f64 = x[ncol..].iter().map(|s| s.max(0.0)).sum();
+        let predicted = self.cost_of(&cand.controls, cand.sigma) + p.scp.penalty * slack;
+        Ok(Proposal { cand, d, predicted, status, note, variables: n })
+    }
+
+    /// One Clarabel solve of the subproblem with the soft rows `rows`: the scaled deviations
+    /// (then the slacks), the status, Clarabel's iterations and the number of variables.
+    fn solve_qp(
+        &self,
+        lin: &Linear,
+        values: &[f64],
+        rows: &[usize],
+    ) -> Result<(Vec<f64>, SubproblemStatus, u32, usize), Failed> {
+        let Linear { soft, grads, eq, hard, colscale, hessian, q, .. } = lin;
+        let ncol = colscale.len();
+        let n = ncol + rows.len();
+        let mut ineq = hard.clone();
+        // Soft rows, each with its slack: g + grad d <= unit * slack (both signs for an
+        // equality), slack >= 0.
+        for (s, &i) in rows.iter().enumerate() {
+            let c = &soft[i];
+            let slack = ncol + s;
+            for sgn in if c.equality { &[1.0, -1.0][..] } else { &[1.0][..] } {
+                let mut row: Vec<(usize, f64)> =
+                    grads[i].iter().enumerate().map(|(j, v)| (j, sgn * v / c.unit)).collect();
+                row.push((slack, -1.0));
+                ineq.push_row(&row, -sgn * values[i] / c.unit, true);
+            }
+            ineq.push_row(&[(slack, -1.0)], 0.0, true);
+        }
+        let colscale = |c: usize| if c < ncol { colscale[c] } else { 1.0 };
+        let mut qq = q.to_vec();
+        qq.resize(n, self.problem.scp.penalty);
+        let (pi, pj, pv): (Vec<usize>, Vec<usize>, Vec<f64>) = {
+            let (mut a, mut b, mut c) = (Vec::new(), Vec::new(), Vec::new());
+            for (&(i, j), &v) in hessian {
+                a.push(i);
+                b.push(j);
+                c.push(v);
+            }
+            (a, b, c)
+        };
+        let pm = CscMatrix::new_from_triplets(n, n, pi, pj, pv);
+        let m_eq = eq.b.len();
+        let (mut i, mut j, mut v) = (eq.i.clone(), eq.j.clone(), eq.v.clone());
+        i.extend(ineq.i.iter().map(|r| r + m_eq));
+        j.extend(ineq.j);
+        v.extend(ineq.v);
+        let mut b = eq.b.clone();
+        b.extend(ineq.b);
+        let mut unit_rows = eq.unit_rows.clone();
+        unit_rows.extend(ineq.unit_rows);
+        // Equilibrate the hard rows by their largest scaled coefficient; soft rows are in units.
+        let mut rowmax = vec![0.0f64; b.len()];
+        for t in 0..v.len() {
+            v[t] *= colscale(j[t]);
+            if !unit_rows[i[t]] {
+                rowmax[i[t]] = rowmax[i[t]].max(v[t].abs());
+            }
+        }
+        for t in 0..v.len() {
+            if rowmax[i[t]] > 0.0 {
+                v[t] /= rowmax[i[t]];
+            }
+        }
+        for (row, bb) in b.iter_mut().enumerate() {
+            if rowmax[row] > 0.0 {
+                *bb /= rowmax[row];
+            }
+        }
+        let a = CscMatrix::new_from_triplets(b.len(), n, i, j, v);
+        let cones = [SupportedConeT::ZeroConeT(m_eq), SupportedConeT::NonnegativeConeT(b.len() - m_eq)];
+        let settings = DefaultSettings {
+            verbose: false,
+            presolve_enable: false,
+            direct_solve_method: "qdldl".into(),
+            max_iter: 200,
+            ..Default::default()
+        };
+        let mut solver = DefaultSolver::new(&pm, &qq, &a, &b, &cones, settings)
+            .map_err(|_| Failed(SubproblemStatus::SetupFailed))?;
+        solver.solve();
+        let status = SubproblemStatus::Clarabel(solver.solution.status);
+        if !status.solved() {
+            return Err(Failed(status));
+        }
+        Ok((solver.solution.x.clone(), status, solver.solution.iterations, n))
+    }
+}

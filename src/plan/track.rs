@@ -1,0 +1,118 @@
+//! The vessel's planned motion: turn rate and speed piecewise linear in time, heading and
+//! position their exact integrals ([`crate::motion::KnotPath`] flies the same track).
+//!
+//! The controls of step `k` are `(rho_(k+1), dv_k)`: the turn rate at its end times the step
+//! length (rad) and the speed change (m/s). With `rho` counted per step the heading
+//! `psi_(k+1) = psi_k + (rho_k + rho_(k+1)) / 2` does not depend on the total time, so the heading
+//! goal, the turn-rate limit `|rho_k| <= r_max sigma / K` and the speed rows are linear in the
+//! decision variables. The turn acceleration over step `k` is `(rho_(k+1) - rho_k) / dt^2`.
+//! The vessel starts straight (`rho_0 = 0`) and the last control ends straight (`rho_K = 0`).
+
+use super::condense::{control, SIGMA};
+use crate::motion::{step_displacement, step_heading, step_quadrature};
+
+/// A knot of the track: `(x, y, psi, v, r)` (m, m, rad, m/s, rad/s).
+pub(super) type Knot = [f64; 5];
+
+/// The knots the controls produce from `s0` over total time `sigma`.
+pub(super) fn integrate(s0: Knot, controls: &[[f64; 2]], sigma: f64) -> Vec<Knot> {
+    let dt = sigma / controls.len() as f64;
+    let mut s = Vec::with_capacity(controls.len() + 1);
+    s.push([s0[0], s0[1], s0[2], s0[3], 0.0]);
+    let mut rho0 = 0.0;
+    for c in controls {
+        let a = *s.last().expect("start");
+        let (rho1, dv) = (c[0], c[1]);
+        let (dx, dy) = step_displacement(a[2], a[3], rho0, rho1, dv, dt, 1.0);
+        s.push([a[0] + dx, a[1] + dy, a[2] + 0.5 * (rho0 + rho1), a[3] + dv, rho1 / dt]);
+        rho0 = rho1;
+    }
+    s
+}
+
+/// The final cross-track offset from the initial course (positive to starboard of heading
+/// `h0`) of the track `s` made by `controls` over `sigma`, and its gradient in the
+/// subproblem's columns (`ncol` of them).
+pub(super) fn cross(s: &[Knot], controls: &[[f64; 2]], sigma: f64, ncol: usize) -> (f64, Vec<f64>) {
+    let k_steps = controls.len();
+    let dt = sigma / k_steps as f64;
+    let h0 = s[0][2];
+    let g = |psi: f64| h0.cos() * psi.sin() - h0.sin() * psi.cos();
+    let dg = |psi: f64| h0.cos() * psi.cos() + h0.sin() * psi.sin();
+    // Per step: the value, the heading weight G_k = dt sum w v g'(psi) (what a shift of the
+    // whole step's heading moves the offset by), the speed weight H_k = dt sum w g(psi), and
+    // the parts of those seen by the step's own rho_k, rho_(k+1) and dv_k.
+    let mut value = 0.0;
+    let (mut heading_w, mut speed_w) = (vec![0.0; k_steps], vec![0.0; k_steps]);
+    let (mut own_rho0, mut own_rho1, mut own_dv) = (vec![0.0; k_steps], vec![0.0; k_steps], vec![0.0; k_steps]);
+    for k in 0..k_steps {
+        let rho0 = if k == 0 { 0.0 } else { controls[k - 1][0] };
+        let (rho1, dv) = (controls[k][0], controls[k][1]);
+        for &(q, w) in step_quadrature() {
+            let psi = step_heading(s[k][2], rho0, rho1, q);
+            let v = s[k][3] + dv * q;
+            let (gv, dgv) = (g(psi), dg(psi));
+            value += dt * w * v * gv;
+            heading_w[k] += dt * w * v * dgv;
+            speed_w[k] += dt * w * gv;
+            own_rho0[k] += dt * w * v * dgv * (q - 0.5 * q * q);
+            own_rho1[k] += dt * w * v * dgv * 0.5 * q * q;
+            own_dv[k] += dt * w * gv * q;
+        }
+    }
+    let mut grad = vec![0.0; ncol];
+    grad[SIGMA] = value / sigma;
+    // rho_j (column control(j - 1, 0)) turns the heading of every later step by 1, of step j
+    // by 1/2 plus its own profile, and of step j - 1 by its profile; dv_j speeds up every
+    // later step by 1 and step j by its profile.
+    let (mut later_h, mut later_s) = (0.0, 0.0);
+    for j in (0..k_steps).rev() {
+        grad[control(j, 1)] = later_s + own_dv[j];
+        let rho = j + 1;
+        let mut d = own_rho1[j];
+        if rho < k_steps {
+            d += later_h - heading_w[rho] + 0.5 * heading_w[rho] + own_rho0[rho];
+        }
+        grad[control(j, 0)] = d;
+        later_h += heading_w[j];
+        later_s += speed_w[j];
+    }
+    (value, grad)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::condense::width;
+
+    /// The offset's gradient against central differences, every column.
+    #[test]
+    fn cross_gradient_matches_central_differences() {
+        let k = 7;
+        let controls: Vec<[f64; 2]> =
+            (0..k).map(|i| [0.1 * ((i as f64) * 0.9).sin() * if i == k - 1 { 0.0 } else { 1.0 }, 0.02 * i as f64 - 0.05]).collect();
+        let s0 = [10.0, -5.0, 0.3, 3.0, 0.0];
+        let sigma = 500.0;
+        let ncol = width(k);
+        let s = integrate(s0, &controls, sigma);
+        let (value, grad) = cross(&s, &controls, sigma, ncol);
+        let h0 = s0[2];
+        let direct = (s[k][0] - s0[0]) * h0.cos() - (s[k][1] - s0[1]) * h0.sin();
+        assert!((value - direct).abs() < 1e-9, "{value} vs {direct}");
+        for col in 0..ncol {
+            let eps = if col == SIGMA { 1e-3 } else { 1e-6 };
+            let run = |sgn: f64| {
+                let (mut c, mut sg) = (controls.clone(), sigma);
+                if col == SIGMA {
+                    sg += sgn * eps;
+                } else {
+                    c[(col - 1) / 2][(col - 1) % 2] += sgn * eps;
+                }
+                let s = integrate(s0, &c, sg);
+                cross(&s, &c, sg, ncol).0
+            };
+            let fd = (run(1.0) - run(-1.0)) / (2.0 * eps);
+            assert!((fd - grad[col]).abs() < 1e-5 * (1.0 + fd.abs()), "column {col}: fd {fd} analytic {}", grad[col]);
+        }
+    }
+}
