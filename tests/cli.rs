@@ -111,7 +111,10 @@ fn plan_reports_an_impossible_band_and_writes_its_files() {
     assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
     let plan: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
-    assert_eq!(plan["status"]["infeasible"]["constraint"], "depth band");
+    assert_eq!(plan["status"], "infeasible");
+    let which = plan["infeasible_constraint"].as_str().unwrap();
+    assert!(which == "depth_deep" || which == "depth_shallow", "{which}");
+    assert!(plan["infeasible_by"].as_f64().unwrap() > 30.0);
     let check: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("verification.json")).unwrap()).unwrap();
     assert_eq!(check["passed"], false);
@@ -134,6 +137,39 @@ fn plan_writes_a_check_scene_that_replays_the_check() {
     let s = summary(&replay);
     let (a, b) = (check["max_tow_tension_n"].as_f64().unwrap(), s["extremes"]["tow_tension_n"][1].as_f64().unwrap());
     assert!((a - b).abs() < 1e-6 * a, "the replay is the check: {a} vs {b}");
+    // Every check is listed, and passed is their conjunction.
+    let checks = check["checks"].as_array().unwrap();
+    assert!(checks.len() >= 6);
+    assert_eq!(check["passed"].as_bool().unwrap(), checks.iter().all(|c| c["passed"].as_bool().unwrap()));
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    assert_eq!(plan["status"], "converged");
+    assert!(plan["smoothness"]["turn_rate_variation_over_peak"].as_f64().unwrap() > 0.0);
+    // helm.csv: every knot and no gap over 5 s; with the problem's origin, its first point is
+    // the origin, in helm.csv, plan.gpx and plan.geojson.
+    let spec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(problem("line-turn")).unwrap()).unwrap();
+    let (lat0, lon0) = (spec["origin"]["lat_deg"].as_f64().unwrap(), spec["origin"]["lon_deg"].as_f64().unwrap());
+    let mut rd = csv::Reader::from_path(dir.join("helm.csv")).unwrap();
+    let header: Vec<String> = rd.headers().unwrap().iter().map(String::from).collect();
+    assert_eq!(header, ["t_s", "x_m", "y_m", "heading_deg", "speed_m_s", "turn_rate_deg_s", "lat_deg", "lon_deg"]);
+    let rows: Vec<Vec<f64>> =
+        rd.records().map(|r| r.unwrap().iter().map(|v| v.parse::<f64>().unwrap()).collect()).collect();
+    assert!(rows.windows(2).all(|w| w[1][0] - w[0][0] <= 5.0 + 1e-9 && w[1][0] > w[0][0]));
+    let knots = plan["t_s"].as_array().unwrap();
+    for t in knots {
+        let t = t.as_f64().unwrap();
+        assert!(rows.iter().any(|r| (r[0] - t).abs() < 1e-9), "knot {t} in helm.csv");
+    }
+    assert!(rows[0][0] == 0.0 && rows[0][6] == lat0 && rows[0][7] == lon0, "{:?}", rows[0]);
+    let gpx = gpx::read(std::io::BufReader::new(std::fs::File::open(dir.join("plan.gpx")).unwrap())).unwrap();
+    assert_eq!(gpx.version, gpx::GpxVersion::Gpx11);
+    assert_eq!(gpx.routes[0].points.len(), knots.len());
+    let first = gpx.routes[0].points[0].point();
+    assert!((first.y() - lat0).abs() < 1e-9 && (first.x() - lon0).abs() < 1e-9);
+    assert_eq!(gpx.tracks[0].segments[0].points.len(), rows.len());
+    let geo: geojson::GeoJson = std::fs::read_to_string(dir.join("plan.geojson")).unwrap().parse().unwrap();
+    let geojson::GeoJson::FeatureCollection(fc) = geo else { panic!("a feature collection") };
+    assert_eq!(fc.features.len(), 1 + knots.len());
 }
 
 /// A small turn as a scene file, for the studies.

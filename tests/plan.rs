@@ -21,15 +21,7 @@ fn plans_a_line_turn_that_meets_goal_and_limits_and_the_simulator_confirms_it() 
     // Heading and speed are hard constraints; the offset is soft, within the tolerance.
     assert!((end[2] - 180.0).abs() < 1e-6 && (end[3] - 3.0).abs() < 1e-6, "{end:?}");
     assert!((cross - 800.0).abs() < 10.0 * p.scp.violation_tol, "offset {cross}");
-    let dt = plan.duration() / p.steps as f64;
-    for (k, (v, c)) in plan.vessel.iter().zip(&plan.controls).enumerate() {
-        assert!(v[3] >= 1.5 - 1e-6 && v[3] <= 4.0 + 1e-6, "speed {}", v[3]);
-        assert!(c[0].abs() <= 1.0 + 1e-6 && c[1].abs() <= 0.05 + 1e-6, "controls {c:?}");
-        if k > 0 {
-            let jump = (c[0] - plan.controls[k - 1][0]).abs() / dt;
-            assert!(jump <= 0.02 * (1.0 + 1e-6), "turn-rate change {jump} deg/s^2 at step {k}");
-        }
-    }
+    assert_every_limit_holds_from_the_first_second(&p, &plan);
     let naive = naive_time(&p);
     eprintln!("plan: {:.1} s after {} iterations (naive start {naive:.1} s)", plan.duration(), plan.iterations.len());
     assert!(plan.duration() < naive - 1.0, "the plan {} is faster than its naive start {naive}", plan.duration());
@@ -51,20 +43,41 @@ fn plans_a_line_turn_that_meets_goal_and_limits_and_the_simulator_confirms_it() 
     assert!((check.deepest_m - deepest).abs() < 5.0 && (check.shallowest_m - shallowest).abs() < 5.0);
 }
 
+/// Speed and turn rate at every knot, acceleration and turn acceleration over every step, the
+/// first (from the straight start) and the last (to the straight end) included.
+fn assert_every_limit_holds_from_the_first_second(p: &PlanProblem, plan: &Plan) {
+    let l = &p.limits;
+    let dt = plan.duration() / p.steps as f64;
+    let r = &plan.turn_rate;
+    assert_eq!(r.len(), p.steps + 1);
+    assert!(r[0] == 0.0 && r[p.steps].abs() < 1e-9, "starts and ends straight: {} .. {}", r[0], r[p.steps]);
+    for (k, v) in plan.vessel.iter().enumerate() {
+        assert!(v[3] >= l.speed_m_s[0] - 1e-6 && v[3] <= l.speed_m_s[1] + 1e-6, "speed {} at knot {k}", v[3]);
+        assert!(r[k].abs() <= l.turn_rate_deg_s * (1.0 + 1e-6), "turn rate {} at knot {k}", r[k]);
+    }
+    for (k, c) in plan.controls.iter().enumerate() {
+        let jump = (r[k + 1] - r[k]) / dt;
+        assert!((jump - c[0]).abs() < 1e-9 * (1.0 + jump.abs()), "the control is the turn acceleration");
+        assert!(c[0].abs() <= l.turn_accel_deg_s2 * (1.0 + 1e-6), "turn acceleration {} at step {k}", c[0]);
+        assert!(c[1].abs() <= l.accel_m_s2 * (1.0 + 1e-6), "acceleration {} at step {k}", c[1]);
+    }
+    // The first and last steps are where the old piecewise-constant rate broke the limit.
+    let first = (r[1] - r[0]) / dt;
+    let last = (r[p.steps] - r[p.steps - 1]) / dt;
+    assert!(first.abs() <= l.turn_accel_deg_s2 * (1.0 + 1e-6) && last.abs() <= l.turn_accel_deg_s2 * (1.0 + 1e-6));
+}
+
 #[test]
 fn an_impossible_band_is_reported_infeasible_naming_the_band() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/impossible.json");
     let (spec, scene) = ProblemSpec::from_file(path).unwrap();
     let setup = spec.build(&scene).unwrap();
     let plan = Planner::new(&setup.problem).unwrap().solve(&mut []);
-    match &plan.status {
-        PlanStatus::Infeasible { constraint, by } => {
-            eprintln!("infeasible: {constraint} by {by}");
-            assert_eq!(constraint, "depth band");
-            assert!(*by > 30.0, "the band misses the steady array depth by tens of metres: {by}");
-        }
-        other => panic!("expected infeasible, got {other:?}"),
-    }
+    assert_eq!(plan.status, PlanStatus::Infeasible);
+    let miss = plan.infeasible.as_ref().expect("an infeasible plan names its constraint");
+    eprintln!("infeasible: {miss}");
+    assert!(matches!(miss.constraint, SoftKind::DepthDeep | SoftKind::DepthShallow), "{miss:?}");
+    assert!(miss.by > 30.0, "the band misses the steady array depth by tens of metres: {}", miss.by);
 }
 
 #[test]
@@ -177,12 +190,15 @@ fn on_the_tight_turn_the_plain_semicircle_breaks_the_band_and_the_plan_does_not(
 fn a_warm_start_from_a_plan_reproduces_it() {
     let p = problem();
     let plan = Planner::new(&p).unwrap().solve(&mut []);
-    let (controls, time) = plan.controls_and_time();
-    let again = Planner::warm(&p, &controls, time).unwrap();
+    let again = Planner::warm(&p, &plan.schedule()).unwrap();
     let replay = again.solve(&mut []);
     assert!((replay.duration() - plan.duration()).abs() <= p.scp.step_tol * plan.duration() * 2.0);
-    for (a, b) in replay.depth_range.iter().zip(&plan.depth_range).take(1) {
-        assert!((a[0] - b[0]).abs() < 1e-6);
+    // The warm start's rollout is the plan's: its prediction at every knot, the first
+    // iteration's reference before any step.
+    let warm = Planner::warm(&p, &plan.schedule()).unwrap();
+    let (r0, r1) = (warm.into_plan(), &plan);
+    for (k, (a, b)) in r0.depth_range.iter().zip(&r1.depth_range).enumerate() {
+        assert!((a[0] - b[0]).abs() < 1e-6 && (a[1] - b[1]).abs() < 1e-6, "knot {k}: {a:?} vs {b:?}");
     }
 }
 
@@ -199,8 +215,82 @@ fn least_effort_over_a_fixed_horizon_is_gentler_than_its_start() {
         let dt = p.time_s[0] / p.steps as f64;
         c.iter().map(|c| dt * ((c[0] / 1.0).powi(2) + (c[1] / 0.05).powi(2))).sum()
     };
-    let first = &plan.iterations[0];
-    eprintln!("effort {:.3} (first candidate {:.3})", effort(&plan.controls), first.cost);
-    assert!(plan.iterations.last().unwrap().cost <= first.cost + 1e-9);
-    assert!(effort(&plan.controls) > 0.0);
+    let rates = |pl: &Plan| -> Vec<[f64; 2]> {
+        let dt = pl.duration() / p.steps as f64;
+        (0..p.steps).map(|k| [pl.turn_rate[k + 1], (pl.vessel[k + 1][3] - pl.vessel[k][3]) / dt]).collect()
+    };
+    let start = Planner::new(&p).unwrap().into_plan();
+    let (before, after) = (effort(&rates(&start)), effort(&rates(&plan)));
+    eprintln!("effort {after:.3} (naive start {before:.3})");
+    assert!(plan.iterations.last().unwrap().cost <= plan.iterations[0].cost + 1e-9);
+    assert!(after < before, "the plan is gentler than its start: {after} against {before}");
+}
+
+/// A problem and its mirror image (the offset's sign flipped) are the same problem: the same
+/// maneuver time within 1 % and mirrored tracks, for each shipped turn.
+#[test]
+fn a_turn_and_its_mirror_image_plan_alike() {
+    for name in ["line-turn-on-line.json", "line-turn-tight-on-line.json"] {
+        let mut a = setup(name, 100);
+        a.starts = 1;
+        let mut b = a.clone();
+        b.problem.goal.offset_m = -a.problem.goal.offset_m;
+        let (pa, pb) = (Planner::new(&a.problem).unwrap().solve(&mut []), Planner::new(&b.problem).unwrap().solve(&mut []));
+        eprintln!("{name}: starboard {:.1} s, port {:.1} s", pa.duration(), pb.duration());
+        assert!(pa.feasible(&a.problem.scp) && pb.feasible(&b.problem.scp));
+        assert!((pa.duration() - pb.duration()).abs() <= 0.01 * pa.duration(), "{} against {}", pa.duration(), pb.duration());
+        // Mirrored: x flips about the start course (north), headings reflect, rates change sign.
+        let size = a.problem.goal.offset_m.abs();
+        for (k, (va, vb)) in pa.vessel.iter().zip(&pb.vessel).enumerate() {
+            assert!((va[0] + vb[0]).abs() < 0.01 * size && (va[1] - vb[1]).abs() < 0.01 * size, "knot {k}: {va:?} against {vb:?}");
+            assert!((pa.turn_rate[k] + pb.turn_rate[k]).abs() < 0.05, "rate at knot {k}");
+        }
+    }
+}
+
+/// A round whose check breaks the tow-tension limit tightens that row (and only the rows
+/// that failed) for the next round, by the miss plus the margin.
+#[test]
+fn a_round_tightens_the_tow_tension_row_that_failed() {
+    use towcable::plan::verify::CheckKind;
+    let setup = setup("line-turn.json", 100);
+    // The straight tow pulls about 12 kN at the tow point: a 10 kN limit is broken.
+    let mut target = setup.problem.clone();
+    target.bands.max_tow_tension_n = 10_000.0;
+    let straight = Schedule { turn_rate_deg_s: vec![0.0; target.steps + 1], speed_m_s: vec![3.0; target.steps + 1], time_s: 1300.0 };
+    let plan = Planner::warm(&target, &straight).unwrap().into_plan();
+    let check = verify_with(&plan, &target, &setup.check_model, setup.check_segments, 8.0, setup.check_rho_infinity);
+    let tow = check.checks.iter().find(|c| c.name == CheckKind::TowTension).unwrap().clone();
+    assert!(!tow.passed && tow.margin < -1000.0, "{tow:?}");
+    let mut p = target.clone();
+    towcable::plan::rounds::tighten(&mut p, &target, &check, 1.0);
+    assert!((p.bands.max_tow_tension_n - (10_000.0 + tow.margin - 10.0)).abs() < 1e-9, "{}", p.bands.max_tow_tension_n);
+    // The rows whose checks passed did not move.
+    let failed: Vec<CheckKind> = check.failed().map(|c| c.name).collect();
+    eprintln!("failed: {failed:?}");
+    for (kind, now, was) in [
+        (CheckKind::DepthDeep, p.bands.depth_m[1], target.bands.depth_m[1]),
+        (CheckKind::DepthShallow, p.bands.depth_m[0], target.bands.depth_m[0]),
+        (CheckKind::LeastTension, p.bands.min_tension_n, target.bands.min_tension_n),
+    ] {
+        assert_eq!(failed.contains(&kind), now != was, "{kind:?}: {was} -> {now}");
+    }
+}
+
+/// `passed` is false when an end condition misses, even with every band held.
+#[test]
+fn verification_fails_when_an_end_condition_misses() {
+    use towcable::plan::verify::CheckKind;
+    let setup = setup("line-turn.json", 100);
+    let mut p = setup.problem.clone();
+    // Straight on for 1300 s: the bands hold, but the vessel never reaches the new line.
+    let plan = Planner::warm(&p, &Schedule { turn_rate_deg_s: vec![0.0; p.steps + 1], speed_m_s: vec![3.0; p.steps + 1], time_s: 1300.0 }).unwrap().into_plan();
+    p.goal.heading_deg = 0.0;
+    let check = verify_with(&plan, &p, &setup.check_model, setup.check_segments, 8.0, setup.check_rho_infinity);
+    let band_ok = check.checks.iter().filter(|c| matches!(c.name, CheckKind::DepthDeep | CheckKind::DepthShallow)).all(|c| c.passed);
+    let line = check.checks.iter().find(|c| c.name == CheckKind::ArrayOnLine).unwrap();
+    eprintln!("{:?}", check.checks);
+    assert!(band_ok, "the straight tow keeps the depth band");
+    assert!(!line.passed && line.value > 1000.0, "the array is 2000 m off the line: {line:?}");
+    assert!(!check.passed);
 }

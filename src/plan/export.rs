@@ -215,3 +215,36 @@ pub fn write_geojson(path: &Path, plan: &Plan, origin: &Origin, name: &str) -> s
     let mut f = std::fs::File::create(path)?;
     writeln!(f, "{}", geojson::GeoJson::from(geojson_of(plan, origin, name)))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// lat/lon -> x/y -> lat/lon, and x/y -> lat/lon -> x/y, within a millimetre over a survey
+    /// area (and across the date line and near a pole).
+    #[test]
+    fn geodesic_round_trip_within_a_millimetre() {
+        for (lat0, lon0) in [(57.5, 1.25), (-33.9, 179.99), (84.0, -45.0)] {
+            let o = Origin::new(&OriginSpec { lat_deg: lat0, lon_deg: lon0, time_utc: None }).unwrap();
+            assert_eq!(o.to_lat_lon(0.0, 0.0), (lat0, lon0));
+            for (x, y) in [(2000.0, -150.0), (-3500.0, 4200.0), (0.0, 12_000.0), (0.3, 0.0)] {
+                let (lat, lon) = o.to_lat_lon(x, y);
+                let (x2, y2) = o.to_xy(lat, lon);
+                assert!((x2 - x).abs() < 1e-3 && (y2 - y).abs() < 1e-3, "({x}, {y}) -> ({x2}, {y2})");
+            }
+        }
+        // North is north: 1000 m north of 57.5 N is about 0.00898 degrees of latitude.
+        let o = Origin::new(&OriginSpec { lat_deg: 57.5, lon_deg: 1.25, time_utc: None }).unwrap();
+        let (lat, lon) = o.to_lat_lon(0.0, 1000.0);
+        assert!((lat - 57.5 - 0.008_98).abs() < 2e-5 && (lon - 1.25).abs() < 1e-12, "{lat} {lon}");
+    }
+
+    #[test]
+    fn bad_origins_name_their_field() {
+        let bad = |lat, lon, t: Option<&str>| Origin::new(&OriginSpec { lat_deg: lat, lon_deg: lon, time_utc: t.map(String::from) });
+        assert_eq!(bad(91.0, 0.0, None).unwrap_err().0, "lat_deg");
+        assert_eq!(bad(0.0, f64::NAN, None).unwrap_err().0, "lon_deg");
+        assert_eq!(bad(0.0, 0.0, Some("yesterday")).unwrap_err().0, "time_utc");
+        assert!(bad(0.0, 0.0, Some("2026-06-01T08:00:00Z")).is_ok());
+    }
+}

@@ -171,13 +171,13 @@ impl<'a> Planner<'a> {
         (1.0 / l.turn_rate_deg_s.to_radians().powi(2), 1.0 / l.accel_m_s2.powi(2))
     }
 
-    /// `c` of the regularisation `c sum (rho_(k+1) - rho_k)^2` at total time `sigma`: it is
-    /// `w * integral (turn acceleration / limit)^2 dt` with the acceleration
-    /// `(rho_(k+1) - rho_k) / dt^2` constant over each step.
+    /// `c` of the regularisation `c sum |rho_(k+1) - rho_k|` at total time `sigma`: it is
+    /// `w * integral |turn acceleration| dt / r_max`, the turn rate's total variation over its
+    /// limit, times the weight `w` (s). An exact (L1) penalty: a wiggle that buys less time
+    /// than it costs goes entirely, where a quadratic one would only shrink it.
     pub(super) fn regularisation_scale(&self, sigma: f64) -> f64 {
         let dt = sigma / self.k() as f64;
-        let j = self.problem.limits.turn_accel_deg_s2.to_radians();
-        self.problem.turn_accel_weight / (j * j * dt.powi(3))
+        self.problem.turn_accel_weight / (self.problem.limits.turn_rate_deg_s.to_radians() * dt)
     }
 
     pub(super) fn regularisation(&self, controls: &[[f64; 2]], sigma: f64) -> f64 {
@@ -188,9 +188,9 @@ impl<'a> Planner<'a> {
         let sum: f64 = controls
             .iter()
             .map(|c| {
-                let d = c[0] - prev;
+                let d = (c[0] - prev).abs();
                 prev = c[0];
-                d * d
+                d
             })
             .sum();
         self.regularisation_scale(sigma) * sum
@@ -261,6 +261,12 @@ impl<'a> Planner<'a> {
             status = PlanStatus::Infeasible;
         }
         self.finish(status, records)
+    }
+
+    /// The plan of the current reference, without iterating (status `iteration_limit`): the
+    /// starting guess as a plan, or a warm start's rollout.
+    pub fn into_plan(self) -> Plan {
+        self.finish(PlanStatus::IterationLimit, Vec::new())
     }
 
     /// The constraint the reference misses by most (in penalty units), in its own units.

@@ -91,7 +91,8 @@ pub(super) struct Linear {
     eq: Rows,
     hard: Rows,
     colscale: Vec<f64>,
-    /// The objective's Hessian (upper triangle, scaled columns) and gradient.
+    /// The objective's Hessian (upper triangle, scaled columns) and gradient; the columns are
+    /// the decisions, then one auxiliary column per step for the regularisation.
     hessian: BTreeMap<(usize, usize), f64>,
     q: Vec<f64>,
 }
@@ -147,23 +148,27 @@ impl Planner<'_> {
                 }
             }
         }
-        // The turn-acceleration regularisation c sum (rho_(k+1) - rho_k)^2, c = w / (j^2 dt^3),
-        // at the reference's dt; its dependence on sigma (as sigma^-3) enters the gradient.
+        // The turn-acceleration regularisation c sum |rho_(k+1) - rho_k| (c = w / (r_max dt)):
+        // an auxiliary column t_k >= |rho_(k+1) - rho_k| per step, costing c t_k; its
+        // dependence on sigma (as 1 / sigma) enters the time's gradient.
+        let mut colscale = colscale;
+        let mut hard = hard;
         let c = self.regularisation_scale(r.sigma);
         if c > 0.0 {
-            let sc = colscale[control(0, 0)];
             for kk in 0..k {
+                let aux = ncol + kk;
+                colscale.push(colscale[control(0, 0)]);
+                q.push(c * colscale[aux]);
                 let diff = r.controls[kk][0] - if kk > 0 { r.controls[kk - 1][0] } else { 0.0 };
-                let (a, b) = (control(kk, 0), kk.checked_sub(1).map(|j| control(j, 0)));
-                add(a, a, 2.0 * c * sc * sc);
-                q[a] += 2.0 * c * sc * diff;
-                if let Some(b) = b {
-                    add(b, b, 2.0 * c * sc * sc);
-                    add(a, b, -2.0 * c * sc * sc);
-                    q[b] -= 2.0 * c * sc * diff;
+                for sgn in [1.0, -1.0] {
+                    let mut row = vec![(control(kk, 0), sgn), (aux, -1.0)];
+                    if kk > 0 {
+                        row.push((control(kk - 1, 0), -sgn));
+                    }
+                    hard.push(&row, -sgn * diff);
                 }
             }
-            q[SIGMA] -= 3.0 * self.regularisation(&r.controls, r.sigma) / r.sigma * colscale[SIGMA];
+            q[SIGMA] -= self.regularisation(&r.controls, r.sigma) / r.sigma * colscale[SIGMA];
         }
         Ok(Linear { sens, soft, grads, eq, hard, colscale, hessian, q })
     }
@@ -210,7 +215,8 @@ impl Planner<'_> {
                 if included[i] {
                     continue;
                 }
-                let pred = values[i] + (0..ncol).map(|c| grads[i][c] * colscale[c] * x[c]).sum::<f64>();
+                let pred =
+                    values[i] + grads[i].iter().enumerate().map(|(c, g)| g * colscale[c] * x[c]).sum::<f64>();
                 if pred > 1e-9 * soft[i].unit {
                     included[i] = true;
                     added += 1;
@@ -235,7 +241,8 @@ impl Planner<'_> {
                     yk.iter()
                         .enumerate()
                         .map(|(i, v)| {
-                            v + sens.y[kk][i * ncol..i * ncol + w].iter().zip(&d).map(|(a, b)| a * b).sum::<f64>()
+                            let n = sens.ncol;
+                            v + sens.y[kk][i * n..i * n + w].iter().zip(&d).map(|(a, b)| a * b).sum::<f64>()
                         })
                         .collect()
                 })

@@ -67,11 +67,11 @@ pub enum Objective {
 }
 
 /// Default weight of the turn-acceleration regularisation, s: the cost gains
-/// `w * integral (turn acceleration / its limit)^2 dt`, so a clean turn (two ramps at the limit,
-/// each `r / j` long) costs `w` times its ramp time. Small enough to cost under 1 % of the
-/// maneuver time on the shipped turns, large enough to remove the chatter a coarse planning
-/// grid invites (docs/problems.md).
-pub const TURN_ACCEL_WEIGHT: f64 = 0.05;
+/// `w * integral |turn acceleration| dt / r_max`, the turn rate's total variation over its
+/// limit (so a clean turn to the limit and out again costs `2 w`). An exact (L1) penalty:
+/// plateaus and clean ramps stay, chatter that buys less time than it costs goes. On
+/// line-turn.json it costs 0.4 % of the maneuver time against a weight of 0 (docs/problems.md).
+pub const TURN_ACCEL_WEIGHT: f64 = 12.0;
 
 /// SCP settings.
 #[derive(Clone, Debug, PartialEq, Serialize)]
