@@ -313,9 +313,9 @@ impl TowMotion for KnotPath {
     fn state(&self, t: f64) -> VesselState {
         let n = self.knots.len();
         let (first, last) = (self.knots[0], self.knots[n - 1]);
-        let (psi, v, r, x, y) = if n == 1 || t <= first.t || t >= last.t {
+        let (psi, v, r, x, y) = if n == 1 || t < first.t || t > last.t {
             // Before the first knot and after the last the vessel holds course and speed.
-            let a = if n > 1 && t >= last.t { last } else { first };
+            let a = if n > 1 && t > last.t { last } else { first };
             let tau = t - a.t;
             (a.psi, a.v, 0.0, a.x + a.v * a.psi.sin() * tau, a.y + a.v * a.psi.cos() * tau)
         } else {

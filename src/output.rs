@@ -400,7 +400,11 @@ pub fn plan_plot(plan: &crate::plan::Plan, check: &crate::plan::Verification, ba
 
 /// plan.json: the plan's status (a plain string, the detail in its own fields), time,
 /// smoothness, schedule and prediction.
-pub fn plan_json(outcome: &crate::plan::Outcome, setup: &crate::plan::PlanSetup, wall_time_s: f64) -> serde_json::Value {
+pub fn plan_json(
+    outcome: &crate::plan::Outcome,
+    setup: &crate::plan::PlanSetup,
+    wall_time_s: f64,
+) -> serde_json::Value {
     let p = &outcome.plan;
     serde_json::json!({
         "status": p.status.as_str(),

@@ -147,7 +147,8 @@ fn plan_writes_a_check_scene_that_replays_the_check() {
     assert!(plan["smoothness"]["turn_rate_variation_over_peak"].as_f64().unwrap() > 0.0);
     // helm.csv: every knot and no gap over 5 s; with the problem's origin, its first point is
     // the origin, in helm.csv, plan.gpx and plan.geojson.
-    let spec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(problem("line-turn")).unwrap()).unwrap();
+    let spec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(problem("line-turn")).unwrap()).unwrap();
     let (lat0, lon0) = (spec["origin"]["lat_deg"].as_f64().unwrap(), spec["origin"]["lon_deg"].as_f64().unwrap());
     let mut rd = csv::Reader::from_path(dir.join("helm.csv")).unwrap();
     let header: Vec<String> = rd.headers().unwrap().iter().map(String::from).collect();

@@ -230,7 +230,13 @@ impl Planner<'_> {
                 for sgn in [1.0, -1.0] {
                     let mut grad: Vec<(Var, f64)> = g.iter().map(|(i, v)| (Var::Y(k, *i), sgn * v)).collect();
                     grad.push((Var::Cross, sgn));
-                    out.push(Soft { kind: SoftKind::ArrayOnLine, value: sgn * off - tol, grad, unit: 10.0, equality: false });
+                    out.push(Soft {
+                        kind: SoftKind::ArrayOnLine,
+                        value: sgn * off - tol,
+                        grad,
+                        unit: 10.0,
+                        equality: false,
+                    });
                 }
             }
         }

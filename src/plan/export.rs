@@ -50,6 +50,9 @@ impl Origin {
 
     /// Latitude and longitude, degrees, of the point `x` m east and `y` m north.
     pub fn to_lat_lon(&self, x: f64, y: f64) -> (f64, f64) {
+        if x == 0.0 && y == 0.0 {
+            return (self.lat_deg, self.lon_deg);
+        }
         let azimuth = x.atan2(y).to_degrees();
         Geodesic::wgs84().direct(self.lat_deg, self.lon_deg, azimuth, x.hypot(y))
     }
@@ -241,7 +244,9 @@ mod tests {
 
     #[test]
     fn bad_origins_name_their_field() {
-        let bad = |lat, lon, t: Option<&str>| Origin::new(&OriginSpec { lat_deg: lat, lon_deg: lon, time_utc: t.map(String::from) });
+        let bad = |lat, lon, t: Option<&str>| {
+            Origin::new(&OriginSpec { lat_deg: lat, lon_deg: lon, time_utc: t.map(String::from) })
+        };
         assert_eq!(bad(91.0, 0.0, None).unwrap_err().0, "lat_deg");
         assert_eq!(bad(0.0, f64::NAN, None).unwrap_err().0, "lon_deg");
         assert_eq!(bad(0.0, 0.0, Some("yesterday")).unwrap_err().0, "time_utc");

@@ -65,7 +65,7 @@ pub use rounds::{plan_with_rounds, Outcome, Quiet, RoundObserver};
 pub use scp::Planner;
 pub use subproblem::SubproblemStatus;
 pub use types::{
-    Bands, Goal, Infeasibility, IterRecord, Limits, Objective, Plan, PlanError, PlanObserver, PlanProblem,
-    PlanStatus, Schedule, ScpSettings, Smoothness, TrustRegionSettings, FEASIBILITY_TOL, TURN_ACCEL_WEIGHT,
+    Bands, Goal, Infeasibility, IterRecord, Limits, Objective, Plan, PlanError, PlanObserver, PlanProblem, PlanStatus,
+    Schedule, ScpSettings, Smoothness, TrustRegionSettings, FEASIBILITY_TOL, TURN_ACCEL_WEIGHT,
 };
 pub use verify::{fastest_semicircle, semicircle, verify, verify_with, Check, Semicircle, Verification};

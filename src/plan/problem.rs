@@ -87,7 +87,9 @@ impl<'de> Deserialize<'de> for ObjectiveSpec {
                 let o: ObjectiveObject = serde_json::from_value(v).map_err(D::Error::custom)?;
                 Ok(Self { kind: o.kind, turn_accel_weight: o.turn_accel_weight })
             }
-            _ => Err(D::Error::custom("expected \"min_time\", \"least_effort\" or an object {\"kind\", \"turn_accel_weight\"}")),
+            _ => Err(D::Error::custom(
+                "expected \"min_time\", \"least_effort\" or an object {\"kind\", \"turn_accel_weight\"}",
+            )),
         }
     }
 }
@@ -354,7 +356,9 @@ impl ProblemSpec {
         }
         let origin = match &self.origin {
             None => None,
-            Some(o) => Some(super::export::Origin::new(o).map_err(|(field, reason)| invalid(&format!("origin.{field}"), reason))?),
+            Some(o) => Some(
+                super::export::Origin::new(o).map_err(|(field, reason)| invalid(&format!("origin.{field}"), reason))?,
+            ),
         };
         for (field, v) in
             [("goal.array_on_line_m", self.goal.array_on_line_m), ("goal.steady_depth_m", self.goal.steady_depth_m)]
@@ -426,7 +430,10 @@ impl ProblemSpec {
         if start.turn_rate_deg_s.abs() > 1e-9 {
             return Err(invalid(
                 "scene.tow_point",
-                format!("the plan starts from a straight course; the scene turns at {} deg/s at t = 0", start.turn_rate_deg_s),
+                format!(
+                    "the plan starts from a straight course; the scene turns at {} deg/s at t = 0",
+                    start.turn_rate_deg_s
+                ),
             ));
         }
         // The least time the vessel's limits allow for the heading and speed change: a

@@ -164,7 +164,14 @@ fn rounds_from(setup: &PlanSetup, settle: f64, observer: &mut dyn RoundObserver)
         }
     }
     let (plan, check) = last.ok_or(PlanError::NoStart)?;
-    Ok(Outcome { plan, check, rounds, planned_bands: problem.bands, planned_goal: problem.goal, settle_lengths: settle })
+    Ok(Outcome {
+        plan,
+        check,
+        rounds,
+        planned_bands: problem.bands,
+        planned_goal: problem.goal,
+        settle_lengths: settle,
+    })
 }
 
 /// Passes the SCP iterations on to the round observer.

@@ -4,7 +4,9 @@
 
 use super::guess::{self, Naive, RADIUS_FACTORS, SETTLE_LENGTHS};
 use super::rollout::{vel, Reference};
-use super::{Infeasibility, IterRecord, Objective, Plan, PlanError, PlanObserver, PlanProblem, PlanStatus, Schedule, Smoothness};
+use super::{
+    Infeasibility, IterRecord, Objective, Plan, PlanError, PlanObserver, PlanProblem, PlanStatus, Schedule, Smoothness,
+};
 use crate::disc::{AnyDisc, Discretisation, Grid, VarKind};
 use crate::sim::{self, Stepper};
 
@@ -338,8 +340,17 @@ mod tests {
         let p = crate::plan::reference::small_line_turn(8, 12);
         let mut planner = Planner::new(&p).unwrap();
         let r = planner.reference.clone();
-        let sens =
-            condense::sensitivities(&p.model, &planner.any, &planner.disc, &r.s, &r.controls, &r.y, r.sigma, planner.nz()).unwrap();
+        let sens = condense::sensitivities(
+            &p.model,
+            &planner.any,
+            &planner.disc,
+            &r.s,
+            &r.controls,
+            &r.y,
+            r.sigma,
+            planner.nz(),
+        )
+        .unwrap();
         let k = planner.k();
         let cross = |rr: &Reference| {
             let h0 = rr.s[0][2];

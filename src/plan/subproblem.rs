@@ -120,8 +120,9 @@ impl Planner<'_> {
         let k = self.k();
         let r = &self.reference;
         let dt = r.sigma / k as f64;
-        let sens = condense::sensitivities(&p.model, &self.any, &self.disc, &r.s, &r.controls, &r.y, r.sigma, self.nz())
-            .map_err(|SingularStep(step)| Failed(SubproblemStatus::SingularStep(step)))?;
+        let sens =
+            condense::sensitivities(&p.model, &self.any, &self.disc, &r.s, &r.controls, &r.y, r.sigma, self.nz())
+                .map_err(|SingularStep(step)| Failed(SubproblemStatus::SingularStep(step)))?;
         let ncol = sens.ncol;
         let colscale: Vec<f64> = (0..ncol).map(|c| if c == SIGMA { 100.0 } else { 0.05 }).collect();
         let (eq, hard) = self.hard_rows();
@@ -215,19 +216,15 @@ impl Planner<'_> {
                 if included[i] {
                     continue;
                 }
-                let pred =
-                    values[i] + grads[i].iter().enumerate().map(|(c, g)| g * colscale[c] * x[c]).sum::<f64>();
+                let pred = values[i] + grads[i].iter().enumerate().map(|(c, g)| g * colscale[c] * x[c]).sum::<f64>();
                 if pred > 1e-9 * soft[i].unit {
                     included[i] = true;
                     added += 1;
                 }
             }
             if added == 0 {
-                let note = format!(
-                    "{status} in {iterations}; {}/{} soft rows; {passes} pass(es)",
-                    rows.len(),
-                    soft.len()
-                );
+                let note =
+                    format!("{status} in {iterations}; {}/{} soft rows; {passes} pass(es)", rows.len(), soft.len());
                 break (x, status, note, n);
             }
         };

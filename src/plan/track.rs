@@ -89,8 +89,9 @@ mod tests {
     #[test]
     fn cross_gradient_matches_central_differences() {
         let k = 7;
-        let controls: Vec<[f64; 2]> =
-            (0..k).map(|i| [0.1 * ((i as f64) * 0.9).sin() * if i == k - 1 { 0.0 } else { 1.0 }, 0.02 * i as f64 - 0.05]).collect();
+        let controls: Vec<[f64; 2]> = (0..k)
+            .map(|i| [0.1 * ((i as f64) * 0.9).sin() * if i == k - 1 { 0.0 } else { 1.0 }, 0.02 * i as f64 - 0.05])
+            .collect();
         let s0 = [10.0, -5.0, 0.3, 3.0, 0.0];
         let sigma = 500.0;
         let ncol = width(k);

@@ -338,7 +338,10 @@ impl Scene {
                     finite(&format!("tow_point.knots[{k}].{f}"), v)?;
                 }
                 if !kn.t_s.is_finite() || kn.t_s <= last {
-                    return Err(invalid(format!("tow_point.knots[{k}].t_s"), "times must be finite and increase strictly"));
+                    return Err(invalid(
+                        format!("tow_point.knots[{k}].t_s"),
+                        "times must be finite and increase strictly",
+                    ));
                 }
                 last = kn.t_s;
                 out.push(crate::motion::Knot {

@@ -137,7 +137,13 @@ impl towcable::plan::RoundObserver for IterPrinter {
     }
     fn on_round_end(&mut self, round: usize, p: &towcable::plan::Plan, c: &towcable::plan::Verification) {
         if !self.quiet {
-            eprintln!("round {round}: {}, {:.1} s; check on {} segments: {}", p.status, p.duration(), c.segments, if c.passed { "passed" } else { "failed" });
+            eprintln!(
+                "round {round}: {}, {:.1} s; check on {} segments: {}",
+                p.status,
+                p.duration(),
+                c.segments,
+                if c.passed { "passed" } else { "failed" }
+            );
             for ch in &c.checks {
                 eprintln!("  {}", check_line(ch));
             }
