@@ -49,8 +49,9 @@
 //! step is halved and retried.
 //!
 //! ## The planner
-//! [`plan`] plans the vessel's controls (heading and speed increments per step, and the total
-//! time `sigma`) by sequential convex programming. Every reference is a rollout through the
+//! [`plan`] plans the vessel's controls (the turn acceleration and the acceleration over each
+//! step, so turn rate and speed are continuous and piecewise linear, and the total time
+//! `sigma`) by sequential convex programming. Every reference is a rollout through the
 //! simulator's box step, so its states `y_k` meet the dynamics exactly; linearised, the states
 //! are linear maps of the decision deviations, `dy_k = S_k d`, and each iteration solves with
 //! Clarabel the condensed subproblem

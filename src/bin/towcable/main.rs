@@ -34,7 +34,8 @@ enum Command {
         out: PathBuf,
     },
     /// Plan a maneuver (SCP), check it with the simulator: DIR/plan.json, DIR/verification.json,
-    /// DIR/iterations.csv and DIR/plan.svg. Exit code 0 only for a verified plan.
+    /// DIR/helm.csv, DIR/iterations.csv, DIR/plan.svg, DIR/check-scene.json, and with the
+    /// problem's origin DIR/plan.gpx and DIR/plan.geojson. Exit code 0 only for a verified plan.
     Plan {
         /// Problem file (JSON), see docs/problems.md.
         problem: PathBuf,
