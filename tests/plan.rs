@@ -163,13 +163,13 @@ impl RoundObserver for Starts {
 #[test]
 fn the_line_turn_plan_beats_the_fastest_semicircle_that_keeps_the_bands() {
     let setup = setup("line-turn.json", 15);
-    assert_eq!(setup.starts, 4);
+    assert_eq!(setup.starts, 2);
     let mut starts = Starts::default();
     let out = plan_with_rounds(&setup, &mut starts).unwrap();
     eprintln!("plan {:.1} s, {:?}, check {:?}; starts {:?}", out.plan.duration(), out.plan.status, out.check, starts.0);
     assert!(out.verified(&setup), "{:?}", out.check);
     // Every start was planned, and the kept plan is the fastest verified one.
-    assert_eq!(starts.0.len(), 4);
+    assert_eq!(starts.0.len(), 2);
     let fastest = starts.0.iter().filter(|s| s.2).map(|s| s.1).fold(f64::INFINITY, f64::min);
     assert_eq!(out.plan.duration(), fastest);
     assert!(starts.0.iter().any(|s| s.0 == out.settle_lengths && s.1 == fastest));

@@ -127,8 +127,10 @@ impl towcable::plan::RoundObserver for IterPrinter {
     fn on_start_end(&mut self, settle: f64, o: &towcable::plan::Outcome, verified: bool) {
         if !self.quiet {
             eprintln!(
-                "start settling {settle} cable lengths: {:.1} s, {} after {} round(s), {} SCP iterations; {}",
+                "start settling {settle} cable lengths: {:.1} s ({} turn-rate sign changes, variation {:.1} x peak), {} after {} round(s), {} SCP iterations; {}",
                 o.plan.duration(),
+                o.plan.smoothness.turn_rate_sign_changes,
+                o.plan.smoothness.turn_rate_variation_over_peak,
                 o.plan.status,
                 o.rounds.len(),
                 o.rounds.iter().map(|r| r.len()).sum::<usize>(),
