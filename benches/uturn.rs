@@ -4,7 +4,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
-use towcable::disc::{Boundary, Discretisation, Grid, Levels};
+use towcable::disc::{Boundary, Discretisation, EvalPoint, Grid, Levels};
 use towcable::sim::{self, Stepper};
 use towcable::Scene;
 
@@ -50,12 +50,11 @@ fn newton_parts(c: &mut Criterion) {
     let lv = Levels { cy: 0.55, cd: 2.0 };
     let mut res = vec![0.0; y.len()];
     let mut jac = disc.new_jacobian();
+    let at = EvalPoint { y_new: &y, y_mid: &y, ydot_mid: &zero, top, levels: lv };
     let mut g = c.benchmark_group("newton iteration, 100 segments");
-    g.bench_function("residual only", |b| b.iter(|| disc.assemble(model, &y, &y, &zero, top, lv, &mut res, None)));
-    g.bench_function("residual and Jacobian", |b| {
-        b.iter(|| disc.assemble(model, &y, &y, &zero, top, lv, &mut res, Some(&mut jac)))
-    });
-    disc.assemble(model, &y, &y, &zero, top, lv, &mut res, Some(&mut jac));
+    g.bench_function("residual only", |b| b.iter(|| disc.assemble(model, &at, &mut res, None)));
+    g.bench_function("residual and Jacobian", |b| b.iter(|| disc.assemble(model, &at, &mut res, Some(&mut jac))));
+    disc.assemble(model, &at, &mut res, Some(&mut jac));
     let mut piv = Vec::new();
     g.bench_function("banded LU factorisation", |b| {
         b.iter_batched_ref(|| jac.clone(), |m| m.factorize(&mut piv).unwrap(), criterion::BatchSize::SmallInput)

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use common::Lcg;
 use nalgebra::Vector3;
-use towcable::disc::{Boundary, Discretisation, Grid, Levels};
+use towcable::disc::{Boundary, Discretisation, EvalPoint, Grid, Levels};
 use towcable::model::reduced::{point_residual, PointJet};
 use towcable::model::*;
 use towcable::scene::{CurrentPoint, DrogueSpec, TailSpec};
@@ -243,7 +243,7 @@ fn check_jacobian(scene: &towcable::Scene, seed: u64) {
     let eval = |y: &[f64], res: &mut [f64], jac: Option<&mut towcable::linalg::BandMatrix>| {
         let ym: Vec<f64> = (0..n).map(|j| yn[j] + lv.cy * (y[j] - yn[j])).collect();
         let ydm: Vec<f64> = (0..n).map(|j| yd[j] + lv.cd * (y[j] - yn[j])).collect();
-        disc.assemble(model, y, &ym, &ydm, vel, lv, res, jac);
+        disc.assemble(model, &EvalPoint { y_new: y, y_mid: &ym, ydot_mid: &ydm, top: vel, levels: lv }, res, jac);
     };
     let mut jac = disc.new_jacobian();
     let mut r0 = vec![0.0; n];
@@ -339,7 +339,7 @@ fn check_full_jacobian(scene: &towcable::Scene, seed: u64) {
     let eval = |y: &[f64], res: &mut [f64], jac: Option<&mut towcable::linalg::BandMatrix>| {
         let ym: Vec<f64> = (0..n).map(|j| yn[j] + lv.cy * (y[j] - yn[j])).collect();
         let ydm: Vec<f64> = (0..n).map(|j| yd[j] + lv.cd * (y[j] - yn[j])).collect();
-        disc.assemble(model, y, &ym, &ydm, top, lv, res, jac);
+        disc.assemble(model, &EvalPoint { y_new: y, y_mid: &ym, ydot_mid: &ydm, top, levels: lv }, res, jac);
     };
     let mut jac = disc.new_jacobian();
     let mut r0 = vec![0.0; n];

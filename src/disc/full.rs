@@ -24,7 +24,7 @@
 
 use nalgebra::Vector3;
 
-use super::{Boundary, Grid, Levels};
+use super::{Boundary, EvalPoint, Grid};
 use crate::ad::{Dual, Quat, Real, V3};
 use crate::linalg::BandMatrix;
 use crate::model::full::{azimuth_twist, body_rate, d_tangent, law_curvature, rotary_torque, strain_and_rates};
@@ -573,19 +573,9 @@ impl FullDiscretisation {
         }
     }
 
-    /// Residual and, if asked, the exact Jacobian with respect to `y_new`.
-    #[allow(clippy::too_many_arguments)]
-    pub fn assemble(
-        &self,
-        model: &CableModel,
-        y_new: &[f64],
-        y_mid: &[f64],
-        ydot_mid: &[f64],
-        top: Boundary,
-        lv: Levels,
-        res: &mut [f64],
-        jac: Option<&mut BandMatrix>,
-    ) {
+    /// Residual and, if asked, the exact Jacobian with respect to `at.y_new`.
+    pub fn assemble(&self, model: &CableModel, at: &EvalPoint<'_>, res: &mut [f64], jac: Option<&mut BandMatrix>) {
+        let EvalPoint { y_new, y_mid, ydot_mid, top, .. } = *at;
         let width = self.lay.nb + self.lay.nv;
         match jac {
             None => {
@@ -594,26 +584,17 @@ impl FullDiscretisation {
                 }
             }
             Some(j) => match width {
-                0..=24 => self.assemble_dual::<24>(model, y_new, y_mid, ydot_mid, &top, lv, res, j),
-                25..=28 => self.assemble_dual::<28>(model, y_new, y_mid, ydot_mid, &top, lv, res, j),
-                29..=32 => self.assemble_dual::<32>(model, y_new, y_mid, ydot_mid, &top, lv, res, j),
-                _ => self.assemble_dual::<40>(model, y_new, y_mid, ydot_mid, &top, lv, res, j),
+                0..=24 => self.assemble_dual::<24>(model, at, res, j),
+                25..=28 => self.assemble_dual::<28>(model, at, res, j),
+                29..=32 => self.assemble_dual::<32>(model, at, res, j),
+                _ => self.assemble_dual::<40>(model, at, res, j),
             },
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn assemble_dual<const N: usize>(
-        &self,
-        model: &CableModel,
-        y_new: &[f64],
-        y_mid: &[f64],
-        ydot_mid: &[f64],
-        top: &Boundary,
-        lv: Levels,
-        res: &mut [f64],
-        jac: &mut BandMatrix,
-    ) {
+    fn assemble_dual<const N: usize>(&self, model: &CableModel, at: &EvalPoint<'_>, res: &mut [f64], jac: &mut BandMatrix) {
+        let EvalPoint { y_new, y_mid, ydot_mid, levels: lv, .. } = *at;
+        let top = &at.top;
         jac.clear();
         // Seeds live in three buffers reused across groups: unknown `lo + k` in direction `k`.
         let width = self.lay.nb + self.lay.nv;

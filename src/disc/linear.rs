@@ -8,7 +8,7 @@
 //! `(1/2, -1/dt)`, without the rows imposed at `n + 1`; `dR/d(dt)` is the `Ydot` part applied
 //! to `-(y1 - y0)/dt^2`.
 
-use super::{AnyDisc, Boundary, Levels};
+use super::{AnyDisc, Boundary, EvalPoint, Levels};
 use crate::linalg::BandMatrix;
 use crate::model::CableModel;
 
@@ -33,19 +33,20 @@ impl AnyDisc {
         let yd: Vec<f64> = y0.iter().zip(y1).map(|(a, b)| (b - a) / dt).collect();
         let mut residual = vec![0.0; n];
         let mut scratch = vec![0.0; n];
+        let at = |cy: f64, cd: f64| EvalPoint { y_new: y1, y_mid: &ym, ydot_mid: &yd, top: bc, levels: Levels { cy, cd } };
         let mut d_new = self.new_jacobian();
-        self.assemble(model, y1, &ym, &yd, bc, Levels { cy: 0.5, cd: 1.0 / dt }, &mut residual, Some(&mut d_new));
+        self.assemble(model, &at(0.5, 1.0 / dt), &mut residual, Some(&mut d_new));
         // Rows imposed at n+1 (constraints, boundary values) appear at every level; remove them.
         let mut at_new = self.new_jacobian();
-        self.assemble(model, y1, &ym, &yd, bc, Levels { cy: 0.0, cd: 0.0 }, &mut scratch, Some(&mut at_new));
+        self.assemble(model, &at(0.0, 0.0), &mut scratch, Some(&mut at_new));
         let at_new = at_new.triplets();
         let mut d_old = self.new_jacobian();
-        self.assemble(model, y1, &ym, &yd, bc, Levels { cy: 0.5, cd: -1.0 / dt }, &mut scratch, Some(&mut d_old));
+        self.assemble(model, &at(0.5, -1.0 / dt), &mut scratch, Some(&mut d_old));
         for &(i, j, v) in &at_new {
             d_old.add(i, j, -v);
         }
         let mut rate = self.new_jacobian();
-        self.assemble(model, y1, &ym, &yd, bc, Levels { cy: 0.0, cd: 1.0 }, &mut scratch, Some(&mut rate));
+        self.assemble(model, &at(0.0, 1.0), &mut scratch, Some(&mut rate));
         for &(i, j, v) in &at_new {
             rate.add(i, j, -v);
         }

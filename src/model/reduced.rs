@@ -125,14 +125,37 @@ pub struct PointJet {
     pub z: f64,
 }
 
+/// Momentum balance, eqs (66)-(68): `(T q)_s + S - M a`, from the tension flux's derivative
+/// along the cable, the distributed load and the inertia force. The discretisation differences
+/// the flux across a cell and passes its load and inertia at the cell centre.
+#[inline]
+pub fn momentum(flux_s: &Vector3<f64>, load: &LoadEval, inert: &InertiaEval) -> Vector3<f64> {
+    flux_s + load.force - inert.force
+}
+
+/// The rate of the stretched tangent, `d(e q)/dt = e q_t + q de/dT T_t`.
+#[inline]
+pub fn stretched_tangent_rate(sec: &SectionModel, q: &Vector3<f64>, q_t: &Vector3<f64>, tension: f64, tension_t: f64) -> Vector3<f64> {
+    let (e, de) = stretch(sec, tension);
+    q_t * e + q * (de * tension_t)
+}
+
+/// Compatibility, eqs (69)-(71): `u_s - d(e q)/dt` (the velocity's change along the cable is
+/// the stretched tangent's rate).
+#[inline]
+pub fn compatibility(u_s: &Vector3<f64>, stretched_rate: &Vector3<f64>) -> Vector3<f64> {
+    u_s - stretched_rate
+}
+
 /// The continuous reduced-model residual at a point: `[momentum (3), compatibility (3)]`.
-/// Zero for an exact solution; the discretisation is its box average.
+/// Zero for an exact solution; the discretisation is its box average, built from the same
+/// [`momentum`], [`compatibility`], [`distributed_load`], [`inertia`] and
+/// [`stretched_tangent_rate`].
 pub fn point_residual(model: &CableModel, sec: &SectionModel, p: &PointJet) -> [f64; 6] {
     let load = distributed_load(model, sec, &p.q, &p.u, p.tension, p.z);
     let inert = inertia(sec, &p.q, &p.u_t);
-    let mom = p.q * p.tension_s + p.q_s * p.tension + load.force - inert.force;
-    let (e, de) = stretch(sec, p.tension);
-    let comp = p.u_s - (p.q_t * e + p.q * (de * p.tension_t));
+    let mom = momentum(&(p.q * p.tension_s + p.q_s * p.tension), &load, &inert);
+    let comp = compatibility(&p.u_s, &stretched_tangent_rate(sec, &p.q, &p.q_t, p.tension, p.tension_t));
     [mom.x, mom.y, mom.z, comp.x, comp.y, comp.z]
 }
 

@@ -9,7 +9,7 @@
 //! A-stable, and `rho` (rho_infinity) is the amplification of the highest frequencies:
 //! `rho = 1` is the undamped trapezoidal box scheme.
 
-use crate::disc::{AnyDisc, Boundary, Levels, VarKind};
+use crate::disc::{AnyDisc, Boundary, EvalPoint, Levels, VarKind};
 use crate::linalg::BandMatrix;
 use crate::model::CableModel;
 
@@ -165,7 +165,8 @@ impl<'a> Stepper<'a> {
             let lv = levels(y, &mut self.y_mid, &mut self.ydot_mid);
             let factor = refresh || self.factored != Some(lv);
             let jac = if factor { Some(&mut self.jac) } else { None };
-            self.disc.assemble(self.model, y, &self.y_mid, &self.ydot_mid, top, lv, &mut self.res, jac);
+            let at = EvalPoint { y_new: y, y_mid: &self.y_mid, ydot_mid: &self.ydot_mid, top, levels: lv };
+            self.disc.assemble(self.model, &at, &mut self.res, jac);
             if let Some(r) = self.res.iter().position(|v| !v.is_finite()) {
                 self.factored = None;
                 return Err(NewtonError::NonFinite { node: self.disc.row_node(r) });
@@ -218,7 +219,8 @@ impl<'a> Stepper<'a> {
                         y[j] = self.y_trial[j] + lambda * self.res[j];
                     }
                     let lv = levels(y, &mut self.y_mid, &mut self.ydot_mid);
-                    self.disc.assemble(self.model, y, &self.y_mid, &self.ydot_mid, top, lv, &mut self.res_trial, None);
+                    let at = EvalPoint { y_new: y, y_mid: &self.y_mid, ydot_mid: &self.ydot_mid, top, levels: lv };
+                    self.disc.assemble(self.model, &at, &mut self.res_trial, None);
                     let merit: f64 = self.res_trial.iter().zip(&self.row_scale).map(|(v, r)| (v * r) * (v * r)).sum();
                     if merit.is_finite() && merit < (1.0 - 1e-4 * lambda) * merit0 {
                         break;
