@@ -1,4 +1,14 @@
 //! Every term against the seed's scalar equations, every Jacobian against finite differences.
+//!
+//! The seed-equation tests exercise the code the solver runs: `point_residual` is composed of the
+//! same `model::reduced` terms (momentum, compatibility, load, inertia, stretched-tangent rate)
+//! the discretisation's cells are built from, and
+//! `solver_cell_is_the_point_residual_at_the_box_centre` checks the assembled cell rows against
+//! it. Negative control: `cargo test --release --features negative-control --test equations`
+//! flips the sign of the Morison drag the solver runs; run on 2026-12-14, it fails
+//! `reduced_residual_equals_seed_eqs_66_to_71` and
+//! `extensible_residual_equals_seed_eqs_50_to_52_and_60_to_62`; the other 10 pass (the
+//! Jacobian tests and the cell test compare the solver with itself).
 
 mod common;
 
@@ -399,4 +409,71 @@ fn full_jacobian_clamped_torsion_without_rotary_inertia() {
     let mut s = common::reference_tow(3.0, 7, &["bending", "torsion", "extension"]);
     s.tow_point.end = towcable::scene::EndSpec::Clamped(towcable::scene::ClampedSpec { pitch_deg: 30.0 });
     check_full_jacobian(&s, 24);
+}
+
+/// The solver's assembled cell rows are the model's point residual at the box centre: the
+/// momentum rows exactly (the differenced flux `(q_b T_b - q_a T_a)/h` is
+/// `q_m (T_b - T_a)/h + (q_b - q_a)/h T_m`), the compatibility rows to the box rule's
+/// `O(h^2)` (the stretched tangent's rate is averaged over the nodes, not taken at the centre).
+#[test]
+fn solver_cell_is_the_point_residual_at_the_box_centre() {
+    let (model, sec) = test_model(Some(2e-6), Some(AddedMass { normal: 1.3, tangential: 0.2 }));
+    let disc = Discretisation::new(&model, Grid::new(&model, 10));
+    let (n, nv) = (disc.n(), disc.nv);
+    let mut rng = Lcg(7);
+    let mut y = vec![0.0; n];
+    let mut yd = vec![0.0; n];
+    for j in 0..disc.grid.nodes() {
+        let q = Vector3::new(rng.uniform(-0.3, 0.3), rng.uniform(-1.0, -0.5), rng.uniform(-0.6, -0.2)).normalize();
+        for k in 0..3 {
+            y[j * nv + k] = q[k];
+            y[j * nv + 3 + k] = rng.uniform(-3.0, 3.0);
+            yd[j * nv + k] = rng.uniform(-0.01, 0.01);
+            yd[j * nv + 3 + k] = rng.uniform(-0.2, 0.2);
+        }
+        y[j * nv + 6] = rng.uniform(500.0, 3000.0);
+        yd[j * nv + 6] = rng.uniform(-10.0, 10.0);
+    }
+    let at = EvalPoint {
+        y_new: &y,
+        y_mid: &y,
+        ydot_mid: &yd,
+        top: Boundary::new(Vector3::new(0.0, 3.0, 0.0), 0.0),
+        levels: Levels { cy: 0.5, cd: 0.1 },
+    };
+    let mut res = vec![0.0; n];
+    disc.assemble(&model, &at, &mut res, None);
+    for i in 0..disc.grid.cells() {
+        let (a, b) = (i, i + 1);
+        let h = disc.grid.s[b] - disc.grid.s[a];
+        let (qa, qb, ua, ub) = (disc.q(&y, a), disc.q(&y, b), disc.u(&y, a), disc.u(&y, b));
+        let (ta, tb) = (disc.tension(&y, a), disc.tension(&y, b));
+        let jet = PointJet {
+            q: (qa + qb) * 0.5,
+            q_s: (qb - qa) / h,
+            q_t: (disc.q(&yd, a) + disc.q(&yd, b)) * 0.5,
+            u: (ua + ub) * 0.5,
+            u_s: (ub - ua) / h,
+            u_t: (disc.u(&yd, a) + disc.u(&yd, b)) * 0.5,
+            tension: 0.5 * (ta + tb),
+            tension_s: (tb - ta) / h,
+            tension_t: 0.5 * (disc.tension(&yd, a) + disc.tension(&yd, b)),
+            z: 0.0,
+        };
+        let point = point_residual(&model, &sec, &jet);
+        let row = disc.ntop + i * (1 + disc.nc) + 1;
+        for k in 0..3 {
+            let scale = 1.0 + ta.abs() / h;
+            assert!((res[row + k] - point[k]).abs() < 1e-12 * scale, "cell {i} momentum {k}: {} vs {}", res[row + k], point[k]);
+        }
+        // The box rule averages e q_t + q de T_t over the nodes: the difference is
+        // (c/4) (T_b - T_a)(q_t,b - q_t,a) + ... , second order in the cell's differences.
+        let c = 2e-6;
+        let bound = c * (tb - ta).abs() * (disc.q(&yd, b) - disc.q(&yd, a)).norm()
+            + c * (qb - qa).norm() * (disc.tension(&yd, b) - disc.tension(&yd, a)).abs()
+            + 1e-14;
+        for k in 0..3 {
+            assert!((res[row + 3 + k] - point[3 + k]).abs() <= bound, "cell {i} compatibility {k}: {} vs {}", res[row + 3 + k], point[3 + k]);
+        }
+    }
 }

@@ -27,8 +27,8 @@ use nalgebra::Vector3;
 use super::{Boundary, EvalPoint, Grid};
 use crate::ad::{Dual, Quat, Real, V3};
 use crate::linalg::BandMatrix;
-use crate::model::full::{azimuth_twist, body_rate, d_tangent, law_curvature, rotary_torque, strain_and_rates};
-use crate::model::reduced::{drogue_drag, load_with_stretch};
+use crate::model::full::{self, azimuth_twist, body_rate, d_tangent, law_curvature, rotary_torque, strain_and_rates};
+use crate::model::reduced::drogue_drag;
 use crate::model::{CableModel, Effect, SectionModel, TailModel, TowEnd, TwistMeasure};
 
 /// Where each unknown and equation sits.
@@ -318,27 +318,6 @@ impl FullDiscretisation {
         }
     }
 
-    /// Distributed load with a given stretch, lifted to dual numbers through its f64 Jacobian.
-    fn load<S: Real>(&self, model: &CableModel, sec: &SectionModel, q: V3<S>, u: V3<S>, e: S, z: S) -> V3<S> {
-        let qv = Vector3::from(q.val());
-        let uv = Vector3::from(u.val());
-        let ev = e.val();
-        let l = load_with_stretch(model, sec, &qv, &uv, ev, z.val(), self.gravity_scale);
-        let dq = q.sub(V3::cst(q.val()));
-        let du = u.sub(V3::cst(u.val()));
-        let de = e - S::cst(ev);
-        let dz = z - S::cst(z.val());
-        let mut out = [S::cst(0.0); 3];
-        for (i, o) in out.iter_mut().enumerate() {
-            let mut acc = S::cst(l.force[i]) + de.scale(l.d_t[i]) + dz.scale(l.d_z[i]);
-            for m in 0..3 {
-                acc += dq.at(m).scale(l.d_q[(i, m)]) + du.at(m).scale(l.d_u[(i, m)]);
-            }
-            *o = acc;
-        }
-        V3(out)
-    }
-
     /// Cell `i`'s equations on its window `[node i | cell i | node i+1]` at the `(Y, Ydot)` levels.
     fn cell<S: Real>(&self, model: &CableModel, i: usize, y: &[S], yd: &[S], out: &mut [S]) {
         let l = &self.lay;
@@ -358,21 +337,15 @@ impl FullDiscretisation {
         let qm = ra[2].add(rb[2]).mul(half);
         let um = a.u.add(b.u).mul(half);
         let zm = (a.z + b.z) * half;
-        // Momentum (50)-(52): flux of the internal force, load and inertia at the centre.
-        let load = self.load(model, sec, qm, um, e, zm);
+        // Momentum (50)-(52): the model's terms, the internal force's flux differenced across
+        // the cell, load and inertia at its centre.
+        let load = full::load(model, sec, qm, um, e, zm, self.gravity_scale);
         let acc = da.u.add(db.u).mul(half);
-        let inertia = match sec.added_mass {
-            None => acc.scale(sec.mass),
-            Some(am) => {
-                let t = qm.mul(S::cst(1.0) / qm.norm());
-                acc.scale(sec.mass + am.normal).add(t.mul(acc.dot(t).scale(am.tangential - am.normal)))
-            }
-        };
-        let mom = fb.sub(fa).scale(inv_h).add(load).sub(inertia);
-        // Compatibility (60)-(62): u' = d(e e3)/dt.
+        let mom = full::momentum(fb.sub(fa).scale(inv_h), load, full::inertia(sec, qm, acc));
+        // Compatibility (60)-(62): u' = d(e e3)/dt, the rates averaged over the cell.
         let edot = (da.f.at(2) + db.f.at(2)) * half * de_dt + dm.at(2) * de_dmt;
         let e3dot = d_tangent(a.p, da.p).add(d_tangent(b.p, db.p)).mul(half);
-        let comp = b.u.sub(a.u).scale(inv_h).sub(qm.mul(edot).add(e3dot.mul(e)));
+        let comp = full::compatibility(b.u.sub(a.u).scale(inv_h), qm, edot, e3dot, e);
         // Frame (13) with the bending and twist laws (56)-(59), Cayley form.
         let r = a.p.conj().mul(b.p);
         let azimuth = match (sec.torsion, self.twist) {

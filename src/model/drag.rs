@@ -103,6 +103,10 @@ impl DragLaw for Morison {
         let d_rel_velocity = -(g * proj) * kn - (t * t.transpose()) * (2.0 * kt * a.abs());
         let d_tangent = (g * (t * rel.transpose() + Matrix3::identity() * a)) * kn
             - (t * rel.transpose() * (2.0 * a.abs()) + Matrix3::identity() * (a.abs() * a)) * kt;
+        // The negative control of the seed-equation tests (tests/equations.rs): built with this
+        // feature, the solver's drag pushes the wrong way and those tests must fail.
+        #[cfg(feature = "negative-control")]
+        let (force, d_rel_velocity, d_tangent) = (-force, -d_rel_velocity, -d_tangent);
         DragEval { force, d_rel_velocity, d_tangent }
     }
 }

@@ -15,9 +15,12 @@
 //! components of the moment balance are imposed, and the rotary inertia is that of a non-spinning
 //! section, `I0 e3 x d^2 e3/dt^2`.
 
+use nalgebra::Vector3;
+
 use crate::ad::{Quat, Real, V3};
 
-use super::{SectionModel, TwistMeasure};
+use super::reduced::load_with_stretch;
+use super::{CableModel, SectionModel, TwistMeasure};
 
 /// Under compression a cable buckles instead of pushing: below zero tension its axial compliance
 /// rises smoothly from `1/EA` to `SLACK_SOFTENING / EA` over a few [`SLACK_TRANSITION_N`].
@@ -174,6 +177,51 @@ pub struct FullJet {
     pub z: f64,
 }
 
+/// The distributed load `e D(u - u_c(z), q/|q|) - w0 z^` (weight scaled by `weight_scale`) for
+/// any scalar: its value and first derivatives from [`load_with_stretch`]'s exact Jacobian, so a
+/// dual number carries `dS/d(q, u, e, z)` (the drag law itself is written for `f64`).
+pub fn load<S: Real>(model: &CableModel, sec: &SectionModel, q: V3<S>, u: V3<S>, e: S, z: S, weight_scale: f64) -> V3<S> {
+    let qv = Vector3::from(q.val());
+    let uv = Vector3::from(u.val());
+    let ev = e.val();
+    let l = load_with_stretch(model, sec, &qv, &uv, ev, z.val(), weight_scale);
+    let dq = q.sub(V3::cst(q.val()));
+    let du = u.sub(V3::cst(u.val()));
+    let de = e - S::cst(ev);
+    let dz = z - S::cst(z.val());
+    let mut out = [S::cst(0.0); 3];
+    for (i, o) in out.iter_mut().enumerate() {
+        let mut acc = S::cst(l.force[i]) + de.scale(l.d_t[i]) + dz.scale(l.d_z[i]);
+        for m in 0..3 {
+            acc += dq.at(m).scale(l.d_q[(i, m)]) + du.at(m).scale(l.d_u[(i, m)]);
+        }
+        *o = acc;
+    }
+    V3(out)
+}
+
+/// The inertia force `M(e3) a`: the section's mass and, when bound, its added mass normal and
+/// along the tangent `q / |q|`.
+pub fn inertia<S: Real>(sec: &SectionModel, q: V3<S>, acc: V3<S>) -> V3<S> {
+    match sec.added_mass {
+        None => acc.scale(sec.mass),
+        Some(am) => {
+            let t = q.mul(S::cst(1.0) / q.norm());
+            acc.scale(sec.mass + am.normal).add(t.mul(acc.dot(t).scale(am.tangential - am.normal)))
+        }
+    }
+}
+
+/// Momentum balance (50)-(52): `(R F_b)' + S - M a` from the internal force's flux.
+pub fn momentum<S: Real>(flux_s: V3<S>, load: V3<S>, inertia: V3<S>) -> V3<S> {
+    flux_s.add(load).sub(inertia)
+}
+
+/// Compatibility (60)-(62): `u' - d(e e3)/dt`, with `d(e e3)/dt = e3 de/dt + e de3/dt`.
+pub fn compatibility<S: Real>(u_s: V3<S>, e3: V3<S>, e_t: S, e3_t: V3<S>, e: S) -> V3<S> {
+    u_s.sub(e3.mul(e_t).add(e3_t.mul(e)))
+}
+
 /// The continuous residual of the complete model at a point:
 /// `[momentum (3, inertial), compatibility (3, inertial), moment balance (3, body),
 ///   constitutive curvature (3, body), angular velocity (3, body)]`.
@@ -187,22 +235,11 @@ pub fn point_residual(model: &super::CableModel, sec: &SectionModel, j: &FullJet
     // Momentum: (R F_b)' = R (F_b' + kappa x F_b).
     let fs = V3(j.f_s).add(kappa.cross(f));
     let flux = e1.mul(fs.at(0)).add(e2.mul(fs.at(1))).add(e3.mul(fs.at(2)));
-    let s = super::reduced::load_with_stretch(
-        model,
-        sec,
-        &nalgebra::Vector3::from(e3.0),
-        &nalgebra::Vector3::from(j.u),
-        e,
-        j.z,
-        1.0,
-    )
-    .force;
-    let inert = super::reduced::inertia(sec, &nalgebra::Vector3::from(e3.0), &nalgebra::Vector3::from(j.u_t)).force;
-    let mom = [flux.at(0) + s.x - inert.x, flux.at(1) + s.y - inert.y, flux.at(2) + s.z - inert.z];
+    let mom = momentum(flux, load(model, sec, e3, V3(j.u), e, j.z, 1.0), inertia(sec, e3, V3(j.u_t))).0;
     // Compatibility: u' = d(e e3)/dt.
     let edot = de_dt * j.f_t[2] + de_dmt * j.m_t[2];
     let e3dot = d_tangent(p, Quat(j.p_t));
-    let comp = V3(j.u_s).sub(e3.mul(edot).add(e3dot.mul(e)));
+    let comp = compatibility(V3(j.u_s), e3, edot, e3dot, e);
     // Moment balance in body components.
     let z = V3([0.0, 0.0, 1.0]);
     let mut g = V3(j.m_s).add(kappa.cross(V3(j.m))).add(z.cross(f).mul(e));
