@@ -67,9 +67,9 @@
 //!
 //! ## Layers
 //! [`scene`] (serde types and validation) builds a [`model::CableModel`] holding only the effects a
-//! scene asks for; [`disc`] lays it on a grid (the reduced path or the complete one, each with
+//! scene asks for, and the [`settings`] both it and the simulator use; [`disc`] lays it on a grid (the reduced path or the complete one, each with
 //! only the unknowns its effects need); [`sim`] solves the steady tow and steps in time;
-//! [`plan`] plans maneuvers on top of both; [`output`] writes JSON and CSV; [`ad`] holds the
+//! [`plan`] plans maneuvers on top of both; [`output`] writes JSON, CSV and SVG plots (its [`output::plot`]); [`ad`] holds the
 //! dual numbers.
 #![deny(missing_docs)]
 
@@ -80,8 +80,8 @@ pub mod model;
 pub mod motion;
 pub mod output;
 pub mod plan;
-pub mod plot;
 pub mod scene;
+pub mod settings;
 pub mod sim;
 pub mod study;
 

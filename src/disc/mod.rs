@@ -20,7 +20,7 @@ use nalgebra::Vector3;
 pub use reduced::Discretisation;
 
 use crate::linalg::BandMatrix;
-use crate::model::CableModel;
+use crate::model::{CableModel, TowEnd};
 
 pub use reduced::var;
 
@@ -107,6 +107,18 @@ impl Boundary {
     /// Velocity and height only (the reduced model needs no more).
     pub fn new(velocity: Vector3<f64>, z: f64) -> Self {
         Self { velocity, z, frame_ref: [1.0, 0.0, 0.0, 0.0], clamp: None, tail_torque: 0.0 }
+    }
+
+    /// The tangent a clamped tow point holds at heading `heading_deg`: aft of the heading,
+    /// `pitch_deg` below the horizontal (`None` for a pinned end).
+    pub fn clamped_tangent(model: &CableModel, heading_deg: f64) -> Option<Vector3<f64>> {
+        match model.tow_end {
+            TowEnd::Pinned => None,
+            TowEnd::Clamped { pitch_deg } => {
+                let (h, p) = (heading_deg.to_radians(), pitch_deg.to_radians());
+                Some(Vector3::new(-h.sin() * p.cos(), -h.cos() * p.cos(), -p.sin()))
+            }
+        }
     }
 }
 

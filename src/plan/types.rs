@@ -2,22 +2,9 @@
 
 use serde::Serialize;
 
+pub use crate::scene::problem::Limits;
 use crate::model::CableModel;
 use crate::motion::VesselState;
-
-/// Limits of the tow vessel.
-#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Limits {
-    /// `[min, max]` speed, m/s.
-    pub speed_m_s: [f64; 2],
-    /// Largest turn rate, deg/s.
-    pub turn_rate_deg_s: f64,
-    /// Largest acceleration, m/s^2.
-    pub accel_m_s2: f64,
-    /// Largest rate of change of the turn rate, deg/s^2.
-    pub turn_accel_deg_s2: f64,
-}
 
 /// Where the maneuver must end.
 #[derive(Clone, Debug, PartialEq, Serialize)]

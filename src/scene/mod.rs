@@ -4,19 +4,23 @@
 //! [`CableModel`], resolves the maneuver into a [`TowMotion`], and checks every value, so that bad
 //! input fails here with the field and the reason, never later in the solver.
 
+pub mod problem;
 mod types;
 
 use std::path::Path;
 use std::sync::Arc;
 
-pub use types::*;
+pub use types::{
+    CableSpec, ClampedSpec, CurrentPoint, DiscretisationSpec, DrogueSpec, EndSpec, HoldSpec, KnotSpec, LegSpec,
+    SampleSpec, Scene, SectionSpec, SolverSpec, SpeedSpec, StartSpec, TailSpec, TowPointSpec, TurnSpec, WaterSpec,
+};
 
 use crate::model::{
     AddedMassLaw, CableModel, CurrentProfile, Effect, HydroSection, Morison, SectionModel, TailModel, TorsionModel,
     TowEnd, TwistMeasure,
 };
 use crate::motion::{Leg, LegPath, SeriesPath, TowMotion, VesselState};
-use crate::sim::SimSettings;
+use crate::settings::{default_rho_infinity, SimSettings};
 
 /// Why a scene could not be read or built. Every variant names where the problem is.
 #[derive(Debug, thiserror::Error)]
@@ -252,7 +256,7 @@ impl Scene {
         non_negative("discretisation.duration_s", d.duration_s)?;
         let output_interval = d.output_interval_s.unwrap_or_else(|| (d.duration_s / 20.0).max(d.time_step_s));
         positive("discretisation.output_interval_s", output_interval)?;
-        let rho_infinity = d.rho_infinity.unwrap_or(crate::sim::default_rho_infinity(bending_on));
+        let rho_infinity = d.rho_infinity.unwrap_or(default_rho_infinity(bending_on));
         if !(0.0..=1.0).contains(&rho_infinity) {
             return Err(invalid("discretisation.rho_infinity", "high-frequency spectral radius must lie in [0, 1]"));
         }

@@ -5,7 +5,6 @@ use std::time::Instant;
 use nalgebra::Vector3;
 use serde::Serialize;
 
-use super::steady::clamp_direction;
 use super::stepper::{NewtonError, Stepper};
 use super::{steady, Failure, SimSettings};
 use crate::disc::{AnyDisc, Boundary, Grid};
@@ -315,7 +314,7 @@ pub fn simulate(
         while t < t_target - 1e-12 * dt {
             h = h.min(t_target - t);
             let (pos, vel) = tow_point(motion, model, t + h);
-            let clamp = clamp_direction(model, motion.state(t + h).heading_deg);
+            let clamp = Boundary::clamped_tangent(model, motion.state(t + h).heading_deg);
             let top = Boundary { velocity: vel, z: pos.z, frame_ref: disc.top_frame(&y), clamp, tail_torque: 0.0 };
             match stepper.step(&y, &ydot, h, top, &mut y_new, &mut ydot_new) {
                 Ok(it) => {

@@ -8,7 +8,7 @@ use crate::ad::Quat;
 use crate::disc::full::{self, FullDiscretisation};
 use crate::disc::{var, AnyDisc, Boundary, Discretisation, Grid};
 use crate::model::reduced::{distributed_load, drogue_drag};
-use crate::model::{CableModel, TailModel, TowEnd};
+use crate::model::{CableModel, TailModel};
 
 /// Why the steady problem could not be solved.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -161,17 +161,6 @@ fn march_once(model: &CableModel, grid: &Grid, u: Vector3<f64>, z: &[f64], nv: u
     }
 }
 
-/// The tangent a clamped tow point holds: aft of the heading, `pitch_deg` below the horizontal.
-pub fn clamp_direction(model: &CableModel, heading_deg: f64) -> Option<Vector3<f64>> {
-    match model.tow_end {
-        TowEnd::Pinned => None,
-        TowEnd::Clamped { pitch_deg } => {
-            let (h, p) = (heading_deg.to_radians(), pitch_deg.to_radians());
-            Some(Vector3::new(-h.sin() * p.cos(), -h.cos() * p.cos(), -p.sin()))
-        }
-    }
-}
-
 /// The shortest rotation taking unit vector `a` to unit vector `b` (they must not be opposite).
 fn arc(a: &Vector3<f64>, b: &Vector3<f64>) -> Quat<f64> {
     let c = a.cross(b);
@@ -242,7 +231,7 @@ fn steady_full(
     let yr = march_from_tail(model, &reduced, vel);
     let nn = disc.grid.nodes();
     let heading = vel.x.atan2(vel.y).to_degrees();
-    let clamp = clamp_direction(model, if vel.norm() > 0.0 { heading } else { 0.0 });
+    let clamp = Boundary::clamped_tangent(model, if vel.norm() > 0.0 { heading } else { 0.0 });
     let build = |tangents: &[Vector3<f64>], tensions: &[f64], depths: &[f64]| {
         let frames = frames_from_tangents(tangents);
         let mut y = vec![0.0; disc.n()];

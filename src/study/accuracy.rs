@@ -409,7 +409,7 @@ impl AccuracyReport {
 
     /// Error against wall time, log-log, one colour per effect set, the front as a line.
     pub fn svg(&self) -> String {
-        use crate::plot::{svg, Panel, Series};
+        use crate::output::plot::{svg, Panel, Series};
         const COLOURS: [&str; 8] =
             ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
         let names: Vec<&str> = {

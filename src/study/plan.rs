@@ -201,7 +201,7 @@ impl PlanStudy {
     /// The section's shallowest and deepest node and the tow tension through the maneuver, both
     /// checks, with the bands.
     pub fn svg(&self) -> String {
-        use crate::plot::{svg, Band, Panel, Series};
+        use crate::output::plot::{svg, Band, Panel, Series};
         let pts = |c: &CheckSeries, v: &[f64]| c.t.iter().copied().zip(v.iter().copied()).collect::<Vec<_>>();
         let line = |label: &str, c: &CheckSeries, v: &[f64], color: &'static str, dashed: bool| Series {
             label: label.into(),

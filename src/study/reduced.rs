@@ -265,7 +265,7 @@ impl ReducedReport {
     /// Bars of the largest depth and tension differences, one per comparison, with the
     /// tolerances drawn.
     pub fn svg(&self) -> String {
-        use crate::plot::{svg, Band, Panel, Series};
+        use crate::output::plot::{svg, Band, Panel, Series};
         let all: Vec<&Comparison> = std::iter::once(&self.reduced_vs_full).chain(&self.effects).collect();
         let bars = |pick: &dyn Fn(&Comparison) -> f64| -> Vec<Series> {
             all.iter()

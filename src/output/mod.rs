@@ -1,6 +1,8 @@
 //! Results on disk: `summary.json`, `timeseries.csv`, `shapes.csv` (simulate) and `shape.csv`
 //! (steady). Depth is positive down in every file; positions are x east, y north.
 
+pub mod plot;
+
 use std::io::Write;
 use std::path::Path;
 
@@ -159,7 +161,7 @@ pub fn write_shapes(path: &Path, shapes: &[Shape], with_time: bool) -> std::io::
 /// A picture of a run: the track, the array's depth and the tensions over time (and the largest
 /// bending moment when the complete model ran).
 pub fn run_plot(result: &SimResult) -> String {
-    use crate::plot::{svg, Panel, Series};
+    use crate::output::plot::{svg, Panel, Series};
     let r = &result.records;
     let pts = |f: &dyn Fn(&crate::sim::StepRecord) -> (f64, f64)| r.iter().map(f).collect::<Vec<_>>();
     let mut panels = vec![
@@ -238,7 +240,7 @@ pub fn run_plot(result: &SimResult) -> String {
 /// A picture of a cable shape: depth against horizontal distance from the tow point, and the
 /// tension along the cable.
 pub fn shape_plot(shape: &Shape) -> String {
-    use crate::plot::{svg, Panel, Series};
+    use crate::output::plot::{svg, Panel, Series};
     let (x0, y0) = (shape.r[0][0], shape.r[0][1]);
     let horizontal: Vec<(f64, f64)> =
         shape.r.iter().map(|p| (((p[0] - x0).powi(2) + (p[1] - y0).powi(2)).sqrt(), -p[2])).collect();
@@ -299,7 +301,7 @@ pub fn write_iterations(path: &Path, rounds: &[Vec<crate::plan::IterRecord>]) ->
 /// A picture of a plan: the vessel track, the predicted depth range of the constrained section
 /// and the tow tension, with the bands drawn.
 pub fn plan_plot(plan: &crate::plan::Plan, check: &crate::plan::Verification, bands: &crate::plan::Bands) -> String {
-    use crate::plot::{svg, Band, Panel, Series};
+    use crate::output::plot::{svg, Band, Panel, Series};
     svg(
         &[
             Panel {

@@ -1,0 +1,260 @@
+//! Planning problem files: the serde types beside the scene's (documented in docs/problems.md).
+//! `crate::plan` builds them into a planning problem and validates them, naming the field.
+
+use serde::{Deserialize, Serialize};
+
+use super::Scene;
+
+/// Limits of the tow vessel.
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// `[min, max]` speed, m/s.
+    pub speed_m_s: [f64; 2],
+    /// Largest turn rate, deg/s.
+    pub turn_rate_deg_s: f64,
+    /// Largest acceleration, m/s^2.
+    pub accel_m_s2: f64,
+    /// Largest rate of change of the turn rate, deg/s^2.
+    pub turn_accel_deg_s2: f64,
+}
+
+/// A planning problem file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProblemSpec {
+    /// Free-text name.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Free-text description.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// The scene: a path relative to the problem file, or the scene inline.
+    pub scene: SceneRef,
+    /// The maneuver's goal.
+    pub goal: GoalSpec,
+    /// Bounds on the total time, s.
+    pub horizon: HorizonSpec,
+    /// Vessel limits.
+    pub limits: Limits,
+    /// Depth and tension bands.
+    pub constraints: ConstraintSpec,
+    /// `"min_time"` (default), or `"least_effort"` for a fixed horizon (`min_s == max_s`); or
+    /// `{"kind": "min_time", "turn_accel_weight": 0.05}` to set the turn-acceleration
+    /// regularisation's weight (s; 0 turns it off).
+    #[serde(default)]
+    pub objective: ObjectiveSpec,
+    /// Where the start point is on the earth (x east and y north are then metres along the
+    /// geodesics from it): helm.csv gains latitude and longitude, and plan.gpx and
+    /// plan.geojson are written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<OriginSpec>,
+    /// Planning grid.
+    pub planning: PlanningSpec,
+    /// SCP settings.
+    #[serde(default)]
+    pub scp: ScpSpec,
+    /// Verification settings.
+    #[serde(default)]
+    pub verification: VerificationSpec,
+}
+
+/// The objective: a name, or a name with settings.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ObjectiveSpec {
+    /// `"min_time"` or `"least_effort"`.
+    pub kind: String,
+    /// Weight of the turn-acceleration regularisation, s (default
+    /// [`crate::plan::TURN_ACCEL_WEIGHT`]).
+    pub turn_accel_weight: Option<f64>,
+}
+
+impl Default for ObjectiveSpec {
+    fn default() -> Self {
+        Self { kind: "min_time".into(), turn_accel_weight: None }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObjectiveObject {
+    #[serde(default = "min_time")]
+    kind: String,
+    #[serde(default)]
+    turn_accel_weight: Option<f64>,
+}
+
+fn min_time() -> String {
+    "min_time".into()
+}
+
+impl<'de> Deserialize<'de> for ObjectiveSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        match serde_json::Value::deserialize(d)? {
+            serde_json::Value::String(kind) => Ok(Self { kind, turn_accel_weight: None }),
+            v @ serde_json::Value::Object(_) => {
+                let o: ObjectiveObject = serde_json::from_value(v).map_err(D::Error::custom)?;
+                Ok(Self { kind: o.kind, turn_accel_weight: o.turn_accel_weight })
+            }
+            _ => Err(D::Error::custom(
+                "expected \"min_time\", \"least_effort\" or an object {\"kind\", \"turn_accel_weight\"}",
+            )),
+        }
+    }
+}
+
+/// The start point on the earth.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OriginSpec {
+    /// Latitude, degrees north (WGS84).
+    pub lat_deg: f64,
+    /// Longitude, degrees east (WGS84).
+    pub lon_deg: f64,
+    /// When the maneuver starts, RFC 3339 (e.g. `"2026-12-14T08:00:00Z"`; default the Unix
+    /// epoch, so the times in plan.gpx are the plan's seconds from its start).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_utc: Option<String>,
+}
+
+/// A scene by path or inline.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum SceneRef {
+    /// Path relative to the problem file.
+    Path(String),
+    /// Inline scene.
+    Inline(Box<Scene>),
+}
+
+/// The goal.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoalSpec {
+    /// Final compass heading, degrees.
+    pub heading_deg: f64,
+    /// Final cross-track offset to starboard of the initial course, m.
+    pub offset_m: f64,
+    /// Final speed, m/s.
+    pub speed_m_s: f64,
+    /// Steady at the end: largest change of any cable unknown over the last step, as a
+    /// fraction of its reference size (default 0.05).
+    #[serde(default = "steady_tol")]
+    pub steady_tol: f64,
+    /// The array on the new line at the end: every node of the constrained section within
+    /// this distance of the line, m (default: not asked).
+    #[serde(default)]
+    pub array_on_line_m: Option<f64>,
+    /// The array settled at the end: every node of the constrained section within this
+    /// distance of its steady depth at the final speed, m (default 2; `null` to drop).
+    #[serde(default = "steady_depth")]
+    pub steady_depth_m: Option<f64>,
+}
+
+fn steady_depth() -> Option<f64> {
+    Some(2.0)
+}
+
+fn steady_tol() -> f64 {
+    0.05
+}
+
+/// Bounds on the total time.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HorizonSpec {
+    /// Least total time, s.
+    pub min_s: f64,
+    /// Greatest total time, s.
+    pub max_s: f64,
+}
+
+/// Bands.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConstraintSpec {
+    /// `[min, max]` depth of the named section, m.
+    pub depth_band_m: [f64; 2],
+    /// Name of the section under the depth and least-tension bands (default: the last).
+    #[serde(default)]
+    pub section: Option<String>,
+    /// Or a range of planning-grid nodes `[first, last]` (0 = tow point) under the bands; the
+    /// check covers the same stretch of cable on its own grid.
+    #[serde(default)]
+    pub nodes: Option<[usize; 2]>,
+    /// Largest tension at the tow point, N.
+    pub max_tow_tension_n: f64,
+    /// Least tension along the section, N.
+    pub min_tension_n: f64,
+}
+
+/// Planning grid.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanningSpec {
+    /// Cable segments.
+    pub segments: usize,
+    /// Time steps.
+    pub steps: usize,
+    /// Starting guesses (1 to 4, default 1), each planned with its rounds in parallel; the
+    /// fastest verified plan is kept.
+    #[serde(default)]
+    pub starts: Option<usize>,
+}
+
+/// SCP settings (defaults in [`crate::plan::ScpSettings`]).
+#[derive(Clone, Debug, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ScpSpec {
+    /// Iteration limit (40).
+    #[serde(default)]
+    pub max_iterations: Option<usize>,
+    /// Tolerance on the summed constraint violation, in penalty units (1e-4).
+    #[serde(default)]
+    pub violation_tol: Option<f64>,
+    /// Relative change of the merit below which the SCP stops (1e-3).
+    #[serde(default)]
+    pub step_tol: Option<f64>,
+    /// Weight of the constraint violations, per penalty unit (1e4).
+    #[serde(default)]
+    pub penalty: Option<f64>,
+    /// Initial trust-region weight (1).
+    #[serde(default)]
+    pub trust_weight: Option<f64>,
+}
+
+/// Verification settings.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VerificationSpec {
+    /// Cable segments of the check (default: 4 times the planning grid).
+    #[serde(default)]
+    pub segments: Option<usize>,
+    /// Time step of the check, s (default: a quarter of the planning step).
+    #[serde(default)]
+    pub time_step_s: Option<f64>,
+    /// Effects of the check (default: the scene's).
+    #[serde(default)]
+    pub effects: Option<Vec<String>>,
+    /// Re-planning rounds with the bands tightened by what the check measured (default 3).
+    #[serde(default = "rounds")]
+    pub rounds: usize,
+    /// Extra margin added when tightening, m (default 1).
+    #[serde(default = "margin")]
+    pub margin_m: f64,
+}
+
+fn rounds() -> usize {
+    3
+}
+fn margin() -> f64 {
+    1.0
+}
+
+impl Default for VerificationSpec {
+    fn default() -> Self {
+        Self { segments: None, time_step_s: None, effects: None, rounds: rounds(), margin_m: margin() }
+    }
+}
+

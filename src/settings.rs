@@ -1,0 +1,51 @@
+//! Settings shared by the scene layer (which reads them from files) and the simulator (which
+//! runs with them): time stepping, Newton and the default damping. Neither layer imports the
+//! other for them.
+
+use serde::Serialize;
+
+/// Time stepping and Newton settings (documented defaults live in the scene types).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SimSettings {
+    /// Nominal time step, s.
+    pub time_step: f64,
+    /// Simulated time, s.
+    pub duration: f64,
+    /// Interval between saved shapes, s.
+    pub output_interval: f64,
+    /// High-frequency spectral radius of generalized-alpha, in [0, 1].
+    pub rho_infinity: f64,
+    /// Scaled Newton update tolerance.
+    pub newton_tolerance: f64,
+    /// Newton iterations before a step is cut.
+    pub max_newton_iterations: usize,
+    /// Halvings of a failed step before the run stops.
+    pub max_step_cuts: usize,
+    /// Tension at or below which the cable counts as slack, N.
+    pub slack_tension: f64,
+}
+
+/// generalized-alpha's default high-frequency damping for a scene: 0.3 with bending (its fast
+/// bending waves need it), 0.8 without.
+pub fn default_rho_infinity(bending: bool) -> f64 {
+    if bending {
+        0.3
+    } else {
+        0.8
+    }
+}
+
+impl Default for SimSettings {
+    fn default() -> Self {
+        Self {
+            time_step: 0.5,
+            duration: 100.0,
+            output_interval: 10.0,
+            rho_infinity: 0.8,
+            newton_tolerance: 1e-8,
+            max_newton_iterations: 12,
+            max_step_cuts: 6,
+            slack_tension: 0.0,
+        }
+    }
+}
