@@ -167,6 +167,8 @@ impl<const N: usize> Real for Dual<N> {
 #[derive(Clone, Copy, Debug)]
 pub struct V3<S>(pub [S; 3]);
 
+// Named methods rather than std::ops: the operands mix vectors, scalars and plain numbers.
+#[allow(clippy::should_implement_trait)]
 impl<S: Real> V3<S> {
     /// The zero vector.
     pub fn zero() -> Self {
@@ -220,6 +222,8 @@ impl<S: Real> V3<S> {
 #[derive(Clone, Copy, Debug)]
 pub struct Quat<S>(pub [S; 4]);
 
+// Named methods rather than std::ops: the operands mix vectors, scalars and plain numbers.
+#[allow(clippy::should_implement_trait)]
 impl<S: Real> Quat<S> {
     /// Hamilton product `self * o`.
     pub fn mul(self, o: Self) -> Self {

@@ -12,8 +12,9 @@
 //!   u' = d(e q)/dt,      |q| = 1
 //! ```
 //!
-//! `D` is the drag law ([`model::DragLaw`], Morison by default: `-0.5 rho Cn d |U_n| U_n
-//! - 0.5 rho Ct pi d |U_t| U_t`), `m_n = Ca rho pi d^2/4` the normal added mass. In Euler angles
+//! `D` is the drag law ([`model::DragLaw`]; Morison by default,
+//! `-0.5 rho Cn d |U_n| U_n - 0.5 rho Ct pi d |U_t| U_t`), and `m_n = Ca rho pi d^2/4` the normal
+//! added mass. In Euler angles
 //! `q = (sin phi sin theta, -cos phi sin theta, cos theta)` these are exactly (66)-(71) (tested);
 //! the unit vector has no singularity at a vertical tangent, where the angles have one.
 //!
@@ -72,6 +73,8 @@
 //! [`plan`] plans maneuvers on top of both; [`output`] writes JSON, CSV and SVG plots (its [`output::plot`]); [`ad`] holds the
 //! dual numbers.
 #![deny(missing_docs)]
+// Index loops over several arrays at once read like the equations they discretise.
+#![allow(clippy::needless_range_loop)]
 
 pub mod ad;
 pub mod disc;

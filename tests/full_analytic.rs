@@ -80,8 +80,7 @@ fn run_manual(
     st: &mut Stepper<'_>,
     mut y: Vec<f64>,
     mut ydot: Vec<f64>,
-    dt: f64,
-    steps: usize,
+    (dt, steps): (f64, usize),
     torque: impl Fn(f64) -> f64,
     mut sample: impl FnMut(f64, &[f64]),
 ) {
@@ -127,7 +126,7 @@ fn torsional_wave_speed_is_sqrt_gj_over_polar_inertia() {
     let (na, nb) = (300, 100); // s = 75 m and 25 m: the pulse runs up from the tail
     let (mut sa, mut sb) = (Vec::new(), Vec::new());
     let ydot = vec![0.0; y.len()];
-    run_manual(&setup, &mut st, y, ydot, 2e-4, 700, pulse, |t, y| {
+    run_manual(&setup, &mut st, y, ydot, (2e-4, 700), pulse, |t, y| {
         sa.push((t, y[d.node_offset(na) + w3]));
         sb.push((t, y[d.node_offset(nb) + w3]));
     });
@@ -174,7 +173,7 @@ fn mode_run(
     let steps = (periods * 2.0 * std::f64::consts::PI / omega / dt).ceil() as usize;
     let ydot = vec![0.0; y.len()];
     let setup2 = setup.clone();
-    run_manual(&setup, &mut st, y, ydot, dt, steps, |_| 0.0, |t, y| sample(t, y, &d, &setup2));
+    run_manual(&setup, &mut st, y, ydot, (dt, steps), |_| 0.0, |t, y| sample(t, y, &d, &setup2));
     (omega, k)
 }
 

@@ -378,12 +378,11 @@ impl FullDiscretisation {
         &self,
         model: &CableModel,
         j: usize,
-        yn: &[S],
-        ym: &[S],
-        yd: &[S],
+        w: Window<'_, S>,
         bc: &Boundary,
         out: &mut [S],
     ) {
+        let Window { new: yn, mid: ym, rate: yd } = w;
         let l = &self.lay;
         let n_cells = self.grid.cells();
         let at = if j == 0 { l.nx } else { l.ncv };
@@ -407,7 +406,7 @@ impl FullDiscretisation {
         let hnext = if j < n_cells { self.grid.s[j + 1] - self.grid.s[j] } else { 0.0 };
         let t = node.f.at(2);
         let (m_prev, k_prev, e_prev) = if j > 0 {
-            let m = self.moment(&ym[..]);
+            let m = self.moment(ym);
             let (k, e) = self.cell_kappa(model, j - 1, m, t);
             (m, Some(k), e)
         } else {
@@ -471,7 +470,8 @@ impl FullDiscretisation {
         }
     }
 
-    fn bottom_eqs<S: Real>(&self, model: &CableModel, yn: &[S], ym: &[S], yd: &[S], out: &mut [S]) {
+    fn bottom_eqs<S: Real>(&self, model: &CableModel, w: Window<'_, S>, out: &mut [S]) {
+        let Window { new: yn, mid: ym, rate: yd } = w;
         match model.tail {
             TailModel::Free => {
                 let n = self.node(yn, model);
@@ -515,16 +515,8 @@ impl FullDiscretisation {
         g
     }
 
-    fn eval_group<S: Real>(
-        &self,
-        model: &CableModel,
-        group: Group,
-        yn: &[S],
-        ym: &[S],
-        yd: &[S],
-        bc: &Boundary,
-        out: &mut [S],
-    ) -> usize {
+    fn eval_group<S: Real>(&self, model: &CableModel, group: Group, w: Window<'_, S>, bc: &Boundary, out: &mut [S]) -> usize {
+        let Window { new: yn, mid: ym, rate: yd } = w;
         let l = &self.lay;
         match group {
             Group::Top => {
@@ -532,7 +524,7 @@ impl FullDiscretisation {
                 l.ntop
             }
             Group::Node(j) => {
-                self.node_eqs(model, j, yn, ym, yd, bc, &mut out[..l.nne]);
+                self.node_eqs(model, j, w, bc, &mut out[..l.nne]);
                 l.nne
             }
             Group::Cell(i) => {
@@ -540,7 +532,7 @@ impl FullDiscretisation {
                 l.nce
             }
             Group::Bottom => {
-                self.bottom_eqs(model, yn, ym, yd, &mut out[..l.nbot]);
+                self.bottom_eqs(model, w, &mut out[..l.nbot]);
                 l.nbot
             }
         }
@@ -553,7 +545,7 @@ impl FullDiscretisation {
         match jac {
             None => {
                 for &(row, lo, hi, g) in &self.groups {
-                    self.eval_group(model, g, &y_new[lo..hi], &y_mid[lo..hi], &ydot_mid[lo..hi], &top, &mut res[row..]);
+                    self.eval_group(model, g, Window { new: &y_new[lo..hi], mid: &y_mid[lo..hi], rate: &ydot_mid[lo..hi] }, &top, &mut res[row..]);
                 }
             }
             Some(j) => match width {
@@ -584,7 +576,7 @@ impl FullDiscretisation {
                 }
             }
             let [yn, ym, yd] = &bufs;
-            let rows = self.eval_group(model, g, &yn[..w], &ym[..w], &yd[..w], top, &mut out);
+            let rows = self.eval_group(model, g, Window { new: &yn[..w], mid: &ym[..w], rate: &yd[..w] }, top, &mut out);
             for (r, o) in out[..rows].iter().enumerate() {
                 res[row + r] = o.v;
                 for k in 0..w {
@@ -595,6 +587,15 @@ impl FullDiscretisation {
             }
         }
     }
+}
+
+/// A group's window of the states at the three levels: new (`n + 1`), mid (`Y`) and rates
+/// (`Ydot`).
+#[derive(Clone, Copy, Debug)]
+struct Window<'a, S> {
+    new: &'a [S],
+    mid: &'a [S],
+    rate: &'a [S],
 }
 
 #[derive(Clone, Copy, Debug)]

@@ -228,7 +228,7 @@ impl Discretisation {
                 for k in 0..3 {
                     res[row + 1 + k] = r[k];
                 }
-                if let Some(j) = jac.as_deref_mut() {
+                if let Some(j) = jac {
                     let c0 = nn * nv;
                     for k in 0..3 {
                         j.add(row, c0 + var::Q + k, qn[k]);

@@ -13,6 +13,7 @@
 
 use nalgebra::Vector3;
 
+use super::rollout::Reference;
 use crate::disc::{var, AnyDisc, Boundary, Discretisation};
 use crate::model::CableModel;
 
@@ -50,18 +51,17 @@ fn vel(psi: f64, v: f64) -> Vector3<f64> {
     Vector3::new(v * psi.sin(), v * psi.cos(), 0.0)
 }
 
-/// Propagates the sensitivities along the rollout `(s, y)` of total time `sigma`; `nz` is the
-/// deepest node whose depth is constrained.
+/// Propagates the sensitivities along the rollout `r` (its track, controls, states and total
+/// time); `nz` is the deepest node whose depth is constrained.
 pub(super) fn sensitivities(
     model: &CableModel,
     any: &AnyDisc,
     disc: &Discretisation,
-    s: &[super::track::Knot],
-    controls: &[[f64; 2]],
-    y: &[Vec<f64>],
-    sigma: f64,
+    r: &Reference,
     nz: usize,
 ) -> Result<Sensitivities, SingularStep> {
+    let Reference { s, controls, y, sigma } = r;
+    let sigma = *sigma;
     let k_steps = y.len() - 1;
     let ny = y[0].len();
     let ncol = width(k_steps);

@@ -162,6 +162,8 @@ impl ProblemSpec {
             }
         }
         let c = &self.constraints;
+        // Written so that NaN fails too.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(c.depth_band_m[1] > c.depth_band_m[0]) {
             return Err(invalid("constraints.depth_band_m", "needs min < max"));
         }

@@ -340,17 +340,7 @@ mod tests {
         let p = crate::plan::reference::small_line_turn(8, 12);
         let mut planner = Planner::new(&p).unwrap();
         let r = planner.reference.clone();
-        let sens = condense::sensitivities(
-            &p.model,
-            &planner.any,
-            &planner.disc,
-            &r.s,
-            &r.controls,
-            &r.y,
-            r.sigma,
-            planner.nz(),
-        )
-        .unwrap();
+        let sens = condense::sensitivities(&p.model, &planner.any, &planner.disc, &r, planner.nz()).unwrap();
         let k = planner.k();
         let cross = |rr: &Reference| {
             let h0 = rr.s[0][2];

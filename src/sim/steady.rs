@@ -261,7 +261,7 @@ fn steady_full(
         z: -model.tow_depth,
         frame_ref: disc.quaternion(y, 0),
         clamp,
-        tail_torque: tail_torque,
+        tail_torque,
     };
     let top = top_for(&y);
     let first = solve_exactly(stepper, &mut y, top);

@@ -201,6 +201,8 @@ impl<'a> Stepper<'a> {
             let mut worst = (0usize, 0.0f64);
             for (j, dj) in self.res.iter().enumerate() {
                 let e = (dj / self.scale[j]).abs();
+                // A NaN update counts as the worst.
+                #[allow(clippy::neg_cmp_op_on_partial_ord)]
                 if !(e <= worst.1) {
                     worst = (j, e);
                 }
