@@ -464,7 +464,12 @@ fn solver_cell_is_the_point_residual_at_the_box_centre() {
         let row = disc.ntop + i * (1 + disc.nc) + 1;
         for k in 0..3 {
             let scale = 1.0 + ta.abs() / h;
-            assert!((res[row + k] - point[k]).abs() < 1e-12 * scale, "cell {i} momentum {k}: {} vs {}", res[row + k], point[k]);
+            assert!(
+                (res[row + k] - point[k]).abs() < 1e-12 * scale,
+                "cell {i} momentum {k}: {} vs {}",
+                res[row + k],
+                point[k]
+            );
         }
         // The box rule averages e q_t + q de T_t over the nodes: the difference is
         // (c/4) (T_b - T_a)(q_t,b - q_t,a) + ... , second order in the cell's differences.
@@ -473,7 +478,12 @@ fn solver_cell_is_the_point_residual_at_the_box_centre() {
             + c * (qb - qa).norm() * (disc.tension(&yd, b) - disc.tension(&yd, a)).abs()
             + 1e-14;
         for k in 0..3 {
-            assert!((res[row + 3 + k] - point[3 + k]).abs() <= bound, "cell {i} compatibility {k}: {} vs {}", res[row + 3 + k], point[3 + k]);
+            assert!(
+                (res[row + 3 + k] - point[3 + k]).abs() <= bound,
+                "cell {i} compatibility {k}: {} vs {}",
+                res[row + 3 + k],
+                point[3 + k]
+            );
         }
     }
 }

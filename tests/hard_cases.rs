@@ -1,4 +1,5 @@
-//! Hard cases: each must complete with finite values and physically sane results.
+//! Hard cases: each must complete with finite values, and meet a physical expectation (a limit
+//! the physics gives, or agreement with a finer or a simpler run).
 
 mod common;
 
@@ -35,6 +36,16 @@ fn sane(r: &SimResult, scene: &Scene) {
         assert!(rec.max_tension < 1e6, "tension {} at t = {}", rec.max_tension, rec.t);
     }
     assert!(r.records.last().unwrap().t >= scene.discretisation.duration_s - 1e-9);
+}
+
+/// The largest difference of the tail depth between two runs at the times both recorded
+/// (every 10 s), m.
+fn tail_depth_gap(a: &SimResult, b: &SimResult) -> f64 {
+    let at = |r: &SimResult, t: f64| r.records.iter().find(|x| (x.t - t).abs() < 1e-6).map(|x| x.tail_depth);
+    let end = a.records.last().unwrap().t.min(b.records.last().unwrap().t);
+    (0..=(end / 10.0) as usize)
+        .filter_map(|k| Some((at(a, 10.0 * k as f64)? - at(b, 10.0 * k as f64)?).abs()))
+        .fold(0.0, f64::max)
 }
 
 /// Straight for `hold` seconds, then a starboard turn through `by_deg` at `rate` deg/s.
@@ -114,6 +125,31 @@ fn sharp_fast_turn() {
     s.discretisation.duration_s = 400.0;
     let r = run(&s);
     sane(&r, &s);
+    // A 180 degree turn on a 115 m radius, far inside the 1300 m cable: the vessel doubles back
+    // over its own cable, which slackens and sinks (the array deepens well past its steady
+    // depth), then streams out behind the new course (south): at the end the tail is north of
+    // the tow point, and still drawing out (310 s after the turn the vessel has run about one
+    // cable length, so the layback is short of its steady value).
+    let start = &r.records[0];
+    let last = r.records.last().unwrap();
+    let deepest = r.records.iter().map(|x| x.tail_depth).fold(f64::NEG_INFINITY, f64::max);
+    let layback = start.tow[1] - start.tail[1];
+    eprintln!(
+        "sharp turn: tail depth {:.1} m at the start, deepest {deepest:.1} m; layback {layback:.1} m, at the end {:.1} m behind",
+        start.tail_depth,
+        last.tail[1] - last.tow[1]
+    );
+    assert!(deepest > start.tail_depth + 50.0, "the array sinks in the turn: {deepest} from {}", start.tail_depth);
+    let behind = |x: &towcable::sim::StepRecord| x.tail[1] - x.tow[1];
+    let earlier = r.records.iter().find(|x| (x.t - 300.0).abs() < 1e-6).unwrap();
+    assert!(behind(last) > 0.3 * layback && behind(last) > behind(earlier) + 50.0, "streams out behind the new course");
+    // And a finer grid in time agrees: the run is resolved, not just finite.
+    let mut fine = s.clone();
+    fine.discretisation.time_step_s = 0.25;
+    let gap = tail_depth_gap(&r, &run(&fine));
+    eprintln!("sharp turn: tail depth within {gap:.3} m of the run at half the step");
+    // Measured 0.005 m (2026-12-14); second order in time, so a tenth of this grid's 0.05 m.
+    assert!(gap < 0.05, "{gap}");
 }
 
 #[test]
@@ -127,6 +163,21 @@ fn very_stiff_cable_at_one_second_steps() {
     s.discretisation.duration_s = 400.0;
     let r = run(&s);
     sane(&r, &s);
+    // At these tensions (about 10 kN) the shipped stiffness already stretches the cable by
+    // only about 0.03 %: twenty times stiffer, the tail's depth history is the same to well
+    // under a metre, and the 1 s step resolves it as the 0.5 s step does.
+    let mut shipped = reference(FULL);
+    shipped.tow_point.legs = s.tow_point.legs.clone();
+    shipped.discretisation.duration_s = 400.0;
+    let base = run(&shipped);
+    let (gap_stiff, gap_dt) = (tail_depth_gap(&r, &base), {
+        let mut half = s.clone();
+        half.discretisation.time_step_s = 0.5;
+        tail_depth_gap(&r, &run(&half))
+    });
+    eprintln!("stiff cable: {gap_stiff:.3} m from the shipped stiffness, {gap_dt:.3} m from the 0.5 s step");
+    // Measured 0.016 m and 0.001 m (2026-12-14).
+    assert!(gap_stiff < 0.1 && gap_dt < 0.01, "{gap_stiff} {gap_dt}");
 }
 
 #[test]
@@ -139,6 +190,20 @@ fn very_limp_cable_with_the_complete_model() {
     s.discretisation.duration_s = 300.0;
     let r = run(&s);
     sane(&r, &s);
+    // The classical limit: without bending stiffness the complete model is the tension-and-drag
+    // model (same added mass and extension), node for node.
+    let mut reduced = s.clone();
+    reduced.effects = vec!["added_mass".into(), "extension".into()];
+    let red = run(&reduced);
+    assert_eq!(red.status, Status::Completed, "{:?}", red.failure);
+    let gap = tail_depth_gap(&r, &red);
+    let tension_gap =
+        r.records.iter().zip(&red.records).map(|(a, b)| (a.tow_tension - b.tow_tension).abs()).fold(0.0, f64::max);
+    eprintln!(
+        "limp cable: tail depth within {gap:.3} m and tow tension within {tension_gap:.1} N of the reduced model"
+    );
+    // Measured under 0.5 mm and 1.7 N of about 10 kN (2026-12-14).
+    assert!(gap < 0.01 && tension_gap < 5.0, "{gap} {tension_gap}");
 }
 
 #[test]
@@ -150,6 +215,15 @@ fn a_thousand_segments() {
     let r = run(&s);
     sane(&r, &s);
     assert_eq!(r.nodes, 1001);
+    // Second order in space: 100 segments are already within centimetres of 1000 on the
+    // tail's depth (the steady tow's discretisation error is about 0.2 m at 25 segments and
+    // falls as h^2), so the fine grid must agree with the coarse one to that order.
+    let mut coarse = s.clone();
+    coarse.discretisation.segments = Some(100);
+    let gap = tail_depth_gap(&r, &run(&coarse));
+    eprintln!("1000 segments: tail depth within {gap:.4} m of 100 segments");
+    // Measured 0.013 m (2026-12-14).
+    assert!(gap < 0.05, "{gap}");
 }
 
 #[test]

@@ -206,8 +206,25 @@ fn no_mutation_of_a_valid_scene_panics() {
                     _ => unreachable!(),
                 };
             }
-            *node = bad;
-            let _ = build(&v);
+            *node = bad.clone();
+            // Ok, or an error that names a field (the mutated one, or the one it made
+            // inconsistent) with a reason: never a syntax or read error for valid JSON.
+            let leaf: Vec<String> = p.iter().map(|k| k.to_string().trim_matches('"').to_string()).collect();
+            match build(&v) {
+                Ok(_) => {}
+                Err(SceneError::Schema { path, message }) => {
+                    assert!(
+                        !path.is_empty() && path != "." && !message.is_empty(),
+                        "{leaf:?} = {bad}: `{path}` {message}"
+                    );
+                    let last = leaf.last().unwrap();
+                    assert!(path.contains(last.as_str()), "{leaf:?} = {bad}: the schema error names `{path}`");
+                }
+                Err(SceneError::Invalid { path, reason }) => {
+                    assert!(!path.is_empty() && !reason.is_empty(), "{leaf:?} = {bad}: `{path}` {reason}");
+                }
+                Err(other) => panic!("{leaf:?} = {bad}: {other}"),
+            }
         }
     }
 }

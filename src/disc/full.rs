@@ -374,14 +374,7 @@ impl FullDiscretisation {
 
     /// Node `j`'s equations on its window `[cell j-1 | node j | cell j]` (with the tow-point
     /// unknowns ahead of node 0).
-    fn node_eqs<S: Real>(
-        &self,
-        model: &CableModel,
-        j: usize,
-        w: Window<'_, S>,
-        bc: &Boundary,
-        out: &mut [S],
-    ) {
+    fn node_eqs<S: Real>(&self, model: &CableModel, j: usize, w: Window<'_, S>, bc: &Boundary, out: &mut [S]) {
         let Window { new: yn, mid: ym, rate: yd } = w;
         let l = &self.lay;
         let n_cells = self.grid.cells();
@@ -515,7 +508,14 @@ impl FullDiscretisation {
         g
     }
 
-    fn eval_group<S: Real>(&self, model: &CableModel, group: Group, w: Window<'_, S>, bc: &Boundary, out: &mut [S]) -> usize {
+    fn eval_group<S: Real>(
+        &self,
+        model: &CableModel,
+        group: Group,
+        w: Window<'_, S>,
+        bc: &Boundary,
+        out: &mut [S],
+    ) -> usize {
         let Window { new: yn, mid: ym, rate: yd } = w;
         let l = &self.lay;
         match group {
@@ -545,7 +545,13 @@ impl FullDiscretisation {
         match jac {
             None => {
                 for &(row, lo, hi, g) in &self.groups {
-                    self.eval_group(model, g, Window { new: &y_new[lo..hi], mid: &y_mid[lo..hi], rate: &ydot_mid[lo..hi] }, &top, &mut res[row..]);
+                    self.eval_group(
+                        model,
+                        g,
+                        Window { new: &y_new[lo..hi], mid: &y_mid[lo..hi], rate: &ydot_mid[lo..hi] },
+                        &top,
+                        &mut res[row..],
+                    );
                 }
             }
             Some(j) => match width {
@@ -557,7 +563,13 @@ impl FullDiscretisation {
         }
     }
 
-    fn assemble_dual<const N: usize>(&self, model: &CableModel, at: &EvalPoint<'_>, res: &mut [f64], jac: &mut BandMatrix) {
+    fn assemble_dual<const N: usize>(
+        &self,
+        model: &CableModel,
+        at: &EvalPoint<'_>,
+        res: &mut [f64],
+        jac: &mut BandMatrix,
+    ) {
         let EvalPoint { y_new, y_mid, ydot_mid, levels: lv, .. } = *at;
         let top = &at.top;
         jac.clear();
@@ -576,7 +588,8 @@ impl FullDiscretisation {
                 }
             }
             let [yn, ym, yd] = &bufs;
-            let rows = self.eval_group(model, g, Window { new: &yn[..w], mid: &ym[..w], rate: &yd[..w] }, top, &mut out);
+            let rows =
+                self.eval_group(model, g, Window { new: &yn[..w], mid: &ym[..w], rate: &yd[..w] }, top, &mut out);
             for (r, o) in out[..rows].iter().enumerate() {
                 res[row + r] = o.v;
                 for k in 0..w {

@@ -250,7 +250,14 @@ impl Discretisation {
     /// Cell `i`'s box-averaged momentum and compatibility (and height) equations, and their
     /// Jacobian rows from `row` when asked.
     #[inline]
-    fn cell(&self, model: &CableModel, i: usize, at: &EvalPoint<'_>, res: &mut [f64], jac: Option<(&mut BandMatrix, usize)>) {
+    fn cell(
+        &self,
+        model: &CableModel,
+        i: usize,
+        at: &EvalPoint<'_>,
+        res: &mut [f64],
+        jac: Option<(&mut BandMatrix, usize)>,
+    ) {
         let (y, yd, lv) = (at.y_mid, at.ydot_mid, at.levels);
         let sec = &model.sections[self.grid.cell_section[i]];
         let (a, b) = (i, i + 1);

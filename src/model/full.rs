@@ -180,7 +180,15 @@ pub struct FullJet {
 /// The distributed load `e D(u - u_c(z), q/|q|) - w0 z^` (weight scaled by `weight_scale`) for
 /// any scalar: its value and first derivatives from [`load_with_stretch`]'s exact Jacobian, so a
 /// dual number carries `dS/d(q, u, e, z)` (the drag law itself is written for `f64`).
-pub fn load<S: Real>(model: &CableModel, sec: &SectionModel, q: V3<S>, u: V3<S>, e: S, z: S, weight_scale: f64) -> V3<S> {
+pub fn load<S: Real>(
+    model: &CableModel,
+    sec: &SectionModel,
+    q: V3<S>,
+    u: V3<S>,
+    e: S,
+    z: S,
+    weight_scale: f64,
+) -> V3<S> {
     let qv = Vector3::from(q.val());
     let uv = Vector3::from(u.val());
     let ev = e.val();

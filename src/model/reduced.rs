@@ -135,7 +135,13 @@ pub fn momentum(flux_s: &Vector3<f64>, load: &LoadEval, inert: &InertiaEval) -> 
 
 /// The rate of the stretched tangent, `d(e q)/dt = e q_t + q de/dT T_t`.
 #[inline]
-pub fn stretched_tangent_rate(sec: &SectionModel, q: &Vector3<f64>, q_t: &Vector3<f64>, tension: f64, tension_t: f64) -> Vector3<f64> {
+pub fn stretched_tangent_rate(
+    sec: &SectionModel,
+    q: &Vector3<f64>,
+    q_t: &Vector3<f64>,
+    tension: f64,
+    tension_t: f64,
+) -> Vector3<f64> {
     let (e, de) = stretch(sec, tension);
     q_t * e + q * (de * tension_t)
 }

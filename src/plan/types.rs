@@ -2,9 +2,9 @@
 
 use serde::Serialize;
 
-pub use crate::scene::problem::Limits;
 use crate::model::CableModel;
 use crate::motion::VesselState;
+pub use crate::scene::problem::Limits;
 
 /// Where the maneuver must end.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -68,7 +68,8 @@ pub struct ScpSettings {
     /// Converged only when the bands and goal are missed by less than this, summed over the
     /// constraints in their units (10 m of depth, 1 kN of tension, ...; default 1e-4).
     pub violation_tol: f64,
-    /// ... and the cost changed by less than this fraction (default 1e-3).
+    /// ... and the subproblem, at no more than the initial trust weight, predicts a merit gain
+    /// below this fraction of the merit (default 1e-3).
     pub step_tol: f64,
     /// Weight of the constraint violations (exact L1 penalty; default 1e4).
     pub penalty: f64,

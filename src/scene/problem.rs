@@ -207,7 +207,7 @@ pub struct PlanningSpec {
 #[derive(Clone, Debug, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct ScpSpec {
-    /// Iteration limit (40).
+    /// Iteration limit (100).
     #[serde(default)]
     pub max_iterations: Option<usize>,
     /// Tolerance on the summed constraint violation, in penalty units (1e-4).
@@ -257,4 +257,3 @@ impl Default for VerificationSpec {
         Self { segments: None, time_step_s: None, effects: None, rounds: rounds(), margin_m: margin() }
     }
 }
-

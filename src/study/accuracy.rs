@@ -364,10 +364,12 @@ impl AccuracyReport {
         let mut out = format!(
             "# Accuracy study: {}\n\nReference: {re}, {rn} segments, time step {} s. Errors against it over the run \
              (tail depth, tow tension) and at the end (shape: largest distance at equal arc length). \
-             Wall times are single-threaded runs, two at a time on a 2-core machine. \
+             Wall times are single-threaded runs, {} at a time on this machine's {} threads. \
              `*` marks the Pareto front of wall time against the largest tail-depth error.\n\n",
             self.scene,
-            short(*rdt)
+            short(*rdt),
+            rayon::current_num_threads(),
+            rayon::current_num_threads(),
         );
         out.push_str("| effects | segments | dt (s) | wall (s) | tail depth max (m) | tail depth RMS (m) | tow tension max (N) | max (%) | tow tension RMS (N) | shape at end (m) | front |\n");
         out.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
