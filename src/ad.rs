@@ -43,6 +43,7 @@ impl Real for f64 {
     fn abs(self) -> Self {
         f64::abs(self)
     }
+    #[inline(always)]
     fn scale(self, k: f64) -> Self {
         self * k
     }
@@ -151,6 +152,7 @@ impl<const N: usize> Real for Dual<N> {
     fn abs(self) -> Self {
         self.map(self.v.abs(), if self.v < 0.0 { -1.0 } else { 1.0 })
     }
+    #[inline(always)]
     fn scale(self, k: f64) -> Self {
         self.map(self.v * k, k)
     }
@@ -183,18 +185,22 @@ impl<S: Real> V3<S> {
         self.0[k]
     }
     /// Sum.
+    #[inline(always)]
     pub fn add(self, o: Self) -> Self {
         V3([self.0[0] + o.0[0], self.0[1] + o.0[1], self.0[2] + o.0[2]])
     }
     /// Difference.
+    #[inline(always)]
     pub fn sub(self, o: Self) -> Self {
         V3([self.0[0] - o.0[0], self.0[1] - o.0[1], self.0[2] - o.0[2]])
     }
     /// Times a scalar.
+    #[inline(always)]
     pub fn mul(self, k: S) -> Self {
         V3([self.0[0] * k, self.0[1] * k, self.0[2] * k])
     }
     /// Times a plain number.
+    #[inline(always)]
     pub fn scale(self, k: f64) -> Self {
         V3([self.0[0].scale(k), self.0[1].scale(k), self.0[2].scale(k)])
     }

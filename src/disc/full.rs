@@ -319,6 +319,9 @@ impl FullDiscretisation {
     }
 
     /// Cell `i`'s equations on its window `[node i | cell i | node i+1]` at the `(Y, Ydot)` levels.
+    // Kept out of line: inlined into the group dispatch it crowds out the inlining of its own
+    // vector arithmetic (measured: 2.5 % more instructions on stop-full.json).
+    #[inline(never)]
     fn cell<S: Real>(&self, model: &CableModel, i: usize, y: &[S], yd: &[S], out: &mut [S]) {
         let l = &self.lay;
         let sec = &model.sections[self.grid.cell_section[i]];

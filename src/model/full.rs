@@ -180,6 +180,8 @@ pub struct FullJet {
 /// The distributed load `e D(u - u_c(z), q/|q|) - w0 z^` (weight scaled by `weight_scale`) for
 /// any scalar: its value and first derivatives from [`load_with_stretch`]'s exact Jacobian, so a
 /// dual number carries `dS/d(q, u, e, z)` (the drag law itself is written for `f64`).
+// Always inlined: with dual numbers each vector is a kilobyte, and a call copies them.
+#[inline(always)]
 pub fn load<S: Real>(
     model: &CableModel,
     sec: &SectionModel,
@@ -210,6 +212,8 @@ pub fn load<S: Real>(
 
 /// The inertia force `M(e3) a`: the section's mass and, when bound, its added mass normal and
 /// along the tangent `q / |q|`.
+// Always inlined: with dual numbers each vector is a kilobyte, and a call copies them.
+#[inline(always)]
 pub fn inertia<S: Real>(sec: &SectionModel, q: V3<S>, acc: V3<S>) -> V3<S> {
     match sec.added_mass {
         None => acc.scale(sec.mass),
@@ -221,11 +225,15 @@ pub fn inertia<S: Real>(sec: &SectionModel, q: V3<S>, acc: V3<S>) -> V3<S> {
 }
 
 /// Momentum balance (50)-(52): `(R F_b)' + S - M a` from the internal force's flux.
+// Always inlined: with dual numbers each vector is a kilobyte, and a call copies them.
+#[inline(always)]
 pub fn momentum<S: Real>(flux_s: V3<S>, load: V3<S>, inertia: V3<S>) -> V3<S> {
     flux_s.add(load).sub(inertia)
 }
 
 /// Compatibility (60)-(62): `u' - d(e e3)/dt`, with `d(e e3)/dt = e3 de/dt + e de3/dt`.
+// Always inlined: with dual numbers each vector is a kilobyte, and a call copies them.
+#[inline(always)]
 pub fn compatibility<S: Real>(u_s: V3<S>, e3: V3<S>, e_t: S, e3_t: V3<S>, e: S) -> V3<S> {
     u_s.sub(e3.mul(e_t).add(e3_t.mul(e)))
 }
