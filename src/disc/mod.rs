@@ -143,7 +143,8 @@ pub enum VarKind {
 /// complete model's unknowns.
 #[derive(Clone, Debug)]
 pub enum AnyDisc {
-    /// Tension and drag (6 unknowns, unit-vector tangent).
+    /// Tension and drag: the classical model's 6 unknowns carried as 7 per node (a unit-vector
+    /// tangent held to `|q| = 1`, velocity, tension; 8 with a sheared current's height).
     Reduced(Discretisation),
     /// The complete field equations (quaternion frame).
     Full(full::FullDiscretisation),
