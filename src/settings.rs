@@ -23,6 +23,10 @@ pub struct SimSettings {
     pub max_step_cuts: usize,
     /// Tension at or below which the cable counts as slack, N.
     pub slack_tension: f64,
+    /// Keep every step's record and every shape in the result (the library's default); `false`
+    /// keeps only the first and last, so memory does not grow with the run: observers see
+    /// every step and shape as it is computed (what the CLI streams to disk).
+    pub keep_history: bool,
 }
 
 /// generalized-alpha's default high-frequency damping for a scene: 0.3 with bending (its fast
@@ -46,6 +50,7 @@ impl Default for SimSettings {
             max_newton_iterations: 12,
             max_step_cuts: 6,
             slack_tension: 0.0,
+            keep_history: true,
         }
     }
 }

@@ -6,47 +6,17 @@ pub mod plot;
 use std::io::Write;
 use std::path::Path;
 
-use serde::Serialize;
 use serde_json::json;
 
-use crate::sim::{Failure, Shape, SimResult, Status};
+use serde::Serialize;
 
-/// Extremes of a run's time series.
-#[derive(Clone, Copy, Debug, Serialize)]
-pub struct Extremes {
-    /// `[min, max]` tail depth, m.
-    pub tail_depth_m: [f64; 2],
-    /// `[min, max]` tow-point tension, N.
-    pub tow_tension_n: [f64; 2],
-    /// `[min, max]` tension anywhere on the cable, N.
-    pub tension_n: [f64; 2],
-    /// Largest bending moment anywhere, any time, N m.
-    pub max_bending_moment_n_m: f64,
-    /// Largest curvature, 1/m.
-    pub max_curvature_1_m: f64,
-    /// Largest twist, rad/m.
-    pub max_twist_rad_m: f64,
-}
+use crate::sim::{Failure, Shape, SimResult, StepRecord};
 
-/// The extremes over a run's records.
+pub use crate::sim::Extremes;
+
+/// The extremes over a run (kept by the driver as it runs).
 pub fn extremes(result: &SimResult) -> Extremes {
-    let mut e = Extremes {
-        tail_depth_m: [f64::INFINITY, f64::NEG_INFINITY],
-        tow_tension_n: [f64::INFINITY, f64::NEG_INFINITY],
-        tension_n: [f64::INFINITY, f64::NEG_INFINITY],
-        max_bending_moment_n_m: 0.0,
-        max_curvature_1_m: 0.0,
-        max_twist_rad_m: 0.0,
-    };
-    for r in &result.records {
-        e.tail_depth_m = [e.tail_depth_m[0].min(r.tail_depth), e.tail_depth_m[1].max(r.tail_depth)];
-        e.tow_tension_n = [e.tow_tension_n[0].min(r.tow_tension), e.tow_tension_n[1].max(r.tow_tension)];
-        e.tension_n = [e.tension_n[0].min(r.min_tension), e.tension_n[1].max(r.max_tension)];
-        e.max_bending_moment_n_m = e.max_bending_moment_n_m.max(r.max_bending_moment);
-        e.max_curvature_1_m = e.max_curvature_1_m.max(r.max_curvature);
-        e.max_twist_rad_m = e.max_twist_rad_m.max(r.max_twist);
-    }
-    e
+    result.extremes
 }
 
 /// Common header fields of a summary.
@@ -78,7 +48,7 @@ pub fn summary(info: &RunInfo<'_>, result: &SimResult) -> serde_json::Value {
     let mut v = json!({
         "command": info.command,
         "scene": info.scene,
-        "status": match result.status { Status::Completed => "completed", Status::Failed => "failed" },
+        "status": result.status.as_str(),
         "effects": info.effects,
         "nodes": result.nodes,
         "segments": result.nodes.saturating_sub(1),
@@ -102,6 +72,17 @@ pub fn summary(info: &RunInfo<'_>, result: &SimResult) -> serde_json::Value {
     if result.failure.is_some() {
         v["failure"] = failure_json(&result.failure);
     }
+    v["least_tension_n"] = json!(ex.tension_n[0]);
+    let mut warnings = Vec::new();
+    let scale = crate::model::full::SLACK_TRANSITION_N;
+    if ex.tension_n[0] < -scale {
+        warnings.push(format!(
+            "the tension fell to {:.1} N, beyond the slack law's {scale} N scale: the cable was pushed in compression; a finer grid or time step shows whether that is real",
+            ex.tension_n[0]
+        ));
+    }
+    v["compression_beyond_slack_law"] = json!(ex.tension_n[0] < -scale);
+    v["warnings"] = json!(warnings);
     v
 }
 
@@ -112,57 +93,246 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> std::io::Result<()>
     writeln!(f)
 }
 
-/// Writes the time series.
+/// One row of timeseries.csv.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct TimeseriesRow {
+    /// Time, s.
+    pub t_s: f64,
+    /// Tow point east, m.
+    pub tow_x_m: f64,
+    /// Tow point north, m.
+    pub tow_y_m: f64,
+    /// Tow point depth, m.
+    pub tow_depth_m: f64,
+    /// Tail east, m.
+    pub tail_x_m: f64,
+    /// Tail north, m.
+    pub tail_y_m: f64,
+    /// Tail depth, m.
+    pub tail_depth_m: f64,
+    /// Tension at the tow point, N.
+    pub tow_tension_n: f64,
+    /// Least tension, N.
+    pub min_tension_n: f64,
+    /// Node of the least tension.
+    pub min_tension_node: usize,
+    /// Greatest tension, N.
+    pub max_tension_n: f64,
+    /// Largest bending moment, N m.
+    pub max_bending_moment_n_m: f64,
+    /// Largest curvature, 1/m.
+    pub max_curvature_1_m: f64,
+    /// Largest twist, rad/m.
+    pub max_twist_rad_m: f64,
+    /// Newton iterations of the step.
+    pub newton_iterations: usize,
+}
+
+impl From<&StepRecord> for TimeseriesRow {
+    fn from(r: &StepRecord) -> Self {
+        Self {
+            t_s: r.t,
+            tow_x_m: r.tow[0],
+            tow_y_m: r.tow[1],
+            // + 0.0 writes a tow point at the surface as 0, not -0.
+            tow_depth_m: -r.tow[2] + 0.0,
+            tail_x_m: r.tail[0],
+            tail_y_m: r.tail[1],
+            tail_depth_m: r.tail_depth,
+            tow_tension_n: r.tow_tension,
+            min_tension_n: r.min_tension,
+            min_tension_node: r.min_tension_node,
+            max_tension_n: r.max_tension,
+            max_bending_moment_n_m: r.max_bending_moment,
+            max_curvature_1_m: r.max_curvature,
+            max_twist_rad_m: r.max_twist,
+            newton_iterations: r.newton_iterations,
+        }
+    }
+}
+
+/// One row of shapes.csv (`t_s` set) or shape.csv (without).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct ShapeRow {
+    /// Time, s (shapes.csv only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub t_s: Option<f64>,
+    /// Unstretched arc length, m.
+    pub s_m: f64,
+    /// East, m.
+    pub x_m: f64,
+    /// North, m.
+    pub y_m: f64,
+    /// Depth, m.
+    pub depth_m: f64,
+    /// Tension, N.
+    pub tension_n: f64,
+}
+
+fn shape_rows(sh: &Shape, with_time: bool) -> impl Iterator<Item = ShapeRow> + '_ {
+    (0..sh.s.len()).map(move |j| ShapeRow {
+        t_s: with_time.then_some(sh.t),
+        s_m: sh.s[j],
+        x_m: sh.r[j][0],
+        y_m: sh.r[j][1],
+        depth_m: -sh.r[j][2] + 0.0,
+        tension_n: sh.tension[j],
+    })
+}
+
+/// Writes the time series of a run held in memory.
 pub fn write_timeseries(path: &Path, result: &SimResult) -> std::io::Result<()> {
-    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
-    writeln!(w, "t_s,tow_x_m,tow_y_m,tow_depth_m,tail_x_m,tail_y_m,tail_depth_m,tow_tension_n,min_tension_n,min_tension_node,max_tension_n,max_bending_moment_n_m,max_curvature_1_m,max_twist_rad_m,newton_iterations")?;
+    let mut w = csv::Writer::from_path(path)?;
     for r in &result.records {
-        writeln!(
-            w,
-            "{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{:.6},{:.6},{:.8},{:.8},{}",
-            r.t,
-            r.tow[0],
-            r.tow[1],
-            -r.tow[2],
-            r.tail[0],
-            r.tail[1],
-            r.tail_depth,
-            r.tow_tension,
-            r.min_tension,
-            r.min_tension_node,
-            r.max_tension,
-            r.max_bending_moment,
-            r.max_curvature,
-            r.max_twist,
-            r.newton_iterations
-        )?;
+        w.serialize(TimeseriesRow::from(r))?;
     }
     w.flush()
 }
 
 /// Writes shapes, one row per node and time (`t_s` first), or a single shape without `t_s`.
 pub fn write_shapes(path: &Path, shapes: &[Shape], with_time: bool) -> std::io::Result<()> {
-    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
-    if with_time {
-        write!(w, "t_s,")?;
-    }
-    writeln!(w, "s_m,x_m,y_m,depth_m,tension_n")?;
+    let mut w = csv::Writer::from_path(path)?;
     for sh in shapes {
-        for j in 0..sh.s.len() {
-            if with_time {
-                write!(w, "{},", sh.t)?;
-            }
-            writeln!(w, "{:.6},{:.6},{:.6},{:.6},{:.6}", sh.s[j], sh.r[j][0], sh.r[j][1], -sh.r[j][2], sh.tension[j])?;
+        for row in shape_rows(sh, with_time) {
+            w.serialize(row)?;
         }
     }
     w.flush()
 }
 
+/// The files a towcable run writes into its output directory. A new run removes any of them
+/// first, so a directory never mixes two runs' results.
+pub const RUN_FILES: &[&str] = &[
+    "summary.json",
+    "timeseries.csv",
+    "shapes.csv",
+    "plot.svg",
+    "shape.csv",
+    "shape.svg",
+    "plan.json",
+    "verification.json",
+    "iterations.csv",
+    "plan.svg",
+    "check-scene.json",
+    "helm.csv",
+    "plan.gpx",
+    "plan.geojson",
+    "accuracy.csv",
+    "accuracy.md",
+    "accuracy.svg",
+    "accuracy.json",
+    "reduced.csv",
+    "reduced.md",
+    "reduced.svg",
+    "reduced.json",
+    "sweep.csv",
+    "sweep.svg",
+];
+
+/// Creates the output directory and removes every file of [`RUN_FILES`] in it (other files are
+/// left alone); returns the names it removed.
+pub fn prepare_dir(dir: &Path) -> std::io::Result<Vec<&'static str>> {
+    std::fs::create_dir_all(dir)?;
+    let mut removed = Vec::new();
+    for name in RUN_FILES {
+        match std::fs::remove_file(dir.join(name)) {
+            Ok(()) => removed.push(*name),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(removed)
+}
+
+/// Largest number of points a plot keeps of a streamed run.
+const PLOT_POINTS: usize = 4000;
+
+/// Streams a run to disk as it is computed: timeseries.csv a row per step and shapes.csv a
+/// block per output time, flushed at each output time, so an interrupted or killed run keeps
+/// what it computed and memory does not grow with the run. Keeps a thinned copy of the time
+/// series for the plot. An interrupt (`stop`) stops the run at the end of the step.
+pub struct StreamWriter {
+    timeseries: csv::Writer<std::fs::File>,
+    shapes: csv::Writer<std::fs::File>,
+    /// Thinned records for the plot (every `stride`-th).
+    pub plot_records: Vec<StepRecord>,
+    stride: usize,
+    seen: usize,
+    error: Option<std::io::Error>,
+    stop: Option<&'static std::sync::atomic::AtomicBool>,
+}
+
+impl StreamWriter {
+    /// Opens DIR/timeseries.csv and DIR/shapes.csv for a run of about `steps` steps; `stop`, when
+    /// set, asks the run to stop.
+    pub fn create(
+        dir: &Path,
+        steps: usize,
+        stop: Option<&'static std::sync::atomic::AtomicBool>,
+    ) -> std::io::Result<Self> {
+        Ok(Self {
+            timeseries: csv::Writer::from_path(dir.join("timeseries.csv"))?,
+            shapes: csv::Writer::from_path(dir.join("shapes.csv"))?,
+            plot_records: Vec::new(),
+            stride: steps.div_ceil(PLOT_POINTS).max(1),
+            seen: 0,
+            error: None,
+            stop,
+        })
+    }
+
+    /// Flushes both files; the first write error of the run, if any.
+    pub fn finish(&mut self) -> std::io::Result<()> {
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        self.timeseries.flush()?;
+        self.shapes.flush()
+    }
+
+    fn keep(&mut self, r: std::io::Result<()>) {
+        if let (Err(e), None) = (r, &self.error) {
+            self.error = Some(e);
+        }
+    }
+}
+
+impl crate::sim::Observer for StreamWriter {
+    fn on_step(&mut self, record: &StepRecord, _: &crate::sim::StateView<'_>) {
+        let r = self.timeseries.serialize(TimeseriesRow::from(record)).map_err(std::io::Error::from);
+        self.keep(r);
+        if self.seen.is_multiple_of(self.stride) {
+            self.plot_records.push(*record);
+        }
+        self.seen += 1;
+    }
+
+    fn on_shape(&mut self, shape: &Shape) {
+        for row in shape_rows(shape, true) {
+            let r = self.shapes.serialize(row).map_err(std::io::Error::from);
+            self.keep(r);
+        }
+        let r = self.shapes.flush();
+        self.keep(r);
+        let r = self.timeseries.flush();
+        self.keep(r);
+    }
+
+    fn should_stop(&self) -> bool {
+        self.stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::SeqCst))
+    }
+}
+
 /// A picture of a run: the track, the array's depth and the tensions over time (and the largest
 /// bending moment when the complete model ran).
 pub fn run_plot(result: &SimResult) -> String {
+    run_plot_of(&result.records)
+}
+
+/// [`run_plot`] of a run's records (all of them, or a streamed run's thinned copy).
+pub fn run_plot_of(records: &[StepRecord]) -> String {
     use crate::output::plot::{svg, Panel, Series};
-    let r = &result.records;
+    let r = records;
     let pts = |f: &dyn Fn(&crate::sim::StepRecord) -> (f64, f64)| r.iter().map(f).collect::<Vec<_>>();
     let mut panels = vec![
         Panel {

@@ -77,11 +77,7 @@ impl ProblemSpec {
     /// Reads and validates a problem file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<(ProblemSpec, Scene), SceneError> {
         let p = path.as_ref();
-        let text =
-            std::fs::read_to_string(p).map_err(|source| SceneError::Io { path: p.display().to_string(), source })?;
-        let de = &mut serde_json::Deserializer::from_str(&text);
-        let spec: ProblemSpec = serde_path_to_error::deserialize(de)
-            .map_err(|e| SceneError::Schema { path: e.path().to_string(), message: e.inner().to_string() })?;
+        let spec: ProblemSpec = crate::scene::parse_document(&crate::scene::read_capped(p)?)?;
         let scene = match &spec.scene {
             SceneRef::Inline(s) => (**s).clone(),
             SceneRef::Path(rel) => {
@@ -149,8 +145,23 @@ impl ProblemSpec {
             return Err(invalid("horizon", "needs 0 < min_s <= max_s"));
         }
         let l = &self.limits;
-        if !(l.speed_m_s[0] > 0.0 && l.speed_m_s[1] >= l.speed_m_s[0]) {
-            return Err(invalid("limits.speed_m_s", "needs 0 < min <= max"));
+        if !(l.speed_m_s[0] > 0.0 && l.speed_m_s[1] >= l.speed_m_s[0] && l.speed_m_s[1].is_finite()) {
+            return Err(invalid("limits.speed_m_s", "needs 0 < min <= max, finite"));
+        }
+        for (field, v) in [("goal.heading_deg", self.goal.heading_deg), ("goal.offset_m", self.goal.offset_m)] {
+            if !v.is_finite() {
+                return Err(invalid(field, "must be a finite number"));
+            }
+        }
+        let g = self.goal.speed_m_s;
+        if !(g >= l.speed_m_s[0] && g <= l.speed_m_s[1]) {
+            return Err(invalid(
+                "goal.speed_m_s",
+                format!(
+                    "{g} m/s is outside the vessel's speed limits, limits.speed_m_s = [{}, {}]",
+                    l.speed_m_s[0], l.speed_m_s[1]
+                ),
+            ));
         }
         for (path, v) in [
             ("limits.turn_rate_deg_s", l.turn_rate_deg_s),

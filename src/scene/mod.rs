@@ -92,26 +92,12 @@ pub struct Setup {
 impl Scene {
     /// Parses a scene from JSON text.
     pub fn from_json(text: &str) -> Result<Scene, SceneError> {
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            let inner = e.into_inner();
-            match inner.classify() {
-                serde_json::error::Category::Syntax | serde_json::error::Category::Eof => {
-                    SceneError::Syntax { line: inner.line(), column: inner.column(), message: inner.to_string() }
-                }
-                _ => SceneError::Schema { path, message: strip_position(&inner.to_string()) },
-            }
-        })?;
-        Ok(scene)
+        parse_document(text)
     }
 
-    /// Reads a scene file.
+    /// Reads a scene file (at most [`MAX_FILE_BYTES`]).
     pub fn from_file(path: impl AsRef<Path>) -> Result<Scene, SceneError> {
-        let p = path.as_ref();
-        let text =
-            std::fs::read_to_string(p).map_err(|source| SceneError::Io { path: p.display().to_string(), source })?;
-        Scene::from_json(&text)
+        Scene::from_json(&read_capped(path.as_ref())?)
     }
 
     /// Validates every value and builds the model, motion and settings.
@@ -256,12 +242,39 @@ impl Scene {
         non_negative("discretisation.duration_s", d.duration_s)?;
         let output_interval = d.output_interval_s.unwrap_or_else(|| (d.duration_s / 20.0).max(d.time_step_s));
         positive("discretisation.output_interval_s", output_interval)?;
+        if output_interval < d.time_step_s * (1.0 - 1e-9) {
+            return Err(invalid(
+                "discretisation.output_interval_s",
+                format!("shapes are taken at the ends of steps: the interval must be at least time_step_s = {} s (got {output_interval} s)", d.time_step_s),
+            ));
+        }
         let rho_infinity = d.rho_infinity.unwrap_or(default_rho_infinity(bending_on));
         if !(0.0..=1.0).contains(&rho_infinity) {
             return Err(invalid("discretisation.rho_infinity", "high-frequency spectral radius must lie in [0, 1]"));
         }
-        if d.duration_s / d.time_step_s > 1e8 {
-            return Err(invalid("discretisation.time_step_s", "more than 1e8 steps"));
+        // Bounds on what a run may ask for: steps, shapes and values written.
+        let steps = (d.duration_s / d.time_step_s).ceil();
+        if steps > MAX_STEPS {
+            return Err(invalid(
+                "discretisation.time_step_s",
+                format!("{steps:.3e} steps over duration_s = {} s; at most {MAX_STEPS:.0e} (take a longer step or a shorter run)", d.duration_s),
+            ));
+        }
+        let shapes = (d.duration_s / output_interval).floor().min(steps) + 2.0;
+        if shapes > MAX_SHAPES {
+            return Err(invalid(
+                "discretisation.output_interval_s",
+                format!("{shapes:.3e} shapes over duration_s = {} s; at most {MAX_SHAPES:.0e}", d.duration_s),
+            ));
+        }
+        let values = shapes * (segments as f64 + 1.0) * 6.0 + (steps + 1.0) * 15.0;
+        if values > MAX_OUTPUT_VALUES {
+            return Err(invalid(
+                "discretisation",
+                format!(
+                    "the run would write about {values:.2e} numbers (at most {MAX_OUTPUT_VALUES:.0e}): fewer shapes (output_interval_s), segments or steps"
+                ),
+            ));
         }
         let sv = &self.solver;
         positive("solver.newton_tolerance", sv.newton_tolerance)?;
@@ -290,6 +303,7 @@ impl Scene {
             max_newton_iterations: sv.max_newton_iterations,
             max_step_cuts: sv.max_step_cuts,
             slack_tension: sv.slack_tension_n,
+            keep_history: true,
         };
         Ok(Setup { model, motion, settings, segments })
     }
@@ -510,6 +524,53 @@ fn strip_position(msg: &str) -> String {
         Some(k) => msg[..k].to_string(),
         None => msg.to_string(),
     }
+}
+
+/// Most steps a run may take.
+pub const MAX_STEPS: f64 = 1e7;
+/// Most shapes a run may write.
+pub const MAX_SHAPES: f64 = 1e5;
+/// Most numbers a run may write (shapes and time series together; about 2 GB of CSV).
+pub const MAX_OUTPUT_VALUES: f64 = 1e8;
+/// Largest scene or problem file read, bytes.
+pub const MAX_FILE_BYTES: u64 = 16 << 20;
+
+/// Reads a file of at most [`MAX_FILE_BYTES`] (a device or a runaway file is refused, not read
+/// until memory runs out).
+pub fn read_capped(p: &Path) -> Result<String, SceneError> {
+    use std::io::Read;
+    let io = |source| SceneError::Io { path: p.display().to_string(), source };
+    let mut text = String::new();
+    std::fs::File::open(p).map_err(io)?.take(MAX_FILE_BYTES + 1).read_to_string(&mut text).map_err(io)?;
+    if text.len() as u64 > MAX_FILE_BYTES {
+        return Err(SceneError::Io {
+            path: p.display().to_string(),
+            source: std::io::Error::other(format!(
+                "larger than {} MiB: not a scene or problem file",
+                MAX_FILE_BYTES >> 20
+            )),
+        });
+    }
+    Ok(text)
+}
+
+/// Parses one JSON document into `T` with the path of any error: a leading byte-order mark is
+/// skipped, and anything after the document is refused.
+pub fn parse_document<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SceneError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let de = &mut serde_json::Deserializer::from_str(text);
+    let classify = |path: String, inner: serde_json::Error| match inner.classify() {
+        serde_json::error::Category::Syntax | serde_json::error::Category::Eof => {
+            SceneError::Syntax { line: inner.line(), column: inner.column(), message: inner.to_string() }
+        }
+        _ => SceneError::Schema { path, message: strip_position(&inner.to_string()) },
+    };
+    let value: T = serde_path_to_error::deserialize(&mut *de).map_err(|e| {
+        let path = e.path().to_string();
+        classify(path, e.into_inner())
+    })?;
+    de.end().map_err(|e| classify(String::new(), e))?;
+    Ok(value)
 }
 
 fn finite(path: &str, v: f64) -> Result<(), SceneError> {

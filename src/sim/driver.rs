@@ -61,6 +61,61 @@ pub enum Status {
     Completed,
     /// Stopped early; see the failure.
     Failed,
+    /// Stopped at the end of a step because an observer asked (an interrupt).
+    Interrupted,
+}
+
+impl Status {
+    /// As written in summary.json.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Completed => "completed",
+            Status::Failed => "failed",
+            Status::Interrupted => "interrupted",
+        }
+    }
+}
+
+/// Extremes of a run's time series, kept as it runs (so they survive without the history).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Extremes {
+    /// `[min, max]` tail depth, m.
+    pub tail_depth_m: [f64; 2],
+    /// `[min, max]` tow-point tension, N.
+    pub tow_tension_n: [f64; 2],
+    /// `[min, max]` tension anywhere on the cable, N.
+    pub tension_n: [f64; 2],
+    /// Largest bending moment anywhere, any time, N m.
+    pub max_bending_moment_n_m: f64,
+    /// Largest curvature, 1/m.
+    pub max_curvature_1_m: f64,
+    /// Largest twist, rad/m.
+    pub max_twist_rad_m: f64,
+}
+
+impl Default for Extremes {
+    fn default() -> Self {
+        Self {
+            tail_depth_m: [f64::INFINITY, f64::NEG_INFINITY],
+            tow_tension_n: [f64::INFINITY, f64::NEG_INFINITY],
+            tension_n: [f64::INFINITY, f64::NEG_INFINITY],
+            max_bending_moment_n_m: 0.0,
+            max_curvature_1_m: 0.0,
+            max_twist_rad_m: 0.0,
+        }
+    }
+}
+
+impl Extremes {
+    /// Takes one record in.
+    pub fn add(&mut self, r: &StepRecord) {
+        self.tail_depth_m = [self.tail_depth_m[0].min(r.tail_depth), self.tail_depth_m[1].max(r.tail_depth)];
+        self.tow_tension_n = [self.tow_tension_n[0].min(r.tow_tension), self.tow_tension_n[1].max(r.tow_tension)];
+        self.tension_n = [self.tension_n[0].min(r.min_tension), self.tension_n[1].max(r.max_tension)];
+        self.max_bending_moment_n_m = self.max_bending_moment_n_m.max(r.max_bending_moment);
+        self.max_curvature_1_m = self.max_curvature_1_m.max(r.max_curvature);
+        self.max_twist_rad_m = self.max_twist_rad_m.max(r.max_twist);
+    }
 }
 
 /// Everything a run computed, kept even when it fails.
@@ -70,10 +125,13 @@ pub struct SimResult {
     pub status: Status,
     /// Where and why it failed.
     pub failure: Option<Failure>,
-    /// Time series, one row per nominal step, from t = 0.
+    /// Time series, one row per nominal step, from t = 0 (only the first and the last without
+    /// `keep_history`).
     pub records: Vec<StepRecord>,
-    /// Shapes at output times.
+    /// Shapes at output times (only the first and the last without `keep_history`).
     pub shapes: Vec<Shape>,
+    /// Extremes over every step.
+    pub extremes: Extremes,
     /// Accepted steps (sub-steps included).
     pub steps: usize,
     /// Newton iterations in all.
@@ -108,6 +166,12 @@ pub trait Observer {
     fn on_init(&mut self, _duration: f64) {}
     /// After each nominal step, with the state reached.
     fn on_step(&mut self, _record: &StepRecord, _state: &StateView<'_>) {}
+    /// At each output time (the first and the last included), with the shape.
+    fn on_shape(&mut self, _shape: &Shape) {}
+    /// Asked after each step: `true` stops the run there, as interrupted.
+    fn should_stop(&self) -> bool {
+        false
+    }
     /// After the run.
     fn on_final(&mut self, _result: &SimResult) {}
 }
@@ -218,6 +282,7 @@ fn empty_result(nodes: usize) -> SimResult {
         failure: None,
         records: Vec::new(),
         shapes: Vec::new(),
+        extremes: Extremes::default(),
         steps: 0,
         newton_iterations: 0,
         step_cuts: 0,
@@ -241,6 +306,7 @@ pub fn steady_tow(model: &CableModel, motion: &dyn TowMotion, settings: &SimSett
         Ok(y) => {
             let (rec, r) = record(model, &stepper.disc, &y, 0.0, top, 0);
             result.shapes.push(shape(&stepper.disc, &y, 0.0, &r));
+            result.extremes.add(&rec);
             result.records.push(rec);
             result.status = Status::Completed;
             result.final_state = y;
@@ -292,11 +358,16 @@ pub fn simulate(
     let t_ref = rec.max_tension.max(1.0);
     let m_ref = moment_scale(&disc, &y);
     stepper.set_scales(vel0.norm().max(motion.state(settings.duration).speed).max(1.0), t_ref, m_ref);
-    result.shapes.push(shape(&disc, &y, 0.0, &r));
+    let first_shape = shape(&disc, &y, 0.0, &r);
+    result.extremes.add(&rec);
     result.records.push(rec);
     for o in observers.iter_mut() {
         o.on_step(&rec, &StateView { disc: &disc, y: &y, positions: &r });
+        o.on_shape(&first_shape);
     }
+    result.shapes.push(first_shape);
+    let keep = settings.keep_history;
+    let mut interrupted = false;
     let n = disc.n();
     let mut ydot = vec![0.0; n];
     let mut y_new = vec![0.0; n];
@@ -304,6 +375,9 @@ pub fn simulate(
     let mut t = 0.0;
     let dt = settings.time_step;
     let n_steps = (settings.duration / dt - 1e-9).ceil().max(0.0) as usize;
+    // The next output time, counted from the interval (a sum of tiny intervals would never reach
+    // the run's time).
+    let mut outputs_done = 1.0f64;
     let mut next_output = settings.output_interval;
     let mut h = dt;
     let mut min_tension = rec.min_tension;
@@ -365,25 +439,53 @@ pub fn simulate(
         result.newton_iterations += iters;
         let (top, _) = tow_point(motion, model, t);
         let (rec, r) = record(model, &disc, &y, t, top, iters);
-        if t >= next_output - 1e-9 * dt || k + 1 == n_steps {
-            result.shapes.push(shape(&disc, &y, t, &r));
-            while next_output <= t + 1e-9 * dt {
-                next_output += settings.output_interval;
-            }
-        }
-        result.records.push(rec);
+        result.extremes.add(&rec);
         for o in observers.iter_mut() {
             o.on_step(&rec, &StateView { disc: &disc, y: &y, positions: &r });
+        }
+        let stop = observers.iter().any(|o| o.should_stop());
+        if t >= next_output - 1e-9 * dt || k + 1 == n_steps || stop {
+            let sh = shape(&disc, &y, t, &r);
+            for o in observers.iter_mut() {
+                o.on_shape(&sh);
+            }
+            if keep || k + 1 == n_steps || stop {
+                result.shapes.push(sh);
+            }
+            outputs_done = outputs_done.max((t / settings.output_interval + 1e-9).floor() + 1.0);
+            next_output = outputs_done * settings.output_interval;
+        }
+        // Without the history, the first and the latest record stand in for the run so far.
+        if !keep && result.records.len() > 1 {
+            result.records.pop();
+        }
+        result.records.push(rec);
+        if stop {
+            interrupted = true;
+            break;
         }
     }
     if result.failure.is_some() {
         // Keep the last state reached, including a slack one, for the record.
         let (top, _) = tow_point(motion, model, t);
         let (rec, r) = record(model, &disc, &y, t, top, 0);
+        result.extremes.add(&rec);
         if result.records.last().map(|l| l.t) != Some(t) {
+            if !keep && result.records.len() > 1 {
+                result.records.pop();
+            }
             result.records.push(rec);
+            for o in observers.iter_mut() {
+                o.on_step(&rec, &StateView { disc: &disc, y: &y, positions: &r });
+            }
         }
-        result.shapes.push(shape(&disc, &y, t, &r));
+        let sh = shape(&disc, &y, t, &r);
+        for o in observers.iter_mut() {
+            o.on_shape(&sh);
+        }
+        result.shapes.push(sh);
+    } else if interrupted {
+        result.status = Status::Interrupted;
     } else {
         result.status = Status::Completed;
     }

@@ -8,7 +8,7 @@ pub mod driver;
 pub mod steady;
 pub mod stepper;
 
-pub use driver::{simulate, steady_tow, Observer, Shape, SimResult, StateView, Status, StepRecord};
+pub use driver::{simulate, steady_tow, Extremes, Observer, Shape, SimResult, StateView, Status, StepRecord};
 pub use steady::{steady, steady_with_tail_torque, SteadyError};
 pub use stepper::{GenAlpha, Stepper};
 

@@ -91,6 +91,30 @@ fn ensure_dir(dir: &Path) -> Result<(), ExitCode> {
     })
 }
 
+/// The output directory of one run: created, and cleared of any earlier run's files.
+fn run_dir(dir: &Path, quiet: bool) -> Result<(), ExitCode> {
+    match output::prepare_dir(dir) {
+        Ok(removed) => {
+            if !quiet && !removed.is_empty() {
+                eprintln!("{}: removed an earlier run's {}", dir.display(), removed.join(", "));
+            }
+            Ok(())
+        }
+        Err(e) => {
+            eprintln!("error: cannot prepare output directory {}: {e}", dir.display());
+            Err(ExitCode::from(2))
+        }
+    }
+}
+
+/// Set by SIGINT or SIGTERM: the run stops at the end of its current step and writes what it has.
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+fn catch_interrupts() {
+    // Failing to install the handler leaves the default (the run dies, with what it streamed).
+    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst));
+}
+
 fn io_fail(e: std::io::Error) -> ExitCode {
     eprintln!("error: writing results: {e}");
     ExitCode::from(1)
@@ -173,7 +197,7 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
     };
     let (spec, scene) = ProblemSpec::from_file(path).map_err(fail)?;
     let setup = spec.build(&scene).map_err(fail)?;
-    ensure_dir(out)?;
+    run_dir(out, quiet)?;
     let start = std::time::Instant::now();
     if !quiet && setup.starts > 1 {
         eprintln!("planning from {} starting guesses in parallel; showing the first", setup.starts);
@@ -229,7 +253,7 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
         Command::Study(s) => study::run(s, cli.quiet),
         Command::Steady { scene, out } => {
             let (_, setup) = load(&scene)?;
-            ensure_dir(&out)?;
+            run_dir(&out, cli.quiet)?;
             let model = &setup.model;
             let result = sim::steady_tow(model, setup.motion.as_ref(), &setup.settings, setup.segments);
             let info = RunInfo {
@@ -263,8 +287,9 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
             }
         }
         Command::Simulate { scene, out } => {
-            let (_, setup) = load(&scene)?;
-            ensure_dir(&out)?;
+            let (_, mut setup) = load(&scene)?;
+            run_dir(&out, cli.quiet)?;
+            catch_interrupts();
             let bar = if cli.quiet {
                 ProgressBar::hidden()
             } else {
@@ -275,12 +300,17 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
                     .unwrap_or_else(|_| ProgressStyle::default_bar()),
             );
             let mut progress = Progress { bar };
+            // Streamed: rows and shapes go to disk as they are computed, flushed at each output
+            // time, and memory does not grow with the run.
+            setup.settings.keep_history = false;
+            let steps = (setup.settings.duration / setup.settings.time_step).ceil() as usize;
+            let mut stream = output::StreamWriter::create(&out, steps, Some(&INTERRUPTED)).map_err(io_fail)?;
             let result = sim::simulate(
                 &setup.model,
                 setup.motion.as_ref(),
                 &setup.settings,
                 setup.segments,
-                &mut [&mut progress],
+                &mut [&mut progress, &mut stream],
             );
             let info = RunInfo {
                 command: "simulate",
@@ -288,12 +318,23 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
                 effects: setup.model.effects.iter().map(|e| e.name()).collect(),
                 time_step_s: setup.settings.time_step,
             };
+            let streamed = stream.finish();
             output::write_json(&out.join("summary.json"), &output::summary(&info, &result)).map_err(io_fail)?;
-            output::write_timeseries(&out.join("timeseries.csv"), &result).map_err(io_fail)?;
-            output::write_shapes(&out.join("shapes.csv"), &result.shapes, true).map_err(io_fail)?;
-            std::fs::write(out.join("plot.svg"), output::run_plot(&result)).map_err(io_fail)?;
-            match &result.failure {
-                None => {
+            streamed.map_err(io_fail)?;
+            let mut plotted = stream.plot_records.clone();
+            if let Some(last) = result.records.last() {
+                if plotted.last().map(|p| p.t) != Some(last.t) {
+                    plotted.push(*last);
+                }
+            }
+            std::fs::write(out.join("plot.svg"), output::run_plot_of(&plotted)).map_err(io_fail)?;
+            let reached = result.records.last().map(|r| r.t).unwrap_or(0.0);
+            match (&result.failure, result.status) {
+                (_, sim::Status::Interrupted) => {
+                    eprintln!("interrupted at t = {reached:.2} s; results up to then are in {}", out.display());
+                    Ok(ExitCode::from(130))
+                }
+                (None, _) => {
                     if !cli.quiet {
                         let last = result.records.last().expect("a completed run has records");
                         eprintln!(
@@ -303,12 +344,8 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
                     }
                     Ok(ExitCode::SUCCESS)
                 }
-                Some(f) => {
-                    eprintln!(
-                        "failed {f}\nresults up to t = {:.2} s are in {}",
-                        result.records.last().map(|r| r.t).unwrap_or(0.0),
-                        out.display()
-                    );
+                (Some(f), _) => {
+                    eprintln!("failed {f}\nresults up to t = {reached:.2} s are in {}", out.display());
                     Ok(ExitCode::from(1))
                 }
             }

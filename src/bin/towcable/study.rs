@@ -10,7 +10,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use towcable::study::{accuracy, parse_shard, plan as plan_study, reduced, sweep};
 use towcable::Scene;
 
-use super::{ensure_dir, io_fail, IterPrinter};
+use super::{ensure_dir, io_fail, run_dir, IterPrinter};
 
 #[derive(Subcommand)]
 pub enum Study {
@@ -158,7 +158,7 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
             s.reference_effects = reference_effects.or(s.reference_effects);
             let s = s.with_defaults(&sc);
             s.validate().map_err(|e| bad_input(&scene, e))?;
-            ensure_dir(&out)?;
+            run_dir(&out, quiet)?;
             let total = s.segments.len() * s.time_steps_s.len() * s.effect_sets.len();
             let pb = bar(quiet, total as u64);
             let report = accuracy::run_accuracy(&sc, &s, &|done, total, what| {
@@ -200,7 +200,7 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
             let text = std::fs::read_to_string(&file).map_err(|e| bad_input(&file, e))?;
             let is_problem =
                 serde_json::from_str::<serde_json::Value>(&text).map(|v| v.get("goal").is_some()).unwrap_or(false);
-            ensure_dir(&out)?;
+            run_dir(&out, quiet)?;
             if is_problem {
                 let (spec, scene) = towcable::plan::ProblemSpec::from_file(&file).map_err(|e| bad_input(&file, e))?;
                 let r = plan_study::run_plan_study(&spec, &scene, &mut IterPrinter { quiet }).map_err(|e| {
@@ -247,7 +247,13 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
                 Some(s) => parse_shard(s).map_err(|e| bad_input(&scene, e))?,
                 None => (0, 1),
             };
-            ensure_dir(&out)?;
+            // A shard shares its directory with the other shards of the array: it only adds its
+            // own file. A whole sweep owns its directory.
+            if shard.is_some() {
+                ensure_dir(&out)?;
+            } else {
+                run_dir(&out, quiet)?;
+            }
             let pb = bar(quiet, 0);
             let points = sweep::run_sweep(&sc, &speeds, &rates, tol, sh, &|done, total| {
                 pb.set_length(total as u64);
