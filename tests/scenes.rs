@@ -228,3 +228,23 @@ fn no_mutation_of_a_valid_scene_panics() {
         }
     }
 }
+
+#[test]
+fn settings_that_do_nothing_or_contradict_are_named() {
+    // A twist measure without torsion, a clamped pitch past the vertical, an effect listed twice.
+    let mut v = reference();
+    v["twist_measure"] = "report".into();
+    expect_invalid(v, "twist_measure", "torsion");
+    let mut v = reference();
+    v["effects"] = serde_json::json!(["bending"]);
+    v["tow_point"]["end"] = serde_json::json!({"clamped": {"pitch_deg": 95.0}});
+    expect_invalid(v, "tow_point.end.clamped.pitch_deg", "90");
+    let mut v = reference();
+    v["effects"] = serde_json::json!(["extension", "added_mass", "extension"]);
+    expect_invalid(v, "effects[2]", "twice");
+    // A missing top-level field names the document, not `.`.
+    match Scene::from_json("{}") {
+        Err(SceneError::Schema { path, .. }) => assert_eq!(path, "(the document)"),
+        other => panic!("{other:?}"),
+    }
+}

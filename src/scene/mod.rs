@@ -118,6 +118,9 @@ impl Scene {
                 "torsion and rotary_inertia need `bending` (they act on the cable's frame)",
             ));
         }
+        if self.twist_measure.is_some() && !torsion_on {
+            return Err(invalid("twist_measure", "applies only with the `torsion` effect (without it there is no twist)"));
+        }
         let twist_measure = match self.twist_measure.as_deref() {
             None | Some("geometric") => TwistMeasure::Geometric,
             Some("report") => TwistMeasure::Report,
@@ -208,6 +211,12 @@ impl Scene {
             EndSpec::Pinned => TowEnd::Pinned,
             EndSpec::Clamped(c) => {
                 finite("tow_point.end.clamped.pitch_deg", c.pitch_deg)?;
+                if !(-90.0..=90.0).contains(&c.pitch_deg) {
+                    return Err(invalid(
+                        "tow_point.end.clamped.pitch_deg",
+                        format!("the held tangent points aft, between 90 deg up and 90 deg down (got {})", c.pitch_deg),
+                    ));
+                }
                 if !bending_on {
                     return Err(invalid("tow_point.end", "a clamped end needs the `bending` effect"));
                 }
@@ -313,6 +322,9 @@ impl Scene {
         let mut out = vec![Effect::Drag];
         for (k, name) in self.effects.iter().enumerate() {
             let path = format!("effects[{k}]");
+            if let Some(first) = self.effects[..k].iter().position(|n| n == name) {
+                return Err(invalid(path, format!("`{name}` is listed twice (also effects[{first}])")));
+            }
             match Effect::from_name(name) {
                 Some(e) => {
                     if !out.contains(&e) {
@@ -566,7 +578,10 @@ pub fn parse_document<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, S
         _ => SceneError::Schema { path, message: strip_position(&inner.to_string()) },
     };
     let value: T = serde_path_to_error::deserialize(&mut *de).map_err(|e| {
-        let path = e.path().to_string();
+        let path = match e.path().to_string() {
+            p if p == "." => "(the document)".to_string(),
+            p => p,
+        };
         classify(path, e.into_inner())
     })?;
     de.end().map_err(|e| classify(String::new(), e))?;

@@ -202,10 +202,16 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
     if !quiet && setup.starts > 1 {
         eprintln!("planning from {} starting guesses in parallel; showing the first", setup.starts);
     }
-    let outcome = towcable::plan::plan_with_rounds(&setup, &mut IterPrinter { quiet }).map_err(|e| {
-        eprintln!("error: {e}");
-        ExitCode::from(1)
-    })?;
+    let outcome = match towcable::plan::plan_with_rounds(&setup, &mut IterPrinter { quiet }) {
+        Ok(o) => o,
+        Err(e) => {
+            // No plan to write, but the outcome still is one: plan.json says why.
+            let failed = serde_json::json!({"status": "failed", "error": e.to_string(), "wall_time_s": start.elapsed().as_secs_f64()});
+            output::write_json(&out.join("plan.json"), &failed).map_err(io_fail)?;
+            eprintln!("planning failed: {e} (-> {})", out.join("plan.json").display());
+            return Ok(ExitCode::from(1));
+        }
+    };
     let (p, check) = (&outcome.plan, &outcome.check);
     let wall = start.elapsed().as_secs_f64();
     let io = |e: std::io::Error| io_fail(e);
