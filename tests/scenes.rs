@@ -248,3 +248,39 @@ fn settings_that_do_nothing_or_contradict_are_named() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn objects_are_not_taken_as_positional_arrays() {
+    // serde's structs would take `[density, gravity]`: the density would silently be 1.
+    let mut v = reference();
+    v["water"] = serde_json::json!([1, 9.81]);
+    match build(&v) {
+        Err(SceneError::Schema { path, message }) => {
+            assert_eq!(path, "water");
+            assert!(message.contains("named fields"), "{message}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // Arrays that are arrays stay so.
+    assert!(build(&reference()).is_ok());
+}
+
+#[test]
+fn an_error_inside_an_inline_scene_keeps_its_path() {
+    let mut p: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/line-turn.json")).unwrap(),
+    )
+    .unwrap();
+    let mut scene: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/steady-tow.json")).unwrap(),
+    )
+    .unwrap();
+    scene["cable"]["sections"][0]["diameter_m"] = "x".into();
+    p["scene"] = scene;
+    let path = std::env::temp_dir().join(format!("towcable-inline-{}.json", std::process::id()));
+    std::fs::write(&path, p.to_string()).unwrap();
+    match towcable::plan::ProblemSpec::from_file(&path) {
+        Err(SceneError::Schema { path, .. }) => assert_eq!(path, "scene.cable.sections[0].diameter_m"),
+        other => panic!("{other:?}"),
+    }
+}

@@ -5,6 +5,7 @@
 //! input fails here with the field and the reason, never later in the solver.
 
 pub mod problem;
+mod strict;
 mod types;
 
 use std::path::Path;
@@ -45,7 +46,7 @@ pub enum SceneError {
         message: String,
     },
     /// Valid JSON, but a field is unknown, missing, or of the wrong type.
-    #[error("scene field `{path}`: {message}")]
+    #[error("field `{path}`: {message}")]
     Schema {
         /// JSON path of the field.
         path: String,
@@ -53,7 +54,7 @@ pub enum SceneError {
         message: String,
     },
     /// A value is out of range or inconsistent.
-    #[error("scene field `{path}`: {reason}")]
+    #[error("field `{path}`: {reason}")]
     Invalid {
         /// JSON path of the field.
         path: String,
@@ -119,7 +120,10 @@ impl Scene {
             ));
         }
         if self.twist_measure.is_some() && !torsion_on {
-            return Err(invalid("twist_measure", "applies only with the `torsion` effect (without it there is no twist)"));
+            return Err(invalid(
+                "twist_measure",
+                "applies only with the `torsion` effect (without it there is no twist)",
+            ));
         }
         let twist_measure = match self.twist_measure.as_deref() {
             None | Some("geometric") => TwistMeasure::Geometric,
@@ -567,7 +571,8 @@ pub fn read_capped(p: &Path) -> Result<String, SceneError> {
 }
 
 /// Parses one JSON document into `T` with the path of any error: a leading byte-order mark is
-/// skipped, and anything after the document is refused.
+/// skipped, anything after the document is refused, and a struct accepts only an object (not
+/// the positional array serde would take).
 pub fn parse_document<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SceneError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let de = &mut serde_json::Deserializer::from_str(text);
@@ -577,7 +582,7 @@ pub fn parse_document<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, S
         }
         _ => SceneError::Schema { path, message: strip_position(&inner.to_string()) },
     };
-    let value: T = serde_path_to_error::deserialize(&mut *de).map_err(|e| {
+    let value: T = serde_path_to_error::deserialize(strict::Strict(&mut *de)).map_err(|e| {
         let path = match e.path().to_string() {
             p if p == "." => "(the document)".to_string(),
             p => p,

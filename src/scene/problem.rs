@@ -119,13 +119,36 @@ pub struct OriginSpec {
 }
 
 /// A scene by path or inline.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize)]
 #[serde(untagged)]
 pub enum SceneRef {
     /// Path relative to the problem file.
     Path(String),
     /// Inline scene.
     Inline(Box<Scene>),
+}
+
+// By hand rather than untagged: an error inside an inline scene keeps its path
+// (`scene.cable.sections[0].diameter_m`), where an untagged enum reports only that no variant
+// matched.
+impl<'de> Deserialize<'de> for SceneRef {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = SceneRef;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a path to a scene file, or a scene object")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<SceneRef, E> {
+                Ok(SceneRef::Path(v.to_string()))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<SceneRef, A::Error> {
+                Scene::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+                    .map(|s| SceneRef::Inline(Box::new(s)))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// The goal.
