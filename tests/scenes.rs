@@ -284,3 +284,36 @@ fn an_error_inside_an_inline_scene_keeps_its_path() {
         other => panic!("{other:?}"),
     }
 }
+
+/// Valid JSON of the wrong shape is a field error with its path, never "not valid JSON".
+#[test]
+fn valid_json_of_the_wrong_shape_names_the_field() {
+    let cases: Vec<(Box<dyn Fn(&mut serde_json::Value)>, &str)> = vec![
+        (Box::new(|v| v["tail"] = serde_json::Value::Null), "tail"),
+        (Box::new(|v| v["tail"] = 1.into()), "tail"),
+        (Box::new(|v| v["tail"] = serde_json::json!([])), "tail"),
+        (Box::new(|v| v["tail"] = serde_json::json!({})), "tail"),
+        (
+            Box::new(|v| {
+                v["tow_point"]["legs"] = serde_json::json!([{"hold": {"duration_s": 5}, "turn": {"by_deg": 90}}])
+            }),
+            "tow_point.legs[0]",
+        ),
+        (Box::new(|v| v["tow_point"]["legs"] = serde_json::json!([null])), "tow_point.legs[0]"),
+        (
+            Box::new(|v| v["water"]["current"] = serde_json::json!([{"depth_m": 0, "velocity_m_s": [0, 0, 0]}])),
+            "water.current[0].velocity_m_s",
+        ),
+    ];
+    for (mutate, field) in cases {
+        let mut v = reference();
+        mutate(&mut v);
+        match build(&v) {
+            Err(SceneError::Schema { path, message }) => {
+                assert_eq!(path, field, "{message}");
+                assert!(!message.contains("line"), "{message}");
+            }
+            other => panic!("{field}: {other:?}"),
+        }
+    }
+}

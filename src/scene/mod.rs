@@ -576,9 +576,23 @@ pub fn read_capped(p: &Path) -> Result<String, SceneError> {
 pub fn parse_document<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SceneError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let de = &mut serde_json::Deserializer::from_str(text);
+    // serde_json reports some shape errors in valid JSON as syntax errors (an enum given null,
+    // a number, an array or an object of two keys: "expected value"; an array longer than its
+    // tuple: "trailing characters"). Valid JSON is never a syntax error here: those are named by
+    // their path and said in words.
+    let valid_json = || serde_json::from_str::<serde::de::IgnoredAny>(text).is_ok();
     let classify = |path: String, inner: serde_json::Error| match inner.classify() {
-        serde_json::error::Category::Syntax | serde_json::error::Category::Eof => {
+        serde_json::error::Category::Syntax | serde_json::error::Category::Eof if !valid_json() => {
             SceneError::Syntax { line: inner.line(), column: inner.column(), message: inner.to_string() }
+        }
+        serde_json::error::Category::Syntax | serde_json::error::Category::Eof => {
+            let raw = strip_position(&inner.to_string());
+            let message = match raw.as_str() {
+                "expected value" => "not of the expected form: a choice is written as its name (\"free\") or as an object with exactly one key, the choice's name ({\"drogue\": {...}}); see docs/scenes.md".to_string(),
+                "trailing characters" => "more elements than this field takes".to_string(),
+                _ => raw,
+            };
+            SceneError::Schema { path, message }
         }
         _ => SceneError::Schema { path, message: strip_position(&inner.to_string()) },
     };
