@@ -285,10 +285,13 @@ fn an_error_inside_an_inline_scene_keeps_its_path() {
     }
 }
 
+/// A change to a scene document.
+type Mutation = Box<dyn Fn(&mut serde_json::Value)>;
+
 /// Valid JSON of the wrong shape is a field error with its path, never "not valid JSON".
 #[test]
 fn valid_json_of_the_wrong_shape_names_the_field() {
-    let cases: Vec<(Box<dyn Fn(&mut serde_json::Value)>, &str)> = vec![
+    let cases: Vec<(Mutation, &str)> = vec![
         (Box::new(|v| v["tail"] = serde_json::Value::Null), "tail"),
         (Box::new(|v| v["tail"] = 1.into()), "tail"),
         (Box::new(|v| v["tail"] = serde_json::json!([])), "tail"),
