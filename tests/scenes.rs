@@ -320,3 +320,15 @@ fn valid_json_of_the_wrong_shape_names_the_field() {
         }
     }
 }
+
+#[test]
+fn a_grid_too_large_is_named_by_the_field_it_came_from() {
+    let mut v = reference();
+    v["discretisation"]["segments"] = serde_json::Value::Null;
+    v["discretisation"]["nodes"] = 300_001.into();
+    expect_invalid(v, "discretisation.nodes", "200000");
+    let mut v = reference();
+    v["discretisation"]["segments"] = serde_json::Value::Null;
+    v["discretisation"]["segment_length_m"] = 1e-6.into();
+    expect_invalid(v, "discretisation.segment_length_m", "200000");
+}

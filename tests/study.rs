@@ -152,6 +152,18 @@ fn sweep_shards_merge_into_the_whole_sweep() {
     // A sharper turn moves the reduced model further from the complete one.
     let at = |v: f64, r: f64| whole.iter().find(|p| p.speed_m_s == v && p.turn_rate_deg_s == r).unwrap().depth_m;
     assert!(at(2.0, 2.0) > at(2.0, 0.5), "{} {}", at(2.0, 2.0), at(2.0, 0.5));
+    // A shard renamed into another's place, and a shard of another grid, are refused.
+    let shard1 = std::fs::read_to_string(dir.join(sweep::shard_file((1, 4)))).unwrap();
+    let shard2 = std::fs::read_to_string(dir.join(sweep::shard_file((2, 4)))).unwrap();
+    std::fs::write(dir.join(sweep::shard_file((2, 4))), &shard1).unwrap();
+    let err = sweep::merge(&dir).unwrap_err();
+    assert!(err.contains("renamed or misplaced"), "{err}");
+    let other = sweep::run_sweep(&scene, &speeds, &[0.5, 1.0, 3.0], tol, (2, 4), &|_, _| {}).unwrap();
+    std::fs::write(dir.join(sweep::shard_file((2, 4))), sweep::csv(&other)).unwrap();
+    let err = sweep::merge(&dir).unwrap_err();
+    assert!(err.contains("different grids"), "{err}");
+    std::fs::write(dir.join(sweep::shard_file((2, 4))), &shard2).unwrap();
+    assert!(sweep::merge(&dir).is_ok());
     std::fs::remove_file(dir.join(sweep::shard_file((3, 4)))).unwrap();
     assert!(sweep::merge(&dir).unwrap_err().contains("missing shards [3]"));
     assert!(sweep::svg(&whole, 1.0).starts_with("<svg"));

@@ -230,12 +230,13 @@ impl Scene {
 
         let d = &self.discretisation;
         let total: f64 = sections.iter().map(|s| s.length).sum();
-        let segments = match (d.segments, d.nodes, d.segment_length_m) {
-            (Some(n), None, None) => n,
-            (None, Some(n), None) => n.saturating_sub(1),
+        // The field the grid came from names any error about its size.
+        let (segments, grid_field) = match (d.segments, d.nodes, d.segment_length_m) {
+            (Some(n), None, None) => (n, "discretisation.segments"),
+            (None, Some(n), None) => (n.saturating_sub(1), "discretisation.nodes"),
             (None, None, Some(h)) => {
                 positive("discretisation.segment_length_m", h)?;
-                (total / h).round() as usize
+                ((total / h).round().min(1e9) as usize, "discretisation.segment_length_m")
             }
             (None, None, None) => {
                 return Err(invalid("discretisation", "give one of `segments`, `nodes` or `segment_length_m`"))
@@ -244,12 +245,12 @@ impl Scene {
         };
         if segments < sections.len() || segments < 2 {
             return Err(invalid(
-                "discretisation.segments",
-                format!("needs at least 2 segments and one per section (got {segments})"),
+                grid_field,
+                format!("needs at least 2 segments and one per section (this gives {segments} segments)"),
             ));
         }
         if segments > 200_000 {
-            return Err(invalid("discretisation.segments", "more than 200000 segments is not supported"));
+            return Err(invalid(grid_field, format!("{segments} segments: more than 200000 is not supported")));
         }
         positive("discretisation.time_step_s", d.time_step_s)?;
         non_negative("discretisation.duration_s", d.duration_s)?;

@@ -217,13 +217,53 @@ pub fn merge(dir: &Path) -> Result<Vec<SweepPoint>, String> {
     if !missing.is_empty() {
         return Err(format!("missing shards {missing:?} of {n}"));
     }
-    let mut points = Vec::new();
-    for (_, _, path) in &found {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        points.extend(parse_csv(&text, &path.display().to_string())?);
+    let mut points: Vec<SweepPoint> = Vec::new();
+    let mut owner: std::collections::BTreeMap<usize, String> = Default::default();
+    found.sort_by_key(|f| f.0);
+    for (i, _, path) in &found {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {name}: {e}"))?;
+        for p in parse_csv(&text, &name)? {
+            // Shard i runs the points whose index is i modulo n: anything else is a renamed or
+            // misplaced shard.
+            if p.index % n != *i {
+                return Err(format!(
+                    "{name} holds point {} of shard {} of {n}, not of shard {i}: a renamed or misplaced shard",
+                    p.index,
+                    p.index % n
+                ));
+            }
+            if let Some(other) = owner.insert(p.index, name.clone()) {
+                return Err(format!("point {} is in both {other} and {name}: a duplicate shard", p.index));
+            }
+            points.push(p);
+        }
     }
     points.sort_by_key(|p| p.index);
-    points.dedup_by_key(|p| p.index);
+    // One grid: the points are the speeds x rates of one sweep, index = speed row x rates + rate
+    // column, each exactly once.
+    let distinct = |f: &dyn Fn(&SweepPoint) -> f64| {
+        let mut v: Vec<f64> = points.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v.len()
+    };
+    let (ns, nr) = (distinct(&|p| p.speed_m_s), distinct(&|p| p.turn_rate_deg_s));
+    if points.len() != ns * nr || points.iter().enumerate().any(|(k, p)| p.index != k) {
+        return Err(format!(
+            "the shards hold {} points with {ns} speeds and {nr} rates: shards of different grids (or settings) do not make one sweep",
+            points.len()
+        ));
+    }
+    for p in &points {
+        let (row, col) = (&points[(p.index / nr) * nr], &points[p.index % nr]);
+        if p.speed_m_s != row.speed_m_s || p.turn_rate_deg_s != col.turn_rate_deg_s {
+            return Err(format!(
+                "point {} is at {} m/s and {} deg/s, off the grid of the others: shards of different grids",
+                p.index, p.speed_m_s, p.turn_rate_deg_s
+            ));
+        }
+    }
     Ok(points)
 }
 
