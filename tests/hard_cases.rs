@@ -278,3 +278,27 @@ fn a_long_run_takes_exactly_one_step_per_interval() {
     assert_eq!(r.step_cuts, 0);
     assert_eq!(r.steps, 2000, "steps taken for 600 s at 0.3 s");
 }
+
+/// From rest with a weightless drogue the cable hangs: the drogue pulls nothing (a free end),
+/// the tow point carries the whole weight in water, and the tail hangs one (stretched) cable
+/// length down.
+#[test]
+fn a_weightless_drogue_at_rest_hangs_as_a_free_end() {
+    let mut s = reference(&["added_mass", "extension"]);
+    s.tow_point.start.as_mut().unwrap().speed_m_s = 0.0;
+    s.tow_point.legs = Vec::new();
+    let setup = s.build().unwrap();
+    let r = sim::steady_tow(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments);
+    assert_eq!(r.status, Status::Completed, "{:?}", r.failure);
+    let rec = &r.records[0];
+    let weight: f64 = s.cable.sections.iter().map(|x| x.length_m * x.weight_in_water_n_m).sum();
+    let length: f64 = s.cable.sections.iter().map(|x| x.length_m).sum();
+    eprintln!(
+        "hanging from rest: tail {:.2} m deep, tow tension {:.1} N (weight {weight:.1} N)",
+        rec.tail_depth, rec.tow_tension
+    );
+    assert!((rec.tow_tension - weight).abs() < 1e-6 * weight, "{} against {weight}", rec.tow_tension);
+    // Stretched by at most the top tension over the stiffer section's EA times the length.
+    assert!(rec.tail_depth > length && rec.tail_depth < length + 1.0, "{}", rec.tail_depth);
+    assert!(rec.tail[0].abs() < 1e-6 && rec.tail[1].abs() < 1e-6, "straight down: {:?}", rec.tail);
+}

@@ -203,9 +203,39 @@ pub fn steady_with_tail_torque(
     let top = Boundary::new(tow_velocity, -stepper.model.tow_depth);
     let mut y = march_from_tail(stepper.model, disc, tow_velocity);
     let t_ref = (0..disc.grid.nodes()).map(|j| disc.tension(&y, j)).fold(1.0f64, f64::max);
+    let grid = disc.grid.clone();
     stepper.set_scales(tow_velocity.norm(), t_ref, 1.0);
-    solve_exactly(stepper, &mut y, top)?;
-    Ok(y)
+    let model = stepper.model;
+    match solve_exactly(stepper, &mut y, top) {
+        Ok(_) => Ok(y),
+        // A weightless drogue in still water pulls nothing: its end hangs as a free end would
+        // (no tension, the tangent continued), and the drogue's balance alone leaves that
+        // tangent undetermined. Solve the hanging cable with a free end instead.
+        Err(NewtonError::Singular { .. }) if idle_drogue(model, tow_velocity) => {
+            let mut free = model.clone();
+            free.tail = TailModel::Free;
+            let free_disc = Discretisation::new(&free, grid);
+            let mut y = march_from_tail(&free, &free_disc, tow_velocity);
+            let mut st = Stepper::new(&free, free_disc, 1.0, stepper.tol, stepper.max_iter);
+            st.set_scales(tow_velocity.norm(), t_ref, 1.0);
+            solve_exactly(&mut st, &mut y, top)?;
+            Ok(y)
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// A drogue with no weight in water and no flow past it at the tow velocity: it pulls nothing.
+fn idle_drogue(model: &CableModel, tow_velocity: Vector3<f64>) -> bool {
+    match model.tail {
+        TailModel::Drogue { weight, .. } => {
+            let deepest = -model.tow_depth - model.length();
+            let (uc, _) = model.current.at_height(deepest);
+            let (uc0, _) = model.current.at_height(-model.tow_depth);
+            weight == 0.0 && (tow_velocity - uc).norm() == 0.0 && (tow_velocity - uc0).norm() == 0.0
+        }
+        TailModel::Free => false,
+    }
 }
 
 fn solve_exactly(stepper: &mut Stepper<'_>, y: &mut [f64], top: Boundary) -> Result<usize, NewtonError> {
