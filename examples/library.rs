@@ -42,6 +42,7 @@ fn section(name: &str, length: f64, d: f64, mass: f64, weight: f64, ea: f64, ct:
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     // A 600 m tow cable and a 200 m array, towed at 2.5 m/s, turning 90 degrees to port.
     let scene = Scene {
+        schema: None,
         name: Some("library example".into()),
         description: None,
         cable: CableSpec {

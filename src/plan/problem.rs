@@ -44,6 +44,8 @@ impl ProblemSpec {
     /// it (`towcable simulate`, or any study) replays the check.
     pub fn replay_scene(&self, scene: &Scene, plan: &super::Plan, dt: f64) -> Scene {
         let mut s = scene.clone();
+        // Written elsewhere: a schema path relative to the problem would point nowhere.
+        s.schema = None;
         if let Some(e) = &self.verification.effects {
             s.effects = e.clone();
         }

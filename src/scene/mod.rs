@@ -543,6 +543,18 @@ fn strip_position(msg: &str) -> String {
     }
 }
 
+/// The JSON Schema (draft 2020-12) of scene files, generated from these types (so it cannot
+/// drift); shipped as docs/schema/scene.schema.json.
+pub fn scene_schema() -> serde_json::Value {
+    serde_json::to_value(schemars::schema_for!(Scene)).unwrap_or_default()
+}
+
+/// The JSON Schema (draft 2020-12) of planning problem files; shipped as
+/// docs/schema/problem.schema.json.
+pub fn problem_schema() -> serde_json::Value {
+    serde_json::to_value(schemars::schema_for!(problem::ProblemSpec)).unwrap_or_default()
+}
+
 /// Most steps a run may take.
 pub const MAX_STEPS: f64 = 1e7;
 /// Most shapes a run may write.

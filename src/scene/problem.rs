@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::Scene;
 
 /// Limits of the tow vessel.
-#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Limits {
     /// `[min, max]` speed, m/s.
@@ -20,9 +20,12 @@ pub struct Limits {
 }
 
 /// A planning problem file.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ProblemSpec {
+    /// The JSON Schema this file follows, for schema-aware editors (ignored by towcable).
+    #[serde(rename = "$schema", default, skip_serializing_if = "Option::is_none")]
+    pub schema: Option<String>,
     /// Free-text name.
     #[serde(default)]
     pub name: Option<String>,
@@ -75,7 +78,7 @@ impl Default for ObjectiveSpec {
     }
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct ObjectiveObject {
     #[serde(default = "min_time")]
@@ -105,7 +108,7 @@ impl<'de> Deserialize<'de> for ObjectiveSpec {
 }
 
 /// The start point on the earth.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OriginSpec {
     /// Latitude, degrees north (WGS84).
@@ -152,7 +155,7 @@ impl<'de> Deserialize<'de> for SceneRef {
 }
 
 /// The goal.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GoalSpec {
     /// Final compass heading, degrees.
@@ -184,7 +187,7 @@ fn steady_tol() -> f64 {
 }
 
 /// Bounds on the total time.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HorizonSpec {
     /// Least total time, s.
@@ -194,7 +197,7 @@ pub struct HorizonSpec {
 }
 
 /// Bands.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ConstraintSpec {
     /// `[min, max]` depth of the named section, m.
@@ -213,7 +216,7 @@ pub struct ConstraintSpec {
 }
 
 /// Planning grid.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PlanningSpec {
     /// Cable segments.
@@ -227,7 +230,7 @@ pub struct PlanningSpec {
 }
 
 /// SCP settings (defaults in [`crate::plan::ScpSettings`]).
-#[derive(Clone, Debug, Serialize, Deserialize, Default)]
+#[derive(Clone, Debug, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ScpSpec {
     /// Iteration limit (100).
@@ -248,7 +251,7 @@ pub struct ScpSpec {
 }
 
 /// Verification settings.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VerificationSpec {
     /// Cable segments of the check (default: 4 times the planning grid).
@@ -278,5 +281,42 @@ fn margin() -> f64 {
 impl Default for VerificationSpec {
     fn default() -> Self {
         Self { segments: None, time_step_s: None, effects: None, rounds: rounds(), margin_m: margin() }
+    }
+}
+
+impl schemars::JsonSchema for ObjectiveSpec {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "ObjectiveSpec".into()
+    }
+
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "description": "What the plan minimises: `min_time` (default) or `least_effort` (a fixed horizon), or an object naming it and the turn-acceleration regularisation's weight (s; 0 turns it off).",
+            "oneOf": [
+                { "type": "string", "enum": ["min_time", "least_effort"] },
+                {
+                    "type": "object",
+                    "properties": {
+                        "kind": { "type": "string", "enum": ["min_time", "least_effort"] },
+                        "turn_accel_weight": { "type": "number", "minimum": 0 }
+                    },
+                    "additionalProperties": false
+                }
+            ]
+        })
+    }
+}
+
+impl schemars::JsonSchema for SceneRef {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "SceneRef".into()
+    }
+
+    fn json_schema(generator: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        let scene = generator.subschema_for::<Scene>();
+        schemars::json_schema!({
+            "description": "The scene: a path relative to the problem file, or the scene inline.",
+            "oneOf": [ { "type": "string" }, scene ]
+        })
     }
 }

@@ -3,9 +3,12 @@
 use serde::{Deserialize, Serialize};
 
 /// A scene: the cable, its tail, the water, the tow point's motion, the grid and the effects.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
+    /// The JSON Schema this file follows, for schema-aware editors (ignored by towcable).
+    #[serde(rename = "$schema", default, skip_serializing_if = "Option::is_none")]
+    pub schema: Option<String>,
     /// Free-text name.
     #[serde(default)]
     pub name: Option<String>,
@@ -35,7 +38,7 @@ pub struct Scene {
 }
 
 /// The cable as ordered sections.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CableSpec {
     /// Sections from the tow point to the tail.
@@ -43,7 +46,7 @@ pub struct CableSpec {
 }
 
 /// One uniform cable section.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SectionSpec {
     /// Name ("tow cable", "array").
@@ -85,7 +88,7 @@ fn one() -> f64 {
 }
 
 /// The tail termination: `"free"` or `{"drogue": {...}}`.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum TailSpec {
     /// A free end.
@@ -95,7 +98,7 @@ pub enum TailSpec {
 }
 
 /// A drogue at the tail.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DrogueSpec {
     /// Drag area `Cd A`, m^2.
@@ -109,7 +112,7 @@ pub struct DrogueSpec {
 }
 
 /// Water properties.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct WaterSpec {
     /// Density, kg/m^3 (default 1025).
@@ -137,7 +140,7 @@ impl Default for WaterSpec {
 }
 
 /// One point of the current profile.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CurrentPoint {
     /// Depth, m (positive down).
@@ -147,7 +150,7 @@ pub struct CurrentPoint {
 }
 
 /// Tow point: depth and motion.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TowPointSpec {
     /// Depth below the surface, m (default 0).
@@ -173,7 +176,7 @@ pub struct TowPointSpec {
 }
 
 /// End condition at the tow point.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Default)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Default, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum EndSpec {
     /// Free to rotate.
@@ -184,7 +187,7 @@ pub enum EndSpec {
 }
 
 /// A clamped end.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ClampedSpec {
     /// Angle of the tangent below the horizontal, pointing aft, degrees.
@@ -192,7 +195,7 @@ pub struct ClampedSpec {
 }
 
 /// Initial vessel state.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StartSpec {
     /// East, m.
@@ -209,7 +212,7 @@ pub struct StartSpec {
 }
 
 /// A maneuver leg.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum LegSpec {
     /// Hold speed and heading.
@@ -221,7 +224,7 @@ pub enum LegSpec {
 }
 
 /// Hold for a time.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HoldSpec {
     /// Duration, s.
@@ -229,7 +232,7 @@ pub struct HoldSpec {
 }
 
 /// A turn.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TurnSpec {
     /// Turn through this angle, degrees (positive).
@@ -250,7 +253,7 @@ pub struct TurnSpec {
 }
 
 /// A speed change.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SpeedSpec {
     /// Target speed, m/s.
@@ -260,7 +263,7 @@ pub struct SpeedSpec {
 }
 
 /// One knot of a planned track.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct KnotSpec {
     /// Time, s.
@@ -278,7 +281,7 @@ pub struct KnotSpec {
 }
 
 /// One sample of a position series.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SampleSpec {
     /// Time, s.
@@ -297,7 +300,7 @@ pub struct SampleSpec {
 }
 
 /// Grid and time stepping.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DiscretisationSpec {
     /// Number of segments (cells).
@@ -324,7 +327,7 @@ pub struct DiscretisationSpec {
 }
 
 /// Newton solver settings.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SolverSpec {
     /// Converged when every scaled Newton update is below this (default 1e-8).

@@ -34,6 +34,7 @@ pub fn section(length: f64, d: f64, mass: f64, weight: f64, ea: f64, cn: f64, ct
 /// The reference tow of the spine issue, straight at `speed`.
 pub fn reference_tow(speed: f64, segments: usize, effects: &[&str]) -> Scene {
     Scene {
+        schema: None,
         name: Some("reference tow".into()),
         description: None,
         cable: CableSpec {

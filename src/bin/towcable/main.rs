@@ -54,6 +54,13 @@ enum Command {
     /// Studies: what accuracy costs in time, and when the reduced model is good enough.
     #[command(subcommand)]
     Study(study::Study),
+    /// Print the JSON Schema (draft 2020-12) of scene or problem files, for schema-aware editors
+    /// (also shipped in docs/schema/).
+    Schema {
+        /// `scene` or `problem`.
+        #[arg(value_parser = ["scene", "problem"])]
+        kind: String,
+    },
 }
 
 struct Progress {
@@ -257,6 +264,12 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
     match cli.command {
         Command::Plan { problem, out } => plan(&problem, &out, cli.quiet),
         Command::Study(s) => study::run(s, cli.quiet),
+        Command::Schema { kind } => {
+            let schema =
+                if kind == "scene" { towcable::scene::scene_schema() } else { towcable::scene::problem_schema() };
+            println!("{}", serde_json::to_string_pretty(&schema).unwrap_or_default());
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Steady { scene, out } => {
             let (_, setup) = load(&scene)?;
             run_dir(&out, cli.quiet)?;
