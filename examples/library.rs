@@ -3,7 +3,7 @@
 //! Run with `cargo run --release --example library`.
 
 use towcable::scene::*;
-use towcable::sim::{self, Observer, StateView, StepRecord};
+use towcable::sim::{Observer, StateView, StepRecord};
 
 /// An observer that remembers the deepest point the array reached.
 #[derive(Default)]
@@ -21,73 +21,24 @@ impl Observer for DeepestTail {
     }
 }
 
-fn section(name: &str, length: f64, d: f64, mass: f64, weight: f64, ea: f64, ct: f64) -> SectionSpec {
-    SectionSpec {
-        name: Some(name.into()),
-        length_m: length,
-        diameter_m: d,
-        mass_kg_m: mass,
-        weight_in_water_n_m: weight,
-        ea_n: ea,
-        ei_n_m2: 0.0,
-        gj_n_m2: 0.0,
-        cn: 1.5,
-        ct,
-        ca: 1.0,
-        a2_n_m: 0.0,
-        a3_n_m: 0.0,
-    }
-}
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    // A 600 m tow cable and a 200 m array, towed at 2.5 m/s, turning 90 degrees to port.
-    let scene = Scene {
-        schema: None,
-        name: Some("library example".into()),
-        description: None,
-        cable: CableSpec {
-            sections: vec![
-                section("tow cable", 600.0, 0.03, 2.2, 14.5, 5e7, 0.01),
-                section("array", 200.0, 0.08, 5.25, 1.0, 2e6, 0.005),
-            ],
-        },
-        tail: TailSpec::Drogue(DrogueSpec { drag_area_m2: 0.05, weight_in_water_n: 0.0, mass_kg: 0.0 }),
-        water: WaterSpec::default(),
-        tow_point: TowPointSpec {
-            depth_m: 0.0,
-            start: Some(StartSpec { x_m: 0.0, y_m: 0.0, heading_deg: 0.0, speed_m_s: 2.5 }),
-            legs: vec![
-                LegSpec::Hold(HoldSpec { duration_s: 30.0 }),
-                LegSpec::Turn(TurnSpec {
-                    by_deg: Some(90.0),
-                    to_heading_deg: None,
-                    direction: Some("port".into()),
-                    rate_deg_s: Some(0.5),
-                    radius_m: None,
-                }),
-            ],
-            series: None,
-            knots: None,
-            end: EndSpec::Pinned,
-        },
-        discretisation: DiscretisationSpec {
-            segments: Some(80),
-            nodes: None,
-            segment_length_m: None,
-            time_step_s: 0.5,
-            duration_s: 400.0,
-            output_interval_s: Some(50.0),
-            rho_infinity: None,
-        },
-        effects: vec!["added_mass".into(), "extension".into()],
-        solver: SolverSpec::default(),
-        twist_measure: None,
-    };
+    // A 600 m tow cable and a 200 m array behind a drogue, towed at 2.5 m/s, turning 90 degrees
+    // to port after 30 s; the reduced model with added mass and extension, 80 segments.
+    let scene = Scene::towed(
+        vec![
+            SectionSpec::new("tow cable", 600.0, 0.03, 2.2, 14.5, 5e7),
+            SectionSpec::new("array", 200.0, 0.08, 5.25, 1.0, 2e6).with_drag(1.5, 0.005),
+        ],
+        2.5,
+    )
+    .with_tail(TailSpec::Drogue(DrogueSpec::new(0.05)))
+    .with_legs(vec![LegSpec::hold(30.0), LegSpec::turn(-90.0, 0.5)])
+    .with_effects(&["added_mass", "extension"])
+    .with_grid(80, 0.5, 400.0);
     // Build once: validation happens here, and only the asked-for effects are bound.
     let setup = scene.build()?;
     let mut deepest = DeepestTail::default();
-    let result =
-        sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut [&mut deepest]);
+    let result = setup.simulate(&mut [&mut deepest]);
     if let Some(f) = &result.failure {
         eprintln!("run failed {f}");
     }

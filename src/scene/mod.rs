@@ -4,6 +4,7 @@
 //! [`CableModel`], resolves the maneuver into a [`TowMotion`], and checks every value, so that bad
 //! input fails here with the field and the reason, never later in the solver.
 
+mod build;
 pub mod problem;
 mod strict;
 mod types;
