@@ -79,13 +79,15 @@ impl ProblemSpec {
     /// Reads and validates a problem file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<(ProblemSpec, Scene), SceneError> {
         let p = path.as_ref();
-        let spec: ProblemSpec = crate::scene::parse_document(&crate::scene::read_capped(p)?)?;
+        Self::from_json(&crate::scene::read_capped(p)?, p.parent().unwrap_or(Path::new(".")))
+    }
+
+    /// Parses a problem from JSON text; a scene given by path is read relative to `base`.
+    pub fn from_json(text: &str, base: &Path) -> Result<(ProblemSpec, Scene), SceneError> {
+        let spec: ProblemSpec = crate::scene::parse_document(text)?;
         let scene = match &spec.scene {
             SceneRef::Inline(s) => (**s).clone(),
-            SceneRef::Path(rel) => {
-                let base = p.parent().unwrap_or(Path::new("."));
-                Scene::from_file(base.join(rel)).map_err(|e| invalid("scene", format!("{e}")))?
-            }
+            SceneRef::Path(rel) => Scene::from_file(base.join(rel)).map_err(|e| invalid("scene", format!("{e}")))?,
         };
         Ok((spec, scene))
     }

@@ -1,0 +1,130 @@
+//! Python bindings: the same JSON in, the same results out as the command line. The heavy work
+//! runs with the GIL released, so Python threads run simulations in parallel.
+
+use std::path::Path;
+
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use serde_json::{json, Value};
+
+use towcable::output::{self, RunInfo, TimeseriesRow};
+use towcable::plan::{export, ProblemSpec};
+use towcable::sim::SimResult;
+use towcable::{Scene, SceneError as RustSceneError};
+
+create_exception!(_towcable, SceneError, PyValueError, "A scene or problem that cannot be used: the message names the field (its JSON path) and the reason.");
+
+fn scene_error(e: RustSceneError) -> PyErr {
+    let path = match &e {
+        RustSceneError::Schema { path, .. } | RustSceneError::Invalid { path, .. } => Some(path.clone()),
+        _ => None,
+    };
+    let err = SceneError::new_err(e.to_string());
+    Python::with_gil(|py| {
+        let _ = err.value(py).setattr("path", path);
+    });
+    err
+}
+
+/// Columns of the time series, keyed as in timeseries.csv.
+fn columns(result: &SimResult) -> Value {
+    let mut cols = serde_json::Map::new();
+    for r in &result.records {
+        if let Value::Object(row) = serde_json::to_value(TimeseriesRow::from(r)).unwrap_or_default() {
+            for (k, v) in row {
+                cols.entry(k).or_insert_with(|| Value::Array(Vec::new())).as_array_mut().map(|a| a.push(v));
+            }
+        }
+    }
+    Value::Object(cols)
+}
+
+fn shapes(result: &SimResult) -> Value {
+    Value::Array(
+        result
+            .shapes
+            .iter()
+            .map(|sh| {
+                json!({
+                    "t_s": sh.t,
+                    "s_m": sh.s,
+                    "x_m": sh.r.iter().map(|p| p[0]).collect::<Vec<_>>(),
+                    "y_m": sh.r.iter().map(|p| p[1]).collect::<Vec<_>>(),
+                    "depth_m": sh.r.iter().map(|p| -p[2] + 0.0).collect::<Vec<_>>(),
+                    "tension_n": sh.tension,
+                })
+            })
+            .collect(),
+    )
+}
+
+fn run_scene(py: Python<'_>, text: &str, name: &str, command: &'static str) -> PyResult<String> {
+    let scene = Scene::from_json(text).map_err(scene_error)?;
+    let setup = scene.build().map_err(scene_error)?;
+    let name = name.to_string();
+    let out = py.allow_threads(move || {
+        let result = if command == "steady" { setup.steady() } else { setup.simulate(&mut []) };
+        let info = RunInfo {
+            command,
+            scene: &name,
+            effects: setup.model.effects.iter().map(|e| e.name()).collect(),
+            time_step_s: setup.settings.time_step,
+        };
+        json!({"summary": output::summary(&info, &result), "timeseries": columns(&result), "shapes": shapes(&result)})
+    });
+    Ok(out.to_string())
+}
+
+/// The steady tow of a scene given as JSON text: summary, time series columns and shape.
+#[pyfunction]
+fn steady(py: Python<'_>, scene_json: &str, name: &str) -> PyResult<String> {
+    run_scene(py, scene_json, name, "steady")
+}
+
+/// A simulation of a scene given as JSON text.
+#[pyfunction]
+fn simulate(py: Python<'_>, scene_json: &str, name: &str) -> PyResult<String> {
+    run_scene(py, scene_json, name, "simulate")
+}
+
+/// Plans a problem given as JSON text (a scene path in it is read relative to `base_dir`):
+/// plan.json, verification.json and helm.csv's columns.
+#[pyfunction]
+fn plan(py: Python<'_>, problem_json: &str, base_dir: &str) -> PyResult<String> {
+    let (spec, scene) = ProblemSpec::from_json(problem_json, Path::new(base_dir)).map_err(scene_error)?;
+    let setup = spec.build(&scene).map_err(scene_error)?;
+    let out = py.allow_threads(move || {
+        let start = std::time::Instant::now();
+        match towcable::plan::plan_with_rounds(&setup, &mut towcable::plan::Quiet) {
+            Err(e) => json!({"plan": {"status": "failed", "error": e.to_string()}, "verification": null, "helm": null}),
+            Ok(outcome) => {
+                let helm = export::helm_samples(&outcome.plan, setup.origin.as_ref());
+                let mut cols = serde_json::Map::new();
+                for s in &helm {
+                    if let Value::Object(row) = serde_json::to_value(s).unwrap_or_default() {
+                        for (k, v) in row {
+                            cols.entry(k).or_insert_with(|| Value::Array(Vec::new())).as_array_mut().map(|a| a.push(v));
+                        }
+                    }
+                }
+                json!({
+                    "plan": output::plan_json(&outcome, &setup, start.elapsed().as_secs_f64()),
+                    "verification": serde_json::to_value(&outcome.check).unwrap_or_default(),
+                    "helm": Value::Object(cols),
+                })
+            }
+        }
+    });
+    Ok(out.to_string())
+}
+
+/// The Rust core of the towcable package.
+#[pymodule]
+fn _towcable(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("SceneError", m.py().get_type::<SceneError>())?;
+    m.add_function(wrap_pyfunction!(steady, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(plan, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,97 @@
+"""The Python package against the command line, on the shipped problems."""
+
+import csv
+import json
+import os
+import subprocess
+import tempfile
+import threading
+
+import numpy as np
+import pytest
+
+import towcable
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+UTURN = os.path.join(ROOT, "problems", "u-turn.json")
+
+
+def cli():
+    exe = os.environ.get("TOWCABLE_BIN", os.path.join(ROOT, "target", "release", "towcable"))
+    if not os.path.exists(exe):
+        pytest.skip("the towcable binary is not built (cargo build --release)")
+    return exe
+
+
+def test_simulate_equals_the_command_line():
+    run = towcable.simulate(UTURN)
+    assert run.status == "completed"
+    with tempfile.TemporaryDirectory() as d:
+        subprocess.run([cli(), "simulate", UTURN, "--out", d, "--quiet"], check=True)
+        with open(os.path.join(d, "timeseries.csv")) as f:
+            rows = list(csv.DictReader(f))
+        with open(os.path.join(d, "summary.json")) as f:
+            summary = json.load(f)
+        with open(os.path.join(d, "shapes.csv")) as f:
+            shape_times = sorted({float(r["t_s"]) for r in csv.DictReader(f)})
+    assert len(rows) == len(run.timeseries["t_s"])
+    for col in ["t_s", "tail_depth_m", "tow_tension_n", "min_tension_n", "tail_x_m", "tail_y_m"]:
+        cli_values = np.array([float(r[col]) for r in rows])
+        assert np.max(np.abs(cli_values - run.timeseries[col])) <= 1e-9 * max(1.0, np.max(np.abs(cli_values))), col
+    assert run.summary["extremes"] == summary["extremes"]
+    assert [s["t_s"] for s in run.shapes] == shape_times
+    assert len(run.shapes[-1]["depth_m"]) == 101
+
+
+def test_a_dict_and_a_path_give_the_same_result():
+    with open(UTURN) as f:
+        scene = json.load(f)
+    a, b = towcable.steady(UTURN), towcable.steady(scene)
+    assert a.summary["extremes"] == b.summary["extremes"]
+    assert np.array_equal(a.shapes[0]["depth_m"], b.shapes[0]["depth_m"])
+
+
+def test_a_bad_field_is_named():
+    with open(UTURN) as f:
+        scene = json.load(f)
+    scene["cable"]["sections"][0]["diameter_m"] = -1
+    with pytest.raises(towcable.SceneError) as e:
+        towcable.simulate(scene)
+    assert isinstance(e.value, ValueError)
+    assert "cable.sections[0].diameter_m" in str(e.value)
+    assert e.value.path == "cable.sections[0].diameter_m"
+
+
+def test_a_failed_run_is_a_result():
+    run = towcable.simulate(os.path.join(ROOT, "problems", "stop.json"))
+    assert run.status == "failed"
+    assert "slack" in run.summary["failure"]["reason"]
+    assert len(run.timeseries["t_s"]) > 10
+
+
+def test_two_threads_give_two_correct_results():
+    with open(UTURN) as f:
+        scene = json.load(f)
+    fast = dict(scene, tow_point=dict(scene["tow_point"], start=dict(scene["tow_point"]["start"], speed_m_s=3.5)))
+    alone = [towcable.simulate(scene), towcable.simulate(fast)]
+    out = [None, None]
+
+    def work(i, s):
+        out[i] = towcable.simulate(s)
+
+    threads = [threading.Thread(target=work, args=(0, scene)), threading.Thread(target=work, args=(1, fast))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for got, want in zip(out, alone):
+        assert np.array_equal(got.timeseries["tail_depth_m"], want.timeseries["tail_depth_m"])
+    assert out[0].summary["extremes"] != out[1].summary["extremes"]
+
+
+def test_plan_gives_the_plan_its_check_and_the_helm():
+    res = towcable.plan(os.path.join(ROOT, "problems", "line-turn-on-line.json"))
+    assert res.status in ("converged", "stalled", "iteration_limit")
+    assert res.verification["passed"] is True
+    assert res.helm["t_s"][0] == 0.0 and "lat_deg" in res.helm
+    assert len(res.plan["t_s"]) == len(res.plan["vessel"])
