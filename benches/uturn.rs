@@ -25,7 +25,7 @@ fn uturn(c: &mut Criterion) {
     for (name, extra) in sets {
         let path = format!("{}/problems/u-turn.json", env!("CARGO_MANIFEST_DIR"));
         let mut scene = Scene::from_file(path).unwrap();
-        scene.effects.extend(extra.iter().map(|e| e.to_string()));
+        scene.effects.extend(extra.iter().map(|e| towcable::model::Effect::from_name(e).expect("a known effect")));
         let setup = scene.build().unwrap();
         g.bench_function(format!("{name}, 100 segments, 900 s, dt 0.5 s"), |b| {
             b.iter(|| {

@@ -2,6 +2,7 @@
 //!
 //! Run with `cargo run --release --example library`.
 
+use towcable::model::Effect;
 use towcable::scene::*;
 use towcable::sim::{Observer, StateView, StepRecord};
 
@@ -33,7 +34,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )
     .with_tail(TailSpec::Drogue(DrogueSpec::new(0.05)))
     .with_legs(vec![LegSpec::hold(30.0), LegSpec::turn(-90.0, 0.5)])
-    .with_effects(&["added_mass", "extension"])
+    .with_effects(&[Effect::AddedMass, Effect::Extension])
     .with_grid(80, 0.5, 400.0);
     // Build once: validation happens here, and only the asked-for effects are bound.
     let setup = scene.build()?;

@@ -400,7 +400,7 @@ fn full_jacobian_every_effect_drogue_sheared_current_report_twist() {
     ];
     s.tail = TailSpec::Drogue(DrogueSpec { drag_area_m2: 0.3, weight_in_water_n: 40.0, mass_kg: 25.0 });
     check_full_jacobian(&s, 22);
-    s.twist_measure = Some("report".into());
+    s.twist_measure = Some(TwistMeasure::Report);
     check_full_jacobian(&s, 23);
 }
 

@@ -7,6 +7,7 @@ use nalgebra::Vector3;
 use towcable::ad::Quat;
 use towcable::disc::full::FullDiscretisation;
 use towcable::disc::{AnyDisc, Boundary, Grid};
+use towcable::model::{Effect, TwistMeasure};
 use towcable::scene::*;
 use towcable::sim::{self, steady_with_tail_torque, Stepper};
 
@@ -283,7 +284,7 @@ fn complete_model_tends_to_the_reduced_as_ei_vanishes() {
             let reduced = run(&base(n));
             for scale in [1.0, 1e-2, 1e-4] {
                 let mut s = base(n);
-                s.effects.extend(extra.iter().map(|e| e.to_string()));
+                s.effects.extend(extra.iter().map(|e| Effect::from_name(e).expect("a known effect")));
                 for sec in &mut s.cable.sections {
                     sec.ei_n_m2 *= scale;
                 }
@@ -342,8 +343,8 @@ fn the_two_twist_measures_agree_in_a_vertical_plane_and_differ_in_a_turn() {
     // phi' cos(theta) = 0 when the cable stays in a vertical plane, so psi' = kappa3 there.
     let run = |measure: &str, turn: bool| {
         let mut s = Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/u-turn.json")).unwrap();
-        s.effects.extend(["bending".to_string(), "torsion".to_string()]);
-        s.twist_measure = Some(measure.into());
+        s.effects.extend([Effect::Bending, Effect::Torsion]);
+        s.twist_measure = Some(if measure == "report" { TwistMeasure::Report } else { TwistMeasure::Geometric });
         s.discretisation.segments = Some(52);
         s.discretisation.time_step_s = 1.0;
         s.discretisation.duration_s = if turn { 300.0 } else { 60.0 };

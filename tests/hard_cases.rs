@@ -3,6 +3,7 @@
 
 mod common;
 
+use towcable::model::Effect;
 use towcable::scene::*;
 use towcable::sim::{self, SimResult, Status};
 
@@ -73,7 +74,7 @@ fn hard_stop_goes_slack_and_bending_runs_through() {
     s.discretisation.duration_s = 240.0;
     // The reduced model must stop with a slack report ...
     let mut reduced = s.clone();
-    reduced.effects = vec!["added_mass".into(), "extension".into()];
+    reduced.effects = vec![Effect::AddedMass, Effect::Extension];
     let r = run(&reduced);
     assert_eq!(r.status, Status::Failed);
     assert!(r.failure.as_ref().unwrap().reason.contains("slack"));
@@ -193,7 +194,7 @@ fn very_limp_cable_with_the_complete_model() {
     // The classical limit: without bending stiffness the complete model is the tension-and-drag
     // model (same added mass and extension), node for node.
     let mut reduced = s.clone();
-    reduced.effects = vec!["added_mass".into(), "extension".into()];
+    reduced.effects = vec![Effect::AddedMass, Effect::Extension];
     let red = run(&reduced);
     assert_eq!(red.status, Status::Completed, "{:?}", red.failure);
     let gap = tail_depth_gap(&r, &red);

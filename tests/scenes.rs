@@ -11,6 +11,17 @@ fn build(v: &serde_json::Value) -> Result<towcable::Setup, SceneError> {
     Scene::from_json(&v.to_string())?.build()
 }
 
+/// A refusal at `path` mentioning `words`, whether by the parser (a typed field) or validation.
+fn expect_named(v: serde_json::Value, path: &str, words: &str) {
+    match build(&v) {
+        Err(SceneError::Invalid { path: p, reason: m }) | Err(SceneError::Schema { path: p, message: m }) => {
+            assert_eq!(p, path, "message: {m}");
+            assert!(m.contains(words), "`{m}` should mention `{words}`");
+        }
+        other => panic!("expected a refusal at {path}, got {other:?}"),
+    }
+}
+
 fn expect_invalid(v: serde_json::Value, path: &str, words: &str) {
     match build(&v) {
         Err(SceneError::Invalid { path: p, reason }) => {
@@ -69,7 +80,7 @@ fn a_turn_with_zero_rate_is_rejected() {
 fn unknown_direction_is_rejected() {
     let mut v = reference();
     v["tow_point"]["legs"][1]["turn"]["direction"] = "left".into();
-    expect_invalid(v, "tow_point.legs[1].turn.direction", "starboard");
+    expect_named(v, "tow_point.legs[1].turn.direction", "starboard");
 }
 
 #[test]
@@ -104,7 +115,10 @@ fn current_depths_must_increase() {
 fn unknown_and_future_effects_are_named() {
     let mut v = reference();
     v["effects"] = serde_json::json!(["added_mass", "magic"]);
-    expect_invalid(v, "effects[1]", "unknown effect");
+    expect_named(v, "effects[1]", "unknown effect");
+    let mut v = reference();
+    v["effects"] = serde_json::json!(["shear"]);
+    expect_named(v, "effects[0]", "come with `bending`");
     let mut v = reference();
     v["effects"] = serde_json::json!(["torsion"]);
     expect_invalid(v, "effects[0]", "need `bending`");

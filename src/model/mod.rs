@@ -63,6 +63,43 @@ impl Effect {
     }
 }
 
+// In files an effect is its name; by hand so that a misnamed one gets a hint.
+impl serde::Serialize for Effect {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Effect {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let name = String::deserialize(d)?;
+        match Effect::from_name(&name) {
+            Some(e) => Ok(e),
+            None if name == "shear" => {
+                Err(D::Error::custom("shear forces come with `bending` (they are the moments' reaction)"))
+            }
+            None => Err(D::Error::custom(format!(
+                "unknown effect `{name}` (known: drag, added_mass, extension, bending, torsion, rotary_inertia)"
+            ))),
+        }
+    }
+}
+
+impl schemars::JsonSchema for Effect {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Effect".into()
+    }
+
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "description": "An effect on top of tension and drag.",
+            "type": "string",
+            "enum": ["drag", "added_mass", "extension", "bending", "torsion", "rotary_inertia"]
+        })
+    }
+}
+
 /// The physical properties of one cable section, with the optional effects already bound.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SectionModel {
@@ -99,8 +136,9 @@ pub struct TorsionModel {
     pub a3: f64,
 }
 
-/// The twist measure `tau` in the torsion laws.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+/// The twist measure `tau` in the torsion laws; in files `"geometric"` or `"report"`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
 pub enum TwistMeasure {
     /// The geometric twist `kappa3 = phi' cos(theta) + psi'` (recommended; frame-indifferent).
     #[default]

@@ -2,10 +2,12 @@
 //! the file format has stays reachable, and the result is checked by [`Scene::build`] as a file
 //! would be.
 
+use super::TurnDirection;
 use super::{
     CableSpec, DiscretisationSpec, DrogueSpec, EndSpec, HoldSpec, LegSpec, Scene, SectionSpec, SolverSpec, SpeedSpec,
     StartSpec, TailSpec, TowPointSpec, TurnSpec, WaterSpec,
 };
+use crate::model::Effect;
 use crate::sim::{self, Observer, SimResult};
 
 impl SectionSpec {
@@ -70,7 +72,7 @@ impl LegSpec {
         LegSpec::Turn(TurnSpec {
             by_deg: Some(by_deg.abs()),
             to_heading_deg: None,
-            direction: Some(if by_deg < 0.0 { "port" } else { "starboard" }.into()),
+            direction: Some(if by_deg < 0.0 { TurnDirection::Port } else { TurnDirection::Starboard }),
             rate_deg_s: Some(rate_deg_s),
             radius_m: None,
         })
@@ -138,7 +140,7 @@ impl Scene {
             3.0,
         )
         .with_tail(TailSpec::Drogue(DrogueSpec::new(0.05)))
-        .with_effects(&["added_mass", "extension"])
+        .with_effects(&[Effect::AddedMass, Effect::Extension])
         .with_grid(100, 0.5, 600.0)
     }
 
@@ -154,10 +156,9 @@ impl Scene {
         self
     }
 
-    /// With effects (names as in the file: `added_mass`, `extension`, `bending`, `torsion`,
-    /// `rotary_inertia`).
-    pub fn with_effects(mut self, effects: &[&str]) -> Self {
-        self.effects = effects.iter().map(|e| e.to_string()).collect();
+    /// With effects on top of tension and drag.
+    pub fn with_effects(mut self, effects: &[Effect]) -> Self {
+        self.effects = effects.to_vec();
         self
     }
 

@@ -14,12 +14,13 @@ use std::sync::Arc;
 
 pub use types::{
     CableSpec, ClampedSpec, CurrentPoint, DiscretisationSpec, DrogueSpec, EndSpec, HoldSpec, KnotSpec, LegSpec,
-    SampleSpec, Scene, SectionSpec, SolverSpec, SpeedSpec, StartSpec, TailSpec, TowPointSpec, TurnSpec, WaterSpec,
+    SampleSpec, Scene, SectionSpec, SolverSpec, SpeedSpec, StartSpec, TailSpec, TowPointSpec, TurnDirection, TurnSpec,
+    WaterSpec,
 };
 
 use crate::model::{
     AddedMassLaw, CableModel, CurrentProfile, Effect, HydroSection, Morison, SectionModel, TailModel, TorsionModel,
-    TowEnd, TwistMeasure,
+    TowEnd,
 };
 use crate::motion::{Leg, LegPath, SeriesPath, TowMotion, VesselState};
 use crate::settings::{default_rho_infinity, SimSettings};
@@ -114,7 +115,7 @@ impl Scene {
         let torsion_on = effects.contains(&Effect::Torsion);
         let rotary_on = effects.contains(&Effect::RotaryInertia);
         if (torsion_on || rotary_on) && !bending_on {
-            let k = self.effects.iter().position(|e| e == "torsion" || e == "rotary_inertia").unwrap_or(0);
+            let k = self.effects.iter().position(|e| matches!(e, Effect::Torsion | Effect::RotaryInertia)).unwrap_or(0);
             return Err(invalid(
                 format!("effects[{k}]"),
                 "torsion and rotary_inertia need `bending` (they act on the cable's frame)",
@@ -126,13 +127,7 @@ impl Scene {
                 "applies only with the `torsion` effect (without it there is no twist)",
             ));
         }
-        let twist_measure = match self.twist_measure.as_deref() {
-            None | Some("geometric") => TwistMeasure::Geometric,
-            Some("report") => TwistMeasure::Report,
-            Some(other) => {
-                return Err(invalid("twist_measure", format!("`{other}` is neither `geometric` nor `report`")))
-            }
-        };
+        let twist_measure = self.twist_measure.unwrap_or_default();
 
         if self.cable.sections.is_empty() {
             return Err(invalid("cable.sections", "the cable needs at least one section"));
@@ -326,26 +321,15 @@ impl Scene {
     /// The effects the scene asks for, sorted, drag always included.
     pub fn effects(&self) -> Result<Vec<Effect>, SceneError> {
         let mut out = vec![Effect::Drag];
-        for (k, name) in self.effects.iter().enumerate() {
-            let path = format!("effects[{k}]");
-            if let Some(first) = self.effects[..k].iter().position(|n| n == name) {
-                return Err(invalid(path, format!("`{name}` is listed twice (also effects[{first}])")));
+        for (k, e) in self.effects.iter().enumerate() {
+            if let Some(first) = self.effects[..k].iter().position(|n| n == e) {
+                return Err(invalid(
+                    format!("effects[{k}]"),
+                    format!("`{}` is listed twice (also effects[{first}])", e.name()),
+                ));
             }
-            match Effect::from_name(name) {
-                Some(e) => {
-                    if !out.contains(&e) {
-                        out.push(e)
-                    }
-                }
-                None if name == "shear" => {
-                    return Err(invalid(path, "shear forces come with `bending` (they are the moments' reaction)"));
-                }
-                None => {
-                    return Err(invalid(
-                        path,
-                        format!("unknown effect `{name}` (known: drag, added_mass, extension, bending, torsion, rotary_inertia)"),
-                    ));
-                }
+            if !out.contains(e) {
+                out.push(*e);
             }
         }
         out.sort();
@@ -467,15 +451,9 @@ impl Scene {
                             Leg::Speed { accel: s.accel_m_s2 * dv.signum(), duration: dv.abs() / s.accel_m_s2 }
                         }
                         LegSpec::Turn(t) => {
-                            let sign = match t.direction.as_deref() {
-                                None | Some("starboard") => 1.0,
-                                Some("port") => -1.0,
-                                Some(other) => {
-                                    return Err(invalid(
-                                        p("turn.direction"),
-                                        format!("`{other}` is neither `starboard` nor `port`"),
-                                    ))
-                                }
+                            let sign = match t.direction {
+                                None | Some(TurnDirection::Starboard) => 1.0,
+                                Some(TurnDirection::Port) => -1.0,
                             };
                             let angle = match (t.by_deg, t.to_heading_deg) {
                                 (Some(by), None) => {

@@ -262,7 +262,7 @@ pub struct VerificationSpec {
     pub time_step_s: Option<f64>,
     /// Effects of the check (default: the scene's).
     #[serde(default)]
-    pub effects: Option<Vec<String>>,
+    pub effects: Option<Vec<crate::model::Effect>>,
     /// Re-planning rounds with the bands tightened by what the check measured (default 3).
     #[serde(default = "rounds")]
     pub rounds: usize,

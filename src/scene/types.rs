@@ -28,13 +28,13 @@ pub struct Scene {
     pub discretisation: DiscretisationSpec,
     /// Effects to include besides drag: `added_mass`, `extension`.
     #[serde(default)]
-    pub effects: Vec<String>,
+    pub effects: Vec<crate::model::Effect>,
     /// Newton solver settings.
     #[serde(default)]
     pub solver: SolverSpec,
     /// Twist measure of the torsion laws: `"geometric"` (default) or `"report"` (psi' alone).
     #[serde(default)]
-    pub twist_measure: Option<String>,
+    pub twist_measure: Option<crate::model::TwistMeasure>,
 }
 
 /// The cable as ordered sections.
@@ -223,6 +223,16 @@ pub enum LegSpec {
     Speed(SpeedSpec),
 }
 
+/// Which way a turn goes.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum TurnDirection {
+    /// To starboard (clockwise seen from above): the heading increases.
+    Starboard,
+    /// To port.
+    Port,
+}
+
 /// Hold for a time.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -243,7 +253,7 @@ pub struct TurnSpec {
     pub to_heading_deg: Option<f64>,
     /// `"starboard"` (default) or `"port"`.
     #[serde(default)]
-    pub direction: Option<String>,
+    pub direction: Option<TurnDirection>,
     /// Turn rate, deg/s.
     #[serde(default)]
     pub rate_deg_s: Option<f64>,

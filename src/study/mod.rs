@@ -78,7 +78,8 @@ impl EffectSet {
 /// The scene with its effects, grid and time step replaced.
 pub fn variant(scene: &Scene, effects: &[String], segments: Option<usize>, time_step_s: Option<f64>) -> Scene {
     let mut s = scene.clone();
-    s.effects = effects.to_vec();
+    // The study's effect sets hold names it has checked against the known effects.
+    s.effects = effects.iter().filter_map(|e| crate::model::Effect::from_name(e)).collect();
     if let Some(n) = segments {
         s.discretisation.segments = Some(n);
         s.discretisation.nodes = None;

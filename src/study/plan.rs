@@ -2,6 +2,7 @@
 //! reduced model and with the complete one on the same check grid, and report the margins the
 //! complete model takes away.
 
+use crate::model::Effect;
 use serde::Serialize;
 
 use super::EFFECTS;
@@ -88,7 +89,7 @@ pub fn run_plan_study(
     let setup = spec.build(scene).map_err(|e| e.to_string())?;
     let outcome = plan_with_rounds(&setup, observer).map_err(|e| e.to_string())?;
     let plan = &outcome.plan;
-    let check = |effects: Vec<String>| -> Result<(Verification, CheckSeries), SceneError> {
+    let check = |effects: Vec<Effect>| -> Result<(Verification, CheckSeries), SceneError> {
         let mut s = spec.clone();
         s.verification.effects = Some(effects);
         let su = s.build(scene)?;
@@ -120,17 +121,18 @@ pub fn run_plan_study(
         Ok((v, series))
     };
     // The planning model: the scene's effects that the reduced path carries.
-    let planning: Vec<String> =
-        scene.effects.iter().filter(|e| matches!(e.as_str(), "added_mass" | "extension")).cloned().collect();
+    let planning: Vec<Effect> =
+        scene.effects.iter().filter(|e| matches!(e, Effect::AddedMass | Effect::Extension)).copied().collect();
     let (reduced, reduced_series) = check(planning.clone()).map_err(|e| e.to_string())?;
-    let (full, full_series) = check(EFFECTS.iter().map(|e| e.to_string()).collect()).map_err(|e| e.to_string())?;
+    let (full, full_series) =
+        check(EFFECTS.iter().filter_map(|e| Effect::from_name(e)).collect()).map_err(|e| e.to_string())?;
     let (rm, fm) = (Margins::of(&reduced, spec), Margins::of(&full, spec));
     Ok(PlanStudy {
         problem: spec.name.clone().unwrap_or_else(|| "problem".into()),
         status: format!("{:?}", plan.status),
         time_s: plan.duration(),
         check_segments: setup.check_segments,
-        planning_effects: planning,
+        planning_effects: planning.iter().map(|e| e.name().to_string()).collect(),
         lost: Margins {
             deep_m: rm.deep_m - fm.deep_m,
             shallow_m: rm.shallow_m - fm.shallow_m,

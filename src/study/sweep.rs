@@ -53,7 +53,7 @@ pub fn point_scene(scene: &Scene, speed: f64, rate: f64) -> Scene {
         LegSpec::Turn(TurnSpec {
             by_deg: Some(180.0),
             to_heading_deg: None,
-            direction: Some("starboard".into()),
+            direction: Some(crate::scene::TurnDirection::Starboard),
             rate_deg_s: Some(rate),
             radius_m: None,
         }),

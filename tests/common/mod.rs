@@ -62,7 +62,7 @@ pub fn reference_tow(speed: f64, segments: usize, effects: &[&str]) -> Scene {
             output_interval_s: None,
             rho_infinity: None,
         },
-        effects: effects.iter().map(|s| s.to_string()).collect(),
+        effects: effects.iter().map(|s| towcable::model::Effect::from_name(s).expect("a known effect")).collect(),
         solver: SolverSpec::default(),
         twist_measure: None,
     }
