@@ -100,6 +100,27 @@ impl DiscretisationSpec {
     }
 }
 
+impl Default for DiscretisationSpec {
+    /// 50 segments at 0.5 s for 600 s.
+    fn default() -> Self {
+        DiscretisationSpec::new(50, 0.5, 600.0)
+    }
+}
+
+impl Default for TowPointSpec {
+    /// At the surface, from the origin heading north at rest, pinned, no legs.
+    fn default() -> Self {
+        TowPointSpec {
+            depth_m: 0.0,
+            start: Some(StartSpec { x_m: 0.0, y_m: 0.0, heading_deg: 0.0, speed_m_s: 0.0 }),
+            legs: Vec::new(),
+            series: None,
+            knots: None,
+            end: EndSpec::Pinned,
+        }
+    }
+}
+
 impl Scene {
     /// The cable `sections` (from the tow point) towed at the surface from the origin, heading
     /// north at `speed_m_s`, with a free tail, on 50 segments at 0.5 s for 600 s, the reduced
@@ -113,14 +134,10 @@ impl Scene {
             tail: TailSpec::Free,
             water: WaterSpec::default(),
             tow_point: TowPointSpec {
-                depth_m: 0.0,
                 start: Some(StartSpec { x_m: 0.0, y_m: 0.0, heading_deg: 0.0, speed_m_s }),
-                legs: Vec::new(),
-                series: None,
-                knots: None,
-                end: EndSpec::Pinned,
+                ..TowPointSpec::default()
             },
-            discretisation: DiscretisationSpec::new(50, 0.5, 600.0),
+            discretisation: DiscretisationSpec::default(),
             effects: Vec::new(),
             solver: SolverSpec::default(),
             twist_measure: None,
