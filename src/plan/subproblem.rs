@@ -41,7 +41,18 @@ impl std::fmt::Display for SubproblemStatus {
             Self::NotRun => f.write_str("not run"),
             Self::SingularStep(k) => write!(f, "singular box step at step {k}"),
             Self::SetupFailed => f.write_str("subproblem setup failed"),
-            Self::Clarabel(s) => write!(f, "{s:?}"),
+            Self::Clarabel(s) => f.write_str(match s {
+                SolverStatus::Unsolved => "not solved",
+                SolverStatus::Solved => "solved",
+                SolverStatus::AlmostSolved => "solved to reduced accuracy",
+                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => "infeasible",
+                SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => "unbounded",
+                SolverStatus::MaxIterations => "stopped at Clarabel's iteration limit",
+                SolverStatus::MaxTime => "stopped at Clarabel's time limit",
+                SolverStatus::NumericalError => "numerical error in Clarabel",
+                SolverStatus::InsufficientProgress => "Clarabel made insufficient progress",
+                SolverStatus::CallbackTerminated => "stopped by a callback",
+            }),
         }
     }
 }

@@ -129,7 +129,10 @@ pub fn run_plan_study(
     let (rm, fm) = (Margins::of(&reduced, spec), Margins::of(&full, spec));
     Ok(PlanStudy {
         problem: spec.name.clone().unwrap_or_else(|| "problem".into()),
-        status: format!("{:?}", plan.status),
+        status: match &plan.infeasible {
+            Some(miss) => format!("{} ({miss})", plan.status),
+            None => plan.status.to_string(),
+        },
         time_s: plan.duration(),
         check_segments: setup.check_segments,
         planning_effects: planning.iter().map(|e| e.name().to_string()).collect(),

@@ -215,7 +215,8 @@ pub fn merge(dir: &Path) -> Result<Vec<SweepPoint>, String> {
     }
     let missing: Vec<usize> = (0..n).filter(|i| !found.iter().any(|f| f.0 == *i)).collect();
     if !missing.is_empty() {
-        return Err(format!("missing shards {missing:?} of {n}"));
+        let list: Vec<String> = missing.iter().map(|i| i.to_string()).collect();
+        return Err(format!("missing shards [{}] of {n}", list.join(", ")));
     }
     let mut points: Vec<SweepPoint> = Vec::new();
     let mut owner: std::collections::BTreeMap<usize, String> = Default::default();

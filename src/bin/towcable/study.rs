@@ -184,10 +184,10 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
                         )
                     })
                     .collect();
+                let (rn, rdt, re) = &report.reference;
                 eprintln!(
-                    "{} runs against {:?}; Pareto front: {} -> {}",
+                    "{} runs against the reference ({re}, {rn} segments, time step {rdt} s); Pareto front: {} -> {}",
                     report.rows.len(),
-                    report.reference,
                     front.join("; "),
                     out.display()
                 );
