@@ -57,7 +57,8 @@ pub enum Objective {
 /// `w * integral |turn acceleration| dt / r_max`, the turn rate's total variation over its
 /// limit (so a clean turn to the limit and out again costs `2 w`). An exact (L1) penalty:
 /// plateaus and clean ramps stay, chatter that buys less time than it costs goes. On
-/// line-turn.json it costs 0.4 % of the maneuver time against a weight of 0 (docs/problems.md).
+/// line-turn.json it costs 1.3 % of the maneuver time against a weight of 0 (1304.4 s against
+/// 1288.2 s; docs/problems.md).
 pub const TURN_ACCEL_WEIGHT: f64 = 12.0;
 
 /// SCP settings.
