@@ -27,13 +27,15 @@ fn scene_error(e: RustSceneError) -> PyErr {
     err
 }
 
-/// Columns of the time series, keyed as in timeseries.csv.
-fn columns(result: &SimResult) -> Value {
+/// Rows turned into columns keyed by the rows' field names (as the CSV files' headers).
+fn columns<T: serde::Serialize>(rows: impl IntoIterator<Item = T>) -> Value {
     let mut cols = serde_json::Map::new();
-    for r in &result.records {
-        if let Value::Object(row) = serde_json::to_value(TimeseriesRow::from(r)).unwrap_or_default() {
+    for r in rows {
+        if let Value::Object(row) = serde_json::to_value(r).unwrap_or_default() {
             for (k, v) in row {
-                cols.entry(k).or_insert_with(|| Value::Array(Vec::new())).as_array_mut().map(|a| a.push(v));
+                if let Value::Array(a) = cols.entry(k).or_insert_with(|| Value::Array(Vec::new())) {
+                    a.push(v);
+                }
             }
         }
     }
@@ -71,7 +73,11 @@ fn run_scene(py: Python<'_>, text: &str, name: &str, command: &'static str) -> P
             effects: setup.model.effects.iter().map(|e| e.name()).collect(),
             time_step_s: setup.settings.time_step,
         };
-        json!({"summary": output::summary(&info, &result), "timeseries": columns(&result), "shapes": shapes(&result)})
+        json!({
+            "summary": output::summary(&info, &result),
+            "timeseries": columns(result.records.iter().map(TimeseriesRow::from)),
+            "shapes": shapes(&result),
+        })
     });
     Ok(out.to_string())
 }
@@ -100,18 +106,10 @@ fn plan(py: Python<'_>, problem_json: &str, base_dir: &str) -> PyResult<String> 
             Err(e) => json!({"plan": {"status": "failed", "error": e.to_string()}, "verification": null, "helm": null}),
             Ok(outcome) => {
                 let helm = export::helm_samples(&outcome.plan, setup.origin.as_ref());
-                let mut cols = serde_json::Map::new();
-                for s in &helm {
-                    if let Value::Object(row) = serde_json::to_value(s).unwrap_or_default() {
-                        for (k, v) in row {
-                            cols.entry(k).or_insert_with(|| Value::Array(Vec::new())).as_array_mut().map(|a| a.push(v));
-                        }
-                    }
-                }
                 json!({
                     "plan": output::plan_json(&outcome, &setup, start.elapsed().as_secs_f64()),
                     "verification": serde_json::to_value(&outcome.check).unwrap_or_default(),
-                    "helm": Value::Object(cols),
+                    "helm": columns(&helm),
                 })
             }
         }

@@ -118,6 +118,11 @@ pub fn helm_samples(plan: &Plan, origin: Option<&Origin>) -> Vec<HelmSample> {
         .collect()
 }
 
+/// The samples at the plan's knots (helm.csv holds them all, among the others).
+fn at_knots<'a>(plan: &'a Plan, samples: &'a [HelmSample]) -> impl Iterator<Item = &'a HelmSample> {
+    samples.iter().filter(|s| plan.t.iter().any(|t| (t - s.t_s).abs() < 1e-9))
+}
+
 /// Writes helm.csv.
 pub fn write_helm(path: &Path, samples: &[HelmSample]) -> std::io::Result<()> {
     let mut w = csv::Writer::from_path(path)?;
@@ -147,12 +152,9 @@ fn waypoint(origin: &Origin, s: &HelmSample) -> gpx::Waypoint {
 /// in its comment: GPX 1.1 has no speed element) and a track of the helm samples.
 pub fn gpx_of(plan: &Plan, origin: &Origin, name: &str) -> gpx::Gpx {
     let samples = helm_samples(plan, Some(origin));
-    let knots: Vec<HelmSample> =
-        samples.iter().filter(|s| plan.t.iter().any(|t| (t - s.t_s).abs() < 1e-9)).cloned().collect();
     let mut route = gpx::Route::new();
     route.name = Some(name.to_string());
-    route.points = knots
-        .iter()
+    route.points = at_knots(plan, &samples)
         .enumerate()
         .map(|(i, s)| {
             let mut w = waypoint(origin, s);
@@ -194,7 +196,7 @@ pub fn geojson_of(plan: &Plan, origin: &Origin, name: &str) -> geojson::FeatureC
         properties: Some(props),
         ..Default::default()
     }];
-    for s in samples.iter().filter(|s| plan.t.iter().any(|t| (t - s.t_s).abs() < 1e-9)) {
+    for s in at_knots(plan, &samples) {
         let mut p = JsonObject::new();
         p.insert("t_s".into(), s.t_s.into());
         let time = (origin.start + time::Duration::seconds_f64(s.t_s))

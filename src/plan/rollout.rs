@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 
-use super::condense::control;
+use super::condense::{control, width};
 use super::scp::Planner;
 use super::track::{self, Knot};
 use super::PlanError;
@@ -97,7 +97,7 @@ impl Planner<'_> {
         let k = self.k();
         let dt = sigma / k as f64;
         let s0 = self.reference.s[0];
-        let ncol = 1 + 2 * k;
+        let ncol = width(k);
         let mut c = controls.to_vec();
         for _ in 0..4 {
             let s = track::integrate(s0, &c, sigma);
