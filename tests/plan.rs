@@ -13,16 +13,22 @@ fn plans_a_line_turn_that_meets_goal_and_limits_and_the_simulator_confirms_it() 
     let mut p = problem();
     // Converged to half a percent of the merit: this small problem creeps at the default 0.1 %.
     p.scp.step_tol = 5e-3;
-    // The regularised plan (the default) meets every constraint and is no less smooth; the
-    // convergence to a stationary point is checked without it, whose L1 kinks leave this
-    // small grid stalled 1.4e-4 penalty units (1.4 mm of offset) short of the tolerance.
+    // The smoothed plan (the default) meets every constraint, is no less smooth and takes no
+    // more than its budget over the least time; the convergence to a stationary point is
+    // checked without it, whose L1 kinks can leave the smoothing stalled a hair short of
+    // the tolerance.
     let smooth = Planner::new(&p).unwrap().solve(&mut []);
     assert!(smooth.feasible(&p.scp), "{:?}", smooth.status);
     assert_every_limit_holds_from_the_first_second(&p, &smooth);
-    p.turn_accel_weight = 0.0;
+    p.smoothing_budget = 0.0;
     let plan = Planner::new(&p).unwrap().solve(&mut []);
-    eprintln!("smoothness regularised {:?}, not {:?}", smooth.smoothness, plan.smoothness);
+    assert_eq!(plan.least_time_s, None);
+    eprintln!("smoothness smoothed {:?}, not {:?}", smooth.smoothness, plan.smoothness);
     assert!(smooth.smoothness.turn_rate_variation_over_peak <= plan.smoothness.turn_rate_variation_over_peak + 1e-9);
+    // The budget is measured from the least time the same solve found, which is this one's.
+    let least = smooth.least_time_s.expect("the default plan is smoothed");
+    assert!((least - plan.duration()).abs() < 1e-6 * least, "{least} against {}", plan.duration());
+    assert!(smooth.duration() <= least * (1.0 + SMOOTHING_BUDGET) + 1e-6, "{} over {least}", smooth.duration());
     assert_eq!(plan.status, PlanStatus::Converged, "{:?}", plan.iterations.last());
     assert!(plan.feasible(&p.scp) && plan.violation <= p.scp.violation_tol, "{}", plan.violation);
     let end = plan.vessel.last().unwrap();
@@ -181,6 +187,23 @@ fn the_line_turn_plan_beats_the_fastest_semicircle_that_keeps_the_bands() {
     let on_line = best.on_line_s.expect("the semicircle's array gets back on the line");
     assert!(out.plan.duration() < on_line - 100.0, "plan {} against semicircle {on_line}", out.plan.duration());
     assert!(out.check.array_off_line_m <= tol + 1.0, "{}", out.check.array_off_line_m);
+}
+
+/// The targets of a flyable plan on the shipped line turn, planned as shipped: at most 3 sign
+/// changes of the turn rate, a total variation at most 7 times its peak, at most 1310 s, the
+/// smoothing's price within its budget, and verified.
+#[test]
+fn the_shipped_line_turn_is_smooth_within_its_budget() {
+    let setup = setup("line-turn.json", 100);
+    let out = plan_with_rounds(&setup, &mut Quiet).unwrap();
+    let (plan, s) = (&out.plan, &out.plan.smoothness);
+    eprintln!("plan {:.1} s (least {:?}), {s:?}", plan.duration(), plan.least_time_s);
+    assert!(out.verified(&setup), "{:?}", out.check);
+    assert!(s.turn_rate_sign_changes <= 3, "{s:?}");
+    assert!(s.turn_rate_variation_over_peak <= 7.0, "{s:?}");
+    assert!(plan.duration() <= 1310.0, "{}", plan.duration());
+    let least = plan.least_time_s.expect("smoothed");
+    assert!(plan.duration() <= least * (1.0 + setup.problem.smoothing_budget) + 1e-6);
 }
 
 #[test]

@@ -301,7 +301,8 @@ impl Planner<'_> {
                 ineq.push(&row, jmax * sigma * sigma - sgn * (rho1 - rho0));
             }
         }
-        ineq.push(&[(SIGMA, 1.0)], p.time_s[1] - sigma);
+        let longest = self.time_cap.map_or(p.time_s[1], |cap| cap.min(p.time_s[1]));
+        ineq.push(&[(SIGMA, 1.0)], longest - sigma);
         ineq.push(&[(SIGMA, -1.0)], sigma - p.time_s[0]);
         let end = r.s[k];
         // psi_K = psi_0 + rho_1 + ... + rho_(K-1) + rho_K / 2 (rho_0 = 0).

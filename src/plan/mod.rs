@@ -31,9 +31,12 @@
 //! ```
 //!
 //! with Clarabel (QDLDL, presolve off). `J` is `sigma` (least time) or the control effort
-//! `sum dt ((r/r_max)^2 + (a/a_max)^2)` over a fixed horizon, plus a small regularisation
-//! `w integral (turn acceleration / its limit)^2 dt` (weight [`TURN_ACCEL_WEIGHT`] s by
-//! default) that keeps the turn rate from chattering on the coarse planning grid. Only the bands and the goal can
+//! `sum dt ((r/r_max)^2 + (a/a_max)^2)` over a fixed horizon, optionally plus an L1
+//! regularisation `w integral |turn acceleration| dt / r_max` ([`TURN_ACCEL_WEIGHT`], off by
+//! default). A converged least-time plan is then smoothed: a second run of the loop with
+//! `J = 12 integral |turn acceleration| dt / r_max + 60 integral |turn rate| dt` and the time
+//! held by a row within [`SMOOTHING_BUDGET`] of the least time (an epsilon-constraint), so the
+//! turn rate does not chatter on the coarse planning grid and the price is stated. Only the bands and the goal can
 //! make a subproblem infeasible, and their slacks (an exact L1 penalty) keep every subproblem
 //! feasible. Soft rows more than a tenth of a unit inside their bounds are left out and added
 //! back (and the subproblem solved again) if the solution would break them, so the answer is
@@ -66,6 +69,6 @@ pub use scp::Planner;
 pub use subproblem::SubproblemStatus;
 pub use types::{
     Bands, Goal, Infeasibility, IterRecord, Limits, Objective, Plan, PlanError, PlanObserver, PlanProblem, PlanStatus,
-    Schedule, ScpSettings, Smoothness, TrustRegionSettings, FEASIBILITY_TOL, TURN_ACCEL_WEIGHT,
+    Schedule, ScpSettings, Smoothness, TrustRegionSettings, FEASIBILITY_TOL, SMOOTHING_BUDGET, SMOOTHING_HEADING_WEIGHT, SMOOTHING_WEIGHT, TURN_ACCEL_WEIGHT,
 };
 pub use verify::{fastest_semicircle, semicircle, verify, verify_with, Check, Semicircle, Verification};

@@ -119,6 +119,10 @@ impl ProblemSpec {
         if !(turn_accel_weight >= 0.0 && turn_accel_weight.is_finite()) {
             return Err(invalid("objective.turn_accel_weight", "must be a finite number, zero or more"));
         }
+        let smoothing_budget = self.objective.smoothing_budget.unwrap_or(super::SMOOTHING_BUDGET);
+        if !(0.0..=0.5).contains(&smoothing_budget) {
+            return Err(invalid("objective.smoothing_budget", "must be a share of the time from 0 to 0.5"));
+        }
         let origin = match &self.origin {
             None => None,
             Some(o) => Some(
@@ -260,6 +264,7 @@ impl ProblemSpec {
             },
             objective,
             turn_accel_weight,
+            smoothing_budget,
             scp: ScpSettings {
                 max_iterations: self.scp.max_iterations.unwrap_or(scp_default.max_iterations),
                 violation_tol: self.scp.violation_tol.unwrap_or(scp_default.violation_tol),

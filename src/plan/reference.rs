@@ -48,6 +48,7 @@ pub fn small_line_turn(segments: usize, steps: usize) -> PlanProblem {
         },
         objective: Objective::MinTime,
         turn_accel_weight: super::TURN_ACCEL_WEIGHT,
+        smoothing_budget: super::SMOOTHING_BUDGET,
         scp: ScpSettings::default(),
     }
 }

@@ -137,7 +137,9 @@ fn rounds_from(setup: &PlanSetup, settle: f64, observer: &mut dyn RoundObserver)
         observer.on_round_start(round, &problem);
         let planner = match &last {
             Some((prev, _)) => {
-                Planner::warm(&problem, &prev.schedule()).or_else(|_| Planner::from_start(&problem, settle))
+                Planner::warm(&problem, &prev.schedule())
+                    .map(|p| p.smoothing_from(prev.least_time_s))
+                    .or_else(|_| Planner::from_start(&problem, settle))
             }
             None => Planner::from_start(&problem, settle),
         }?;

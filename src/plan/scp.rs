@@ -26,6 +26,11 @@ pub struct Planner<'a> {
     pub(super) trust_weight: f64,
     /// The simulator's stepper on the planning grid (the rollout's Newton), reused.
     pub(super) stepper: Stepper<'a>,
+    /// In the smoothing phase, the time the plan may take: the objective is then the turn
+    /// rate's total variation alone.
+    pub(super) time_cap: Option<f64>,
+    /// The least time found (or, for a warm start, given), once smoothing started from it.
+    least_time: Option<f64>,
 }
 
 impl<'a> Planner<'a> {
@@ -138,6 +143,8 @@ impl<'a> Planner<'a> {
             merit: f64::INFINITY,
             trust_weight: problem.scp.trust_weight,
             stepper,
+            time_cap: None,
+            least_time: None,
             any: AnyDisc::Reduced(disc.clone()),
             disc,
         };
@@ -157,6 +164,10 @@ impl<'a> Planner<'a> {
     }
 
     pub(super) fn cost_of(&self, controls: &[[f64; 2]], sigma: f64) -> f64 {
+        if self.time_cap.is_some() {
+            let turned: f64 = controls.iter().map(|c| c[0].abs()).sum();
+            return self.regularisation(controls, sigma) + self.heading_weight() * turned;
+        }
         let base = match self.problem.objective {
             Objective::MinTime => sigma,
             Objective::LeastEffort => {
@@ -177,13 +188,31 @@ impl<'a> Planner<'a> {
     /// `w * integral |turn acceleration| dt / r_max`, the turn rate's total variation over its
     /// limit, times the weight `w` (s). An exact (L1) penalty: a wiggle that buys less time
     /// than it costs goes entirely, where a quadratic one would only shrink it.
+    /// In the smoothing phase the weight is [`super::SMOOTHING_WEIGHT`].
     pub(super) fn regularisation_scale(&self, sigma: f64) -> f64 {
         let dt = sigma / self.k() as f64;
-        self.problem.turn_accel_weight / (self.problem.limits.turn_rate_deg_s.to_radians() * dt)
+        self.regularisation_weight() / (self.problem.limits.turn_rate_deg_s.to_radians() * dt)
+    }
+
+    /// The smoothing phase's weight of the heading turned in total, per radian.
+    pub(super) fn heading_weight(&self) -> f64 {
+        if self.time_cap.is_some() {
+            super::SMOOTHING_HEADING_WEIGHT
+        } else {
+            0.0
+        }
+    }
+
+    fn regularisation_weight(&self) -> f64 {
+        if self.time_cap.is_some() {
+            super::SMOOTHING_WEIGHT
+        } else {
+            self.problem.turn_accel_weight
+        }
     }
 
     pub(super) fn regularisation(&self, controls: &[[f64; 2]], sigma: f64) -> f64 {
-        if self.problem.turn_accel_weight == 0.0 {
+        if self.regularisation_weight() == 0.0 {
             return 0.0;
         }
         let mut prev = 0.0;
@@ -204,21 +233,83 @@ impl<'a> Planner<'a> {
 
     /// Runs the SCP loop to a status; observers see every iteration. It stops when the
     /// subproblem, at no more than the initial trust weight, predicts almost no gain: a
-    /// stationary point of the penalised problem.
+    /// stationary point of the penalised problem. A converged least-time plan is then
+    /// smoothed: a second run of the loop minimises the turn rate's total variation with the
+    /// time held within the smoothing budget, and is kept if it still meets every constraint.
+    ///
+    /// A planner [`Planner::smoothing_from`] an earlier plan's least time smooths at once,
+    /// within that plan's budget; only if that cannot meet the constraints does it look for
+    /// the least time again.
     pub fn solve(mut self, observers: &mut [&mut dyn PlanObserver]) -> Plan {
+        let mut records = Vec::new();
+        if let Some(least) = self.least_time.filter(|_| self.smooths()) {
+            let start = (self.reference.clone(), self.merit);
+            if let Some(status) = self.smooth(least, observers, &mut records) {
+                return self.finish(status, records);
+            }
+            (self.reference, self.merit) = start;
+        }
+        self.least_time = None;
+        let mut status = self.run(observers, &mut records);
+        if matches!(status, PlanStatus::Converged | PlanStatus::Stalled) && self.smooths() {
+            let least_time = (self.reference.clone(), self.merit);
+            match self.smooth(self.reference.sigma, observers, &mut records) {
+                Some(smoothed) => status = smoothed,
+                None => (self.reference, self.merit) = least_time,
+            }
+        }
+        self.finish(status, records)
+    }
+
+    /// Starts the smoothing from the least time `least_time_s` an earlier plan found (a warm
+    /// round with tightened bands): its budget is measured from that time.
+    pub fn smoothing_from(mut self, least_time_s: Option<f64>) -> Self {
+        self.least_time = least_time_s;
+        self
+    }
+
+    fn smooths(&self) -> bool {
+        self.problem.objective == Objective::MinTime && self.problem.smoothing_budget > 0.0
+    }
+
+    /// The smoothing phase from the reference, the time held within the budget of
+    /// `least_time`: its status if it ended meeting every constraint (within
+    /// [`super::FEASIBILITY_TOL`], as a plan is judged; the reference is then the smoothed
+    /// plan, and `least_time` its base), `None` if not.
+    fn smooth(
+        &mut self,
+        least_time: f64,
+        observers: &mut [&mut dyn PlanObserver],
+        records: &mut Vec<IterRecord>,
+    ) -> Option<PlanStatus> {
+        let p = self.problem;
+        self.time_cap = Some(least_time * (1.0 + p.smoothing_budget));
+        self.merit = self.merit_of(&self.reference);
+        self.trust_weight = p.scp.trust_weight;
+        let status = self.run(observers, records);
+        let feasible = self.violation(&self.reference) <= super::FEASIBILITY_TOL.max(p.scp.violation_tol);
+        let kept = status != PlanStatus::Infeasible && feasible;
+        self.time_cap = None;
+        self.merit = self.merit_of(&self.reference);
+        self.least_time = kept.then_some(least_time);
+        kept.then_some(if status == PlanStatus::IterationLimit { PlanStatus::Stalled } else { status })
+    }
+
+    /// One run of the SCP loop (up to the iteration limit), its records appended.
+    fn run(&mut self, observers: &mut [&mut dyn PlanObserver], records: &mut Vec<IterRecord>) -> PlanStatus {
         let p = self.problem;
         let tr = p.scp.trust_region.clone();
-        let mut records = Vec::new();
         let mut status = PlanStatus::IterationLimit;
         let mut rejections = 0;
         let mut looked_looser = false;
-        for it in 1..=p.scp.max_iterations {
+        let first = records.len() + 1;
+        for it in first..first + p.scp.max_iterations {
             let rec = self.iterate(it);
             for o in observers.iter_mut() {
                 o.on_iter(&rec);
             }
-            let stationary =
-                rec.subproblem_status.solved() && rec.predicted <= p.scp.step_tol * self.merit.abs().max(1.0);
+            let step_tol = if self.time_cap.is_some() { super::types::SMOOTHING_STEP_TOL } else { p.scp.step_tol };
+            let stationary = rec.subproblem_status.solved() && rec.predicted <= step_tol * self.merit.abs().max(1.0);
             let weight_used = rec.trust_weight;
             let accepted = rec.accepted;
             records.push(rec);
@@ -262,7 +353,7 @@ impl<'a> Planner<'a> {
         if status == PlanStatus::IterationLimit && self.violation(&self.reference) > 1.0 {
             status = PlanStatus::Infeasible;
         }
-        self.finish(status, records)
+        status
     }
 
     /// The plan of the current reference, without iterating (status `iteration_limit`): the
@@ -299,6 +390,7 @@ impl<'a> Planner<'a> {
                 .collect(),
             infeasible: if status == PlanStatus::Infeasible { self.worst_miss() } else { None },
             smoothness: Smoothness::of(&turn_rate, dt),
+            least_time_s: self.least_time,
             turn_rate,
             depth_range: Vec::new(),
             tow_tension: Vec::new(),

@@ -145,7 +145,7 @@ impl Planner<'_> {
             add(c, c, 2.0 * self.trust_weight);
         }
         let mut q = vec![0.0; ncol];
-        if p.objective == Objective::MinTime {
+        if p.objective == Objective::MinTime && self.time_cap.is_none() {
             q[SIGMA] = colscale[SIGMA];
         }
         if p.objective == Objective::LeastEffort {
@@ -180,6 +180,17 @@ impl Planner<'_> {
                 }
             }
             q[SIGMA] -= self.regularisation(&r.controls, r.sigma) / r.sigma * colscale[SIGMA];
+        }
+        let ch = self.heading_weight();
+        if ch > 0.0 {
+            for kk in 0..k {
+                let aux = colscale.len();
+                colscale.push(colscale[control(0, 0)]);
+                q.push(ch * colscale[aux]);
+                for sgn in [1.0, -1.0] {
+                    hard.push(&[(control(kk, 0), sgn), (aux, -1.0)], -sgn * r.controls[kk][0]);
+                }
+            }
         }
         Ok(Linear { sens, soft, grads, eq, hard, colscale, hessian, q })
     }

@@ -53,13 +53,33 @@ pub enum Objective {
     LeastEffort,
 }
 
-/// Default weight of the turn-acceleration regularisation, s: the cost gains
-/// `w * integral |turn acceleration| dt / r_max`, the turn rate's total variation over its
-/// limit (so a clean turn to the limit and out again costs `2 w`). An exact (L1) penalty:
-/// plateaus and clean ramps stay, chatter that buys less time than it costs goes. On
-/// line-turn.json it costs 1.3 % of the maneuver time against a weight of 0 (1304.4 s against
-/// 1288.2 s; docs/problems.md).
-pub const TURN_ACCEL_WEIGHT: f64 = 12.0;
+/// Default weight of the turn-acceleration regularisation in the least-time search, s: the
+/// cost gains `w * integral |turn acceleration| dt / r_max`, the turn rate's total variation
+/// over its limit (so a clean turn to the limit and out again costs `2 w`). An exact (L1)
+/// penalty. Off by default: its price depends on the problem (a weight of 12 cost 1.3 % on
+/// line-turn.json and 3.4 % on line-turn-tight.json), so the smoothing is done after the
+/// least time is found, at the price [`SMOOTHING_BUDGET`] states.
+pub const TURN_ACCEL_WEIGHT: f64 = 0.0;
+
+/// Default smoothing budget: once the least-time plan has converged, a second SCP phase
+/// minimises the turn rate's total variation (the L1 norm of the turn acceleration, over its
+/// limit) and the heading turned, with the time held within this share of the least time:
+/// an epsilon-constraint, so the smoothness is bought at a stated price, at most this,
+/// instead of at a weight whose price depends on the problem. The phase is kept only if it
+/// still meets every constraint.
+pub const SMOOTHING_BUDGET: f64 = 0.004;
+
+/// Weight of the total variation in the smoothing phase, s: it only sets the objective's
+/// size against the penalty and the trust region (the time is held by a row there).
+pub const SMOOTHING_WEIGHT: f64 = 12.0;
+
+/// Weight of the heading turned in total in the smoothing phase, s per radian: a hold that
+/// turns slightly the wrong way, bought for a fraction of a second, costs a sign change
+/// of the turn rate and goes.
+pub const SMOOTHING_HEADING_WEIGHT: f64 = 60.0;
+
+/// The smoothing phase stops when a subproblem predicts less than this share of its cost.
+pub(super) const SMOOTHING_STEP_TOL: f64 = 1e-2;
 
 /// SCP settings.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -183,6 +203,9 @@ pub struct PlanProblem {
     pub objective: Objective,
     /// Weight of the turn-acceleration regularisation, s (see [`TURN_ACCEL_WEIGHT`]).
     pub turn_accel_weight: f64,
+    /// Share of the least time a min-time plan may give up to be smoothed (see
+    /// [`SMOOTHING_BUDGET`]; 0 skips the smoothing).
+    pub smoothing_budget: f64,
     /// SCP settings.
     pub scp: ScpSettings,
 }
@@ -394,6 +417,9 @@ pub struct Plan {
     pub infeasible: Option<Infeasibility>,
     /// How smooth the turn rate is.
     pub smoothness: Smoothness,
+    /// The least time the planner found before smoothing, s (the smoothing budget's base);
+    /// `None` when the plan was not smoothed.
+    pub least_time_s: Option<f64>,
     /// Predicted depth of the deepest and shallowest constrained node, m, at each time.
     pub depth_range: Vec<[f64; 2]>,
     /// Predicted tension at the tow point, N, at each time.

@@ -70,11 +70,14 @@ pub struct ObjectiveSpec {
     /// Weight of the turn-acceleration regularisation, s (default
     /// [`crate::plan::TURN_ACCEL_WEIGHT`]).
     pub turn_accel_weight: Option<f64>,
+    /// Share of the least time a min-time plan may give up to smooth its turn rate (default
+    /// [`crate::plan::SMOOTHING_BUDGET`]; 0 skips the smoothing).
+    pub smoothing_budget: Option<f64>,
 }
 
 impl Default for ObjectiveSpec {
     fn default() -> Self {
-        Self { kind: "min_time".into(), turn_accel_weight: None }
+        Self { kind: "min_time".into(), turn_accel_weight: None, smoothing_budget: None }
     }
 }
 
@@ -85,6 +88,8 @@ struct ObjectiveObject {
     kind: String,
     #[serde(default)]
     turn_accel_weight: Option<f64>,
+    #[serde(default)]
+    smoothing_budget: Option<f64>,
 }
 
 fn min_time() -> String {
@@ -95,13 +100,13 @@ impl<'de> Deserialize<'de> for ObjectiveSpec {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         use serde::de::Error;
         match serde_json::Value::deserialize(d)? {
-            serde_json::Value::String(kind) => Ok(Self { kind, turn_accel_weight: None }),
+            serde_json::Value::String(kind) => Ok(Self { kind, turn_accel_weight: None, smoothing_budget: None }),
             v @ serde_json::Value::Object(_) => {
                 let o: ObjectiveObject = serde_json::from_value(v).map_err(D::Error::custom)?;
-                Ok(Self { kind: o.kind, turn_accel_weight: o.turn_accel_weight })
+                Ok(Self { kind: o.kind, turn_accel_weight: o.turn_accel_weight, smoothing_budget: o.smoothing_budget })
             }
             _ => Err(D::Error::custom(
-                "expected \"min_time\", \"least_effort\" or an object {\"kind\", \"turn_accel_weight\"}",
+                "expected \"min_time\", \"least_effort\" or an object {\"kind\", \"turn_accel_weight\", \"smoothing_budget\"}",
             )),
         }
     }
@@ -291,14 +296,15 @@ impl schemars::JsonSchema for ObjectiveSpec {
 
     fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
         schemars::json_schema!({
-            "description": "What the plan minimises: `min_time` (default) or `least_effort` (a fixed horizon), or an object naming it and the turn-acceleration regularisation's weight (s; 0 turns it off).",
+            "description": "What the plan minimises: `min_time` (default) or `least_effort` (a fixed horizon), or an object naming it, the turn-acceleration regularisation's weight (s; 0 turns it off) and the smoothing budget (the share of the least time a min-time plan may give up to smooth its turn rate; 0 skips the smoothing).",
             "oneOf": [
                 { "type": "string", "enum": ["min_time", "least_effort"] },
                 {
                     "type": "object",
                     "properties": {
                         "kind": { "type": "string", "enum": ["min_time", "least_effort"] },
-                        "turn_accel_weight": { "type": "number", "minimum": 0 }
+                        "turn_accel_weight": { "type": "number", "minimum": 0 },
+                        "smoothing_budget": { "type": "number", "minimum": 0, "maximum": 0.5 }
                     },
                     "additionalProperties": false
                 }
