@@ -303,3 +303,31 @@ fn a_weightless_drogue_at_rest_hangs_as_a_free_end() {
     assert!(rec.tail_depth > length && rec.tail_depth < length + 1.0, "{}", rec.tail_depth);
     assert!(rec.tail[0].abs() < 1e-6 && rec.tail[1].abs() < 1e-6, "straight down: {:?}", rec.tail);
 }
+
+/// From rest with a weightless drogue the cable hangs and the drogue pulls nothing; when the
+/// vessel gets under way the drogue must start pulling (its drag once had no derivative at zero
+/// flow, and the first step failed with a singular Newton matrix). Accelerated to 2 m/s and
+/// held, the tow settles onto the steady tow at 2 m/s; the tension never goes negative, and
+/// the tail rises all the way (the cable hangs its 1300 m deep at the start).
+#[test]
+fn a_weightless_drogue_gets_under_way_from_rest() {
+    let mut s = common::reference_tow(0.0, 25, &[]);
+    s.tow_point.legs = vec![LegSpec::speed(2.0, 0.05), LegSpec::hold(1500.0)];
+    s.discretisation.time_step_s = 2.0;
+    s.discretisation.duration_s = 1540.0;
+    let r = run(&s);
+    sane(&r, &s);
+    let first = &r.records[0];
+    let last = r.records.last().unwrap();
+    assert!(first.tail_depth > 1299.9, "hanging at the start: {}", first.tail_depth);
+    let least = r.records.iter().map(|x| x.min_tension).fold(f64::INFINITY, f64::min);
+    assert!(least >= -1e-6, "least tension {least}");
+    let mut steady = common::reference_tow(2.0, 25, &[]);
+    steady.discretisation = s.discretisation.clone();
+    let setup = steady.build().unwrap();
+    let st = sim::steady_tow(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments);
+    let want = st.records[0].tail_depth;
+    eprintln!("from rest: tail {:.2} m after {} s, steady {want:.2} m; least tension {least:.3} N", last.tail_depth, last.t);
+    assert!((last.tail_depth - want).abs() < 2.0, "{} against steady {want}", last.tail_depth);
+    assert!((last.tow_tension - st.records[0].tow_tension).abs() < 0.01 * st.records[0].tow_tension);
+}

@@ -167,7 +167,13 @@ pub fn point_residual(model: &CableModel, sec: &SectionModel, p: &PointJet) -> [
 
 /// Drag of the tail drogue, `-k |U| U`, and its derivative with respect to `U`.
 pub fn drogue_drag(k: f64, rel: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
-    let n = rel.norm();
-    let jac = if n == 0.0 { Matrix3::zeros() } else { (Matrix3::identity() * n + rel * rel.transpose() / n) * (-k) };
+    // |U| regularised as sqrt(|U|^2 + u0^2): the drag keeps a derivative at zero flow (a
+    // drogue that starts from rest pulls as soon as it moves) and changes by at most
+    // k u0^2 / 2 (1.3 mN for the reference drogue).
+    let n = (rel.norm_squared() + DROGUE_LINEAR_BELOW_M_S * DROGUE_LINEAR_BELOW_M_S).sqrt();
+    let jac = (Matrix3::identity() * n + rel * rel.transpose() / n) * (-k);
     (-rel * (k * n), jac)
 }
+
+/// Below about this relative speed, m/s, the drogue's drag turns from quadratic to linear.
+pub const DROGUE_LINEAR_BELOW_M_S: f64 = 0.01;
