@@ -331,3 +331,28 @@ fn a_weightless_drogue_gets_under_way_from_rest() {
     assert!((last.tail_depth - want).abs() < 2.0, "{} against steady {want}", last.tail_depth);
     assert!((last.tow_tension - st.records[0].tow_tension).abs() < 0.01 * st.records[0].tow_tension);
 }
+
+/// The crash stop with rotary inertia, on the two grids where it used to fail about a second
+/// into the stop (100 segments at 1 s, 200 at 0.25 s: Newton's line search stalled in
+/// compression near the junction of the tow cable and the array). A step retried after a
+/// failure now runs a careful Newton (a fresh Jacobian at every iterate, every update made to
+/// lower the residual, three times the iterations), and both run through; the two grids then
+/// agree on the sunk array to within a metre.
+#[test]
+fn the_crash_stop_with_rotary_inertia_runs_through_on_coarse_steps_and_fine_grids() {
+    let mut ends = Vec::new();
+    for (segments, dt) in [(100, 1.0), (200, 0.25)] {
+        let mut s = common::reference_tow(3.0, segments, &["added_mass", "extension", "bending", "torsion", "rotary_inertia"]);
+        s.tow_point.legs = vec![LegSpec::hold(60.0), LegSpec::speed(0.0, 1.0)];
+        s.discretisation.time_step_s = dt;
+        s.discretisation.duration_s = 120.0;
+        let r = run(&s);
+        sane(&r, &s);
+        let least = r.records.iter().map(|x| x.min_tension).fold(f64::INFINITY, f64::min);
+        let end = r.records.last().unwrap().tail_depth;
+        eprintln!("{segments} segments at {dt} s: least tension {least:.1} N, tail {end:.2} m, {} cuts", r.step_cuts);
+        assert!(least < 0.0, "the stop puts the cable in compression: {least}");
+        ends.push(end);
+    }
+    assert!((ends[0] - ends[1]).abs() < 1.0, "{ends:?}");
+}

@@ -251,7 +251,11 @@ fn tow_point(motion: &dyn TowMotion, model: &CableModel, t: f64) -> (Vector3<f64
 }
 
 fn describe(e: &NewtonError, t: f64, min_tension: f64, t_ref: f64, full: bool) -> Failure {
-    let hint = if full {
+    let hint = if full && min_tension < 0.0 {
+        // In compression a segment can buckle within a step; on the crash stops measured a
+        // smaller step carried it through where finer segments did not.
+        format!(" The cable was in compression ({min_tension:.1} N): a smaller time step may carry it through (more segments did not, on the crash stops measured).")
+    } else if full {
         format!(" The least tension was {min_tension:.1} N. A smaller time step, more segments or a smaller rho_infinity may carry it through.")
     } else if min_tension < 0.02 * t_ref {
         format!(" The tension fell to {min_tension:.1} N: a slack cable makes the tension-and-drag model ill-posed; this scene needs bending.")
@@ -390,6 +394,7 @@ pub fn simulate(
             let (pos, vel) = tow_point(motion, model, t + h);
             let clamp = Boundary::clamped_tangent(model, motion.state(t + h).heading_deg);
             let top = Boundary { velocity: vel, z: pos.z, frame_ref: disc.top_frame(&y), clamp, tail_torque: 0.0 };
+            stepper.careful = cuts > 0;
             match stepper.step(&y, &ydot, h, top, &mut y_new, &mut ydot_new) {
                 Ok(it) => {
                     iters += it;

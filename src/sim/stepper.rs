@@ -17,6 +17,8 @@ use crate::model::CableModel;
 const LINE_SEARCH_ABOVE: f64 = 0.1;
 /// Halvings of a Newton step in the line search.
 const MAX_BACKTRACKS: usize = 8;
+/// A careful Newton (a retried step) may take this many times the usual iterations.
+const CAREFUL_ITERATIONS: usize = 3;
 
 /// Generalized-alpha parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,6 +83,9 @@ pub struct Stepper<'a> {
     /// (refreshed when the step size changes or the contraction rate drops); `false` is full
     /// Newton, a fresh factorisation every iteration.
     pub reuse_jacobian: bool,
+    /// A careful Newton, for a step retried after a failure: a fresh Jacobian at every
+    /// iterate, and every update (not only a large one) must lower the residual.
+    pub careful: bool,
     /// Factorisations so far.
     pub factorizations: usize,
     /// Newton iterations so far.
@@ -110,6 +115,7 @@ impl<'a> Stepper<'a> {
             tol,
             max_iter,
             reuse_jacobian: true,
+            careful: false,
             factorizations: 0,
             iterations: 0,
             factored: None,
@@ -157,7 +163,7 @@ impl<'a> Stepper<'a> {
         let mut prev_update = f64::INFINITY;
         // A Newton still contracting fast at the limit is let finish (up to twice the limit):
         // after a hard start with a damped line search, it may need only one or two more.
-        let mut limit = self.max_iter;
+        let mut limit = if self.careful { CAREFUL_ITERATIONS * self.max_iter } else { self.max_iter };
         let mut it = 0;
         while it < limit {
             it += 1;
@@ -214,7 +220,7 @@ impl<'a> Stepper<'a> {
             // A large step is damped until the (row-scaled) residual decreases: buckling and
             // snap loads make the full step overshoot.
             let mut lambda = 1.0;
-            if worst.1 > LINE_SEARCH_ABOVE {
+            if worst.1 > LINE_SEARCH_ABOVE || (self.careful && worst.1 > self.tol) {
                 self.y_trial.copy_from_slice(y);
                 for _ in 0..MAX_BACKTRACKS {
                     for j in 0..y.len() {
@@ -284,7 +290,7 @@ impl<'a> Stepper<'a> {
         }
         let c1 = 1.0 / (gamma * dt);
         let c2 = (1.0 - gamma) / gamma;
-        let reuse = self.reuse_jacobian;
+        let reuse = self.reuse_jacobian && !self.careful;
         let iters = self.newton(y, top, reuse, |y, ym, yd| {
             for j in 0..y.len() {
                 let ydot_new = (y[j] - y_n[j]) * c1 - c2 * ydot_n[j];
