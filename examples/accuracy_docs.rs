@@ -149,14 +149,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ];
     for (name, scene) in &scenes {
         eprintln!("{name}: accuracy study");
-        let mut settings = AccuracySettings::default();
-        if *name == "stop" {
-            // The complete crash stop with rotary inertia does not run through on 200 segments
-            // (docs/accuracy.md): the reference is the finest grid that does.
-            let n = scene.discretisation.segments.unwrap_or(100);
-            settings.segments = vec![n / 4, n / 2, n];
-        }
-        let settings = settings.with_defaults(scene);
+        let settings = AccuracySettings::default().with_defaults(scene);
         let report = run_accuracy(scene, &settings, &|k, n, what| eprint!("\r  {k}/{n} {what}                    "))?;
         eprintln!();
         std::fs::write(figures.join(format!("{name}-accuracy.svg")), report.svg())?;
