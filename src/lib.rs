@@ -78,6 +78,7 @@
 
 pub mod ad;
 pub mod disc;
+pub mod ensemble;
 pub mod linalg;
 pub mod model;
 pub mod motion;

@@ -171,6 +171,28 @@ fn plan_writes_a_check_scene_that_replays_the_check() {
     let geo: geojson::GeoJson = std::fs::read_to_string(dir.join("plan.geojson")).unwrap().parse().unwrap();
     let geojson::GeoJson::FeatureCollection(fc) = geo else { panic!("a feature collection") };
     assert_eq!(fc.features.len(), 1 + knots.len());
+    // The ensemble of a problem without uncertainty: every run is the verified check, passed.
+    let ens = dir.join("ensemble");
+    let o = bin()
+        .args(["ensemble", &problem("line-turn"), "--runs", "3", "--seed", "5", "--quiet", "--plan"])
+        .arg(&dir)
+        .arg("--out")
+        .arg(&ens)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let e: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ens.join("ensemble.json")).unwrap()).unwrap();
+    assert_eq!((e["runs"].as_u64(), e["passed"].as_u64(), e["pass_fraction"].as_f64()), (Some(3), Some(3), Some(1.0)));
+    let mut rd = csv::Reader::from_path(ens.join("ensemble.csv")).unwrap();
+    let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
+    assert_eq!(rows.len(), 3);
+    let deepest = rd.headers().unwrap().iter().position(|h| h == "deepest_m").unwrap();
+    let d: f64 = rows[0][deepest].parse().unwrap();
+    assert!((d - check["deepest_m"].as_f64().unwrap()).abs() < 1e-9, "the exact world is the check: {d}");
+    // A bad shard is named.
+    let o = bin().args(["ensemble", &problem("line-turn"), "--shard", "3/2", "--quiet", "--plan"]).arg(&dir).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--shard"), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 /// A small turn as a scene file, for the studies.

@@ -227,6 +227,8 @@ pub const RUN_FILES: &[&str] = &[
     "reduced.json",
     "sweep.csv",
     "sweep.svg",
+    "ensemble.csv",
+    "ensemble.json",
 ];
 
 /// Creates the output directory and removes every file of [`RUN_FILES`] in it (other files are

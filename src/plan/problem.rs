@@ -36,6 +36,8 @@ pub struct PlanSetup {
     pub verification: VerificationSpec,
     /// Where the start point is on the earth, and when the maneuver starts.
     pub origin: Option<super::export::Origin>,
+    /// The declared uncertainty (exact where the problem says nothing).
+    pub uncertainty: crate::ensemble::Uncertainty,
 }
 
 impl ProblemSpec {
@@ -289,6 +291,7 @@ impl ProblemSpec {
             }
             other => other,
         })?;
+        let uncertainty = self.uncertainty.clone().unwrap_or_default().validate("uncertainty")?;
         Ok(PlanSetup {
             problem,
             check_model: check.model,
@@ -298,6 +301,7 @@ impl ProblemSpec {
             starts: self.planning.starts.unwrap_or(1),
             verification: self.verification.clone(),
             origin,
+            uncertainty,
         })
     }
 }

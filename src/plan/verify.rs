@@ -33,6 +33,22 @@ pub enum CheckKind {
     FinalOffset,
 }
 
+impl CheckKind {
+    /// Its name in files (`depth_deep`, ...).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::DepthDeep => "depth_deep",
+            Self::DepthShallow => "depth_shallow",
+            Self::TowTension => "tow_tension",
+            Self::LeastTension => "least_tension",
+            Self::ArrayOnLine => "array_on_line",
+            Self::SteadyTailDepth => "steady_tail_depth",
+            Self::FinalHeading => "final_heading",
+            Self::FinalOffset => "final_offset",
+        }
+    }
+}
+
 /// One checked limit: `margin` is how far inside it the value stayed (negative: missed).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Check {
@@ -275,11 +291,24 @@ pub fn verify_with(
     rho_infinity: f64,
 ) -> Verification {
     let motion = KnotPath::new(plan.knots());
-    let duration = plan.duration();
+    verify_motion(&motion, plan.duration(), problem, model, segments, dt, rho_infinity)
+}
+
+/// The checks of [`verify_with`] for any tow-point motion over `duration`: what a plan's check
+/// scene gives, also in a perturbed world (the Monte Carlo ensemble, [`crate::ensemble`]).
+pub fn verify_motion(
+    motion: &dyn TowMotion,
+    duration: f64,
+    problem: &PlanProblem,
+    model: &CableModel,
+    segments: usize,
+    dt: f64,
+    rho_infinity: f64,
+) -> Verification {
     let settings =
         SimSettings { time_step: dt, duration, output_interval: duration.max(dt), rho_infinity, ..Default::default() };
     let mut watch = BandWatch::new(problem);
-    let run = sim::simulate(model, &motion, &settings, segments, &mut [&mut watch]);
+    let run = sim::simulate(model, motion, &settings, segments, &mut [&mut watch]);
     let (depth_violation, tension_violation) = watch.violations(problem);
     let end = motion.state(duration);
     let line = Line::of(problem);

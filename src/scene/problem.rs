@@ -60,6 +60,9 @@ pub struct ProblemSpec {
     /// Verification settings.
     #[serde(default)]
     pub verification: VerificationSpec,
+    /// What is uncertain at sea, for `towcable ensemble` (docs/problems.md; default: nothing).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<crate::ensemble::UncertaintySpec>,
 }
 
 /// The objective: a name, or a name with settings.

@@ -1,6 +1,7 @@
 //! towcable command line: `steady` and `simulate` a scene file, `plan` a maneuver, `study`
 //! accuracy and the reduced model.
 
+mod ensemble;
 mod study;
 
 use std::path::{Path, PathBuf};
@@ -51,6 +52,10 @@ enum Command {
         #[arg(long, default_value = "out")]
         out: PathBuf,
     },
+    /// Monte Carlo: fly a plan's check in N worlds sampled from the problem's `uncertainty`:
+    /// DIR/ensemble.csv (one row per run) and DIR/ensemble.json (the pass fraction, its 95 %
+    /// Wilson interval, the worst run). Exit code 0 only if every run passed.
+    Ensemble(ensemble::Args),
     /// Studies: what accuracy costs in time, and when the reduced model is good enough.
     #[command(subcommand)]
     Study(study::Study),
@@ -264,6 +269,7 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
     match cli.command {
         Command::Plan { problem, out } => plan(&problem, &out, cli.quiet),
         Command::Study(s) => study::run(s, cli.quiet),
+        Command::Ensemble(a) => Ok(ensemble::run(&a, cli.quiet)),
         Command::Schema { kind } => {
             let schema =
                 if kind == "scene" { towcable::scene::scene_schema() } else { towcable::scene::problem_schema() };

@@ -1,0 +1,273 @@
+//! The declared uncertainty of a problem (`uncertainty` in problem files), its validation, and
+//! the worlds sampled from it.
+
+use rand_chacha::rand_core::{RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::scene::{CurrentPoint, Scene, SceneError, TailSpec};
+
+/// One uncertain quantity: `{"range": [low, high]}` (uniform) or `{"mean": m, "std": s}`
+/// (normal, truncated at three standard deviations).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SpreadSpec {
+    /// Uniform between these.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range: Option<[f64; 2]>,
+    /// Normal: its mean.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean: Option<f64>,
+    /// Normal: its standard deviation (truncated at 3 of them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub std: Option<f64>,
+}
+
+/// What is uncertain, each optional (left out: exact). Documented in docs/problems.md.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct UncertaintySpec {
+    /// A uniform current's speed, m/s (at every depth).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current_speed_m_s: Option<SpreadSpec>,
+    /// The direction the current flows toward, compass degrees (default 0 with a speed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current_direction_deg: Option<SpreadSpec>,
+    /// Speed-through-water error `e`: the vessel flies the planned track at `1 + e` times the
+    /// planned speed (and turn rate), so in `1 / (1 + e)` of the time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_error: Option<SpreadSpec>,
+    /// Cross-track error, m: the whole track offset to starboard of the start heading.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cross_track_m: Option<SpreadSpec>,
+    /// Heading error, degrees: the whole track rotated about its start.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heading_error_deg: Option<SpreadSpec>,
+    /// Scale of every drag coefficient (`cn`, `ct`) and the drogue's drag area.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drag_scale: Option<SpreadSpec>,
+    /// Scale of every added-mass coefficient `ca`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub added_mass_scale: Option<SpreadSpec>,
+    /// Scale of every section's weight in water (and the drogue's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weight_scale: Option<SpreadSpec>,
+}
+
+/// A validated spread.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum Spread {
+    /// Exact.
+    Exact(f64),
+    /// Uniform on `[low, high]`.
+    Uniform(f64, f64),
+    /// Normal `(mean, std)`, truncated at 3 std.
+    Normal(f64, f64),
+}
+
+impl SpreadSpec {
+    fn validate(&self, path: &str, exact: f64, range_ok: impl Fn(f64) -> bool) -> Result<Spread, SceneError> {
+        let bad = |reason: String| Err(SceneError::Invalid { path: path.into(), reason });
+        let spread = match (self.range, self.mean, self.std) {
+            (Some([a, b]), None, None) => {
+                if !(a.is_finite() && b.is_finite() && a <= b) {
+                    return bad(format!("range must be two finite numbers, low <= high (got [{a}, {b}])"));
+                }
+                Spread::Uniform(a, b)
+            }
+            (None, Some(m), Some(s)) => {
+                if !(m.is_finite() && s.is_finite() && s >= 0.0) {
+                    return bad(format!("mean must be finite and std finite, zero or more (got {m}, {s})"));
+                }
+                Spread::Normal(m, s)
+            }
+            (None, None, None) => Spread::Exact(exact),
+            _ => return bad("give either `range` or both `mean` and `std`".into()),
+        };
+        let (lo, hi) = spread.bounds();
+        if !(range_ok(lo) && range_ok(hi)) {
+            return bad(format!("reaches {lo}..{hi}, outside what this quantity allows"));
+        }
+        Ok(spread)
+    }
+}
+
+impl Spread {
+    /// The values it can take.
+    pub fn bounds(&self) -> (f64, f64) {
+        match *self {
+            Spread::Exact(v) => (v, v),
+            Spread::Uniform(a, b) => (a, b),
+            Spread::Normal(m, s) => (m - 3.0 * s, m + 3.0 * s),
+        }
+    }
+
+    fn draw(&self, rng: &mut ChaCha8Rng) -> f64 {
+        match *self {
+            Spread::Exact(v) => v,
+            Spread::Uniform(a, b) => a + (b - a) * unit(rng),
+            Spread::Normal(m, s) => loop {
+                // Box-Muller on the portable unit draws; truncated by rejection.
+                let (u1, u2) = (unit(rng).max(f64::MIN_POSITIVE), unit(rng));
+                let z = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+                if z.abs() <= 3.0 {
+                    break m + s * z;
+                }
+            },
+        }
+    }
+}
+
+/// A uniform draw on [0, 1) from the top 53 bits: the same on every machine.
+fn unit(rng: &mut ChaCha8Rng) -> f64 {
+    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// The validated uncertainty.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Uncertainty {
+    /// Current speed, m/s.
+    pub current_speed_m_s: Spread,
+    /// Current direction, degrees.
+    pub current_direction_deg: Spread,
+    /// Speed error.
+    pub speed_error: Spread,
+    /// Cross-track error, m.
+    pub cross_track_m: Spread,
+    /// Heading error, degrees.
+    pub heading_error_deg: Spread,
+    /// Drag scale.
+    pub drag_scale: Spread,
+    /// Added-mass scale.
+    pub added_mass_scale: Spread,
+    /// Weight scale.
+    pub weight_scale: Spread,
+}
+
+impl UncertaintySpec {
+    /// Checks every field, named from `prefix` (e.g. `uncertainty`).
+    pub fn validate(&self, prefix: &str) -> Result<Uncertainty, SceneError> {
+        let f = |name: &str, s: &Option<SpreadSpec>, exact: f64, ok: &dyn Fn(f64) -> bool| {
+            s.clone().unwrap_or_default().validate(&format!("{prefix}.{name}"), exact, ok)
+        };
+        let positive = |v: f64| v > 0.0 && v < 100.0;
+        Ok(Uncertainty {
+            current_speed_m_s: f("current_speed_m_s", &self.current_speed_m_s, 0.0, &|v| (0.0..=20.0).contains(&v))?,
+            current_direction_deg: f("current_direction_deg", &self.current_direction_deg, 0.0, &|v| v.abs() <= 720.0)?,
+            speed_error: f("speed_error", &self.speed_error, 0.0, &|v| v > -0.9 && v < 10.0)?,
+            cross_track_m: f("cross_track_m", &self.cross_track_m, 0.0, &|v| v.abs() <= 1e5)?,
+            heading_error_deg: f("heading_error_deg", &self.heading_error_deg, 0.0, &|v| v.abs() <= 180.0)?,
+            drag_scale: f("drag_scale", &self.drag_scale, 1.0, &positive)?,
+            added_mass_scale: f("added_mass_scale", &self.added_mass_scale, 1.0, &|v| (0.0..100.0).contains(&v))?,
+            weight_scale: f("weight_scale", &self.weight_scale, 1.0, &|v| (0.0..100.0).contains(&v))?,
+        })
+    }
+}
+
+/// One sampled world.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Sample {
+    /// Current speed, m/s.
+    pub current_speed_m_s: f64,
+    /// Current direction (toward), degrees.
+    pub current_direction_deg: f64,
+    /// Speed error.
+    pub speed_error: f64,
+    /// Cross-track error, m.
+    pub cross_track_m: f64,
+    /// Heading error, degrees.
+    pub heading_error_deg: f64,
+    /// Drag scale.
+    pub drag_scale: f64,
+    /// Added-mass scale.
+    pub added_mass_scale: f64,
+    /// Weight scale.
+    pub weight_scale: f64,
+}
+
+impl Uncertainty {
+    /// Run `run`'s world from `seed`: ChaCha8 seeded from `seed`, stream `run`, drawn in a
+    /// fixed order (an exact quantity draws nothing).
+    pub fn sample(&self, seed: u64, run: usize) -> Sample {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(run as u64);
+        Sample {
+            current_speed_m_s: self.current_speed_m_s.draw(&mut rng),
+            current_direction_deg: self.current_direction_deg.draw(&mut rng),
+            speed_error: self.speed_error.draw(&mut rng),
+            cross_track_m: self.cross_track_m.draw(&mut rng),
+            heading_error_deg: self.heading_error_deg.draw(&mut rng),
+            drag_scale: self.drag_scale.draw(&mut rng),
+            added_mass_scale: self.added_mass_scale.draw(&mut rng),
+            weight_scale: self.weight_scale.draw(&mut rng),
+        }
+    }
+}
+
+impl Sample {
+    /// The names of the sampled values, in the order of [`Sample::values`].
+    pub const NAMES: [&'static str; 8] = [
+        "current_speed_m_s",
+        "current_direction_deg",
+        "speed_error",
+        "cross_track_m",
+        "heading_error_deg",
+        "drag_scale",
+        "added_mass_scale",
+        "weight_scale",
+    ];
+
+    /// The sampled values.
+    pub fn values(&self) -> [f64; 8] {
+        [
+            self.current_speed_m_s,
+            self.current_direction_deg,
+            self.speed_error,
+            self.cross_track_m,
+            self.heading_error_deg,
+            self.drag_scale,
+            self.added_mass_scale,
+            self.weight_scale,
+        ]
+    }
+
+    /// The scene in this world: its cable's coefficients scaled, a uniform current, and the
+    /// tow point's knots flown faster or slower, rotated about their start and offset.
+    pub fn apply(&self, scene: &Scene) -> Scene {
+        let mut s = scene.clone();
+        for sec in &mut s.cable.sections {
+            sec.cn *= self.drag_scale;
+            sec.ct *= self.drag_scale;
+            sec.ca *= self.added_mass_scale;
+            sec.weight_in_water_n_m *= self.weight_scale;
+        }
+        if let TailSpec::Drogue(d) = &mut s.tail {
+            d.drag_area_m2 *= self.drag_scale;
+            d.weight_in_water_n *= self.weight_scale;
+        }
+        if self.current_speed_m_s != 0.0 {
+            let th = self.current_direction_deg.to_radians();
+            let v = [self.current_speed_m_s * th.sin(), self.current_speed_m_s * th.cos()];
+            s.water.current = vec![CurrentPoint { depth_m: 0.0, velocity_m_s: v }];
+        }
+        let k = 1.0 + self.speed_error;
+        if let Some(knots) = s.tow_point.knots.as_mut() {
+            if let Some(first) = knots.first().cloned() {
+                let (d, psi0) = (self.heading_error_deg.to_radians(), first.heading_deg.to_radians());
+                let (c, sn) = (d.cos(), d.sin());
+                let shift = [self.cross_track_m * psi0.cos(), -self.cross_track_m * psi0.sin()];
+                for kn in knots.iter_mut() {
+                    let (dx, dy) = (kn.x_m - first.x_m, kn.y_m - first.y_m);
+                    kn.x_m = first.x_m + dx * c + dy * sn + shift[0];
+                    kn.y_m = first.y_m - dx * sn + dy * c + shift[1];
+                    kn.heading_deg += self.heading_error_deg;
+                    kn.t_s /= k;
+                    kn.speed_m_s *= k;
+                    kn.turn_rate_deg_s *= k;
+                }
+            }
+            s.discretisation.duration_s /= k;
+        }
+        s
+    }
+}

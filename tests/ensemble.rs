@@ -1,0 +1,147 @@
+//! The Monte Carlo ensemble: a portable, seeded generator (the same runs with any thread count
+//! and in any shard), the declared uncertainty validated field by field, the sampled worlds
+//! applied as declared, and a world without uncertainty judged as the plan's own check.
+
+use towcable::ensemble::*;
+use towcable::plan::{verify_with, Planner, ProblemSpec};
+use towcable::{Scene, SceneError};
+
+/// The on-line turn's starting guess as a plan (no SCP iterations: fast) and its check scene.
+fn plan_and_check() -> (towcable::plan::PlanSetup, ProblemSpec, Scene, towcable::plan::Plan) {
+    let path = format!("{}/problems/line-turn-on-line.json", env!("CARGO_MANIFEST_DIR"));
+    let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
+    let setup = spec.build(&scene).unwrap();
+    let plan = Planner::new(&setup.problem).unwrap().into_plan();
+    let dt = plan.duration() / setup.problem.steps as f64 / 4.0;
+    let check = spec.replay_scene(&scene, &plan, dt);
+    (setup, spec, check, plan)
+}
+
+fn spread(range: [f64; 2]) -> Option<SpreadSpec> {
+    Some(SpreadSpec { range: Some(range), ..Default::default() })
+}
+
+fn normal(mean: f64, std: f64) -> Option<SpreadSpec> {
+    Some(SpreadSpec { mean: Some(mean), std: Some(std), ..Default::default() })
+}
+
+#[test]
+fn the_wilson_interval_matches_its_formula_and_its_known_values() {
+    // 2 of 8 and 50 of 100, against published 95 % Wilson intervals.
+    let [lo, hi] = wilson_95(2, 8);
+    assert!((lo - 0.0715).abs() < 5e-4 && (hi - 0.5907).abs() < 5e-4, "{lo} {hi}");
+    let [lo, hi] = wilson_95(50, 100);
+    assert!((lo - 0.4038).abs() < 5e-4 && (hi - 0.5962).abs() < 5e-4, "{lo} {hi}");
+    // All passed: the upper end is 1 and the lower end below it.
+    let [lo, hi] = wilson_95(20, 20);
+    assert!(hi == 1.0 && lo > 0.8 && lo < 0.85, "{lo} {hi}");
+}
+
+#[test]
+fn samples_are_portable_per_run_and_shards_partition_the_runs() {
+    let u = UncertaintySpec {
+        current_speed_m_s: spread([0.0, 0.5]),
+        speed_error: normal(0.0, 0.03),
+        drag_scale: spread([0.8, 1.2]),
+        ..Default::default()
+    }
+    .validate("uncertainty")
+    .unwrap();
+    let a = u.sample(42, 7);
+    assert_eq!(a, u.sample(42, 7), "the same seed and run give the same world");
+    assert_ne!(a, u.sample(42, 8));
+    assert_ne!(a, u.sample(43, 7));
+    // Exact quantities stay exact; the others stay within their spreads.
+    for run in 0..200 {
+        let s = u.sample(1, run);
+        assert_eq!((s.heading_error_deg, s.cross_track_m, s.weight_scale), (0.0, 0.0, 1.0));
+        assert!((0.0..=0.5).contains(&s.current_speed_m_s) && (0.8..=1.2).contains(&s.drag_scale));
+        assert!(s.speed_error.abs() <= 0.09 + 1e-12, "truncated at 3 std: {}", s.speed_error);
+    }
+    // Pinned values: the generator is ChaCha8 from the seed, stream = run, 53-bit uniforms.
+    // (Values of this release's first run: a change of generator or draw order shows here.)
+    let s = u.sample(42, 0);
+    assert_eq!(
+        [s.current_speed_m_s, s.speed_error, s.drag_scale],
+        [0.3409480961533357, -0.008604934262584714, 1.0509442084789362],
+        "{s:?}"
+    );
+    let mut shards: Vec<usize> = (1..=3).flat_map(|i| Shard { index: i, count: 3 }.runs(10)).collect();
+    shards.sort();
+    assert_eq!(shards, (0..10).collect::<Vec<_>>());
+    assert!(Shard::parse("0/3").is_err() && Shard::parse("4/3").is_err() && Shard::parse("x").is_err());
+    assert_eq!(Shard::parse("2/5").unwrap(), Shard { index: 2, count: 5 });
+}
+
+#[test]
+fn uncertainty_errors_name_the_field() {
+    let bad = |u: UncertaintySpec, field: &str| match u.validate("uncertainty") {
+        Err(SceneError::Invalid { path, reason }) => assert_eq!(path, field, "{reason}"),
+        other => panic!("expected an error on {field}: {other:?}"),
+    };
+    bad(UncertaintySpec { drag_scale: spread([1.2, 0.8]), ..Default::default() }, "uncertainty.drag_scale");
+    bad(UncertaintySpec { drag_scale: spread([-1.0, 1.0]), ..Default::default() }, "uncertainty.drag_scale");
+    bad(UncertaintySpec { speed_error: normal(0.0, -1.0), ..Default::default() }, "uncertainty.speed_error");
+    let both = SpreadSpec { range: Some([0.0, 1.0]), mean: Some(0.5), std: Some(0.1) };
+    bad(UncertaintySpec { cross_track_m: Some(both), ..Default::default() }, "uncertainty.cross_track_m");
+    let half = SpreadSpec { mean: Some(0.5), ..Default::default() };
+    bad(UncertaintySpec { heading_error_deg: Some(half), ..Default::default() }, "uncertainty.heading_error_deg");
+}
+
+#[test]
+fn a_sampled_world_is_applied_as_declared() {
+    let (_, _, check, _) = plan_and_check();
+    let sample = Sample {
+        current_speed_m_s: 0.2,
+        current_direction_deg: 90.0,
+        speed_error: 0.1,
+        cross_track_m: 5.0,
+        heading_error_deg: 90.0,
+        drag_scale: 1.5,
+        added_mass_scale: 0.5,
+        weight_scale: 2.0,
+    };
+    let w = sample.apply(&check);
+    let (s0, s1) = (&check.cable.sections[0], &w.cable.sections[0]);
+    assert_eq!((s1.cn, s1.ct, s1.ca, s1.weight_in_water_n_m), (1.5 * s0.cn, 1.5 * s0.ct, 0.5 * s0.ca, 2.0 * s0.weight_in_water_n_m));
+    let c = &w.water.current[0];
+    assert!((c.velocity_m_s[0] - 0.2).abs() < 1e-12 && c.velocity_m_s[1].abs() < 1e-12, "east: {:?}", c.velocity_m_s);
+    let (k0, k1) = (check.tow_point.knots.as_ref().unwrap(), w.tow_point.knots.as_ref().unwrap());
+    assert!((w.discretisation.duration_s - check.discretisation.duration_s / 1.1).abs() < 1e-9);
+    // A quarter turn to starboard about the start, then 5 m to starboard of the start heading.
+    let (a, b) = (&k0[k0.len() / 2], &k1[k1.len() / 2]);
+    let (dx, dy) = (a.x_m - k0[0].x_m, a.y_m - k0[0].y_m);
+    let psi0 = k0[0].heading_deg.to_radians();
+    let want = [k0[0].x_m + dy + 5.0 * psi0.cos(), k0[0].y_m - dx - 5.0 * psi0.sin()];
+    assert!((b.x_m - want[0]).abs() < 1e-9 && (b.y_m - want[1]).abs() < 1e-9, "{b:?} against {want:?}");
+    assert!((b.heading_deg - a.heading_deg - 90.0).abs() < 1e-12);
+    assert!((b.t_s - a.t_s / 1.1).abs() < 1e-9 && (b.speed_m_s - 1.1 * a.speed_m_s).abs() < 1e-12);
+}
+
+#[test]
+fn an_exact_world_is_the_plans_check_and_threads_do_not_change_the_runs() {
+    let (setup, _, check, plan) = plan_and_check();
+    let exact = UncertaintySpec::default().validate("uncertainty").unwrap();
+    let one = run_one(&setup, &check, &exact, 1, 0);
+    let dt = check.discretisation.time_step_s;
+    let own = verify_with(&plan, &setup.problem, &setup.check_model, setup.check_segments, dt, setup.check_rho_infinity);
+    eprintln!("exact world: {one:?}; check deepest {} shallowest {}", own.deepest_m, own.shallowest_m);
+    assert_eq!((one.deepest_m, one.shallowest_m, one.min_tension_n), (own.deepest_m, own.shallowest_m, own.min_tension_n));
+    let judged = own.checks.iter().filter(|c| !matches!(c.name.as_str(), "final_heading" | "final_offset")).all(|c| c.passed);
+    assert_eq!(one.passed, judged && own.simulation == "completed");
+    // A spread ensemble, with one thread and with two, whole and in two shards: the same runs.
+    let u = UncertaintySpec { current_speed_m_s: spread([0.0, 0.3]), drag_scale: spread([0.85, 1.15]), ..Default::default() }
+        .validate("uncertainty")
+        .unwrap();
+    let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
+    let whole1 = pool(1).install(|| run_ensemble(&setup, &check, &u, 9, 6, Shard::WHOLE, &|| {}));
+    let whole2 = pool(2).install(|| run_ensemble(&setup, &check, &u, 9, 6, Shard::WHOLE, &|| {}));
+    let key = |o: &RunOutcome| (o.run, o.sample.values(), o.deepest_m, o.shallowest_m, o.max_tow_tension_n, o.passed);
+    assert_eq!(whole1.iter().map(key).collect::<Vec<_>>(), whole2.iter().map(key).collect::<Vec<_>>());
+    let mut sharded: Vec<RunOutcome> = (1..=2).flat_map(|i| run_ensemble(&setup, &check, &u, 9, 6, Shard { index: i, count: 2 }, &|| {})).collect();
+    sharded.sort_by_key(|o| o.run);
+    assert_eq!(sharded.iter().map(key).collect::<Vec<_>>(), whole1.iter().map(key).collect::<Vec<_>>());
+    let summary = EnsembleSummary::of(&whole1);
+    assert_eq!(summary.runs, 6);
+    assert_eq!(summary.passed, whole1.iter().filter(|o| o.passed).count());
+}
