@@ -181,7 +181,8 @@ fn plan_writes_a_check_scene_that_replays_the_check() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let e: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ens.join("ensemble.json")).unwrap()).unwrap();
+    let e: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ens.join("ensemble.json")).unwrap()).unwrap();
     assert_eq!((e["runs"].as_u64(), e["passed"].as_u64(), e["pass_fraction"].as_f64()), (Some(3), Some(3), Some(1.0)));
     let mut rd = csv::Reader::from_path(ens.join("ensemble.csv")).unwrap();
     let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
@@ -189,8 +190,64 @@ fn plan_writes_a_check_scene_that_replays_the_check() {
     let deepest = rd.headers().unwrap().iter().position(|h| h == "deepest_m").unwrap();
     let d: f64 = rows[0][deepest].parse().unwrap();
     assert!((d - check["deepest_m"].as_f64().unwrap()).abs() < 1e-9, "the exact world is the check: {d}");
+    // With uncertainty, two shards merged are the whole ensemble, row for row; a missing shard
+    // and a shard of another seed are refused.
+    let mut spec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(problem("line-turn")).unwrap()).unwrap();
+    spec["scene"] = serde_json::json!(format!("{}/problems/steady-tow.json", env!("CARGO_MANIFEST_DIR")));
+    spec["uncertainty"] =
+        serde_json::json!({"current_speed_m_s": {"range": [0, 0.2]}, "drag_scale": {"mean": 1, "std": 0.05}});
+    let uncertain = dir.join("uncertain.json");
+    std::fs::write(&uncertain, spec.to_string()).unwrap();
+    let ensemble = |shard: &str, seed: &str, out: &std::path::Path| {
+        bin()
+            .args(["ensemble", "--runs", "4", "--seed", seed, "--shard", shard, "--quiet", "--plan"])
+            .arg(&dir)
+            .arg("--out")
+            .arg(out)
+            .arg(&uncertain)
+            .output()
+            .unwrap()
+    };
+    let (whole, s1, s2, other) = (dir.join("whole"), dir.join("s1"), dir.join("s2"), dir.join("other"));
+    ensemble("1/1", "11", &whole);
+    ensemble("1/2", "11", &s1);
+    ensemble("2/2", "11", &s2);
+    ensemble("2/2", "12", &other);
+    let merged = dir.join("merged");
+    let o = bin().args(["ensemble", "merge", "--quiet"]).arg(&s2).arg(&s1).arg("--out").arg(&merged).output().unwrap();
+    assert!(o.status.code().unwrap() <= 1, "{}", String::from_utf8_lossy(&o.stderr));
+    let read = |d: &std::path::Path| std::fs::read_to_string(d.join("ensemble.csv")).unwrap();
+    assert_eq!(read(&merged), read(&whole));
+    let js = |d: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("ensemble.json")).unwrap()).unwrap()
+    };
+    for k in ["runs", "passed", "pass_fraction", "pass_fraction_95", "worst_run", "worst_constraint"] {
+        assert_eq!(js(&merged)[k], js(&whole)[k], "{k}");
+    }
+    let o = bin().args(["ensemble", "merge", "--quiet"]).arg(&s1).arg("--out").arg(dir.join("m2")).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("missing shard(s) 2/2"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = bin()
+        .args(["ensemble", "merge", "--quiet"])
+        .arg(&s1)
+        .arg(&other)
+        .arg("--out")
+        .arg(dir.join("m3"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("seed"), "{}", String::from_utf8_lossy(&o.stderr));
     // A bad shard is named.
-    let o = bin().args(["ensemble", &problem("line-turn"), "--shard", "3/2", "--quiet", "--plan"]).arg(&dir).output().unwrap();
+    let o = bin()
+        .args(["ensemble", &problem("line-turn"), "--shard", "3/2", "--quiet", "--plan"])
+        .arg(&dir)
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--shard"), "{}", String::from_utf8_lossy(&o.stderr));
 }

@@ -103,7 +103,10 @@ fn a_sampled_world_is_applied_as_declared() {
     };
     let w = sample.apply(&check);
     let (s0, s1) = (&check.cable.sections[0], &w.cable.sections[0]);
-    assert_eq!((s1.cn, s1.ct, s1.ca, s1.weight_in_water_n_m), (1.5 * s0.cn, 1.5 * s0.ct, 0.5 * s0.ca, 2.0 * s0.weight_in_water_n_m));
+    assert_eq!(
+        (s1.cn, s1.ct, s1.ca, s1.weight_in_water_n_m),
+        (1.5 * s0.cn, 1.5 * s0.ct, 0.5 * s0.ca, 2.0 * s0.weight_in_water_n_m)
+    );
     let c = &w.water.current[0];
     assert!((c.velocity_m_s[0] - 0.2).abs() < 1e-12 && c.velocity_m_s[1].abs() < 1e-12, "east: {:?}", c.velocity_m_s);
     let (k0, k1) = (check.tow_point.knots.as_ref().unwrap(), w.tow_point.knots.as_ref().unwrap());
@@ -124,21 +127,31 @@ fn an_exact_world_is_the_plans_check_and_threads_do_not_change_the_runs() {
     let exact = UncertaintySpec::default().validate("uncertainty").unwrap();
     let one = run_one(&setup, &check, &exact, 1, 0);
     let dt = check.discretisation.time_step_s;
-    let own = verify_with(&plan, &setup.problem, &setup.check_model, setup.check_segments, dt, setup.check_rho_infinity);
+    let own =
+        verify_with(&plan, &setup.problem, &setup.check_model, setup.check_segments, dt, setup.check_rho_infinity);
     eprintln!("exact world: {one:?}; check deepest {} shallowest {}", own.deepest_m, own.shallowest_m);
-    assert_eq!((one.deepest_m, one.shallowest_m, one.min_tension_n), (own.deepest_m, own.shallowest_m, own.min_tension_n));
-    let judged = own.checks.iter().filter(|c| !matches!(c.name.as_str(), "final_heading" | "final_offset")).all(|c| c.passed);
+    assert_eq!(
+        (one.deepest_m, one.shallowest_m, one.min_tension_n),
+        (own.deepest_m, own.shallowest_m, own.min_tension_n)
+    );
+    let judged =
+        own.checks.iter().filter(|c| !matches!(c.name.as_str(), "final_heading" | "final_offset")).all(|c| c.passed);
     assert_eq!(one.passed, judged && own.simulation == "completed");
     // A spread ensemble, with one thread and with two, whole and in two shards: the same runs.
-    let u = UncertaintySpec { current_speed_m_s: spread([0.0, 0.3]), drag_scale: spread([0.85, 1.15]), ..Default::default() }
-        .validate("uncertainty")
-        .unwrap();
+    let u = UncertaintySpec {
+        current_speed_m_s: spread([0.0, 0.3]),
+        drag_scale: spread([0.85, 1.15]),
+        ..Default::default()
+    }
+    .validate("uncertainty")
+    .unwrap();
     let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
     let whole1 = pool(1).install(|| run_ensemble(&setup, &check, &u, 9, 6, Shard::WHOLE, &|| {}));
     let whole2 = pool(2).install(|| run_ensemble(&setup, &check, &u, 9, 6, Shard::WHOLE, &|| {}));
     let key = |o: &RunOutcome| (o.run, o.sample.values(), o.deepest_m, o.shallowest_m, o.max_tow_tension_n, o.passed);
     assert_eq!(whole1.iter().map(key).collect::<Vec<_>>(), whole2.iter().map(key).collect::<Vec<_>>());
-    let mut sharded: Vec<RunOutcome> = (1..=2).flat_map(|i| run_ensemble(&setup, &check, &u, 9, 6, Shard { index: i, count: 2 }, &|| {})).collect();
+    let mut sharded: Vec<RunOutcome> =
+        (1..=2).flat_map(|i| run_ensemble(&setup, &check, &u, 9, 6, Shard { index: i, count: 2 }, &|| {})).collect();
     sharded.sort_by_key(|o| o.run);
     assert_eq!(sharded.iter().map(key).collect::<Vec<_>>(), whole1.iter().map(key).collect::<Vec<_>>());
     let summary = EnsembleSummary::of(&whole1);

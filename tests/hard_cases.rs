@@ -327,7 +327,10 @@ fn a_weightless_drogue_gets_under_way_from_rest() {
     let setup = steady.build().unwrap();
     let st = sim::steady_tow(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments);
     let want = st.records[0].tail_depth;
-    eprintln!("from rest: tail {:.2} m after {} s, steady {want:.2} m; least tension {least:.3} N", last.tail_depth, last.t);
+    eprintln!(
+        "from rest: tail {:.2} m after {} s, steady {want:.2} m; least tension {least:.3} N",
+        last.tail_depth, last.t
+    );
     assert!((last.tail_depth - want).abs() < 2.0, "{} against steady {want}", last.tail_depth);
     assert!((last.tow_tension - st.records[0].tow_tension).abs() < 0.01 * st.records[0].tow_tension);
 }
@@ -342,7 +345,8 @@ fn a_weightless_drogue_gets_under_way_from_rest() {
 fn the_crash_stop_with_rotary_inertia_runs_through_on_coarse_steps_and_fine_grids() {
     let mut ends = Vec::new();
     for (segments, dt) in [(100, 1.0), (200, 0.25)] {
-        let mut s = common::reference_tow(3.0, segments, &["added_mass", "extension", "bending", "torsion", "rotary_inertia"]);
+        let mut s =
+            common::reference_tow(3.0, segments, &["added_mass", "extension", "bending", "torsion", "rotary_inertia"]);
         s.tow_point.legs = vec![LegSpec::hold(60.0), LegSpec::speed(0.0, 1.0)];
         s.discretisation.time_step_s = dt;
         s.discretisation.duration_s = 120.0;

@@ -7,7 +7,7 @@
 
 mod sample;
 
-pub use sample::{Sample, Spread, Uncertainty, UncertaintySpec, SpreadSpec};
+pub use sample::{Sample, Spread, SpreadSpec, Uncertainty, UncertaintySpec};
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -58,9 +58,13 @@ impl Shard {
 
     /// Parses `i/n` (1 <= i <= n).
     pub fn parse(s: &str) -> Result<Self, SceneError> {
-        let bad = || SceneError::Invalid { path: "--shard".into(), reason: format!("expected i/n with 1 <= i <= n, got `{s}`") };
+        let bad = || SceneError::Invalid {
+            path: "--shard".into(),
+            reason: format!("expected i/n with 1 <= i <= n, got `{s}`"),
+        };
         let (i, n) = s.split_once('/').ok_or_else(bad)?;
-        let (index, count) = (i.trim().parse::<usize>().map_err(|_| bad())?, n.trim().parse::<usize>().map_err(|_| bad())?);
+        let (index, count) =
+            (i.trim().parse::<usize>().map_err(|_| bad())?, n.trim().parse::<usize>().map_err(|_| bad())?);
         if index == 0 || count == 0 || index > count {
             return Err(bad());
         }

@@ -136,11 +136,9 @@ fn rounds_from(setup: &PlanSetup, settle: f64, observer: &mut dyn RoundObserver)
     for round in 1..=setup.verification.rounds.max(1) {
         observer.on_round_start(round, &problem);
         let planner = match &last {
-            Some((prev, _)) => {
-                Planner::warm(&problem, &prev.schedule())
-                    .map(|p| p.smoothing_from(prev.least_time_s))
-                    .or_else(|_| Planner::from_start(&problem, settle))
-            }
+            Some((prev, _)) => Planner::warm(&problem, &prev.schedule())
+                .map(|p| p.smoothing_from(prev.least_time_s))
+                .or_else(|_| Planner::from_start(&problem, settle)),
             None => Planner::from_start(&problem, settle),
         }?;
         let plan = {

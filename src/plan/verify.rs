@@ -12,7 +12,7 @@ use crate::motion::{KnotPath, Leg, LegPath, TowMotion};
 use crate::sim::{self, Observer, SimSettings, StateView, StepRecord};
 
 /// What a check measures.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CheckKind {
     /// Deepest constrained node against the band's deep edge, m.

@@ -10,14 +10,39 @@ use towcable::output;
 use towcable::plan::ProblemSpec;
 use towcable::Scene;
 
-/// Arguments of `towcable ensemble`.
+/// `towcable ensemble PROBLEM --plan DIR ...`, or `towcable ensemble merge DIR... --out DIR`.
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct Command {
+    #[command(subcommand)]
+    merge: Option<Merge>,
+    #[command(flatten)]
+    args: Option<Args>,
+}
+
+#[derive(clap::Subcommand)]
+enum Merge {
+    /// Join the shards of one ensemble (each a directory of ensemble.csv and ensemble.json):
+    /// refuses shards of another problem, plan, seed or size, and names missing shards.
+    Merge {
+        /// Shard directories.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+}
+
+/// Arguments of a run.
 #[derive(clap::Args)]
 pub struct Args {
     /// Problem file (JSON) with its `uncertainty`, see docs/problems.md.
-    problem: PathBuf,
+    #[arg(required = true)]
+    problem: Option<PathBuf>,
     /// The plan's output directory (its check-scene.json is flown).
-    #[arg(long)]
-    plan: PathBuf,
+    #[arg(long, required = true)]
+    plan: Option<PathBuf>,
     /// Runs in the whole ensemble.
     #[arg(long, default_value_t = 100)]
     runs: usize,
@@ -32,13 +57,42 @@ pub struct Args {
     out: PathBuf,
 }
 
+/// A run's arguments, all given.
+struct Resolved {
+    problem: PathBuf,
+    plan: PathBuf,
+    runs: usize,
+    seed: u64,
+    shard: String,
+    out: PathBuf,
+}
+
 fn fail(what: &Path, e: impl std::fmt::Display) -> ExitCode {
     eprintln!("error: {}: {e}", what.display());
     ExitCode::from(2)
 }
 
 /// Runs the command.
-pub fn run(a: &Args, quiet: bool) -> ExitCode {
+pub fn run(c: &Command, quiet: bool) -> ExitCode {
+    match (&c.merge, &c.args) {
+        (Some(Merge::Merge { shards, out }), _) => merge(shards, out, quiet),
+        (None, Some(a)) => run_shard(a, quiet),
+        (None, None) => fail(Path::new("ensemble"), "give a problem and --plan, or `merge`"),
+    }
+}
+
+fn run_shard(a: &Args, quiet: bool) -> ExitCode {
+    let (Some(problem), Some(plan)) = (&a.problem, &a.plan) else {
+        return fail(Path::new("ensemble"), "give a problem and --plan");
+    };
+    let a = &Resolved {
+        problem: problem.clone(),
+        plan: plan.clone(),
+        runs: a.runs,
+        seed: a.seed,
+        shard: a.shard.clone(),
+        out: a.out.clone(),
+    };
     let shard = match Shard::parse(&a.shard) {
         Ok(s) => s,
         Err(e) => return fail(Path::new("--shard"), e),
@@ -79,24 +133,34 @@ pub fn run(a: &Args, quiet: bool) -> ExitCode {
     if let Err(e) = write_csv(&a.out.join("ensemble.csv"), &outcomes) {
         return fail(&a.out, e);
     }
-    let json = serde_json::json!({
-        "problem": a.problem.display().to_string(),
-        "plan": a.plan.display().to_string(),
-        "seed": a.seed,
-        "ensemble_runs": a.runs,
-        "shard": shard,
-        "uncertainty": spec.uncertainty,
-        "runs": summary.runs,
-        "passed": summary.passed,
-        "pass_fraction": summary.pass_fraction,
-        "pass_fraction_95": summary.pass_fraction_95,
-        "worst_run": summary.worst_run,
-        "worst_constraint": summary.worst_constraint,
-        "worst_miss": summary.worst_miss,
-    });
+    let json = summary_json(
+        &summary,
+        serde_json::json!({
+            "problem": a.problem.display().to_string(),
+            "plan": a.plan.display().to_string(),
+            "seed": a.seed,
+            "ensemble_runs": a.runs,
+            "shard": shard,
+            "uncertainty": spec.uncertainty,
+        }),
+    );
     if let Err(e) = output::write_json(&a.out.join("ensemble.json"), &json) {
         return fail(&a.out, e);
     }
+    report(&summary, &a.out, quiet)
+}
+
+/// ensemble.json: where the runs came from, then what they found.
+fn summary_json(summary: &EnsembleSummary, origin: serde_json::Value) -> serde_json::Value {
+    let mut v = origin;
+    let found = serde_json::to_value(summary).unwrap_or_default();
+    if let (Some(o), Some(f)) = (v.as_object_mut(), found.as_object()) {
+        o.extend(f.clone());
+    }
+    v
+}
+
+fn report(summary: &EnsembleSummary, out: &Path, quiet: bool) -> ExitCode {
     if !quiet {
         let [lo, hi] = summary.pass_fraction_95;
         eprintln!(
@@ -107,11 +171,12 @@ pub fn run(a: &Args, quiet: bool) -> ExitCode {
             100.0 * lo,
             100.0 * hi,
             match (summary.worst_run, summary.worst_constraint) {
-                (Some(r), Some(c)) => format!("; worst: run {r}, {} by {:.2}", c.as_str(), summary.worst_miss.unwrap_or(0.0)),
+                (Some(r), Some(c)) =>
+                    format!("; worst: run {r}, {} by {:.2}", c.as_str(), summary.worst_miss.unwrap_or(0.0)),
                 (Some(r), None) => format!("; worst: run {r}, the simulation stopped"),
                 _ => String::new(),
             },
-            a.out.display()
+            out.display()
         );
     }
     if summary.passed == summary.runs {
@@ -126,15 +191,29 @@ fn write_csv(path: &Path, outcomes: &[RunOutcome]) -> Result<(), Box<dyn std::er
     let mut head = vec!["run".to_string()];
     head.extend(Sample::NAMES.iter().map(|s| s.to_string()));
     head.extend(
-        ["deepest_m", "shallowest_m", "max_tow_tension_n", "min_tension_n", "array_off_line_m", "passed", "failed", "miss", "simulation"]
-            .iter()
-            .map(|s| s.to_string()),
+        [
+            "deepest_m",
+            "shallowest_m",
+            "max_tow_tension_n",
+            "min_tension_n",
+            "array_off_line_m",
+            "passed",
+            "failed",
+            "miss",
+            "simulation",
+        ]
+        .iter()
+        .map(|s| s.to_string()),
     );
     w.write_record(&head)?;
     for o in outcomes {
         let mut row = vec![o.run.to_string()];
         row.extend(o.sample.values().iter().map(|v| v.to_string()));
-        row.extend([o.deepest_m, o.shallowest_m, o.max_tow_tension_n, o.min_tension_n, o.array_off_line_m].iter().map(|v| v.to_string()));
+        row.extend(
+            [o.deepest_m, o.shallowest_m, o.max_tow_tension_n, o.min_tension_n, o.array_off_line_m]
+                .iter()
+                .map(|v| v.to_string()),
+        );
         row.push(o.passed.to_string());
         row.push(o.failed.map(|c| c.as_str().to_string()).unwrap_or_default());
         row.push(o.miss.to_string());
@@ -143,4 +222,129 @@ fn write_csv(path: &Path, outcomes: &[RunOutcome]) -> Result<(), Box<dyn std::er
     }
     w.flush()?;
     Ok(())
+}
+
+/// Joins shard directories into one ensemble: the same problem, plan, seed and size, every
+/// shard present once.
+fn merge(shards: &[PathBuf], out: &Path, quiet: bool) -> ExitCode {
+    let mut origin: Option<(PathBuf, serde_json::Value)> = None;
+    let mut seen: Vec<(usize, PathBuf)> = Vec::new();
+    let mut count = 0;
+    let mut header: Option<csv::StringRecord> = None;
+    let mut rows: Vec<(usize, csv::StringRecord)> = Vec::new();
+    for dir in shards {
+        let path = dir.join("ensemble.json");
+        let meta: serde_json::Value = match std::fs::read_to_string(&path)
+            .map_err(|e| e.to_string())
+            .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
+        {
+            Ok(v) => v,
+            Err(e) => return fail(&path, e),
+        };
+        let key = |v: &serde_json::Value| ["problem", "plan", "seed", "ensemble_runs"].map(|k| v[k].clone());
+        match &origin {
+            None => origin = Some((dir.clone(), meta.clone())),
+            Some((first, m)) => {
+                for (name, (a, b)) in
+                    ["problem", "plan", "seed", "ensemble_runs"].iter().zip(key(m).iter().zip(key(&meta).iter()))
+                {
+                    if a != b {
+                        return fail(dir, format!("another ensemble: its {name} is {b}, {} has {a}", first.display()));
+                    }
+                }
+            }
+        }
+        let (index, n) = (
+            meta["shard"]["index"].as_u64().unwrap_or(0) as usize,
+            meta["shard"]["count"].as_u64().unwrap_or(0) as usize,
+        );
+        if count != 0 && n != count {
+            return fail(dir, format!("a shard of {n}, the others are of {count}"));
+        }
+        count = n;
+        if let Some((_, other)) = seen.iter().find(|(i, _)| *i == index) {
+            return fail(dir, format!("shard {index}/{n} again (also {})", other.display()));
+        }
+        seen.push((index, dir.clone()));
+        let csv_path = dir.join("ensemble.csv");
+        let mut rd = match csv::Reader::from_path(&csv_path) {
+            Ok(r) => r,
+            Err(e) => return fail(&csv_path, e),
+        };
+        let h = match rd.headers() {
+            Ok(h) => h.clone(),
+            Err(e) => return fail(&csv_path, e),
+        };
+        for r in rd.records() {
+            match r {
+                Ok(r) => rows.push((r.get(0).and_then(|v| v.parse().ok()).unwrap_or(usize::MAX), r)),
+                Err(e) => return fail(&csv_path, e),
+            }
+        }
+        header.get_or_insert(h);
+    }
+    let missing: Vec<String> =
+        (1..=count).filter(|i| !seen.iter().any(|(s, _)| s == i)).map(|i| format!("{i}/{count}")).collect();
+    if !missing.is_empty() {
+        return fail(Path::new("merge"), format!("missing shard(s) {}", missing.join(", ")));
+    }
+    let (Some((_, meta)), Some(header)) = (origin, header) else {
+        return fail(Path::new("merge"), "no shards");
+    };
+    rows.sort_by_key(|r| r.0);
+    let want = meta["ensemble_runs"].as_u64().unwrap_or(0) as usize;
+    if rows.len() != want || rows.windows(2).any(|w| w[0].0 == w[1].0) {
+        return fail(
+            Path::new("merge"),
+            format!("the shards hold {} runs, not each of the ensemble's {want} once", rows.len()),
+        );
+    }
+    let col = |name: &str| header.iter().position(|h| h == name);
+    let (Some(cp), Some(cf), Some(cm)) = (col("passed"), col("failed"), col("miss")) else {
+        return fail(Path::new("merge"), "ensemble.csv lacks passed, failed or miss");
+    };
+    let passed = rows.iter().filter(|(_, r)| r.get(cp) == Some("true")).count();
+    let worst = rows.iter().filter(|(_, r)| r.get(cp) != Some("true")).max_by(|a, b| {
+        let m = |r: &csv::StringRecord| r.get(cm).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::INFINITY);
+        m(&a.1).total_cmp(&m(&b.1))
+    });
+    let n = rows.len();
+    let summary = EnsembleSummary {
+        runs: n,
+        passed,
+        pass_fraction: if n > 0 { passed as f64 / n as f64 } else { f64::NAN },
+        pass_fraction_95: towcable::ensemble::wilson_95(passed, n),
+        worst_run: worst.map(|w| w.0),
+        worst_constraint: worst
+            .and_then(|w| serde_json::from_value(serde_json::Value::String(w.1.get(cf)?.to_string())).ok()),
+        worst_miss: worst.and_then(|w| w.1.get(cm)?.parse().ok()),
+    };
+    if let Err(e) = output::prepare_dir(out) {
+        return fail(out, e);
+    }
+    let written = (|| -> Result<(), Box<dyn std::error::Error>> {
+        let mut w = csv::Writer::from_path(out.join("ensemble.csv"))?;
+        w.write_record(&header)?;
+        for (_, r) in &rows {
+            w.write_record(r)?;
+        }
+        w.flush()?;
+        Ok(())
+    })();
+    if let Err(e) = written {
+        return fail(out, e);
+    }
+    let origin = serde_json::json!({
+        "problem": meta["problem"],
+        "plan": meta["plan"],
+        "seed": meta["seed"],
+        "ensemble_runs": meta["ensemble_runs"],
+        "shard": {"index": 1, "count": 1},
+        "merged_shards": count,
+        "uncertainty": meta["uncertainty"],
+    });
+    if let Err(e) = output::write_json(&out.join("ensemble.json"), &summary_json(&summary, origin)) {
+        return fail(out, e);
+    }
+    report(&summary, out, quiet)
 }

@@ -55,7 +55,8 @@ enum Command {
     /// Monte Carlo: fly a plan's check in N worlds sampled from the problem's `uncertainty`:
     /// DIR/ensemble.csv (one row per run) and DIR/ensemble.json (the pass fraction, its 95 %
     /// Wilson interval, the worst run). Exit code 0 only if every run passed.
-    Ensemble(ensemble::Args),
+    /// `towcable ensemble merge DIR... --out DIR` joins shards.
+    Ensemble(ensemble::Command),
     /// Studies: what accuracy costs in time, and when the reduced model is good enough.
     #[command(subcommand)]
     Study(study::Study),
