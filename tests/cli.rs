@@ -187,6 +187,7 @@ fn plan_writes_a_check_scene_that_replays_the_check() {
     let mut rd = csv::Reader::from_path(ens.join("ensemble.csv")).unwrap();
     let rows: Vec<csv::StringRecord> = rd.records().map(|r| r.unwrap()).collect();
     assert_eq!(rows.len(), 3);
+    assert!(std::fs::read_to_string(ens.join("ensemble.svg")).unwrap().starts_with("<svg"));
     let deepest = rd.headers().unwrap().iter().position(|h| h == "deepest_m").unwrap();
     let d: f64 = rows[0][deepest].parse().unwrap();
     assert!((d - check["deepest_m"].as_f64().unwrap()).abs() < 1e-9, "the exact world is the check: {d}");

@@ -158,3 +158,30 @@ fn an_exact_world_is_the_plans_check_and_threads_do_not_change_the_runs() {
     assert_eq!(summary.runs, 6);
     assert_eq!(summary.passed, whole1.iter().filter(|o| o.passed).count());
 }
+
+#[test]
+fn the_envelope_is_the_least_and_greatest_over_the_runs_that_reach_each_time() {
+    let outcome = |run: usize, t: Vec<f64>, deep: Vec<f64>| RunOutcome {
+        run,
+        sample: UncertaintySpec::default().validate("u").unwrap().sample(1, run),
+        deepest_m: 0.0,
+        shallowest_m: 0.0,
+        max_tow_tension_n: 0.0,
+        min_tension_n: 0.0,
+        array_off_line_m: 0.0,
+        passed: true,
+        failed: None,
+        miss: 0.0,
+        simulation: "completed".into(),
+        series: towcable::plan::verify::CheckSeries {
+            tow_tension_n: deep.clone(),
+            shallowest_m: deep.clone(),
+            deepest_m: deep,
+            t,
+        },
+    };
+    // One run over 0..10 s rising 100 -> 110 m, a shorter one over 0..5 s at 120 m.
+    let runs = [outcome(0, vec![0.0, 10.0], vec![100.0, 110.0]), outcome(1, vec![0.0, 5.0], vec![120.0, 120.0])];
+    let e = envelope(&runs, |s| &s.deepest_m, 3);
+    assert_eq!(e, vec![(0.0, 100.0, 120.0), (5.0, 105.0, 120.0), (10.0, 110.0, 110.0)]);
+}

@@ -41,6 +41,9 @@ pub struct RunOutcome {
     pub miss: f64,
     /// The simulation's status ("completed" or why it stopped).
     pub simulation: String,
+    /// The constrained section's depth range and the tow tension over time.
+    #[serde(skip)]
+    pub series: crate::plan::verify::CheckSeries,
 }
 
 /// Which share of the runs one machine takes: runs `index - 1, index - 1 + count, ...`.
@@ -150,6 +153,7 @@ pub fn run_one(setup: &PlanSetup, check_scene: &Scene, uncertainty: &Uncertainty
         failed: None,
         miss: f64::INFINITY,
         simulation: why,
+        series: Default::default(),
     };
     let built = match scene.build() {
         Ok(b) => b,
@@ -184,7 +188,40 @@ pub fn run_one(setup: &PlanSetup, check_scene: &Scene, uncertainty: &Uncertainty
         failed: worst.map(|w| w.name),
         miss: worst.map_or(if completed { 0.0 } else { f64::INFINITY }, |w| -w.margin),
         simulation: check.simulation,
+        series: check.series,
     }
+}
+
+/// The envelope of the runs on `n` common times from 0 to the longest run: at each, the
+/// least and the greatest of `pick` over the runs that reach it (linear between steps).
+pub fn envelope(
+    outcomes: &[RunOutcome],
+    pick: impl Fn(&crate::plan::verify::CheckSeries) -> &[f64],
+    n: usize,
+) -> Vec<(f64, f64, f64)> {
+    let end = outcomes.iter().filter_map(|o| o.series.t.last().copied()).fold(0.0f64, f64::max);
+    (0..n)
+        .map(|i| {
+            let t = end * i as f64 / (n.max(2) - 1) as f64;
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for o in outcomes {
+                let (ts, vs) = (&o.series.t, pick(&o.series));
+                let k = ts.partition_point(|x| *x <= t);
+                if k == 0 || (k == ts.len() && t > ts[k - 1]) {
+                    continue;
+                }
+                let v = if k == ts.len() {
+                    vs[k - 1]
+                } else {
+                    let w = (t - ts[k - 1]) / (ts[k] - ts[k - 1]);
+                    vs[k - 1] + w * (vs[k] - vs[k - 1])
+                };
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+            (t, lo, hi)
+        })
+        .collect()
 }
 
 /// Runs this shard's share of `runs` samples in parallel (rayon); `progress` is called once per

@@ -229,6 +229,7 @@ pub const RUN_FILES: &[&str] = &[
     "sweep.svg",
     "ensemble.csv",
     "ensemble.json",
+    "ensemble.svg",
 ];
 
 /// Creates the output directory and removes every file of [`RUN_FILES`] in it (other files are
@@ -468,6 +469,55 @@ pub fn write_iterations(path: &Path, rounds: &[Vec<crate::plan::IterRecord>]) ->
         }
     }
     w.flush()
+}
+
+/// A picture of an ensemble: the envelopes over the runs of the constrained section's depth
+/// range and of the tow tension, with the bands.
+pub fn ensemble_plot(outcomes: &[crate::ensemble::RunOutcome], bands: &crate::plan::Bands) -> String {
+    use crate::ensemble::envelope;
+    use crate::output::plot::{svg, Band, Panel, Series};
+    let deep = envelope(outcomes, |s| &s.deepest_m, 300);
+    let shallow = envelope(outcomes, |s| &s.shallowest_m, 300);
+    let tow = envelope(outcomes, |s| &s.tow_tension_n, 300);
+    let line = |label: &str, pts: Vec<(f64, f64)>, color: &'static str, dashed: bool| Series {
+        label: label.into(),
+        points: pts,
+        color,
+        dashed,
+    };
+    svg(
+        &[
+            Panel {
+                title: format!("Depth of the constrained section over {} runs", outcomes.len()),
+                x_label: "time (s)".into(),
+                y_label: "depth (m)".into(),
+                series: vec![
+                    line("deepest, deepest run", deep.iter().map(|p| (p.0, p.2)).collect(), "#d62728", false),
+                    line("deepest, shallowest run", deep.iter().map(|p| (p.0, p.1)).collect(), "#d62728", true),
+                    line("shallowest, shallowest run", shallow.iter().map(|p| (p.0, p.1)).collect(), "#ff7f0e", false),
+                    line("shallowest, deepest run", shallow.iter().map(|p| (p.0, p.2)).collect(), "#ff7f0e", true),
+                ],
+                bands: vec![
+                    Band { value: bands.depth_m[0], label: "band".into(), color: "#555" },
+                    Band { value: bands.depth_m[1], label: "band".into(), color: "#555" },
+                ],
+                y_down: true,
+                ..Default::default()
+            },
+            Panel {
+                title: "Tension at the tow point".into(),
+                x_label: "time (s)".into(),
+                y_label: "tension (N)".into(),
+                series: vec![
+                    line("highest run", tow.iter().map(|p| (p.0, p.2)).collect(), "#1f77b4", false),
+                    line("lowest run", tow.iter().map(|p| (p.0, p.1)).collect(), "#1f77b4", true),
+                ],
+                bands: vec![Band { value: bands.max_tow_tension_n, label: "limit".into(), color: "#d62728" }],
+                ..Default::default()
+            },
+        ],
+        2,
+    )
 }
 
 /// A picture of a plan: the vessel track, the predicted depth range of the constrained section

@@ -133,6 +133,10 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
     if let Err(e) = write_csv(&a.out.join("ensemble.csv"), &outcomes) {
         return fail(&a.out, e);
     }
+    let picture = output::ensemble_plot(&outcomes, &setup.problem.bands);
+    if let Err(e) = std::fs::write(a.out.join("ensemble.svg"), picture) {
+        return fail(&a.out, e);
+    }
     let json = summary_json(
         &summary,
         serde_json::json!({

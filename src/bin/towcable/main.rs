@@ -53,8 +53,8 @@ enum Command {
         out: PathBuf,
     },
     /// Monte Carlo: fly a plan's check in N worlds sampled from the problem's `uncertainty`:
-    /// DIR/ensemble.csv (one row per run) and DIR/ensemble.json (the pass fraction, its 95 %
-    /// Wilson interval, the worst run). Exit code 0 only if every run passed.
+    /// DIR/ensemble.csv (one row per run), DIR/ensemble.json (the pass fraction, its 95 %
+    /// Wilson interval, the worst run) and DIR/ensemble.svg (the depth and tension envelopes). Exit code 0 only if every run passed.
     /// `towcable ensemble merge DIR... --out DIR` joins shards.
     Ensemble(ensemble::Command),
     /// Studies: what accuracy costs in time, and when the reduced model is good enough.
