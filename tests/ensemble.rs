@@ -94,6 +94,7 @@ fn a_sampled_world_is_applied_as_declared() {
     let sample = Sample {
         current_speed_m_s: 0.2,
         current_direction_deg: 90.0,
+        current_scale: 1.0,
         speed_error: 0.1,
         cross_track_m: 5.0,
         heading_error_deg: 90.0,
@@ -119,6 +120,15 @@ fn a_sampled_world_is_applied_as_declared() {
     assert!((b.x_m - want[0]).abs() < 1e-9 && (b.y_m - want[1]).abs() < 1e-9, "{b:?} against {want:?}");
     assert!((b.heading_deg - a.heading_deg - 90.0).abs() < 1e-12);
     assert!((b.t_s - a.t_s / 1.1).abs() < 1e-9 && (b.speed_m_s - 1.1 * a.speed_m_s).abs() < 1e-12);
+    // A scene's own current profile, scaled (no uniform current drawn).
+    let mut with_profile = check.clone();
+    with_profile.water.current = vec![
+        towcable::scene::CurrentPoint { depth_m: 0.0, velocity_m_s: [0.1, 0.2] },
+        towcable::scene::CurrentPoint { depth_m: 300.0, velocity_m_s: [0.0, 0.05] },
+    ];
+    let scaled = Sample { current_speed_m_s: 0.0, current_scale: 2.0, ..sample.clone() }.apply(&with_profile);
+    let v: Vec<[f64; 2]> = scaled.water.current.iter().map(|c| c.velocity_m_s).collect();
+    assert_eq!(v, vec![[0.2, 0.4], [0.0, 0.1]]);
 }
 
 #[test]

@@ -33,6 +33,9 @@ pub struct UncertaintySpec {
     /// The direction the current flows toward, compass degrees (default 0 with a speed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub current_direction_deg: Option<SpreadSpec>,
+    /// Scale of the scene's own current profile (instead of a uniform current).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current_scale: Option<SpreadSpec>,
     /// Speed-through-water error `e`: the vessel flies the planned track at `1 + e` times the
     /// planned speed (and turn rate), so in `1 / (1 + e)` of the time.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -130,6 +133,8 @@ pub struct Uncertainty {
     pub current_speed_m_s: Spread,
     /// Current direction, degrees.
     pub current_direction_deg: Spread,
+    /// Scale of the scene's current profile.
+    pub current_scale: Spread,
     /// Speed error.
     pub speed_error: Spread,
     /// Cross-track error, m.
@@ -154,6 +159,7 @@ impl UncertaintySpec {
         Ok(Uncertainty {
             current_speed_m_s: f("current_speed_m_s", &self.current_speed_m_s, 0.0, &|v| (0.0..=20.0).contains(&v))?,
             current_direction_deg: f("current_direction_deg", &self.current_direction_deg, 0.0, &|v| v.abs() <= 720.0)?,
+            current_scale: f("current_scale", &self.current_scale, 1.0, &|v| (0.0..100.0).contains(&v))?,
             speed_error: f("speed_error", &self.speed_error, 0.0, &|v| v > -0.9 && v < 10.0)?,
             cross_track_m: f("cross_track_m", &self.cross_track_m, 0.0, &|v| v.abs() <= 1e5)?,
             heading_error_deg: f("heading_error_deg", &self.heading_error_deg, 0.0, &|v| v.abs() <= 180.0)?,
@@ -171,6 +177,8 @@ pub struct Sample {
     pub current_speed_m_s: f64,
     /// Current direction (toward), degrees.
     pub current_direction_deg: f64,
+    /// Scale of the scene's current profile.
+    pub current_scale: f64,
     /// Speed error.
     pub speed_error: f64,
     /// Cross-track error, m.
@@ -194,6 +202,7 @@ impl Uncertainty {
         Sample {
             current_speed_m_s: self.current_speed_m_s.draw(&mut rng),
             current_direction_deg: self.current_direction_deg.draw(&mut rng),
+            current_scale: self.current_scale.draw(&mut rng),
             speed_error: self.speed_error.draw(&mut rng),
             cross_track_m: self.cross_track_m.draw(&mut rng),
             heading_error_deg: self.heading_error_deg.draw(&mut rng),
@@ -206,9 +215,10 @@ impl Uncertainty {
 
 impl Sample {
     /// The names of the sampled values, in the order of [`Sample::values`].
-    pub const NAMES: [&'static str; 8] = [
+    pub const NAMES: [&'static str; 9] = [
         "current_speed_m_s",
         "current_direction_deg",
+        "current_scale",
         "speed_error",
         "cross_track_m",
         "heading_error_deg",
@@ -218,10 +228,11 @@ impl Sample {
     ];
 
     /// The sampled values.
-    pub fn values(&self) -> [f64; 8] {
+    pub fn values(&self) -> [f64; 9] {
         [
             self.current_speed_m_s,
             self.current_direction_deg,
+            self.current_scale,
             self.speed_error,
             self.cross_track_m,
             self.heading_error_deg,
@@ -244,6 +255,9 @@ impl Sample {
         if let TailSpec::Drogue(d) = &mut s.tail {
             d.drag_area_m2 *= self.drag_scale;
             d.weight_in_water_n *= self.weight_scale;
+        }
+        for c in &mut s.water.current {
+            c.velocity_m_s = c.velocity_m_s.map(|v| v * self.current_scale);
         }
         if self.current_speed_m_s != 0.0 {
             let th = self.current_direction_deg.to_radians();
