@@ -243,6 +243,21 @@ fn plan_writes_a_check_scene_that_replays_the_check() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("seed"), "{}", String::from_utf8_lossy(&o.stderr));
+    // A shard of another problem (the same path, other contents) is refused too.
+    let moved = dir.join("moved");
+    spec["uncertainty"]["drag_scale"] = serde_json::json!({"mean": 1, "std": 0.1});
+    std::fs::write(&uncertain, spec.to_string()).unwrap();
+    ensemble("2/2", "11", &moved);
+    let o = bin()
+        .args(["ensemble", "merge", "--quiet"])
+        .arg(&s1)
+        .arg(&moved)
+        .arg("--out")
+        .arg(dir.join("m4"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("problem_digest"), "{}", String::from_utf8_lossy(&o.stderr));
     // A bad shard is named.
     let o = bin()
         .args(["ensemble", &problem("line-turn"), "--shard", "3/2", "--quiet", "--plan"])

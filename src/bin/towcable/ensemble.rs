@@ -142,6 +142,8 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
         serde_json::json!({
             "problem": a.problem.display().to_string(),
             "plan": a.plan.display().to_string(),
+            "problem_digest": digest(&a.problem),
+            "plan_digest": digest(&a.plan.join("check-scene.json")),
             "seed": a.seed,
             "ensemble_runs": a.runs,
             "shard": shard,
@@ -245,13 +247,13 @@ fn merge(shards: &[PathBuf], out: &Path, quiet: bool) -> ExitCode {
             Ok(v) => v,
             Err(e) => return fail(&path, e),
         };
-        let key = |v: &serde_json::Value| ["problem", "plan", "seed", "ensemble_runs"].map(|k| v[k].clone());
+        // The files' contents decide, not their paths (shards may run from other directories).
+        const SAME: [&str; 4] = ["problem_digest", "plan_digest", "seed", "ensemble_runs"];
+        let key = |v: &serde_json::Value| SAME.map(|k| v[k].clone());
         match &origin {
             None => origin = Some((dir.clone(), meta.clone())),
             Some((first, m)) => {
-                for (name, (a, b)) in
-                    ["problem", "plan", "seed", "ensemble_runs"].iter().zip(key(m).iter().zip(key(&meta).iter()))
-                {
+                for (name, (a, b)) in SAME.iter().zip(key(m).iter().zip(key(&meta).iter())) {
                     if a != b {
                         return fail(dir, format!("another ensemble: its {name} is {b}, {} has {a}", first.display()));
                     }
@@ -341,6 +343,8 @@ fn merge(shards: &[PathBuf], out: &Path, quiet: bool) -> ExitCode {
     let origin = serde_json::json!({
         "problem": meta["problem"],
         "plan": meta["plan"],
+        "problem_digest": meta["problem_digest"],
+        "plan_digest": meta["plan_digest"],
         "seed": meta["seed"],
         "ensemble_runs": meta["ensemble_runs"],
         "shard": {"index": 1, "count": 1},
@@ -351,4 +355,11 @@ fn merge(shards: &[PathBuf], out: &Path, quiet: bool) -> ExitCode {
         return fail(out, e);
     }
     report(&summary, out, quiet)
+}
+
+/// FNV-1a (64 bit) of a file's bytes, as hex: the same on every machine and Rust version.
+fn digest(path: &Path) -> String {
+    let bytes = std::fs::read(path).unwrap_or_default();
+    let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x0000_0100_0000_01b3));
+    format!("{h:016x}")
 }
