@@ -13,7 +13,12 @@ use towcable::plan::{export, ProblemSpec};
 use towcable::sim::SimResult;
 use towcable::{Scene, SceneError as RustSceneError};
 
-create_exception!(_towcable, SceneError, PyValueError, "A scene or problem that cannot be used: the message names the field (its JSON path) and the reason.");
+create_exception!(
+    _towcable,
+    SceneError,
+    PyValueError,
+    "A scene or problem that cannot be used: the message names the field (its JSON path) and the reason."
+);
 
 fn scene_error(e: RustSceneError) -> PyErr {
     let path = match &e {
@@ -106,13 +111,48 @@ fn plan(py: Python<'_>, problem_json: &str, base_dir: &str) -> PyResult<String> 
             Err(e) => json!({"plan": {"status": "failed", "error": e.to_string()}, "verification": null, "helm": null}),
             Ok(outcome) => {
                 let helm = export::helm_samples(&outcome.plan, setup.origin.as_ref());
+                let check_scene = spec.replay_scene(&scene, &outcome.plan, outcome.check.time_step_s);
                 json!({
                     "plan": output::plan_json(&outcome, &setup, start.elapsed().as_secs_f64()),
                     "verification": serde_json::to_value(&outcome.check).unwrap_or_default(),
                     "helm": columns(&helm),
+                    "check_scene": serde_json::to_value(&check_scene).unwrap_or_default(),
                 })
             }
         }
+    });
+    Ok(out.to_string())
+}
+
+/// Monte Carlo: the check scene flown in `runs` worlds sampled from the problem's
+/// `uncertainty` with `seed` (as `towcable ensemble`): the summary and one row per run.
+#[pyfunction]
+fn ensemble(
+    py: Python<'_>,
+    problem_json: &str,
+    base_dir: &str,
+    check_scene_json: &str,
+    runs: usize,
+    seed: u64,
+) -> PyResult<String> {
+    let (spec, scene) = ProblemSpec::from_json(problem_json, Path::new(base_dir)).map_err(scene_error)?;
+    let setup = spec.build(&scene).map_err(scene_error)?;
+    let check = Scene::from_json(check_scene_json).map_err(scene_error)?;
+    if runs == 0 {
+        return Err(scene_error(RustSceneError::Invalid { path: "runs".into(), reason: "must be at least 1".into() }));
+    }
+    let out = py.allow_threads(move || {
+        let outcomes = towcable::ensemble::run_ensemble(
+            &setup,
+            &check,
+            &setup.uncertainty,
+            seed,
+            runs,
+            towcable::ensemble::Shard::WHOLE,
+            &|| {},
+        );
+        let summary = towcable::ensemble::EnsembleSummary::of(&outcomes);
+        json!({"summary": summary, "runs": outcomes})
     });
     Ok(out.to_string())
 }
@@ -124,5 +164,6 @@ fn _towcable(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(steady, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(plan, m)?)?;
+    m.add_function(wrap_pyfunction!(ensemble, m)?)?;
     Ok(())
 }

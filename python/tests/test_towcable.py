@@ -95,3 +95,17 @@ def test_plan_gives_the_plan_its_check_and_the_helm():
     assert res.verification["passed"] is True
     assert res.helm["t_s"][0] == 0.0 and "lat_deg" in res.helm
     assert len(res.plan["t_s"]) == len(res.plan["vessel"])
+    # The check flown in sampled worlds: an exact world is the check itself; a current is seen.
+    problem = os.path.join(ROOT, "problems", "line-turn-on-line.json")
+    exact = towcable.ensemble(problem, res, runs=2, seed=3)
+    assert exact.summary["runs"] == 2 and exact.pass_fraction == 1.0
+    assert abs(exact.runs[0]["deepest_m"] - res.verification["deepest_m"]) < 1e-9
+    with open(problem, encoding="utf-8") as f:
+        spec = json.load(f)
+    spec["scene"] = os.path.join(ROOT, "problems", spec["scene"])
+    spec["uncertainty"] = {"current_speed_m_s": {"range": [0.2, 0.3]}, "current_direction_deg": {"range": [80, 100]}}
+    moved = towcable.ensemble(spec, res, runs=3, seed=3)
+    assert moved.summary["runs"] == 3
+    assert all(0.2 <= r["sample"]["current_speed_m_s"] <= 0.3 for r in moved.runs)
+    again = towcable.ensemble(spec, res.check_scene, runs=3, seed=3)
+    assert [r["deepest_m"] for r in again.runs] == [r["deepest_m"] for r in moved.runs]

@@ -19,7 +19,7 @@ import numpy as np
 from ._towcable import SceneError
 from . import _towcable
 
-__all__ = ["SceneError", "RunResult", "PlanResult", "steady", "simulate", "plan"]
+__all__ = ["SceneError", "RunResult", "PlanResult", "EnsembleResult", "steady", "simulate", "plan", "ensemble"]
 
 
 def _document(x):
@@ -63,12 +63,14 @@ class RunResult:
 
 class PlanResult:
     """A planned maneuver: `plan` and `verification` (the content of plan.json and
-    verification.json) and `helm` (numpy arrays keyed by helm.csv's columns)."""
+    verification.json), `helm` (numpy arrays keyed by helm.csv's columns) and `check_scene`
+    (check-scene.json: the check as a scene, what `ensemble` flies)."""
 
     def __init__(self, data):
         self.plan = data["plan"]
         self.verification = data["verification"]
         self.helm = _arrays(data["helm"])
+        self.check_scene = data.get("check_scene")
 
     @property
     def status(self):
@@ -97,3 +99,25 @@ def plan(problem):
     """Plans a problem (a path or a dict) and checks the plan with the simulator."""
     text, base, _ = _document(problem)
     return PlanResult(json.loads(_towcable.plan(text, base)))
+
+
+class EnsembleResult:
+    """A Monte Carlo ensemble: `summary` (as ensemble.json: runs, passed, pass_fraction,
+    pass_fraction_95, the worst run) and `runs` (one dict per run, as ensemble.csv's rows)."""
+
+    def __init__(self, data):
+        self.summary = data["summary"]
+        self.runs = data["runs"]
+
+    @property
+    def pass_fraction(self):
+        return self.summary["pass_fraction"]
+
+
+def ensemble(problem, plan, runs=100, seed=1):
+    """Flies a plan's check (a PlanResult, or its check scene as a path or dict) in `runs`
+    worlds sampled from the problem's `uncertainty` with `seed`, as `towcable ensemble`."""
+    text, base, _ = _document(problem)
+    check = plan.check_scene if isinstance(plan, PlanResult) else plan
+    check_text, _, _ = _document(check)
+    return EnsembleResult(json.loads(_towcable.ensemble(text, base, check_text, int(runs), int(seed))))
