@@ -115,17 +115,21 @@ pub fn wilson_95(k: usize, n: usize) -> [f64; 2] {
 impl EnsembleSummary {
     /// Summarises runs.
     pub fn of(outcomes: &[RunOutcome]) -> Self {
-        let runs = outcomes.len();
         let passed = outcomes.iter().filter(|o| o.passed).count();
         let worst = outcomes.iter().filter(|o| !o.passed).max_by(|a, b| a.miss.total_cmp(&b.miss));
+        Self::new(outcomes.len(), passed, worst.map(|w| (w.run, w.failed, Some(w.miss))))
+    }
+
+    /// From the counts and the worst run `(run, constraint, miss)` (what a merge reads back).
+    pub fn new(runs: usize, passed: usize, worst: Option<(usize, Option<CheckKind>, Option<f64>)>) -> Self {
         Self {
             runs,
             passed,
             pass_fraction: if runs > 0 { passed as f64 / runs as f64 } else { f64::NAN },
             pass_fraction_95: wilson_95(passed, runs),
-            worst_run: worst.map(|w| w.run),
-            worst_constraint: worst.and_then(|w| w.failed),
-            worst_miss: worst.map(|w| w.miss),
+            worst_run: worst.map(|w| w.0),
+            worst_constraint: worst.and_then(|w| w.1),
+            worst_miss: worst.and_then(|w| w.2),
         }
     }
 }

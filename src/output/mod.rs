@@ -471,11 +471,22 @@ pub fn write_iterations(path: &Path, rounds: &[Vec<crate::plan::IterRecord>]) ->
     w.flush()
 }
 
+/// The depth band's edges, as drawn on the depth panels.
+fn depth_band_lines(bands: &crate::plan::Bands) -> Vec<crate::output::plot::Band> {
+    use crate::output::plot::Band;
+    bands.depth_m.iter().map(|&value| Band { value, label: "band".into(), color: "#555" }).collect()
+}
+
+/// The tow-tension limit, as drawn on the tension panels.
+fn tow_limit_line(bands: &crate::plan::Bands) -> crate::output::plot::Band {
+    crate::output::plot::Band { value: bands.max_tow_tension_n, label: "limit".into(), color: "#d62728" }
+}
+
 /// A picture of an ensemble: the envelopes over the runs of the constrained section's depth
 /// range and of the tow tension, with the bands.
 pub fn ensemble_plot(outcomes: &[crate::ensemble::RunOutcome], bands: &crate::plan::Bands) -> String {
     use crate::ensemble::envelope;
-    use crate::output::plot::{svg, Band, Panel, Series};
+    use crate::output::plot::{svg, Panel, Series};
     let deep = envelope(outcomes, |s| &s.deepest_m, 300);
     let shallow = envelope(outcomes, |s| &s.shallowest_m, 300);
     let tow = envelope(outcomes, |s| &s.tow_tension_n, 300);
@@ -497,10 +508,7 @@ pub fn ensemble_plot(outcomes: &[crate::ensemble::RunOutcome], bands: &crate::pl
                     line("shallowest, shallowest run", shallow.iter().map(|p| (p.0, p.1)).collect(), "#ff7f0e", false),
                     line("shallowest, deepest run", shallow.iter().map(|p| (p.0, p.2)).collect(), "#ff7f0e", true),
                 ],
-                bands: vec![
-                    Band { value: bands.depth_m[0], label: "band".into(), color: "#555" },
-                    Band { value: bands.depth_m[1], label: "band".into(), color: "#555" },
-                ],
+                bands: depth_band_lines(bands),
                 y_down: true,
                 ..Default::default()
             },
@@ -512,7 +520,7 @@ pub fn ensemble_plot(outcomes: &[crate::ensemble::RunOutcome], bands: &crate::pl
                     line("highest run", tow.iter().map(|p| (p.0, p.2)).collect(), "#1f77b4", false),
                     line("lowest run", tow.iter().map(|p| (p.0, p.1)).collect(), "#1f77b4", true),
                 ],
-                bands: vec![Band { value: bands.max_tow_tension_n, label: "limit".into(), color: "#d62728" }],
+                bands: vec![tow_limit_line(bands)],
                 ..Default::default()
             },
         ],
@@ -523,7 +531,7 @@ pub fn ensemble_plot(outcomes: &[crate::ensemble::RunOutcome], bands: &crate::pl
 /// A picture of a plan: the vessel track, the predicted depth range of the constrained section
 /// and the tow tension, with the bands drawn.
 pub fn plan_plot(plan: &crate::plan::Plan, check: &crate::plan::Verification, bands: &crate::plan::Bands) -> String {
-    use crate::output::plot::{svg, Band, Panel, Series};
+    use crate::output::plot::{svg, Panel, Series};
     svg(
         &[
             Panel {
@@ -569,10 +577,7 @@ pub fn plan_plot(plan: &crate::plan::Plan, check: &crate::plan::Verification, ba
                         dashed: true,
                     },
                 ],
-                bands: vec![
-                    Band { value: bands.depth_m[0], label: "band".into(), color: "#555" },
-                    Band { value: bands.depth_m[1], label: "band".into(), color: "#555" },
-                ],
+                bands: depth_band_lines(bands),
                 y_down: true,
                 ..Default::default()
             },
@@ -594,7 +599,7 @@ pub fn plan_plot(plan: &crate::plan::Plan, check: &crate::plan::Verification, ba
                         dashed: true,
                     },
                 ],
-                bands: vec![Band { value: bands.max_tow_tension_n, label: "limit".into(), color: "#d62728" }],
+                bands: vec![tow_limit_line(bands)],
                 ..Default::default()
             },
             Panel {

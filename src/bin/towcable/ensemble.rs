@@ -57,16 +57,6 @@ pub struct Args {
     out: PathBuf,
 }
 
-/// A run's arguments, all given.
-struct Resolved {
-    problem: PathBuf,
-    plan: PathBuf,
-    runs: usize,
-    seed: u64,
-    shard: String,
-    out: PathBuf,
-}
-
 fn fail(what: &Path, e: impl std::fmt::Display) -> ExitCode {
     eprintln!("error: {}: {e}", what.display());
     ExitCode::from(2)
@@ -85,14 +75,6 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
     let (Some(problem), Some(plan)) = (&a.problem, &a.plan) else {
         return fail(Path::new("ensemble"), "give a problem and --plan");
     };
-    let a = &Resolved {
-        problem: problem.clone(),
-        plan: plan.clone(),
-        runs: a.runs,
-        seed: a.seed,
-        shard: a.shard.clone(),
-        out: a.out.clone(),
-    };
     let shard = match Shard::parse(&a.shard) {
         Ok(s) => s,
         Err(e) => return fail(Path::new("--shard"), e),
@@ -100,15 +82,15 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
     if a.runs == 0 || a.runs > 1_000_000 {
         return fail(Path::new("--runs"), "must be from 1 to 1000000");
     }
-    let (spec, scene) = match ProblemSpec::from_file(&a.problem) {
+    let (spec, scene) = match ProblemSpec::from_file(problem) {
         Ok(x) => x,
-        Err(e) => return fail(&a.problem, e),
+        Err(e) => return fail(problem, e),
     };
     let setup = match spec.build(&scene) {
         Ok(s) => s,
-        Err(e) => return fail(&a.problem, e),
+        Err(e) => return fail(problem, e),
     };
-    let check_path = a.plan.join("check-scene.json");
+    let check_path = plan.join("check-scene.json");
     let check = match Scene::from_file(&check_path) {
         Ok(s) => s,
         Err(e) => return fail(&check_path, e),
@@ -140,10 +122,10 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
     let json = summary_json(
         &summary,
         serde_json::json!({
-            "problem": a.problem.display().to_string(),
-            "plan": a.plan.display().to_string(),
-            "problem_digest": digest(&a.problem),
-            "plan_digest": digest(&a.plan.join("check-scene.json")),
+            "problem": problem.display().to_string(),
+            "plan": plan.display().to_string(),
+            "problem_digest": digest(problem),
+            "plan_digest": digest(&plan.join("check-scene.json")),
             "seed": a.seed,
             "ensemble_runs": a.runs,
             "shard": shard,
@@ -314,17 +296,14 @@ fn merge(shards: &[PathBuf], out: &Path, quiet: bool) -> ExitCode {
         let m = |r: &csv::StringRecord| r.get(cm).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::INFINITY);
         m(&a.1).total_cmp(&m(&b.1))
     });
-    let n = rows.len();
-    let summary = EnsembleSummary {
-        runs: n,
+    let summary = EnsembleSummary::new(
+        rows.len(),
         passed,
-        pass_fraction: if n > 0 { passed as f64 / n as f64 } else { f64::NAN },
-        pass_fraction_95: towcable::ensemble::wilson_95(passed, n),
-        worst_run: worst.map(|w| w.0),
-        worst_constraint: worst
-            .and_then(|w| serde_json::from_value(serde_json::Value::String(w.1.get(cf)?.to_string())).ok()),
-        worst_miss: worst.and_then(|w| w.1.get(cm)?.parse().ok()),
-    };
+        worst.map(|w| {
+            let constraint = w.1.get(cf).and_then(|c| serde_json::from_value(serde_json::Value::String(c.into())).ok());
+            (w.0, constraint, w.1.get(cm).and_then(|m| m.parse().ok()))
+        }),
+    );
     if let Err(e) = output::prepare_dir(out) {
         return fail(out, e);
     }
