@@ -29,7 +29,10 @@ fn check(effects: &[&str]) {
     st.step(&y0, &vec![0.0; y0.len()], 2.0, bc, &mut y1, &mut ydot).unwrap();
     let dt = 2.0;
     let lin = disc.box_step(model, &y0, &y1, dt, bc);
-    let res = |a: &[f64], b: &[f64], dt: f64| disc.box_step(model, a, b, dt, bc).residual;
+    // The boundary follows the old state's tow-point frame, as the simulator and the planner set it.
+    let res = |a: &[f64], b: &[f64], dt: f64| {
+        disc.box_step(model, a, b, dt, Boundary { frame_ref: disc.top_frame(a), ..bc }).residual
+    };
     let n = y0.len();
     let scale = |k: usize| y0[k].abs().max(1.0);
     let mut worst = 0.0f64;

@@ -301,6 +301,64 @@ impl FullDiscretisation {
         r
     }
 
+    /// Cell `i`'s chord `r_(i+1) - r_i` (as [`FullDiscretisation::positions`] integrates it) and
+    /// its exact gradient: the columns it depends on with `d chord / d y_col`.
+    pub fn chord(&self, model: &CableModel, y: &[f64], i: usize) -> (Vector3<f64>, Vec<(usize, Vector3<f64>)>) {
+        // Directions: the two quaternions, the two tensions and, with torsion, the twisting moment.
+        let (a, b, mt) = (self.node_offset(i), self.node_offset(i + 1), self.cell_offset(i) + 2);
+        let mut cols: Vec<usize> = (0..4).map(|k| a + P + k).chain([a + F + 2]).collect();
+        cols.extend((0..4).map(|k| b + P + k).chain([b + F + 2]));
+        if self.torsion {
+            cols.push(mt);
+        }
+        let x: Vec<Dual<11>> = cols.iter().enumerate().map(|(k, &c)| Dual::var(y[c], k, 1.0)).collect();
+        let quat = |o: usize| Quat([x[o], x[o + 1], x[o + 2], x[o + 3]]);
+        let sec = &model.sections[self.grid.cell_section[i]];
+        let tension = (x[4] + x[9]).scale(0.5);
+        let twist = if self.torsion { x[10] } else { Dual::cst(0.0) };
+        let e = Dual::cst(1.0) + strain_and_rates(sec, tension, twist).0 .0;
+        let h = self.grid.s[i + 1] - self.grid.s[i];
+        let chord = quat(0).axes()[2].add(quat(5).axes()[2]).mul(e.scale(0.5 * h));
+        let grad = cols
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| (c, Vector3::new(chord.0[0].d[k], chord.0[1].d[k], chord.0[2].d[k])))
+            .collect();
+        (Vector3::from(chord.val()), grad)
+    }
+
+    /// The column of the tension at node `j`.
+    pub fn tension_index(&self, j: usize) -> usize {
+        self.node_offset(j) + F + 2
+    }
+
+    /// The roll gauge's row (no spin about the tangent relative to the previous step's frame)
+    /// and its derivatives with respect to that previous frame's quaternion `frame_ref`, at the
+    /// tow point's new quaternion in `y_new`: the part of `dR/dy_n` the boundary carries.
+    pub fn gauge_reference_derivative(&self, y_new: &[f64], frame_ref: [f64; 4]) -> (usize, [f64; 4]) {
+        let row = 3 + self.lay.z.is_some() as usize;
+        let pref = Quat(std::array::from_fn::<Dual<4>, 4, _>(|k| Dual::var(frame_ref[k], k, 1.0)));
+        let pn = self.quaternion(y_new, 0).map(Dual::cst);
+        let g = pref.conj().mul(Quat(pn)).0[3];
+        (row, g.d)
+    }
+
+    /// The rows of a clamped tow point's held tangent, `e1 . t` and `e2 . t`, and their
+    /// derivatives with respect to the heading the tangent is held at (`None` for a pinned end).
+    pub fn clamp_heading_derivative(
+        &self,
+        model: &CableModel,
+        y_new: &[f64],
+        heading: f64,
+    ) -> Option<[(usize, f64); 2]> {
+        let TowEnd::Clamped { pitch_deg } = model.tow_end else { return None };
+        let row = 4 + self.lay.z.is_some() as usize;
+        let p = pitch_deg.to_radians();
+        let dt = Vector3::new(-heading.cos() * p.cos(), heading.sin() * p.cos(), 0.0);
+        let [e1, e2, _] = Quat(self.quaternion(y_new, 0)).axes();
+        Some([(row, Vector3::from(e1.0).dot(&dt)), (row + 1, Vector3::from(e2.0).dot(&dt))])
+    }
+
     /// What kind of quantity unknown `k` (a global index) measures, for Newton's scaled test.
     pub fn var_kind_at(&self, k: usize) -> super::VarKind {
         use super::VarKind::*;

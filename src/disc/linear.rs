@@ -6,7 +6,8 @@
 //! only, not on the history of rates. The Jacobians come from the same assembly the simulator
 //! uses: `dR/dy1` at levels `(1/2, 1/dt)`; `dR/dy0` is the part through `(Y, Ydot)` at levels
 //! `(1/2, -1/dt)`, without the rows imposed at `n + 1`; `dR/d(dt)` is the `Ydot` part applied
-//! to `-(y1 - y0)/dt^2`.
+//! to `-(y1 - y0)/dt^2`. The boundary is the one [`AnyDisc::tow_boundary`] gives from `y0`:
+//! the complete model's roll gauge then depends on `y0` too, which `dR/dy0` includes.
 
 use super::{AnyDisc, Boundary, EvalPoint, Levels};
 use crate::linalg::BandMatrix;
@@ -45,6 +46,13 @@ impl AnyDisc {
         self.assemble(model, &at(0.5, -1.0 / dt), &mut scratch, Some(&mut d_old));
         for &(i, j, v) in &at_new {
             d_old.add(i, j, -v);
+        }
+        // The complete model's roll gauge follows the old step's tow-point frame.
+        if let AnyDisc::Full(d) = self {
+            let (row, g) = d.gauge_reference_derivative(y1, bc.frame_ref);
+            for (k, v) in g.into_iter().enumerate() {
+                d_old.add(row, d.node_offset(0) + super::full::P + k, v);
+            }
         }
         let mut rate = self.new_jacobian();
         self.assemble(model, &at(0.0, 1.0), &mut scratch, Some(&mut rate));

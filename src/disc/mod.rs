@@ -253,6 +253,66 @@ impl AnyDisc {
         }
     }
 
+    /// The column of the tension at node `j` (an unknown of both models).
+    pub fn tension_index(&self, j: usize) -> usize {
+        match self {
+            AnyDisc::Reduced(d) => j * d.nv + var::T,
+            AnyDisc::Full(d) => d.tension_index(j),
+        }
+    }
+
+    /// Cell `i`'s chord `r_(i+1) - r_i` (the positions are their sums from the tow point) and
+    /// its exact gradient, as `(column, d chord / d y_column)`.
+    pub fn chord(&self, model: &CableModel, y: &[f64], i: usize) -> (Vector3<f64>, Vec<(usize, Vector3<f64>)>) {
+        match self {
+            AnyDisc::Reduced(d) => d.chord(model, y, i),
+            AnyDisc::Full(d) => d.chord(model, y, i),
+        }
+    }
+
+    /// The boundary values of a step to a tow point moving on heading `heading` (rad, from
+    /// north) at `speed`, at its depth, from the state `y_old`: the frame the complete model's
+    /// roll gauge follows, and a clamped end's tangent, as the simulator sets them.
+    pub fn tow_boundary(&self, model: &CableModel, y_old: &[f64], heading: f64, speed: f64) -> Boundary {
+        let velocity = Vector3::new(speed * heading.sin(), speed * heading.cos(), 0.0);
+        Boundary {
+            frame_ref: self.top_frame(y_old),
+            clamp: Boundary::clamped_tangent(model, heading.to_degrees()),
+            ..Boundary::new(velocity, -model.tow_depth)
+        }
+    }
+
+    /// The derivatives of the residual at `y_new` with respect to the tow point's heading and
+    /// speed in [`AnyDisc::tow_boundary`]: `(row, dR/dheading, dR/dspeed)`.
+    pub fn tow_boundary_derivative(
+        &self,
+        model: &CableModel,
+        y_new: &[f64],
+        heading: f64,
+        speed: f64,
+    ) -> Vec<(usize, f64, f64)> {
+        // The velocity rows R = u_0 - v (sin psi, cos psi, 0) come first in both models.
+        let (s, c) = heading.sin_cos();
+        let mut rows = vec![(0, -speed * c, -s), (1, speed * s, -c), (2, 0.0, 0.0)];
+        if let AnyDisc::Full(d) = self {
+            if let Some(clamp) = d.clamp_heading_derivative(model, y_new, heading) {
+                rows.extend(clamp.map(|(row, dpsi)| (row, dpsi, 0.0)));
+            }
+        }
+        rows
+    }
+
+    /// The size of the moments in `y` (the largest, at least 1 N m; 1 for the reduced model),
+    /// for Newton's scaled test.
+    pub fn moment_scale(&self, y: &[f64]) -> f64 {
+        match self {
+            AnyDisc::Reduced(_) => 1.0,
+            AnyDisc::Full(d) => (0..d.grid.cells())
+                .map(|i| d.cell_moment(y, i).iter().fold(0.0f64, |m, v| m.max(v.abs())))
+                .fold(1.0, f64::max),
+        }
+    }
+
     /// The tow-point frame (complete model), for the next step's roll gauge.
     pub fn top_frame(&self, y: &[f64]) -> [f64; 4] {
         match self {

@@ -159,6 +159,25 @@ impl Discretisation {
         r
     }
 
+    /// Cell `i`'s chord `r_(i+1) - r_i` (the trapezoid of `e q`) and its gradient: the columns it
+    /// depends on with `d chord / d y_col`.
+    pub fn chord(&self, model: &CableModel, y: &[f64], i: usize) -> (Vector3<f64>, Vec<(usize, Vector3<f64>)>) {
+        let sec = &model.sections[self.grid.cell_section[i]];
+        let half_h = 0.5 * (self.grid.s[i + 1] - self.grid.s[i]);
+        let mut chord = Vector3::zeros();
+        let mut grad = Vec::with_capacity(8);
+        for node in [i, i + 1] {
+            let (e, de) = stretch(sec, self.tension(y, node));
+            let q = self.q(y, node);
+            chord += q * (half_h * e);
+            for c in 0..3 {
+                grad.push((node * self.nv + var::Q + c, Vector3::ith(c, half_h * e)));
+            }
+            grad.push((node * self.nv + var::T, q * (half_h * de)));
+        }
+        (chord, grad)
+    }
+
     /// Residual (and, if asked, Jacobian with respect to `at.y_new`) at `at`: the tow point's
     /// velocity (and height) at `n + 1`, per cell the unit-tangent constraint at `n + 1` and the
     /// box-averaged equations, and the tail's conditions.

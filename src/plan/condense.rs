@@ -11,10 +11,8 @@
 //! (nodes x steps) whose factorisation grew as `K ny^3`: 27 s per subproblem at 30 nodes and
 //! 100 steps, against a fraction of a second condensed.
 
-use nalgebra::Vector3;
-
 use super::rollout::Reference;
-use crate::disc::{var, AnyDisc, Boundary, Discretisation};
+use crate::disc::AnyDisc;
 use crate::model::CableModel;
 
 /// Column of the total time.
@@ -47,16 +45,11 @@ pub(super) struct Sensitivities {
 #[derive(Debug)]
 pub(super) struct SingularStep(pub usize);
 
-fn vel(psi: f64, v: f64) -> Vector3<f64> {
-    Vector3::new(v * psi.sin(), v * psi.cos(), 0.0)
-}
-
 /// Propagates the sensitivities along the rollout `r` (its track, controls, states and total
 /// time); `nz` is the deepest node whose depth is constrained.
 pub(super) fn sensitivities(
     model: &CableModel,
     any: &AnyDisc,
-    disc: &Discretisation,
     r: &Reference,
     nz: usize,
 ) -> Result<Sensitivities, SingularStep> {
@@ -71,7 +64,7 @@ pub(super) fn sensitivities(
     for kk in 0..k_steps {
         let (y0, y1) = (&y[kk], &y[kk + 1]);
         let (psi, v) = (s[kk + 1][2], s[kk + 1][3]);
-        let bc = Boundary::new(vel(psi, v), -model.tow_depth);
+        let bc = any.tow_boundary(model, y0, psi, v);
         let step = any.box_step(model, y0, y1, dt, bc);
         let w = width(kk + 1);
         let mut rhs = vec![0.0; ny * ncol];
@@ -79,16 +72,14 @@ pub(super) fn sensitivities(
         for i in 0..ny {
             rhs[i * ncol + SIGMA] += step.d_dt[i] / k_steps as f64;
         }
-        // The tow point's velocity rows, R = u0 - v(heading, speed): the speed at step k+1 is
-        // the sum of the changes 0..=k, the heading psi_0 + sum (rho_j + rho_(j+1)) / 2, so
-        // rho_1..rho_k count whole and rho_(k+1) (control k) half.
-        let dpsi = [-v * psi.cos(), v * psi.sin(), 0.0];
-        let dv = [-psi.sin(), -psi.cos(), 0.0];
-        for c in 0..3 {
+        // The boundary rows' dependence on the tow point's heading and speed at step k+1: the
+        // speed is the sum of the changes 0..=k, the heading psi_0 + sum (rho_j + rho_(j+1)) / 2,
+        // so rho_1..rho_k count whole and rho_(k+1) (control k) half.
+        for (row, dpsi, dv) in any.tow_boundary_derivative(model, y1, psi, v) {
             for j in 0..=kk {
                 let half = if j == kk { 0.5 } else { 1.0 };
-                rhs[c * ncol + control(j, 0)] += half * dpsi[c];
-                rhs[c * ncol + control(j, 1)] += dv[c];
+                rhs[row * ncol + control(j, 0)] += half * dpsi;
+                rhs[row * ncol + control(j, 1)] += dv;
             }
         }
         let mut d_new = step.d_new;
@@ -97,35 +88,22 @@ pub(super) fn sensitivities(
         rhs.iter_mut().for_each(|x| *x = -*x);
         sy.push(rhs);
     }
-    let z = (0..=k_steps).map(|kk| depth_rows(model, disc, &y[kk], &sy[kk], ncol, width(kk), nz)).collect();
+    let z = (0..=k_steps).map(|kk| depth_rows(model, any, &y[kk], &sy[kk], ncol, width(kk), nz)).collect();
     let (_, cross) = super::track::cross(s, controls, sigma, ncol);
     Ok(Sensitivities { ncol, y: sy, z, cross })
 }
 
-/// Depth sensitivities by the trapezoidal chain from the tow point (fixed):
-/// `depth_j = depth_(j-1) - h/2 (e q_z at j-1 and j)`.
-fn depth_rows(
-    model: &CableModel,
-    d: &Discretisation,
-    y: &[f64],
-    sy: &[f64],
-    ncol: usize,
-    w: usize,
-    nz: usize,
-) -> Vec<f64> {
+/// Depth sensitivities by the chain of chords from the tow point (fixed):
+/// `depth_j = depth_(j-1) - chord_(j-1).z`.
+fn depth_rows(model: &CableModel, d: &AnyDisc, y: &[f64], sy: &[f64], ncol: usize, w: usize, nz: usize) -> Vec<f64> {
     let mut out = vec![0.0; nz * ncol];
     let mut row = vec![0.0; w];
     for j in 1..=nz {
         let i = j - 1;
-        let sec = &model.sections[d.grid.cell_section[i]];
-        let h = d.grid.s[j] - d.grid.s[i];
-        for node in [i, j] {
-            let (e, de) = crate::model::reduced::stretch(sec, d.tension(y, node));
-            let qz = d.q(y, node).z;
-            let rq = (node * d.nv + var::Q + 2) * ncol;
-            let rt = (node * d.nv + var::T) * ncol;
-            for c in 0..w {
-                row[c] -= 0.5 * h * (e * sy[rq + c] + de * qz * sy[rt + c]);
+        for (col, g) in d.chord(model, y, i).1 {
+            if g.z != 0.0 {
+                let s = &sy[col * ncol..col * ncol + w];
+                row.iter_mut().zip(s).for_each(|(r, x)| *r -= g.z * x);
             }
         }
         out[i * ncol..i * ncol + w].copy_from_slice(&row);

@@ -9,7 +9,6 @@ use super::condense::{control, SIGMA};
 use super::rollout::Reference;
 use super::scp::Planner;
 use super::subproblem::Rows;
-use crate::disc::var;
 
 /// What a soft constraint is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -109,26 +108,14 @@ impl Planner<'_> {
     }
 
     /// Position of node `j` along `dir` relative to the tow point, and its gradient with
-    /// respect to the cable state (columns of `y`).
+    /// respect to the cable state (columns of `y`): the sum of the chords above it.
     fn along(&self, y: &[f64], j: usize, dir: Vector3<f64>) -> (f64, Vec<(usize, f64)>) {
-        let d = &self.disc;
-        let model = &self.problem.model;
         let mut value = 0.0;
-        let mut grad = Vec::with_capacity(8 * j);
+        let mut grad = Vec::new();
         for i in 0..j {
-            let sec = &model.sections[d.grid.cell_section[i]];
-            let h = d.grid.s[i + 1] - d.grid.s[i];
-            for node in [i, i + 1] {
-                let (e, de) = crate::model::reduced::stretch(sec, d.tension(y, node));
-                let q = d.q(y, node);
-                value += 0.5 * h * e * q.dot(&dir);
-                for c in 0..3 {
-                    if dir[c] != 0.0 {
-                        grad.push((node * d.nv + var::Q + c, 0.5 * h * e * dir[c]));
-                    }
-                }
-                grad.push((node * d.nv + var::T, 0.5 * h * de * q.dot(&dir)));
-            }
+            let (chord, g) = self.disc.chord(&self.problem.model, y, i);
+            value += chord.dot(&dir);
+            grad.extend(g.into_iter().map(|(col, d)| (col, d.dot(&dir))).filter(|(_, v)| *v != 0.0));
         }
         (value, grad)
     }
@@ -165,7 +152,7 @@ impl Planner<'_> {
                 out.push(Soft {
                     kind: SoftKind::LeastTension,
                     value: b.min_tension_n - d.tension(y, j),
-                    grad: vec![(Var::Y(kk, j * d.nv + var::T), -1.0)],
+                    grad: vec![(Var::Y(kk, d.tension_index(j)), -1.0)],
                     // Floors are a few hundred newtons: 10 N is what a metre of depth is.
                     unit: LEAST_TENSION_UNIT,
                     equality: false,
@@ -174,7 +161,7 @@ impl Planner<'_> {
             out.push(Soft {
                 kind: SoftKind::TowTension,
                 value: d.tension(y, 0) - b.max_tow_tension_n,
-                grad: vec![(Var::Y(kk, var::T), 1.0)],
+                grad: vec![(Var::Y(kk, d.tension_index(0)), 1.0)],
                 unit: 1000.0,
                 equality: false,
             });

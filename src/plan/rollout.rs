@@ -7,7 +7,6 @@ use super::condense::{control, width};
 use super::scp::Planner;
 use super::track::{self, Knot};
 use super::PlanError;
-use crate::disc::Boundary;
 use crate::sim::stepper::NewtonError;
 
 /// A reference: controls and total time, and the states they produce (`s`, `y` at k = 0..K).
@@ -59,12 +58,11 @@ impl Planner<'_> {
         let (k, ny) = (self.k(), self.ny());
         let dt = sigma / k as f64;
         let s = track::integrate(self.reference.s[0], controls, sigma);
-        let tow_height = -self.problem.model.tow_depth;
         let mut y = vec![y0.to_vec()];
         let mut rate = vec![0.0; ny];
         let (mut y1, mut ydot) = (vec![0.0; ny], vec![0.0; ny]);
         for kk in 0..k {
-            let bc = Boundary::new(vel(s[kk + 1][2], s[kk + 1][3]), tow_height);
+            let bc = self.disc.tow_boundary(&self.problem.model, &y[kk], s[kk + 1][2], s[kk + 1][3]);
             // At rho_infinity = 1 the stepper's first iterate is y_n + dt ydot_n: the guess's
             // rate starts it at the guess; failing that, from the previous step's state.
             let mut last = f64::INFINITY;

@@ -7,16 +7,16 @@ use super::rollout::{vel, Reference};
 use super::{
     Infeasibility, IterRecord, Objective, Plan, PlanError, PlanObserver, PlanProblem, PlanStatus, Schedule, Smoothness,
 };
-use crate::disc::{AnyDisc, Discretisation, Grid, VarKind};
+use crate::disc::{AnyDisc, Grid, VarKind};
 use crate::sim::{self, Stepper};
 
 /// The planner: owns the planning grid, the reference and the trust region; does one SCP
 /// iteration at a time ([`Planner::iterate`]) and [`Planner::solve`] drives the loop.
 pub struct Planner<'a> {
     pub(super) problem: &'a PlanProblem,
-    pub(super) disc: Discretisation,
-    /// The same grid behind the simulator's interface, for its box step.
-    pub(super) any: AnyDisc,
+    /// The planning grid with the problem's model: the planner knows its states only through
+    /// this interface (tensions, chords, boundary rows, box step).
+    pub(super) disc: AnyDisc,
     /// Reference size of every cable unknown (tension, length or 1).
     pub(super) y_scale: Vec<f64>,
     pub(super) reference: Reference,
@@ -105,28 +105,27 @@ impl<'a> Planner<'a> {
 
     /// The grid, the steady start and the scales; the reference is still empty.
     fn bare(problem: &'a PlanProblem) -> Result<Self, PlanError> {
-        if problem.model.is_full() {
-            return Err(PlanError::CompleteModel);
-        }
         let model = &problem.model;
-        let any = AnyDisc::new(model, Grid::new(model, problem.segments));
+        let disc = AnyDisc::new(model, Grid::new(model, problem.segments));
         let start = guess::start_state(problem);
         let psi0 = start.heading_deg.to_radians();
-        let mut stepper = Stepper::new(model, any.clone(), 1.0, 1e-10, 30);
+        let mut stepper = Stepper::new(model, disc.clone(), 1.0, 1e-10, 30);
         let y0 = sim::steady(&mut stepper, vel(psi0, start.speed))
             .map_err(|e| PlanError::SteadyTow { which: "at the start", reason: format!("{e}") })?;
         let goal_speed = problem.goal.speed_m_s.max(problem.limits.speed_m_s[0]);
         let y_end = sim::steady(&mut stepper, vel(problem.goal.heading_deg.to_radians(), goal_speed))
             .map_err(|e| PlanError::SteadyTow { which: "at the goal's speed", reason: format!("{e}") })?;
-        let kinds: Vec<VarKind> = (0..any.n()).map(|j| any.var_kind(j)).collect();
-        let AnyDisc::Reduced(disc) = any else { unreachable!("checked above") };
-        let t_ref = (0..disc.grid.nodes()).fold(1.0f64, |m, j| m.max(disc.tension(&y0, j).abs()));
-        let y_scale: Vec<f64> = kinds
-            .iter()
-            .map(|kind| match kind {
+        let t_ref = (0..disc.grid().nodes()).fold(1.0f64, |m, j| m.max(disc.tension(&y0, j).abs()));
+        let m_ref = disc.moment_scale(&y0);
+        let y_scale: Vec<f64> = (0..disc.n())
+            .map(|j| match disc.var_kind(j) {
                 VarKind::Force => t_ref,
                 VarKind::Length => model.length(),
-                _ => 1.0,
+                // The complete model's moments and angular rates: the sizes its simulator's
+                // Newton test uses.
+                VarKind::Moment => m_ref,
+                VarKind::Rate => 0.01,
+                VarKind::Unit | VarKind::Speed => 1.0,
             })
             .collect();
         // The rollout's Newton: full Newton, converged to 1e-11 of every unknown's size.
@@ -145,7 +144,6 @@ impl<'a> Planner<'a> {
             stepper,
             time_cap: None,
             least_time: None,
-            any: AnyDisc::Reduced(disc.clone()),
             disc,
         };
         planner.steady_depths = planner.depths(&y_end);
@@ -432,7 +430,7 @@ mod tests {
         let p = crate::plan::reference::small_line_turn(8, 12);
         let mut planner = Planner::new(&p).unwrap();
         let r = planner.reference.clone();
-        let sens = condense::sensitivities(&p.model, &planner.any, &planner.disc, &r, planner.nz()).unwrap();
+        let sens = condense::sensitivities(&p.model, &planner.disc, &r, planner.nz()).unwrap();
         let k = planner.k();
         let cross = |rr: &Reference| {
             let h0 = rr.s[0][2];

@@ -131,7 +131,7 @@ impl Planner<'_> {
         let k = self.k();
         let r = &self.reference;
         let dt = r.sigma / k as f64;
-        let sens = condense::sensitivities(&p.model, &self.any, &self.disc, r, self.nz())
+        let sens = condense::sensitivities(&p.model, &self.disc, r, self.nz())
             .map_err(|SingularStep(step)| Failed(SubproblemStatus::SingularStep(step)))?;
         let ncol = sens.ncol;
         let colscale: Vec<f64> = (0..ncol).map(|c| if c == SIGMA { 100.0 } else { 0.05 }).collect();

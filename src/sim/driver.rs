@@ -236,15 +236,6 @@ fn shape(disc: &AnyDisc, y: &[f64], t: f64, r: &[Vector3<f64>]) -> Shape {
 }
 
 /// Largest bending or twisting moment in a state (complete model), N m; 1 for the reduced model.
-fn moment_scale(disc: &AnyDisc, y: &[f64]) -> f64 {
-    match disc {
-        AnyDisc::Reduced(_) => 1.0,
-        AnyDisc::Full(d) => (0..d.grid.cells())
-            .map(|i| d.cell_moment(y, i).iter().fold(0.0f64, |m, v| m.max(v.abs())))
-            .fold(1.0, f64::max),
-    }
-}
-
 fn tow_point(motion: &dyn TowMotion, model: &CableModel, t: f64) -> (Vector3<f64>, Vector3<f64>) {
     let s = motion.state(t);
     (Vector3::new(s.x, s.y, s.heave - model.tow_depth), Vector3::new(s.vx, s.vy, s.vz))
@@ -360,7 +351,7 @@ pub fn simulate(
     let disc = stepper.disc.clone();
     let (rec, r) = record(model, &disc, &y, 0.0, top0, 0);
     let t_ref = rec.max_tension.max(1.0);
-    let m_ref = moment_scale(&disc, &y);
+    let m_ref = disc.moment_scale(&y);
     stepper.set_scales(vel0.norm().max(motion.state(settings.duration).speed).max(1.0), t_ref, m_ref);
     let first_shape = shape(&disc, &y, 0.0, &r);
     result.extremes.add(&rec);
