@@ -658,5 +658,7 @@ pub fn plan_json(
         "predicted": {"depth_deepest_m": p.depth_range.iter().map(|d| d[0]).collect::<Vec<_>>(), "depth_shallowest_m": p.depth_range.iter().map(|d| d[1]).collect::<Vec<_>>(), "tow_tension_n": p.tow_tension, "least_tension_n": p.min_tension},
         "planned_bands": outcome.planned_bands,
         "planned_goal": outcome.planned_goal,
+        "model": outcome.model,
+        "slack_refused": p.slack,
     })
 }

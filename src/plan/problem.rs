@@ -11,6 +11,8 @@ pub use crate::scene::problem::{
 
 use super::{Bands, Goal, Objective, PlanProblem, ScpSettings};
 use crate::disc::Grid;
+use crate::model::Effect;
+pub use crate::scene::problem::PlanningEffects;
 use crate::scene::{Scene, SceneError};
 
 fn invalid(path: &str, reason: impl Into<String>) -> SceneError {
@@ -38,6 +40,9 @@ pub struct PlanSetup {
     pub origin: Option<super::export::Origin>,
     /// The declared uncertainty (exact where the problem says nothing).
     pub uncertainty: crate::ensemble::Uncertainty,
+    /// With `planning.effects: "auto"`, the complete model (on the planning grid) to re-plan
+    /// with where the reduced one cannot plan or check.
+    pub complete: Option<crate::model::CableModel>,
 }
 
 impl ProblemSpec {
@@ -100,13 +105,19 @@ impl ProblemSpec {
         planning_scene.discretisation.segments = Some(self.planning.segments);
         planning_scene.discretisation.nodes = None;
         planning_scene.discretisation.segment_length_m = None;
-        let setup = planning_scene.build()?;
-        if setup.model.is_full() {
-            return Err(invalid(
-                "scene.effects",
-                "the planner uses the reduced model; give the complete one in verification.effects",
-            ));
+        let complete_only = [Effect::Bending, Effect::Torsion, Effect::RotaryInertia];
+        match &self.planning.effects {
+            None => {}
+            Some(PlanningEffects::List(l)) => planning_scene.effects = l.clone(),
+            Some(PlanningEffects::Auto) => planning_scene.effects.retain(|e| !complete_only.contains(e)),
         }
+        let label = |e: SceneError| match e {
+            SceneError::Invalid { path, reason } if path.starts_with("effects") && self.planning.effects.is_some() => {
+                SceneError::Invalid { path: format!("planning.{path}"), reason }
+            }
+            other => other,
+        };
+        let setup = planning_scene.build().map_err(label)?;
         let objective = match self.objective.kind.as_str() {
             "min_time" => Objective::MinTime,
             "least_effort" if self.horizon.min_s == self.horizon.max_s => Objective::LeastEffort,
@@ -292,6 +303,19 @@ impl ProblemSpec {
             other => other,
         })?;
         let uncertainty = self.uncertainty.clone().unwrap_or_default().validate("uncertainty")?;
+        // "auto": the complete model to fall back on is the check's, or failing that the
+        // reduced one with bending.
+        let complete = match &self.planning.effects {
+            Some(PlanningEffects::Auto) if check.model.is_full() => {
+                planning_scene.effects = check_scene.effects.clone();
+                Some(planning_scene.build().map_err(label)?.model)
+            }
+            Some(PlanningEffects::Auto) => {
+                planning_scene.effects.push(Effect::Bending);
+                Some(planning_scene.build().map_err(label)?.model)
+            }
+            _ => None,
+        };
         Ok(PlanSetup {
             problem,
             check_model: check.model,
@@ -302,6 +326,7 @@ impl ProblemSpec {
             verification: self.verification.clone(),
             origin,
             uncertainty,
+            complete,
         })
     }
 }

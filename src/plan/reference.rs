@@ -3,12 +3,22 @@
 //! on 10 segments and 30 steps (converges in seconds).
 
 use super::{Bands, Goal, Limits, Objective, PlanProblem, ScpSettings};
+use crate::model::Effect;
 use crate::motion::VesselState;
 use crate::scene::Scene;
 
 /// The small line turn (see the module docs), on `segments` and `steps`.
 pub fn small_line_turn(segments: usize, steps: usize) -> PlanProblem {
+    small_line_turn_with(segments, steps, None)
+}
+
+/// The small line turn planned with the model of `effects` (the scene's, added mass and
+/// extension, if `None`).
+pub fn small_line_turn_with(segments: usize, steps: usize, effects: Option<&[Effect]>) -> PlanProblem {
     let mut scene = Scene::from_json(include_str!("../../problems/steady-tow.json")).expect("shipped scene");
+    if let Some(e) = effects {
+        scene.effects = e.to_vec();
+    }
     scene.cable.sections[0].length_m = 400.0;
     scene.cable.sections[1].length_m = 100.0;
     scene.discretisation.segments = Some(segments);

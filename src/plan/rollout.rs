@@ -6,7 +6,8 @@ use nalgebra::Vector3;
 use super::condense::{control, width};
 use super::scp::Planner;
 use super::track::{self, Knot};
-use super::PlanError;
+use super::{PlanError, Slack};
+use crate::model::TailModel;
 use crate::sim::stepper::NewtonError;
 
 /// A reference: controls and total time, and the states they produce (`s`, `y` at k = 0..K).
@@ -24,18 +25,28 @@ pub(super) fn vel(psi: f64, v: f64) -> Vector3<f64> {
     Vector3::new(v * psi.sin(), v * psi.cos(), 0.0)
 }
 
-/// Why a rollout failed: the planning step (from 1) and the last residual.
+/// Why a rollout failed: the planning step (from 1) and the last residual, or where the
+/// reduced model went slack.
 #[derive(Clone, Debug)]
 pub(super) struct RolloutFailure {
     pub step: usize,
     pub residual: f64,
+    pub slack: Option<Slack>,
 }
 
 impl From<RolloutFailure> for PlanError {
     fn from(f: RolloutFailure) -> Self {
-        PlanError::Rollout { step: f.step, residual: f.residual }
+        match f.slack {
+            Some(s) => PlanError::Slack(s),
+            None => PlanError::Rollout { step: f.step, residual: f.residual },
+        }
     }
 }
+
+/// The tension at or below which the reduced model is slack and its rollout stops, N (the
+/// simulator's default `solver.slack_tension_n`): without tension the tension-and-drag model
+/// loses its transverse stiffness and is ill-posed.
+pub const SLACK_TENSION_N: f64 = 0.0;
 
 fn residual_of(e: &NewtonError) -> f64 {
     match e {
@@ -78,11 +89,27 @@ impl Planner<'_> {
                 }
             }
             if !converged {
-                return Err(RolloutFailure { step: kk + 1, residual: last });
+                return Err(RolloutFailure { step: kk + 1, residual: last, slack: None });
+            }
+            if let Some(slack) = self.slack(&y1, (kk + 1) as f64 * dt) {
+                return Err(RolloutFailure { step: kk + 1, residual: 0.0, slack: Some(slack) });
             }
             y.push(y1.clone());
         }
         Ok(Reference { controls: controls.to_vec(), sigma, s, y })
+    }
+
+    /// Where the reduced model is slack in `y` at time `t` (the least tension, at or below
+    /// [`SLACK_TENSION_N`], but for a free tail's own zero), as the simulator stops there; the
+    /// complete model carries compression through its bending stiffness.
+    fn slack(&self, y: &[f64], t: f64) -> Option<Slack> {
+        let model = &self.problem.model;
+        if model.is_full() {
+            return None;
+        }
+        let nodes = self.disc.grid().nodes() - (model.tail == TailModel::Free) as usize;
+        let (node, tension_n) = (0..nodes).map(|j| (j, self.disc.tension(y, j))).min_by(|a, b| a.1.total_cmp(&b.1))?;
+        (tension_n <= SLACK_TENSION_N).then(|| Slack { time_s: t, node, tension_n, s_m: self.disc.grid().s[node] })
     }
 
     /// A second-order correction: the step's linearisation misses the vessel's final offset

@@ -2,6 +2,7 @@
 //! violated, re-plan warm from the last plan, for a set number of rounds.
 
 use rayon::prelude::*;
+use serde::Serialize;
 
 use super::guess::START_SETTLE_LENGTHS;
 use super::verify::CheckKind;
@@ -16,6 +17,8 @@ pub trait RoundObserver: PlanObserver {
     fn on_round_end(&mut self, _round: usize, _plan: &Plan, _check: &Verification) {}
     /// With several starting guesses (planned in parallel, silently): each one's outcome.
     fn on_start_end(&mut self, _settle_lengths: f64, _outcome: &Outcome, _verified: bool) {}
+    /// With `planning.effects: "auto"`, before re-planning with the complete model: why.
+    fn on_model_switch(&mut self, _reason: &str) {}
 }
 
 /// A silent observer.
@@ -38,6 +41,32 @@ pub struct Outcome {
     pub planned_goal: super::Goal,
     /// The starting guess's straight run after the turn, cable lengths.
     pub settle_lengths: f64,
+    /// Which model made the plan, and why.
+    pub model: ModelChoice,
+}
+
+/// Which model made a plan, and why (plan.json's `model`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ModelChoice {
+    /// `"reduced"` (tension and drag) or `"complete"` (with bending).
+    pub planned_with: &'static str,
+    /// The planning model's effects.
+    pub effects: Vec<&'static str>,
+    /// Why this model: as `planning.effects` asked, or what `"auto"` found.
+    pub reason: String,
+    /// With `"auto"` and a re-plan: the reduced model's plan time, s, if it made one.
+    pub reduced_time_s: Option<f64>,
+}
+
+impl ModelChoice {
+    fn of(model: &crate::model::CableModel, reason: impl Into<String>) -> Self {
+        Self {
+            planned_with: if model.is_full() { "complete" } else { "reduced" },
+            effects: model.effects.iter().map(|e| e.name()).collect(),
+            reason: reason.into(),
+            reduced_time_s: None,
+        }
+    }
 }
 
 impl Outcome {
@@ -54,16 +83,81 @@ impl Outcome {
 /// follows the first; each start's outcome is reported) and the fastest verified outcome (or,
 /// if none verified, the one least in violation) is kept.
 pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> Result<Outcome, PlanError> {
+    let first = plan_model(setup, &setup.problem, None, observer);
+    let Some(complete) = &setup.complete else {
+        return first
+            .map(|o| Outcome { model: ModelChoice::of(&setup.problem.model, "as planning.effects asks"), ..o });
+    };
+    // "auto": the reduced model's plan stands unless it went slack or its check missed a band.
+    let reason = match &first {
+        Ok(o) => match needs_complete(o, setup) {
+            None => {
+                let why = if o.verified(setup) {
+                    "auto: the reduced model's plan verified"
+                } else {
+                    "auto: the reduced model's plan went slack nowhere and its check missed no band by more than the margin"
+                };
+                return first.map(|o| Outcome { model: ModelChoice::of(&setup.problem.model, why), ..o });
+            }
+            Some(why) => why,
+        },
+        Err(e) => format!("the reduced model could not plan: {e}"),
+    };
+    observer.on_model_switch(&reason);
+    let mut problem = setup.problem.clone();
+    problem.model = complete.clone();
+    let warm = first.as_ref().ok().map(|o| &o.plan);
+    let reduced_time_s = warm.map(Plan::duration);
+    let second = plan_model(setup, &problem, warm, observer);
+    let choice = ModelChoice { reduced_time_s, ..ModelChoice::of(complete, format!("auto: {reason}")) };
+    match (second, first) {
+        (Ok(o), _) => Ok(Outcome { model: choice, ..o }),
+        // The complete model did no better than failing: keep the reduced model's plan.
+        (Err(_), Ok(o)) => Ok(Outcome { model: ModelChoice::of(&setup.problem.model, reason), ..o }),
+        (Err(e), Err(_)) => Err(e),
+    }
+}
+
+/// Why the reduced model's outcome needs the complete model: a trial rollout went slack, or
+/// the check missed a depth or tension band by more than the margin (`None`: neither).
+fn needs_complete(o: &Outcome, setup: &PlanSetup) -> Option<String> {
+    if let Some(s) = &o.plan.slack {
+        return Some(format!(
+            "the reduced model's rollout went slack at t = {:.0} s, node {} ({:.0} m from the tow point)",
+            s.time_s, s.node, s.s_m
+        ));
+    }
+    let margin = setup.verification.margin_m;
+    o.check
+        .failed()
+        .filter(|c| match c.name {
+            CheckKind::DepthDeep | CheckKind::DepthShallow => -c.margin > margin,
+            CheckKind::TowTension | CheckKind::LeastTension => -c.margin > 10.0 * margin,
+            _ => false,
+        })
+        .map(|c| format!("the reduced model's check missed {} by {:.2}", c.name.as_str(), -c.margin))
+        .next()
+}
+
+/// The rounds with one model: warm from `warm`'s schedule if given, else from every starting
+/// guess of `setup.starts` (see [`plan_with_rounds`]).
+fn plan_model(
+    setup: &PlanSetup,
+    problem: &PlanProblem,
+    warm: Option<&Plan>,
+    observer: &mut dyn RoundObserver,
+) -> Result<Outcome, PlanError> {
     let starts = &START_SETTLE_LENGTHS[..setup.starts.clamp(1, START_SETTLE_LENGTHS.len())];
-    if starts.len() == 1 {
-        return rounds_from(setup, starts[0], observer);
+    if warm.is_some() || starts.len() == 1 {
+        return rounds_from(setup, problem, starts[0], warm, observer);
     }
     // The first start runs here, with the observer (its progress is what a user sees); the
     // others run meanwhile on the thread pool, silently.
     let outcomes: Vec<Result<Outcome, PlanError>> = std::thread::scope(|scope| {
-        let others =
-            scope.spawn(|| starts[1..].par_iter().map(|&s| rounds_from(setup, s, &mut Quiet)).collect::<Vec<_>>());
-        let first = rounds_from(setup, starts[0], observer);
+        let others = scope.spawn(|| {
+            starts[1..].par_iter().map(|&s| rounds_from(setup, problem, s, None, &mut Quiet)).collect::<Vec<_>>()
+        });
+        let first = rounds_from(setup, problem, starts[0], None, observer);
         let mut all = vec![first];
         all.extend(others.join().unwrap_or_else(|_| vec![Err(PlanError::NoStart)]));
         all
@@ -129,17 +223,27 @@ pub fn tighten(problem: &mut PlanProblem, target: &PlanProblem, check: &Verifica
     }
 }
 
-fn rounds_from(setup: &PlanSetup, settle: f64, observer: &mut dyn RoundObserver) -> Result<Outcome, PlanError> {
-    let mut problem = setup.problem.clone();
+fn rounds_from(
+    setup: &PlanSetup,
+    target: &PlanProblem,
+    settle: f64,
+    warm: Option<&Plan>,
+    observer: &mut dyn RoundObserver,
+) -> Result<Outcome, PlanError> {
+    let mut problem = target.clone();
     let mut rounds = Vec::new();
     let mut last: Option<(Plan, Verification)> = None;
     for round in 1..=setup.verification.rounds.max(1) {
         observer.on_round_start(round, &problem);
-        let planner = match &last {
-            Some((prev, _)) => Planner::warm(&problem, &prev.schedule())
+        let planner = match (&last, warm) {
+            (Some((prev, _)), _) => Planner::warm(&problem, &prev.schedule())
                 .map(|p| p.smoothing_from(prev.least_time_s))
                 .or_else(|_| Planner::from_start(&problem, settle)),
-            None => Planner::from_start(&problem, settle),
+            // Another model's plan: its time is no least time of this one's.
+            (None, Some(prev)) => {
+                Planner::warm(&problem, &prev.schedule()).or_else(|_| Planner::from_start(&problem, settle))
+            }
+            (None, None) => Planner::from_start(&problem, settle),
         }?;
         let plan = {
             let mut obs: [&mut dyn PlanObserver; 1] = [&mut Forward(observer)];
@@ -157,7 +261,7 @@ fn rounds_from(setup: &PlanSetup, settle: f64, observer: &mut dyn RoundObserver)
             break;
         }
         if let Some((_, check)) = &last {
-            tighten(&mut problem, &setup.problem, check, setup.verification.margin_m);
+            tighten(&mut problem, target, check, setup.verification.margin_m);
         }
         if problem.bands.depth_m[1] <= problem.bands.depth_m[0] {
             break;
@@ -171,6 +275,7 @@ fn rounds_from(setup: &PlanSetup, settle: f64, observer: &mut dyn RoundObserver)
         planned_bands: problem.bands,
         planned_goal: problem.goal,
         settle_lengths: settle,
+        model: ModelChoice::of(&target.model, ""),
     })
 }
 

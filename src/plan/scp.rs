@@ -31,6 +31,8 @@ pub struct Planner<'a> {
     pub(super) time_cap: Option<f64>,
     /// The least time found (or, for a warm start, given), once smoothing started from it.
     least_time: Option<f64>,
+    /// The last trial whose reduced-model rollout went slack (and was refused).
+    pub(super) slack: Option<super::Slack>,
 }
 
 impl<'a> Planner<'a> {
@@ -62,12 +64,22 @@ impl<'a> Planner<'a> {
         let mut planner = Self::bare(problem)?;
         let half = problem.goal.offset_m.abs() / 2.0;
         let mut best: Option<(f64, Reference)> = None;
+        let mut failure = None;
         for f in RADIUS_FACTORS {
             let naive = guess::turn_onto_line(problem, f * half, settle);
             if naive.duration >= problem.time_s[1] && best.is_some() {
                 break;
             }
-            let Ok(r) = planner.rollout_naive(&naive) else { continue };
+            let r = match planner.rollout_naive(&naive) {
+                Ok(r) => r,
+                // A slack start says most about why none works: keep it.
+                Err(e) => {
+                    if !matches!(failure, Some(PlanError::Slack(_))) {
+                        failure = Some(e);
+                    }
+                    continue;
+                }
+            };
             let v = planner.band_violation(&r);
             if best.as_ref().is_none_or(|(bv, _)| v < *bv - 1e-9) {
                 best = Some((v, r));
@@ -76,7 +88,7 @@ impl<'a> Planner<'a> {
                 break;
             }
         }
-        let (_, r) = best.ok_or(PlanError::NoStart)?;
+        let (_, r) = best.ok_or(failure.unwrap_or(PlanError::NoStart))?;
         planner.set_reference(r);
         Ok(planner)
     }
@@ -144,6 +156,7 @@ impl<'a> Planner<'a> {
             stepper,
             time_cap: None,
             least_time: None,
+            slack: None,
             disc,
         };
         planner.steady_depths = planner.depths(&y_end);
@@ -389,6 +402,7 @@ impl<'a> Planner<'a> {
             infeasible: if status == PlanStatus::Infeasible { self.worst_miss() } else { None },
             smoothness: Smoothness::of(&turn_rate, dt),
             least_time_s: self.least_time,
+            slack: self.slack,
             turn_rate,
             depth_range: Vec::new(),
             tow_tension: Vec::new(),
@@ -427,8 +441,23 @@ mod tests {
     /// time and the controls) matches central differences of rollouts, column by column.
     #[test]
     fn sensitivities_match_finite_differences_of_rollouts() {
-        let p = crate::plan::reference::small_line_turn(8, 12);
-        let mut planner = Planner::new(&p).unwrap();
+        check_sensitivities(&crate::plan::reference::small_line_turn(8, 12));
+    }
+
+    /// The same for the complete model, with every effect and a clamped tow point (whose held
+    /// tangent follows the heading).
+    #[test]
+    fn complete_model_sensitivities_match_finite_differences_of_rollouts() {
+        use crate::model::{Effect, TowEnd};
+        let all = [Effect::AddedMass, Effect::Extension, Effect::Bending, Effect::Torsion, Effect::RotaryInertia];
+        let mut p = crate::plan::reference::small_line_turn_with(8, 12, Some(&all));
+        check_sensitivities(&p);
+        p.model.tow_end = TowEnd::Clamped { pitch_deg: 20.0 };
+        check_sensitivities(&p);
+    }
+
+    fn check_sensitivities(p: &PlanProblem) {
+        let mut planner = Planner::new(p).unwrap();
         let r = planner.reference.clone();
         let sens = condense::sensitivities(&p.model, &planner.disc, &r, planner.nz()).unwrap();
         let k = planner.k();

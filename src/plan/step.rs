@@ -84,7 +84,10 @@ impl Planner<'_> {
                 }
             }
             match trial {
-                Err(f) => last_failure = Some(f),
+                Err(f) => {
+                    self.slack = f.slack.or(self.slack);
+                    last_failure = Some(f);
+                }
                 Ok((cand, m)) => {
                     let actual = self.merit - m;
                     if actual >= tr.accept_share * alpha * rec.predicted.max(0.0) && actual >= -1e-12 * self.merit.abs()
@@ -109,8 +112,10 @@ impl Planner<'_> {
             }
         }
         if let Some(f) = last_failure {
-            rec.subproblem =
-                format!("{}; rollout failed at step {} (residual {:.1e})", rec.subproblem, f.step, f.residual);
+            rec.subproblem = match f.slack {
+                Some(s) => format!("{}; rollout went slack at step {} (node {})", rec.subproblem, f.step, s.node),
+                None => format!("{}; rollout failed at step {} (residual {:.1e})", rec.subproblem, f.step, f.residual),
+            };
         }
         self.trust_weight *= tr.refuse;
         rec

@@ -267,9 +267,6 @@ impl std::fmt::Display for Infeasibility {
 /// Why a planner could not be set up or a rollout failed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PlanError {
-    /// The planner plans with the reduced model.
-    #[error("the planner uses the reduced model: verify with the complete one")]
-    CompleteModel,
     /// The steady tow at the start or at the goal's speed did not solve.
     #[error("the steady tow {which} did not solve: {reason}")]
     SteadyTow {
@@ -289,6 +286,9 @@ pub enum PlanError {
         /// Planning steps.
         steps: usize,
     },
+    /// The reduced model went slack: no rollout of the maneuver keeps the cable in tension.
+    #[error("the reduced model went slack at t = {:.0} s, node {} ({:.0} m from the tow point; tension {:.1} N): the tension-and-drag model is ill-posed without tension; plan with bending (planning.effects: \"auto\", or a list with \"bending\")", .0.time_s, .0.node, .0.s_m, .0.tension_n)]
+    Slack(Slack),
     /// A rollout's Newton failed.
     #[error("rollout failed at step {step} (residual {residual:.2e})")]
     Rollout {
@@ -297,6 +297,19 @@ pub enum PlanError {
         /// The last residual.
         residual: f64,
     },
+}
+
+/// Where a reduced-model rollout went slack.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Slack {
+    /// Time into the maneuver, s.
+    pub time_s: f64,
+    /// Node of the least tension.
+    pub node: usize,
+    /// Its arc length from the tow point, m.
+    pub s_m: f64,
+    /// Its tension, N.
+    pub tension_n: f64,
 }
 
 /// The smoothness of a plan's turn rate.
@@ -420,6 +433,9 @@ pub struct Plan {
     /// The least time the planner found before smoothing, s (the smoothing budget's base);
     /// `None` when the plan was not smoothed.
     pub least_time_s: Option<f64>,
+    /// The last trial step whose rollout went slack (reduced model), refused: where the
+    /// reduced model stood in the planner's way.
+    pub slack: Option<Slack>,
     /// Predicted depth of the deepest and shallowest constrained node, m, at each time.
     pub depth_range: Vec<[f64; 2]>,
     /// Predicted tension at the tow point, N, at each time.

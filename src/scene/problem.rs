@@ -235,6 +235,67 @@ pub struct PlanningSpec {
     /// fastest verified plan is kept.
     #[serde(default)]
     pub starts: Option<usize>,
+    /// The model the planner linearises: a list of effects (as in a scene; with `bending` the
+    /// complete model), or `"auto"`: plan with the reduced model and, if its rollout goes slack
+    /// or its check misses a band by more than the margin, re-plan from that plan with the
+    /// complete model. Default: the scene's effects.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effects: Option<PlanningEffects>,
+}
+
+/// `planning.effects`: the planning model's effects, or `"auto"`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum PlanningEffects {
+    /// The reduced model first, the complete one where it cannot plan or check.
+    Auto,
+    /// These effects.
+    List(Vec<crate::model::Effect>),
+}
+
+impl Serialize for PlanningEffects {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            PlanningEffects::Auto => s.serialize_str("auto"),
+            PlanningEffects::List(l) => l.serialize(s),
+        }
+    }
+}
+
+// By hand rather than untagged: an unknown effect in the list keeps its message and path.
+impl<'de> Deserialize<'de> for PlanningEffects {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = PlanningEffects;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("\"auto\" or a list of effects")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<PlanningEffects, E> {
+                match v {
+                    "auto" => Ok(PlanningEffects::Auto),
+                    other => Err(E::custom(format!("`{other}`: give \"auto\" or a list of effects"))),
+                }
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<PlanningEffects, A::Error> {
+                Vec::deserialize(serde::de::value::SeqAccessDeserializer::new(seq)).map(PlanningEffects::List)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+impl schemars::JsonSchema for PlanningEffects {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "PlanningEffects".into()
+    }
+
+    fn json_schema(g: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        let list = g.subschema_for::<Vec<crate::model::Effect>>();
+        schemars::json_schema!({
+            "description": "The planning model's effects, or \"auto\": the reduced model, the complete one where it cannot plan or check.",
+            "oneOf": [{ "const": "auto" }, list]
+        })
+    }
 }
 
 /// SCP settings (defaults in [`crate::plan::ScpSettings`]).

@@ -161,6 +161,11 @@ impl towcable::plan::RoundObserver for IterPrinter {
             );
         }
     }
+    fn on_model_switch(&mut self, reason: &str) {
+        if !self.quiet {
+            eprintln!("re-planning with the complete model: {reason}");
+        }
+    }
     fn on_start_end(&mut self, settle: f64, o: &towcable::plan::Outcome, verified: bool) {
         if !self.quiet {
             eprintln!(
@@ -245,9 +250,10 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
     if !quiet || !verified {
         let s = &p.smoothness;
         eprintln!(
-            "{}: maneuver {:.1} s, {}; turn rate up to {:.3} deg/s, {} sign change(s), variation {:.1} x its peak; check {} in {:.1} s -> {}",
+            "{}: maneuver {:.1} s ({} model), {}; turn rate up to {:.3} deg/s, {} sign change(s), variation {:.1} x its peak; check {} in {:.1} s -> {}",
             if verified { "verified plan" } else { "plan NOT verified" },
             p.duration(),
+            outcome.model.planned_with,
             match &p.infeasible {
                 Some(i) => format!("{} ({i})", p.status),
                 None => p.status.to_string(),
