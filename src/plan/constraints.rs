@@ -9,6 +9,7 @@ use super::condense::{control, SIGMA};
 use super::rollout::Reference;
 use super::scp::Planner;
 use super::subproblem::Rows;
+use crate::disc::VarKind;
 
 /// What a soft constraint is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -169,7 +170,10 @@ impl Planner<'_> {
         // Steady at the end: over the last step every unknown changes at a rate of at most
         // tol x its size per settling time (cable length / final speed). Linear in sigma.
         let settle = p.model.length() / p.goal.speed_m_s.max(p.limits.speed_m_s[0]);
-        for j in 0..self.ny() {
+        // The cable's shape, motion and tension; the complete model's moments and angular rates
+        // follow them within a step and, on the box scheme, may alternate from step to step.
+        let settled = |j: usize| !matches!(d.var_kind(j), VarKind::Moment | VarKind::Rate);
+        for j in (0..self.ny()).filter(|&j| settled(j)) {
             let change = r.y[k][j] - r.y[k - 1][j];
             let size = self.y_scale[j];
             let per_sigma = p.goal.steady_tol * size / (k as f64 * settle);
