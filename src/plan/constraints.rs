@@ -150,14 +150,16 @@ impl Planner<'_> {
                     unit: 10.0,
                     equality: false,
                 });
-                out.push(Soft {
-                    kind: SoftKind::LeastTension,
-                    value: b.min_tension_n - d.tension(y, j),
-                    grad: vec![(Var::Y(kk, d.tension_index(j)), -1.0)],
-                    // Floors are a few hundred newtons: 10 N is what a metre of depth is.
-                    unit: LEAST_TENSION_UNIT,
-                    equality: false,
-                });
+                if b.min_tension_n.is_finite() {
+                    out.push(Soft {
+                        kind: SoftKind::LeastTension,
+                        value: b.min_tension_n - d.tension(y, j),
+                        grad: vec![(Var::Y(kk, d.tension_index(j)), -1.0)],
+                        // Floors are a few hundred newtons: 10 N is what a metre of depth is.
+                        unit: LEAST_TENSION_UNIT,
+                        equality: false,
+                    });
+                }
             }
             out.push(Soft {
                 kind: SoftKind::TowTension,

@@ -63,8 +63,8 @@ pub mod verify;
 
 pub use constraints::SoftKind;
 pub use guess::{naive_time, Naive};
-pub use problem::{OriginSpec, PlanSetup, ProblemSpec, SceneRef};
-pub use rounds::{plan_with_rounds, Outcome, Quiet, RoundObserver};
+pub use problem::{OriginSpec, PlanSetup, PlanningEffects, ProblemSpec, SceneRef};
+pub use rounds::{plan_with_rounds, ModelChoice, Outcome, Quiet, RoundObserver};
 pub use scp::Planner;
 pub use subproblem::SubproblemStatus;
 pub use types::{

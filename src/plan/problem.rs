@@ -273,7 +273,7 @@ impl ProblemSpec {
                 depth_m: c.depth_band_m,
                 depth_nodes: [first, last],
                 max_tow_tension_n: c.max_tow_tension_n,
-                min_tension_n: c.min_tension_n,
+                min_tension_n: c.min_tension_n.unwrap_or(f64::NEG_INFINITY),
             },
             objective,
             turn_accel_weight,

@@ -56,6 +56,8 @@ pub struct ModelChoice {
     pub reason: String,
     /// With `"auto"` and a re-plan: the reduced model's plan time, s, if it made one.
     pub reduced_time_s: Option<f64>,
+    /// With `"auto"` and a re-plan: the complete model's plan time, s, if it made one.
+    pub complete_time_s: Option<f64>,
 }
 
 impl ModelChoice {
@@ -65,6 +67,7 @@ impl ModelChoice {
             effects: model.effects.iter().map(|e| e.name()).collect(),
             reason: reason.into(),
             reduced_time_s: None,
+            complete_time_s: None,
         }
     }
 }
@@ -109,11 +112,30 @@ pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> 
     let warm = first.as_ref().ok().map(|o| &o.plan);
     let reduced_time_s = warm.map(Plan::duration);
     let second = plan_model(setup, &problem, warm, observer);
-    let choice = ModelChoice { reduced_time_s, ..ModelChoice::of(complete, format!("auto: {reason}")) };
+    let choice = |model, why: String, complete_time_s| ModelChoice {
+        reduced_time_s,
+        complete_time_s,
+        ..ModelChoice::of(model, format!("auto: {why}"))
+    };
     match (second, first) {
-        (Ok(o), _) => Ok(Outcome { model: choice, ..o }),
-        // The complete model did no better than failing: keep the reduced model's plan.
-        (Err(_), Ok(o)) => Ok(Outcome { model: ModelChoice::of(&setup.problem.model, reason), ..o }),
+        // Both verified: the faster plan stands.
+        (Ok(c), Ok(r)) if r.verified(setup) && (!c.verified(setup) || r.plan.duration() <= c.plan.duration()) => {
+            let why = format!(
+                "{reason}; the complete model's plan ({:.1} s, {}) is no better, the reduced model's stands",
+                c.plan.duration(),
+                if c.verified(setup) { "verified" } else { "not verified" }
+            );
+            let t = Some(c.plan.duration());
+            Ok(Outcome { model: choice(&setup.problem.model, why, t), ..r })
+        }
+        (Ok(c), _) => {
+            let t = Some(c.plan.duration());
+            Ok(Outcome { model: choice(complete, reason, t), ..c })
+        }
+        (Err(e), Ok(r)) => {
+            let why = format!("{reason}; the complete model could not plan ({e}), the reduced model's plan stands");
+            Ok(Outcome { model: choice(&setup.problem.model, why, None), ..r })
+        }
         (Err(e), Err(_)) => Err(e),
     }
 }

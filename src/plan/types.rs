@@ -35,7 +35,7 @@ pub struct Bands {
     pub depth_nodes: [usize; 2],
     /// Largest tension at the tow point, N.
     pub max_tow_tension_n: f64,
-    /// Least tension on the constrained nodes, N.
+    /// Least tension on the constrained nodes, N (`-inf`: no floor, written as null).
     pub min_tension_n: f64,
 }
 

@@ -327,8 +327,10 @@ pub fn verify_motion(
         Check::at_most(CheckKind::DepthDeep, watch.deepest, b.depth_m[1]),
         Check::at_least(CheckKind::DepthShallow, watch.shallowest, b.depth_m[0]),
         Check::at_most(CheckKind::TowTension, watch.max_tow, b.max_tow_tension_n),
-        Check::at_least(CheckKind::LeastTension, watch.min_tension, b.min_tension_n),
     ];
+    if b.min_tension_n.is_finite() {
+        checks.push(Check::at_least(CheckKind::LeastTension, watch.min_tension, b.min_tension_n));
+    }
     if let Some(tol) = g.array_on_line_m {
         checks.push(Check::at_most(CheckKind::ArrayOnLine, array_off_line, tol));
     }

@@ -219,8 +219,10 @@ pub struct ConstraintSpec {
     pub nodes: Option<[usize; 2]>,
     /// Largest tension at the tow point, N.
     pub max_tow_tension_n: f64,
-    /// Least tension along the section, N.
-    pub min_tension_n: f64,
+    /// Least tension along the section, N (default: no floor; a survey may accept a brief
+    /// slack stretch of cable while the array holds its band).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_tension_n: Option<f64>,
 }
 
 /// Planning grid.

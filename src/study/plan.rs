@@ -1,12 +1,13 @@
 //! `towcable study reduced PROBLEM`: plan with the reduced model, then check the plan with the
 //! reduced model and with the complete one on the same check grid, and report the margins the
-//! complete model takes away.
+//! complete model takes away; and plan with each model, each plan checked with the complete
+//! model, to say what each costs (maneuver time, planning time, margins).
 
 use crate::model::Effect;
 use serde::Serialize;
 
 use super::EFFECTS;
-use crate::plan::{plan_with_rounds, verify_with, ProblemSpec, RoundObserver, Verification};
+use crate::plan::{plan_with_rounds, verify_with, PlanningEffects, ProblemSpec, RoundObserver, Verification};
 use crate::scene::{Scene, SceneError};
 
 /// Margins of one check: positive means inside the band.
@@ -27,7 +28,7 @@ impl Margins {
         Self {
             deep_m: v.depth_margin_deep_m,
             shallow_m: v.depth_margin_shallow_m,
-            least_tension_n: v.min_tension_n - spec.constraints.min_tension_n,
+            least_tension_n: v.min_tension_n - spec.constraints.min_tension_n.unwrap_or(f64::NAN),
             tow_tension_n: spec.constraints.max_tow_tension_n - v.max_tow_tension_n,
         }
     }
@@ -44,6 +45,25 @@ pub struct CheckSeries {
     pub deepest_m: Vec<f64>,
     /// Tow tension, N.
     pub tow_tension_n: Vec<f64>,
+}
+
+/// The plan one model made, checked with the complete model.
+#[derive(Clone, Debug, Serialize)]
+pub struct ModelPlan {
+    /// `"reduced"` or `"complete"`.
+    pub model: &'static str,
+    /// The planning model's effects.
+    pub effects: Vec<String>,
+    /// How the plan ended (or why planning failed).
+    pub status: String,
+    /// Maneuver time, s (`None` if it made no plan).
+    pub time_s: Option<f64>,
+    /// Wall time of the planning with its rounds and checks, s.
+    pub planning_time_s: f64,
+    /// Whether the plan verified (its own rounds' complete check).
+    pub verified: bool,
+    /// Margins on the complete check.
+    pub margins: Option<Margins>,
 }
 
 /// The plan study's result.
@@ -77,6 +97,46 @@ pub struct PlanStudy {
     pub depth_band_m: [f64; 2],
     /// Tow-tension limit, N.
     pub max_tow_tension_n: f64,
+    /// The plan of each model, each checked with the complete model.
+    pub models: Vec<ModelPlan>,
+}
+
+/// Plans `spec` with the model of `effects`, its check the complete model.
+fn plan_with(
+    spec: &ProblemSpec,
+    scene: &Scene,
+    effects: Vec<Effect>,
+    observer: &mut dyn RoundObserver,
+) -> Result<ModelPlan, String> {
+    let mut s = spec.clone();
+    s.planning.effects = Some(PlanningEffects::List(effects));
+    s.verification.effects = Some(EFFECTS.iter().filter_map(|e| Effect::from_name(e)).collect());
+    let setup = s.build(scene).map_err(|e| e.to_string())?;
+    let model = if setup.problem.model.is_full() { "complete" } else { "reduced" };
+    let effects = setup.problem.model.effects.iter().map(|e| e.name().to_string()).collect();
+    let start = std::time::Instant::now();
+    let outcome = plan_with_rounds(&setup, observer);
+    let planning_time_s = start.elapsed().as_secs_f64();
+    Ok(match outcome {
+        Ok(o) => ModelPlan {
+            model,
+            effects,
+            status: o.plan.status.to_string(),
+            time_s: Some(o.plan.duration()),
+            planning_time_s,
+            verified: o.verified(&setup),
+            margins: Some(Margins::of(&o.check, spec)),
+        },
+        Err(e) => ModelPlan {
+            model,
+            effects,
+            status: format!("failed: {e}"),
+            time_s: None,
+            planning_time_s,
+            verified: false,
+            margins: None,
+        },
+    })
 }
 
 /// Plans `spec` (with its own rounds and check), then checks the plan with the reduced and the
@@ -86,8 +146,16 @@ pub fn run_plan_study(
     scene: &Scene,
     observer: &mut dyn RoundObserver,
 ) -> Result<PlanStudy, String> {
-    let setup = spec.build(scene).map_err(|e| e.to_string())?;
+    // The planning model: the scene's effects that the reduced path carries.
+    let planning: Vec<Effect> =
+        scene.effects.iter().filter(|e| matches!(e, Effect::AddedMass | Effect::Extension)).copied().collect();
+    let complete: Vec<Effect> = EFFECTS.iter().filter_map(|e| Effect::from_name(e)).collect();
+    let mut reduced_spec = spec.clone();
+    reduced_spec.planning.effects = Some(PlanningEffects::List(planning.clone()));
+    let setup = reduced_spec.build(scene).map_err(|e| e.to_string())?;
+    let started = std::time::Instant::now();
     let outcome = plan_with_rounds(&setup, observer).map_err(|e| e.to_string())?;
+    let reduced_time = started.elapsed().as_secs_f64();
     let plan = &outcome.plan;
     let check = |effects: Vec<Effect>| -> Result<(Verification, CheckSeries), SceneError> {
         let mut s = spec.clone();
@@ -120,13 +188,19 @@ pub fn run_plan_study(
         };
         Ok((v, series))
     };
-    // The planning model: the scene's effects that the reduced path carries.
-    let planning: Vec<Effect> =
-        scene.effects.iter().filter(|e| matches!(e, Effect::AddedMass | Effect::Extension)).copied().collect();
     let (reduced, reduced_series) = check(planning.clone()).map_err(|e| e.to_string())?;
-    let (full, full_series) =
-        check(EFFECTS.iter().filter_map(|e| Effect::from_name(e)).collect()).map_err(|e| e.to_string())?;
+    let (full, full_series) = check(complete.clone()).map_err(|e| e.to_string())?;
     let (rm, fm) = (Margins::of(&reduced, spec), Margins::of(&full, spec));
+    let reduced_plan = ModelPlan {
+        model: "reduced",
+        effects: setup.problem.model.effects.iter().map(|e| e.name().to_string()).collect(),
+        status: plan.status.to_string(),
+        time_s: Some(plan.duration()),
+        planning_time_s: reduced_time,
+        verified: full.passed && plan.feasible(&setup.problem.scp),
+        margins: Some(fm),
+    };
+    let models = vec![reduced_plan, plan_with(spec, scene, complete, observer)?];
     Ok(PlanStudy {
         problem: spec.name.clone().unwrap_or_else(|| "problem".into()),
         status: match &plan.infeasible {
@@ -150,6 +224,7 @@ pub fn run_plan_study(
         full_series,
         depth_band_m: spec.constraints.depth_band_m,
         max_tow_tension_n: spec.constraints.max_tow_tension_n,
+        models,
     })
 }
 
@@ -178,12 +253,13 @@ impl PlanStudy {
     /// The report for a person.
     pub fn markdown(&self) -> String {
         let row = |name: &str, m: &Margins, v: Option<&Verification>| {
+            // No floor: no least-tension margin.
+            let floor = if m.least_tension_n.is_finite() { format!("{:.1}", m.least_tension_n) } else { "-".into() };
             format!(
-                "| {name} | {} | {:.2} | {:.2} | {:.1} | {:.0} | {} |\n",
+                "| {name} | {} | {:.2} | {:.2} | {floor} | {:.0} | {} |\n",
                 v.map(|v| if v.passed { "yes" } else { "no" }).unwrap_or(""),
                 m.deep_m,
                 m.shallow_m,
-                m.least_tension_n,
                 m.tow_tension_n,
                 v.map(|v| format!("{:.2}", v.array_off_line_m)).unwrap_or_default()
             )
@@ -200,6 +276,26 @@ impl PlanStudy {
         out.push_str(&row("reduced model", &self.reduced_margins, Some(&self.reduced)));
         out.push_str(&row("every effect", &self.full_margins, Some(&self.full)));
         out.push_str(&row("lost to the complete model", &self.lost, None));
+        out.push_str(
+            "\n## Planned with each model, checked with the complete model\n\n| planning model | status | maneuver (s) | planning (s) | verified | deep margin (m) | shallow margin (m) | tow-tension margin (N) |\n|---|---|---|---|---|---|---|---|\n",
+        );
+        for m in &self.models {
+            let g = |f: fn(&Margins) -> f64, digits: usize| {
+                m.margins.as_ref().map(|x| format!("{:.*}", digits, f(x))).unwrap_or_else(|| "-".into())
+            };
+            out.push_str(&format!(
+                "| {} ({}) | {} | {} | {:.1} | {} | {} | {} | {} |\n",
+                m.model,
+                m.effects.join(", "),
+                m.status,
+                m.time_s.map(|t| format!("{t:.1}")).unwrap_or_else(|| "-".into()),
+                m.planning_time_s,
+                if m.verified { "yes" } else { "no" },
+                g(|x| x.deep_m, 2),
+                g(|x| x.shallow_m, 2),
+                g(|x| x.tow_tension_n, 0),
+            ));
+        }
         out
     }
 

@@ -46,8 +46,9 @@ pub enum Study {
         reference_effects: Option<String>,
     },
     /// Is the reduced model good enough? For a SCENE: reduced, complete and each effect alone
-    /// (DIR/reduced.csv, .md, .svg, .json). For a PROBLEM: plan reduced, check with both
-    /// (DIR/plan-check.csv, .md, .svg, .json).
+    /// (DIR/reduced.csv, .md, .svg, .json). For a PROBLEM: plan reduced, check with both; and
+    /// plan with each model, each checked with the complete one (DIR/plan-check.csv, .md, .svg,
+    /// .json).
     Reduced {
         /// Scene or problem file (JSON).
         file: PathBuf,
@@ -216,6 +217,16 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
                         "plan {:.1} s: reduced check passed {}, complete check passed {}; margins lost: deep {:.2} m, shallow {:.2} m, least tension {:.1} N -> {}",
                         r.time_s, r.reduced.passed, r.full.passed, r.lost.deep_m, r.lost.shallow_m, r.lost.least_tension_n, out.display()
                     );
+                    for m in &r.models {
+                        eprintln!(
+                            "  planned with the {} model: {}, {} in {:.1} s of planning{}",
+                            m.model,
+                            m.time_s.map(|t| format!("{t:.1} s")).unwrap_or_else(|| "no plan".into()),
+                            m.status,
+                            m.planning_time_s,
+                            if m.verified { ", verified" } else { ", not verified" }
+                        );
+                    }
                 }
                 return Ok(ExitCode::SUCCESS);
             }
