@@ -12,6 +12,13 @@ It builds u-turn.json's cable in MoorDyn (tension only, EI = 0, the same drag an
 coefficients, a drogue point), spins it up from rest to the steady 3 m/s tow, then drives the
 fairlead along the same 900 s u-turn, and compares the drogue depth and the fairlead tension
 with `towcable simulate problems/u-turn.json` (reduced model, 100 segments, dt 0.5 s).
+
+    python3 scripts/peer_moordyn.py --plan PROBLEM PLANDIR    # a plan flown in MoorDyn
+
+flies a plan (`towcable plan PROBLEM --out PLANDIR`: its helm.csv, the vessel's track at most
+5 s apart) in MoorDyn on the check's grid, from the steady tow at the start speed, and prints
+the constrained section's depth range against the problem's band beside the plan's own check:
+an independent simulator's word on the plan.
 """
 import json
 import math
@@ -85,6 +92,79 @@ def moordyn_file(path, scene, segs, dtm, y0):
         f.write("------------------------- need this line ----------------------------------------------\n")
 
 
+def spin_up(system, speed, y0, spinup, dt_out):
+    """A smooth ramp from rest to the tow speed along +y, then straight until steady; returns
+    the fairlead's y at the end, the time reached and the last fairlead force."""
+    import moordyn
+
+    ramp = spinup / 3.0
+    t, pos, f = 0.0, 0.0, None
+    while t < spinup - 1e-9:
+        s = speed * (0.5 * (1 - math.cos(math.pi * min(t + dt_out, ramp) / ramp)) if t + dt_out < ramp else 1.0)
+        pos += 0.5 * dt_out * (s + (speed * (0.5 * (1 - math.cos(math.pi * min(t, ramp) / ramp))) if t < ramp else speed))
+        f = moordyn.Step(system, [0.0, y0 + pos, 0.0], [0.0, s, 0.0], t, dt_out)
+        t += dt_out
+    return y0 + pos, t, f
+
+
+def fly_plan(problem_path, plan_dir):
+    """The plan's helm track flown in MoorDyn on the check grid; prints the section's depth
+    range against the band and the plan's own check."""
+    import moordyn
+
+    problem = json.load(open(problem_path))
+    scene_ref = problem["scene"]
+    scene = scene_ref if isinstance(scene_ref, dict) else json.load(open(os.path.join(os.path.dirname(problem_path), scene_ref)))
+    check = json.load(open(os.path.join(plan_dir, "verification.json")))
+    segs = check.get("segments") or 4 * problem["planning"]["segments"]
+    band = problem["constraints"]["depth_band_m"]
+    helm = []
+    with open(os.path.join(plan_dir, "helm.csv")) as f:
+        head = f.readline().strip().split(",")
+        ti, xi, yi = head.index("t_s"), head.index("x_m"), head.index("y_m")
+        for line in f:
+            c = line.split(",")
+            helm.append((float(c[ti]), float(c[xi]), float(c[yi])))
+    speed = scene["tow_point"]["start"]["speed_m_s"]
+    dtm = float(os.environ.get("MOORDYN_DT", "2e-3"))
+    dt_out = 1.0
+    spinup = 1500.0
+    y0 = -speed * spinup * (1.0 / 6.0 + 2.0 / 3.0)
+    path = os.path.join(ROOT, "target", "peer-moordyn-plan.txt")
+    moordyn_file(path, scene, segs, dtm, y0)
+    system = moordyn.Create(path)
+    moordyn.Init(system, [0.0, y0, 0.0], [0.0, 0.0, 0.0])
+    offset, t, _ = spin_up(system, speed, y0, spinup, dt_out)
+    # Line 1 is the tow cable, line 2 the array (the default section).
+    line = moordyn.GetLine(system, 1 if problem["constraints"].get("section") == "tow cable" else 2)
+    n_nodes = moordyn.GetLineN(line) + 1
+    deepest, shallowest = -math.inf, math.inf
+    wall = time.perf_counter()
+    k, tm, end = 0, 0.0, helm[-1][0]
+    while tm < end - 1e-9:
+        tm = min(tm + dt_out, end)
+        while k + 1 < len(helm) - 1 and helm[k + 1][0] < tm:
+            k += 1
+        (t0, x0, yy0), (t1, x1, y1) = helm[k], helm[k + 1]
+        a = (tm - t0) / (t1 - t0)
+        x = [x0 + a * (x1 - x0), offset + yy0 + a * (y1 - yy0), 0.0]
+        v = [(x1 - x0) / (t1 - t0), (y1 - yy0) / (t1 - t0), 0.0]
+        moordyn.Step(system, x, v, t, dt_out)
+        t += dt_out
+        for i in range(n_nodes):
+            z = -moordyn.GetLineNodePos(line, i)[2]
+            deepest, shallowest = max(deepest, z), min(shallowest, z)
+    wall = time.perf_counter() - wall
+    moordyn.Close(system)
+    plan = json.load(open(os.path.join(plan_dir, "plan.json")))
+    print(f"| {problem.get('name', problem_path)} ({plan['time_s']:.1f} s) | band (m) | towcable check | MoorDyn | MoorDyn margin (m) |")
+    print("|---|---|---|---|---|")
+    print(f"| deepest (m) | {band[1]} | {check['deepest_m']:.2f} | {deepest:.2f} | {band[1] - deepest:+.2f} |")
+    print(f"| shallowest (m) | {band[0]} | {check['shallowest_m']:.2f} | {shallowest:.2f} | {shallowest - band[0]:+.2f} |")
+    print(f"\nMoorDyn {segs} segments, dtM = {dtm} s (RK2), tension only, weights in water from mass and")
+    print(f"diameter (the array's 0.96 N/m against the scene's 1.0); {end:.0f} s flown in {wall:.1f} s.")
+
+
 def run_moordyn(scene, legs, speed, segs, dtm, dt_out, spinup):
     import moordyn
 
@@ -96,16 +176,7 @@ def run_moordyn(scene, legs, speed, segs, dtm, dt_out, spinup):
     x, v = [0.0, y0, 0.0], [0.0, 0.0, 0.0]
     moordyn.Init(system, x, v)
     drogue = moordyn.GetPoint(system, 3)
-    # Spin-up: a smooth ramp from rest to the tow speed, then straight until steady.
-    ramp = spinup / 3.0
-    t, pos = 0.0, 0.0
-    while t < spinup - 1e-9:
-        s = speed * (0.5 * (1 - math.cos(math.pi * min(t + dt_out, ramp) / ramp)) if t + dt_out < ramp else 1.0)
-        pos += 0.5 * dt_out * (s + (speed * (0.5 * (1 - math.cos(math.pi * min(t, ramp) / ramp))) if t < ramp else speed))
-        x, v = [0.0, y0 + pos, 0.0], [0.0, s, 0.0]
-        f = moordyn.Step(system, x, v, t, dt_out)
-        t += dt_out
-    offset = y0 + pos
+    offset, t, f = spin_up(system, speed, y0, spinup, dt_out)
     rows = []
     wall = time.perf_counter()
     steps = int(round(scene["discretisation"]["duration_s"] / dt_out))
@@ -141,6 +212,8 @@ def run_towcable(problem, out):
 
 def main():
     ensure_moordyn()
+    if len(sys.argv) == 4 and sys.argv[1] == "--plan":
+        return fly_plan(sys.argv[2], sys.argv[3])
     problem = os.path.join(ROOT, "problems", "u-turn.json")
     scene = json.load(open(problem))
     # MoorDyn derives the weight in water from mass and diameter, (m - rho pi d^2/4) g; the

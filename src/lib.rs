@@ -52,8 +52,10 @@
 //! ## The planner
 //! [`plan`] plans the vessel's controls (the turn acceleration and the acceleration over each
 //! step, so turn rate and speed are continuous and piecewise linear, and the total time
-//! `sigma`) by sequential convex programming. Every reference is a rollout through the
-//! simulator's box step, so its states `y_k` meet the dynamics exactly; linearised, the states
+//! `sigma`) by sequential convex programming, with the reduced or the complete model (the
+//! problem's `planning.effects`; it sees the states only through [`disc::AnyDisc`]). Every
+//! reference is a rollout through the simulator's box step, so its states `y_k` meet the
+//! dynamics exactly; linearised, the states
 //! are linear maps of the decision deviations, `dy_k = S_k d`, and each iteration solves with
 //! Clarabel the condensed subproblem
 //!

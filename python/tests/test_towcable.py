@@ -95,6 +95,7 @@ def test_plan_gives_the_plan_its_check_and_the_helm():
     assert res.verification["passed"] is True
     assert res.helm["t_s"][0] == 0.0 and "lat_deg" in res.helm
     assert len(res.plan["t_s"]) == len(res.plan["vessel"])
+    assert res.model["planned_with"] == "reduced" and res.model["reason"] == "as planning.effects asks"
     # The check flown in sampled worlds: an exact world is the check itself; a current is seen.
     problem = os.path.join(ROOT, "problems", "line-turn-on-line.json")
     exact = towcable.ensemble(problem, res, runs=2, seed=3)

@@ -76,6 +76,12 @@ class PlanResult:
     def status(self):
         return self.plan["status"]
 
+    @property
+    def model(self):
+        """Which model made the plan and why (plan.json's `model`: `planned_with`, `effects`,
+        `reason`); None when planning failed."""
+        return self.plan.get("model")
+
     def to_pandas(self):
         """The helm schedule as a pandas DataFrame (needs pandas)."""
         import pandas as pd
