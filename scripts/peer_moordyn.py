@@ -92,6 +92,14 @@ def moordyn_file(path, scene, segs, dtm, y0):
         f.write("------------------------- need this line ----------------------------------------------\n")
 
 
+def read_columns(path, names):
+    """Rows of the named columns of a CSV file, as tuples of floats."""
+    with open(path) as f:
+        head = f.readline().strip().split(",")
+        idx = [head.index(n) for n in names]
+        return [tuple(float(c[i]) for i in idx) for c in (line.split(",") for line in f)]
+
+
 def spin_up(system, speed, y0, spinup, dt_out):
     """A smooth ramp from rest to the tow speed along +y, then straight until steady; returns
     the fairlead's y at the end, the time reached and the last fairlead force."""
@@ -118,13 +126,7 @@ def fly_plan(problem_path, plan_dir):
     check = json.load(open(os.path.join(plan_dir, "verification.json")))
     segs = check.get("segments") or 4 * problem["planning"]["segments"]
     band = problem["constraints"]["depth_band_m"]
-    helm = []
-    with open(os.path.join(plan_dir, "helm.csv")) as f:
-        head = f.readline().strip().split(",")
-        ti, xi, yi = head.index("t_s"), head.index("x_m"), head.index("y_m")
-        for line in f:
-            c = line.split(",")
-            helm.append((float(c[ti]), float(c[xi]), float(c[yi])))
+    helm = read_columns(os.path.join(plan_dir, "helm.csv"), ("t_s", "x_m", "y_m"))
     speed = scene["tow_point"]["start"]["speed_m_s"]
     dtm = float(os.environ.get("MOORDYN_DT", "2e-3"))
     dt_out = 1.0
@@ -198,13 +200,7 @@ def run_towcable(problem, out):
     subprocess.check_call(["cargo", "build", "--release", "-q"], cwd=ROOT)
     exe = os.path.join(ROOT, "target", "release", "towcable")
     subprocess.check_call([exe, "simulate", problem, "--out", out, "--quiet"], cwd=ROOT)
-    rows = []
-    with open(os.path.join(out, "timeseries.csv")) as f:
-        head = f.readline().strip().split(",")
-        ti, di, ni = head.index("t_s"), head.index("tail_depth_m"), head.index("tow_tension_n")
-        for line in f:
-            c = line.split(",")
-            rows.append((float(c[ti]), float(c[di]), float(c[ni])))
+    rows = read_columns(os.path.join(out, "timeseries.csv"), ("t_s", "tail_depth_m", "tow_tension_n"))
     with open(os.path.join(out, "summary.json")) as f:
         wall = json.load(f)["wall_time_s"]
     return rows, wall
