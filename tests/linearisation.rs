@@ -83,3 +83,51 @@ fn box_step_jacobians_match_differences_reduced() {
 fn box_step_jacobians_match_differences_complete() {
     check(&["added_mass", "extension", "bending", "torsion", "rotary_inertia"]);
 }
+
+/// The planner's other gradients, the cell chords (positions) and the steady quantities
+/// (tangent, velocity, tension), against central differences of their values.
+fn check_gradients(effects: &[&str]) {
+    let scene = common::reference_tow(3.0, 12, effects);
+    let setup = scene.build().unwrap();
+    let model = &setup.model;
+    let disc = AnyDisc::new(model, Grid::new(model, setup.segments));
+    let mut st = Stepper::new(model, disc.clone(), 1.0, 1e-10, 30);
+    let y = sim::steady(&mut st, Vector3::new(0.5, 2.9, 0.0)).unwrap();
+    let h = |k: usize| 1e-6 * y[k].abs().max(1.0);
+    let moved = |k: usize, by: f64| {
+        let mut z = y.clone();
+        z[k] += by;
+        z
+    };
+    for i in 0..disc.grid().cells() {
+        let (_, grad) = disc.chord(model, &y, i);
+        assert!(grad.len() >= 8, "{effects:?}: chord {i} has {} gradient entries", grad.len());
+        for (k, g) in grad {
+            let (p, m) = (disc.chord(model, &moved(k, h(k)), i).0, disc.chord(model, &moved(k, -h(k)), i).0);
+            let fd = (p - m) / (2.0 * h(k));
+            assert!(
+                (fd - g).norm() < 1e-6 * (1.0 + g.norm()),
+                "{effects:?}: chord {i} d/dy[{k}]: fd {fd:?} exact {g:?}"
+            );
+        }
+    }
+    let quantities = disc.steady_quantities(&y);
+    assert!(quantities.len() >= 7 * disc.grid().nodes(), "{effects:?}: {} quantities", quantities.len());
+    for (n, (_, _, grad)) in quantities.iter().enumerate() {
+        for &(k, g) in grad {
+            let fd = (disc.steady_quantities(&moved(k, h(k)))[n].0 - disc.steady_quantities(&moved(k, -h(k)))[n].0)
+                / (2.0 * h(k));
+            assert!((fd - g).abs() < 1e-6 * (1.0 + g.abs()), "{effects:?}: quantity {n} d/dy[{k}]: fd {fd} exact {g}");
+        }
+    }
+}
+
+#[test]
+fn chords_and_steady_quantities_match_differences_reduced() {
+    check_gradients(&["added_mass", "extension"]);
+}
+
+#[test]
+fn chords_and_steady_quantities_match_differences_complete() {
+    check_gradients(&["added_mass", "extension", "bending", "torsion", "rotary_inertia"]);
+}

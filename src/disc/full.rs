@@ -327,6 +327,15 @@ impl FullDiscretisation {
         (Vector3::from(chord.val()), grad)
     }
 
+    /// Unit tangent at node `j` and its derivatives with respect to the node's quaternion,
+    /// `grad[c][k] = d e3_c / d p_k`.
+    pub fn tangent_gradient(&self, y: &[f64], j: usize) -> ([f64; 3], [[f64; 4]; 3]) {
+        let p = self.quaternion(y, j);
+        let q = Quat(std::array::from_fn::<Dual<4>, 4, _>(|k| Dual::var(p[k], k, 1.0)));
+        let e3 = q.axes()[2];
+        (e3.val(), std::array::from_fn(|c| e3.0[c].d))
+    }
+
     /// The column of the tension at node `j`.
     pub fn tension_index(&self, j: usize) -> usize {
         self.node_offset(j) + F + 2

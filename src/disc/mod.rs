@@ -270,6 +270,39 @@ impl AnyDisc {
         }
     }
 
+    /// The quantities a steady cable holds still, node by node, with their gradients: the unit
+    /// tangent, the velocity, the tension (and a sheared current's height), each as
+    /// `(value, kind, [(column, d value / d y_column)])`. The reduced model's unknowns are
+    /// these; the complete model's tangent comes from its quaternion, whose roll about the
+    /// tangent (a gauge) and whose body-axis forces and moments are left out.
+    pub fn steady_quantities(&self, y: &[f64]) -> Vec<(f64, VarKind, Vec<(usize, f64)>)> {
+        match self {
+            AnyDisc::Reduced(d) => (0..d.n())
+                .map(|k| (y[k], self.var_kind(k), vec![(k, 1.0)]))
+                .filter(|(_, kind, _)| !matches!(kind, VarKind::Moment | VarKind::Rate))
+                .collect(),
+            AnyDisc::Full(d) => {
+                let mut out = Vec::with_capacity(8 * d.grid.nodes());
+                for j in 0..d.grid.nodes() {
+                    let b = d.node_offset(j);
+                    let (e3, grad) = d.tangent_gradient(y, j);
+                    for c in 0..3 {
+                        out.push((e3[c], VarKind::Unit, (0..4).map(|k| (b + full::P + k, grad[c][k])).collect()));
+                    }
+                    for c in 0..3 {
+                        out.push((y[b + full::U + c], VarKind::Speed, vec![(b + full::U + c, 1.0)]));
+                    }
+                    let t = d.tension_index(j);
+                    out.push((y[t], VarKind::Force, vec![(t, 1.0)]));
+                    if let Some(o) = d.lay.z {
+                        out.push((y[b + o], VarKind::Length, vec![(b + o, 1.0)]));
+                    }
+                }
+                out
+            }
+        }
+    }
+
     /// The boundary values of a step to a tow point moving on heading `heading` (rad, from
     /// north) at `speed`, at its depth, from the state `y_old`: the frame the complete model's
     /// roll gauge follows, and a clamped end's tangent, as the simulator sets them.

@@ -9,7 +9,6 @@ use super::condense::{control, SIGMA};
 use super::rollout::Reference;
 use super::scp::Planner;
 use super::subproblem::Rows;
-use crate::disc::VarKind;
 
 /// What a soft constraint is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -23,7 +22,7 @@ pub enum SoftKind {
     LeastTension,
     /// The largest tension at the tow point.
     TowTension,
-    /// Every cable unknown steady over the last step.
+    /// The cable's tangent, velocity and tension steady over the last step.
     SteadyEnd,
     /// The array at its steady depth at the end.
     SteadyDepth,
@@ -169,21 +168,22 @@ impl Planner<'_> {
                 equality: false,
             });
         }
-        // Steady at the end: over the last step every unknown changes at a rate of at most
-        // tol x its size per settling time (cable length / final speed). Linear in sigma.
+        // Steady at the end: over the last step every steady quantity (tangent, velocity,
+        // tension; see `AnyDisc::steady_quantities`) changes at a rate of at most tol x its size
+        // per settling time (cable length / final speed). Linear in sigma.
         let settle = p.model.length() / p.goal.speed_m_s.max(p.limits.speed_m_s[0]);
-        // The cable's shape, motion and tension; the complete model's moments and angular rates
-        // follow them within a step and, on the box scheme, may alternate from step to step.
-        let settled = |j: usize| !matches!(d.var_kind(j), VarKind::Moment | VarKind::Rate);
-        for j in (0..self.ny()).filter(|&j| settled(j)) {
-            let change = r.y[k][j] - r.y[k - 1][j];
-            let size = self.y_scale[j];
+        let (now, before) = (d.steady_quantities(&r.y[k]), d.steady_quantities(&r.y[k - 1]));
+        for ((v1, kind, g1), (v0, _, g0)) in now.into_iter().zip(before) {
+            let size = self.kind_scale.of(kind);
             let per_sigma = p.goal.steady_tol * size / (k as f64 * settle);
             for sgn in [1.0, -1.0] {
+                let mut grad: Vec<(Var, f64)> = g1.iter().map(|&(c, x)| (Var::Y(k, c), sgn * x)).collect();
+                grad.extend(g0.iter().map(|&(c, x)| (Var::Y(k - 1, c), -sgn * x)));
+                grad.push((Var::Sigma, -per_sigma));
                 out.push(Soft {
                     kind: SoftKind::SteadyEnd,
-                    value: sgn * change - per_sigma * r.sigma,
-                    grad: vec![(Var::Y(k, j), sgn), (Var::Y(k - 1, j), -sgn), (Var::Sigma, -per_sigma)],
+                    value: sgn * (v1 - v0) - per_sigma * r.sigma,
+                    grad,
                     unit: size,
                     equality: false,
                 });

@@ -17,8 +17,8 @@ pub struct Planner<'a> {
     /// The planning grid with the problem's model: the planner knows its states only through
     /// this interface (tensions, chords, boundary rows, box step).
     pub(super) disc: AnyDisc,
-    /// Reference size of every cable unknown (tension, length or 1).
-    pub(super) y_scale: Vec<f64>,
+    /// Reference size of each kind of quantity.
+    pub(super) kind_scale: KindScale,
     pub(super) reference: Reference,
     /// Depth of every node in the steady tow at the goal's speed and heading.
     pub(super) steady_depths: Vec<f64>,
@@ -33,6 +33,28 @@ pub struct Planner<'a> {
     least_time: Option<f64>,
     /// The last trial whose reduced-model rollout went slack (and was refused).
     pub(super) slack: Option<super::Slack>,
+}
+
+/// The reference size of each kind of quantity, for the Newton test and the steady end.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct KindScale {
+    force: f64,
+    length: f64,
+    moment: f64,
+}
+
+impl KindScale {
+    pub(super) fn of(&self, kind: VarKind) -> f64 {
+        match kind {
+            VarKind::Force => self.force,
+            VarKind::Length => self.length,
+            // The complete model's moments and angular rates: the sizes its simulator's
+            // Newton test uses.
+            VarKind::Moment => self.moment,
+            VarKind::Rate => 0.01,
+            VarKind::Unit | VarKind::Speed => 1.0,
+        }
+    }
 }
 
 impl<'a> Planner<'a> {
@@ -129,26 +151,17 @@ impl<'a> Planner<'a> {
             .map_err(|e| PlanError::SteadyTow { which: "at the goal's speed", reason: format!("{e}") })?;
         let t_ref = (0..disc.grid().nodes()).fold(1.0f64, |m, j| m.max(disc.tension(&y0, j).abs()));
         let m_ref = disc.moment_scale(&y0);
-        let y_scale: Vec<f64> = (0..disc.n())
-            .map(|j| match disc.var_kind(j) {
-                VarKind::Force => t_ref,
-                VarKind::Length => model.length(),
-                // The complete model's moments and angular rates: the sizes its simulator's
-                // Newton test uses.
-                VarKind::Moment => m_ref,
-                VarKind::Rate => 0.01,
-                VarKind::Unit | VarKind::Speed => 1.0,
-            })
-            .collect();
+        let kind_scale = KindScale { force: t_ref, length: model.length(), moment: m_ref };
+        let y_scale: Vec<f64> = (0..disc.n()).map(|j| kind_scale.of(disc.var_kind(j))).collect();
         // The rollout's Newton: full Newton, converged to 1e-11 of every unknown's size.
-        stepper.scale = y_scale.clone();
+        stepper.scale = y_scale;
         stepper.tol = 1e-11;
         stepper.max_iter = 25;
         stepper.reuse_jacobian = false;
         let s0 = [start.x, start.y, psi0, start.speed, 0.0];
         let mut planner = Self {
             problem,
-            y_scale,
+            kind_scale,
             reference: Reference { controls: Vec::new(), sigma: 0.0, s: vec![s0], y: vec![y0] },
             steady_depths: Vec::new(),
             merit: f64::INFINITY,
@@ -485,7 +498,7 @@ mod tests {
                 for i in 0..planner.ny() {
                     let fd = (runs[0].y[kk][i] - runs[1].y[kk][i]) / (2.0 * eps);
                     let an = sens.y[kk][i * n + col];
-                    let scale = planner.y_scale[i] / if col == SIGMA { 100.0 } else { 0.05 };
+                    let scale = planner.stepper.scale[i] / if col == SIGMA { 100.0 } else { 0.05 };
                     let err = (fd - an).abs() / scale.max(fd.abs());
                     assert!(err < 1e-5, "dy[{kk}][{i}]/d col {col}: fd {fd:e} analytic {an:e}");
                     worst = worst.max(err);
