@@ -113,10 +113,10 @@ fn check_gradients(effects: &[&str]) {
     }
     let quantities = disc.steady_quantities(&y);
     assert!(quantities.len() >= 7 * disc.grid().nodes(), "{effects:?}: {} quantities", quantities.len());
-    for (n, (_, _, grad)) in quantities.iter().enumerate() {
-        for &(k, g) in grad {
-            let fd = (disc.steady_quantities(&moved(k, h(k)))[n].0 - disc.steady_quantities(&moved(k, -h(k)))[n].0)
-                / (2.0 * h(k));
+    for (n, q) in quantities.iter().enumerate() {
+        for &(k, g) in &q.grad {
+            let at = |by: f64| disc.steady_quantities(&moved(k, by))[n].value;
+            let fd = (at(h(k)) - at(-h(k))) / (2.0 * h(k));
             assert!((fd - g).abs() < 1e-6 * (1.0 + g.abs()), "{effects:?}: quantity {n} d/dy[{k}]: fd {fd} exact {g}");
         }
     }

@@ -139,6 +139,17 @@ pub enum VarKind {
     Rate,
 }
 
+/// A quantity a steady cable holds still (see [`AnyDisc::steady_quantities`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SteadyQuantity {
+    /// Its value.
+    pub value: f64,
+    /// What it measures.
+    pub kind: VarKind,
+    /// `(column, d value / d y_column)`.
+    pub grad: Vec<(usize, f64)>,
+}
+
 /// A discretisation of either model: the reduced path runs its own code, untouched by the
 /// complete model's unknowns.
 #[derive(Clone, Debug)]
@@ -271,15 +282,16 @@ impl AnyDisc {
     }
 
     /// The quantities a steady cable holds still, node by node, with their gradients: the unit
-    /// tangent, the velocity, the tension (and a sheared current's height), each as
-    /// `(value, kind, [(column, d value / d y_column)])`. The reduced model's unknowns are
-    /// these; the complete model's tangent comes from its quaternion, whose roll about the
-    /// tangent (a gauge) and whose body-axis forces and moments are left out.
-    pub fn steady_quantities(&self, y: &[f64]) -> Vec<(f64, VarKind, Vec<(usize, f64)>)> {
+    /// tangent, the velocity, the tension (and a sheared current's height). The reduced
+    /// model's unknowns are these; the complete model's tangent comes from its quaternion,
+    /// whose roll about the tangent (a gauge) and whose body-axis forces and moments are left
+    /// out.
+    pub fn steady_quantities(&self, y: &[f64]) -> Vec<SteadyQuantity> {
+        let q = |value, kind, grad| SteadyQuantity { value, kind, grad };
         match self {
             AnyDisc::Reduced(d) => (0..d.n())
-                .map(|k| (y[k], self.var_kind(k), vec![(k, 1.0)]))
-                .filter(|(_, kind, _)| !matches!(kind, VarKind::Moment | VarKind::Rate))
+                .map(|k| q(y[k], self.var_kind(k), vec![(k, 1.0)]))
+                .filter(|s| !matches!(s.kind, VarKind::Moment | VarKind::Rate))
                 .collect(),
             AnyDisc::Full(d) => {
                 let mut out = Vec::with_capacity(8 * d.grid.nodes());
@@ -287,15 +299,15 @@ impl AnyDisc {
                     let b = d.node_offset(j);
                     let (e3, grad) = d.tangent_gradient(y, j);
                     for c in 0..3 {
-                        out.push((e3[c], VarKind::Unit, (0..4).map(|k| (b + full::P + k, grad[c][k])).collect()));
+                        out.push(q(e3[c], VarKind::Unit, (0..4).map(|k| (b + full::P + k, grad[c][k])).collect()));
                     }
                     for c in 0..3 {
-                        out.push((y[b + full::U + c], VarKind::Speed, vec![(b + full::U + c, 1.0)]));
+                        out.push(q(y[b + full::U + c], VarKind::Speed, vec![(b + full::U + c, 1.0)]));
                     }
                     let t = d.tension_index(j);
-                    out.push((y[t], VarKind::Force, vec![(t, 1.0)]));
+                    out.push(q(y[t], VarKind::Force, vec![(t, 1.0)]));
                     if let Some(o) = d.lay.z {
-                        out.push((y[b + o], VarKind::Length, vec![(b + o, 1.0)]));
+                        out.push(q(y[b + o], VarKind::Length, vec![(b + o, 1.0)]));
                     }
                 }
                 out

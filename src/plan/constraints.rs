@@ -173,16 +173,16 @@ impl Planner<'_> {
         // per settling time (cable length / final speed). Linear in sigma.
         let settle = p.model.length() / p.goal.speed_m_s.max(p.limits.speed_m_s[0]);
         let (now, before) = (d.steady_quantities(&r.y[k]), d.steady_quantities(&r.y[k - 1]));
-        for ((v1, kind, g1), (v0, _, g0)) in now.into_iter().zip(before) {
-            let size = self.kind_scale.of(kind);
+        for (q1, q0) in now.into_iter().zip(before) {
+            let size = self.kind_scale.of(q1.kind);
             let per_sigma = p.goal.steady_tol * size / (k as f64 * settle);
             for sgn in [1.0, -1.0] {
-                let mut grad: Vec<(Var, f64)> = g1.iter().map(|&(c, x)| (Var::Y(k, c), sgn * x)).collect();
-                grad.extend(g0.iter().map(|&(c, x)| (Var::Y(k - 1, c), -sgn * x)));
+                let mut grad: Vec<(Var, f64)> = q1.grad.iter().map(|&(c, x)| (Var::Y(k, c), sgn * x)).collect();
+                grad.extend(q0.grad.iter().map(|&(c, x)| (Var::Y(k - 1, c), -sgn * x)));
                 grad.push((Var::Sigma, -per_sigma));
                 out.push(Soft {
                     kind: SoftKind::SteadyEnd,
-                    value: sgn * (v1 - v0) - per_sigma * r.sigma,
+                    value: sgn * (q1.value - q0.value) - per_sigma * r.sigma,
                     grad,
                     unit: size,
                     equality: false,
