@@ -74,7 +74,7 @@ fn the_slow_turn_with_auto_verifies_and_says_which_model_planned_and_why() {
     let (s, scene) = spec("slow-turn.json");
     assert_eq!(s.planning.effects, Some(PlanningEffects::Auto));
     let setup = s.build(&scene).unwrap();
-    assert!(setup.complete.as_ref().is_some_and(|m| m.is_full()));
+    assert!(setup.complete.as_ref().is_some_and(|(m, _)| m.is_full()));
     let out = plan_with_rounds(&setup, &mut Quiet).unwrap();
     eprintln!("{:.1} s: {:?}", out.plan.duration(), out.model);
     assert!(out.verified(&setup), "{:?}", out.check);

@@ -45,15 +45,17 @@ pub(super) struct Sensitivities {
 #[derive(Debug)]
 pub(super) struct SingularStep(pub usize);
 
-/// Propagates the sensitivities along the rollout `r` (its track, controls, states and total
-/// time); `nz` is the deepest node whose depth is constrained.
+/// Propagates the sensitivities along the rollout `r` (its track, controls and total time) of
+/// one world's states `y` (the nominal `r.y` or a scenario's); `nz` is the deepest node whose
+/// depth is constrained.
 pub(super) fn sensitivities(
     model: &CableModel,
     any: &AnyDisc,
     r: &Reference,
+    y: &[Vec<f64>],
     nz: usize,
 ) -> Result<Sensitivities, SingularStep> {
-    let Reference { s, controls, y, sigma } = r;
+    let Reference { s, controls, sigma, .. } = r;
     let sigma = *sigma;
     let k_steps = y.len() - 1;
     let ny = y[0].len();

@@ -9,6 +9,8 @@ use super::condense::{control, SIGMA};
 use super::rollout::Reference;
 use super::scp::Planner;
 use super::subproblem::Rows;
+use crate::disc::AnyDisc;
+use crate::model::CableModel;
 
 /// What a soft constraint is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -70,6 +72,10 @@ pub(super) enum Var {
     Y(usize, usize),
     /// Depth of node `j` at step `k`.
     Z(usize, usize),
+    /// Cable unknown `i` at step `k` in scenario `w`.
+    WorldY(usize, usize, usize),
+    /// Depth of node `j` at step `k` in scenario `w`.
+    WorldZ(usize, usize, usize),
     /// The vessel's final cross-track offset.
     Cross,
     /// The total time.
@@ -96,15 +102,19 @@ impl Soft {
     }
 }
 
+/// Depth of every node of `y` on `d`, m (the discretisation's own positions from the tow point).
+fn depths_in(d: &AnyDisc, model: &CableModel, y: &[f64]) -> Vec<f64> {
+    let top = Vector3::new(0.0, 0.0, -model.tow_depth);
+    d.positions(model, y, top).iter().map(|r| -r.z).collect()
+}
+
 /// The unit the least-tension rows are counted in, N.
 const LEAST_TENSION_UNIT: f64 = 10.0;
 
 impl Planner<'_> {
     /// Depth of every node, m (the discretisation's own positions from the tow point).
     pub(super) fn depths(&self, y: &[f64]) -> Vec<f64> {
-        let model = &self.problem.model;
-        let top = Vector3::new(0.0, 0.0, -model.tow_depth);
-        self.disc.positions(model, y, top).iter().map(|r| -r.z).collect()
+        depths_in(&self.disc, &self.problem.model, y)
     }
 
     /// Position of node `j` along `dir` relative to the tow point, and its gradient with
@@ -120,6 +130,51 @@ impl Planner<'_> {
         (value, grad)
     }
 
+    /// The depth and tension bands at step `kk` of one world's states `y` (`world`: a
+    /// scenario's index, `None` for the nominal world).
+    fn bands(&self, d: &AnyDisc, model: &CableModel, y: &[f64], world: Option<usize>, kk: usize, out: &mut Vec<Soft>) {
+        let b = &self.problem.bands;
+        let var_y = |i: usize| world.map_or(Var::Y(kk, i), |w| Var::WorldY(w, kk, i));
+        let var_z = |j: usize| world.map_or(Var::Z(kk, j), |w| Var::WorldZ(w, kk, j));
+        let depths = depths_in(d, model, y);
+        for j in b.depth_nodes[0]..=b.depth_nodes[1] {
+            let depth = depths[j];
+            // The tow point (node 0) is held at its depth: no gradient.
+            let col = |sgn: f64| if j == 0 { vec![] } else { vec![(var_z(j), sgn)] };
+            out.push(Soft {
+                kind: SoftKind::DepthDeep,
+                value: depth - b.depth_m[1],
+                grad: col(1.0),
+                unit: 10.0,
+                equality: false,
+            });
+            out.push(Soft {
+                kind: SoftKind::DepthShallow,
+                value: b.depth_m[0] - depth,
+                grad: col(-1.0),
+                unit: 10.0,
+                equality: false,
+            });
+            if b.min_tension_n.is_finite() {
+                out.push(Soft {
+                    kind: SoftKind::LeastTension,
+                    value: b.min_tension_n - d.tension(y, j),
+                    grad: vec![(var_y(d.tension_index(j)), -1.0)],
+                    // Floors are a few hundred newtons: 10 N is what a metre of depth is.
+                    unit: LEAST_TENSION_UNIT,
+                    equality: false,
+                });
+            }
+        }
+        out.push(Soft {
+            kind: SoftKind::TowTension,
+            value: d.tension(y, 0) - b.max_tow_tension_n,
+            grad: vec![(var_y(d.tension_index(0)), 1.0)],
+            unit: 1000.0,
+            equality: false,
+        });
+    }
+
     /// The soft constraints at a reference, with their gradients: the bands at every step, the
     /// goal and the steady, on-the-line end.
     pub(super) fn soft(&self, r: &Reference) -> Vec<Soft> {
@@ -128,45 +183,12 @@ impl Planner<'_> {
         let b = &p.bands;
         let d = &self.disc;
         let mut out = Vec::new();
+        // The bands at every step, in the nominal world and in every scenario.
         for kk in 1..=k {
-            let y = &r.y[kk];
-            let depths = self.depths(y);
-            for j in b.depth_nodes[0]..=b.depth_nodes[1] {
-                let depth = depths[j];
-                // The tow point (node 0) is held at its depth: no gradient.
-                let col = |sgn: f64| if j == 0 { vec![] } else { vec![(Var::Z(kk, j), sgn)] };
-                out.push(Soft {
-                    kind: SoftKind::DepthDeep,
-                    value: depth - b.depth_m[1],
-                    grad: col(1.0),
-                    unit: 10.0,
-                    equality: false,
-                });
-                out.push(Soft {
-                    kind: SoftKind::DepthShallow,
-                    value: b.depth_m[0] - depth,
-                    grad: col(-1.0),
-                    unit: 10.0,
-                    equality: false,
-                });
-                if b.min_tension_n.is_finite() {
-                    out.push(Soft {
-                        kind: SoftKind::LeastTension,
-                        value: b.min_tension_n - d.tension(y, j),
-                        grad: vec![(Var::Y(kk, d.tension_index(j)), -1.0)],
-                        // Floors are a few hundred newtons: 10 N is what a metre of depth is.
-                        unit: LEAST_TENSION_UNIT,
-                        equality: false,
-                    });
-                }
+            self.bands(&self.disc, &p.model, &r.y[kk], None, kk, &mut out);
+            for (w, world) in self.worlds.iter().enumerate() {
+                self.bands(&world.disc, world.model, &r.worlds[w][kk], Some(w), kk, &mut out);
             }
-            out.push(Soft {
-                kind: SoftKind::TowTension,
-                value: d.tension(y, 0) - b.max_tow_tension_n,
-                grad: vec![(Var::Y(kk, d.tension_index(0)), 1.0)],
-                unit: 1000.0,
-                equality: false,
-            });
         }
         // Steady at the end: over the last step every steady quantity (tangent, velocity,
         // tension; see `AnyDisc::steady_quantities`) changes at a rate of at most tol x its size

@@ -41,8 +41,10 @@ pub struct PlanSetup {
     /// The declared uncertainty (exact where the problem says nothing).
     pub uncertainty: crate::ensemble::Uncertainty,
     /// With `planning.effects: "auto"`, the complete model (on the planning grid) to re-plan
-    /// with where the reduced one cannot plan or check.
-    pub complete: Option<crate::model::CableModel>,
+    /// with where the reduced one cannot plan or check, and its scenarios' models.
+    pub complete: Option<(crate::model::CableModel, Vec<super::Scenario>)>,
+    /// The robust plan's scenarios on the check grid, with the check's effects.
+    pub check_scenarios: Vec<super::Scenario>,
 }
 
 impl ProblemSpec {
@@ -118,6 +120,21 @@ impl ProblemSpec {
             other => other,
         };
         let setup = planning_scene.build().map_err(label)?;
+        // Robust planning's worlds, each the scene with its scenario's changes.
+        let worlds = |scene: &Scene, at: &str| -> Result<Vec<super::Scenario>, SceneError> {
+            let mut out = Vec::with_capacity(self.planning.scenarios.len());
+            for (i, sc) in self.planning.scenarios.iter().enumerate() {
+                let path = format!("planning.scenarios[{i}]");
+                sc.validate(&path)?;
+                let model = sc.sample().apply(scene).build().map_err(|e| invalid(&path, format!("{at}: {e}")))?.model;
+                out.push(super::Scenario {
+                    name: sc.name.clone().unwrap_or_else(|| format!("scenario {}", i + 1)),
+                    model,
+                });
+            }
+            Ok(out)
+        };
+        let scenarios = worlds(&planning_scene, "its planning scene")?;
         let objective = match self.objective.kind.as_str() {
             "min_time" => Objective::MinTime,
             "least_effort" if self.horizon.min_s == self.horizon.max_s => Objective::LeastEffort,
@@ -286,6 +303,7 @@ impl ProblemSpec {
                 trust_weight: self.scp.trust_weight.unwrap_or(scp_default.trust_weight),
                 trust_region: scp_default.trust_region.clone(),
             },
+            scenarios,
         };
         problem.scp.validate().map_err(|(field, reason)| invalid(&format!("scp.{field}"), reason))?;
         let mut check_scene = scene.clone();
@@ -305,14 +323,16 @@ impl ProblemSpec {
         let uncertainty = self.uncertainty.clone().unwrap_or_default().validate("uncertainty")?;
         // "auto": the complete model to fall back on is the check's, or failing that the
         // reduced one with bending.
+        let check_scenarios = worlds(&check_scene, "its check scene")?;
         let complete = match &self.planning.effects {
-            Some(PlanningEffects::Auto) if check.model.is_full() => {
-                planning_scene.effects = check_scene.effects.clone();
-                Some(planning_scene.build().map_err(label)?.model)
-            }
             Some(PlanningEffects::Auto) => {
-                planning_scene.effects.push(Effect::Bending);
-                Some(planning_scene.build().map_err(label)?.model)
+                if check.model.is_full() {
+                    planning_scene.effects = check_scene.effects.clone();
+                } else {
+                    planning_scene.effects.push(Effect::Bending);
+                }
+                let model = planning_scene.build().map_err(label)?.model;
+                Some((model, worlds(&planning_scene, "its complete planning scene")?))
             }
             _ => None,
         };
@@ -327,6 +347,7 @@ impl ProblemSpec {
             origin,
             uncertainty,
             complete,
+            check_scenarios,
         })
     }
 }

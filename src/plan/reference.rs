@@ -60,5 +60,6 @@ pub fn small_line_turn_with(segments: usize, steps: usize, effects: Option<&[Eff
         turn_accel_weight: super::TURN_ACCEL_WEIGHT,
         smoothing_budget: super::SMOOTHING_BUDGET,
         scp: ScpSettings::default(),
+        scenarios: Vec::new(),
     }
 }

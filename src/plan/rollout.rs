@@ -7,11 +7,13 @@ use super::condense::{control, width};
 use super::scp::Planner;
 use super::track::{self, Knot};
 use super::{PlanError, Slack};
-use crate::model::TailModel;
+use crate::disc::AnyDisc;
+use crate::model::{CableModel, TailModel};
 use crate::sim::stepper::NewtonError;
+use crate::sim::Stepper;
 
-/// A reference: controls and total time, and the states they produce (`s`, `y` at k = 0..K).
-/// Every reference is a rollout, so it meets the dynamics exactly.
+/// A reference: controls and total time, and the states they produce (`s`, `y` at k = 0..K,
+/// and each scenario's states). Every reference is a rollout, so it meets the dynamics exactly.
 #[derive(Clone, Debug)]
 pub(super) struct Reference {
     /// `(rho_(k+1), dv_k)` per step (see [`super::track`]).
@@ -19,6 +21,67 @@ pub(super) struct Reference {
     pub sigma: f64,
     pub s: Vec<Knot>,
     pub y: Vec<Vec<f64>>,
+    /// Each scenario's states at k = 0..K.
+    pub worlds: Vec<Vec<Vec<f64>>>,
+}
+
+/// Guesses of the states at every step, nominal and per scenario, for a rollout's Newton.
+pub(super) struct Guess<'g> {
+    pub y: &'g [Vec<f64>],
+    pub worlds: &'g [Vec<Vec<f64>>],
+}
+
+/// One world's rollout along the track `s` from `y0` with `stepper`, every step started at the
+/// guess if given (its rate makes the stepper's first iterate the guess), else at the previous
+/// state; a reduced model stops where it goes slack.
+fn roll(
+    stepper: &mut Stepper<'_>,
+    disc: &AnyDisc,
+    model: &CableModel,
+    s: &[Knot],
+    y0: &[f64],
+    guess: Option<&[Vec<f64>]>,
+    dt: f64,
+) -> Result<Vec<Vec<f64>>, RolloutFailure> {
+    let ny = y0.len();
+    let mut y = vec![y0.to_vec()];
+    let mut rate = vec![0.0; ny];
+    let (mut y1, mut ydot) = (vec![0.0; ny], vec![0.0; ny]);
+    for kk in 0..s.len() - 1 {
+        let bc = disc.tow_boundary(model, &y[kk], s[kk + 1][2], s[kk + 1][3]);
+        let mut last = f64::INFINITY;
+        let mut converged = false;
+        for start in [guess.map(|g| &g[kk + 1]), Some(&y[kk])].into_iter().flatten() {
+            rate.iter_mut().zip(start.iter().zip(&y[kk])).for_each(|(r, (g, a))| *r = (g - a) / dt);
+            match stepper.step(&y[kk], &rate, dt, bc, &mut y1, &mut ydot) {
+                Ok(_) => {
+                    converged = true;
+                    break;
+                }
+                Err(e) => last = residual_of(&e),
+            }
+        }
+        if !converged {
+            return Err(RolloutFailure { step: kk + 1, residual: last, slack: None });
+        }
+        if let Some(slack) = slack(model, disc, &y1, (kk + 1) as f64 * dt) {
+            return Err(RolloutFailure { step: kk + 1, residual: 0.0, slack: Some(slack) });
+        }
+        y.push(y1.clone());
+    }
+    Ok(y)
+}
+
+/// Where the reduced model is slack in `y` at time `t` (the least tension, at or below
+/// [`SLACK_TENSION_N`], but for a free tail's own zero), as the simulator stops there; the
+/// complete model carries compression through its bending stiffness.
+fn slack(model: &CableModel, disc: &AnyDisc, y: &[f64], t: f64) -> Option<Slack> {
+    if model.is_full() {
+        return None;
+    }
+    let nodes = disc.grid().nodes() - (model.tail == TailModel::Free) as usize;
+    let (node, tension_n) = (0..nodes).map(|j| (j, disc.tension(y, j))).min_by(|a, b| a.1.total_cmp(&b.1))?;
+    (tension_n <= SLACK_TENSION_N).then(|| Slack { time_s: t, node, tension_n, s_m: disc.grid().s[node] })
 }
 
 pub(super) fn vel(psi: f64, v: f64) -> Vector3<f64> {
@@ -58,58 +121,26 @@ fn residual_of(e: &NewtonError) -> f64 {
 impl Planner<'_> {
     /// The states the controls produce: the vessel's exact track, and the cable by the
     /// simulator's stepper (generalized-alpha at `rho_infinity = 1`: the box step) from
-    /// `guess` (or the previous step).
+    /// the reference's initial states, in the nominal world and every scenario, each step
+    /// started from `guess` (or the previous step).
     pub(super) fn rollout(
         &mut self,
         controls: &[[f64; 2]],
         sigma: f64,
-        y0: &[f64],
-        guess: Option<&[Vec<f64>]>,
+        guess: Option<&Guess<'_>>,
     ) -> Result<Reference, RolloutFailure> {
-        let (k, ny) = (self.k(), self.ny());
-        let dt = sigma / k as f64;
+        let dt = sigma / self.k() as f64;
         let s = track::integrate(self.reference.s[0], controls, sigma);
-        let mut y = vec![y0.to_vec()];
-        let mut rate = vec![0.0; ny];
-        let (mut y1, mut ydot) = (vec![0.0; ny], vec![0.0; ny]);
-        for kk in 0..k {
-            let bc = self.disc.tow_boundary(&self.problem.model, &y[kk], s[kk + 1][2], s[kk + 1][3]);
-            // At rho_infinity = 1 the stepper's first iterate is y_n + dt ydot_n: the guess's
-            // rate starts it at the guess; failing that, from the previous step's state.
-            let mut last = f64::INFINITY;
-            let mut converged = false;
-            for start in [guess.map(|g| &g[kk + 1]), Some(&y[kk])].into_iter().flatten() {
-                rate.iter_mut().zip(start.iter().zip(&y[kk])).for_each(|(r, (g, a))| *r = (g - a) / dt);
-                match self.stepper.step(&y[kk], &rate, dt, bc, &mut y1, &mut ydot) {
-                    Ok(_) => {
-                        converged = true;
-                        break;
-                    }
-                    Err(e) => last = residual_of(&e),
-                }
-            }
-            if !converged {
-                return Err(RolloutFailure { step: kk + 1, residual: last, slack: None });
-            }
-            if let Some(slack) = self.slack(&y1, (kk + 1) as f64 * dt) {
-                return Err(RolloutFailure { step: kk + 1, residual: 0.0, slack: Some(slack) });
-            }
-            y.push(y1.clone());
-        }
-        Ok(Reference { controls: controls.to_vec(), sigma, s, y })
-    }
-
-    /// Where the reduced model is slack in `y` at time `t` (the least tension, at or below
-    /// [`SLACK_TENSION_N`], but for a free tail's own zero), as the simulator stops there; the
-    /// complete model carries compression through its bending stiffness.
-    fn slack(&self, y: &[f64], t: f64) -> Option<Slack> {
+        let y0 = self.reference.y[0].clone();
         let model = &self.problem.model;
-        if model.is_full() {
-            return None;
+        let y = roll(&mut self.stepper, &self.disc, model, &s, &y0, guess.map(|g| g.y), dt)?;
+        let mut worlds = Vec::with_capacity(self.worlds.len());
+        for (w, world) in self.worlds.iter_mut().enumerate() {
+            let y0 = &self.reference.worlds[w][0];
+            let g = guess.map(|g| &g.worlds[w][..]);
+            worlds.push(roll(&mut world.stepper, &world.disc, world.model, &s, y0, g, dt)?);
         }
-        let nodes = self.disc.grid().nodes() - (model.tail == TailModel::Free) as usize;
-        let (node, tension_n) = (0..nodes).map(|j| (j, self.disc.tension(y, j))).min_by(|a, b| a.1.total_cmp(&b.1))?;
-        (tension_n <= SLACK_TENSION_N).then(|| Slack { time_s: t, node, tension_n, s_m: self.disc.grid().s[node] })
+        Ok(Reference { controls: controls.to_vec(), sigma, s, y, worlds })
     }
 
     /// A second-order correction: the step's linearisation misses the vessel's final offset

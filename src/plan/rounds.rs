@@ -87,7 +87,7 @@ impl Outcome {
 /// if none verified, the one least in violation) is kept.
 pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> Result<Outcome, PlanError> {
     let first = plan_model(setup, &setup.problem, None, observer);
-    let Some(complete) = &setup.complete else {
+    let Some((complete, complete_scenarios)) = &setup.complete else {
         return first
             .map(|o| Outcome { model: ModelChoice::of(&setup.problem.model, "as planning.effects asks"), ..o });
     };
@@ -109,6 +109,7 @@ pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> 
     observer.on_model_switch(&reason);
     let mut problem = setup.problem.clone();
     problem.model = complete.clone();
+    problem.scenarios = complete_scenarios.clone();
     let warm = first.as_ref().ok().map(|o| &o.plan);
     let reduced_time_s = warm.map(Plan::duration);
     let second = plan_model(setup, &problem, warm, observer);
@@ -210,6 +211,30 @@ fn plan_model(
     best.ok_or_else(|| last_error.unwrap_or(PlanError::NoStart))
 }
 
+/// The nominal check with each band check (depth, tow and least tension) replaced by the
+/// scenarios' worst where one is worse, and passed only if every scenario's simulation
+/// completed too: what a robust plan is judged by (the end conditions are the nominal
+/// world's).
+pub fn with_worst_bands(mut check: Verification, scenarios: &[Verification]) -> Verification {
+    for s in scenarios {
+        check.passed &= s.simulation == "completed";
+        for c in s.checks.iter().filter(|c| {
+            matches!(
+                c.name,
+                CheckKind::DepthDeep | CheckKind::DepthShallow | CheckKind::TowTension | CheckKind::LeastTension
+            )
+        }) {
+            if let Some(n) = check.checks.iter_mut().find(|n| n.name == c.name) {
+                if c.margin < n.margin || !c.margin.is_finite() {
+                    *n = c.clone();
+                }
+            }
+        }
+    }
+    check.passed &= check.checks.iter().all(|c| c.passed);
+    check
+}
+
 /// The least a tightened end tolerance may shrink to, as a share of the problem's.
 const LEAST_TOLERANCE_SHARE: f64 = 0.25;
 
@@ -274,6 +299,13 @@ fn rounds_from(
         let dt = setup.check_dt.unwrap_or(plan.duration() / problem.steps as f64 / 4.0);
         let check =
             verify_with(&plan, &setup.problem, &setup.check_model, setup.check_segments, dt, setup.check_rho_infinity);
+        // A robust plan: every scenario's bands on the check grid too, the worst of each kept.
+        let worlds: Vec<Verification> = setup
+            .check_scenarios
+            .iter()
+            .map(|sc| verify_with(&plan, &setup.problem, &sc.model, setup.check_segments, dt, setup.check_rho_infinity))
+            .collect();
+        let check = with_worst_bands(check, &worlds);
         observer.on_round_end(round, &plan, &check);
         rounds.push(plan.iterations.clone());
         let done = check.passed && plan.feasible(&problem.scp);

@@ -33,6 +33,35 @@ pub struct Planner<'a> {
     least_time: Option<f64>,
     /// The last trial whose reduced-model rollout went slack (and was refused).
     pub(super) slack: Option<super::Slack>,
+    /// The problem's scenarios, each with its own grid and stepper (robust planning).
+    pub(super) worlds: Vec<World<'a>>,
+}
+
+/// A scenario's world: its model on the planning grid and its rollout's stepper.
+pub(super) struct World<'a> {
+    pub model: &'a crate::model::CableModel,
+    pub disc: AnyDisc,
+    pub stepper: Stepper<'a>,
+}
+
+/// The rollout's Newton on `model`'s planning grid: full Newton, converged to 1e-11 of every
+/// unknown's size; with the steady tow at the start.
+fn rollout_stepper<'a>(
+    problem: &PlanProblem,
+    model: &'a crate::model::CableModel,
+    tow: nalgebra::Vector3<f64>,
+) -> Result<(AnyDisc, Stepper<'a>, Vec<f64>, KindScale), PlanError> {
+    let disc = AnyDisc::new(model, Grid::new(model, problem.segments));
+    let mut stepper = Stepper::new(model, disc.clone(), 1.0, 1e-10, 30);
+    let y0 = sim::steady(&mut stepper, tow)
+        .map_err(|e| PlanError::SteadyTow { which: "at the start", reason: format!("{e}") })?;
+    let t_ref = (0..disc.grid().nodes()).fold(1.0f64, |m, j| m.max(disc.tension(&y0, j).abs()));
+    let kind_scale = KindScale { force: t_ref, length: model.length(), moment: disc.moment_scale(&y0) };
+    stepper.scale = (0..disc.n()).map(|j| kind_scale.of(disc.var_kind(j))).collect();
+    stepper.tol = 1e-11;
+    stepper.max_iter = 25;
+    stepper.reuse_jacobian = false;
+    Ok((disc, stepper, y0, kind_scale))
 }
 
 /// The reference size of each kind of quantity, for the Newton test and the steady end.
@@ -61,11 +90,6 @@ impl<'a> Planner<'a> {
     /// Time steps of the plan.
     pub(super) fn k(&self) -> usize {
         self.problem.steps
-    }
-
-    /// Cable unknowns per step.
-    pub(super) fn ny(&self) -> usize {
-        self.disc.n()
     }
 
     /// The deepest node with a depth constraint.
@@ -126,8 +150,7 @@ impl<'a> Planner<'a> {
         let mut planner = Self::bare(problem)?;
         let dt = schedule.time_s / k as f64;
         let c: Vec<[f64; 2]> = (0..k).map(|j| [rates[j + 1].to_radians() * dt, speeds[j + 1] - speeds[j]]).collect();
-        let y0 = planner.reference.y[0].clone();
-        let r = planner.rollout(&c, schedule.time_s, &y0, None)?;
+        let r = planner.rollout(&c, schedule.time_s, None)?;
         planner.set_reference(r);
         Ok(planner)
     }
@@ -140,29 +163,24 @@ impl<'a> Planner<'a> {
     /// The grid, the steady start and the scales; the reference is still empty.
     fn bare(problem: &'a PlanProblem) -> Result<Self, PlanError> {
         let model = &problem.model;
-        let disc = AnyDisc::new(model, Grid::new(model, problem.segments));
         let start = guess::start_state(problem);
         let psi0 = start.heading_deg.to_radians();
-        let mut stepper = Stepper::new(model, disc.clone(), 1.0, 1e-10, 30);
-        let y0 = sim::steady(&mut stepper, vel(psi0, start.speed))
-            .map_err(|e| PlanError::SteadyTow { which: "at the start", reason: format!("{e}") })?;
+        let (disc, mut stepper, y0, kind_scale) = rollout_stepper(problem, model, vel(psi0, start.speed))?;
         let goal_speed = problem.goal.speed_m_s.max(problem.limits.speed_m_s[0]);
         let y_end = sim::steady(&mut stepper, vel(problem.goal.heading_deg.to_radians(), goal_speed))
             .map_err(|e| PlanError::SteadyTow { which: "at the goal's speed", reason: format!("{e}") })?;
-        let t_ref = (0..disc.grid().nodes()).fold(1.0f64, |m, j| m.max(disc.tension(&y0, j).abs()));
-        let m_ref = disc.moment_scale(&y0);
-        let kind_scale = KindScale { force: t_ref, length: model.length(), moment: m_ref };
-        let y_scale: Vec<f64> = (0..disc.n()).map(|j| kind_scale.of(disc.var_kind(j))).collect();
-        // The rollout's Newton: full Newton, converged to 1e-11 of every unknown's size.
-        stepper.scale = y_scale;
-        stepper.tol = 1e-11;
-        stepper.max_iter = 25;
-        stepper.reuse_jacobian = false;
+        let mut worlds = Vec::with_capacity(problem.scenarios.len());
+        let mut starts = Vec::with_capacity(problem.scenarios.len());
+        for sc in &problem.scenarios {
+            let (disc, stepper, y0, _) = rollout_stepper(problem, &sc.model, vel(psi0, start.speed))?;
+            worlds.push(World { model: &sc.model, disc, stepper });
+            starts.push(vec![y0]);
+        }
         let s0 = [start.x, start.y, psi0, start.speed, 0.0];
         let mut planner = Self {
             problem,
             kind_scale,
-            reference: Reference { controls: Vec::new(), sigma: 0.0, s: vec![s0], y: vec![y0] },
+            reference: Reference { controls: Vec::new(), sigma: 0.0, s: vec![s0], y: vec![y0], worlds: starts },
             steady_depths: Vec::new(),
             merit: f64::INFINITY,
             trust_weight: problem.scp.trust_weight,
@@ -171,6 +189,7 @@ impl<'a> Planner<'a> {
             least_time: None,
             slack: None,
             disc,
+            worlds,
         };
         planner.steady_depths = planner.depths(&y_end);
         Ok(planner)
@@ -178,8 +197,7 @@ impl<'a> Planner<'a> {
 
     fn rollout_naive(&mut self, naive: &Naive) -> Result<Reference, PlanError> {
         let controls = naive.controls(self.problem, self.k());
-        let y0 = self.reference.y[0].clone();
-        Ok(self.rollout(&controls, naive.duration, &y0, None)?)
+        Ok(self.rollout(&controls, naive.duration, None)?)
     }
 
     /// The cost: total time, or the control effort, plus the turn-acceleration regularisation.
@@ -449,6 +467,7 @@ impl<'a> Planner<'a> {
 mod tests {
     use super::*;
     use crate::plan::condense::{self, control, SIGMA};
+    use crate::plan::rollout::Guess;
 
     /// The condensed linearisation (states, depths and the final offset as linear maps of the
     /// time and the controls) matches central differences of rollouts, column by column.
@@ -472,7 +491,7 @@ mod tests {
     fn check_sensitivities(p: &PlanProblem) {
         let mut planner = Planner::new(p).unwrap();
         let r = planner.reference.clone();
-        let sens = condense::sensitivities(&p.model, &planner.disc, &r, planner.nz()).unwrap();
+        let sens = condense::sensitivities(&p.model, &planner.disc, &r, &r.y, planner.nz()).unwrap();
         let k = planner.k();
         let cross = |rr: &Reference| {
             let h0 = rr.s[0][2];
@@ -490,12 +509,12 @@ mod tests {
                 } else {
                     c[(col - 1) / 2][(col - 1) % 2] += sgn * eps;
                 }
-                let y0 = r.y[0].clone();
-                runs.push(planner.rollout(&c, sigma, &y0, Some(&r.y)).unwrap());
+                let guess = Guess { y: &r.y, worlds: &r.worlds };
+                runs.push(planner.rollout(&c, sigma, Some(&guess)).unwrap());
             }
             let n = sens.ncol;
             for kk in [k / 2, k] {
-                for i in 0..planner.ny() {
+                for i in 0..planner.disc.n() {
                     let fd = (runs[0].y[kk][i] - runs[1].y[kk][i]) / (2.0 * eps);
                     let an = sens.y[kk][i * n + col];
                     let scale = planner.stepper.scale[i] / if col == SIGMA { 100.0 } else { 0.05 };

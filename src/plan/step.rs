@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use super::rollout::{Reference, RolloutFailure};
+use super::rollout::{Guess, Reference, RolloutFailure};
 use super::scp::Planner;
 use super::subproblem::{Candidate, Failed};
 use super::IterRecord;
@@ -128,11 +128,13 @@ impl Planner<'_> {
         let mix = |a: f64, b: f64| a + alpha * (b - a);
         let controls: Vec<[f64; 2]> =
             r.controls.iter().zip(&cand.controls).map(|(a, b)| [mix(a[0], b[0]), mix(a[1], b[1])]).collect();
-        let guess: Vec<Vec<f64>> =
-            r.y.iter().zip(&cand.y).map(|(a, b)| a.iter().zip(b).map(|(x, y)| mix(*x, *y)).collect()).collect();
+        let blend = |from: &[Vec<f64>], to: &[Vec<f64>]| -> Vec<Vec<f64>> {
+            from.iter().zip(to).map(|(a, b)| a.iter().zip(b).map(|(x, y)| mix(*x, *y)).collect()).collect()
+        };
+        let y = blend(&r.y, &cand.y);
+        let worlds: Vec<Vec<Vec<f64>>> = r.worlds.iter().zip(&cand.worlds).map(|(a, b)| blend(a, b)).collect();
         let sigma = mix(r.sigma, cand.sigma);
         let controls = self.correct_offset(&controls, sigma).unwrap_or(controls);
-        let y0 = r.y[0].clone();
-        self.rollout(&controls, sigma, &y0, Some(&guess))
+        self.rollout(&controls, sigma, Some(&Guess { y: &y, worlds: &worlds }))
     }
 }

@@ -91,6 +91,8 @@ pub(super) struct Candidate {
     pub controls: Vec<[f64; 2]>,
     pub sigma: f64,
     pub y: Vec<Vec<f64>>,
+    /// Each scenario's predicted states.
+    pub worlds: Vec<Vec<Vec<f64>>>,
 }
 
 /// A linearisation about the reference: the condensed subproblem's data.
@@ -99,6 +101,8 @@ pub(super) struct Linear {
     /// Gradient of every soft constraint in the subproblem's columns (natural units).
     pub grads: Vec<Vec<f64>>,
     sens: Sensitivities,
+    /// Each scenario's sensitivities.
+    world_sens: Vec<Sensitivities>,
     eq: Rows,
     hard: Rows,
     colscale: Vec<f64>,
@@ -120,6 +124,43 @@ pub(super) struct Proposal {
     pub variables: usize,
 }
 
+/// A soft constraint's gradient in the subproblem's columns (natural units), from the
+/// nominal world's sensitivities and each scenario's.
+fn dense_grad(sens: &Sensitivities, worlds: &[Sensitivities], grad: &[(Var, f64)]) -> Vec<f64> {
+    let n = sens.ncol;
+    let mut g = vec![0.0; n];
+    for &(v, c) in grad {
+        let row = match v {
+            Var::Y(k, i) => &sens.y[k][i * n..i * n + width(k)],
+            Var::Z(k, j) => &sens.z[k][(j - 1) * n..(j - 1) * n + width(k)],
+            Var::WorldY(w, k, i) => &worlds[w].y[k][i * n..i * n + width(k)],
+            Var::WorldZ(w, k, j) => &worlds[w].z[k][(j - 1) * n..(j - 1) * n + width(k)],
+            Var::Cross => &sens.cross[..],
+            Var::Sigma => {
+                g[SIGMA] += c;
+                continue;
+            }
+        };
+        g.iter_mut().zip(row).for_each(|(gi, ri)| *gi += c * ri);
+    }
+    g
+}
+
+/// The states a linearisation predicts at the deviation `d`: `y + S d` at every step.
+fn predicted(y: &[Vec<f64>], sens: &Sensitivities, d: &[f64]) -> Vec<Vec<f64>> {
+    let n = sens.ncol;
+    y.iter()
+        .enumerate()
+        .map(|(kk, yk)| {
+            let w = width(kk);
+            yk.iter()
+                .enumerate()
+                .map(|(i, v)| v + sens.y[kk][i * n..i * n + w].iter().zip(d).map(|(a, b)| a * b).sum::<f64>())
+                .collect()
+        })
+        .collect()
+}
+
 /// A subproblem that did not give a proposal.
 pub(super) struct Failed(pub SubproblemStatus);
 
@@ -131,13 +172,20 @@ impl Planner<'_> {
         let k = self.k();
         let r = &self.reference;
         let dt = r.sigma / k as f64;
-        let sens = condense::sensitivities(&p.model, &self.disc, r, self.nz())
-            .map_err(|SingularStep(step)| Failed(SubproblemStatus::SingularStep(step)))?;
+        let singular = |SingularStep(step)| Failed(SubproblemStatus::SingularStep(step));
+        let sens = condense::sensitivities(&p.model, &self.disc, r, &r.y, self.nz()).map_err(singular)?;
+        let world_sens = self
+            .worlds
+            .iter()
+            .zip(&r.worlds)
+            .map(|(w, y)| condense::sensitivities(w.model, &w.disc, r, y, self.nz()))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(singular)?;
         let ncol = sens.ncol;
         let colscale: Vec<f64> = (0..ncol).map(|c| if c == SIGMA { 100.0 } else { 0.05 }).collect();
         let (eq, hard) = self.hard_rows();
         let soft = self.soft(r);
-        let grads: Vec<Vec<f64>> = soft.iter().map(|c| self.dense_grad(&sens, &c.grad)).collect();
+        let grads: Vec<Vec<f64>> = soft.iter().map(|c| dense_grad(&sens, &world_sens, &c.grad)).collect();
         // Objective and trust region (in scaled deviations).
         let mut hessian = BTreeMap::new();
         let mut add = |a: usize, b: usize, v: f64| *hessian.entry((a.min(b), a.max(b))).or_insert(0.0) += v;
@@ -192,26 +240,7 @@ impl Planner<'_> {
                 }
             }
         }
-        Ok(Linear { sens, soft, grads, eq, hard, colscale, hessian, q })
-    }
-
-    /// A soft constraint's gradient in the subproblem's columns (natural units).
-    fn dense_grad(&self, sens: &Sensitivities, grad: &[(Var, f64)]) -> Vec<f64> {
-        let n = sens.ncol;
-        let mut g = vec![0.0; n];
-        for &(v, c) in grad {
-            let row = match v {
-                Var::Y(k, i) => &sens.y[k][i * n..i * n + width(k)],
-                Var::Z(k, j) => &sens.z[k][(j - 1) * n..(j - 1) * n + width(k)],
-                Var::Cross => &sens.cross[..],
-                Var::Sigma => {
-                    g[SIGMA] += c;
-                    continue;
-                }
-            };
-            g.iter_mut().zip(row).for_each(|(gi, ri)| *gi += c * ri);
-        }
-        g
+        Ok(Linear { sens, world_sens, soft, grads, eq, hard, colscale, hessian, q })
     }
 
     /// Solves the subproblem with the soft constraints' values `values` (the reference's, or
@@ -250,27 +279,15 @@ impl Planner<'_> {
             }
         };
         let d: Vec<f64> = (0..ncol).map(|c| x[c] * colscale[c]).collect();
-        let sens = &lin.sens;
-        let y =
-            r.y.iter()
-                .enumerate()
-                .map(|(kk, yk)| {
-                    let w = width(kk);
-                    yk.iter()
-                        .enumerate()
-                        .map(|(i, v)| {
-                            let n = sens.ncol;
-                            v + sens.y[kk][i * n..i * n + w].iter().zip(&d).map(|(a, b)| a * b).sum::<f64>()
-                        })
-                        .collect()
-                })
-                .collect();
+        let y = predicted(&r.y, &lin.sens, &d);
+        let worlds = r.worlds.iter().zip(&lin.world_sens).map(|(y, s)| predicted(y, s, &d)).collect();
         let cand = Candidate {
             controls: (0..k)
                 .map(|kk| [r.controls[kk][0] + d[control(kk, 0)], r.controls[kk][1] + d[control(kk, 1)]])
                 .collect(),
             sigma: r.sigma + d[SIGMA],
             y,
+            worlds,
         };
         let slack: f64 = x[ncol..].iter().map(|s| s.max(0.0)).sum();
         let predicted = self.cost_of(&cand.controls, cand.sigma) + p.scp.penalty * slack;

@@ -208,6 +208,19 @@ pub struct PlanProblem {
     pub smoothing_budget: f64,
     /// SCP settings.
     pub scp: ScpSettings,
+    /// Other worlds the plan must hold its bands in (robust planning; empty: the nominal one
+    /// alone). They share the controls; each has its own rollout and bands.
+    pub scenarios: Vec<Scenario>,
+}
+
+/// A world besides the nominal one that a robust plan must hold its bands in: the cable and
+/// water of a corner of the declared uncertainty, on the planning grid.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// Its name, for reports.
+    pub name: String,
+    /// Its model.
+    pub model: CableModel,
 }
 
 /// How a plan ended; written as a plain string (`"converged"`, ...).
