@@ -348,3 +348,46 @@ fn verification_fails_when_an_end_condition_misses() {
     assert!(!line.passed && line.value > 1000.0, "the array is 2000 m off the line: {line:?}");
     assert!(!check.passed);
 }
+
+/// Robust planning: the small turn with a cable 40 % lighter in water as a second world (its
+/// array rides higher). The nominal plan breaks that world's band; the robust plan holds both
+/// worlds' bands on the planning grid.
+#[test]
+fn a_robust_plan_holds_every_scenario_band_where_the_nominal_plan_does_not() {
+    let nominal = problem();
+    let mut light = nominal.model.clone();
+    for s in &mut light.sections {
+        s.weight *= 0.6;
+    }
+    let mut robust = nominal.clone();
+    robust.scenarios = vec![Scenario { name: "weight -40 %".into(), model: light }];
+    let plan = Planner::new(&nominal).unwrap().solve(&mut []);
+    assert!(plan.feasible(&nominal.scp), "{:?}", plan.status);
+    // The nominal plan flown in the lighter world.
+    let flown = Planner::warm(&robust, &plan.schedule()).unwrap().into_plan();
+    let missed = flown.scenarios[0].band_violation;
+    let deepest = |r: &[[f64; 2]]| r.iter().fold(0.0f64, |m, d| m.max(d[0]));
+    let shallowest = |r: &[[f64; 2]]| r.iter().fold(f64::INFINITY, |m, d| m.min(d[1]));
+    eprintln!(
+        "nominal {:.1}..{:.1} m, scenario {:.1}..{:.1} m",
+        shallowest(&plan.depth_range),
+        deepest(&plan.depth_range),
+        shallowest(&flown.scenarios[0].depth_range),
+        deepest(&flown.scenarios[0].depth_range)
+    );
+    let r = Planner::new(&robust).unwrap().solve(&mut []);
+    eprintln!(
+        "nominal {:.1} s, its light world's band violation {missed:.3}; robust {:.1} s, {:?}, violation {:.2e}, light world {:.2e}",
+        plan.duration(),
+        r.duration(),
+        r.status,
+        r.violation,
+        r.scenarios[0].band_violation
+    );
+    assert!(missed > 0.1, "the lighter world does not bind: violation {missed}");
+    assert!(r.feasible(&robust.scp), "{:?} {}", r.status, r.violation);
+    assert!(r.scenarios[0].band_violation <= FEASIBILITY_TOL, "{}", r.scenarios[0].band_violation);
+    for (k, d) in r.scenarios[0].depth_range.iter().enumerate().skip(1) {
+        assert!(d[0] <= robust.bands.depth_m[1] + 0.2 && d[1] >= robust.bands.depth_m[0] - 0.2, "step {k}: {d:?}");
+    }
+}

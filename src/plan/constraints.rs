@@ -103,7 +103,7 @@ impl Soft {
 }
 
 /// Depth of every node of `y` on `d`, m (the discretisation's own positions from the tow point).
-fn depths_in(d: &AnyDisc, model: &CableModel, y: &[f64]) -> Vec<f64> {
+pub(super) fn depths_in(d: &AnyDisc, model: &CableModel, y: &[f64]) -> Vec<f64> {
     let top = Vector3::new(0.0, 0.0, -model.tow_depth);
     d.positions(model, y, top).iter().map(|r| -r.z).collect()
 }
@@ -132,7 +132,15 @@ impl Planner<'_> {
 
     /// The depth and tension bands at step `kk` of one world's states `y` (`world`: a
     /// scenario's index, `None` for the nominal world).
-    fn bands(&self, d: &AnyDisc, model: &CableModel, y: &[f64], world: Option<usize>, kk: usize, out: &mut Vec<Soft>) {
+    pub(super) fn bands(
+        &self,
+        d: &AnyDisc,
+        model: &CableModel,
+        y: &[f64],
+        world: Option<usize>,
+        kk: usize,
+        out: &mut Vec<Soft>,
+    ) {
         let b = &self.problem.bands;
         let var_y = |i: usize| world.map_or(Var::Y(kk, i), |w| Var::WorldY(w, kk, i));
         let var_z = |j: usize| world.map_or(Var::Z(kk, j), |w| Var::WorldZ(w, kk, j));

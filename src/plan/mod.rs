@@ -69,7 +69,7 @@ pub use scp::Planner;
 pub use subproblem::SubproblemStatus;
 pub use types::{
     Bands, Goal, Infeasibility, IterRecord, Limits, Objective, Plan, PlanError, PlanObserver, PlanProblem, PlanStatus,
-    Scenario, Schedule, ScpSettings, Slack, Smoothness, TrustRegionSettings, FEASIBILITY_TOL, SMOOTHING_BUDGET,
-    SMOOTHING_HEADING_WEIGHT, SMOOTHING_WEIGHT, TURN_ACCEL_WEIGHT,
+    Scenario, ScenarioPrediction, Schedule, ScpSettings, Slack, Smoothness, TrustRegionSettings, FEASIBILITY_TOL,
+    SMOOTHING_BUDGET, SMOOTHING_HEADING_WEIGHT, SMOOTHING_WEIGHT, TURN_ACCEL_WEIGHT,
 };
 pub use verify::{fastest_semicircle, semicircle, verify, verify_with, Check, Semicircle, Verification};

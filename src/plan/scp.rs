@@ -404,6 +404,32 @@ impl<'a> Planner<'a> {
         self.finish(PlanStatus::IterationLimit, Vec::new())
     }
 
+    /// One world's predicted depth range of the constrained nodes, tow tension and least
+    /// tension at every step.
+    #[allow(clippy::type_complexity)]
+    fn predicted_bands(
+        &self,
+        d: &AnyDisc,
+        model: &crate::model::CableModel,
+        y: &[Vec<f64>],
+    ) -> (Vec<[f64; 2]>, Vec<f64>, Vec<f64>) {
+        let b = &self.problem.bands;
+        let (mut range, mut tow, mut least) = (Vec::new(), Vec::new(), Vec::new());
+        for yk in y {
+            let depths = super::constraints::depths_in(d, model, yk);
+            let (mut lo, mut hi, mut tmin) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY);
+            for j in b.depth_nodes[0]..=b.depth_nodes[1] {
+                lo = lo.min(depths[j]);
+                hi = hi.max(depths[j]);
+                tmin = tmin.min(d.tension(yk, j));
+            }
+            range.push([hi, lo]);
+            tow.push(d.tension(yk, 0));
+            least.push(tmin);
+        }
+        (range, tow, least)
+    }
+
     /// The constraint the reference misses by most (in penalty units), in its own units.
     fn worst_miss(&self) -> Option<Infeasibility> {
         let soft = self.soft(&self.reference);
@@ -417,8 +443,6 @@ impl<'a> Planner<'a> {
         let r = &self.reference;
         let dt = r.sigma / k as f64;
         let p = self.problem;
-        let d = &self.disc;
-        let b = &p.bands;
         let turn_rate: Vec<f64> = r.s.iter().map(|s| s[4].to_degrees()).collect();
         let mut plan = Plan {
             status,
@@ -438,26 +462,31 @@ impl<'a> Planner<'a> {
             depth_range: Vec::new(),
             tow_tension: Vec::new(),
             min_tension: Vec::new(),
+            scenarios: Vec::new(),
             iterations,
             violation,
             states: r.y.clone(),
         };
         for kk in 0..=k {
-            let y = &r.y[kk];
             let s = r.s[kk];
             plan.t.push(kk as f64 * dt);
             plan.vessel.push([s[0], s[1], s[2].to_degrees().rem_euclid(360.0), s[3]]);
-            let (mut lo, mut hi, mut tmin) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY);
-            let depths = self.depths(y);
-            for j in b.depth_nodes[0]..=b.depth_nodes[1] {
-                let depth = depths[j];
-                lo = lo.min(depth);
-                hi = hi.max(depth);
-                tmin = tmin.min(d.tension(y, j));
+        }
+        (plan.depth_range, plan.tow_tension, plan.min_tension) = self.predicted_bands(&self.disc, &p.model, &r.y);
+        let mut soft = Vec::new();
+        for (w, world) in self.worlds.iter().enumerate() {
+            let (depth_range, tow_tension, min_tension) = self.predicted_bands(&world.disc, world.model, &r.worlds[w]);
+            soft.clear();
+            for kk in 1..=k {
+                self.bands(&world.disc, world.model, &r.worlds[w][kk], Some(w), kk, &mut soft);
             }
-            plan.depth_range.push([hi, lo]);
-            plan.tow_tension.push(d.tension(y, 0));
-            plan.min_tension.push(tmin);
+            plan.scenarios.push(super::ScenarioPrediction {
+                name: p.scenarios[w].name.clone(),
+                depth_range,
+                tow_tension,
+                min_tension,
+                band_violation: soft.iter().map(super::constraints::Soft::violation).sum(),
+            });
         }
         plan
     }
@@ -485,6 +514,19 @@ mod tests {
         let mut p = crate::plan::reference::small_line_turn_with(8, 12, Some(&all));
         check_sensitivities(&p);
         p.model.tow_end = TowEnd::Clamped { pitch_deg: 20.0 };
+        check_sensitivities(&p);
+    }
+
+    /// And each robust-planning scenario's (here a current across the track and less drag).
+    #[test]
+    fn scenario_sensitivities_match_finite_differences_of_rollouts() {
+        let mut p = crate::plan::reference::small_line_turn(8, 12);
+        let mut model = p.model.clone();
+        model.current = crate::model::CurrentProfile::new(vec![(0.0, [0.2, -0.1])]);
+        for s in &mut model.sections {
+            s.weight *= 0.9;
+        }
+        p.scenarios = vec![crate::plan::Scenario { name: "current".into(), model }];
         check_sensitivities(&p);
     }
 
@@ -527,6 +569,18 @@ mod tests {
                     let fd = (d0[j] - d1[j]) / (2.0 * eps);
                     let an = sens.z[kk][(j - 1) * n + col];
                     assert!((fd - an).abs() < 1e-5 * (1.0 + fd.abs()), "depth {j} at {kk}: fd {fd:e} analytic {an:e}");
+                }
+                // Each scenario's states, from its own sensitivities.
+                for (w, world) in planner.worlds.iter().enumerate() {
+                    let ws = condense::sensitivities(world.model, &world.disc, &r, &r.worlds[w], planner.nz()).unwrap();
+                    for i in 0..world.disc.n() {
+                        let fd = (runs[0].worlds[w][kk][i] - runs[1].worlds[w][kk][i]) / (2.0 * eps);
+                        let an = ws.y[kk][i * n + col];
+                        let scale = world.stepper.scale[i] / if col == SIGMA { 100.0 } else { 0.05 };
+                        let err = (fd - an).abs() / scale.max(fd.abs());
+                        assert!(err < 1e-5, "scenario {w}: dy[{kk}][{i}]/d col {col}: fd {fd:e} analytic {an:e}");
+                        worst = worst.max(err);
+                    }
                 }
             }
             let fd = (cross(&runs[0]) - cross(&runs[1])) / (2.0 * eps);

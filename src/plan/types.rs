@@ -223,6 +223,21 @@ pub struct Scenario {
     pub model: CableModel,
 }
 
+/// A scenario's predicted bands through a plan, on the planning grid.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ScenarioPrediction {
+    /// The scenario's name.
+    pub name: String,
+    /// Deepest and shallowest constrained node, m, at each time.
+    pub depth_range: Vec<[f64; 2]>,
+    /// Tow tension, N, at each time.
+    pub tow_tension: Vec<f64>,
+    /// Least tension on the constrained nodes, N, at each time.
+    pub min_tension: Vec<f64>,
+    /// Its bands' violation, in penalty units.
+    pub band_violation: f64,
+}
+
 /// How a plan ended; written as a plain string (`"converged"`, ...).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -455,6 +470,8 @@ pub struct Plan {
     pub tow_tension: Vec<f64>,
     /// Predicted least tension on the constrained nodes, N, at each time.
     pub min_tension: Vec<f64>,
+    /// Each robust-planning scenario's prediction on the planning grid.
+    pub scenarios: Vec<ScenarioPrediction>,
     /// The iterations.
     pub iterations: Vec<IterRecord>,
     /// Constraint violation of the plan on the planning grid, in penalty units.
