@@ -101,6 +101,8 @@ fn a_sampled_world_is_applied_as_declared() {
         drag_scale: 1.5,
         added_mass_scale: 0.5,
         weight_scale: 2.0,
+        current_error_m_s: 0.0,
+        current_error_direction_deg: 0.0,
     };
     let w = sample.apply(&check);
     let (s0, s1) = (&check.cable.sections[0], &w.cable.sections[0]);
@@ -129,6 +131,12 @@ fn a_sampled_world_is_applied_as_declared() {
     let scaled = Sample { current_speed_m_s: 0.0, current_scale: 2.0, ..sample.clone() }.apply(&with_profile);
     let v: Vec<[f64; 2]> = scaled.water.current.iter().map(|c| c.velocity_m_s).collect();
     assert_eq!(v, vec![[0.2, 0.4], [0.0, 0.1]]);
+    // The forecast's error, 0.1 m/s toward the south, added at every depth of the forecast.
+    let erred = Sample { current_speed_m_s: 0.0, current_error_m_s: 0.1, current_error_direction_deg: 180.0, ..sample }
+        .apply(&with_profile);
+    let v: Vec<[f64; 2]> = erred.water.current.iter().map(|c| c.velocity_m_s).collect();
+    assert!((v[0][0] - 0.1).abs() < 1e-12 && (v[0][1] - 0.1).abs() < 1e-12, "{v:?}");
+    assert!(v[1][0].abs() < 1e-12 && (v[1][1] + 0.05).abs() < 1e-12, "{v:?}");
 }
 
 #[test]

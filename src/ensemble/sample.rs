@@ -55,6 +55,13 @@ pub struct UncertaintySpec {
     /// Scale of every section's weight in water (and the drogue's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub weight_scale: Option<SpreadSpec>,
+    /// A forecast's error: a uniform current of this speed, m/s, added at every depth to the
+    /// scene's current (the forecast) after any scaling or replacing above.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current_error_m_s: Option<SpreadSpec>,
+    /// The direction the forecast's error flows toward, compass degrees (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current_error_direction_deg: Option<SpreadSpec>,
 }
 
 /// A validated spread.
@@ -147,6 +154,10 @@ pub struct Uncertainty {
     pub added_mass_scale: Spread,
     /// Weight scale.
     pub weight_scale: Spread,
+    /// The forecast's error, m/s.
+    pub current_error_m_s: Spread,
+    /// Its direction, degrees.
+    pub current_error_direction_deg: Spread,
 }
 
 impl UncertaintySpec {
@@ -166,6 +177,13 @@ impl UncertaintySpec {
             drag_scale: f("drag_scale", &self.drag_scale, 1.0, &positive)?,
             added_mass_scale: f("added_mass_scale", &self.added_mass_scale, 1.0, &|v| (0.0..100.0).contains(&v))?,
             weight_scale: f("weight_scale", &self.weight_scale, 1.0, &|v| (0.0..100.0).contains(&v))?,
+            current_error_m_s: f("current_error_m_s", &self.current_error_m_s, 0.0, &|v| (0.0..=20.0).contains(&v))?,
+            current_error_direction_deg: f(
+                "current_error_direction_deg",
+                &self.current_error_direction_deg,
+                0.0,
+                &|v| v.abs() <= 720.0,
+            )?,
         })
     }
 }
@@ -191,6 +209,10 @@ pub struct Sample {
     pub added_mass_scale: f64,
     /// Weight scale.
     pub weight_scale: f64,
+    /// The forecast's error, m/s.
+    pub current_error_m_s: f64,
+    /// Its direction (toward), degrees.
+    pub current_error_direction_deg: f64,
 }
 
 impl Uncertainty {
@@ -209,13 +231,16 @@ impl Uncertainty {
             drag_scale: self.drag_scale.draw(&mut rng),
             added_mass_scale: self.added_mass_scale.draw(&mut rng),
             weight_scale: self.weight_scale.draw(&mut rng),
+            // Drawn last: a file without them keeps every earlier draw.
+            current_error_m_s: self.current_error_m_s.draw(&mut rng),
+            current_error_direction_deg: self.current_error_direction_deg.draw(&mut rng),
         }
     }
 }
 
 impl Sample {
     /// The names of the sampled values, in the order of [`Sample::values`].
-    pub const NAMES: [&'static str; 9] = [
+    pub const NAMES: [&'static str; 11] = [
         "current_speed_m_s",
         "current_direction_deg",
         "current_scale",
@@ -225,10 +250,12 @@ impl Sample {
         "drag_scale",
         "added_mass_scale",
         "weight_scale",
+        "current_error_m_s",
+        "current_error_direction_deg",
     ];
 
     /// The sampled values.
-    pub fn values(&self) -> [f64; 9] {
+    pub fn values(&self) -> [f64; 11] {
         [
             self.current_speed_m_s,
             self.current_direction_deg,
@@ -239,10 +266,13 @@ impl Sample {
             self.drag_scale,
             self.added_mass_scale,
             self.weight_scale,
+            self.current_error_m_s,
+            self.current_error_direction_deg,
         ]
     }
 
-    /// The scene in this world: its cable's coefficients scaled, a uniform current, and the
+    /// The scene in this world: its cable's coefficients scaled, a uniform current (or the
+    /// scene's scaled), the forecast's error added to it, and the
     /// tow point's knots flown faster or slower, rotated about their start and offset.
     pub fn apply(&self, scene: &Scene) -> Scene {
         let mut s = scene.clone();
@@ -263,6 +293,16 @@ impl Sample {
             let th = self.current_direction_deg.to_radians();
             let v = [self.current_speed_m_s * th.sin(), self.current_speed_m_s * th.cos()];
             s.water.current = vec![CurrentPoint { depth_m: 0.0, velocity_m_s: v }];
+        }
+        if self.current_error_m_s != 0.0 {
+            let th = self.current_error_direction_deg.to_radians();
+            let e = [self.current_error_m_s * th.sin(), self.current_error_m_s * th.cos()];
+            if s.water.current.is_empty() {
+                s.water.current = vec![CurrentPoint { depth_m: 0.0, velocity_m_s: [0.0, 0.0] }];
+            }
+            for c in &mut s.water.current {
+                c.velocity_m_s = [c.velocity_m_s[0] + e[0], c.velocity_m_s[1] + e[1]];
+            }
         }
         let k = 1.0 + self.speed_error;
         if let Some(knots) = s.tow_point.knots.as_mut() {

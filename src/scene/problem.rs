@@ -275,6 +275,12 @@ pub struct ScenarioSpec {
     /// Weights in water scaled by this (default 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub weight_scale: Option<f64>,
+    /// A forecast's error: a uniform current of this speed, m/s, added to the scene's.
+    #[serde(default)]
+    pub current_error_m_s: f64,
+    /// Its direction (toward), degrees from north.
+    #[serde(default)]
+    pub current_error_direction_deg: f64,
 }
 
 impl ScenarioSpec {
@@ -290,6 +296,8 @@ impl ScenarioSpec {
             drag_scale: self.drag_scale.unwrap_or(1.0),
             added_mass_scale: self.added_mass_scale.unwrap_or(1.0),
             weight_scale: self.weight_scale.unwrap_or(1.0),
+            current_error_m_s: self.current_error_m_s,
+            current_error_direction_deg: self.current_error_direction_deg,
         }
     }
 
@@ -304,6 +312,12 @@ impl ScenarioSpec {
         }
         if !self.current_direction_deg.is_finite() {
             return Err(bad("current_direction_deg", "must be a finite number"));
+        }
+        if !(self.current_error_m_s >= 0.0 && self.current_error_m_s.is_finite()) {
+            return Err(bad("current_error_m_s", "must be a finite speed, zero or more"));
+        }
+        if !self.current_error_direction_deg.is_finite() {
+            return Err(bad("current_error_direction_deg", "must be a finite number"));
         }
         if let Some(c) = self.current_scale {
             if !(c >= 0.0 && c.is_finite()) {
