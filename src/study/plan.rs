@@ -101,16 +101,17 @@ pub struct PlanStudy {
     pub models: Vec<ModelPlan>,
 }
 
-/// Plans `spec` with the model of `effects`, its check the complete model.
-fn plan_with(
+/// Plans `spec` with the complete model of `complete`, and checks it (in its rounds) with the
+/// same model.
+fn plan_complete(
     spec: &ProblemSpec,
     scene: &Scene,
-    effects: Vec<Effect>,
+    complete: Vec<Effect>,
     observer: &mut dyn RoundObserver,
 ) -> Result<ModelPlan, String> {
     let mut s = spec.clone();
-    s.planning.effects = Some(PlanningEffects::List(effects));
-    s.verification.effects = Some(EFFECTS.iter().filter_map(|e| Effect::from_name(e)).collect());
+    s.planning.effects = Some(PlanningEffects::List(complete.clone()));
+    s.verification.effects = Some(complete);
     let setup = s.build(scene).map_err(|e| e.to_string())?;
     let model = if setup.problem.model.is_full() { "complete" } else { "reduced" };
     let effects = setup.problem.model.effects.iter().map(|e| e.name().to_string()).collect();
@@ -200,7 +201,7 @@ pub fn run_plan_study(
         verified: full.passed && plan.feasible(&setup.problem.scp),
         margins: Some(fm),
     };
-    let models = vec![reduced_plan, plan_with(spec, scene, complete, observer)?];
+    let models = vec![reduced_plan, plan_complete(spec, scene, complete, observer)?];
     Ok(PlanStudy {
         problem: spec.name.clone().unwrap_or_else(|| "problem".into()),
         status: match &plan.infeasible {
