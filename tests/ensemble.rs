@@ -143,7 +143,8 @@ fn a_sampled_world_is_applied_as_declared() {
 fn an_exact_world_is_the_plans_check_and_threads_do_not_change_the_runs() {
     let (setup, _, check, plan) = plan_and_check();
     let exact = UncertaintySpec::default().validate("uncertainty").unwrap();
-    let one = run_one(&setup, &check, &exact, 1, 0);
+    let lines = towcable::plan::goal_lines(&setup.problem).unwrap();
+    let one = run_one(&setup, &check, &lines, &exact, 1, 0);
     let dt = check.discretisation.time_step_s;
     let own =
         verify_with(&plan, &setup.problem, &setup.check_model, setup.check_segments, dt, setup.check_rho_infinity);
@@ -152,9 +153,14 @@ fn an_exact_world_is_the_plans_check_and_threads_do_not_change_the_runs() {
         (one.deepest_m, one.shallowest_m, one.min_tension_n),
         (own.deepest_m, own.shallowest_m, own.min_tension_n)
     );
-    let judged =
-        own.checks.iter().filter(|c| !matches!(c.name.as_str(), "final_heading" | "final_offset")).all(|c| c.passed);
+    // Judged by the bands; the end conditions are reported as the check measured them.
+    let bands = ["depth_deep", "depth_shallow", "tow_tension", "least_tension"];
+    let judged = own.checks.iter().filter(|c| bands.contains(&c.name.as_str())).all(|c| c.passed);
     assert_eq!(one.passed, judged && own.simulation == "completed");
+    assert_eq!(one.array_off_line_m, own.array_off_line_m);
+    assert_eq!(one.tail_settle_m.to_bits(), own.steady_tail_depth_error_m.to_bits());
+    // The plan's own world keeps its bands on its straight tows.
+    assert!(one.straight_holds, "{:?} by {}", one.straight_failed, one.straight_miss);
     // A spread ensemble, with one thread and with two, whole and in two shards: the same runs.
     let u = UncertaintySpec {
         current_speed_m_s: spread([0.0, 0.3]),
@@ -164,17 +170,29 @@ fn an_exact_world_is_the_plans_check_and_threads_do_not_change_the_runs() {
     .validate("uncertainty")
     .unwrap();
     let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
-    let whole1 = pool(1).install(|| run_ensemble(&setup, &check, &u, 9, 6, Shard::WHOLE, &|| {}));
-    let whole2 = pool(2).install(|| run_ensemble(&setup, &check, &u, 9, 6, Shard::WHOLE, &|| {}));
+    let whole1 = pool(1).install(|| run_ensemble(&setup, &check, &lines, &u, 9, 6, Shard::WHOLE, &|| {}));
+    let whole2 = pool(2).install(|| run_ensemble(&setup, &check, &lines, &u, 9, 6, Shard::WHOLE, &|| {}));
     let key = |o: &RunOutcome| (o.run, o.sample.values(), o.deepest_m, o.shallowest_m, o.max_tow_tension_n, o.passed);
     assert_eq!(whole1.iter().map(key).collect::<Vec<_>>(), whole2.iter().map(key).collect::<Vec<_>>());
-    let mut sharded: Vec<RunOutcome> =
-        (1..=2).flat_map(|i| run_ensemble(&setup, &check, &u, 9, 6, Shard { index: i, count: 2 }, &|| {})).collect();
+    let mut sharded: Vec<RunOutcome> = (1..=2)
+        .flat_map(|i| run_ensemble(&setup, &check, &lines, &u, 9, 6, Shard { index: i, count: 2 }, &|| {}))
+        .collect();
     sharded.sort_by_key(|o| o.run);
     assert_eq!(sharded.iter().map(key).collect::<Vec<_>>(), whole1.iter().map(key).collect::<Vec<_>>());
     let summary = EnsembleSummary::of(&whole1);
     assert_eq!(summary.runs, 6);
     assert_eq!(summary.passed, whole1.iter().filter(|o| o.passed).count());
+    // A world whose own straight tow already breaks the band is counted apart: the cable 30 %
+    // heavier in water sinks the array below the band before any turn.
+    let heavy = UncertaintySpec { weight_scale: spread([1.3, 1.3]), ..Default::default() }.validate("u").unwrap();
+    let sunk = run_one(&setup, &check, &lines, &heavy, 1, 0);
+    eprintln!("heavy world: deepest {} m, {:?} by {}", sunk.deepest_m, sunk.straight_failed, sunk.straight_miss);
+    assert!(!sunk.passed && !sunk.straight_holds);
+    assert_eq!(sunk.straight_failed.as_deref(), Some("start:depth_deep"));
+    assert!(sunk.straight_miss > 0.0 && sunk.straight_miss <= sunk.deepest_m - setup.problem.bands.depth_m[1] + 1e-9);
+    let counted = EnsembleSummary::of(&[one.clone(), sunk]);
+    assert_eq!(counted.straight_breaks, 1);
+    assert_eq!(counted.passed_where_straight_holds, one.passed as usize);
 }
 
 #[test]
@@ -187,10 +205,14 @@ fn the_envelope_is_the_least_and_greatest_over_the_runs_that_reach_each_time() {
         max_tow_tension_n: 0.0,
         min_tension_n: 0.0,
         array_off_line_m: 0.0,
+        tail_settle_m: 0.0,
         passed: true,
         failed: None,
         miss: 0.0,
         simulation: "completed".into(),
+        straight_holds: true,
+        straight_failed: None,
+        straight_miss: 0.0,
         series: towcable::plan::verify::CheckSeries {
             tow_tension_n: deep.clone(),
             shallowest_m: deep.clone(),
@@ -202,4 +224,44 @@ fn the_envelope_is_the_least_and_greatest_over_the_runs_that_reach_each_time() {
     let runs = [outcome(0, vec![0.0, 10.0], vec![100.0, 110.0]), outcome(1, vec![0.0, 5.0], vec![120.0, 120.0])];
     let e = envelope(&runs, |s| &s.deepest_m, 3);
     assert_eq!(e, vec![(0.0, 100.0, 120.0), (5.0, 105.0, 120.0), (10.0, 110.0, 110.0)]);
+}
+
+/// The shipped case: line-turn.json in the forecast tidal current, planned for the forecast
+/// alone (line-turn-tidal.json) and robust to its uncertainty's corners (line-turn-robust.json),
+/// each flown in the same 200 worlds sampled from the declared uncertainty. One SCP solve each
+/// (no check rounds), to keep the suite short; docs/problems.md gives the shipped commands'.
+#[test]
+fn the_shipped_robust_plan_holds_its_bands_in_95_percent_of_200_worlds_and_the_nominal_does_not() {
+    let fly = |name: &str| {
+        let path = format!("{}/problems/{name}.json", env!("CARGO_MANIFEST_DIR"));
+        let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
+        let setup = spec.build(&scene).unwrap();
+        let plan = Planner::new(&setup.problem).unwrap().solve(&mut []);
+        assert!(plan.feasible(&setup.problem.scp), "{name}: {:?} {}", plan.status, plan.violation);
+        for s in &plan.scenarios {
+            assert!(s.band_violation <= towcable::plan::FEASIBILITY_TOL, "{name}: {} {}", s.name, s.band_violation);
+        }
+        let dt = plan.duration() / setup.problem.steps as f64 / 4.0;
+        let check = spec.replay_scene(&scene, &plan, dt);
+        let lines = towcable::plan::goal_lines(&setup.problem).unwrap();
+        let runs = run_ensemble(&setup, &check, &lines, &setup.uncertainty, 1, 200, Shard::WHOLE, &|| {});
+        let s = EnsembleSummary::of(&runs);
+        eprintln!(
+            "{name}: {:.1} s, {} scenario(s); {} of 200 passed ({:?}), {} straight breaks",
+            plan.duration(),
+            plan.scenarios.len(),
+            s.passed,
+            s.pass_fraction_95,
+            s.straight_breaks
+        );
+        (plan.duration(), s)
+    };
+    let (t_nominal, nominal) = fly("line-turn-tidal");
+    let (t_robust, robust) = fly("line-turn-robust");
+    // The uncertainty is sized to the band's room: every world's straight tows keep it.
+    assert_eq!((nominal.straight_breaks, robust.straight_breaks), (0, 0));
+    assert!(robust.passed >= 190, "robust: {} of 200", robust.passed);
+    assert!(nominal.passed + 20 <= robust.passed, "nominal {} against robust {}", nominal.passed, robust.passed);
+    // Robustness costs time, a little.
+    assert!(t_robust > t_nominal && t_robust < 1.05 * t_nominal, "{t_robust} against {t_nominal}");
 }

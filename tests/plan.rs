@@ -391,3 +391,32 @@ fn a_robust_plan_holds_every_scenario_band_where_the_nominal_plan_does_not() {
         assert!(d[0] <= robust.bands.depth_m[1] + 0.2 && d[1] >= robust.bands.depth_m[0] - 0.2, "step {k}: {d:?}");
     }
 }
+
+/// In a cross current the array trails downstream of the vessel's track (its feather), by a
+/// different amount on each heading. The goal's offset is the array's line spacing: the plan
+/// puts the array on its new line and the vessel on the line that holds it there, and the
+/// check confirms the array ends on it. Asked on the vessel's line instead, the steady array
+/// could not be on it.
+#[test]
+fn in_a_cross_current_the_array_ends_on_its_line_and_the_vessel_flies_the_feathered_line() {
+    let mut p = problem();
+    // 0.3 m/s setting 045: across and along both tracks.
+    p.model.current = towcable::model::CurrentProfile::new(vec![(0.0, [0.2121, 0.2121])]);
+    let plan = Planner::new(&p).unwrap().solve(&mut []);
+    let l = plan.lines;
+    eprintln!("{:?}, {:.1} s, {:?}", l, plan.duration(), plan.status);
+    assert!(plan.feasible(&p.scp), "{:?} {}", plan.status, plan.violation);
+    // Downstream (east, to starboard of the first heading) on both headings, more when the
+    // current is from astern (the cable streams at a wider angle to the slower flow).
+    // More than the array's tolerance: on the vessel's line the steady array could not be.
+    assert!(l.feather_m[0] > 20.0 && l.feather_m[1] > 20.0, "{l:?}");
+    assert!(l.feather_m[0] - l.feather_m[1] > 1.0, "{l:?}");
+    assert_eq!(l.array_offset_m, 800.0 + l.feather_m[0]);
+    let end = plan.vessel.last().unwrap();
+    assert!((end[0] - l.vessel_offset_m).abs() < 0.1, "the vessel ends on its line: {end:?} {l:?}");
+    let check = verify(&plan, &p, &p.model, 40, plan.duration() / 240.0);
+    eprintln!("{check:?}");
+    assert_eq!(check.simulation, "completed");
+    assert!(check.offset_error_m < 0.1, "{}", check.offset_error_m);
+    assert!(check.array_off_line_m < 10.0 + 1.0, "the array ends on its line: {}", check.array_off_line_m);
+}

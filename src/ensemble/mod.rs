@@ -1,6 +1,6 @@
 //! Monte Carlo forward simulation of a plan against the sea it will meet: the plan's check
 //! scene flown in worlds sampled from the problem's `uncertainty` (current, speed through the
-//! water, tracking error, drag, added mass, weight), each judged by the plan's own checks.
+//! water, tracking error, drag, added mass, weight), each judged by the plan's bands.
 //!
 //! The generator is ChaCha8 (`rand_chacha`), one stream per run from the seed: run `i` draws
 //! the same numbers on every machine, with any thread count and in any shard.
@@ -12,7 +12,8 @@ pub use sample::{Sample, Spread, SpreadSpec, Uncertainty, UncertaintySpec};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::plan::verify::{verify_motion, CheckKind};
+use crate::plan::verify::{straight_checks, verify_motion, CheckKind};
+use crate::plan::GoalLines;
 use crate::plan::PlanSetup;
 use crate::scene::{Scene, SceneError};
 
@@ -31,8 +32,11 @@ pub struct RunOutcome {
     pub max_tow_tension_n: f64,
     /// Least tension on the constrained nodes, N.
     pub min_tension_n: f64,
-    /// The array's distance from the new line at the end, m.
+    /// The array's distance from its new line at the end, m (reported, not judged).
     pub array_off_line_m: f64,
+    /// The tail's depth at the end against this world's steady tow at the goal, m (reported,
+    /// not judged).
+    pub tail_settle_m: f64,
     /// Every constraint held and the simulation completed.
     pub passed: bool,
     /// The constraint missed by most (in its own units over its tolerance scale), if any.
@@ -41,6 +45,15 @@ pub struct RunOutcome {
     pub miss: f64,
     /// The simulation's status ("completed" or why it stopped).
     pub simulation: String,
+    /// This world's own straight steady tows, at the run's start and at its end (heading and
+    /// speed), keep every band: if not, no plan could hold the run.
+    pub straight_holds: bool,
+    /// If not, where and which band: `start:depth_deep`, `end:depth_shallow`, ... (or
+    /// `start:steady` when that steady tow failed): the first end that misses, its band
+    /// missed by most.
+    pub straight_failed: Option<String>,
+    /// By how much, in its units (the most it missed by at that end).
+    pub straight_miss: f64,
     /// The constrained section's depth range and the tow tension over time.
     #[serde(skip)]
     pub series: crate::plan::verify::CheckSeries,
@@ -91,6 +104,15 @@ pub struct EnsembleSummary {
     pub pass_fraction: f64,
     /// The 95 % Wilson score interval of the pass fraction.
     pub pass_fraction_95: [f64; 2],
+    /// Runs whose own straight steady tow at the start or at the end already breaks a band
+    /// (no plan could hold them: the uncertainty is larger than the band's room).
+    pub straight_breaks: usize,
+    /// Runs that passed among those whose straight tows keep the bands.
+    pub passed_where_straight_holds: usize,
+    /// `passed_where_straight_holds / (runs - straight_breaks)`: what the plan itself decides.
+    pub pass_fraction_where_straight_holds: f64,
+    /// Its 95 % Wilson score interval.
+    pub pass_fraction_where_straight_holds_95: [f64; 2],
     /// The run that missed by most, its constraint and its miss.
     pub worst_run: Option<usize>,
     /// Its constraint.
@@ -117,16 +139,29 @@ impl EnsembleSummary {
     pub fn of(outcomes: &[RunOutcome]) -> Self {
         let passed = outcomes.iter().filter(|o| o.passed).count();
         let worst = outcomes.iter().filter(|o| !o.passed).max_by(|a, b| a.miss.total_cmp(&b.miss));
-        Self::new(outcomes.len(), passed, worst.map(|w| (w.run, w.failed, Some(w.miss))))
+        let holding = outcomes.iter().filter(|o| o.straight_holds).count();
+        let passed_holding = outcomes.iter().filter(|o| o.straight_holds && o.passed).count();
+        Self::new(outcomes.len(), passed, [holding, passed_holding], worst.map(|w| (w.run, w.failed, Some(w.miss))))
     }
 
-    /// From the counts and the worst run `(run, constraint, miss)` (what a merge reads back).
-    pub fn new(runs: usize, passed: usize, worst: Option<(usize, Option<CheckKind>, Option<f64>)>) -> Self {
+    /// From the counts, `[runs whose straight tows hold, of those passed]` and the worst run
+    /// `(run, constraint, miss)` (what a merge reads back).
+    pub fn new(
+        runs: usize,
+        passed: usize,
+        holding: [usize; 2],
+        worst: Option<(usize, Option<CheckKind>, Option<f64>)>,
+    ) -> Self {
+        let fraction = |k: usize, n: usize| if n > 0 { k as f64 / n as f64 } else { f64::NAN };
         Self {
             runs,
             passed,
-            pass_fraction: if runs > 0 { passed as f64 / runs as f64 } else { f64::NAN },
+            pass_fraction: fraction(passed, runs),
             pass_fraction_95: wilson_95(passed, runs),
+            straight_breaks: runs - holding[0],
+            passed_where_straight_holds: holding[1],
+            pass_fraction_where_straight_holds: fraction(holding[1], holding[0]),
+            pass_fraction_where_straight_holds_95: wilson_95(holding[1], holding[0]),
             worst_run: worst.map(|w| w.0),
             worst_constraint: worst.and_then(|w| w.1),
             worst_miss: worst.and_then(|w| w.2),
@@ -134,15 +169,34 @@ impl EnsembleSummary {
     }
 }
 
-/// The constraints an ensemble run is judged by: the bands and the array's end conditions,
-/// not the vessel's own final heading and offset (a tracking error moves those by design).
+/// The constraints an ensemble run is judged by: the bands. The end conditions (the array on
+/// its line and settled, the vessel's heading and offset) are the bridge's to hold on the new
+/// line: an error of the forecast across the track moves the steady array across by about
+/// 3.5 m per 0.01 m/s on the reference tow, which no plan flown open loop can undo, so they
+/// are reported (the array's distance from its line, the tail's from its steady depth), not
+/// judged.
 fn judged(kind: CheckKind) -> bool {
-    !matches!(kind, CheckKind::FinalHeading | CheckKind::FinalOffset)
+    matches!(kind, CheckKind::DepthDeep | CheckKind::DepthShallow | CheckKind::TowTension | CheckKind::LeastTension)
+}
+
+/// A miss's weight, to compare misses of different kinds: a metre of depth is ten newtons.
+fn weight(k: CheckKind) -> f64 {
+    match k {
+        CheckKind::TowTension | CheckKind::LeastTension => 0.1,
+        _ => 1.0,
+    }
 }
 
 /// Runs sample `run` of the ensemble: the check scene in that world, judged by the plan's
-/// checks.
-pub fn run_one(setup: &PlanSetup, check_scene: &Scene, uncertainty: &Uncertainty, seed: u64, run: usize) -> RunOutcome {
+/// checks, its array against the nominal world's new line (`lines`, [`crate::plan::goal_lines`]).
+pub fn run_one(
+    setup: &PlanSetup,
+    check_scene: &Scene,
+    lines: &GoalLines,
+    uncertainty: &Uncertainty,
+    seed: u64,
+    run: usize,
+) -> RunOutcome {
     let sample = uncertainty.sample(seed, run);
     let scene = sample.apply(check_scene);
     let fail = |why: String| RunOutcome {
@@ -153,31 +207,32 @@ pub fn run_one(setup: &PlanSetup, check_scene: &Scene, uncertainty: &Uncertainty
         max_tow_tension_n: f64::NAN,
         min_tension_n: f64::NAN,
         array_off_line_m: f64::NAN,
+        tail_settle_m: f64::NAN,
         passed: false,
         failed: None,
         miss: f64::INFINITY,
         simulation: why,
         series: Default::default(),
+        straight_holds: false,
+        straight_failed: None,
+        straight_miss: f64::NAN,
     };
     let built = match scene.build() {
         Ok(b) => b,
         Err(e) => return fail(format!("the sampled scene is invalid: {e}")),
     };
+    let (straight_failed, straight_miss) = straight(setup, &built);
     let check = verify_motion(
         built.motion.as_ref(),
         built.settings.duration,
         &setup.problem,
+        lines,
         &built.model,
         built.segments,
         built.settings.time_step,
         built.settings.rho_infinity,
     );
     let missed: Vec<_> = check.checks.iter().filter(|c| judged(c.name) && !c.passed).collect();
-    // The worst miss, each in units of its kind (a metre of depth is ten newtons).
-    let weight = |k: CheckKind| match k {
-        CheckKind::TowTension | CheckKind::LeastTension => 0.1,
-        _ => 1.0,
-    };
     let worst = missed.iter().max_by(|a, b| (-a.margin * weight(a.name)).total_cmp(&(-b.margin * weight(b.name))));
     let completed = check.simulation == "completed";
     RunOutcome {
@@ -188,12 +243,37 @@ pub fn run_one(setup: &PlanSetup, check_scene: &Scene, uncertainty: &Uncertainty
         max_tow_tension_n: check.max_tow_tension_n,
         min_tension_n: check.min_tension_n,
         array_off_line_m: check.array_off_line_m,
+        tail_settle_m: check.steady_tail_depth_error_m,
         passed: completed && missed.is_empty(),
         failed: worst.map(|w| w.name),
         miss: worst.map_or(if completed { 0.0 } else { f64::INFINITY }, |w| -w.margin),
         simulation: check.simulation,
         series: check.series,
+        straight_holds: straight_failed.is_none(),
+        straight_failed,
+        straight_miss,
     }
+}
+
+/// Whether a world's own straight steady tows at the run's start and end keep the bands: the
+/// first end that does not, its band missed by most and the miss.
+fn straight(setup: &PlanSetup, built: &crate::scene::Setup) -> (Option<String>, f64) {
+    let ends = [("start", built.motion.state(0.0)), ("end", built.motion.state(built.settings.duration))];
+    for (at, state) in ends {
+        match straight_checks(&setup.problem, &built.model, built.segments, state) {
+            Err(_) => return (Some(format!("{at}:steady")), f64::INFINITY),
+            Ok(checks) => {
+                let worst = checks
+                    .iter()
+                    .filter(|c| !c.passed)
+                    .max_by(|a, b| (-a.margin * weight(a.name)).total_cmp(&(-b.margin * weight(b.name))));
+                if let Some(w) = worst {
+                    return (Some(format!("{at}:{}", w.name.as_str())), -w.margin);
+                }
+            }
+        }
+    }
+    (None, 0.0)
 }
 
 /// The envelope of the runs on `n` common times from 0 to the longest run: at each, the
@@ -230,9 +310,11 @@ pub fn envelope(
 
 /// Runs this shard's share of `runs` samples in parallel (rayon); `progress` is called once per
 /// finished run. The outcomes are in run order.
+#[allow(clippy::too_many_arguments)]
 pub fn run_ensemble(
     setup: &PlanSetup,
     check_scene: &Scene,
+    lines: &GoalLines,
     uncertainty: &Uncertainty,
     seed: u64,
     runs: usize,
@@ -243,7 +325,7 @@ pub fn run_ensemble(
         .runs(runs)
         .into_par_iter()
         .map(|run| {
-            let o = run_one(setup, check_scene, uncertainty, seed, run);
+            let o = run_one(setup, check_scene, lines, uncertainty, seed, run);
             progress();
             o
         })

@@ -658,6 +658,7 @@ pub fn plan_json(
         "predicted": {"depth_deepest_m": p.depth_range.iter().map(|d| d[0]).collect::<Vec<_>>(), "depth_shallowest_m": p.depth_range.iter().map(|d| d[1]).collect::<Vec<_>>(), "tow_tension_n": p.tow_tension, "least_tension_n": p.min_tension},
         "planned_bands": outcome.planned_bands,
         "planned_goal": outcome.planned_goal,
+        "lines": p.lines,
         "model": outcome.model,
         "scenarios": p.scenarios.iter().map(|s| serde_json::json!({"name": s.name, "band_violation": s.band_violation, "depth_deepest_m": s.depth_range.iter().map(|d| d[0]).collect::<Vec<_>>(), "depth_shallowest_m": s.depth_range.iter().map(|d| d[1]).collect::<Vec<_>>(), "tow_tension_n": s.tow_tension, "least_tension_n": s.min_tension})).collect::<Vec<_>>(),
         "slack_refused": p.slack,

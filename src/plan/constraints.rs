@@ -226,7 +226,7 @@ impl Planner<'_> {
         let cross = (end[0] - r.s[0][0]) * normal.x + (end[1] - r.s[0][1]) * normal.y;
         out.push(Soft {
             kind: SoftKind::FinalOffset,
-            value: cross - p.goal.offset_m,
+            value: cross - self.lines.vessel_offset_m,
             grad: vec![(Var::Cross, 1.0)],
             unit: 10.0,
             equality: true,
@@ -249,7 +249,7 @@ impl Planner<'_> {
         if let Some(tol) = p.goal.array_on_line_m {
             for j in b.depth_nodes[0]..=b.depth_nodes[1] {
                 let (side, g) = self.along(&r.y[k], j, normal);
-                let off = cross + side - p.goal.offset_m;
+                let off = cross + side - self.lines.array_offset_m;
                 for sgn in [1.0, -1.0] {
                     let mut grad: Vec<(Var, f64)> = g.iter().map(|(i, v)| (Var::Y(k, *i), sgn * v)).collect();
                     grad.push((Var::Cross, sgn));

@@ -65,11 +65,11 @@ pub use constraints::SoftKind;
 pub use guess::{naive_time, Naive};
 pub use problem::{OriginSpec, PlanSetup, PlanningEffects, ProblemSpec, SceneRef};
 pub use rounds::{plan_with_rounds, ModelChoice, Outcome, Quiet, RoundObserver};
-pub use scp::Planner;
+pub use scp::{goal_lines, Planner};
 pub use subproblem::SubproblemStatus;
 pub use types::{
-    Bands, Goal, Infeasibility, IterRecord, Limits, Objective, Plan, PlanError, PlanObserver, PlanProblem, PlanStatus,
-    Scenario, ScenarioPrediction, Schedule, ScpSettings, Slack, Smoothness, TrustRegionSettings, FEASIBILITY_TOL,
-    SMOOTHING_BUDGET, SMOOTHING_HEADING_WEIGHT, SMOOTHING_WEIGHT, TURN_ACCEL_WEIGHT,
+    Bands, Goal, GoalLines, Infeasibility, IterRecord, Limits, Objective, Plan, PlanError, PlanObserver, PlanProblem,
+    PlanStatus, Scenario, ScenarioPrediction, Schedule, ScpSettings, Slack, Smoothness, TrustRegionSettings,
+    FEASIBILITY_TOL, SMOOTHING_BUDGET, SMOOTHING_HEADING_WEIGHT, SMOOTHING_WEIGHT, TURN_ACCEL_WEIGHT,
 };
 pub use verify::{fastest_semicircle, semicircle, verify, verify_with, Check, Semicircle, Verification};

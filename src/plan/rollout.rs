@@ -158,7 +158,7 @@ impl Planner<'_> {
         for _ in 0..4 {
             let s = track::integrate(s0, &c, sigma);
             let (cross, grad) = track::cross(&s, &c, sigma, ncol);
-            let e = cross - p.goal.offset_m;
+            let e = cross - self.lines.vessel_offset_m;
             if e.abs() < 1e-6 {
                 break;
             }

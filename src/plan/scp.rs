@@ -5,10 +5,28 @@
 use super::guess::{self, Naive, RADIUS_FACTORS, SETTLE_LENGTHS};
 use super::rollout::{vel, Reference};
 use super::{
-    Infeasibility, IterRecord, Objective, Plan, PlanError, PlanObserver, PlanProblem, PlanStatus, Schedule, Smoothness,
+    GoalLines, Infeasibility, IterRecord, Objective, Plan, PlanError, PlanObserver, PlanProblem, PlanStatus, Schedule,
+    Smoothness,
 };
 use crate::disc::{AnyDisc, Grid, VarKind};
 use crate::sim::{self, Stepper};
+
+/// The constrained nodes' mean cross-track position relative to the tow point, to starboard
+/// of the heading `psi0`, m: the section's feather in a cross current.
+fn feather(d: &AnyDisc, problem: &PlanProblem, y: &[f64], psi0: f64) -> f64 {
+    let top = nalgebra::Vector3::new(0.0, 0.0, -problem.model.tow_depth);
+    let r = d.positions(&problem.model, y, top);
+    let normal = nalgebra::Vector3::new(psi0.cos(), -psi0.sin(), 0.0);
+    let [a, b] = problem.bands.depth_nodes;
+    (a..=b).map(|j| (r[j] - top).dot(&normal)).sum::<f64>() / (b + 1 - a) as f64
+}
+
+/// The new lines of `problem`'s goal ([`GoalLines`]): the steady tows at the start and at the
+/// goal on the planning grid, as the planner sets them up (what an ensemble judges its runs'
+/// array against).
+pub fn goal_lines(problem: &PlanProblem) -> Result<GoalLines, PlanError> {
+    Planner::bare(problem).map(|p| p.lines)
+}
 
 /// The planner: owns the planning grid, the reference and the trust region; does one SCP
 /// iteration at a time ([`Planner::iterate`]) and [`Planner::solve`] drives the loop.
@@ -22,6 +40,8 @@ pub struct Planner<'a> {
     pub(super) reference: Reference,
     /// Depth of every node in the steady tow at the goal's speed and heading.
     pub(super) steady_depths: Vec<f64>,
+    /// The vessel's and the array's new lines (the feathers of the steady tows).
+    pub(super) lines: GoalLines,
     pub(super) merit: f64,
     pub(super) trust_weight: f64,
     /// The simulator's stepper on the planning grid (the rollout's Newton), reused.
@@ -182,6 +202,7 @@ impl<'a> Planner<'a> {
             kind_scale,
             reference: Reference { controls: Vec::new(), sigma: 0.0, s: vec![s0], y: vec![y0], worlds: starts },
             steady_depths: Vec::new(),
+            lines: GoalLines::default(),
             merit: f64::INFINITY,
             trust_weight: problem.scp.trust_weight,
             stepper,
@@ -192,6 +213,8 @@ impl<'a> Planner<'a> {
             worlds,
         };
         planner.steady_depths = planner.depths(&y_end);
+        let feather = |y: &[f64]| feather(&planner.disc, problem, y, psi0);
+        planner.lines = GoalLines::new(problem.goal.offset_m, [feather(&planner.reference.y[0]), feather(&y_end)]);
         Ok(planner)
     }
 
@@ -463,6 +486,7 @@ impl<'a> Planner<'a> {
             tow_tension: Vec::new(),
             min_tension: Vec::new(),
             scenarios: Vec::new(),
+            lines: self.lines,
             iterations,
             violation,
             states: r.y.clone(),

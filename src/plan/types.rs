@@ -11,7 +11,9 @@ pub use crate::scene::problem::Limits;
 pub struct Goal {
     /// Final compass heading, degrees.
     pub heading_deg: f64,
-    /// Final cross-track offset of the vessel, to starboard of the initial course, m.
+    /// The line spacing, to starboard of the initial course, m: the constrained section's
+    /// (the array's) mean cross-track position moves by this; the vessel's line differs by the
+    /// change of the section's feather in a cross current ([`GoalLines`]; 0 in still water).
     pub offset_m: f64,
     /// Final speed, m/s.
     pub speed_m_s: f64,
@@ -24,6 +26,33 @@ pub struct Goal {
     /// The array settled at the end: every constrained node within this distance of its depth
     /// in the steady tow at the final speed, m (`None`: not asked).
     pub steady_depth_m: Option<f64>,
+}
+
+/// The new lines, cross-track from the vessel's start to starboard of the initial course, m.
+/// In a cross current the array trails downstream of the vessel's track (its feather), by a
+/// different amount on each heading: the array's new line is `goal.offset_m` beyond its own
+/// steady line at the start, and the vessel flies the line that puts it there in the steady
+/// tow at the goal. In still water both are `goal.offset_m`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct GoalLines {
+    /// The vessel's final line: `offset_m + feather[0] - feather[1]`.
+    pub vessel_offset_m: f64,
+    /// The constrained section's new line: `offset_m + feather[0]`.
+    pub array_offset_m: f64,
+    /// The constrained nodes' mean cross-track position relative to the vessel in the steady
+    /// tow at the start and at the goal's heading and speed, on the planning grid.
+    pub feather_m: [f64; 2],
+}
+
+impl GoalLines {
+    /// The lines for a goal offset and the feathers at the start and at the goal.
+    pub fn new(offset_m: f64, feather_m: [f64; 2]) -> Self {
+        Self {
+            vessel_offset_m: offset_m + feather_m[0] - feather_m[1],
+            array_offset_m: offset_m + feather_m[0],
+            feather_m,
+        }
+    }
 }
 
 /// Depth and tension bands.
@@ -472,6 +501,8 @@ pub struct Plan {
     pub min_tension: Vec<f64>,
     /// Each robust-planning scenario's prediction on the planning grid.
     pub scenarios: Vec<ScenarioPrediction>,
+    /// The new lines the plan ends on (the vessel's and the array's).
+    pub lines: GoalLines,
     /// The iterations.
     pub iterations: Vec<IterRecord>,
     /// Constraint violation of the plan on the planning grid, in penalty units.

@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::guess::start_state;
-use super::{Plan, PlanProblem};
+use super::{GoalLines, Plan, PlanProblem};
 use crate::disc::Grid;
 use crate::model::CableModel;
 use crate::motion::{KnotPath, Leg, LegPath, TowMotion};
@@ -166,7 +166,7 @@ struct BandWatch {
     series: CheckSeries,
 }
 
-/// The new survey line: points with cross-track `offset` from the start, along `normal`.
+/// A new line: points with cross-track `offset` from the start, along `normal`.
 #[derive(Clone, Copy, Debug)]
 struct Line {
     origin: Vector3<f64>,
@@ -175,12 +175,12 @@ struct Line {
 }
 
 impl Line {
-    fn of(problem: &PlanProblem) -> Self {
+    fn of(problem: &PlanProblem, offset: f64) -> Self {
         let h0 = problem.start.heading_deg.to_radians();
         Self {
             origin: Vector3::new(problem.start.x, problem.start.y, 0.0),
             normal: Vector3::new(h0.cos(), -h0.sin(), 0.0),
-            offset: problem.goal.offset_m,
+            offset,
         }
     }
 
@@ -190,12 +190,12 @@ impl Line {
 }
 
 impl BandWatch {
-    fn new(problem: &PlanProblem) -> Self {
+    fn new(problem: &PlanProblem, lines: &GoalLines) -> Self {
         let plan_grid = Grid::new(&problem.model, problem.segments);
         let s_range = [plan_grid.s[problem.bands.depth_nodes[0]], plan_grid.s[problem.bands.depth_nodes[1]]];
         Self {
             s_range,
-            line: Line::of(problem),
+            line: Line::of(problem, lines.array_offset_m),
             deepest: f64::NEG_INFINITY,
             shallowest: f64::INFINITY,
             min_tension: f64::INFINITY,
@@ -213,6 +213,20 @@ impl BandWatch {
         let depth = (self.deepest - b.depth_m[1]).max(b.depth_m[0] - self.shallowest).max(0.0);
         let tension = (self.max_tow - b.max_tow_tension_n).max(b.min_tension_n - self.min_tension).max(0.0);
         (depth, tension)
+    }
+
+    /// The depth band, the tow tension and the least tension, as checks.
+    fn band_checks(&self, problem: &PlanProblem) -> Vec<Check> {
+        let b = &problem.bands;
+        let mut checks = vec![
+            Check::at_most(CheckKind::DepthDeep, self.deepest, b.depth_m[1]),
+            Check::at_least(CheckKind::DepthShallow, self.shallowest, b.depth_m[0]),
+            Check::at_most(CheckKind::TowTension, self.max_tow, b.max_tow_tension_n),
+        ];
+        if b.min_tension_n.is_finite() {
+            checks.push(Check::at_least(CheckKind::LeastTension, self.min_tension, b.min_tension_n));
+        }
+        checks
     }
 
     /// The earliest time after which the array stays within `tol` of the line.
@@ -249,6 +263,26 @@ impl Observer for BandWatch {
         self.max_tow = self.max_tow.max(r.tow_tension);
         self.tail_depth = -s.positions[g.nodes() - 1].z;
         self.tow_tension = r.tow_tension;
+    }
+}
+
+/// The bands of `problem` checked on the straight steady tow at `state`'s heading and speed
+/// in `model`'s world, on a grid of `segments` (the simulator's initial steady tow; no time
+/// is stepped): whether that world's straight run before or after a maneuver can keep them
+/// at all. `Err`: the steady tow failed, and why.
+pub fn straight_checks(
+    problem: &PlanProblem,
+    model: &CableModel,
+    segments: usize,
+    state: crate::motion::VesselState,
+) -> Result<Vec<Check>, String> {
+    let mut watch = BandWatch::new(problem, &GoalLines::new(problem.goal.offset_m, [0.0, 0.0]));
+    let settings = SimSettings { duration: 0.0, output_interval: 1.0, ..Default::default() };
+    let path = LegPath::new(state, &[]);
+    let run = sim::simulate(model, &path, &settings, segments, &mut [&mut watch]);
+    match run.failure {
+        Some(f) => Err(f.reason),
+        None => Ok(watch.band_checks(problem)),
     }
 }
 
@@ -291,15 +325,17 @@ pub fn verify_with(
     rho_infinity: f64,
 ) -> Verification {
     let motion = KnotPath::new(plan.knots());
-    verify_motion(&motion, plan.duration(), problem, model, segments, dt, rho_infinity)
+    verify_motion(&motion, plan.duration(), problem, &plan.lines, model, segments, dt, rho_infinity)
 }
 
 /// The checks of [`verify_with`] for any tow-point motion over `duration`: what a plan's check
 /// scene gives, also in a perturbed world (the Monte Carlo ensemble, [`crate::ensemble`]).
+#[allow(clippy::too_many_arguments)]
 pub fn verify_motion(
     motion: &dyn TowMotion,
     duration: f64,
     problem: &PlanProblem,
+    lines: &GoalLines,
     model: &CableModel,
     segments: usize,
     dt: f64,
@@ -307,11 +343,11 @@ pub fn verify_motion(
 ) -> Verification {
     let settings =
         SimSettings { time_step: dt, duration, output_interval: duration.max(dt), rho_infinity, ..Default::default() };
-    let mut watch = BandWatch::new(problem);
+    let mut watch = BandWatch::new(problem, lines);
     let run = sim::simulate(model, motion, &settings, segments, &mut [&mut watch]);
     let (depth_violation, tension_violation) = watch.violations(problem);
     let end = motion.state(duration);
-    let line = Line::of(problem);
+    let line = Line::of(problem, lines.vessel_offset_m);
     let heading_error = ((end.heading_deg - problem.goal.heading_deg + 540.0).rem_euclid(360.0) - 180.0).abs();
     let completed = run.status == sim::Status::Completed;
     let steady = steady_reference(model, segments, problem.goal.heading_deg, problem.goal.speed_m_s);
@@ -323,14 +359,7 @@ pub fn verify_motion(
     let g = &problem.goal;
     let offset_error = line.distance(&Vector3::new(end.x, end.y, 0.0));
     let array_off_line = watch.off_line.last().map(|x| x.1).unwrap_or(f64::NAN);
-    let mut checks = vec![
-        Check::at_most(CheckKind::DepthDeep, watch.deepest, b.depth_m[1]),
-        Check::at_least(CheckKind::DepthShallow, watch.shallowest, b.depth_m[0]),
-        Check::at_most(CheckKind::TowTension, watch.max_tow, b.max_tow_tension_n),
-    ];
-    if b.min_tension_n.is_finite() {
-        checks.push(Check::at_least(CheckKind::LeastTension, watch.min_tension, b.min_tension_n));
-    }
+    let mut checks = watch.band_checks(problem);
     if let Some(tol) = g.array_on_line_m {
         checks.push(Check::at_most(CheckKind::ArrayOnLine, array_off_line, tol));
     }
@@ -414,7 +443,9 @@ pub fn semicircle(
     let path = LegPath::new(start, &legs);
     let duration = path.legs_end() + 3.0 * model.length() / goal;
     let settings = SimSettings { time_step: dt, duration, output_interval: duration, ..Default::default() };
-    let mut watch = BandWatch::new(problem);
+    // The plain semicircle ends on the vessel's line: its array is judged on that line.
+    let plain = GoalLines::new(problem.goal.offset_m, [0.0, 0.0]);
+    let mut watch = BandWatch::new(problem, &plain);
     let run = sim::simulate(model, &path, &settings, segments, &mut [&mut watch]);
     let (dv, tv) = watch.violations(problem);
     let completed = run.status == sim::Status::Completed;

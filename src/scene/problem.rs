@@ -168,7 +168,10 @@ impl<'de> Deserialize<'de> for SceneRef {
 pub struct GoalSpec {
     /// Final compass heading, degrees.
     pub heading_deg: f64,
-    /// Final cross-track offset to starboard of the initial course, m.
+    /// The line spacing, to starboard of the initial course, m: the constrained section (the
+    /// array) ends this far across from its own steady line at the start, and the vessel on
+    /// the line that holds it there (in a cross current the array trails downstream of the
+    /// vessel, by a different amount on each heading; in still water both lines are this).
     pub offset_m: f64,
     /// Final speed, m/s.
     pub speed_m_s: f64,

@@ -90,6 +90,11 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
         Ok(s) => s,
         Err(e) => return fail(problem, e),
     };
+    // The runs' array is judged against the nominal world's new line, as the plan's check.
+    let lines = match towcable::plan::goal_lines(&setup.problem) {
+        Ok(l) => l,
+        Err(e) => return fail(problem, e),
+    };
     let check_path = plan.join("check-scene.json");
     let check = match Scene::from_file(&check_path) {
         Ok(s) => s,
@@ -109,7 +114,7 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
         );
         bar
     };
-    let outcomes = run_ensemble(&setup, &check, &setup.uncertainty, a.seed, a.runs, shard, &|| bar.inc(1));
+    let outcomes = run_ensemble(&setup, &check, &lines, &setup.uncertainty, a.seed, a.runs, shard, &|| bar.inc(1));
     bar.finish_and_clear();
     let summary = EnsembleSummary::of(&outcomes);
     if let Err(e) = write_csv(&a.out.join("ensemble.csv"), &outcomes) {
@@ -152,12 +157,26 @@ fn report(summary: &EnsembleSummary, out: &Path, quiet: bool) -> ExitCode {
     if !quiet {
         let [lo, hi] = summary.pass_fraction_95;
         eprintln!(
-            "{} of {} runs held every constraint ({:.1} %, 95 % interval {:.1} to {:.1} %){} -> {}",
+            "{} of {} runs held every constraint ({:.1} %, 95 % interval {:.1} to {:.1} %){}{} -> {}",
             summary.passed,
             summary.runs,
             100.0 * summary.pass_fraction,
             100.0 * lo,
             100.0 * hi,
+            if summary.straight_breaks > 0 {
+                let [a, b] = summary.pass_fraction_where_straight_holds_95;
+                format!(
+                    "; {} run(s) break a band on their own straight tow (no plan could hold them); of the others {} of {} held ({:.1} %, {:.1} to {:.1} %)",
+                    summary.straight_breaks,
+                    summary.passed_where_straight_holds,
+                    summary.runs - summary.straight_breaks,
+                    100.0 * summary.pass_fraction_where_straight_holds,
+                    100.0 * a,
+                    100.0 * b
+                )
+            } else {
+                String::new()
+            },
             match (summary.worst_run, summary.worst_constraint) {
                 (Some(r), Some(c)) =>
                     format!("; worst: run {r}, {} by {:.2}", c.as_str(), summary.worst_miss.unwrap_or(0.0)),
@@ -185,10 +204,14 @@ fn write_csv(path: &Path, outcomes: &[RunOutcome]) -> Result<(), Box<dyn std::er
             "max_tow_tension_n",
             "min_tension_n",
             "array_off_line_m",
+            "tail_settle_m",
             "passed",
             "failed",
             "miss",
             "simulation",
+            "straight_holds",
+            "straight_failed",
+            "straight_miss",
         ]
         .iter()
         .map(|s| s.to_string()),
@@ -198,7 +221,7 @@ fn write_csv(path: &Path, outcomes: &[RunOutcome]) -> Result<(), Box<dyn std::er
         let mut row = vec![o.run.to_string()];
         row.extend(o.sample.values().iter().map(|v| v.to_string()));
         row.extend(
-            [o.deepest_m, o.shallowest_m, o.max_tow_tension_n, o.min_tension_n, o.array_off_line_m]
+            [o.deepest_m, o.shallowest_m, o.max_tow_tension_n, o.min_tension_n, o.array_off_line_m, o.tail_settle_m]
                 .iter()
                 .map(|v| v.to_string()),
         );
@@ -206,6 +229,9 @@ fn write_csv(path: &Path, outcomes: &[RunOutcome]) -> Result<(), Box<dyn std::er
         row.push(o.failed.map(|c| c.as_str().to_string()).unwrap_or_default());
         row.push(o.miss.to_string());
         row.push(o.simulation.clone());
+        row.push(o.straight_holds.to_string());
+        row.push(o.straight_failed.clone().unwrap_or_default());
+        row.push(o.straight_miss.to_string());
         w.write_record(&row)?;
     }
     w.flush()?;
@@ -288,10 +314,14 @@ fn merge(shards: &[PathBuf], out: &Path, quiet: bool) -> ExitCode {
         );
     }
     let col = |name: &str| header.iter().position(|h| h == name);
-    let (Some(cp), Some(cf), Some(cm)) = (col("passed"), col("failed"), col("miss")) else {
-        return fail(Path::new("merge"), "ensemble.csv lacks passed, failed or miss");
+    let (Some(cp), Some(cf), Some(cm), Some(cs)) = (col("passed"), col("failed"), col("miss"), col("straight_holds"))
+    else {
+        return fail(Path::new("merge"), "ensemble.csv lacks passed, failed, miss or straight_holds");
     };
     let passed = rows.iter().filter(|(_, r)| r.get(cp) == Some("true")).count();
+    let holds = |r: &csv::StringRecord| r.get(cs) == Some("true");
+    let holding = rows.iter().filter(|(_, r)| holds(r)).count();
+    let passed_holding = rows.iter().filter(|(_, r)| holds(r) && r.get(cp) == Some("true")).count();
     let worst = rows.iter().filter(|(_, r)| r.get(cp) != Some("true")).max_by(|a, b| {
         let m = |r: &csv::StringRecord| r.get(cm).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::INFINITY);
         m(&a.1).total_cmp(&m(&b.1))
@@ -299,6 +329,7 @@ fn merge(shards: &[PathBuf], out: &Path, quiet: bool) -> ExitCode {
     let summary = EnsembleSummary::new(
         rows.len(),
         passed,
+        [holding, passed_holding],
         worst.map(|w| {
             let constraint = w.1.get(cf).and_then(|c| serde_json::from_value(serde_json::Value::String(c.into())).ok());
             (w.0, constraint, w.1.get(cm).and_then(|m| m.parse().ok()))
