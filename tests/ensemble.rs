@@ -3,7 +3,7 @@
 //! applied as declared, and a world without uncertainty judged as the plan's own check.
 
 use towcable::ensemble::*;
-use towcable::plan::{verify_with, Planner, ProblemSpec};
+use towcable::plan::{plan_with_rounds, verify_with, Planner, ProblemSpec, Quiet};
 use towcable::{Scene, SceneError};
 
 /// The on-line turn's starting guess as a plan (no SCP iterations: fast) and its check scene.
@@ -86,6 +86,71 @@ fn uncertainty_errors_name_the_field() {
     bad(UncertaintySpec { cross_track_m: Some(both), ..Default::default() }, "uncertainty.cross_track_m");
     let half = SpreadSpec { mean: Some(0.5), ..Default::default() };
     bad(UncertaintySpec { heading_error_deg: Some(half), ..Default::default() }, "uncertainty.heading_error_deg");
+}
+
+/// `planning.scenarios: "auto"`'s candidates: every combination of the corner values, the
+/// speed error standing in as an error of the forecast, the nominal world left out.
+#[test]
+fn the_corners_of_an_uncertainty_are_every_combination_of_its_corner_values() {
+    let u = UncertaintySpec {
+        current_error_m_s: spread([0.0, 0.04]),
+        current_error_direction_deg: spread([0.0, 360.0]),
+        speed_error: spread([-0.01, 0.01]),
+        drag_scale: normal(1.0, 0.05),
+        cross_track_m: normal(0.0, 3.0),
+        ..Default::default()
+    }
+    .validate("uncertainty")
+    .unwrap();
+    let c = u.corners(3.0).unwrap();
+    // Eight directions of the forecast's error at 0.04 + 0.01 x 3 m/s, each with drag at
+    // 1 -+ 2 std; the cross-track error gives none.
+    assert_eq!(c.len(), 16);
+    for (i, sc) in c.iter().enumerate() {
+        assert!((sc.current_error_m_s - 0.07).abs() < 1e-12, "{sc:?}");
+        assert_eq!(sc.current_error_direction_deg, 45.0 * (i / 2) as f64);
+        assert_eq!(sc.drag_scale, Some(if i % 2 == 0 { 0.9 } else { 1.1 }));
+        assert!(sc.name.as_deref().unwrap().contains("drag x"), "{sc:?}");
+    }
+    // A narrower direction range: five directions from end to end; a uniform current whose
+    // range starts at 0 keeps the scene's current as one of its corners.
+    let u = UncertaintySpec {
+        current_speed_m_s: spread([0.0, 0.3]),
+        current_direction_deg: spread([80.0, 100.0]),
+        weight_scale: spread([0.9, 1.1]),
+        ..Default::default()
+    }
+    .validate("uncertainty")
+    .unwrap();
+    let c = u.corners(3.0).unwrap();
+    // (the scene's current, or 0.3 m/s in five directions) x (weight 0.9, 1.1).
+    assert_eq!(c.len(), 12, "{c:?}");
+    let dirs: Vec<f64> = c.iter().filter(|s| s.current_speed_m_s > 0.0).map(|s| s.current_direction_deg).collect();
+    assert_eq!(dirs, vec![80.0, 80.0, 85.0, 85.0, 90.0, 90.0, 95.0, 95.0, 100.0, 100.0]);
+    assert_eq!(c.iter().filter(|s| s.current_speed_m_s == 0.0).count(), 2);
+    // Nothing a scenario can hold: no corners.
+    let u = UncertaintySpec { cross_track_m: normal(0.0, 3.0), ..Default::default() }.validate("u").unwrap();
+    assert!(u.corners(3.0).unwrap().is_empty());
+}
+
+#[test]
+fn auto_scenarios_need_an_uncertainty_and_a_bad_value_is_named() {
+    let path = format!("{}/problems/line-turn.json", env!("CARGO_MANIFEST_DIR"));
+    let (mut spec, scene) = ProblemSpec::from_file(&path).unwrap();
+    spec.planning.scenarios = towcable::plan::PlanningScenarios::Auto;
+    match spec.build(&scene) {
+        Err(SceneError::Invalid { path, reason }) => {
+            assert_eq!(path, "planning.scenarios");
+            assert!(reason.contains("uncertainty"), "{reason}");
+        }
+        other => panic!("expected an error: {:?}", other.map(|_| ())),
+    }
+    let text =
+        std::fs::read_to_string(&path).unwrap().replace("\"starts\": 2", "\"starts\": 2, \"scenarios\": \"all\"");
+    match ProblemSpec::from_json(&text, std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/problems"))) {
+        Err(e) => assert!(e.to_string().contains("planning.scenarios") && e.to_string().contains("auto"), "{e}"),
+        Ok(_) => panic!("\"all\" is no value of planning.scenarios"),
+    }
 }
 
 #[test]
@@ -228,21 +293,22 @@ fn the_envelope_is_the_least_and_greatest_over_the_runs_that_reach_each_time() {
 
 /// The shipped case: line-turn.json in the forecast tidal current, planned for the forecast
 /// alone (line-turn-tidal.json) and robust to its uncertainty's corners (line-turn-robust.json),
-/// each flown in the same 200 worlds sampled from the declared uncertainty. One SCP solve each
-/// (no check rounds), to keep the suite short; docs/problems.md gives the shipped commands'.
+/// each planned as `towcable plan` plans it and flown in the same 200 worlds sampled from the
+/// declared uncertainty (docs/problems.md).
 #[test]
 fn the_shipped_robust_plan_holds_its_bands_in_95_percent_of_200_worlds_and_the_nominal_does_not() {
     let fly = |name: &str| {
         let path = format!("{}/problems/{name}.json", env!("CARGO_MANIFEST_DIR"));
         let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
         let setup = spec.build(&scene).unwrap();
-        let plan = Planner::new(&setup.problem).unwrap().solve(&mut []);
-        assert!(plan.feasible(&setup.problem.scp), "{name}: {:?} {}", plan.status, plan.violation);
+        let outcome = plan_with_rounds(&setup, &mut Quiet).unwrap();
+        let plan = &outcome.plan;
+        assert!(outcome.verified(&setup), "{name}: {:?} {}", plan.status, plan.violation);
         for s in &plan.scenarios {
             assert!(s.band_violation <= towcable::plan::FEASIBILITY_TOL, "{name}: {} {}", s.name, s.band_violation);
         }
         let dt = plan.duration() / setup.problem.steps as f64 / 4.0;
-        let check = spec.replay_scene(&scene, &plan, dt);
+        let check = spec.replay_scene(&scene, plan, dt);
         let lines = towcable::plan::goal_lines(&setup.problem).unwrap();
         let runs = run_ensemble(&setup, &check, &lines, &setup.uncertainty, 1, 200, Shard::WHOLE, &|| {});
         let s = EnsembleSummary::of(&runs);
@@ -254,10 +320,17 @@ fn the_shipped_robust_plan_holds_its_bands_in_95_percent_of_200_worlds_and_the_n
             s.pass_fraction_95,
             s.straight_breaks
         );
-        (plan.duration(), s)
+        (plan.duration(), s, outcome.corners.clone())
     };
-    let (t_nominal, nominal) = fly("line-turn-tidal");
-    let (t_robust, robust) = fly("line-turn-robust");
+    let (t_nominal, nominal, none) = fly("line-turn-tidal");
+    let (t_robust, robust, corners) = fly("line-turn-robust");
+    assert!(none.is_none());
+    // "auto": every corner of the uncertainty flown, the binding ones kept, none left breaking.
+    let corners = corners.expect("line-turn-robust.json plans against the corners");
+    eprintln!("{corners:?}");
+    assert_eq!(corners.candidates, 16);
+    assert!(!corners.chosen.is_empty() && corners.chosen.len() <= 4, "{corners:?}");
+    assert!(corners.unholdable.is_empty() && corners.worst_left <= towcable::plan::FEASIBILITY_TOL, "{corners:?}");
     // The uncertainty is sized to the band's room: every world's straight tows keep it.
     assert_eq!((nominal.straight_breaks, robust.straight_breaks), (0, 0));
     assert!(robust.passed >= 190, "robust: {} of 200", robust.passed);

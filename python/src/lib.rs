@@ -141,10 +141,14 @@ fn ensemble(
     if runs == 0 {
         return Err(scene_error(RustSceneError::Invalid { path: "runs".into(), reason: "must be at least 1".into() }));
     }
+    // The runs' array is judged against the nominal world's new line, as the plan's check.
+    let lines = towcable::plan::goal_lines(&setup.problem)
+        .map_err(|e| PyValueError::new_err(format!("the problem's steady tows: {e}")))?;
     let out = py.allow_threads(move || {
         let outcomes = towcable::ensemble::run_ensemble(
             &setup,
             &check,
+            &lines,
             &setup.uncertainty,
             seed,
             runs,

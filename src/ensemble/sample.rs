@@ -5,6 +5,7 @@ use rand_chacha::rand_core::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::scene::problem::ScenarioSpec;
 use crate::scene::{CurrentPoint, Scene, SceneError, TailSpec};
 
 /// One uncertain quantity: `{"range": [low, high]}` (uniform) or `{"mean": m, "std": s}`
@@ -323,5 +324,158 @@ impl Sample {
             s.discretisation.duration_s /= k;
         }
         s
+    }
+}
+
+/// One value of one corner dimension: how it changes a scenario, and its name.
+type CornerOption = (Box<dyn Fn(&mut ScenarioSpec)>, String);
+
+/// More corners than this and `planning.scenarios: "auto"` asks the user to fix some
+/// quantities or list the scenarios.
+pub const MAX_CORNERS: usize = 256;
+
+impl Spread {
+    /// The values a corner takes: a range's ends, a normal's mean +- 2 std (what 95 % of its
+    /// draws keep inside), an exact value alone.
+    pub fn corner_values(&self) -> Vec<f64> {
+        match *self {
+            Spread::Exact(v) => vec![v],
+            Spread::Uniform(a, b) if a == b => vec![a],
+            Spread::Uniform(a, b) => vec![a, b],
+            Spread::Normal(m, 0.0) => vec![m],
+            Spread::Normal(m, s) => vec![m - 2.0 * s, m + 2.0 * s],
+        }
+    }
+
+    /// The directions a corner takes, degrees: eight around the circle for a full turn, five
+    /// from end to end of a narrower range.
+    fn corner_directions(&self) -> Vec<f64> {
+        let v = self.corner_values();
+        let (lo, hi) = (v[0], v[v.len() - 1]);
+        if hi - lo >= 360.0 - 1e-9 {
+            (0..8).map(|i| lo + 45.0 * i as f64).collect()
+        } else if hi > lo {
+            (0..5).map(|i| lo + (hi - lo) * i as f64 / 4.0).collect()
+        } else {
+            vec![lo]
+        }
+    }
+
+    fn is_exact(&self) -> bool {
+        self.corner_values().len() == 1
+    }
+}
+
+impl Uncertainty {
+    /// The corners of the uncertainty a robust-planning scenario can hold, each a scenario:
+    /// every combination of the corner values of the uniform current (speed, and direction),
+    /// the current's scale, the forecast's error (at its largest, in every corner direction),
+    /// drag, added mass and weight. A speed error through the water cannot be a scenario (it
+    /// changes the time the worlds share); it stands in as an error of the forecast of
+    /// `|e| speed_m_s`, added to the forecast error's largest (or, with none declared, in
+    /// eight directions). Cross-track and heading errors change no band over a uniform
+    /// current and give none. The nominal world is left out. `Err`: more than [`MAX_CORNERS`].
+    pub fn corners(&self, speed_m_s: f64) -> Result<Vec<ScenarioSpec>, String> {
+        let mut out = vec![(ScenarioSpec::default(), Vec::<String>::new())];
+        let mut times = |opts: Vec<CornerOption>| {
+            if opts.is_empty() {
+                return;
+            }
+            let mut next = Vec::with_capacity(out.len() * opts.len());
+            for (spec, names) in &out {
+                for (set, name) in &opts {
+                    let mut s = spec.clone();
+                    set(&mut s);
+                    let mut n = names.clone();
+                    if !name.is_empty() {
+                        n.push(name.clone());
+                    }
+                    next.push((s, n));
+                }
+            }
+            out = next;
+        };
+        if !(self.current_speed_m_s.is_exact() && self.current_speed_m_s.corner_values()[0] == 0.0) {
+            let mut opts: Vec<CornerOption> = Vec::new();
+            for v in self.current_speed_m_s.corner_values() {
+                if v == 0.0 {
+                    opts.push((Box::new(|_| {}), String::new()));
+                    continue;
+                }
+                for d in self.current_direction_deg.corner_directions() {
+                    opts.push((
+                        Box::new(move |s| {
+                            s.current_speed_m_s = v;
+                            s.current_direction_deg = d;
+                        }),
+                        format!("current {v} m/s toward {:03.0}", d.rem_euclid(360.0)),
+                    ));
+                }
+            }
+            times(opts);
+        }
+        let scale = |values: Vec<f64>, label: &'static str, set: fn(&mut ScenarioSpec, f64)| {
+            values
+                .into_iter()
+                .map(|v| {
+                    let name = if v == 1.0 { String::new() } else { format!("{label} x{v}") };
+                    (Box::new(move |s: &mut ScenarioSpec| set(s, v)) as Box<dyn Fn(&mut ScenarioSpec)>, name)
+                })
+                .collect::<Vec<_>>()
+        };
+        if !self.current_scale.is_exact() {
+            times(scale(self.current_scale.corner_values(), "current", |s, v| s.current_scale = Some(v)));
+        }
+        let stand_in = if self.speed_error.is_exact() {
+            0.0
+        } else {
+            self.speed_error.corner_values().iter().fold(0.0f64, |m, e| m.max(e.abs())) * speed_m_s
+        };
+        let error = self.current_error_m_s.corner_values().iter().fold(0.0f64, |m, e| m.max(e.abs())) + stand_in;
+        if error > 0.0 {
+            let dirs = if self.current_error_m_s.is_exact() && self.current_error_m_s.corner_values()[0] == 0.0 {
+                Spread::Uniform(0.0, 360.0).corner_directions()
+            } else {
+                self.current_error_direction_deg.corner_directions()
+            };
+            let error = (error * 1e6).round() / 1e6;
+            times(
+                dirs.into_iter()
+                    .map(|d| {
+                        (
+                            Box::new(move |s: &mut ScenarioSpec| {
+                                s.current_error_m_s = error;
+                                s.current_error_direction_deg = d;
+                            }) as Box<dyn Fn(&mut ScenarioSpec)>,
+                            format!("forecast {error} m/s off toward {:03.0}", d.rem_euclid(360.0)),
+                        )
+                    })
+                    .collect(),
+            );
+        }
+        for (spread, label, set) in [
+            (&self.drag_scale, "drag", (|s, v| s.drag_scale = Some(v)) as fn(&mut ScenarioSpec, f64)),
+            (&self.added_mass_scale, "added mass", |s, v| s.added_mass_scale = Some(v)),
+            (&self.weight_scale, "weight", |s, v| s.weight_scale = Some(v)),
+        ] {
+            if !spread.is_exact() {
+                times(scale(spread.corner_values(), label, set));
+            }
+        }
+        let corners: Vec<ScenarioSpec> = out
+            .into_iter()
+            .filter(|(_, names)| !names.is_empty())
+            .map(|(mut s, names)| {
+                s.name = Some(names.join(", "));
+                s
+            })
+            .collect();
+        if corners.len() > MAX_CORNERS {
+            return Err(format!(
+                "the uncertainty has {} corners, more than {MAX_CORNERS}: fix some quantities or list planning.scenarios",
+                corners.len()
+            ));
+        }
+        Ok(corners)
     }
 }

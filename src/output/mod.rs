@@ -660,6 +660,7 @@ pub fn plan_json(
         "planned_goal": outcome.planned_goal,
         "lines": p.lines,
         "model": outcome.model,
+        "corners": outcome.corners,
         "scenarios": p.scenarios.iter().map(|s| serde_json::json!({"name": s.name, "band_violation": s.band_violation, "depth_deepest_m": s.depth_range.iter().map(|d| d[0]).collect::<Vec<_>>(), "depth_shallowest_m": s.depth_range.iter().map(|d| d[1]).collect::<Vec<_>>(), "tow_tension_n": s.tow_tension, "least_tension_n": s.min_tension})).collect::<Vec<_>>(),
         "slack_refused": p.slack,
     })

@@ -63,8 +63,8 @@ pub mod verify;
 
 pub use constraints::SoftKind;
 pub use guess::{naive_time, Naive};
-pub use problem::{OriginSpec, PlanSetup, PlanningEffects, ProblemSpec, SceneRef};
-pub use rounds::{plan_with_rounds, ModelChoice, Outcome, Quiet, RoundObserver};
+pub use problem::{CornerWorld, OriginSpec, PlanSetup, PlanningEffects, PlanningScenarios, ProblemSpec, SceneRef};
+pub use rounds::{plan_with_rounds, CornerChoice, ModelChoice, Outcome, Quiet, RoundObserver};
 pub use scp::{goal_lines, Planner};
 pub use subproblem::SubproblemStatus;
 pub use types::{

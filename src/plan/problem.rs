@@ -12,7 +12,7 @@ pub use crate::scene::problem::{
 use super::{Bands, Goal, Objective, PlanProblem, ScpSettings};
 use crate::disc::Grid;
 use crate::model::Effect;
-pub use crate::scene::problem::PlanningEffects;
+pub use crate::scene::problem::{PlanningEffects, PlanningScenarios, ScenarioSpec};
 use crate::scene::{Scene, SceneError};
 
 fn invalid(path: &str, reason: impl Into<String>) -> SceneError {
@@ -45,6 +45,21 @@ pub struct PlanSetup {
     pub complete: Option<(crate::model::CableModel, Vec<super::Scenario>)>,
     /// The robust plan's scenarios on the check grid, with the check's effects.
     pub check_scenarios: Vec<super::Scenario>,
+    /// With `planning.scenarios: "auto"`, every corner of the uncertainty: the candidates the
+    /// rounds keep the binding ones of (empty otherwise).
+    pub corners: Vec<CornerWorld>,
+}
+
+/// A corner of the uncertainty, a candidate scenario: its world on the planning grid, on the
+/// check grid, and with `planning.effects: "auto"` with the complete planning model.
+#[derive(Clone, Debug)]
+pub struct CornerWorld {
+    /// On the planning grid, with the planning model's effects.
+    pub planning: super::Scenario,
+    /// On the check grid, with the check's effects.
+    pub check: super::Scenario,
+    /// With the complete planning model.
+    pub complete: Option<super::Scenario>,
 }
 
 impl ProblemSpec {
@@ -121,9 +136,9 @@ impl ProblemSpec {
         };
         let setup = planning_scene.build().map_err(label)?;
         // Robust planning's worlds, each the scene with its scenario's changes.
-        let worlds = |scene: &Scene, at: &str| -> Result<Vec<super::Scenario>, SceneError> {
-            let mut out = Vec::with_capacity(self.planning.scenarios.len());
-            for (i, sc) in self.planning.scenarios.iter().enumerate() {
+        let worlds_of = |specs: &[ScenarioSpec], scene: &Scene, at: &str| -> Result<Vec<super::Scenario>, SceneError> {
+            let mut out = Vec::with_capacity(specs.len());
+            for (i, sc) in specs.iter().enumerate() {
                 let path = format!("planning.scenarios[{i}]");
                 sc.validate(&path)?;
                 let model = sc.sample().apply(scene).build().map_err(|e| invalid(&path, format!("{at}: {e}")))?.model;
@@ -134,6 +149,8 @@ impl ProblemSpec {
             }
             Ok(out)
         };
+        let listed = self.planning.scenarios.listed();
+        let worlds = |scene: &Scene, at: &str| worlds_of(listed, scene, at);
         let scenarios = worlds(&planning_scene, "its planning scene")?;
         let objective = match self.objective.kind.as_str() {
             "min_time" => Objective::MinTime,
@@ -321,6 +338,28 @@ impl ProblemSpec {
             other => other,
         })?;
         let uncertainty = self.uncertainty.clone().unwrap_or_default().validate("uncertainty")?;
+        // "auto" scenarios: every corner of the uncertainty, on each grid; the rounds keep the
+        // ones that bind.
+        let corner_specs = match self.planning.scenarios {
+            PlanningScenarios::Auto => {
+                let c = uncertainty
+                    .corners(start.speed.max(self.goal.speed_m_s))
+                    .map_err(|r| invalid("planning.scenarios", r))?;
+                if c.is_empty() {
+                    return Err(invalid(
+                        "planning.scenarios",
+                        "\"auto\" plans against the corners of `uncertainty`, which declares nothing a scenario can hold (a current, its error, a speed error, drag, added mass or weight)",
+                    ));
+                }
+                c
+            }
+            PlanningScenarios::List(_) => Vec::new(),
+        };
+        let mut corners: Vec<CornerWorld> = worlds_of(&corner_specs, &planning_scene, "its planning scene")?
+            .into_iter()
+            .zip(worlds_of(&corner_specs, &check_scene, "its check scene")?)
+            .map(|(planning, check)| CornerWorld { planning, check, complete: None })
+            .collect();
         // "auto": the complete model to fall back on is the check's, or failing that the
         // reduced one with bending.
         let check_scenarios = worlds(&check_scene, "its check scene")?;
@@ -332,6 +371,10 @@ impl ProblemSpec {
                     planning_scene.effects.push(Effect::Bending);
                 }
                 let model = planning_scene.build().map_err(label)?.model;
+                let complete_corners = worlds_of(&corner_specs, &planning_scene, "its complete planning scene")?;
+                for (c, w) in corners.iter_mut().zip(complete_corners) {
+                    c.complete = Some(w);
+                }
                 Some((model, worlds(&planning_scene, "its complete planning scene")?))
             }
             _ => None,
@@ -348,6 +391,7 @@ impl ProblemSpec {
             uncertainty,
             complete,
             check_scenarios,
+            corners,
         })
     }
 }

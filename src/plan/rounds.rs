@@ -19,6 +19,9 @@ pub trait RoundObserver: PlanObserver {
     fn on_start_end(&mut self, _settle_lengths: f64, _outcome: &Outcome, _verified: bool) {}
     /// With `planning.effects: "auto"`, before re-planning with the complete model: why.
     fn on_model_switch(&mut self, _reason: &str) {}
+    /// With `planning.scenarios: "auto"`, after each pass over the corners: the plan flown in
+    /// every corner, the scenarios kept so far.
+    fn on_corners(&mut self, _pass: usize, _choice: &CornerChoice) {}
 }
 
 /// A silent observer.
@@ -43,6 +46,25 @@ pub struct Outcome {
     pub settle_lengths: f64,
     /// Which model made the plan, and why.
     pub model: ModelChoice,
+    /// With `planning.scenarios: "auto"`: the corners flown and the ones kept.
+    pub corners: Option<CornerChoice>,
+}
+
+/// With `planning.scenarios: "auto"`, what the corners gave (plan.json's `corners`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CornerChoice {
+    /// The corners of the uncertainty flown.
+    pub candidates: usize,
+    /// The ones kept as scenarios, in the order they were found to bind.
+    pub chosen: Vec<String>,
+    /// Corners left out because their own straight start already breaks a band (no plan
+    /// could hold them).
+    pub unholdable: Vec<String>,
+    /// Passes: plan, fly every corner, keep the worst of each band.
+    pub passes: usize,
+    /// After the last pass, the largest band violation of a corner not kept, in penalty units
+    /// on the planning grid (0: the kept ones bind for all).
+    pub worst_left: f64,
 }
 
 /// Which model made a plan, and why (plan.json's `model`).
@@ -86,7 +108,113 @@ impl Outcome {
 /// follows the first; each start's outcome is reported) and the fastest verified outcome (or,
 /// if none verified, the one least in violation) is kept.
 pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> Result<Outcome, PlanError> {
-    let first = plan_model(setup, &setup.problem, None, observer);
+    if setup.corners.is_empty() {
+        return plan_setup(setup, None, observer);
+    }
+    let (bound, warm, choice) = bind_corners(setup, observer)?;
+    plan_setup(&bound, Some(&warm), observer).map(|o| Outcome { corners: Some(choice), ..o })
+}
+
+/// The most passes over the corners.
+const CORNER_PASSES: usize = 4;
+
+/// A band missed by at least this, in its units (metres of depth, 10 N of tension), binds.
+const CORNER_MISS: f64 = 0.01;
+
+/// `planning.scenarios: "auto"`: plans for the nominal world, flies the plan in every corner
+/// on the planning grid, keeps as scenarios each band's worst corner that it breaks, re-plans
+/// warm with them, and repeats until no corner breaks a band (or [`CORNER_PASSES`]). Returns
+/// the setup with the kept corners as its scenarios, the last plan and the report.
+fn bind_corners(
+    setup: &PlanSetup,
+    observer: &mut dyn RoundObserver,
+) -> Result<(PlanSetup, Plan, CornerChoice), PlanError> {
+    let corners = &setup.corners;
+    let mut all = setup.problem.clone();
+    all.scenarios = corners.iter().map(|c| c.planning.clone()).collect();
+    let b = &setup.problem.bands;
+    // Each band's miss over steps `steps` (metres of depth, 10 N of tension; negative: held).
+    let misses = |p: &super::ScenarioPrediction, steps: std::ops::Range<usize>| {
+        let most = |v: &mut dyn Iterator<Item = f64>| v.fold(f64::NEG_INFINITY, f64::max);
+        let k = steps;
+        [
+            most(&mut p.depth_range[k.clone()].iter().map(|d| d[0])) - b.depth_m[1],
+            b.depth_m[0] + most(&mut p.depth_range[k.clone()].iter().map(|d| -d[1])),
+            (most(&mut p.tow_tension[k.clone()].iter().copied()) - b.max_tow_tension_n) / 10.0,
+            (b.min_tension_n + most(&mut p.min_tension[k].iter().map(|t| -t))) / 10.0,
+        ]
+    };
+    let mut plan = {
+        let mut obs: [&mut dyn PlanObserver; 1] = [&mut Forward(observer)];
+        Planner::new(&setup.problem)?.solve(&mut obs)
+    };
+    let mut choice = CornerChoice {
+        candidates: corners.len(),
+        chosen: Vec::new(),
+        unholdable: Vec::new(),
+        passes: 0,
+        worst_left: 0.0,
+    };
+    let mut chosen: Vec<usize> = Vec::new();
+    let mut unholdable: Vec<usize> = Vec::new();
+    for pass in 1..=CORNER_PASSES {
+        let flown = Planner::warm(&all, &plan.schedule())?.into_plan();
+        if pass == 1 {
+            // A corner whose straight start breaks a band can be held by no plan.
+            unholdable = (0..corners.len())
+                .filter(|&i| misses(&flown.scenarios[i], 0..1).iter().any(|m| *m > CORNER_MISS))
+                .collect();
+            choice.unholdable = unholdable.iter().map(|&i| corners[i].planning.name.clone()).collect();
+        }
+        let mut new = Vec::new();
+        for side in 0..4 {
+            let worst = (0..corners.len())
+                .filter(|i| !unholdable.contains(i))
+                .map(|i| {
+                    let p = &flown.scenarios[i];
+                    (i, misses(p, 1..p.depth_range.len())[side])
+                })
+                .filter(|(_, m)| *m > CORNER_MISS)
+                .max_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((i, _)) = worst {
+                if !chosen.contains(&i) && !new.contains(&i) {
+                    new.push(i);
+                }
+            }
+        }
+        choice.worst_left = (0..corners.len())
+            .filter(|i| !chosen.contains(i) && !new.contains(i) && !unholdable.contains(i))
+            .map(|i| flown.scenarios[i].band_violation)
+            .fold(0.0, f64::max);
+        choice.passes = pass;
+        if new.is_empty() {
+            observer.on_corners(pass, &choice);
+            break;
+        }
+        chosen.extend(new);
+        choice.chosen = chosen.iter().map(|&i| corners[i].planning.name.clone()).collect();
+        observer.on_corners(pass, &choice);
+        if pass == CORNER_PASSES {
+            break;
+        }
+        let mut robust = setup.problem.clone();
+        robust.scenarios = chosen.iter().map(|&i| corners[i].planning.clone()).collect();
+        let mut obs: [&mut dyn PlanObserver; 1] = [&mut Forward(observer)];
+        plan = Planner::warm(&robust, &plan.schedule()).or_else(|_| Planner::new(&robust))?.solve(&mut obs);
+    }
+    let mut bound = setup.clone();
+    bound.corners = Vec::new();
+    bound.problem.scenarios = chosen.iter().map(|&i| corners[i].planning.clone()).collect();
+    bound.check_scenarios = chosen.iter().map(|&i| corners[i].check.clone()).collect();
+    if let Some((_, complete)) = &mut bound.complete {
+        *complete = chosen.iter().filter_map(|&i| corners[i].complete.clone()).collect();
+    }
+    Ok((bound, plan, choice))
+}
+
+/// [`plan_with_rounds`] with the setup's scenarios as they are, warm from `warm` if given.
+fn plan_setup(setup: &PlanSetup, warm: Option<&Plan>, observer: &mut dyn RoundObserver) -> Result<Outcome, PlanError> {
+    let first = plan_model(setup, &setup.problem, warm, observer);
     let Some((complete, complete_scenarios)) = &setup.complete else {
         return first
             .map(|o| Outcome { model: ModelChoice::of(&setup.problem.model, "as planning.effects asks"), ..o });
@@ -330,6 +458,7 @@ fn rounds_from(
         planned_goal: problem.goal,
         settle_lengths: settle,
         model: ModelChoice::of(&target.model, ""),
+        corners: None,
     })
 }
 

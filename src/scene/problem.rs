@@ -248,9 +248,11 @@ pub struct PlanningSpec {
     pub effects: Option<PlanningEffects>,
     /// Robust planning: other worlds the plan must hold its bands in, each a corner of the
     /// uncertainty (a current, scaled drag, added mass or weight); they share the controls
-    /// and each has its own rollout and bands in every subproblem. Default: none.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub scenarios: Vec<ScenarioSpec>,
+    /// and each has its own rollout and bands in every subproblem. A list, or `"auto"`: the
+    /// corners of the problem's `uncertainty` that bind, found by flying the plan in every
+    /// corner. Default: none.
+    #[serde(default, skip_serializing_if = "PlanningScenarios::is_empty")]
+    pub scenarios: PlanningScenarios,
 }
 
 /// One robust-planning scenario: the nominal scene with these changes.
@@ -392,6 +394,82 @@ impl schemars::JsonSchema for PlanningEffects {
         let list = g.subschema_for::<Vec<crate::model::Effect>>();
         schemars::json_schema!({
             "description": "The planning model's effects, or \"auto\": the reduced model, the complete one where it cannot plan or check.",
+            "oneOf": [{ "const": "auto" }, list]
+        })
+    }
+}
+
+/// `planning.scenarios`: the robust plan's worlds, or `"auto"`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PlanningScenarios {
+    /// The corners of the uncertainty that bind: every corner flown, the worst kept.
+    Auto,
+    /// These worlds.
+    List(Vec<ScenarioSpec>),
+}
+
+impl Default for PlanningScenarios {
+    fn default() -> Self {
+        PlanningScenarios::List(Vec::new())
+    }
+}
+
+impl PlanningScenarios {
+    /// No scenarios: a nominal plan.
+    pub fn is_empty(&self) -> bool {
+        matches!(self, PlanningScenarios::List(l) if l.is_empty())
+    }
+
+    /// The listed scenarios (none for `"auto"`, whose corners are found when planning).
+    pub fn listed(&self) -> &[ScenarioSpec] {
+        match self {
+            PlanningScenarios::List(l) => l,
+            PlanningScenarios::Auto => &[],
+        }
+    }
+}
+
+impl Serialize for PlanningScenarios {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            PlanningScenarios::Auto => s.serialize_str("auto"),
+            PlanningScenarios::List(l) => l.serialize(s),
+        }
+    }
+}
+
+// By hand rather than untagged: an error inside a scenario keeps its message and path.
+impl<'de> Deserialize<'de> for PlanningScenarios {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = PlanningScenarios;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("\"auto\" or a list of scenarios")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<PlanningScenarios, E> {
+                match v {
+                    "auto" => Ok(PlanningScenarios::Auto),
+                    other => Err(E::custom(format!("`{other}`: give \"auto\" or a list of scenarios"))),
+                }
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<PlanningScenarios, A::Error> {
+                Vec::deserialize(serde::de::value::SeqAccessDeserializer::new(seq)).map(PlanningScenarios::List)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+impl schemars::JsonSchema for PlanningScenarios {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "PlanningScenarios".into()
+    }
+
+    fn json_schema(g: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        let list = g.subschema_for::<Vec<ScenarioSpec>>();
+        schemars::json_schema!({
+            "description": "The robust plan's worlds, or \"auto\": the corners of the problem's uncertainty that bind.",
             "oneOf": [{ "const": "auto" }, list]
         })
     }

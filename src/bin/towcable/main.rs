@@ -170,6 +170,25 @@ impl towcable::plan::RoundObserver for IterPrinter {
             eprintln!("re-planning with the complete model: {reason}");
         }
     }
+    fn on_corners(&mut self, pass: usize, c: &towcable::plan::CornerChoice) {
+        if !self.quiet {
+            if pass == 1 && !c.unholdable.is_empty() {
+                eprintln!(
+                    "corners: {} of {} break a band on their straight start, left out: {}",
+                    c.unholdable.len(),
+                    c.candidates,
+                    c.unholdable.join("; ")
+                );
+            }
+            eprintln!(
+                "corners, pass {pass}: the plan flown in {} corners; {} kept{}; the worst other misses by {:.3} penalty units",
+                c.candidates,
+                c.chosen.len(),
+                if c.chosen.is_empty() { String::new() } else { format!(": {}", c.chosen.join("; ")) },
+                c.worst_left
+            );
+        }
+    }
     fn on_start_end(&mut self, settle: f64, o: &towcable::plan::Outcome, verified: bool) {
         if !self.quiet {
             eprintln!(
