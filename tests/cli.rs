@@ -223,8 +223,32 @@ fn plan_writes_a_check_scene_that_replays_the_check() {
     let js = |d: &std::path::Path| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(d.join("ensemble.json")).unwrap()).unwrap()
     };
-    for k in ["runs", "passed", "pass_fraction", "pass_fraction_95", "worst_run", "worst_constraint"] {
+    for k in [
+        "runs",
+        "passed",
+        "pass_fraction",
+        "pass_fraction_95",
+        "straight_breaks",
+        "pass_fraction_where_straight_holds",
+        "worst_run",
+        "worst_constraint",
+    ] {
         assert_eq!(js(&merged)[k], js(&whole)[k], "{k}");
+    }
+    // The same seed gives the same file byte for byte with one thread and with two.
+    for threads in ["1", "2"] {
+        let out = dir.join(format!("threads{threads}"));
+        let o = bin()
+            .env("RAYON_NUM_THREADS", threads)
+            .args(["ensemble", "--runs", "4", "--seed", "11", "--quiet", "--plan"])
+            .arg(&dir)
+            .arg("--out")
+            .arg(&out)
+            .arg(&uncertain)
+            .output()
+            .unwrap();
+        assert!(o.status.code().unwrap() <= 1, "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(read(&out).as_bytes(), read(&whole).as_bytes(), "{threads} thread(s)");
     }
     let o = bin().args(["ensemble", "merge", "--quiet"]).arg(&s1).arg("--out").arg(dir.join("m2")).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
