@@ -133,15 +133,15 @@ fn bind_corners(
     let mut all = setup.problem.clone();
     all.scenarios = corners.iter().map(|c| c.planning.clone()).collect();
     let b = &setup.problem.bands;
-    // Each band's miss over steps `steps` (metres of depth, 10 N of tension; negative: held).
-    let misses = |p: &super::ScenarioPrediction, steps: std::ops::Range<usize>| {
-        let most = |v: &mut dyn Iterator<Item = f64>| v.fold(f64::NEG_INFINITY, f64::max);
-        let k = steps;
+    // Each band's miss over the steps `k` (metres of depth, 10 N of tension; negative: held).
+    let misses = |p: &super::ScenarioPrediction, k: std::ops::Range<usize>| {
+        let most = |v: &[f64], sign: f64| v.iter().fold(f64::NEG_INFINITY, |m, x| m.max(sign * x));
+        let (deep, shallow): (Vec<f64>, Vec<f64>) = p.depth_range[k.clone()].iter().map(|d| (d[0], d[1])).unzip();
         [
-            most(&mut p.depth_range[k.clone()].iter().map(|d| d[0])) - b.depth_m[1],
-            b.depth_m[0] + most(&mut p.depth_range[k.clone()].iter().map(|d| -d[1])),
-            (most(&mut p.tow_tension[k.clone()].iter().copied()) - b.max_tow_tension_n) / 10.0,
-            (b.min_tension_n + most(&mut p.min_tension[k].iter().map(|t| -t))) / 10.0,
+            most(&deep, 1.0) - b.depth_m[1],
+            b.depth_m[0] + most(&shallow, -1.0),
+            (most(&p.tow_tension[k.clone()], 1.0) - b.max_tow_tension_n) / 10.0,
+            (b.min_tension_n + most(&p.min_tension[k], -1.0)) / 10.0,
         ]
     };
     let mut plan = {
@@ -157,13 +157,14 @@ fn bind_corners(
     };
     let mut chosen: Vec<usize> = Vec::new();
     let mut unholdable: Vec<usize> = Vec::new();
+    // Every corner's world, its steady start solved once, flies each pass's plan.
+    let mut fleet = Planner::bare(&all)?;
     for pass in 1..=CORNER_PASSES {
-        let flown = Planner::warm(&all, &plan.schedule())?.into_plan();
+        let flown = fleet.fly(&plan.schedule())?;
         if pass == 1 {
             // A corner whose straight start breaks a band can be held by no plan.
-            unholdable = (0..corners.len())
-                .filter(|&i| misses(&flown.scenarios[i], 0..1).iter().any(|m| *m > CORNER_MISS))
-                .collect();
+            unholdable =
+                (0..corners.len()).filter(|&i| misses(&flown[i], 0..1).iter().any(|m| *m > CORNER_MISS)).collect();
             choice.unholdable = unholdable.iter().map(|&i| corners[i].planning.name.clone()).collect();
         }
         let mut new = Vec::new();
@@ -171,7 +172,7 @@ fn bind_corners(
             let worst = (0..corners.len())
                 .filter(|i| !unholdable.contains(i))
                 .map(|i| {
-                    let p = &flown.scenarios[i];
+                    let p = &flown[i];
                     (i, misses(p, 1..p.depth_range.len())[side])
                 })
                 .filter(|(_, m)| *m > CORNER_MISS)
@@ -184,7 +185,7 @@ fn bind_corners(
         }
         choice.worst_left = (0..corners.len())
             .filter(|i| !chosen.contains(i) && !new.contains(i) && !unholdable.contains(i))
-            .map(|i| flown.scenarios[i].band_violation)
+            .map(|i| flown[i].band_violation)
             .fold(0.0, f64::max);
         choice.passes = pass;
         if new.is_empty() {

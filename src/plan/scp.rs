@@ -25,7 +25,9 @@ fn feather(d: &AnyDisc, problem: &PlanProblem, y: &[f64], psi0: f64) -> f64 {
 /// goal on the planning grid, as the planner sets them up (what an ensemble judges its runs'
 /// array against).
 pub fn goal_lines(problem: &PlanProblem) -> Result<GoalLines, PlanError> {
-    Planner::bare(problem).map(|p| p.lines)
+    // The lines are the nominal world's: the scenarios' steady starts are not needed.
+    let nominal = PlanProblem { scenarios: Vec::new(), ..problem.clone() };
+    Planner::bare(&nominal).map(|p| p.lines)
 }
 
 /// The planner: owns the planning grid, the reference and the trust region; does one SCP
@@ -168,11 +170,32 @@ impl<'a> Planner<'a> {
             return Err(PlanError::WarmStartLength { given: rates.len().min(speeds.len()), steps: k });
         }
         let mut planner = Self::bare(problem)?;
+        planner.follow(schedule)?;
+        Ok(planner)
+    }
+
+    /// Makes `schedule` (of the right length) the reference: its rollout from the steady
+    /// starts, in the nominal world and every scenario.
+    fn follow(&mut self, schedule: &Schedule) -> Result<(), PlanError> {
+        let k = self.k();
+        let (rates, speeds) = (&schedule.turn_rate_deg_s, &schedule.speed_m_s);
         let dt = schedule.time_s / k as f64;
         let c: Vec<[f64; 2]> = (0..k).map(|j| [rates[j + 1].to_radians() * dt, speeds[j + 1] - speeds[j]]).collect();
-        let r = planner.rollout(&c, schedule.time_s, None)?;
-        planner.set_reference(r);
-        Ok(planner)
+        let r = self.rollout(&c, schedule.time_s, None)?;
+        self.set_reference(r);
+        Ok(())
+    }
+
+    /// Flies `schedule` in every world of this planner, its grids and steady starts kept (as
+    /// [`Planner::warm`] would from scratch): each scenario's predicted bands.
+    pub fn fly(&mut self, schedule: &Schedule) -> Result<Vec<super::ScenarioPrediction>, PlanError> {
+        let k = self.k();
+        if schedule.turn_rate_deg_s.len() != k + 1 || schedule.speed_m_s.len() != k + 1 {
+            let given = schedule.turn_rate_deg_s.len().min(schedule.speed_m_s.len());
+            return Err(PlanError::WarmStartLength { given, steps: k });
+        }
+        self.follow(schedule)?;
+        Ok(self.scenario_predictions())
     }
 
     fn set_reference(&mut self, r: Reference) {
@@ -181,7 +204,7 @@ impl<'a> Planner<'a> {
     }
 
     /// The grid, the steady start and the scales; the reference is still empty.
-    fn bare(problem: &'a PlanProblem) -> Result<Self, PlanError> {
+    pub(super) fn bare(problem: &'a PlanProblem) -> Result<Self, PlanError> {
         let model = &problem.model;
         let start = guess::start_state(problem);
         let psi0 = start.heading_deg.to_radians();
@@ -497,22 +520,33 @@ impl<'a> Planner<'a> {
             plan.vessel.push([s[0], s[1], s[2].to_degrees().rem_euclid(360.0), s[3]]);
         }
         (plan.depth_range, plan.tow_tension, plan.min_tension) = self.predicted_bands(&self.disc, &p.model, &r.y);
-        let mut soft = Vec::new();
-        for (w, world) in self.worlds.iter().enumerate() {
-            let (depth_range, tow_tension, min_tension) = self.predicted_bands(&world.disc, world.model, &r.worlds[w]);
-            soft.clear();
-            for kk in 1..=k {
-                self.bands(&world.disc, world.model, &r.worlds[w][kk], Some(w), kk, &mut soft);
-            }
-            plan.scenarios.push(super::ScenarioPrediction {
-                name: p.scenarios[w].name.clone(),
-                depth_range,
-                tow_tension,
-                min_tension,
-                band_violation: soft.iter().map(super::constraints::Soft::violation).sum(),
-            });
-        }
+        plan.scenarios = self.scenario_predictions();
         plan
+    }
+
+    /// Each scenario's predicted bands at the reference, and their violation.
+    fn scenario_predictions(&self) -> Vec<super::ScenarioPrediction> {
+        let r = &self.reference;
+        let mut soft = Vec::new();
+        self.worlds
+            .iter()
+            .enumerate()
+            .map(|(w, world)| {
+                let (depth_range, tow_tension, min_tension) =
+                    self.predicted_bands(&world.disc, world.model, &r.worlds[w]);
+                soft.clear();
+                for kk in 1..=self.k() {
+                    self.bands(&world.disc, world.model, &r.worlds[w][kk], Some(w), kk, &mut soft);
+                }
+                super::ScenarioPrediction {
+                    name: self.problem.scenarios[w].name.clone(),
+                    depth_range,
+                    tow_tension,
+                    min_tension,
+                    band_violation: soft.iter().map(super::constraints::Soft::violation).sum(),
+                }
+            })
+            .collect()
     }
 }
 
