@@ -333,6 +333,7 @@ fn check_full_jacobian(scene: &towcable::Scene, seed: u64) {
             VarKind::Moment => rng.uniform(-50.0, 50.0),
             VarKind::Length => rng.uniform(-300.0, -1.0),
             VarKind::Rate => rng.uniform(-0.3, 0.3),
+            VarKind::Strain => rng.uniform(-1e-3, 1e-3),
         };
         y[k] = v;
         yn[k] = v * rng.uniform(0.9, 1.1);

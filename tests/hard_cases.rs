@@ -360,3 +360,28 @@ fn the_crash_stop_with_rotary_inertia_runs_through_on_coarse_steps_and_fine_grid
     }
     assert!((ends[0] - ends[1]).abs() < 1.0, "{ends:?}");
 }
+
+/// The 2 m/s^2 stop with bending that failed on 100 segments at 0.05 to 0.2 s and on 200 at
+/// 0.1 s (Newton stalled in compression a second into the stop): the strain rate is now the
+/// time scheme's own, so a step through the slack law's transition has a solution. Every grid
+/// runs through, and the tail's depth converges as the grid is refined.
+#[test]
+fn the_hard_stop_with_bending_runs_through_on_every_grid() {
+    let mut ends = Vec::new();
+    for segments in [50, 100, 200] {
+        let mut s = common::reference_tow(3.0, segments, FULL);
+        s.tow_point.legs = vec![LegSpec::hold(60.0), LegSpec::speed(0.0, 2.0)];
+        s.discretisation.time_step_s = 0.1;
+        s.discretisation.duration_s = 150.0;
+        let r = run(&s);
+        sane(&r, &s);
+        let least = r.records.iter().map(|x| x.min_tension).fold(f64::INFINITY, f64::min);
+        let end = r.records.last().unwrap().tail_depth;
+        eprintln!("2 m/s^2 stop, {segments} segments at 0.1 s: least tension {least:.1} N, tail {end:.3} m");
+        assert!(least < 0.0, "the stop puts the cable in compression: {least}");
+        assert!(end > r.records[0].tail_depth + 5.0, "stopped, the array sinks: {end}");
+        ends.push(end);
+    }
+    let (coarse, fine) = ((ends[1] - ends[0]).abs(), (ends[2] - ends[1]).abs());
+    assert!(fine < coarse && fine < 0.5, "the tail depth converges with the grid: {ends:?}");
+}

@@ -7,11 +7,17 @@
 //!
 //! Node unknowns: quaternion `p` (4), velocity `u` (3), body force `(V1, V2, T)` (3); with
 //! `rotary_inertia` the body angular velocity `omega` (3); with a sheared current the height `z`.
-//! Cell unknowns: the body moment `(M1, M2)`, with `torsion` also `Mt`. Tow-point unknowns: the
-//! reaction moment of a clamped end (2) and, with torsion, the twisting moment held there (1).
+//! Cell unknowns: the body moment `(M1, M2)`, with `torsion` also `Mt`; with `extension` the axial
+//! strain `e - 1`. Tow-point unknowns: the reaction moment of a clamped end (2) and, with torsion,
+//! the twisting moment held there (1).
 //!
 //! Cell equations: momentum (3), compatibility (3), the frame relation with the bending and twist
-//! laws in Cayley form `vec(p_a* p_b) = (h/2) scal(p_a* p_b) kappa(M)` (3), and `z`.
+//! laws in Cayley form `vec(p_a* p_b) = (h/2) scal(p_a* p_b) kappa(M)` (3), `z`, and with
+//! `extension` the extension law with the slack law, `e - 1 = eps(T, Mt)`. The strain is an
+//! unknown so that compatibility's `de/dt` is the time scheme's rate of the strain itself: the
+//! chain rule `eps'(T) dT/dt` at the scheme's mid level is not monotone in the new tension where
+//! the compliance changes 100-fold over 10 N, and a step through the slack law's transition then
+//! had no solution (Newton stalled there with the step cut to its limit).
 //! Node equations: `|p| = 1` at `n+1`; the moment balance `M' + kappa x M + e z^ x F = tau_rot`
 //! in the node's body axes (two bending components, three with torsion) from the two adjacent
 //! cells (half cells at the ends, with the end moments); with rotary inertia
@@ -40,7 +46,9 @@ pub struct FullLayout {
     pub w: Option<usize>,
     /// Offset of the height in a node block, with a sheared current.
     pub z: Option<usize>,
-    /// Unknowns per cell (2, or 3 with torsion).
+    /// Offset of the axial strain in a cell block, with extension.
+    pub eps: Option<usize>,
+    /// Unknowns per cell: the moment (2, or 3 with torsion) and, with extension, the strain.
     pub ncv: usize,
     /// Node and following cell: `nv + ncv`.
     pub nb: usize,
@@ -106,16 +114,18 @@ impl FullDiscretisation {
             nv += 1;
             nv - 1
         });
-        let ncv = 2 + torsion as usize;
+        let extension = model.has(Effect::Extension);
+        let ncv = 2 + torsion as usize + extension as usize;
         let lay = FullLayout {
             nv,
             w,
             z,
+            eps: extension.then_some(2 + torsion as usize),
             ncv,
             nb: nv + ncv,
             nx: 2 * clamped as usize + torsion as usize,
             nne: 3 + torsion as usize + 3 * rotary as usize,
-            nce: 9 + depth as usize,
+            nce: 9 + depth as usize + extension as usize,
             ntop: 4 + depth as usize + 2 * clamped as usize,
             nbot: 3,
         };
@@ -380,6 +390,7 @@ impl FullDiscretisation {
             4..=6 => Speed,
             7..=9 => Force,
             _ if Some(r) == self.lay.z => Length,
+            _ if self.lay.eps.is_some_and(|o| r == self.lay.nv + o) => Strain,
             _ if r >= self.lay.nv => Moment,
             _ => Rate,
         }
@@ -401,7 +412,13 @@ impl FullDiscretisation {
         let (ra, rb) = (a.p.axes(), b.p.axes());
         let tension = (a.f.at(2) + b.f.at(2)) * half;
         let ((eps, tau), (de_dt, de_dmt)) = strain_and_rates(sec, tension, m.at(2));
-        let e = S::cst(1.0) + eps;
+        // With extension the strain is an unknown whose rate the time scheme integrates: the
+        // chain rule `eps'(T) dT/dt` at the scheme's mid level folds the step (no solution)
+        // when the tension sweeps through the slack law's transition within it.
+        let (e, edot) = match l.eps {
+            Some(o) => (S::cst(1.0) + y[l.nv + o], yd[l.nv + o]),
+            None => (S::cst(1.0) + eps, (da.f.at(2) + db.f.at(2)) * half * de_dt + dm.at(2) * de_dmt),
+        };
         let fa = a.p.rotate(a.f);
         let fb = b.p.rotate(b.f);
         let qm = ra[2].add(rb[2]).mul(half);
@@ -413,7 +430,6 @@ impl FullDiscretisation {
         let acc = da.u.add(db.u).mul(half);
         let mom = full::momentum(fb.sub(fa).scale(inv_h), load, full::inertia(sec, qm, acc));
         // Compatibility (60)-(62): u' = d(e e3)/dt, the rates averaged over the cell.
-        let edot = (da.f.at(2) + db.f.at(2)) * half * de_dt + dm.at(2) * de_dmt;
         let e3dot = d_tangent(a.p, da.p).add(d_tangent(b.p, db.p)).mul(half);
         let comp = full::compatibility(b.u.sub(a.u).scale(inv_h), qm, edot, e3dot, e);
         // Frame (13) with the bending and twist laws (56)-(59), Cayley form.
@@ -429,6 +445,10 @@ impl FullDiscretisation {
         out[6..9].copy_from_slice(&frame.0);
         if l.z.is_some() {
             out[9] = (b.z - a.z).scale(inv_h) - e * qm.at(2);
+        }
+        if let Some(o) = l.eps {
+            // The extension law (56)-(57) with the slack law, for the strain unknown.
+            out[l.nce - 1] = y[l.nv + o] - eps;
         }
     }
 

@@ -137,6 +137,8 @@ pub enum VarKind {
     Length,
     /// Angular rate.
     Rate,
+    /// Axial strain.
+    Strain,
 }
 
 /// A quantity a steady cable holds still (see [`AnyDisc::steady_quantities`]).

@@ -205,6 +205,13 @@ impl CableModel {
         self.sections.iter().map(|s| s.length).sum()
     }
 
+    /// The strain a tension of `force` N makes in the most compliant section (1e-12 when the
+    /// cable is inextensible): the size of the complete model's strain unknowns.
+    pub fn strain_scale(&self, force: f64) -> f64 {
+        let c = self.sections.iter().filter_map(|s| s.compliance).fold(0.0f64, f64::max);
+        (force.max(1.0) * c).max(1e-12)
+    }
+
     /// Whether the depth must be carried in the state (a sheared current).
     pub fn needs_depth(&self) -> bool {
         self.current.is_sheared()

@@ -78,7 +78,12 @@ fn rollout_stepper<'a>(
     let y0 = sim::steady(&mut stepper, tow)
         .map_err(|e| PlanError::SteadyTow { which: "at the start", reason: format!("{e}") })?;
     let t_ref = (0..disc.grid().nodes()).fold(1.0f64, |m, j| m.max(disc.tension(&y0, j).abs()));
-    let kind_scale = KindScale { force: t_ref, length: model.length(), moment: disc.moment_scale(&y0) };
+    let kind_scale = KindScale {
+        force: t_ref,
+        length: model.length(),
+        moment: disc.moment_scale(&y0),
+        strain: model.strain_scale(t_ref),
+    };
     stepper.scale = (0..disc.n()).map(|j| kind_scale.of(disc.var_kind(j))).collect();
     stepper.tol = 1e-11;
     stepper.max_iter = 25;
@@ -92,6 +97,7 @@ pub(super) struct KindScale {
     force: f64,
     length: f64,
     moment: f64,
+    strain: f64,
 }
 
 impl KindScale {
@@ -103,6 +109,7 @@ impl KindScale {
             // Newton test uses.
             VarKind::Moment => self.moment,
             VarKind::Rate => 0.01,
+            VarKind::Strain => self.strain,
             VarKind::Unit | VarKind::Speed => 1.0,
         }
     }

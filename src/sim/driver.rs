@@ -235,7 +235,7 @@ fn shape(disc: &AnyDisc, y: &[f64], t: f64, r: &[Vector3<f64>]) -> Shape {
     }
 }
 
-/// Largest bending or twisting moment in a state (complete model), N m; 1 for the reduced model.
+/// The tow point's position and velocity at `t`.
 fn tow_point(motion: &dyn TowMotion, model: &CableModel, t: f64) -> (Vector3<f64>, Vector3<f64>) {
     let s = motion.state(t);
     (Vector3::new(s.x, s.y, s.heave - model.tow_depth), Vector3::new(s.vx, s.vy, s.vz))
@@ -243,9 +243,8 @@ fn tow_point(motion: &dyn TowMotion, model: &CableModel, t: f64) -> (Vector3<f64
 
 fn describe(e: &NewtonError, t: f64, min_tension: f64, t_ref: f64, full: bool) -> Failure {
     let hint = if full && min_tension < 0.0 {
-        // In compression a segment can buckle within a step; on the crash stops measured a
-        // smaller step carried it through where finer segments did not.
-        format!(" The cable was in compression ({min_tension:.1} N): a smaller time step may carry it through (more segments did not, on the crash stops measured).")
+        // Every grid of the crash stops measured runs through; a failure in compression is new.
+        format!(" The cable was in compression ({min_tension:.1} N): a smaller time step or more segments may carry it through.")
     } else if full {
         format!(" The least tension was {min_tension:.1} N. A smaller time step, more segments or a smaller rho_infinity may carry it through.")
     } else if min_tension < 0.02 * t_ref {

@@ -145,6 +145,7 @@ impl<'a> Stepper<'a> {
                 VarKind::Moment => m_ref.max(1.0),
                 VarKind::Length => length,
                 VarKind::Rate => 0.01,
+                VarKind::Strain => self.model.strain_scale(f_ref),
             };
         }
         self.factored = None;
