@@ -160,15 +160,18 @@ fn one_document_per_file_a_byte_order_mark_allowed() {
 
 #[test]
 fn a_run_pushed_into_compression_says_so() {
-    // The shipped crash stop with bending runs through its slack phase and reaches about -27 N.
+    // The shipped crash stop with bending, stopping at 2 m/s^2 instead of 1, runs through its
+    // slack phase and pushes the cable to about -170 N (the shipped one reaches about -7 N).
     let d = dir("compression");
     let out = d.join("out");
-    let o = bin()
-        .args(["simulate", "--quiet", "--out"])
-        .arg(&out)
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/stop-full.json"))
-        .output()
-        .unwrap();
+    let mut scene: serde_json::Value =
+        serde_json::from_str(include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/stop-full.json"))).unwrap();
+    scene["tow_point"]["legs"][1]["speed"]["accel_m_s2"] = 2.0.into();
+    scene["discretisation"]["duration_s"] = 120.0.into();
+    scene.as_object_mut().unwrap().remove("$schema");
+    let hard = d.join("hard-stop.json");
+    std::fs::write(&hard, scene.to_string()).unwrap();
+    let o = bin().args(["simulate", "--quiet", "--out"]).arg(&out).arg(&hard).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = json(&out.join("summary.json"));
     let least = s["least_tension_n"].as_f64().unwrap();
