@@ -65,5 +65,55 @@ fn newton_parts(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, uturn, newton_parts);
+/// Adaptive steps against fixed ones: the u-turn on 50 segments at a 0.05 m tolerance, against
+/// the largest fixed step whose error stays under 0.05 m (3.4 s, measured against a 0.05 s run)
+/// and the shipped 0.5 s; the complete crash stop adaptive against the shipped fixed 0.5 s.
+fn adaptive(c: &mut Criterion) {
+    let mut g = c.benchmark_group("adaptive");
+    g.sample_size(10);
+    let scene = |name: &str, edit: &dyn Fn(&mut towcable::scene::DiscretisationSpec)| {
+        let path = format!("{}/problems/{name}.json", env!("CARGO_MANIFEST_DIR"));
+        let mut s = Scene::from_file(path).unwrap();
+        edit(&mut s.discretisation);
+        s.build().unwrap()
+    };
+    let tol = |p: f64, t: Option<f64>| towcable::scene::AdaptiveSpec {
+        position_tol_m: p,
+        tension_tol_n: t,
+        min_step_s: None,
+        max_step_s: None,
+    };
+    let cases: Vec<(&str, towcable::Setup)> = vec![
+        (
+            "u-turn 50 segments, adaptive to 0.05 m",
+            scene("u-turn", &|d| {
+                d.segments = Some(50);
+                d.time_step_s = 1.0;
+                d.adaptive = Some(tol(0.05, None));
+            }),
+        ),
+        (
+            "u-turn 50 segments, fixed 3.4 s",
+            scene("u-turn", &|d| {
+                d.segments = Some(50);
+                d.time_step_s = 3.4;
+            }),
+        ),
+        ("u-turn 50 segments, fixed 0.5 s", scene("u-turn", &|d| d.segments = Some(50))),
+        ("stop-full, adaptive to 0.05 m and 100 N", scene("stop-full", &|d| d.adaptive = Some(tol(0.05, Some(100.0))))),
+        ("stop-full, fixed 0.5 s", scene("stop-full", &|_| {})),
+    ];
+    for (name, setup) in &cases {
+        g.bench_function(*name, |b| {
+            b.iter(|| {
+                let r = sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut []);
+                assert_eq!(r.status, sim::Status::Completed);
+                r.steps
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, uturn, newton_parts, adaptive);
 criterion_main!(benches);

@@ -30,6 +30,12 @@ pub struct VesselState {
 pub trait TowMotion: Send + Sync + std::fmt::Debug {
     /// The tow point's state at time `t` (s).
     fn state(&self, t: f64) -> VesselState;
+
+    /// Times (s, increasing) where the tow point's acceleration jumps: adaptive steps land on
+    /// them (default: none).
+    fn breakpoints(&self) -> Vec<f64> {
+        Vec::new()
+    }
 }
 
 /// One maneuver leg, already resolved to a duration.
@@ -140,6 +146,10 @@ impl LegPath {
 }
 
 impl TowMotion for LegPath {
+    fn breakpoints(&self) -> Vec<f64> {
+        self.starts.iter().map(|s| s.0).filter(|t| *t > 0.0 && t.is_finite()).collect()
+    }
+
     fn state(&self, t: f64) -> VesselState {
         let k = self.starts.partition_point(|s| s.0 <= t).max(1) - 1;
         let (t0, s0, leg) = &self.starts[k];
@@ -196,6 +206,11 @@ impl SeriesPath {
 }
 
 impl TowMotion for SeriesPath {
+    fn breakpoints(&self) -> Vec<f64> {
+        // A cubic Hermite's acceleration jumps at its samples.
+        self.t.iter().copied().filter(|t| *t > 0.0).collect()
+    }
+
     fn state(&self, t: f64) -> VesselState {
         let n = self.t.len();
         let tc = t.clamp(self.t[0], self.t[n - 1]);

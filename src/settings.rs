@@ -27,6 +27,21 @@ pub struct SimSettings {
     /// keeps only the first and last, so memory does not grow with the run: observers see
     /// every step and shape as it is computed (what the CLI streams to disk).
     pub keep_history: bool,
+    /// Adaptive time stepping (`time_step` is then the first step); `None`: fixed steps.
+    pub adaptive: Option<AdaptiveSettings>,
+}
+
+/// Adaptive time stepping: the tolerances on a step's local error and the step's bounds.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AdaptiveSettings {
+    /// Tolerance on node positions, m.
+    pub position_tol: f64,
+    /// Tolerance on node tensions, N (infinite: not controlled).
+    pub tension_tol: f64,
+    /// Least step, s.
+    pub min_step: f64,
+    /// Largest step, s.
+    pub max_step: f64,
 }
 
 /// generalized-alpha's default high-frequency damping for a scene: 0.3 with bending (its fast
@@ -51,6 +66,7 @@ impl Default for SimSettings {
             max_step_cuts: 6,
             slack_tension: 0.0,
             keep_history: true,
+            adaptive: None,
         }
     }
 }

@@ -329,7 +329,14 @@ fn study_commands_write_their_tables_and_name_bad_input() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(o.stderr.is_empty(), "quiet: {}", String::from_utf8_lossy(&o.stderr));
     let csv = std::fs::read_to_string(dir.join("accuracy.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 4);
+    // Four fixed-step rows (2 grids x 2 effect sets), and per effect set one adaptive row for
+    // each default tolerance (0.1 and 0.01 m) on the scene's own grid.
+    assert_eq!(csv.lines().count(), 1 + 4 + 4);
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let tol_col = header.iter().position(|h| *h == "position_tol_m").unwrap();
+    let tols: Vec<&str> = csv.lines().skip(1).map(|l| l.split(',').nth(tol_col).unwrap()).collect();
+    assert_eq!(tols.iter().filter(|t| t.is_empty()).count(), 4, "{csv}");
+    assert_eq!(tols.iter().filter(|t| **t == "0.1" || **t == "0.01").count(), 4, "{csv}");
     for f in ["accuracy.md", "accuracy.svg", "accuracy.json"] {
         assert!(dir.join(f).exists(), "{f}");
     }

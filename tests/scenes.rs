@@ -346,3 +346,35 @@ fn a_grid_too_large_is_named_by_the_field_it_came_from() {
     v["discretisation"]["segment_length_m"] = 1e-6.into();
     expect_invalid(v, "discretisation.segment_length_m", "200000");
 }
+
+#[test]
+fn adaptive_steps_name_their_bad_fields() {
+    let with = |a: serde_json::Value| {
+        let mut v = reference();
+        v["discretisation"]["adaptive"] = a;
+        v
+    };
+    expect_named(with(serde_json::json!([0.05])), "discretisation.adaptive", "sequence");
+    expect_named(with(serde_json::json!({})), "discretisation.adaptive", "position_tol_m");
+    expect_invalid(
+        with(serde_json::json!({ "position_tol_m": -1 })),
+        "discretisation.adaptive.position_tol_m",
+        "greater than zero",
+    );
+    expect_invalid(
+        with(serde_json::json!({ "position_tol_m": 0.1, "tension_tol_n": 0 })),
+        "discretisation.adaptive.tension_tol_n",
+        "greater than zero",
+    );
+    expect_invalid(
+        with(serde_json::json!({ "position_tol_m": 0.1, "min_step_s": 5, "max_step_s": 1 })),
+        "discretisation.adaptive.max_step_s",
+        "at least min_step_s",
+    );
+    expect_invalid(
+        with(serde_json::json!({ "position_tol_m": 0.1, "min_step_s": 1e-9 })),
+        "discretisation.adaptive.min_step_s",
+        "steps over duration_s",
+    );
+    assert!(build(&with(serde_json::json!({ "position_tol_m": 0.1 }))).unwrap().settings.adaptive.is_some());
+}

@@ -168,3 +168,28 @@ fn sweep_shards_merge_into_the_whole_sweep() {
     assert!(sweep::merge(&dir).unwrap_err().contains("missing shards [3]"));
     assert!(sweep::svg(&whole, 1.0).starts_with("<svg"));
 }
+
+#[test]
+fn the_accuracy_study_has_adaptive_rows_beside_the_fixed_steps() {
+    let scene = small_turn();
+    let mut s = settings(&["reduced"]);
+    s.position_tols_m = vec![0.1, 0.01];
+    let report = run_accuracy(&scene, &s, &|_, _, _| {}).unwrap();
+    let adaptive: Vec<_> = report.rows.iter().filter(|r| r.position_tol_m.is_some()).collect();
+    assert_eq!(adaptive.len(), 2, "one row per tolerance and effect set");
+    // The fixed grid, the adaptive rows and the reference (every effect, outside the grid).
+    assert_eq!(report.rows.len(), 3 * 3 + 2 + 1);
+    for r in &adaptive {
+        assert_eq!(r.status, "completed");
+        assert_eq!(r.segments, scene.discretisation.segments.unwrap());
+        assert!(r.steps > 0 && r.tail_depth_max_m.is_finite());
+    }
+    // The tighter tolerance takes more steps.
+    assert!(adaptive[1].steps > adaptive[0].steps, "{} {}", adaptive[0].steps, adaptive[1].steps);
+    assert!(report.csv().lines().next().unwrap().ends_with("position_tol_m,steps"));
+    assert!(report.markdown().contains("adaptive to 0.01 m"));
+    let mut bad = s.clone();
+    bad.position_tols_m = vec![-1.0];
+    let err = run_accuracy(&scene, &bad, &|_, _, _| {}).unwrap_err().to_string();
+    assert!(err.contains("position_tols_m"), "{err}");
+}

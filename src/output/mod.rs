@@ -56,6 +56,9 @@ pub fn summary(info: &RunInfo<'_>, result: &SimResult) -> serde_json::Value {
         "steps": result.steps,
         "newton_iterations": result.newton_iterations,
         "step_cuts": result.step_cuts,
+        "rejected_steps": result.rejected_steps,
+        "least_step_s": result.least_step_s,
+        "largest_step_s": result.largest_step_s,
         "factorizations": result.factorizations,
         "wall_time_s": result.wall_time_s,
         "simulated_time_s": last.map(|r| r.t).unwrap_or(0.0),
@@ -126,6 +129,8 @@ pub struct TimeseriesRow {
     pub max_twist_rad_m: f64,
     /// Newton iterations of the step.
     pub newton_iterations: usize,
+    /// Length of the step that ended here, s.
+    pub time_step_s: f64,
 }
 
 impl From<&StepRecord> for TimeseriesRow {
@@ -147,6 +152,7 @@ impl From<&StepRecord> for TimeseriesRow {
             max_curvature_1_m: r.max_curvature,
             max_twist_rad_m: r.max_twist,
             newton_iterations: r.newton_iterations,
+            time_step_s: r.time_step_s,
         }
     }
 }

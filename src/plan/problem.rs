@@ -79,6 +79,8 @@ impl ProblemSpec {
         s.discretisation.nodes = None;
         s.discretisation.segment_length_m = None;
         s.discretisation.time_step_s = dt;
+        // The check runs at fixed steps (docs/problems.md), and so does its replay.
+        s.discretisation.adaptive = None;
         s.discretisation.duration_s = plan.duration();
         s.discretisation.output_interval_s = Some((plan.duration() / 20.0).max(dt));
         s.tow_point.start = None;

@@ -96,6 +96,7 @@ impl DiscretisationSpec {
             duration_s,
             output_interval_s: None,
             rho_infinity: None,
+            adaptive: None,
         }
     }
 }

@@ -13,9 +13,9 @@ use std::path::Path;
 use std::sync::Arc;
 
 pub use types::{
-    CableSpec, ClampedSpec, CurrentPoint, DiscretisationSpec, DrogueSpec, EndSpec, HoldSpec, KnotSpec, LegSpec,
-    SampleSpec, Scene, SectionSpec, SolverSpec, SpeedSpec, StartSpec, TailSpec, TowPointSpec, TurnDirection, TurnSpec,
-    WaterSpec,
+    AdaptiveSpec, CableSpec, ClampedSpec, CurrentPoint, DiscretisationSpec, DrogueSpec, EndSpec, HoldSpec, KnotSpec,
+    LegSpec, SampleSpec, Scene, SectionSpec, SolverSpec, SpeedSpec, StartSpec, TailSpec, TowPointSpec, TurnDirection,
+    TurnSpec, WaterSpec,
 };
 
 use crate::model::{
@@ -262,11 +262,38 @@ impl Scene {
         if !(0.0..=1.0).contains(&rho_infinity) {
             return Err(invalid("discretisation.rho_infinity", "high-frequency spectral radius must lie in [0, 1]"));
         }
-        // Bounds on what a run may ask for: steps, shapes and values written.
-        let steps = (d.duration_s / d.time_step_s).ceil();
+        let adaptive = match &d.adaptive {
+            None => None,
+            Some(a) => {
+                positive("discretisation.adaptive.position_tol_m", a.position_tol_m)?;
+                if let Some(t) = a.tension_tol_n {
+                    positive("discretisation.adaptive.tension_tol_n", t)?;
+                }
+                let min_step = a.min_step_s.unwrap_or(d.time_step_s / 8.0);
+                positive("discretisation.adaptive.min_step_s", min_step)?;
+                let max_step = a.max_step_s.unwrap_or(output_interval);
+                positive("discretisation.adaptive.max_step_s", max_step)?;
+                if max_step < min_step {
+                    return Err(invalid(
+                        "discretisation.adaptive.max_step_s",
+                        format!("must be at least min_step_s = {min_step} s (got {max_step} s)"),
+                    ));
+                }
+                Some(crate::settings::AdaptiveSettings {
+                    position_tol: a.position_tol_m,
+                    tension_tol: a.tension_tol_n.unwrap_or(f64::INFINITY),
+                    min_step,
+                    max_step,
+                })
+            }
+        };
+        // Bounds on what a run may ask for: steps, shapes and values written (with adaptive
+        // steps, as many as the least step allows).
+        let least_step = adaptive.as_ref().map_or(d.time_step_s, |a| a.min_step.min(d.time_step_s));
+        let steps = (d.duration_s / least_step).ceil();
         if steps > MAX_STEPS {
             return Err(invalid(
-                "discretisation.time_step_s",
+                if adaptive.is_some() { "discretisation.adaptive.min_step_s" } else { "discretisation.time_step_s" },
                 format!("{steps:.3e} steps over duration_s = {} s; at most {MAX_STEPS:.0e} (take a longer step or a shorter run)", d.duration_s),
             ));
         }
@@ -314,6 +341,7 @@ impl Scene {
             max_step_cuts: sv.max_step_cuts,
             slack_tension: sv.slack_tension_n,
             keep_history: true,
+            adaptive,
         };
         Ok(Setup { model, motion, settings, segments })
     }

@@ -334,6 +334,30 @@ pub struct DiscretisationSpec {
     /// the reduced model, 0.3 for the complete one, whose slack-taut snaps ring otherwise).
     #[serde(default)]
     pub rho_infinity: Option<f64>,
+    /// Adaptive time stepping: the step follows a local error estimate held within these
+    /// tolerances, and `time_step_s` is the first step (default: fixed steps).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptive: Option<AdaptiveSpec>,
+}
+
+/// Adaptive time stepping: the step follows an estimate of the error the run carries (each
+/// step's local error, summed per node and decaying over the settling time, cable length over
+/// tow speed), held under these tolerances; `time_step_s` is then the first step.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptiveSpec {
+    /// Tolerance on every node's position, m.
+    pub position_tol_m: f64,
+    /// Tolerance on every node's tension, N (default: none, positions only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tension_tol_n: Option<f64>,
+    /// Least step, s (default time_step_s / 8): a step this short is taken whatever its error
+    /// (a step cut for Newton's sake may be shorter still).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_step_s: Option<f64>,
+    /// Largest step, s (default: the output interval).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_step_s: Option<f64>,
 }
 
 /// Newton solver settings.

@@ -38,6 +38,8 @@ pub struct StepRecord {
     pub max_twist: f64,
     /// Newton iterations spent on this step (all sub-steps).
     pub newton_iterations: usize,
+    /// Length of the step that ended here, s (0 at the start).
+    pub time_step_s: f64,
 }
 
 /// The cable's shape at one output time.
@@ -138,6 +140,12 @@ pub struct SimResult {
     pub newton_iterations: usize,
     /// Step halvings.
     pub step_cuts: usize,
+    /// Adaptive steps refused for their error estimate (and taken again shorter).
+    pub rejected_steps: usize,
+    /// Shortest accepted step, s.
+    pub least_step_s: f64,
+    /// Longest accepted step, s.
+    pub largest_step_s: f64,
     /// LU factorisations of the Newton matrix.
     pub factorizations: usize,
     /// Wall time of the run, s.
@@ -156,6 +164,8 @@ pub struct StateView<'a> {
     pub disc: &'a AnyDisc,
     /// Unknowns in node order.
     pub y: &'a [f64],
+    /// Their rates, as the time scheme carries them (zero at the steady start).
+    pub ydot: &'a [f64],
     /// Node positions, m.
     pub positions: &'a [Vector3<f64>],
 }
@@ -222,6 +232,7 @@ fn record(
         max_curvature: kmax,
         max_twist: tw,
         newton_iterations: iters,
+        time_step_s: 0.0,
     };
     (rec, r)
 }
@@ -280,10 +291,203 @@ fn empty_result(nodes: usize) -> SimResult {
         steps: 0,
         newton_iterations: 0,
         step_cuts: 0,
+        rejected_steps: 0,
+        least_step_s: 0.0,
+        largest_step_s: 0.0,
         factorizations: 0,
         wall_time_s: 0.0,
         nodes,
         final_state: Vec::new(),
+    }
+}
+
+/// The error rate (in tolerances) above which a step is refused, where shortening helps.
+const REFUSE_RATE: f64 = 4.0;
+
+/// The error rate a new step aims at: below 1, so that a step grown to it is rarely refused.
+const AIM: f64 = 0.7;
+
+/// Growth below this factor is not worth a changed step (a factorisation, and some of
+/// generalized-alpha's accuracy at the change).
+const LEAST_GROWTH: f64 = 1.25;
+
+/// Node positions and tensions, as the error control measures a state.
+type Measured = (Vec<Vector3<f64>>, Vec<f64>);
+
+/// Error control for adaptive steps (see [`crate::settings::AdaptiveSettings`]).
+///
+/// **The estimate.** Each converged step's node positions and tensions are compared with their
+/// quadratic extrapolation from the last three accepted states: the difference is
+/// `y''' / 6 (t - t_(n-2)) (t - t_(n-1)) (t - t_n)`, from which the step's own local error (the
+/// trapezoidal family's `h^3 y''' / 12`) follows, a signed vector per node. The state's rates
+/// are not used: generalized-alpha's rates are its own, shifted within the step when
+/// `rho_infinity < 1`. The first two steps, with no history yet, are `time_step_s`.
+///
+/// **The error carried.** A towed cable forgets a disturbance over its settling time `tau`
+/// (cable length over tow speed). Each node carries the sum of its accepted local errors,
+/// decaying over `tau`; a step that would carry more than the tolerance is refused. The sum is
+/// signed: the errors of a steady forcing (a turn) add up, those of a transient (a kink of the
+/// tow point's acceleration running down the cable, axial ringing after a snap) change sign
+/// and do not, so they do not force the step down.
+///
+/// **The step.** The error rate is the part of a step's local error along the error already
+/// carried, per unit time, over `tau` (`lte tau / h`, in tolerances): what the run would carry
+/// if it kept on so. The next step aims the rate (or the carried error, if larger) at [`AIM`]:
+/// it grows as `tol^(1/2)`. Where shortening a step did not cut its rate as a smooth error's
+/// would, the step goes back to its length before and holds until the rate falls below 1.
+struct ErrorControl {
+    position_tol: f64,
+    tension_tol: f64,
+    min_step: f64,
+    max_step: f64,
+    tau: f64,
+    /// The last accepted states, oldest first: time, node positions, node tensions.
+    history: std::collections::VecDeque<(f64, Vec<Vector3<f64>>, Vec<f64>)>,
+    /// The last estimate's signed local errors per node, in tolerances.
+    delta: Measured,
+    /// The errors carried per node, in tolerances.
+    carried: Measured,
+    /// The rate, factor and step before the last shortening, until the step after it is judged.
+    shortened_from: Option<(f64, f64, f64)>,
+    /// Shortening did not cut the rate as a smooth error's would: hold the step.
+    stubborn: bool,
+}
+
+impl ErrorControl {
+    fn new(a: &crate::settings::AdaptiveSettings, model: &CableModel, speed: f64, duration: f64) -> Self {
+        let tau = (model.length() / speed.max(1.0)).min(duration.max(1.0));
+        Self {
+            position_tol: a.position_tol,
+            tension_tol: a.tension_tol,
+            min_step: a.min_step,
+            max_step: a.max_step,
+            tau,
+            history: Default::default(),
+            delta: Default::default(),
+            carried: Default::default(),
+            shortened_from: None,
+            stubborn: false,
+        }
+    }
+
+    /// The end of the next step from `t`: the proposed step within its bounds, shortened to
+    /// divide the time to `stop` (the next output time or breakpoint of the motion) into equal
+    /// steps, so the steps land on it and stay equal from one output interval to the next (a
+    /// changed step costs a factorisation).
+    fn target(&self, t: f64, proposed: f64, stop: f64) -> f64 {
+        let h = proposed.clamp(self.min_step, self.max_step);
+        let remaining = stop - t;
+        // A hair over a whole number of steps (round-off) is that number, not one more sliver.
+        let n = (remaining / h - 1e-6).ceil().max(1.0);
+        if n <= 1.0 {
+            stop
+        } else {
+            t + remaining / n
+        }
+    }
+
+    /// What the estimate needs of a state: its node positions and tensions.
+    fn measure(disc: &AnyDisc, model: &CableModel, y: &[f64], top: Vector3<f64>) -> Measured {
+        let r = disc.positions(model, y, top);
+        let tension = (0..r.len()).map(|j| disc.tension(y, j)).collect();
+        (r, tension)
+    }
+
+    /// Records an accepted state at `t`.
+    fn accept(&mut self, t: f64, measured: Measured) {
+        if self.history.len() == 3 {
+            self.history.pop_front();
+        }
+        self.history.push_back((t, measured.0, measured.1));
+    }
+
+    /// Estimates the signed local errors (in tolerances) of a step of length `h` to `t` with
+    /// these positions and tensions into `self.delta`; `false` while the history is too short.
+    fn estimate(&mut self, t: f64, h: f64, measured: &Measured) -> bool {
+        if self.history.len() < 3 {
+            return false;
+        }
+        let [(t0, r0, f0), (t1, r1, f1), (t2, r2, f2)] = [&self.history[0], &self.history[1], &self.history[2]];
+        // Lagrange weights of the quadratic through the three at t.
+        let w0 = (t - t1) * (t - t2) / ((t0 - t1) * (t0 - t2));
+        let w1 = (t - t0) * (t - t2) / ((t1 - t0) * (t1 - t2));
+        let w2 = (t - t0) * (t - t1) / ((t2 - t0) * (t2 - t1));
+        // The local error over the extrapolation's: (h^3 / 12) / (prod / 6).
+        let share = h * h * h / (2.0 * (t - t0) * (t - t1) * (t - t2));
+        let (r, f) = measured;
+        let (kp, kt) = (share / self.position_tol, share / self.tension_tol);
+        self.delta.0.clear();
+        self.delta.1.clear();
+        for j in 0..r.len() {
+            self.delta.0.push((r[j] - (r0[j] * w0 + r1[j] * w1 + r2[j] * w2)) * kp);
+            // An infinite tolerance (tensions not controlled) makes the tension's error 0.
+            self.delta.1.push((f[j] - (f0[j] * w0 + f1[j] * w1 + f2[j] * w2)) * kt);
+        }
+        true
+    }
+
+    /// Judges a converged step of length `h` with the estimate in `self.delta`: refuse it
+    /// (`None`: take it again shorter, by [`ErrorControl::refused_factor`]) or accept it,
+    /// carrying its errors, and propose the next step.
+    fn decide(&mut self, h: f64) -> Option<f64> {
+        let n = self.delta.0.len();
+        if self.carried.0.len() != n {
+            self.carried = (vec![Vector3::zeros(); n], vec![0.0; n]);
+        }
+        let decay = (-h / self.tau).exp();
+        // The error carried after this step, and the step's error along what is carried.
+        let (mut carried, mut along) = (0.0f64, 0.0f64);
+        for j in 0..n {
+            let (a, d) = (self.carried.0[j] * decay, self.delta.0[j]);
+            carried = carried.max((a + d).norm());
+            let an = a.norm();
+            if an > 0.0 {
+                along = along.max(d.dot(&a) / an);
+            }
+            let (a, d) = (self.carried.1[j] * decay, self.delta.1[j]);
+            carried = carried.max((a + d).abs());
+            along = along.max(d * a.signum());
+        }
+        let rate = along * self.tau / h;
+        // The first step after a shortening tells whether it helped: a smooth error's rate
+        // falls as the step squared, so at least as the step.
+        let mut undo = None;
+        if let Some((before, f, h_before)) = self.shortened_from.take() {
+            self.stubborn = rate > before * f;
+            if self.stubborn {
+                undo = Some(h_before);
+            }
+        }
+        let bounded = h <= self.min_step * (1.0 + 1e-9);
+        if !bounded && (carried > 1.0 || (rate > REFUSE_RATE && !self.stubborn)) {
+            let f = (AIM / rate.max(carried)).sqrt().clamp(0.25, 0.5);
+            self.shortened_from = Some((rate, f, h));
+            return None;
+        }
+        for j in 0..n {
+            self.carried.0[j] = self.carried.0[j] * decay + self.delta.0[j];
+            self.carried.1[j] = self.carried.1[j] * decay + self.delta.1[j];
+        }
+        let f = (AIM / rate.max(carried).max(1e-12)).sqrt();
+        if rate > 1.0 {
+            if self.stubborn || bounded {
+                // Shortening bought nothing: back to the step before it, and hold.
+                return Some(undo.unwrap_or(h).min(self.max_step));
+            }
+            let f = f.max(0.5);
+            self.shortened_from = Some((rate, f, h));
+            return Some((f * h).max(self.min_step));
+        }
+        self.stubborn = false;
+        if f >= LEAST_GROWTH && self.history.len() == 3 {
+            return Some((f.min(2.0) * h).min(self.max_step));
+        }
+        Some(h)
+    }
+
+    /// How far a refused step is shortened.
+    fn refused_factor(&self) -> f64 {
+        self.shortened_from.map(|(_, f, _)| f).unwrap_or(0.5)
     }
 }
 
@@ -356,7 +560,7 @@ pub fn simulate(
     result.extremes.add(&rec);
     result.records.push(rec);
     for o in observers.iter_mut() {
-        o.on_step(&rec, &StateView { disc: &disc, y: &y, positions: &r });
+        o.on_step(&rec, &StateView { disc: &disc, y: &y, ydot: &vec![0.0; y.len()], positions: &r });
         o.on_shape(&first_shape);
     }
     result.shapes.push(first_shape);
@@ -375,8 +579,35 @@ pub fn simulate(
     let mut next_output = settings.output_interval;
     let mut h = dt;
     let mut min_tension = rec.min_tension;
-    'steps: for k in 0..n_steps {
-        let t_target = ((k + 1) as f64 * dt).min(settings.duration);
+    // Adaptive steps: the controller (with its history) and its proposed next step.
+    let mut adaptive = settings.adaptive.as_ref().map(|a| {
+        let mut c = ErrorControl::new(a, model, vel0.norm(), settings.duration);
+        c.accept(0.0, ErrorControl::measure(&disc, model, &y, top0));
+        c
+    });
+    let mut proposed = dt;
+    let breakpoints = motion.breakpoints();
+    let (mut least_step, mut largest_step) = (f64::INFINITY, 0.0f64);
+    let mut k = 0;
+    'steps: loop {
+        let t_target = match &adaptive {
+            None if k < n_steps => ((k + 1) as f64 * dt).min(settings.duration),
+            None => break,
+            Some(_) if t >= settings.duration - 1e-9 * dt => break,
+            Some(c) => {
+                let next_break = breakpoints.iter().copied().find(|b| *b > t + 1e-9 * dt).unwrap_or(f64::INFINITY);
+                c.target(t, proposed, next_output.min(settings.duration).min(next_break))
+            }
+        };
+        k += 1;
+        let t_start = t;
+        // A step cut for Newton's sake grows back to the error control's proposal.
+        let planned = proposed;
+        if adaptive.is_some() {
+            // The target, not the proposal, sets the step: it lands on the next stop.
+            h = t_target - t;
+        }
+        let mut t_target = t_target;
         let mut iters = 0;
         let mut cuts = 0;
         while t < t_target - 1e-12 * dt {
@@ -388,13 +619,35 @@ pub fn simulate(
             match stepper.step(&y, &ydot, h, top, &mut y_new, &mut ydot_new) {
                 Ok(it) => {
                     iters += it;
+                    if let Some(c) = adaptive.as_mut() {
+                        let measured = ErrorControl::measure(&disc, model, &y_new, pos);
+                        let judged = c.estimate(t + h, h, &measured).then(|| c.decide(h));
+                        match judged {
+                            Some(None) => {
+                                // Refused: the state stays at t; try again shorter.
+                                result.rejected_steps += 1;
+                                h = (c.refused_factor() * h).max(c.min_step);
+                                t_target = t + h;
+                                continue;
+                            }
+                            Some(Some(next)) => {
+                                proposed = if cuts > 0 { next.max((2.0 * h).min(planned)) } else { next }
+                            }
+                            // No estimate yet (the first two steps): the step stays.
+                            None => proposed = if cuts > 0 { (2.0 * h).min(planned) } else { h },
+                        }
+                        c.accept(t + h, measured);
+                        t_target = t + h;
+                    }
                     // Land exactly on the target: a sum of steps drifts by round-off, and the
                     // sliver of a step it would leave makes the rates (y - y_n) / h blow up.
                     t = if t_target - (t + h) <= 1e-6 * dt { t_target } else { t + h };
                     std::mem::swap(&mut y, &mut y_new);
                     std::mem::swap(&mut ydot, &mut ydot_new);
                     result.steps += 1;
-                    h = (2.0 * h).min(dt);
+                    least_step = least_step.min(h);
+                    largest_step = largest_step.max(h);
+                    h = if adaptive.is_some() { proposed } else { (2.0 * h).min(dt) };
                     // Slack: the reduced model loses its transverse stiffness.
                     let (mut tmin, mut jmin) = (f64::INFINITY, 0);
                     for j in 0..nodes {
@@ -428,23 +681,28 @@ pub fn simulate(
                         break 'steps;
                     }
                     h *= 0.5;
+                    if adaptive.is_some() {
+                        t_target = t + h;
+                    }
                 }
             }
         }
         result.newton_iterations += iters;
         let (top, _) = tow_point(motion, model, t);
-        let (rec, r) = record(model, &disc, &y, t, top, iters);
+        let (mut rec, r) = record(model, &disc, &y, t, top, iters);
+        rec.time_step_s = t - t_start;
         result.extremes.add(&rec);
         for o in observers.iter_mut() {
-            o.on_step(&rec, &StateView { disc: &disc, y: &y, positions: &r });
+            o.on_step(&rec, &StateView { disc: &disc, y: &y, ydot: &ydot, positions: &r });
         }
         let stop = observers.iter().any(|o| o.should_stop());
-        if t >= next_output - 1e-9 * dt || k + 1 == n_steps || stop {
+        let last = t >= settings.duration - 1e-12 * dt;
+        if t >= next_output - 1e-9 * dt || last || stop {
             let sh = shape(&disc, &y, t, &r);
             for o in observers.iter_mut() {
                 o.on_shape(&sh);
             }
-            if keep || k + 1 == n_steps || stop {
+            if keep || last || stop {
                 result.shapes.push(sh);
             }
             outputs_done = outputs_done.max((t / settings.output_interval + 1e-9).floor() + 1.0);
@@ -471,7 +729,7 @@ pub fn simulate(
             }
             result.records.push(rec);
             for o in observers.iter_mut() {
-                o.on_step(&rec, &StateView { disc: &disc, y: &y, positions: &r });
+                o.on_step(&rec, &StateView { disc: &disc, y: &y, ydot: &ydot, positions: &r });
             }
         }
         let sh = shape(&disc, &y, t, &r);
@@ -485,6 +743,10 @@ pub fn simulate(
         result.status = Status::Completed;
     }
     result.factorizations = stepper.factorizations;
+    if result.steps > 0 {
+        result.least_step_s = least_step;
+        result.largest_step_s = largest_step;
+    }
     result.final_state = y;
     result.wall_time_s = start.elapsed().as_secs_f64();
     for o in observers.iter_mut() {

@@ -39,6 +39,10 @@ pub struct AccuracySettings {
     /// The reference's effect set (default `all`).
     #[serde(default)]
     pub reference_effects: Option<String>,
+    /// Position tolerances of adaptive runs, m, each run for every effect set on the scene's
+    /// own segments from its `time_step_s` (default 0.1 and 0.01; `[0]` for none).
+    #[serde(default)]
+    pub position_tols_m: Vec<f64>,
 }
 
 impl AccuracySettings {
@@ -55,6 +59,13 @@ impl AccuracySettings {
         if self.effect_sets.is_empty() {
             self.effect_sets = EffectSet::defaults().into_iter().map(|s| s.name).collect();
         }
+        if self.position_tols_m.is_empty() {
+            self.position_tols_m = vec![0.1, 0.01];
+        }
+        // `[0]` asks for no adaptive rows.
+        if self.position_tols_m == [0.0] {
+            self.position_tols_m.clear();
+        }
         self
     }
 
@@ -69,6 +80,9 @@ impl AccuracySettings {
         }
         if let Some(dt) = self.time_steps_s.iter().find(|dt| !(dt.is_finite() && **dt > 0.0)) {
             return bad("time_steps_s", format!("time steps must be positive (got {dt})"));
+        }
+        if let Some(t) = self.position_tols_m.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
+            return bad("position_tols_m", format!("tolerances must be positive (got {t})"));
         }
         for s in self.effect_sets.iter().chain(&self.reference_effects) {
             EffectSet::parse(s)?;
@@ -102,8 +116,12 @@ pub struct AccuracyRow {
     pub effects: String,
     /// Segments.
     pub segments: usize,
-    /// Time step, s.
+    /// Time step, s (with adaptive steps, the first).
     pub time_step_s: f64,
+    /// Position tolerance of an adaptive run, m (`None`: fixed steps).
+    pub position_tol_m: Option<f64>,
+    /// Steps taken (accepted).
+    pub steps: usize,
     /// Wall time of the run, s.
     pub wall_time_s: f64,
     /// `completed`, or where and why it failed.
@@ -145,9 +163,23 @@ struct Outcome {
     s: Vec<f64>,
 }
 
-fn simulate(scene: &Scene, segments: usize, dt: f64, set: &EffectSet) -> Result<Outcome, SceneError> {
-    let v = variant(scene, &set.effects, Some(segments), Some(dt));
-    let result = run(&v, None)?;
+/// One configuration of the study: effect set, segments, time step, adaptive tolerance.
+type Config = (EffectSet, usize, f64, Option<f64>);
+
+/// The scene of a configuration: fixed steps, or adaptive ones to a position tolerance.
+fn config_scene(scene: &Scene, (set, n, dt, tol): &Config) -> Scene {
+    let mut v = variant(scene, &set.effects, Some(*n), Some(*dt));
+    v.discretisation.adaptive = tol.map(|t| crate::scene::AdaptiveSpec {
+        position_tol_m: t,
+        tension_tol_n: None,
+        min_step_s: None,
+        max_step_s: None,
+    });
+    v
+}
+
+fn simulate(v: &Scene) -> Result<Outcome, SceneError> {
+    let result = run(v, None)?;
     let s = result.shapes.last().map(|sh| sh.s.clone()).unwrap_or_default();
     Ok(Outcome { result, s })
 }
@@ -230,21 +262,27 @@ pub fn run_accuracy(
 ) -> Result<AccuracyReport, SceneError> {
     settings.validate()?;
     let (rn, rdt, rset) = settings.reference();
-    let mut configs: Vec<(EffectSet, usize, f64)> = Vec::new();
+    let mut configs: Vec<Config> = Vec::new();
     for set in settings.sets() {
         for &n in &settings.segments {
             for &dt in &settings.time_steps_s {
-                configs.push((set.clone(), n, dt));
+                configs.push((set.clone(), n, dt, None));
             }
         }
+        let own = scene.discretisation.segments.unwrap_or(100).max(2);
+        for &tol in &settings.position_tols_m {
+            configs.push((set.clone(), own, scene.discretisation.time_step_s, Some(tol)));
+        }
     }
-    let ref_index = configs.iter().position(|(s, n, dt)| s.effects == rset.effects && *n == rn && *dt == rdt);
+    let ref_index =
+        configs.iter().position(|(s, n, dt, tol)| s.effects == rset.effects && *n == rn && *dt == rdt && tol.is_none());
     if ref_index.is_none() {
-        configs.push((rset.clone(), rn, rdt));
+        configs.push((rset.clone(), rn, rdt, None));
     }
     // Every configuration must build before anything runs.
-    for (set, n, dt) in &configs {
-        variant(scene, &set.effects, Some(*n), Some(*dt)).build().map_err(|e| match e {
+    for c in &configs {
+        let set = &c.0;
+        config_scene(scene, c).build().map_err(|e| match e {
             SceneError::Invalid { path, reason } => {
                 SceneError::Invalid { path: format!("{} ({path})", set.name), reason }
             }
@@ -255,10 +293,15 @@ pub fn run_accuracy(
     let total = configs.len();
     let outcomes: Vec<Outcome> = configs
         .par_iter()
-        .map(|(set, n, dt)| {
-            let o = simulate(scene, *n, *dt, set).expect("built above");
+        .map(|c| {
+            let o = simulate(&config_scene(scene, c)).expect("built above");
             let k = done.fetch_add(1, Ordering::SeqCst) + 1;
-            progress(k, total, &format!("{} {n} segments dt {dt} s", set.name));
+            let (set, n, dt, tol) = c;
+            let steps = match tol {
+                Some(t) => format!("adaptive to {t} m"),
+                None => format!("dt {dt} s"),
+            };
+            progress(k, total, &format!("{} {n} segments {steps}", set.name));
             o
         })
         .collect();
@@ -269,12 +312,14 @@ pub fn run_accuracy(
         .zip(&outcomes)
         .enumerate()
         .filter(|(i, _)| ref_index.is_some() || *i != ri)
-        .map(|(i, ((set, n, dt), o))| {
+        .map(|(i, ((set, n, dt, tol), o))| {
             let e = errors(o, reference);
             AccuracyRow {
                 effects: set.name.clone(),
                 segments: *n,
                 time_step_s: *dt,
+                position_tol_m: *tol,
+                steps: o.result.steps,
                 wall_time_s: o.result.wall_time_s,
                 status: match &o.result.failure {
                     None => "completed".into(),
@@ -300,6 +345,8 @@ pub fn run_accuracy(
                 effects: rset.name.clone(),
                 segments: rn,
                 time_step_s: rdt,
+                position_tol_m: None,
+                steps: o.result.steps,
                 wall_time_s: o.result.wall_time_s,
                 status: "completed (reference)".into(),
                 tail_depth_max_m: 0.0,
@@ -336,10 +383,10 @@ pub fn run_accuracy(
 impl AccuracyReport {
     /// The table as CSV.
     pub fn csv(&self) -> String {
-        let mut out = String::from("effects,segments,time_step_s,wall_time_s,status,tail_depth_max_m,tail_depth_rms_m,tow_tension_max_n,tow_tension_rms_n,tow_tension_max_pct,shape_end_m,reference,pareto\n");
+        let mut out = String::from("effects,segments,time_step_s,wall_time_s,status,tail_depth_max_m,tail_depth_rms_m,tow_tension_max_n,tow_tension_rms_n,tow_tension_max_pct,shape_end_m,reference,pareto,position_tol_m,steps\n");
         for r in &self.rows {
             out.push_str(&format!(
-                "{},{},{},{:.4},\"{}\",{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{},{}\n",
+                "{},{},{},{:.4},\"{}\",{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{},{}\n",
                 r.effects,
                 r.segments,
                 r.time_step_s,
@@ -352,7 +399,9 @@ impl AccuracyReport {
                 r.tow_tension_max_pct,
                 r.shape_end_m,
                 r.reference,
-                r.pareto
+                r.pareto,
+                r.position_tol_m.map(|t| t.to_string()).unwrap_or_default(),
+                r.steps
             ));
         }
         out
@@ -371,8 +420,8 @@ impl AccuracyReport {
             rayon::current_num_threads(),
             rayon::current_num_threads(),
         );
-        out.push_str("| effects | segments | dt (s) | wall (s) | tail depth max (m) | tail depth RMS (m) | tow tension max (N) | max (%) | tow tension RMS (N) | shape at end (m) | front |\n");
-        out.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
+        out.push_str("| effects | segments | dt (s) | steps | wall (s) | tail depth max (m) | tail depth RMS (m) | tow tension max (N) | max (%) | tow tension RMS (N) | shape at end (m) | front |\n");
+        out.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
         for r in &self.rows {
             let front = if r.reference {
                 "reference"
@@ -381,12 +430,16 @@ impl AccuracyReport {
             } else {
                 ""
             };
+            let dt = match r.position_tol_m {
+                Some(t) => format!("adaptive to {} m", short(t)),
+                None => short(r.time_step_s),
+            };
             if r.status.starts_with("completed") {
                 out.push_str(&format!(
-                    "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.2} | {:.1} | {:.3} | {front} |\n",
+                    "| {} | {} | {dt} | {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.2} | {:.1} | {:.3} | {front} |\n",
                     r.effects,
                     r.segments,
-                    short(r.time_step_s),
+                    r.steps,
                     r.wall_time_s,
                     r.tail_depth_max_m,
                     r.tail_depth_rms_m,
@@ -397,12 +450,8 @@ impl AccuracyReport {
                 ));
             } else {
                 out.push_str(&format!(
-                    "| {} | {} | {} | {:.3} | {} | | | | | | |\n",
-                    r.effects,
-                    r.segments,
-                    short(r.time_step_s),
-                    r.wall_time_s,
-                    r.status
+                    "| {} | {} | {dt} | {} | {:.3} | {} | | | | | | |\n",
+                    r.effects, r.segments, r.steps, r.wall_time_s, r.status
                 ));
             }
         }
@@ -438,6 +487,17 @@ impl AccuracyReport {
                     color: COLOURS[i % COLOURS.len()],
                     dashed: false,
                 })
+                .chain(std::iter::once(Series {
+                    label: "adaptive steps (any set)".into(),
+                    points: self
+                        .rows
+                        .iter()
+                        .filter(|r| r.position_tol_m.is_some() && r.status == "completed")
+                        .map(|r| (r.wall_time_s, pick(r)))
+                        .collect(),
+                    color: "#000",
+                    dashed: false,
+                }))
                 .collect();
             let mut front: Vec<(f64, f64)> =
                 self.rows.iter().filter(|r| r.pareto && !r.reference).map(|r| (r.wall_time_s, pick(r))).collect();

@@ -61,6 +61,7 @@ pub fn reference_tow(speed: f64, segments: usize, effects: &[&str]) -> Scene {
             duration_s: 100.0,
             output_interval_s: None,
             rho_infinity: None,
+            adaptive: None,
         },
         effects: effects.iter().map(|s| towcable::model::Effect::from_name(s).expect("a known effect")).collect(),
         solver: SolverSpec::default(),

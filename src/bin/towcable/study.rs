@@ -44,6 +44,10 @@ pub enum Study {
         /// The reference's effect set (default: all).
         #[arg(long)]
         reference_effects: Option<String>,
+        /// Position tolerances of adaptive runs in m, comma-separated, each run for every effect
+        /// set on the scene's own segments (default: 0.1,0.01; 0 for none).
+        #[arg(long, value_delimiter = ',')]
+        position_tols: Vec<f64>,
     },
     /// Is the reduced model good enough? For a SCENE: reduced, complete and each effect alone
     /// (DIR/reduced.csv, .md, .svg, .json). For a PROBLEM: plan reduced, check with both; and
@@ -134,6 +138,7 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
             reference_segments,
             reference_time_step,
             reference_effects,
+            position_tols,
         } => {
             let sc = Scene::from_file(&scene).map_err(|e| bad_input(&scene, e))?;
             let mut s: accuracy::AccuracySettings = match &settings {
@@ -153,6 +158,9 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
             }
             if !effects.is_empty() {
                 s.effect_sets = effects;
+            }
+            if !position_tols.is_empty() {
+                s.position_tols_m = position_tols;
             }
             s.reference_segments = reference_segments.or(s.reference_segments);
             s.reference_time_step_s = reference_time_step.or(s.reference_time_step_s);

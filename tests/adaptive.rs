@@ -1,0 +1,197 @@
+//! Adaptive time steps: the error against a converged run stays near the tolerance asked for,
+//! the work grows as the tolerance to the power -1/2, the step falls through a snap and grows
+//! back, refused steps leave no trace, and output times are hit exactly.
+
+use towcable::sim::{self, SimResult, Status};
+use towcable::Scene;
+
+fn shipped(name: &str, edit: impl FnOnce(&mut serde_json::Value)) -> Scene {
+    let path = format!("{}/problems/{name}", env!("CARGO_MANIFEST_DIR"));
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    v.as_object_mut().unwrap().remove("$schema");
+    edit(&mut v);
+    Scene::from_json(&v.to_string()).unwrap()
+}
+
+fn run(scene: &Scene) -> SimResult {
+    let setup = scene.build().unwrap();
+    let mut settings = setup.settings.clone();
+    settings.keep_history = true;
+    sim::simulate(&setup.model, setup.motion.as_ref(), &settings, setup.segments, &mut [])
+}
+
+/// The largest distance between the two runs' nodes at the output times both saved, m.
+fn position_gap(a: &SimResult, b: &SimResult) -> f64 {
+    let mut worst = 0.0f64;
+    for sa in &a.shapes {
+        if let Some(sb) = b.shapes.iter().find(|s| (s.t - sa.t).abs() < 1e-9) {
+            for (p, q) in sa.r.iter().zip(&sb.r) {
+                worst = worst.max(((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt());
+            }
+        }
+    }
+    worst
+}
+
+fn u_turn(edit: impl FnOnce(&mut serde_json::Value)) -> Scene {
+    shipped("u-turn.json", |v| {
+        v["discretisation"]["segments"] = 50.into();
+        edit(v)
+    })
+}
+
+#[test]
+fn the_u_turn_meets_its_position_tolerance_and_the_work_grows_as_its_square_root() {
+    let reference = run(&u_turn(|v| v["discretisation"]["time_step_s"] = 0.05.into()));
+    assert_eq!(reference.status, Status::Completed);
+    let mut steps = Vec::new();
+    for tol in [0.1, 0.01, 0.001] {
+        let r = run(&u_turn(|v| {
+            v["discretisation"]["time_step_s"] = 1.0.into();
+            v["discretisation"]["adaptive"] = serde_json::json!({ "position_tol_m": tol });
+        }));
+        assert_eq!(r.status, Status::Completed, "{:?}", r.failure);
+        let gap = position_gap(&r, &reference);
+        eprintln!("tolerance {tol} m: true error {gap:.4} m in {} steps ({} refused)", r.steps, r.rejected_steps);
+        assert!(gap <= 3.0 * tol, "tolerance {tol}: error {gap}");
+        assert!(gap >= tol / 10.0, "tolerance {tol}: error {gap}, the steps far shorter than needed");
+        steps.push(r.steps as f64);
+    }
+    // Second order: a tenth of the tolerance costs about sqrt(10) = 3.2 times the steps.
+    let slope = (steps[2] / steps[0]).ln() / 100f64.ln();
+    assert!((0.35..=0.75).contains(&slope), "work grows as tol^-{slope:.2}");
+}
+
+#[test]
+fn the_step_falls_through_the_snap_of_the_crash_stop_and_grows_back() {
+    let edit = |v: &mut serde_json::Value| {
+        v["discretisation"]["duration_s"] = 240.into();
+    };
+    let fixed = run(&shipped("stop-full.json", |v| {
+        edit(v);
+        v["discretisation"]["time_step_s"] = 0.1.into();
+    }));
+    let tol = (0.05, 100.0);
+    let r = run(&shipped("stop-full.json", |v| {
+        edit(v);
+        v["discretisation"]["adaptive"] = serde_json::json!({ "position_tol_m": tol.0, "tension_tol_n": tol.1 });
+    }));
+    assert_eq!(r.status, Status::Completed, "{:?}", r.failure);
+    let steps = |from: f64, to: f64| r.records.iter().filter(move |x| x.t > from && x.t <= to).map(|x| x.time_step_s);
+    let before = steps(40.0, 60.0).fold(f64::INFINITY, f64::min);
+    let snap = steps(60.0, 80.0).fold(f64::INFINITY, f64::min);
+    let after = steps(200.0, 240.0).fold(f64::INFINITY, f64::min);
+    eprintln!(
+        "steps: {before:.3} s before the stop, {snap:.3} s in the snap, {after:.3} s after; {} refused",
+        r.rejected_steps
+    );
+    assert!(snap <= before / 10.0 && snap <= after / 10.0, "{before} {snap} {after}");
+    let (a, b) = (&r.extremes, &fixed.extremes);
+    for k in 0..2 {
+        assert!(
+            (a.tail_depth_m[k] - b.tail_depth_m[k]).abs() <= tol.0,
+            "tail depth {:?} {:?}",
+            a.tail_depth_m,
+            b.tail_depth_m
+        );
+        assert!(
+            (a.tow_tension_n[k] - b.tow_tension_n[k]).abs() <= tol.1,
+            "tow tension {:?} {:?}",
+            a.tow_tension_n,
+            b.tow_tension_n
+        );
+    }
+}
+
+#[test]
+fn refused_steps_leave_no_trace_and_outputs_land_on_their_times() {
+    let r = run(&u_turn(|v| {
+        v["discretisation"]["time_step_s"] = 1.0.into();
+        v["discretisation"]["output_interval_s"] = 7.0.into();
+        v["discretisation"]["adaptive"] = serde_json::json!({ "position_tol_m": 0.001 });
+    }));
+    assert_eq!(r.status, Status::Completed);
+    assert!(r.rejected_steps > 0, "the case must refuse steps to test them");
+    // Each accepted step starts where the last one ended: a refused attempt moved nothing.
+    for w in r.records.windows(2) {
+        assert!(w[1].t > w[0].t);
+        assert!((w[1].t - w[0].t - w[1].time_step_s).abs() <= 1e-9 * w[1].t, "{} -> {}", w[0].t, w[1].t);
+    }
+    let (least, largest) =
+        r.records[1..].iter().fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(x.time_step_s), b.max(x.time_step_s)));
+    assert_eq!((r.least_step_s, r.largest_step_s), (least, largest));
+    // Outputs at exact multiples of the interval, and the run's end.
+    for (k, s) in r.shapes.iter().enumerate() {
+        let expected = if k + 1 == r.shapes.len() { 900.0 } else { 7.0 * k as f64 };
+        assert_eq!(s.t, expected, "shape {k}");
+    }
+    // The same run again gives the same steps: nothing carried over from a refused attempt
+    // depends on anything but the run.
+    let again = run(&u_turn(|v| {
+        v["discretisation"]["time_step_s"] = 1.0.into();
+        v["discretisation"]["output_interval_s"] = 7.0.into();
+        v["discretisation"]["adaptive"] = serde_json::json!({ "position_tol_m": 0.001 });
+    }));
+    assert_eq!(again.steps, r.steps);
+    assert_eq!(again.final_state, r.final_state);
+}
+
+/// Every accepted state, with its rates, as the run handed them to its observers.
+#[derive(Default)]
+struct Keep(Vec<(f64, Vec<f64>, Vec<f64>)>);
+
+impl sim::Observer for Keep {
+    fn on_step(&mut self, rec: &sim::StepRecord, s: &sim::StateView<'_>) {
+        self.0.push((rec.t, s.y.to_vec(), s.ydot.to_vec()));
+    }
+}
+
+#[test]
+fn each_accepted_step_is_one_step_from_the_state_before_it() {
+    use nalgebra::Vector3;
+    use towcable::disc::{AnyDisc, Boundary, Grid};
+    let scene = u_turn(|v| {
+        v["discretisation"]["time_step_s"] = 1.0.into();
+        v["discretisation"]["duration_s"] = 720.into();
+        v["discretisation"]["adaptive"] = serde_json::json!({ "position_tol_m": 0.001 });
+    });
+    let setup = scene.build().unwrap();
+    let (model, motion, settings) = (&setup.model, setup.motion.as_ref(), &setup.settings);
+    let mut keep = Keep::default();
+    let r = sim::simulate(model, motion, settings, setup.segments, &mut [&mut keep]);
+    assert_eq!(r.status, Status::Completed);
+    assert!(r.rejected_steps > 0, "the case must refuse steps to test them");
+    // Replay each accepted step from the state before it with a fresh stepper: a refused
+    // attempt that had touched the state (or its rates) would show here.
+    let disc = AnyDisc::new(model, Grid::new(model, setup.segments));
+    let mut stepper = sim::Stepper::new(
+        model,
+        disc,
+        settings.rho_infinity,
+        settings.newton_tolerance,
+        settings.max_newton_iterations,
+    );
+    let y0 = &keep.0[0].1;
+    let t_ref = (0..model_nodes(&stepper)).map(|j| stepper.disc.tension(y0, j)).fold(1.0f64, f64::max);
+    let m_ref = stepper.disc.moment_scale(y0);
+    let speed = (motion.state(0.0).vx.hypot(motion.state(0.0).vy)).max(motion.state(720.0).speed).max(1.0);
+    stepper.set_scales(speed, t_ref, m_ref);
+    let n = y0.len();
+    let (mut y, mut ydot) = (vec![0.0; n], vec![0.0; n]);
+    let mut worst = 0.0f64;
+    for w in keep.0.windows(2) {
+        let ((t0, y0, yd0), (t1, y1, _)) = (&w[0], &w[1]);
+        let s = motion.state(*t1);
+        let top = Boundary::new(Vector3::new(s.vx, s.vy, s.vz), s.heave - model.tow_depth);
+        stepper.step(y0, yd0, t1 - t0, top, &mut y, &mut ydot).unwrap();
+        for k in 0..n {
+            worst = worst.max((y[k] - y1[k]).abs() / (1.0 + y1[k].abs()));
+        }
+    }
+    eprintln!("{} steps replayed, largest relative difference {worst:.2e}", keep.0.len() - 1);
+    assert!(worst < 1e-6, "{worst}");
+}
+
+fn model_nodes(stepper: &sim::Stepper<'_>) -> usize {
+    stepper.disc.grid().nodes()
+}
