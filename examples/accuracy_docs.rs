@@ -23,7 +23,11 @@ fn root(p: &str) -> String {
 fn accuracy_summary(r: &AccuracyReport, scene: &Scene) -> String {
     let n0 = scene.discretisation.segments.unwrap_or(100);
     let dt0 = scene.discretisation.time_step_s;
-    let at = |set: &str| r.rows.iter().find(|x| x.effects == set && x.segments == n0 && x.time_step_s == dt0);
+    // The fixed-step row of an effect set on the scene's own grid (adaptive rows start there too).
+    let fixed_own = |x: &&towcable::study::accuracy::AccuracyRow| {
+        x.segments == n0 && x.time_step_s == dt0 && x.position_tol_m.is_none()
+    };
+    let at = |set: &str| r.rows.iter().filter(fixed_own).find(|x| x.effects == set);
     let mut out = String::new();
     if let Some(base) = at("reduced") {
         let dt0s = short(dt0);
@@ -41,7 +45,7 @@ fn accuracy_summary(r: &AccuracyReport, scene: &Scene) -> String {
                 base.status
             );
         }
-        for x in r.rows.iter().filter(|x| x.segments == n0 && x.time_step_s == dt0 && x.effects != "reduced") {
+        for x in r.rows.iter().filter(fixed_own).filter(|x| x.effects != "reduced") {
             let _ = writeln!(
                 out,
                 "- {}: {}; tail depth error {:.2} m, tow tension {:.2} %{}.",
@@ -67,13 +71,7 @@ fn accuracy_summary(r: &AccuracyReport, scene: &Scene) -> String {
             out,
             "- The cheapest run within {label} of the reference's tail depth: {}.",
             match best {
-                Some(x) => format!(
-                    "{}, {} segments, {} s ({:.3} s)",
-                    x.effects,
-                    x.segments,
-                    short(x.time_step_s),
-                    x.wall_time_s
-                ),
+                Some(x) => format!("{}, {} segments, {} ({:.3} s)", x.effects, x.segments, steps_of(x), x.wall_time_s),
                 None => "none in the grid".into(),
             }
         );
@@ -82,12 +80,55 @@ fn accuracy_summary(r: &AccuracyReport, scene: &Scene) -> String {
         .rows
         .iter()
         .filter(|x| !x.status.starts_with("completed"))
-        .map(|x| format!("{} {} x {} s", x.effects, x.segments, short(x.time_step_s)))
+        .map(|x| format!("{} {} segments, {}", x.effects, x.segments, steps_of(x)))
         .collect();
     if !failed.is_empty() {
         let _ = writeln!(out, "- Runs that did not complete: {} (errors measured while they ran).", failed.join(", "));
     }
+    // Adaptive steps against the fixed steps of the same effects and grid.
+    for x in r.rows.iter().filter(|x| x.position_tol_m.is_some() && x.status == "completed") {
+        let fixed = r
+            .rows
+            .iter()
+            .filter(|y| {
+                y.effects == x.effects
+                    && y.segments == x.segments
+                    && y.position_tol_m.is_none()
+                    && y.status == "completed"
+                    && !y.reference
+            })
+            .filter(|y| y.tail_depth_max_m <= x.tail_depth_max_m)
+            .min_by(|a, b| a.wall_time_s.total_cmp(&b.wall_time_s));
+        let _ = writeln!(
+            out,
+            "- {}, {} segments, {}: {} steps, {:.3} s, tail depth error {:.3} m; {}.",
+            x.effects,
+            x.segments,
+            steps_of(x),
+            x.steps,
+            x.wall_time_s,
+            x.tail_depth_max_m,
+            match fixed {
+                Some(y) => format!(
+                    "the cheapest fixed step as accurate on that grid is {} s ({} steps, {:.3} s, {:.2}x the time)",
+                    short(y.time_step_s),
+                    y.steps,
+                    y.wall_time_s,
+                    y.wall_time_s / x.wall_time_s.max(1e-9)
+                ),
+                None => "no fixed step of the study on that grid is as accurate".into(),
+            }
+        );
+    }
     out
+}
+
+/// How a row stepped: its fixed step, or its tolerance.
+fn steps_of(x: &towcable::study::accuracy::AccuracyRow) -> String {
+    match x.position_tol_m {
+        Some(t) => format!("adaptive to {} m", short(t)),
+        None => format!("{} s", short(x.time_step_s)),
+    }
 }
 
 fn reduced_summary(r: &ReducedReport) -> String {
