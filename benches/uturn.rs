@@ -66,8 +66,9 @@ fn newton_parts(c: &mut Criterion) {
 }
 
 /// Adaptive steps against fixed ones: the u-turn on 50 segments at a 0.05 m tolerance, against
-/// the largest fixed step whose error stays under 0.05 m (3.4 s, measured against a 0.05 s run)
-/// and the shipped 0.5 s; the complete crash stop adaptive against the shipped fixed 0.5 s.
+/// the largest fixed step whose error stays under 0.05 m (900/284 = 3.17 s: 0.0488 m at 72 output
+/// times against a run 64 times finer) and the shipped 0.5 s; the complete crash stop adaptive
+/// against the fixed steps that run through it (the shipped 0.5 s, and 1 s).
 fn adaptive(c: &mut Criterion) {
     let mut g = c.benchmark_group("adaptive");
     g.sample_size(10);
@@ -93,15 +94,16 @@ fn adaptive(c: &mut Criterion) {
             }),
         ),
         (
-            "u-turn 50 segments, fixed 3.4 s",
+            "u-turn 50 segments, fixed 3.17 s",
             scene("u-turn", &|d| {
                 d.segments = Some(50);
-                d.time_step_s = 3.4;
+                d.time_step_s = 900.0 / 284.0;
             }),
         ),
         ("u-turn 50 segments, fixed 0.5 s", scene("u-turn", &|d| d.segments = Some(50))),
         ("stop-full, adaptive to 0.05 m and 100 N", scene("stop-full", &|d| d.adaptive = Some(tol(0.05, Some(100.0))))),
         ("stop-full, fixed 0.5 s", scene("stop-full", &|_| {})),
+        ("stop-full, fixed 1 s", scene("stop-full", &|d| d.time_step_s = 1.0)),
     ];
     for (name, setup) in &cases {
         g.bench_function(*name, |b| {
