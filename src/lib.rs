@@ -41,7 +41,9 @@
 //! ## The discretisation
 //! The box scheme of Ablow and Schechter in space (fluxes differenced across a cell, loads at the
 //! cell centre: second order), generalized-alpha in time (second order, A-stable, with the
-//! high-frequency damping `rho_infinity` exposed). The complete model is staggered: forces at
+//! high-frequency damping `rho_infinity` exposed; its rates stand for the derivative at
+//! `t_n + (alpha_f - alpha_m) h`, so a changed step starts from rates shifted to its length, which
+//! keeps variable steps second order). The complete model is staggered: forces at
 //! nodes, moments at cell centres, which removes the centred box's checkerboard mode where the
 //! bending boundary layer `sqrt(EI/T)` is thinner than a cell. Each step is solved by Newton with
 //! the exact Jacobian (hand-coded for the reduced model, forward-mode dual numbers for the

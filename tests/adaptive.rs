@@ -179,19 +179,117 @@ fn each_accepted_step_is_one_step_from_the_state_before_it() {
     let n = y0.len();
     let (mut y, mut ydot) = (vec![0.0; n], vec![0.0; n]);
     let mut worst = 0.0f64;
+    // A changed step starts from the rates shifted to its length, as the run does: the last
+    // step's length and the rates it started from.
+    let mut last: Option<(f64, Vec<f64>)> = None;
+    let mut shifted = vec![0.0; n];
+    let mut changed = 0;
     for w in keep.0.windows(2) {
         let ((t0, y0, yd0), (t1, y1, _)) = (&w[0], &w[1]);
         let s = motion.state(*t1);
         let top = Boundary::new(Vector3::new(s.vx, s.vy, s.vz), s.heave - model.tow_depth);
-        stepper.step(y0, yd0, t1 - t0, top, &mut y, &mut ydot).unwrap();
+        let h = t1 - t0;
+        let rates = match &last {
+            Some((h_last, before)) if (h - h_last).abs() > 1e-9 * h => {
+                stepper.ga.shift_rates(yd0, before, *h_last, h, &mut shifted);
+                changed += 1;
+                shifted.clone()
+            }
+            _ => yd0.clone(),
+        };
+        stepper.step(y0, &rates, h, top, &mut y, &mut ydot).unwrap();
+        last = Some((h, rates));
         for k in 0..n {
             worst = worst.max((y[k] - y1[k]).abs() / (1.0 + y1[k].abs()));
         }
     }
-    eprintln!("{} steps replayed, largest relative difference {worst:.2e}", keep.0.len() - 1);
+    eprintln!("{} steps replayed ({changed} changed), largest relative difference {worst:.2e}", keep.0.len() - 1);
+    assert!(changed > 10, "the case must change its step to test the shift");
     assert!(worst < 1e-6, "{worst}");
 }
 
 fn model_nodes(stepper: &sim::Stepper<'_>) -> usize {
     stepper.disc.grid().nodes()
+}
+
+/// Steps the u-turn (50 segments) from its steady start through `steps`, with the rates
+/// shifted at every change of step or not; the node positions relative to the tow point at
+/// every 30 s.
+fn step_through(steps: &[f64], shift: bool) -> Vec<Vec<nalgebra::Vector3<f64>>> {
+    use nalgebra::Vector3;
+    use towcable::disc::{AnyDisc, Boundary, Grid};
+    let scene = u_turn(|v| {
+        v["discretisation"]["time_step_s"] = 1.0.into();
+        v["discretisation"]["duration_s"] = 1.into();
+    });
+    let setup = scene.build().unwrap();
+    let (model, motion, settings) = (&setup.model, setup.motion.as_ref(), &setup.settings);
+    let mut keep = Keep::default();
+    sim::simulate(model, motion, settings, setup.segments, &mut [&mut keep]);
+    let (mut y, mut ydot) = (keep.0[0].1.clone(), keep.0[0].2.clone());
+    let mut stepper = sim::Stepper::new(
+        model,
+        AnyDisc::new(model, Grid::new(model, setup.segments)),
+        settings.rho_infinity,
+        settings.newton_tolerance,
+        settings.max_newton_iterations,
+    );
+    let t_ref = (0..stepper.disc.grid().nodes()).map(|j| stepper.disc.tension(&y, j)).fold(1.0f64, f64::max);
+    let m_ref = stepper.disc.moment_scale(&y);
+    stepper.set_scales(3.0, t_ref, m_ref);
+    let n = y.len();
+    let (mut y_new, mut ydot_new, mut shifted) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut last: Option<(f64, Vec<f64>)> = None;
+    let mut t = 0.0;
+    let mut out = Vec::new();
+    for &h in steps {
+        t += h;
+        let s = motion.state(t);
+        let top = Boundary::new(Vector3::new(s.vx, s.vy, s.vz), s.heave - model.tow_depth);
+        let rates = match &last {
+            Some((h_last, before)) if shift && (h - h_last).abs() > 1e-9 * h => {
+                stepper.ga.shift_rates(&ydot, before, *h_last, h, &mut shifted);
+                shifted.clone()
+            }
+            _ => ydot.clone(),
+        };
+        stepper.step(&y, &rates, h, top, &mut y_new, &mut ydot_new).unwrap();
+        last = Some((h, rates));
+        std::mem::swap(&mut y, &mut y_new);
+        std::mem::swap(&mut ydot, &mut ydot_new);
+        if ((t / 30.0).round() * 30.0 - t).abs() < 1e-9 {
+            out.push(stepper.disc.positions(model, &y, Vector3::zeros()));
+        }
+    }
+    out
+}
+
+fn largest_gap(a: &[Vec<nalgebra::Vector3<f64>>], b: &[Vec<nalgebra::Vector3<f64>>]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter().flatten().zip(b.iter().flatten()).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max)
+}
+
+#[test]
+fn steps_that_change_keep_the_second_order_when_the_rates_are_shifted() {
+    // The u-turn (900 s, the turn from 60 to 660 s) in pairs of steps of 2/3 and 4/3 of dt,
+    // against steps of 0.1 s, at every 30 s.
+    let alternating = |dt: f64| -> Vec<f64> {
+        (0..(900.0 / dt).round() as usize).map(|k| if k % 2 == 0 { dt * 2.0 / 3.0 } else { dt * 4.0 / 3.0 }).collect()
+    };
+    let reference = step_through(&vec![0.1; 9000], true);
+    let errors = |shift: bool| [3.0, 1.5].map(|dt| largest_gap(&step_through(&alternating(dt), shift), &reference));
+    let (shifted, unshifted) = (errors(true), errors(false));
+    eprintln!("steps alternating 2/3 and 4/3 dt, dt 3 and 1.5 s: shifted {shifted:.4?} m, unshifted {unshifted:.4?} m");
+    // Second order with the shift: half the step, a quarter of the error.
+    let order = |e: [f64; 2]| (e[0] / e[1]).log2();
+    assert!(order(shifted) > 1.85, "shifted: order {:.2}", order(shifted));
+    // Without it every change of step costs a first-order error.
+    assert!(order(unshifted) < 1.7, "unshifted: order {:.2}", order(unshifted));
+    assert!(shifted[1] < 0.7 * unshifted[1], "{shifted:?} against {unshifted:?}");
+    // Shifted, the steps add their local errors as constant steps do: the sum of h^3 of the
+    // pairs is 4/3 of constant steps of dt, and so is the error.
+    let uniform = largest_gap(&step_through(&vec![1.5; 600], true), &reference);
+    let ratio = shifted[1] / uniform;
+    eprintln!("constant 1.5 s: {uniform:.4} m; alternating shifted / constant {ratio:.3} (4/3 expected)");
+    assert!((1.2..1.47).contains(&ratio), "{ratio}");
 }

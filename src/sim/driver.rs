@@ -586,6 +586,9 @@ pub fn simulate(
         c
     });
     let mut proposed = dt;
+    // The last accepted step's length and the rates it started from.
+    let mut last_step: Option<(f64, Vec<f64>)> = None;
+    let mut ydot_shifted = vec![0.0; y.len()];
     let breakpoints = motion.breakpoints();
     let (mut least_step, mut largest_step) = (f64::INFINITY, 0.0f64);
     let mut k = 0;
@@ -616,7 +619,16 @@ pub fn simulate(
             let clamp = Boundary::clamped_tangent(model, motion.state(t + h).heading_deg);
             let top = Boundary { velocity: vel, z: pos.z, frame_ref: disc.top_frame(&y), clamp, tail_torque: 0.0 };
             stepper.careful = cuts > 0;
-            match stepper.step(&y, &ydot, h, top, &mut y_new, &mut ydot_new) {
+            // A changed step starts from rates shifted to its own length (GenAlpha::shift_rates).
+            let shifted = match &last_step {
+                Some((h_last, before)) if (h - h_last).abs() > 1e-9 * h => {
+                    stepper.ga.shift_rates(&ydot, before, *h_last, h, &mut ydot_shifted);
+                    true
+                }
+                _ => false,
+            };
+            let rates = if shifted { &ydot_shifted } else { &ydot };
+            match stepper.step(&y, rates, h, top, &mut y_new, &mut ydot_new) {
                 Ok(it) => {
                     iters += it;
                     if let Some(c) = adaptive.as_mut() {
@@ -639,6 +651,11 @@ pub fn simulate(
                         c.accept(t + h, measured);
                         t_target = t + h;
                     }
+                    // The step taken, and the rates it started from, for the next one's shift.
+                    let before = last_step.get_or_insert_with(|| (h, Vec::new()));
+                    before.0 = h;
+                    before.1.clear();
+                    before.1.extend_from_slice(if shifted { &ydot_shifted } else { &ydot });
                     // Land exactly on the target: a sum of steps drifts by round-off, and the
                     // sliver of a step it would leave makes the rates (y - y_n) / h blow up.
                     t = if t_target - (t + h) <= 1e-6 * dt { t_target } else { t + h };

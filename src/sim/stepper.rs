@@ -38,6 +38,30 @@ impl GenAlpha {
         let alpha_f = 1.0 / (1.0 + rho);
         Self { alpha_m, alpha_f, gamma: 0.5 + alpha_m - alpha_f }
     }
+
+    /// Where within a step the scheme's rates stand, as a share of the step: a state's rates
+    /// approximate the derivative at `t_n + rate_lag() h`, not at `t_n`. From the step's
+    /// equations: `Ydot = ydot_n + alpha_m (ydot_(n+1) - ydot_n)` must be the derivative at
+    /// the state's level `t_n + alpha_f h`, so the lag is `alpha_f - alpha_m` (= `1/2 - gamma`,
+    /// which is what makes the constant step second order).
+    pub fn rate_lag(&self) -> f64 {
+        self.alpha_f - self.alpha_m
+    }
+
+    /// The rates a step of length `h` must start from, given the rates `ydot` a step of length
+    /// `h_before` produced from `ydot_before` (the rates it started from).
+    ///
+    /// A changed step moves the time the rates stand for by `rate_lag() (h - h_before)`; left
+    /// as they are, every change of step costs a first-order error. Measured on the u-turn with
+    /// steps alternating 2 and 4 s: 0.080 m, and 0.027 m with steps half as long (2.9x); shifted,
+    /// 0.059 m and 0.015 m (4.0x, the second order of a constant step). The second derivative
+    /// is taken from the two rates.
+    pub fn shift_rates(&self, ydot: &[f64], ydot_before: &[f64], h_before: f64, h: f64, out: &mut [f64]) {
+        let c = self.rate_lag() * (h - h_before) / h_before;
+        for ((o, a), b) in out.iter_mut().zip(ydot).zip(ydot_before) {
+            *o = a + c * (a - b);
+        }
+    }
 }
 
 /// Why a Newton solve did not converge.
