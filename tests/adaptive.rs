@@ -293,3 +293,20 @@ fn steps_that_change_keep_the_second_order_when_the_rates_are_shifted() {
     eprintln!("constant 1.5 s: {uniform:.4} m; alternating shifted / constant {ratio:.3} (4/3 expected)");
     assert!((1.2..1.47).contains(&ratio), "{ratio}");
 }
+
+#[test]
+fn error_carried_out_of_a_snap_does_not_hold_the_step_at_its_least() {
+    // The complete crash stop, every effect, 0.01 m: the snap leaves most of the tolerance
+    // carried, which decays only over the cable's settling time. It once held the step at its
+    // least (time_step_s / 8 = 0.0625 s) from 80 to 260 s, 3409 steps in all.
+    let r = run(&shipped("stop.json", |v| {
+        v["effects"] = serde_json::json!(["added_mass", "extension", "bending", "torsion", "rotary_inertia"]);
+        v["discretisation"]["segments"] = 100.into();
+        v["discretisation"]["adaptive"] = serde_json::json!({ "position_tol_m": 0.01 });
+    }));
+    assert_eq!(r.status, Status::Completed, "{:?}", r.failure);
+    let least_after = r.records.iter().filter(|x| x.t > 100.0).map(|x| x.time_step_s).fold(f64::INFINITY, f64::min);
+    eprintln!("{} steps, the least after 100 s {least_after:.3} s", r.steps);
+    assert!(least_after >= 3.0 * 0.0625, "{least_after}");
+    assert!(r.steps < 1500, "{}", r.steps);
+}

@@ -334,7 +334,8 @@ type Measured = (Vec<Vector3<f64>>, Vec<f64>);
 /// carried, per unit time, over `tau` (`lte tau / h`, in tolerances): what the run would carry
 /// if it kept on so. The next step aims the rate (or the carried error, if larger) at [`AIM`]:
 /// it grows as `tol^(1/2)`. Where shortening a step did not cut its rate as a smooth error's
-/// would, the step goes back to its length before and holds until the rate falls below 1.
+/// would, the step goes back to its length before and holds until the rate falls below 1. A
+/// step held only by the error carried, whose own rate is far below what is left, doubles.
 struct ErrorControl {
     position_tol: f64,
     tension_tol: f64,
@@ -468,7 +469,15 @@ impl ErrorControl {
             self.carried.0[j] = self.carried.0[j] * decay + self.delta.0[j];
             self.carried.1[j] = self.carried.1[j] * decay + self.delta.1[j];
         }
-        let f = (AIM / rate.max(carried).max(1e-12)).sqrt();
+        let mut f = (AIM / rate.max(carried).max(1e-12)).sqrt();
+        // The error carried is spent: shorter steps do not take it back. A step that it alone
+        // holds, whose own rate is under a sixteenth of the tolerance left, doubles. Otherwise a
+        // run that carried much error out of a snap keeps its shortest step until that error
+        // decays (the complete crash stop at 0.01 m: 200 s of 0.06 s steps, 3409 in all).
+        let left = (1.0 - carried).max(0.05 * AIM);
+        if f < LEAST_GROWTH && rate * 16.0 <= left {
+            f = 2.0;
+        }
         if rate > 1.0 {
             if self.stubborn || bounded {
                 // Shortening bought nothing: back to the step before it, and hold.
