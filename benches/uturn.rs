@@ -78,19 +78,14 @@ fn adaptive(c: &mut Criterion) {
         edit(&mut s.discretisation);
         s.build().unwrap()
     };
-    let tol = |p: f64, t: Option<f64>| towcable::scene::AdaptiveSpec {
-        position_tol_m: p,
-        tension_tol_n: t,
-        min_step_s: None,
-        max_step_s: None,
-    };
+    use towcable::scene::AdaptiveSpec;
     let cases: Vec<(&str, towcable::Setup)> = vec![
         (
             "u-turn 50 segments, adaptive to 0.05 m",
             scene("u-turn", &|d| {
                 d.segments = Some(50);
                 d.time_step_s = 1.0;
-                d.adaptive = Some(tol(0.05, None));
+                d.adaptive = Some(AdaptiveSpec::positions(0.05));
             }),
         ),
         (
@@ -101,7 +96,12 @@ fn adaptive(c: &mut Criterion) {
             }),
         ),
         ("u-turn 50 segments, fixed 0.5 s", scene("u-turn", &|d| d.segments = Some(50))),
-        ("stop-full, adaptive to 0.05 m and 100 N", scene("stop-full", &|d| d.adaptive = Some(tol(0.05, Some(100.0))))),
+        (
+            "stop-full, adaptive to 0.05 m and 100 N",
+            scene("stop-full", &|d| {
+                d.adaptive = Some(AdaptiveSpec { tension_tol_n: Some(100.0), ..AdaptiveSpec::positions(0.05) })
+            }),
+        ),
         ("stop-full, fixed 0.5 s", scene("stop-full", &|_| {})),
         ("stop-full, fixed 1 s", scene("stop-full", &|d| d.time_step_s = 1.0)),
     ];

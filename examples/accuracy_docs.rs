@@ -123,12 +123,9 @@ fn accuracy_summary(r: &AccuracyReport, scene: &Scene) -> String {
     out
 }
 
-/// How a row stepped: its fixed step, or its tolerance.
+/// How a row stepped: its tolerance, or its fixed step.
 fn steps_of(x: &towcable::study::accuracy::AccuracyRow) -> String {
-    match x.position_tol_m {
-        Some(t) => format!("adaptive to {} m", short(t)),
-        None => format!("{} s", short(x.time_step_s)),
-    }
+    x.adaptive_label().unwrap_or_else(|| format!("{} s", short(x.time_step_s)))
 }
 
 fn reduced_summary(r: &ReducedReport) -> String {

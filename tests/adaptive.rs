@@ -20,19 +20,6 @@ fn run(scene: &Scene) -> SimResult {
     sim::simulate(&setup.model, setup.motion.as_ref(), &settings, setup.segments, &mut [])
 }
 
-/// The largest distance between the two runs' nodes at the output times both saved, m.
-fn position_gap(a: &SimResult, b: &SimResult) -> f64 {
-    let mut worst = 0.0f64;
-    for sa in &a.shapes {
-        if let Some(sb) = b.shapes.iter().find(|s| (s.t - sa.t).abs() < 1e-9) {
-            for (p, q) in sa.r.iter().zip(&sb.r) {
-                worst = worst.max(((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt());
-            }
-        }
-    }
-    worst
-}
-
 fn u_turn(edit: impl FnOnce(&mut serde_json::Value)) -> Scene {
     shipped("u-turn.json", |v| {
         v["discretisation"]["segments"] = 50.into();
@@ -51,7 +38,7 @@ fn the_u_turn_meets_its_position_tolerance_and_the_work_grows_as_its_square_root
             v["discretisation"]["adaptive"] = serde_json::json!({ "position_tol_m": tol });
         }));
         assert_eq!(r.status, Status::Completed, "{:?}", r.failure);
-        let gap = position_gap(&r, &reference);
+        let gap = r.position_gap(&reference);
         eprintln!("tolerance {tol} m: true error {gap:.4} m in {} steps ({} refused)", r.steps, r.rejected_steps);
         assert!(gap <= 3.0 * tol, "tolerance {tol}: error {gap}");
         assert!(gap >= tol / 10.0, "tolerance {tol}: error {gap}, the steps far shorter than needed");
@@ -149,7 +136,7 @@ impl sim::Observer for Keep {
 #[test]
 fn each_accepted_step_is_one_step_from_the_state_before_it() {
     use nalgebra::Vector3;
-    use towcable::disc::{AnyDisc, Boundary, Grid};
+    use towcable::disc::Boundary;
     let scene = u_turn(|v| {
         v["discretisation"]["time_step_s"] = 1.0.into();
         v["discretisation"]["duration_s"] = 720.into();
@@ -163,19 +150,9 @@ fn each_accepted_step_is_one_step_from_the_state_before_it() {
     assert!(r.rejected_steps > 0, "the case must refuse steps to test them");
     // Replay each accepted step from the state before it with a fresh stepper: a refused
     // attempt that had touched the state (or its rates) would show here.
-    let disc = AnyDisc::new(model, Grid::new(model, setup.segments));
-    let mut stepper = sim::Stepper::new(
-        model,
-        disc,
-        settings.rho_infinity,
-        settings.newton_tolerance,
-        settings.max_newton_iterations,
-    );
     let y0 = &keep.0[0].1;
-    let t_ref = (0..model_nodes(&stepper)).map(|j| stepper.disc.tension(y0, j)).fold(1.0f64, f64::max);
-    let m_ref = stepper.disc.moment_scale(y0);
     let speed = (motion.state(0.0).vx.hypot(motion.state(0.0).vy)).max(motion.state(720.0).speed).max(1.0);
-    stepper.set_scales(speed, t_ref, m_ref);
+    let mut stepper = fresh_stepper(&setup, y0, speed);
     let n = y0.len();
     let (mut y, mut ydot) = (vec![0.0; n], vec![0.0; n]);
     let mut worst = 0.0f64;
@@ -189,16 +166,12 @@ fn each_accepted_step_is_one_step_from_the_state_before_it() {
         let s = motion.state(*t1);
         let top = Boundary::new(Vector3::new(s.vx, s.vy, s.vz), s.heave - model.tow_depth);
         let h = t1 - t0;
-        let rates = match &last {
-            Some((h_last, before)) if (h - h_last).abs() > 1e-9 * h => {
-                stepper.ga.shift_rates(yd0, before, *h_last, h, &mut shifted);
-                changed += 1;
-                shifted.clone()
-            }
-            _ => yd0.clone(),
-        };
-        stepper.step(y0, &rates, h, top, &mut y, &mut ydot).unwrap();
-        last = Some((h, rates));
+        let last_step = last.as_ref().map(|(h, r): &(f64, Vec<f64>)| (*h, r.as_slice()));
+        let rates = stepper.ga.start_rates(yd0, last_step, h, &mut shifted);
+        // Shifted rates are in `shifted`, not the state's own.
+        changed += !std::ptr::eq(rates, yd0.as_slice()) as usize;
+        stepper.step(y0, rates, h, top, &mut y, &mut ydot).unwrap();
+        last = Some((h, rates.to_vec()));
         for k in 0..n {
             worst = worst.max((y[k] - y1[k]).abs() / (1.0 + y1[k].abs()));
         }
@@ -208,8 +181,21 @@ fn each_accepted_step_is_one_step_from_the_state_before_it() {
     assert!(worst < 1e-6, "{worst}");
 }
 
-fn model_nodes(stepper: &sim::Stepper<'_>) -> usize {
-    stepper.disc.grid().nodes()
+/// A stepper for the scene's grid, scaled as the run scales it from its steady start `y0`.
+fn fresh_stepper<'a>(setup: &'a towcable::Setup, y0: &[f64], speed: f64) -> sim::Stepper<'a> {
+    use towcable::disc::{AnyDisc, Grid};
+    let (model, settings) = (&setup.model, &setup.settings);
+    let mut stepper = sim::Stepper::new(
+        model,
+        AnyDisc::new(model, Grid::new(model, setup.segments)),
+        settings.rho_infinity,
+        settings.newton_tolerance,
+        settings.max_newton_iterations,
+    );
+    let t_ref = (0..stepper.disc.grid().nodes()).map(|j| stepper.disc.tension(y0, j)).fold(1.0f64, f64::max);
+    let m_ref = stepper.disc.moment_scale(y0);
+    stepper.set_scales(speed, t_ref, m_ref);
+    stepper
 }
 
 /// Steps the u-turn (50 segments) from its steady start through `steps`, with the rates
@@ -217,7 +203,7 @@ fn model_nodes(stepper: &sim::Stepper<'_>) -> usize {
 /// every 30 s.
 fn step_through(steps: &[f64], shift: bool) -> Vec<Vec<nalgebra::Vector3<f64>>> {
     use nalgebra::Vector3;
-    use towcable::disc::{AnyDisc, Boundary, Grid};
+    use towcable::disc::Boundary;
     let scene = u_turn(|v| {
         v["discretisation"]["time_step_s"] = 1.0.into();
         v["discretisation"]["duration_s"] = 1.into();
@@ -227,16 +213,7 @@ fn step_through(steps: &[f64], shift: bool) -> Vec<Vec<nalgebra::Vector3<f64>>> 
     let mut keep = Keep::default();
     sim::simulate(model, motion, settings, setup.segments, &mut [&mut keep]);
     let (mut y, mut ydot) = (keep.0[0].1.clone(), keep.0[0].2.clone());
-    let mut stepper = sim::Stepper::new(
-        model,
-        AnyDisc::new(model, Grid::new(model, setup.segments)),
-        settings.rho_infinity,
-        settings.newton_tolerance,
-        settings.max_newton_iterations,
-    );
-    let t_ref = (0..stepper.disc.grid().nodes()).map(|j| stepper.disc.tension(&y, j)).fold(1.0f64, f64::max);
-    let m_ref = stepper.disc.moment_scale(&y);
-    stepper.set_scales(3.0, t_ref, m_ref);
+    let mut stepper = fresh_stepper(&setup, &y, 3.0);
     let n = y.len();
     let (mut y_new, mut ydot_new, mut shifted) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let mut last: Option<(f64, Vec<f64>)> = None;
@@ -246,15 +223,10 @@ fn step_through(steps: &[f64], shift: bool) -> Vec<Vec<nalgebra::Vector3<f64>>> 
         t += h;
         let s = motion.state(t);
         let top = Boundary::new(Vector3::new(s.vx, s.vy, s.vz), s.heave - model.tow_depth);
-        let rates = match &last {
-            Some((h_last, before)) if shift && (h - h_last).abs() > 1e-9 * h => {
-                stepper.ga.shift_rates(&ydot, before, *h_last, h, &mut shifted);
-                shifted.clone()
-            }
-            _ => ydot.clone(),
-        };
-        stepper.step(&y, &rates, h, top, &mut y_new, &mut ydot_new).unwrap();
-        last = Some((h, rates));
+        let last_step = last.as_ref().filter(|_| shift).map(|(h, r): &(f64, Vec<f64>)| (*h, r.as_slice()));
+        let rates = stepper.ga.start_rates(&ydot, last_step, h, &mut shifted);
+        stepper.step(&y, rates, h, top, &mut y_new, &mut ydot_new).unwrap();
+        last = Some((h, rates.to_vec()));
         std::mem::swap(&mut y, &mut y_new);
         std::mem::swap(&mut ydot, &mut ydot_new);
         if ((t / 30.0).round() * 30.0 - t).abs() < 1e-9 {

@@ -360,6 +360,13 @@ pub struct AdaptiveSpec {
     pub max_step_s: Option<f64>,
 }
 
+impl AdaptiveSpec {
+    /// Adaptive steps to `position_tol_m` of node position, every other field at its default.
+    pub fn positions(position_tol_m: f64) -> Self {
+        Self { position_tol_m, tension_tol_n: None, min_step_s: None, max_step_s: None }
+    }
+}
+
 /// Newton solver settings.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]

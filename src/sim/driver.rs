@@ -157,6 +157,22 @@ pub struct SimResult {
     pub final_state: Vec<f64>,
 }
 
+impl SimResult {
+    /// The largest distance between the nodes of this run and of `other` (a run of the same
+    /// grid) at the output times both saved, m: a run's error against a finer one.
+    pub fn position_gap(&self, other: &SimResult) -> f64 {
+        let mut worst = 0.0f64;
+        for a in &self.shapes {
+            if let Some(b) = other.shapes.iter().find(|b| (b.t - a.t).abs() < 1e-6) {
+                for (p, q) in a.r.iter().zip(&b.r) {
+                    worst = worst.max(((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt());
+                }
+            }
+        }
+        worst
+    }
+}
+
 /// The state at the end of a step, for observers that need more than the record.
 #[derive(Clone, Copy, Debug)]
 pub struct StateView<'a> {
@@ -566,17 +582,18 @@ pub fn simulate(
     let m_ref = disc.moment_scale(&y);
     stepper.set_scales(vel0.norm().max(motion.state(settings.duration).speed).max(1.0), t_ref, m_ref);
     let first_shape = shape(&disc, &y, 0.0, &r);
+    // The steady start's rates.
+    let mut ydot = vec![0.0; y.len()];
     result.extremes.add(&rec);
     result.records.push(rec);
     for o in observers.iter_mut() {
-        o.on_step(&rec, &StateView { disc: &disc, y: &y, ydot: &vec![0.0; y.len()], positions: &r });
+        o.on_step(&rec, &StateView { disc: &disc, y: &y, ydot: &ydot, positions: &r });
         o.on_shape(&first_shape);
     }
     result.shapes.push(first_shape);
     let keep = settings.keep_history;
     let mut interrupted = false;
     let n = disc.n();
-    let mut ydot = vec![0.0; n];
     let mut y_new = vec![0.0; n];
     let mut ydot_new = vec![0.0; n];
     let mut t = 0.0;
@@ -607,7 +624,8 @@ pub fn simulate(
             None => break,
             Some(_) if t >= settings.duration - 1e-9 * dt => break,
             Some(c) => {
-                let next_break = breakpoints.iter().copied().find(|b| *b > t + 1e-9 * dt).unwrap_or(f64::INFINITY);
+                let k_break = breakpoints.partition_point(|b| *b <= t + 1e-9 * dt);
+                let next_break = breakpoints.get(k_break).copied().unwrap_or(f64::INFINITY);
                 c.target(t, proposed, next_output.min(settings.duration).min(next_break))
             }
         };
@@ -628,15 +646,8 @@ pub fn simulate(
             let clamp = Boundary::clamped_tangent(model, motion.state(t + h).heading_deg);
             let top = Boundary { velocity: vel, z: pos.z, frame_ref: disc.top_frame(&y), clamp, tail_torque: 0.0 };
             stepper.careful = cuts > 0;
-            // A changed step starts from rates shifted to its own length (GenAlpha::shift_rates).
-            let shifted = match &last_step {
-                Some((h_last, before)) if (h - h_last).abs() > 1e-9 * h => {
-                    stepper.ga.shift_rates(&ydot, before, *h_last, h, &mut ydot_shifted);
-                    true
-                }
-                _ => false,
-            };
-            let rates = if shifted { &ydot_shifted } else { &ydot };
+            let last = last_step.as_ref().map(|(h_last, before)| (*h_last, before.as_slice()));
+            let rates = stepper.ga.start_rates(&ydot, last, h, &mut ydot_shifted);
             match stepper.step(&y, rates, h, top, &mut y_new, &mut ydot_new) {
                 Ok(it) => {
                     iters += it;
@@ -664,7 +675,7 @@ pub fn simulate(
                     let before = last_step.get_or_insert_with(|| (h, Vec::new()));
                     before.0 = h;
                     before.1.clear();
-                    before.1.extend_from_slice(if shifted { &ydot_shifted } else { &ydot });
+                    before.1.extend_from_slice(rates);
                     // Land exactly on the target: a sum of steps drifts by round-off, and the
                     // sliver of a step it would leave makes the rates (y - y_n) / h blow up.
                     t = if t_target - (t + h) <= 1e-6 * dt { t_target } else { t + h };

@@ -62,6 +62,25 @@ impl GenAlpha {
             *o = a + c * (a - b);
         }
     }
+
+    /// The rates a step of length `h` starts from: `ydot` itself, or, when the last step
+    /// (`last`: its length and the rates it started from) was of another length, `ydot` shifted
+    /// into `out` ([`GenAlpha::shift_rates`]).
+    pub fn start_rates<'r>(
+        &self,
+        ydot: &'r [f64],
+        last: Option<(f64, &[f64])>,
+        h: f64,
+        out: &'r mut [f64],
+    ) -> &'r [f64] {
+        match last {
+            Some((h_last, before)) if (h - h_last).abs() > 1e-9 * h => {
+                self.shift_rates(ydot, before, h_last, h, out);
+                out
+            }
+            _ => ydot,
+        }
+    }
 }
 
 /// Why a Newton solve did not converge.

@@ -144,6 +144,13 @@ pub struct AccuracyRow {
     pub pareto: bool,
 }
 
+impl AccuracyRow {
+    /// How an adaptive row stepped, `adaptive to 0.01 m`; `None` for fixed steps.
+    pub fn adaptive_label(&self) -> Option<String> {
+        self.position_tol_m.map(|t| format!("adaptive to {} m", short(t)))
+    }
+}
+
 /// The study's result.
 #[derive(Clone, Debug, Serialize)]
 pub struct AccuracyReport {
@@ -169,12 +176,7 @@ type Config = (EffectSet, usize, f64, Option<f64>);
 /// The scene of a configuration: fixed steps, or adaptive ones to a position tolerance.
 fn config_scene(scene: &Scene, (set, n, dt, tol): &Config) -> Scene {
     let mut v = variant(scene, &set.effects, Some(*n), Some(*dt));
-    v.discretisation.adaptive = tol.map(|t| crate::scene::AdaptiveSpec {
-        position_tol_m: t,
-        tension_tol_n: None,
-        min_step_s: None,
-        max_step_s: None,
-    });
+    v.discretisation.adaptive = tol.map(crate::scene::AdaptiveSpec::positions);
     v
 }
 
@@ -430,10 +432,7 @@ impl AccuracyReport {
             } else {
                 ""
             };
-            let dt = match r.position_tol_m {
-                Some(t) => format!("adaptive to {} m", short(t)),
-                None => short(r.time_step_s),
-            };
+            let dt = r.adaptive_label().unwrap_or_else(|| short(r.time_step_s));
             if r.status.starts_with("completed") {
                 out.push_str(&format!(
                     "| {} | {} | {dt} | {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.2} | {:.1} | {:.3} | {front} |\n",
