@@ -90,6 +90,7 @@ pub mod output;
 pub mod plan;
 pub mod scene;
 pub mod settings;
+pub mod shard;
 pub mod sim;
 pub mod study;
 

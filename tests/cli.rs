@@ -1,7 +1,11 @@
 //! The command line end to end on the shipped problems.
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::Command;
+
+use common::Scratch;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_towcable"))
@@ -11,9 +15,10 @@ fn problem(name: &str) -> String {
     format!("{}/problems/{name}.json", env!("CARGO_MANIFEST_DIR"))
 }
 
-fn out_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("towcable-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
+/// An output directory for one test, removed with it (the command creates the directory).
+fn out_dir(name: &str) -> Scratch {
+    let d = Scratch::new(&format!("cli-{name}"));
+    let _ = std::fs::remove_dir(d.path());
     d
 }
 
@@ -87,7 +92,50 @@ fn crash_stop_fails_as_slack_and_keeps_its_results() {
     let ts = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
     let last_t: f64 = ts.lines().last().unwrap().split(',').next().unwrap().parse().unwrap();
     assert!(last_t >= 60.0, "results up to the failure are kept: {last_t}");
-    assert!(String::from_utf8_lossy(&o.stderr).contains("slack"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("slack"));
+    // A slack step converged and was refused: there is no residual to report.
+    assert!(!err.contains("residual"), "{err}");
+    assert!(f["residual"].is_null());
+}
+
+#[test]
+fn without_out_each_file_and_command_writes_its_own_directory() {
+    let cwd = Scratch::new("cli-default-out");
+    let run = |args: &[&str]| {
+        let o = bin().args(args).arg("--quiet").current_dir(cwd.path()).output().unwrap();
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(&["steady", &problem("steady-tow")]);
+    run(&["steady", &problem("u-turn")]);
+    assert!(cwd.join("out/steady-tow-steady/summary.json").exists());
+    assert!(cwd.join("out/u-turn-steady/summary.json").exists(), "the second run cleared the first's");
+}
+
+#[test]
+fn progress_into_a_log_is_plain_lines() {
+    // stderr is a pipe here, as in a batch job's log: the bar becomes lines, the last at 100 %.
+    let dir = out_dir("progress");
+    let o = bin().args(["simulate", &problem("u-turn"), "--out"]).arg(&dir).output().unwrap();
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("simulate: ")).collect();
+    assert!(lines.len() >= 2, "{err}");
+    assert!(lines.last().unwrap().contains("100% (900/900 s simulated)"), "{err}");
+    assert!(!err.contains('\r') && !err.contains('\u{1b}'), "no terminal control in a log: {err:?}");
+    let o = bin().args(["simulate", &problem("u-turn"), "--quiet", "--out"]).arg(&dir).output().unwrap();
+    assert!(o.status.success() && o.stderr.is_empty(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn plan_announces_its_smoothing_phase_and_says_what_its_time_covers() {
+    let dir = out_dir("plan-progress");
+    let o = bin().args(["plan", &problem("line-turn-on-line"), "--out"]).arg(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("smoothing from ") && err.contains("over the least time"), "{err}");
+    let last = err.lines().last().unwrap();
+    assert!(last.starts_with("verified plan: ") && last.contains("planned and checked in "), "{last}");
 }
 
 #[test]
@@ -145,6 +193,14 @@ fn plan_writes_a_check_scene_that_replays_the_check() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
     assert_eq!(plan["status"], "converged");
     assert!(plan["smoothness"]["turn_rate_variation_over_peak"].as_f64().unwrap() > 0.0);
+    // iterations.csv names each iteration's phase: the least time, then the smoothing.
+    let mut rd = csv::Reader::from_path(dir.join("iterations.csv")).unwrap();
+    let phase = rd.headers().unwrap().iter().position(|h| h == "phase").expect("a phase column");
+    let phases: Vec<String> = rd.records().map(|r| r.unwrap()[phase].to_string()).collect();
+    assert!(phases.iter().all(|p| p == "objective" || p == "smoothing"), "{phases:?}");
+    let first_smoothing = phases.iter().position(|p| p == "smoothing").expect("line-turn.json smooths");
+    assert_eq!(phases[0], "objective");
+    assert!(first_smoothing > 0);
     // helm.csv: every knot and no gap over 5 s; with the problem's origin, its first point is
     // the origin, in helm.csv, plan.gpx and plan.geojson.
     let spec: serde_json::Value =
@@ -292,22 +348,23 @@ fn plan_writes_a_check_scene_that_replays_the_check() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--shard"), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
-/// A small turn as a scene file, for the studies.
-fn small_scene(name: &str) -> PathBuf {
+/// A small turn as a scene file in its own scratch directory, for the studies.
+fn small_scene(name: &str) -> (Scratch, PathBuf) {
     let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(problem("u-turn")).unwrap()).unwrap();
     v["cable"]["sections"][0]["length_m"] = 300.0.into();
     v["cable"]["sections"][1]["length_m"] = 100.0.into();
     v["discretisation"]["segments"] = 16.into();
     v["discretisation"]["time_step_s"] = 1.0.into();
     v["discretisation"]["duration_s"] = 120.0.into();
-    let path = std::env::temp_dir().join(format!("towcable-cli-{}-{name}.json", std::process::id()));
+    let dir = Scratch::new(&format!("cli-scene-{name}"));
+    let path = dir.join(format!("{name}.json"));
     std::fs::write(&path, v.to_string()).unwrap();
-    path
+    (dir, path)
 }
 
 #[test]
 fn study_commands_write_their_tables_and_name_bad_input() {
-    let scene = small_scene("study");
+    let (_scene_dir, scene) = small_scene("study");
     let dir = out_dir("study-accuracy");
     let o = bin()
         .args([
@@ -356,20 +413,31 @@ fn study_commands_write_their_tables_and_name_bad_input() {
     assert!(md.contains("reduced vs all") && md.contains("+bending vs reduced"), "{md}");
 
     let dir = out_dir("study-sweep");
-    for i in 0..2 {
+    for i in 1..=2 {
         let shard = format!("{i}/2");
         let o = bin()
             .args(["study", "sweep", "--quiet", "--speeds", "2,3", "--rates", "1,2", "--shard", &shard, "--out"])
-            .arg(&dir)
+            .arg(dir.join(format!("shard-{i}")))
             .arg(&scene)
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
-    let o = bin().args(["study", "merge", "--quiet"]).arg(&dir).output().unwrap();
+    let o = bin()
+        .args(["study", "merge", "--quiet"])
+        .args([dir.join("shard-1"), dir.join("shard-2")])
+        .arg("--out")
+        .arg(dir.join("merged"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(std::fs::read_to_string(dir.join("sweep.csv")).unwrap().lines().count(), 1 + 4);
-    assert!(std::fs::read_to_string(dir.join("sweep.svg")).unwrap().starts_with("<svg"));
-    let o = bin().args(["study", "sweep", "--shard", "2/2", "--out"]).arg(&dir).arg(&scene).output().unwrap();
+    assert_eq!(std::fs::read_to_string(dir.join("merged/sweep.csv")).unwrap().lines().count(), 1 + 4);
+    assert!(std::fs::read_to_string(dir.join("merged/sweep.svg")).unwrap().starts_with("<svg"));
+    // The sweep's old first shard, 0/n, is refused naming the new form; so is a shard past n.
+    let o = bin().args(["study", "sweep", "--shard", "0/2", "--out"]).arg(&dir).arg(&scene).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--shard `0/2`: shards count from 1: use 1/2 to 2/2"), "{err}");
+    let o = bin().args(["study", "sweep", "--shard", "3/2", "--out"]).arg(&dir).arg(&scene).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
 }

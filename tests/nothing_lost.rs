@@ -2,18 +2,19 @@
 //! and says so, an output directory holds one run, and runaway or malformed input is refused
 //! with a named error.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+use common::Scratch;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_towcable"))
 }
 
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("towcable-lost-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn dir(name: &str) -> Scratch {
+    Scratch::new(&format!("lost-{name}"))
 }
 
 fn json(path: &Path) -> serde_json::Value {
@@ -73,15 +74,23 @@ fn an_interrupted_run_keeps_its_results_and_says_so() {
     let d = dir("interrupt");
     let scene = u_turn(&d, 200_000.0, Some(10.0));
     let out = d.join("out");
-    let mut child = bin().args(["simulate", "--quiet", "--out"]).arg(&out).arg(&scene).spawn().unwrap();
+    let child = bin()
+        .args(["simulate", "--quiet", "--out"])
+        .arg(&out)
+        .arg(&scene)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(1500));
     let status = Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
     assert!(status.success());
-    let code = child.wait().unwrap().code();
-    assert_eq!(code, Some(130), "SIGTERM stops the run with exit 130");
+    let done = child.wait_with_output().unwrap();
+    assert_eq!(done.status.code(), Some(130), "SIGTERM stops the run with exit 130");
+    // Even with --quiet, an interrupt is said, with where the results are.
+    let said = String::from_utf8_lossy(&done.stderr);
+    assert!(said.starts_with("interrupted at t = ") && said.contains(&out.display().to_string()), "{said}");
     let s = json(&out.join("summary.json"));
     let reached = s["simulated_time_s"].as_f64().unwrap();
-    eprintln!("interrupted at {reached} s");
     assert_eq!(s["status"], "interrupted");
     assert!(reached > 10.0 && reached < 200_000.0, "{reached}");
     assert!(s["extremes"]["tail_depth_m"][1].as_f64().unwrap() > 200.0, "the extremes so far");

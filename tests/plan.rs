@@ -1,6 +1,8 @@
 //! The SCP planner's core on a small line turn: it converges, meets the goal and the limits,
 //! beats its naive start, is deterministic, and the forward simulator confirms its prediction.
 
+mod common;
+
 use towcable::plan::*;
 use towcable::SceneError;
 
@@ -103,8 +105,7 @@ fn problem_files_name_their_bad_fields() {
     .unwrap();
     v["limits"]["turn_rate_deg_s"] = (-1.0).into();
     v["scene"] = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/steady-tow.json").into();
-    let dir = std::env::temp_dir().join(format!("towcable-plan-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::Scratch::new("plan-bad");
     let path = dir.join("bad.json");
     std::fs::write(&path, v.to_string()).unwrap();
     let (spec, scene) = ProblemSpec::from_file(&path).unwrap();

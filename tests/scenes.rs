@@ -1,5 +1,7 @@
 //! Bad scene files: each kind gives its named error with the JSON path, and none panics.
 
+mod common;
+
 use towcable::{Scene, SceneError};
 
 fn reference() -> serde_json::Value {
@@ -291,7 +293,8 @@ fn an_error_inside_an_inline_scene_keeps_its_path() {
     .unwrap();
     scene["cable"]["sections"][0]["diameter_m"] = "x".into();
     p["scene"] = scene;
-    let path = std::env::temp_dir().join(format!("towcable-inline-{}.json", std::process::id()));
+    let dir = common::Scratch::new("inline");
+    let path = dir.join("inline.json");
     std::fs::write(&path, p.to_string()).unwrap();
     match towcable::plan::ProblemSpec::from_file(&path) {
         Err(SceneError::Schema { path, .. }) => assert_eq!(path, "scene.cable.sections[0].diameter_m"),

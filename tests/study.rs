@@ -1,6 +1,9 @@
 //! The studies on a small turn: the properties their tables must have.
 
+mod common;
+
 use towcable::scene::*;
+use towcable::shard::Shard;
 use towcable::sim;
 use towcable::study::accuracy::{run_accuracy, AccuracySettings};
 use towcable::study::reduced::{run_reduced, Tolerance};
@@ -131,16 +134,20 @@ fn sweep_shards_merge_into_the_whole_sweep() {
     let scene = small_turn();
     let tol = Tolerance::default();
     let (speeds, rates) = ([2.0, 3.0], [0.5, 1.0, 2.0]);
-    let whole = sweep::run_sweep(&scene, &speeds, &rates, tol, (0, 1), &|_, _| {}).unwrap();
+    let whole = sweep::run_sweep(&scene, &speeds, &rates, tol, Shard::WHOLE, &|_, _| {}).unwrap();
     assert_eq!(whole.len(), 6);
-    let dir = std::env::temp_dir().join(format!("towcable-sweep-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    for i in 0..4 {
-        let part = sweep::run_sweep(&scene, &speeds, &rates, tol, (i, 4), &|_, _| {}).unwrap();
-        std::fs::write(dir.join(sweep::shard_file((i, 4))), sweep::csv(&part)).unwrap();
+    let scratch = common::Scratch::new("sweep");
+    let dir = scratch.path().to_path_buf();
+    let shard = |i: usize| Shard { index: i, count: 4 };
+    // Each shard into a directory of its own, as the tasks of a job array write.
+    let shard_dir = |i: usize| dir.join(format!("shard-{i}"));
+    for i in 1..=4 {
+        let part = sweep::run_sweep(&scene, &speeds, &rates, tol, shard(i), &|_, _| {}).unwrap();
+        std::fs::create_dir_all(shard_dir(i)).unwrap();
+        std::fs::write(shard_dir(i).join(sweep::shard_file(shard(i))), sweep::csv(&part)).unwrap();
     }
-    let merged = sweep::merge(&dir).unwrap();
+    let dirs: Vec<_> = (1..=4).map(shard_dir).collect();
+    let merged = sweep::merge(&dirs).unwrap();
     assert_eq!(merged.len(), whole.len());
     for (a, b) in merged.iter().zip(&whole) {
         assert_eq!(
@@ -152,21 +159,58 @@ fn sweep_shards_merge_into_the_whole_sweep() {
     // A sharper turn moves the reduced model further from the complete one.
     let at = |v: f64, r: f64| whole.iter().find(|p| p.speed_m_s == v && p.turn_rate_deg_s == r).unwrap().depth_m;
     assert!(at(2.0, 2.0) > at(2.0, 0.5), "{} {}", at(2.0, 2.0), at(2.0, 0.5));
+    // The layout before a directory per shard, every shard's file in one directory, still merges.
+    let one = dir.join("one");
+    std::fs::create_dir_all(&one).unwrap();
+    for i in 1..=4 {
+        std::fs::copy(shard_dir(i).join(sweep::shard_file(shard(i))), one.join(sweep::shard_file(shard(i)))).unwrap();
+    }
+    assert_eq!(sweep::merge(std::slice::from_ref(&one)).unwrap().len(), whole.len());
     // A shard renamed into another's place, and a shard of another grid, are refused.
-    let shard1 = std::fs::read_to_string(dir.join(sweep::shard_file((1, 4)))).unwrap();
-    let shard2 = std::fs::read_to_string(dir.join(sweep::shard_file((2, 4)))).unwrap();
-    std::fs::write(dir.join(sweep::shard_file((2, 4))), &shard1).unwrap();
-    let err = sweep::merge(&dir).unwrap_err();
+    let one = vec![one];
+    let file = |i: usize| one[0].join(sweep::shard_file(shard(i)));
+    let shard2 = std::fs::read_to_string(file(2)).unwrap();
+    let shard3 = std::fs::read_to_string(file(3)).unwrap();
+    std::fs::write(file(3), &shard2).unwrap();
+    let err = sweep::merge(&one).unwrap_err();
     assert!(err.contains("renamed or misplaced"), "{err}");
-    let other = sweep::run_sweep(&scene, &speeds, &[0.5, 1.0, 3.0], tol, (2, 4), &|_, _| {}).unwrap();
-    std::fs::write(dir.join(sweep::shard_file((2, 4))), sweep::csv(&other)).unwrap();
-    let err = sweep::merge(&dir).unwrap_err();
+    let other = sweep::run_sweep(&scene, &speeds, &[0.5, 1.0, 3.0], tol, shard(3), &|_, _| {}).unwrap();
+    std::fs::write(file(3), sweep::csv(&other)).unwrap();
+    let err = sweep::merge(&one).unwrap_err();
     assert!(err.contains("different grids"), "{err}");
-    std::fs::write(dir.join(sweep::shard_file((2, 4))), &shard2).unwrap();
-    assert!(sweep::merge(&dir).is_ok());
-    std::fs::remove_file(dir.join(sweep::shard_file((3, 4)))).unwrap();
-    assert!(sweep::merge(&dir).unwrap_err().contains("missing shards [3]"));
+    std::fs::write(file(3), &shard3).unwrap();
+    assert!(sweep::merge(&one).is_ok());
+    // A shard file of the days the sweep counted from 0 is refused, naming the new form.
+    std::fs::write(one[0].join("sweep-0-of-4.csv"), &shard2).unwrap();
+    let err = sweep::merge(&one).unwrap_err();
+    assert!(err.contains("count from 1") && err.contains("--shard 1/4"), "{err}");
+    std::fs::remove_file(one[0].join("sweep-0-of-4.csv")).unwrap();
+    std::fs::remove_file(file(4)).unwrap();
+    assert!(sweep::merge(&one).unwrap_err().contains("missing shards [4]"));
     assert!(sweep::svg(&whole, 1.0).starts_with("<svg"));
+}
+
+#[test]
+fn adaptive_rows_stay_on_the_studys_grids() {
+    // The scene's own 16 segments are left out of the study: its adaptive rows run on the
+    // study's finest grid, not on the scene's.
+    let scene = small_turn();
+    assert_eq!(scene.discretisation.segments, Some(16));
+    let s = AccuracySettings {
+        segments: vec![8, 12],
+        time_steps_s: vec![1.0],
+        effect_sets: vec!["reduced".into()],
+        position_tols_m: vec![0.1],
+        ..Default::default()
+    };
+    let report = run_accuracy(&scene, &s, &|_, _, _| {}).unwrap();
+    let adaptive: Vec<_> = report.rows.iter().filter(|r| r.position_tol_m.is_some()).collect();
+    assert_eq!(adaptive.len(), 1);
+    assert_eq!(adaptive[0].segments, 12);
+    assert!(report.rows.iter().all(|r| [8, 12].contains(&r.segments)), "every row on the study's grids");
+    assert_eq!(adaptive[0].grid_label(), "12, adaptive to 0.1 m");
+    let fixed = report.rows.iter().find(|r| r.position_tol_m.is_none()).unwrap();
+    assert_eq!(fixed.grid_label(), format!("{}x1 s", fixed.segments));
 }
 
 #[test]

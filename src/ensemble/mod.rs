@@ -15,7 +15,7 @@ use serde::Serialize;
 use crate::plan::verify::{straight_checks, verify_motion, CheckKind};
 use crate::plan::GoalLines;
 use crate::plan::PlanSetup;
-use crate::scene::{Scene, SceneError};
+use crate::scene::Scene;
 
 /// One run of an ensemble: what was sampled and how the plan held.
 #[derive(Clone, Debug, Serialize)]
@@ -59,39 +59,7 @@ pub struct RunOutcome {
     pub series: crate::plan::verify::CheckSeries,
 }
 
-/// Which share of the runs one machine takes: runs `index - 1, index - 1 + count, ...`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-pub struct Shard {
-    /// From 1.
-    pub index: usize,
-    /// Shards in all.
-    pub count: usize,
-}
-
-impl Shard {
-    /// The whole ensemble.
-    pub const WHOLE: Shard = Shard { index: 1, count: 1 };
-
-    /// Parses `i/n` (1 <= i <= n).
-    pub fn parse(s: &str) -> Result<Self, SceneError> {
-        let bad = || SceneError::Invalid {
-            path: "--shard".into(),
-            reason: format!("expected i/n with 1 <= i <= n, got `{s}`"),
-        };
-        let (i, n) = s.split_once('/').ok_or_else(bad)?;
-        let (index, count) =
-            (i.trim().parse::<usize>().map_err(|_| bad())?, n.trim().parse::<usize>().map_err(|_| bad())?);
-        if index == 0 || count == 0 || index > count {
-            return Err(bad());
-        }
-        Ok(Self { index, count })
-    }
-
-    /// The run indices of this shard out of `runs`.
-    pub fn runs(&self, runs: usize) -> Vec<usize> {
-        (self.index - 1..runs).step_by(self.count).collect()
-    }
-}
+pub use crate::shard::Shard;
 
 /// What an ensemble found.
 #[derive(Clone, Debug, Serialize)]

@@ -374,7 +374,7 @@ impl Uncertainty {
     /// changes the time the worlds share); it stands in as an error of the forecast of
     /// `|e| speed_m_s`, added to the forecast error's largest (or, with none declared, in
     /// eight directions). Cross-track and heading errors change no band over a uniform
-    /// current and give none. The nominal world is left out. `Err`: more than [`MAX_CORNERS`].
+    /// current and give none. The nominal world is left out. `Err`: more than `MAX_CORNERS` (256) corners.
     pub fn corners(&self, speed_m_s: f64) -> Result<Vec<ScenarioSpec>, String> {
         let mut out = vec![(ScenarioSpec::default(), Vec::<String>::new())];
         let mut times = |opts: Vec<CornerOption>| {

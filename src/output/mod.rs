@@ -451,15 +451,16 @@ pub fn write_iterations(path: &Path, rounds: &[Vec<crate::plan::IterRecord>]) ->
     let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
     writeln!(
         w,
-        "round,iteration,time_s,cost,violation,predicted,actual,trust_weight,step,subproblem,variables,solve_time_s,accepted"
+        "round,iteration,phase,time_s,cost,violation,predicted,actual,trust_weight,step,subproblem,variables,solve_time_s,accepted"
     )?;
     for (k, round) in rounds.iter().enumerate() {
         for r in round {
             writeln!(
                 w,
-                "{},{},{:.6},{:.6},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{},{:.6},{}",
+                "{},{},{},{:.6},{:.6},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{},{:.6},{}",
                 k + 1,
                 r.iteration,
+                r.phase,
                 r.time_s,
                 r.cost,
                 r.violation,

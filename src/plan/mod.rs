@@ -68,7 +68,7 @@ pub use rounds::{plan_with_rounds, CornerChoice, ModelChoice, Outcome, Quiet, Ro
 pub use scp::{goal_lines, Planner};
 pub use subproblem::SubproblemStatus;
 pub use types::{
-    Bands, Goal, GoalLines, Infeasibility, IterRecord, Limits, Objective, Plan, PlanError, PlanObserver, PlanProblem,
+    Bands, Goal, GoalLines, Infeasibility, IterRecord, Limits, Objective, Phase, Plan, PlanError, PlanObserver, PlanProblem,
     PlanStatus, Scenario, ScenarioPrediction, Schedule, ScpSettings, Slack, Smoothness, TrustRegionSettings,
     FEASIBILITY_TOL, SMOOTHING_BUDGET, SMOOTHING_HEADING_WEIGHT, SMOOTHING_WEIGHT, TURN_ACCEL_WEIGHT,
 };

@@ -470,4 +470,7 @@ impl PlanObserver for Forward<'_> {
     fn on_iter(&mut self, record: &super::IterRecord) {
         self.0.on_iter(record);
     }
+    fn on_smoothing(&mut self, from_s: f64, least_time_s: f64, cap_s: f64) {
+        self.0.on_smoothing(from_s, least_time_s, cap_s);
+    }
 }

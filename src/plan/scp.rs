@@ -378,7 +378,11 @@ impl<'a> Planner<'a> {
         records: &mut Vec<IterRecord>,
     ) -> Option<PlanStatus> {
         let p = self.problem;
-        self.time_cap = Some(least_time * (1.0 + p.smoothing_budget));
+        let cap = least_time * (1.0 + p.smoothing_budget);
+        self.time_cap = Some(cap);
+        for o in observers.iter_mut() {
+            o.on_smoothing(self.reference.sigma, least_time, cap);
+        }
         self.merit = self.merit_of(&self.reference);
         self.trust_weight = p.scp.trust_weight;
         let status = self.run(observers, records);

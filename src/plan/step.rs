@@ -6,7 +6,7 @@ use std::time::Instant;
 use super::rollout::{Guess, Reference, RolloutFailure};
 use super::scp::Planner;
 use super::subproblem::{Candidate, Failed};
-use super::IterRecord;
+use super::{IterRecord, Phase};
 
 impl Planner<'_> {
     /// One SCP iteration: solve the subproblem, then roll out its controls along the step,
@@ -23,6 +23,7 @@ impl Planner<'_> {
         });
         let mut rec = IterRecord {
             iteration,
+            phase: if self.time_cap.is_some() { Phase::Smoothing } else { Phase::Objective },
             time_s: self.reference.sigma,
             cost: self.cost(&self.reference),
             violation: self.violation(&self.reference),

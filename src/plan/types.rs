@@ -418,6 +418,8 @@ pub struct Schedule {
 pub struct IterRecord {
     /// Iteration, from 1.
     pub iteration: usize,
+    /// The loop's phase: the least time, or the smoothing that follows it.
+    pub phase: Phase,
     /// Total time of the candidate, s.
     pub time_s: f64,
     /// Cost of the candidate (time, or effort), before the penalty.
@@ -464,10 +466,33 @@ impl std::fmt::Display for IterRecord {
     }
 }
 
+/// The SCP loop's phase.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// The objective itself (the least time, or the least effort).
+    #[default]
+    Objective,
+    /// The turn rate's total variation minimised, the time held within the smoothing budget.
+    Smoothing,
+}
+
+impl std::fmt::Display for Phase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Phase::Objective => "objective",
+            Phase::Smoothing => "smoothing",
+        })
+    }
+}
+
 /// Hooks into the SCP loop (the driver owns the loop; observers watch it).
 pub trait PlanObserver {
     /// After each iteration.
     fn on_iter(&mut self, _record: &IterRecord) {}
+    /// Before the smoothing phase: it starts from a plan of `from_s` and may take up to
+    /// `cap_s` (the least time `least_time_s` and the smoothing budget).
+    fn on_smoothing(&mut self, _from_s: f64, _least_time_s: f64, _cap_s: f64) {}
 }
 
 /// A plan: the vessel trajectory and the predicted cable states at the planning steps.

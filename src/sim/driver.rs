@@ -702,7 +702,7 @@ pub fn simulate(
                         result.failure = Some(Failure {
                             time_s: t,
                             node: jmin,
-                            residual: 0.0,
+                            residual: f64::NAN,
                             reason: format!("the cable went slack (tension {tmin:.1} N at node {jmin}); the tension-and-drag model is ill-posed without tension, and this scene needs bending"),
                         });
                         result.newton_iterations += iters;

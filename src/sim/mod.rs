@@ -23,7 +23,8 @@ pub struct Failure {
     pub time_s: f64,
     /// Node nearest the trouble (0 = tow point).
     pub node: usize,
-    /// Largest scaled residual at the last attempt (NaN if none was computed).
+    /// Largest scaled residual at the last attempt (NaN if none was computed, or the step
+    /// converged and was refused, as a slack one is; null in JSON).
     pub residual: f64,
     /// What happened, in words.
     pub reason: String,
@@ -31,6 +32,11 @@ pub struct Failure {
 
 impl std::fmt::Display for Failure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "at t = {:.3} s, node {}: {} (residual {:.3e})", self.time_s, self.node, self.reason, self.residual)
+        write!(f, "at t = {:.3} s, node {}: {}", self.time_s, self.node, self.reason)?;
+        // A step that converged and was refused (slack) has no residual to report.
+        if self.residual.is_finite() {
+            write!(f, " (residual {:.3e})", self.residual)?;
+        }
+        Ok(())
     }
 }

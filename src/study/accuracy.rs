@@ -40,7 +40,8 @@ pub struct AccuracySettings {
     #[serde(default)]
     pub reference_effects: Option<String>,
     /// Position tolerances of adaptive runs, m, each run for every effect set on the scene's
-    /// own segments from its `time_step_s` (default 0.1 and 0.01; `[0]` for none).
+    /// own segments (or the study's finest, when `segments` leaves the scene's out) from its
+    /// `time_step_s` (default 0.1 and 0.01; `[0]` for none).
     #[serde(default)]
     pub position_tols_m: Vec<f64>,
 }
@@ -145,6 +146,14 @@ pub struct AccuracyRow {
 }
 
 impl AccuracyRow {
+    /// The row's grid and steps, as the summaries name it: `100x0.5 s` or `100, adaptive to 0.01 m`.
+    pub fn grid_label(&self) -> String {
+        match self.adaptive_label() {
+            Some(a) => format!("{}, {a}", self.segments),
+            None => format!("{}x{} s", self.segments, short(self.time_step_s)),
+        }
+    }
+
     /// How an adaptive row stepped, `adaptive to 0.01 m`; `None` for fixed steps.
     pub fn adaptive_label(&self) -> Option<String> {
         self.position_tol_m.map(|t| format!("adaptive to {} m", short(t)))
@@ -168,6 +177,17 @@ pub struct AccuracyReport {
 struct Outcome {
     result: SimResult,
     s: Vec<f64>,
+}
+
+/// The grid of the adaptive rows: the scene's own, or the study's finest when the study's
+/// segments leave the scene's out (a `--segments 25,50` study stays on its grids).
+fn adaptive_segments(scene: &Scene, segments: &[usize]) -> usize {
+    let own = scene.discretisation.segments.unwrap_or(100).max(2);
+    if segments.is_empty() || segments.contains(&own) {
+        own
+    } else {
+        segments.iter().copied().max().unwrap_or(own)
+    }
 }
 
 /// One configuration of the study: effect set, segments, time step, adaptive tolerance.
@@ -271,7 +291,7 @@ pub fn run_accuracy(
                 configs.push((set.clone(), n, dt, None));
             }
         }
-        let own = scene.discretisation.segments.unwrap_or(100).max(2);
+        let own = adaptive_segments(scene, &settings.segments);
         for &tol in &settings.position_tols_m {
             configs.push((set.clone(), own, scene.discretisation.time_step_s, Some(tol)));
         }

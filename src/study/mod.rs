@@ -138,16 +138,6 @@ pub(crate) fn interpolate(t: &[f64], v: &[f64], at: f64) -> f64 {
     }
 }
 
-/// Parses `i/n` (0-based shard `i` of `n`).
-pub fn parse_shard(text: &str) -> Result<(usize, usize), String> {
-    let (i, n) = text.split_once('/').ok_or_else(|| format!("--shard `{text}`: expected i/n, as 0/4"))?;
-    let i: usize = i.trim().parse().map_err(|_| format!("--shard `{text}`: `{i}` is not a whole number"))?;
-    let n: usize = n.trim().parse().map_err(|_| format!("--shard `{text}`: `{n}` is not a whole number"))?;
-    if n == 0 || i >= n {
-        return Err(format!("--shard `{text}`: needs 0 <= i < n"));
-    }
-    Ok((i, n))
-}
 
 #[cfg(test)]
 mod tests {
@@ -166,13 +156,11 @@ mod tests {
     }
 
     #[test]
-    fn interpolation_and_shards() {
+    fn interpolation() {
         let t = [0.0, 1.0, 2.0];
         let v = [0.0, 10.0, 0.0];
         assert_eq!(interpolate(&t, &v, 0.5), 5.0);
         assert_eq!(interpolate(&t, &v, 1.5), 5.0);
         assert_eq!(interpolate(&t, &v, 3.0), 0.0);
-        assert_eq!(parse_shard("1/4"), Ok((1, 4)));
-        assert!(parse_shard("4/4").is_err() && parse_shard("x").is_err() && parse_shard("0/0").is_err());
     }
 }

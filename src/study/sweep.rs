@@ -4,10 +4,11 @@
 //! Each point replaces the scene's maneuver by a steady tow at the speed for 60 s, a 180
 //! degree starboard turn at the rate, and a cable length's worth of straight tow after it,
 //! and runs the reduced and the complete model on the scene's grid. A sweep too large for one
-//! machine splits into shards (`--shard i/n`: every n-th point from the i-th), each writing
-//! its own CSV, and [`merge`] joins them: a batch scheduler's job array can spread it.
+//! machine splits into shards (`--shard i/n`, i from 1: every n-th point from the i-th, see
+//! [`Shard`]), each writing its own CSV into its own directory, and [`merge`] joins them: a
+//! batch scheduler's job array can spread it.
 
-use std::path::Path;
+use std::path::PathBuf;
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -15,6 +16,7 @@ use serde::Serialize;
 use super::reduced::{compare, record, Tolerance};
 use super::EffectSet;
 use crate::scene::{HoldSpec, LegSpec, Scene, SceneError, StartSpec, TurnSpec};
+use crate::shard::Shard;
 
 /// One point of the sweep.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -64,13 +66,13 @@ pub fn point_scene(scene: &Scene, speed: f64, rate: f64) -> Scene {
     s
 }
 
-/// Runs the points of the grid that belong to shard `i` of `n` (all for `0/1`), in parallel.
+/// Runs the points of the grid that belong to `shard` (all for [`Shard::WHOLE`]), in parallel.
 pub fn run_sweep(
     scene: &Scene,
     speeds: &[f64],
     rates: &[f64],
     tol: Tolerance,
-    shard: (usize, usize),
+    shard: Shard,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<Vec<SweepPoint>, SceneError> {
     tol.validate()?;
@@ -86,7 +88,7 @@ pub fn run_sweep(
     for (a, &v) in speeds.iter().enumerate() {
         for (b, &r) in rates.iter().enumerate() {
             let index = a * rates.len() + b;
-            if index % shard.1 == shard.0 {
+            if shard.owns(index) {
                 points.push((index, v, r));
             }
         }
@@ -153,7 +155,7 @@ pub fn csv(points: &[SweepPoint]) -> String {
     out
 }
 
-/// Reads points back from [`csv`].
+/// Reads points back from [`csv()`].
 pub fn parse_csv(text: &str, name: &str) -> Result<Vec<SweepPoint>, String> {
     let mut lines = text.lines();
     if lines.next() != Some(HEADER) {
@@ -188,32 +190,47 @@ pub fn parse_csv(text: &str, name: &str) -> Result<Vec<SweepPoint>, String> {
         .collect()
 }
 
-/// The shard file name.
-pub fn shard_file(shard: (usize, usize)) -> String {
-    format!("sweep-{}-of-{}.csv", shard.0, shard.1)
+/// The shard file name: `sweep-i-of-n.csv`, i from 1.
+pub fn shard_file(shard: Shard) -> String {
+    format!("sweep-{}-of-{}.csv", shard.index, shard.count)
 }
 
-/// Joins the shard files in `dir` (all `n` of them must be there) into one point list.
-pub fn merge(dir: &Path) -> Result<Vec<SweepPoint>, String> {
-    let mut found: Vec<(usize, usize, std::path::PathBuf)> = Vec::new();
-    let entries = std::fs::read_dir(dir).map_err(|e| format!("cannot read {}: {e}", dir.display()))?;
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().to_string();
-        if let Some(rest) = name.strip_prefix("sweep-").and_then(|r| r.strip_suffix(".csv")) {
-            if let Some((i, n)) = rest.split_once("-of-") {
-                if let (Ok(i), Ok(n)) = (i.parse(), n.parse()) {
-                    found.push((i, n, e.path()));
+/// Joins the shard files in `dirs` (each shard's own directory, or one holding them all; all
+/// `n` shards must be there, each once) into one point list.
+pub fn merge(dirs: &[PathBuf]) -> Result<Vec<SweepPoint>, String> {
+    let mut found: Vec<(usize, usize, PathBuf)> = Vec::new();
+    for dir in dirs {
+        let entries = std::fs::read_dir(dir).map_err(|e| format!("cannot read {}: {e}", dir.display()))?;
+        let mut names: Vec<_> = entries.flatten().map(|e| e.path()).collect();
+        names.sort();
+        for path in names {
+            let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+            if let Some(rest) = name.strip_prefix("sweep-").and_then(|r| r.strip_suffix(".csv")) {
+                if let Some((i, n)) = rest.split_once("-of-") {
+                    if let (Ok(i), Ok(n)) = (i.parse::<usize>(), n.parse::<usize>()) {
+                        if i == 0 {
+                            return Err(format!(
+                                "{}: shard 0 was written when the sweep counted shards from 0; shards now count from 1 (--shard 1/{n} to {n}/{n}): re-run the shards",
+                                path.display()
+                            ));
+                        }
+                        found.push((i, n, path));
+                    }
                 }
             }
         }
     }
     let Some(&(_, n, _)) = found.first() else {
-        return Err(format!("no sweep-i-of-n.csv shard files in {}", dir.display()));
+        let list: Vec<String> = dirs.iter().map(|d| d.display().to_string()).collect();
+        return Err(format!("no sweep-i-of-n.csv shard files in {}", list.join(", ")));
     };
     if found.iter().any(|f| f.1 != n) {
-        return Err("shard files of different splits (n) in one directory".into());
+        return Err("shard files of different splits (n) in one sweep".into());
     }
-    let missing: Vec<usize> = (0..n).filter(|i| !found.iter().any(|f| f.0 == *i)).collect();
+    if let Some(f) = found.iter().find(|f| f.0 > n) {
+        return Err(format!("{}: shard {} of {n} does not exist", f.2.display(), f.0));
+    }
+    let missing: Vec<usize> = (1..=n).filter(|i| !found.iter().any(|f| f.0 == *i)).collect();
     if !missing.is_empty() {
         let list: Vec<String> = missing.iter().map(|i| i.to_string()).collect();
         return Err(format!("missing shards [{}] of {n}", list.join(", ")));
@@ -227,11 +244,11 @@ pub fn merge(dir: &Path) -> Result<Vec<SweepPoint>, String> {
         for p in parse_csv(&text, &name)? {
             // Shard i runs the points whose index is i modulo n: anything else is a renamed or
             // misplaced shard.
-            if p.index % n != *i {
+            if Shard::of(p.index, n).index != *i {
                 return Err(format!(
                     "{name} holds point {} of shard {} of {n}, not of shard {i}: a renamed or misplaced shard",
                     p.index,
-                    p.index % n
+                    Shard::of(p.index, n).index
                 ));
             }
             if let Some(other) = owner.insert(p.index, name.clone()) {

@@ -68,3 +68,46 @@ pub fn reference_tow(speed: f64, segments: usize, effects: &[&str]) -> Scene {
         twist_measure: None,
     }
 }
+
+/// A scratch directory for one test, removed when dropped, so a test run leaves nothing behind
+/// in the temporary directory.
+pub struct Scratch(std::path::PathBuf);
+
+impl Scratch {
+    /// An empty directory named after the test binary's process and `name`.
+    pub fn new(name: &str) -> Self {
+        let d = std::env::temp_dir().join(format!("towcable-test-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).expect("a scratch directory");
+        Self(d)
+    }
+
+    pub fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for Scratch {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for Scratch {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.as_os_str()
+    }
+}

@@ -3,7 +3,6 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use towcable::ensemble::{run_ensemble, EnsembleSummary, RunOutcome, Sample, Shard};
 use towcable::output;
@@ -28,9 +27,9 @@ enum Merge {
         /// Shard directories.
         #[arg(required = true)]
         shards: Vec<PathBuf>,
-        /// Output directory.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        /// Output directory (default out/merged-ensemble).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -49,12 +48,13 @@ pub struct Args {
     /// Seed of the generator: the same seed gives the same runs everywhere.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// This machine's share `i/n` of the runs (runs i-1, i-1+n, ...), e.g. a Slurm job array.
+    /// This machine's share `i/n` of the runs, i from 1 (runs i-1, i-1+n, ...), e.g. a Slurm
+    /// job array's task; each shard into its own directory, joined by `ensemble merge`.
     #[arg(long, default_value = "1/1")]
     shard: String,
-    /// Output directory.
-    #[arg(long, default_value = "out")]
-    out: PathBuf,
+    /// Output directory (default out/NAME-ensemble, NAME the problem file's).
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 fn fail(what: &Path, e: impl std::fmt::Display) -> ExitCode {
@@ -65,7 +65,9 @@ fn fail(what: &Path, e: impl std::fmt::Display) -> ExitCode {
 /// Runs the command.
 pub fn run(c: &Command, quiet: bool) -> ExitCode {
     match (&c.merge, &c.args) {
-        (Some(Merge::Merge { shards, out }), _) => merge(shards, out, quiet),
+        (Some(Merge::Merge { shards, out }), _) => {
+            merge(shards, &out.clone().unwrap_or_else(|| PathBuf::from("out/merged-ensemble")), quiet)
+        }
         (None, Some(a)) => run_shard(a, quiet),
         (None, None) => fail(Path::new("ensemble"), "give a problem and --plan, or `merge`"),
     }
@@ -77,7 +79,10 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
     };
     let shard = match Shard::parse(&a.shard) {
         Ok(s) => s,
-        Err(e) => return fail(Path::new("--shard"), e),
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
     };
     if a.runs == 0 || a.runs > 1_000_000 {
         return fail(Path::new("--runs"), "must be from 1 to 1000000");
@@ -100,29 +105,22 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
         Ok(s) => s,
         Err(e) => return fail(&check_path, e),
     };
-    if let Err(e) = output::prepare_dir(&a.out) {
-        return fail(&a.out, e);
+    let out = crate::out_dir(&a.out, problem, "ensemble");
+    if let Err(e) = output::prepare_dir(&out) {
+        return fail(&out, e);
     }
     let mine = shard.runs(a.runs).len();
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        let bar = ProgressBar::with_draw_target(Some(mine as u64), ProgressDrawTarget::stderr());
-        bar.set_style(
-            ProgressStyle::with_template("{bar:30} {pos}/{len} runs [{elapsed_precise}]")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        bar
-    };
+    let bar = crate::progress::Progress::new(quiet, "ensemble", "runs", 1.0, "{bar:30} {pos}/{len} runs [{elapsed_precise}]");
+    bar.set_length(mine as u64);
     let outcomes = run_ensemble(&setup, &check, &lines, &setup.uncertainty, a.seed, a.runs, shard, &|| bar.inc(1));
-    bar.finish_and_clear();
+    bar.finish();
     let summary = EnsembleSummary::of(&outcomes);
-    if let Err(e) = write_csv(&a.out.join("ensemble.csv"), &outcomes) {
-        return fail(&a.out, e);
+    if let Err(e) = write_csv(&out.join("ensemble.csv"), &outcomes) {
+        return fail(&out, e);
     }
     let picture = output::ensemble_plot(&outcomes, &setup.problem.bands);
-    if let Err(e) = std::fs::write(a.out.join("ensemble.svg"), picture) {
-        return fail(&a.out, e);
+    if let Err(e) = std::fs::write(out.join("ensemble.svg"), picture) {
+        return fail(&out, e);
     }
     let json = summary_json(
         &summary,
@@ -137,10 +135,10 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
             "uncertainty": spec.uncertainty,
         }),
     );
-    if let Err(e) = output::write_json(&a.out.join("ensemble.json"), &json) {
-        return fail(&a.out, e);
+    if let Err(e) = output::write_json(&out.join("ensemble.json"), &json) {
+        return fail(&out, e);
     }
-    report(&summary, &a.out, quiet)
+    report(&summary, &out, quiet)
 }
 
 /// ensemble.json: where the runs came from, then what they found.

@@ -2,13 +2,13 @@
 //! accuracy and the reduced model.
 
 mod ensemble;
+mod progress;
 mod study;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use towcable::output::{self, RunInfo};
 use towcable::sim::{self, Observer, SimResult, StepRecord};
@@ -30,9 +30,9 @@ enum Command {
     Steady {
         /// Scene file (JSON).
         scene: PathBuf,
-        /// Output directory.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        /// Output directory (default out/NAME-COMMAND, NAME the input file's).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Plan a maneuver (SCP), check it with the simulator: DIR/plan.json, DIR/verification.json,
     /// DIR/helm.csv, DIR/iterations.csv, DIR/plan.svg, DIR/check-scene.json, and with the
@@ -40,17 +40,17 @@ enum Command {
     Plan {
         /// Problem file (JSON), see docs/problems.md.
         problem: PathBuf,
-        /// Output directory.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        /// Output directory (default out/NAME-COMMAND, NAME the input file's).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Simulate the maneuver: DIR/summary.json, DIR/timeseries.csv and DIR/shapes.csv.
     Simulate {
         /// Scene file (JSON).
         scene: PathBuf,
-        /// Output directory.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        /// Output directory (default out/NAME-COMMAND, NAME the input file's).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Monte Carlo: fly a plan's check in N worlds sampled from the problem's `uncertainty`:
     /// DIR/ensemble.csv (one row per run), DIR/ensemble.json (the pass fraction, its 95 %
@@ -69,11 +69,12 @@ enum Command {
     },
 }
 
-struct Progress {
-    bar: ProgressBar,
+/// The simulation's progress, in tenths of a simulated second.
+struct SimProgress {
+    bar: progress::Progress,
 }
 
-impl Observer for Progress {
+impl Observer for SimProgress {
     fn on_init(&mut self, duration: f64) {
         self.bar.set_length((duration * 10.0).round() as u64);
     }
@@ -85,7 +86,7 @@ impl Observer for Progress {
         ));
     }
     fn on_final(&mut self, _: &SimResult) {
-        self.bar.finish_and_clear();
+        self.bar.finish();
     }
 }
 
@@ -94,6 +95,15 @@ fn load(path: &Path) -> Result<(Scene, Setup), ExitCode> {
     scene.map_err(|e| {
         eprintln!("error: {}: {e}", path.display());
         ExitCode::from(2)
+    })
+}
+
+/// Where a command writes: `--out`, or `out/NAME-COMMAND` beside the caller, NAME the input
+/// file's stem, so runs of different files or commands never clear each other's files.
+pub(crate) fn out_dir(out: &Option<PathBuf>, input: &Path, command: &str) -> PathBuf {
+    out.clone().unwrap_or_else(|| {
+        let name = input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
+        Path::new("out").join(format!("{name}-{command}"))
     })
 }
 
@@ -141,6 +151,14 @@ impl towcable::plan::PlanObserver for IterPrinter {
     fn on_iter(&mut self, r: &towcable::plan::IterRecord) {
         if !self.quiet {
             eprintln!("  {r}");
+        }
+    }
+    fn on_smoothing(&mut self, from_s: f64, least_time_s: f64, cap_s: f64) {
+        if !self.quiet {
+            eprintln!(
+                "  smoothing from {from_s:.1} s: the turn rate's variation minimised, the time held within {cap_s:.1} s ({:.2} % over the least time {least_time_s:.1} s); the cost is now that variation",
+                100.0 * (cap_s / least_time_s - 1.0)
+            );
         }
     }
 }
@@ -273,7 +291,7 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
     if !quiet || !verified {
         let s = &p.smoothness;
         eprintln!(
-            "{}: maneuver {:.1} s ({} model), {}; turn rate up to {:.3} deg/s, {} sign change(s), variation {:.1} x its peak; check {} in {:.1} s -> {}",
+            "{}: maneuver {:.1} s ({} model), {}; turn rate up to {:.3} deg/s, {} sign change(s), variation {:.1} x its peak; check {}; planned and checked in {:.1} s -> {}",
             if verified { "verified plan" } else { "plan NOT verified" },
             p.duration(),
             outcome.model.planned_with,
@@ -297,7 +315,7 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
 
 fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
     match cli.command {
-        Command::Plan { problem, out } => plan(&problem, &out, cli.quiet),
+        Command::Plan { problem, out } => plan(&problem, &out_dir(&out, &problem, "plan"), cli.quiet),
         Command::Study(s) => study::run(s, cli.quiet),
         Command::Ensemble(a) => Ok(ensemble::run(&a, cli.quiet)),
         Command::Schema { kind } => {
@@ -307,6 +325,7 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Steady { scene, out } => {
+            let out = out_dir(&out, &scene, "steady");
             let (_, setup) = load(&scene)?;
             run_dir(&out, cli.quiet)?;
             let model = &setup.model;
@@ -342,19 +361,18 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
             }
         }
         Command::Simulate { scene, out } => {
+            let out = out_dir(&out, &scene, "simulate");
             let (_, mut setup) = load(&scene)?;
             run_dir(&out, cli.quiet)?;
             catch_interrupts();
-            let bar = if cli.quiet {
-                ProgressBar::hidden()
-            } else {
-                ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr())
-            };
-            bar.set_style(
-                ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} [{elapsed_precise}]")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            let bar = progress::Progress::new(
+                cli.quiet,
+                "simulate",
+                "s simulated",
+                10.0,
+                "{bar:30} {percent:>3}% {msg} [{elapsed_precise}]",
             );
-            let mut progress = Progress { bar };
+            let mut progress = SimProgress { bar };
             // Streamed: rows and shapes go to disk as they are computed, flushed at each output
             // time, and memory does not grow with the run.
             setup.settings.keep_history = false;

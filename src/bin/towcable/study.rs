@@ -5,12 +5,12 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::Subcommand;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use towcable::study::{accuracy, parse_shard, plan as plan_study, reduced, sweep};
+use towcable::study::{accuracy, plan as plan_study, reduced, sweep};
 use towcable::Scene;
 
-use super::{ensure_dir, io_fail, run_dir, IterPrinter};
+use super::progress::Progress;
+use super::{ensure_dir, io_fail, out_dir, run_dir, IterPrinter};
 
 #[derive(Subcommand)]
 pub enum Study {
@@ -19,9 +19,9 @@ pub enum Study {
     Accuracy {
         /// Scene file (JSON).
         scene: PathBuf,
-        /// Output directory.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        /// Output directory (default out/NAME-STUDY, NAME the input file's).
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Settings file (JSON, see docs/accuracy.md); flags override it.
         #[arg(long)]
         settings: Option<PathBuf>,
@@ -56,9 +56,9 @@ pub enum Study {
     Reduced {
         /// Scene or problem file (JSON).
         file: PathBuf,
-        /// Output directory.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        /// Output directory (default out/NAME-STUDY, NAME the input file's).
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Depth tolerance, m.
         #[arg(long, default_value_t = 1.0)]
         depth_tol: f64,
@@ -71,9 +71,9 @@ pub enum Study {
     Sweep {
         /// Scene file (JSON): its cable, tail, water and grid.
         scene: PathBuf,
-        /// Output directory.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        /// Output directory (default out/NAME-STUDY, NAME the input file's).
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Tow speeds, m/s, comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "2,3,4")]
         speeds: Vec<f64>,
@@ -86,30 +86,29 @@ pub enum Study {
         /// Tension tolerance, % of the largest tension.
         #[arg(long, default_value_t = 2.0)]
         tension_tol: f64,
-        /// This machine's shard, i/n (0-based), for a job array.
+        /// This machine's share i/n of the points, i from 1 (points i-1, i-1+n, ...), e.g. a
+        /// Slurm job array's task; each shard into its own directory, joined by `study merge`.
         #[arg(long)]
         shard: Option<String>,
     },
-    /// Joins the shards in DIR (all sweep-i-of-n.csv) into DIR/sweep.csv and DIR/sweep.svg.
+    /// Joins the shards of a sweep (their sweep-i-of-n.csv, in the shards' own directories or
+    /// all in one) into OUT/sweep.csv and OUT/sweep.svg.
     Merge {
-        /// Directory holding the shards.
-        dir: PathBuf,
+        /// The shards' directories (or one directory holding every shard's file).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output directory (default: the one directory given, or out/merged-sweep).
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Depth tolerance the map marks, m.
         #[arg(long, default_value_t = 1.0)]
         depth_tol: f64,
     },
 }
 
-fn bar(quiet: bool, total: u64) -> ProgressBar {
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr())
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} runs {msg} [{elapsed_precise}]")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+fn bar(quiet: bool, total: u64) -> Progress {
+    let bar = Progress::new(quiet, "study", "runs", 1.0, "{bar:30} {pos}/{len} runs {msg} [{elapsed_precise}]");
+    bar.set_length(total);
     bar
 }
 
@@ -167,6 +166,7 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
             s.reference_effects = reference_effects.or(s.reference_effects);
             let s = s.with_defaults(&sc);
             s.validate().map_err(|e| bad_input(&scene, e))?;
+            let out = out_dir(&out, &scene, "accuracy");
             run_dir(&out, quiet)?;
             let total = s.segments.len() * s.time_steps_s.len() * s.effect_sets.len();
             let pb = bar(quiet, total as u64);
@@ -176,7 +176,7 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
                 pb.set_message(what.to_string());
             })
             .map_err(|e| bad_input(&scene, e))?;
-            pb.finish_and_clear();
+            pb.finish();
             write(&out, "accuracy.csv", &report.csv())?;
             write(&out, "accuracy.md", &report.markdown())?;
             write(&out, "accuracy.svg", &report.svg())?;
@@ -187,10 +187,7 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
                     .iter()
                     .filter(|r| r.pareto)
                     .map(|r| {
-                        format!(
-                            "{} {}x{} s ({:.2} s, {:.3} m)",
-                            r.effects, r.segments, r.time_step_s, r.wall_time_s, r.tail_depth_max_m
-                        )
+                        format!("{} {} ({:.2} s, {:.3} m)", r.effects, r.grid_label(), r.wall_time_s, r.tail_depth_max_m)
                     })
                     .collect();
                 let (rn, rdt, re) = &report.reference;
@@ -204,6 +201,7 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Study::Reduced { file, out, depth_tol, tension_tol } => {
+            let out = out_dir(&out, &file, "reduced");
             let tol = reduced::Tolerance { depth_m: depth_tol, tension_pct: tension_tol };
             tol.validate().map_err(|e| bad_input(&file, e))?;
             let text = std::fs::read_to_string(&file).map_err(|e| bad_input(&file, e))?;
@@ -240,9 +238,9 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
             }
             let sc = Scene::from_json(&text).map_err(|e| bad_input(&file, e))?;
             let pb = bar(quiet, 7);
-            pb.set_message("reduced, complete and each effect alone, in parallel");
+            pb.set_message("reduced, complete and each effect alone, in parallel".into());
             let r = reduced::run_reduced(&sc, tol).map_err(|e| bad_input(&file, e))?;
-            pb.finish_and_clear();
+            pb.finish();
             write(&out, "reduced.csv", &r.csv())?;
             write(&out, "reduced.md", &r.markdown())?;
             write(&out, "reduced.svg", &r.svg())?;
@@ -263,11 +261,15 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
             let tol = reduced::Tolerance { depth_m: depth_tol, tension_pct: tension_tol };
             let sc = Scene::from_file(&scene).map_err(|e| bad_input(&scene, e))?;
             let sh = match &shard {
-                Some(s) => parse_shard(s).map_err(|e| bad_input(&scene, e))?,
-                None => (0, 1),
+                Some(s) => towcable::shard::Shard::parse(s).map_err(|e| {
+                    eprintln!("error: {e}");
+                    ExitCode::from(2)
+                })?,
+                None => towcable::shard::Shard::WHOLE,
             };
-            // A shard shares its directory with the other shards of the array: it only adds its
-            // own file. A whole sweep owns its directory.
+            let out = out_dir(&out, &scene, if shard.is_some() { "sweep-shard" } else { "sweep" });
+            // A shard only adds its own file, so shards may share a directory (the layout before
+            // a directory per shard); a whole sweep owns its directory.
             if shard.is_some() {
                 ensure_dir(&out)?;
             } else {
@@ -279,7 +281,7 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
                 pb.set_position(done as u64);
             })
             .map_err(|e| bad_input(&scene, e))?;
-            pb.finish_and_clear();
+            pb.finish();
             if shard.is_some() {
                 write(&out, &sweep::shard_file(sh), &sweep::csv(&points))?;
             } else {
@@ -292,12 +294,17 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Study::Merge { dir, depth_tol } => {
-            let points = sweep::merge(&dir).map_err(|e| bad_input(&dir, e))?;
-            write(&dir, "sweep.csv", &sweep::csv(&points))?;
-            write(&dir, "sweep.svg", &sweep::svg(&points, depth_tol))?;
+        Study::Merge { dirs, out, depth_tol } => {
+            let out = out.unwrap_or_else(|| match dirs.as_slice() {
+                [one] => one.clone(),
+                _ => PathBuf::from("out/merged-sweep"),
+            });
+            let points = sweep::merge(&dirs).map_err(|e| bad_input(Path::new("study merge"), e))?;
+            ensure_dir(&out)?;
+            write(&out, "sweep.csv", &sweep::csv(&points))?;
+            write(&out, "sweep.svg", &sweep::svg(&points, depth_tol))?;
             if !quiet {
-                eprintln!("merged {} points -> {}", points.len(), dir.display());
+                eprintln!("merged {} points -> {}", points.len(), out.display());
             }
             Ok(ExitCode::SUCCESS)
         }
