@@ -12,7 +12,7 @@ import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-BIN = os.path.join(ROOT, "target", "release", "towcable")
+BIN = os.environ.get("TOWCABLE_BIN", os.path.join(ROOT, "target", "release", "towcable"))
 GRIDS = [(10, 30), (13, 40), (20, 40), (13, 80), (20, 60), (30, 100), (40, 100)]
 
 def main():

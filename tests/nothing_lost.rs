@@ -128,6 +128,37 @@ fn an_output_directory_holds_one_run() {
     assert_eq!(std::fs::read_to_string(out.join("notes.txt")).unwrap(), "mine");
 }
 
+#[test]
+fn no_run_removes_or_overwrites_its_own_input() {
+    // A scene named as a file the run writes, in the output directory: refused, untouched.
+    let d = dir("own-input");
+    let scene = u_turn(&d, 60.0, None);
+    let summary = d.join("summary.json");
+    std::fs::copy(&scene, &summary).unwrap();
+    let before = std::fs::read(&summary).unwrap();
+    let o = bin().args(["simulate", "--quiet", "--out"]).arg(d.path()).arg(&summary).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("its own input") && err.contains("summary.json"), "{err}");
+    assert_eq!(std::fs::read(&summary).unwrap(), before);
+    // A problem file called plan.json planned into its own directory, and the plan's check
+    // scene flown into the plan's directory: refused, untouched.
+    let mut problem = json(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/line-turn.json")));
+    problem["scene"] = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/steady-tow.json").into();
+    let plan = d.join("plan.json");
+    std::fs::write(&plan, problem.to_string()).unwrap();
+    let o = bin().args(["plan", "--quiet", "--out"]).arg(d.path()).arg(&plan).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(json(&plan), problem);
+    let check = d.join("check-scene.json");
+    std::fs::copy(&scene, &check).unwrap();
+    let o = bin().args(["simulate", "--quiet", "--out"]).arg(d.path()).arg(&check).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(check.exists());
+    // The same input into another directory runs.
+    assert!(bin().args(["simulate", "--quiet", "--out"]).arg(d.join("out")).arg(&check).status().unwrap().success());
+}
+
 fn exit2_naming(scene: &Path, field: &str) {
     let o = bin().args(["simulate", "--quiet", "--out"]).arg(scene.with_extension("out")).arg(scene).output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);

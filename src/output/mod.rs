@@ -238,6 +238,18 @@ pub const RUN_FILES: &[&str] = &[
     "ensemble.svg",
 ];
 
+/// The first of `inputs` that a run into `dir` would remove or write over (an input inside
+/// `dir` named as a file the run writes), so the run can refuse before it touches anything.
+pub fn input_in_the_way(dir: &Path, inputs: &[&Path]) -> Option<std::path::PathBuf> {
+    let dir = std::fs::canonicalize(dir).ok()?;
+    inputs.iter().find_map(|input| {
+        let name = input.file_name()?.to_str()?;
+        let written = RUN_FILES.contains(&name) || (name.starts_with("sweep-") && name.ends_with(".csv"));
+        let parent = std::fs::canonicalize(input).ok()?.parent()?.to_path_buf();
+        (written && parent == dir).then(|| input.to_path_buf())
+    })
+}
+
 /// Creates the output directory and removes every file of [`RUN_FILES`] in it (other files are
 /// left alone); returns the names it removed.
 pub fn prepare_dir(dir: &Path) -> std::io::Result<Vec<&'static str>> {

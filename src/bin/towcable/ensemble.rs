@@ -106,8 +106,8 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
         Err(e) => return fail(&check_path, e),
     };
     let out = crate::out_dir(&a.out, problem, "ensemble");
-    if let Err(e) = output::prepare_dir(&out) {
-        return fail(&out, e);
+    if let Err(code) = crate::run_dir(&out, &[problem, &check_path], true) {
+        return code;
     }
     let mine = shard.runs(a.runs).len();
     let bar = crate::progress::Progress::new(quiet, "ensemble", "runs", 1.0, "{bar:30} {pos}/{len} runs [{elapsed_precise}]");
@@ -333,8 +333,11 @@ fn merge(shards: &[PathBuf], out: &Path, quiet: bool) -> ExitCode {
             (w.0, constraint, w.1.get(cm).and_then(|m| m.parse().ok()))
         }),
     );
-    if let Err(e) = output::prepare_dir(out) {
-        return fail(out, e);
+    let inputs: Vec<PathBuf> =
+        shards.iter().flat_map(|d| [d.join("ensemble.csv"), d.join("ensemble.json")]).collect();
+    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    if let Err(code) = crate::run_dir(out, &inputs, true) {
+        return code;
     }
     let written = (|| -> Result<(), Box<dyn std::error::Error>> {
         let mut w = csv::Writer::from_path(out.join("ensemble.csv"))?;

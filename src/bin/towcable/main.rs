@@ -114,8 +114,18 @@ fn ensure_dir(dir: &Path) -> Result<(), ExitCode> {
     })
 }
 
-/// The output directory of one run: created, and cleared of any earlier run's files.
-fn run_dir(dir: &Path, quiet: bool) -> Result<(), ExitCode> {
+/// The output directory of one run: created, and cleared of any earlier run's files; refused
+/// if that would remove or overwrite one of the run's own `inputs`.
+pub(crate) fn run_dir(dir: &Path, inputs: &[&Path], quiet: bool) -> Result<(), ExitCode> {
+    if let Some(input) = output::input_in_the_way(dir, inputs) {
+        eprintln!(
+            "error: --out {}: the run writes {} there, which is its own input {}; give another --out",
+            dir.display(),
+            input.file_name().map(|n| n.to_string_lossy()).unwrap_or_default(),
+            input.display()
+        );
+        return Err(ExitCode::from(2));
+    }
     match output::prepare_dir(dir) {
         Ok(removed) => {
             if !quiet && !removed.is_empty() {
@@ -256,7 +266,12 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
     };
     let (spec, scene) = ProblemSpec::from_file(path).map_err(fail)?;
     let setup = spec.build(&scene).map_err(fail)?;
-    run_dir(out, quiet)?;
+    let scene_file = match &spec.scene {
+        towcable::plan::SceneRef::Path(rel) => path.parent().map(|p| p.join(rel)),
+        _ => None,
+    };
+    let inputs: Vec<&Path> = std::iter::once(path).chain(scene_file.as_deref()).collect();
+    run_dir(out, &inputs, quiet)?;
     let start = std::time::Instant::now();
     if !quiet && setup.starts > 1 {
         eprintln!("planning from {} starting guesses in parallel; showing the first", setup.starts);
@@ -327,7 +342,7 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
         Command::Steady { scene, out } => {
             let out = out_dir(&out, &scene, "steady");
             let (_, setup) = load(&scene)?;
-            run_dir(&out, cli.quiet)?;
+            run_dir(&out, &[&scene], cli.quiet)?;
             let model = &setup.model;
             let result = sim::steady_tow(model, setup.motion.as_ref(), &setup.settings, setup.segments);
             let info = RunInfo {
@@ -363,7 +378,7 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
         Command::Simulate { scene, out } => {
             let out = out_dir(&out, &scene, "simulate");
             let (_, mut setup) = load(&scene)?;
-            run_dir(&out, cli.quiet)?;
+            run_dir(&out, &[&scene], cli.quiet)?;
             catch_interrupts();
             let bar = progress::Progress::new(
                 cli.quiet,

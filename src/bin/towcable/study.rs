@@ -167,7 +167,8 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
             let s = s.with_defaults(&sc);
             s.validate().map_err(|e| bad_input(&scene, e))?;
             let out = out_dir(&out, &scene, "accuracy");
-            run_dir(&out, quiet)?;
+            let inputs: Vec<&Path> = std::iter::once(scene.as_path()).chain(settings.as_deref()).collect();
+            run_dir(&out, &inputs, quiet)?;
             let total = s.segments.len() * s.time_steps_s.len() * s.effect_sets.len();
             let pb = bar(quiet, total as u64);
             let report = accuracy::run_accuracy(&sc, &s, &|done, total, what| {
@@ -207,7 +208,7 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
             let text = std::fs::read_to_string(&file).map_err(|e| bad_input(&file, e))?;
             let is_problem =
                 serde_json::from_str::<serde_json::Value>(&text).map(|v| v.get("goal").is_some()).unwrap_or(false);
-            run_dir(&out, quiet)?;
+            run_dir(&out, &[&file], quiet)?;
             if is_problem {
                 let (spec, scene) = towcable::plan::ProblemSpec::from_file(&file).map_err(|e| bad_input(&file, e))?;
                 let r = plan_study::run_plan_study(&spec, &scene, &mut IterPrinter { quiet }).map_err(|e| {
@@ -273,7 +274,7 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
             if shard.is_some() {
                 ensure_dir(&out)?;
             } else {
-                run_dir(&out, quiet)?;
+                run_dir(&out, &[&scene], quiet)?;
             }
             let pb = bar(quiet, 0);
             let points = sweep::run_sweep(&sc, &speeds, &rates, tol, sh, &|done, total| {
