@@ -232,7 +232,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let base = Scene::from_file(root("problems/steady-tow.json"))?;
     let (speeds, rates) = ([1.5, 2.0, 3.0, 4.0], [0.1, 0.3, 0.5, 1.0, 2.0]);
     let points =
-        sweep::run_sweep(&base, &speeds, &rates, Tolerance::default(), towcable::shard::Shard::WHOLE, &|k, n| eprint!("\r  {k}/{n}   "))?;
+        sweep::run_sweep(&base, &speeds, &rates, Tolerance::default(), towcable::shard::Shard::WHOLE, &|k, n| {
+            eprint!("\r  {k}/{n}   ")
+        })?;
     eprintln!();
     std::fs::write(figures.join("sweep.svg"), sweep::svg(&points, 1.0))?;
     std::fs::write(figures.join("sweep.csv"), sweep::csv(&points))?;

@@ -37,9 +37,8 @@ impl Shard {
         let (i, n) = s
             .split_once('/')
             .ok_or_else(|| bad("expected i/n, the i-th of n shares counted from 1, as 1/4 to 4/4".into()))?;
-        let whole = |w: &str| {
-            w.trim().parse::<usize>().map_err(|_| bad(format!("`{}` is not a whole number", w.trim())))
-        };
+        let whole =
+            |w: &str| w.trim().parse::<usize>().map_err(|_| bad(format!("`{}` is not a whole number", w.trim())));
         let (index, count) = (whole(i)?, whole(n)?);
         if count == 0 {
             return Err(bad("there must be at least one shard (n >= 1)".into()));

@@ -60,7 +60,8 @@ fn parse_directive(line: &str, at: &str) -> Option<Directive> {
         d.exit = code.trim().parse().unwrap_or_else(|_| panic!("{at}: `exit N`, got `{body}`"));
     } else if let Some(list) = body.strip_prefix("smaller") {
         for pair in list.split(';').filter(|p| !p.trim().is_empty()) {
-            let (from, to) = pair.split_once("=>").unwrap_or_else(|| panic!("{at}: `smaller FROM => TO`, got `{pair}`"));
+            let (from, to) =
+                pair.split_once("=>").unwrap_or_else(|| panic!("{at}: `smaller FROM => TO`, got `{pair}`"));
             d.smaller.push((from.trim().to_string(), to.trim().to_string()));
         }
     } else {
@@ -92,10 +93,8 @@ fn console_examples(text: &str, file: &str) -> Vec<Example> {
             continue;
         }
         let info = fence.trim_start_matches('`').trim();
-        let directive = (k > 0)
-            .then(|| parse_directive(lines[k - 1], &format!("{file}:{k}")))
-            .flatten()
-            .unwrap_or_default();
+        let directive =
+            (k > 0).then(|| parse_directive(lines[k - 1], &format!("{file}:{k}"))).flatten().unwrap_or_default();
         let start = k;
         k += 1;
         let mut block = Vec::new();
@@ -210,7 +209,9 @@ fn check_smaller(examples: &[Example]) -> Vec<String> {
     for e in examples {
         for (from, _) in &e.directive.smaller {
             let block: Vec<&Example> = examples.iter().filter(|x| x.block == e.block).collect();
-            if !block.iter().any(|x| x.command.contains(from.as_str())) && !unused.iter().any(|u: &String| u.contains(&e.block)) {
+            if !block.iter().any(|x| x.command.contains(from.as_str()))
+                && !unused.iter().any(|u: &String| u.contains(&e.block))
+            {
                 unused.push(format!("{}: `smaller {from} => ...`: no command of the block holds `{from}`", e.block));
             }
         }
@@ -312,8 +313,11 @@ fn is_concrete_command(code: &str) -> bool {
         w.contains("...")
             || w.contains('[')
             || w.contains('|')
-            || w.split(|c: char| !c.is_ascii_alphanumeric())
-                .any(|t| t.len() >= 3 && t.chars().all(|c| c.is_ascii_uppercase() || c.is_ascii_digit()) && t.chars().any(|c| c.is_ascii_uppercase()))
+            || w.split(|c: char| !c.is_ascii_alphanumeric()).any(|t| {
+                t.len() >= 3
+                    && t.chars().all(|c| c.is_ascii_uppercase() || c.is_ascii_digit())
+                    && t.chars().any(|c| c.is_ascii_uppercase())
+            })
     };
     let names_a_file = words.iter().skip(1).any(|w| w.contains('/') || w.ends_with(".json"));
     words.first() == Some(&"towcable") && names_a_file && !words.iter().any(|w| placeholder(w))
@@ -337,11 +341,8 @@ fn commands_in_prose_are_templates_or_tested() {
             }
         }
     }
-    let untested: Vec<String> = concrete
-        .into_iter()
-        .filter(|(_, c)| !tested.contains(c))
-        .map(|(at, c)| format!("{at}: `{c}`"))
-        .collect();
+    let untested: Vec<String> =
+        concrete.into_iter().filter(|(_, c)| !tested.contains(c)).map(|(at, c)| format!("{at}: `{c}`")).collect();
     assert!(
         untested.is_empty(),
         "commands in prose that no console block runs (put them in one, or write them as templates):\n{}",

@@ -68,8 +68,9 @@ pub use rounds::{plan_with_rounds, CornerChoice, ModelChoice, Outcome, Quiet, Ro
 pub use scp::{goal_lines, Planner};
 pub use subproblem::SubproblemStatus;
 pub use types::{
-    Bands, Goal, GoalLines, Infeasibility, IterRecord, Limits, Objective, Phase, Plan, PlanError, PlanObserver, PlanProblem,
-    PlanStatus, Scenario, ScenarioPrediction, Schedule, ScpSettings, Slack, Smoothness, TrustRegionSettings,
-    FEASIBILITY_TOL, SMOOTHING_BUDGET, SMOOTHING_HEADING_WEIGHT, SMOOTHING_WEIGHT, TURN_ACCEL_WEIGHT,
+    Bands, Goal, GoalLines, Infeasibility, IterRecord, Limits, Objective, Phase, Plan, PlanError, PlanObserver,
+    PlanProblem, PlanStatus, Scenario, ScenarioPrediction, Schedule, ScpSettings, Slack, Smoothness,
+    TrustRegionSettings, FEASIBILITY_TOL, SMOOTHING_BUDGET, SMOOTHING_HEADING_WEIGHT, SMOOTHING_WEIGHT,
+    TURN_ACCEL_WEIGHT,
 };
 pub use verify::{fastest_semicircle, semicircle, verify, verify_with, Check, Semicircle, Verification};

@@ -138,7 +138,6 @@ pub(crate) fn interpolate(t: &[f64], v: &[f64], at: f64) -> f64 {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -3,7 +3,6 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-
 use towcable::ensemble::{run_ensemble, EnsembleSummary, RunOutcome, Sample, Shard};
 use towcable::output;
 use towcable::plan::ProblemSpec;
@@ -110,7 +109,8 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
         return code;
     }
     let mine = shard.runs(a.runs).len();
-    let bar = crate::progress::Progress::new(quiet, "ensemble", "runs", 1.0, "{bar:30} {pos}/{len} runs [{elapsed_precise}]");
+    let bar =
+        crate::progress::Progress::new(quiet, "ensemble", "runs", 1.0, "{bar:30} {pos}/{len} runs [{elapsed_precise}]");
     bar.set_length(mine as u64);
     let outcomes = run_ensemble(&setup, &check, &lines, &setup.uncertainty, a.seed, a.runs, shard, &|| bar.inc(1));
     bar.finish();
@@ -333,8 +333,7 @@ fn merge(shards: &[PathBuf], out: &Path, quiet: bool) -> ExitCode {
             (w.0, constraint, w.1.get(cm).and_then(|m| m.parse().ok()))
         }),
     );
-    let inputs: Vec<PathBuf> =
-        shards.iter().flat_map(|d| [d.join("ensemble.csv"), d.join("ensemble.json")]).collect();
+    let inputs: Vec<PathBuf> = shards.iter().flat_map(|d| [d.join("ensemble.csv"), d.join("ensemble.json")]).collect();
     let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
     if let Err(code) = crate::run_dir(out, &inputs, true) {
         return code;

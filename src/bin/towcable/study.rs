@@ -188,7 +188,13 @@ pub fn run(study: Study, quiet: bool) -> Result<ExitCode, ExitCode> {
                     .iter()
                     .filter(|r| r.pareto)
                     .map(|r| {
-                        format!("{} {} ({:.2} s, {:.3} m)", r.effects, r.grid_label(), r.wall_time_s, r.tail_depth_max_m)
+                        format!(
+                            "{} {} ({:.2} s, {:.3} m)",
+                            r.effects,
+                            r.grid_label(),
+                            r.wall_time_s,
+                            r.tail_depth_max_m
+                        )
                     })
                     .collect();
                 let (rn, rdt, re) = &report.reference;
