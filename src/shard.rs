@@ -68,11 +68,6 @@ impl Shard {
     pub fn runs(&self, items: usize) -> Vec<usize> {
         (self.index - 1..items).step_by(self.count).collect()
     }
-
-    /// Whether this is the whole job.
-    pub fn is_whole(&self) -> bool {
-        self.count == 1
-    }
 }
 
 impl std::fmt::Display for Shard {

@@ -21,9 +21,13 @@
 //! Commands written in prose (inline code) are templates (`towcable plan PROBLEM --out DIR`) or
 //! must also appear in a tested block: a concrete one that does not is reported.
 
+mod common;
+
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+use common::Scratch;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -166,25 +170,13 @@ fn unmatched(expected: &[String], output: &str) -> Vec<String> {
     missing
 }
 
-/// A scratch directory holding links to the repository's inputs, removed when dropped.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("towcable-docs-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("temp dir");
-        for input in ["problems", "scripts", "python"] {
-            std::os::unix::fs::symlink(root().join(input), dir.join(input)).expect("link");
-        }
-        Self(dir)
+/// A scratch directory (removed when dropped) holding links to the repository's inputs.
+fn scratch_with_inputs(name: &str) -> Scratch {
+    let dir = Scratch::new(&format!("docs-{name}"));
+    for input in ["problems", "scripts", "python"] {
+        std::os::unix::fs::symlink(root().join(input), dir.join(input)).expect("link");
     }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+    dir
 }
 
 /// What the command runs in the test: `cargo run --release --` is the built binary.
@@ -205,18 +197,15 @@ fn as_run(e: &Example) -> String {
 
 /// Every `smaller FROM => TO` of a block applies to at least one of its commands.
 fn check_smaller(examples: &[Example]) -> Vec<String> {
-    let mut unused = Vec::new();
+    let mut unused = BTreeSet::new();
     for e in examples {
         for (from, _) in &e.directive.smaller {
-            let block: Vec<&Example> = examples.iter().filter(|x| x.block == e.block).collect();
-            if !block.iter().any(|x| x.command.contains(from.as_str()))
-                && !unused.iter().any(|u: &String| u.contains(&e.block))
-            {
-                unused.push(format!("{}: `smaller {from} => ...`: no command of the block holds `{from}`", e.block));
+            if !examples.iter().any(|x| x.block == e.block && x.command.contains(from.as_str())) {
+                unused.insert(format!("{}: `smaller {from} => ...`: no command of the block holds `{from}`", e.block));
             }
         }
     }
-    unused
+    unused.into_iter().collect()
 }
 
 /// Runs one file's examples in order; returns the failures, each said in full.
@@ -227,7 +216,7 @@ fn run_file(file: &Path) -> Vec<String> {
     if examples.iter().all(|e| e.directive.skip.is_some()) {
         return vec![];
     }
-    let scratch = Scratch::new(&name.replace(['/', '.'], "-"));
+    let scratch = scratch_with_inputs(&name.replace(['/', '.'], "-"));
     let bin = PathBuf::from(env!("CARGO_BIN_EXE_towcable"));
     let path = format!(
         "{}:{}",
@@ -243,7 +232,7 @@ fn run_file(file: &Path) -> Vec<String> {
         let out = Command::new("bash")
             .arg("-c")
             .arg(&command)
-            .current_dir(&scratch.0)
+            .current_dir(scratch.path())
             .env("PATH", &path)
             .env("TOWCABLE_REPO", root())
             .output()

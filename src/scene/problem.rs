@@ -139,6 +139,16 @@ pub enum SceneRef {
     Inline(Box<Scene>),
 }
 
+impl SceneRef {
+    /// The scene's file, for a problem file in `base`; `None` for an inline scene.
+    pub fn file(&self, base: &std::path::Path) -> Option<std::path::PathBuf> {
+        match self {
+            SceneRef::Path(rel) => Some(base.join(rel)),
+            SceneRef::Inline(_) => None,
+        }
+    }
+}
+
 // By hand rather than untagged: an error inside an inline scene keeps its path
 // (`scene.cable.sections[0].diameter_m`), where an untagged enum reports only that no variant
 // matched.

@@ -266,10 +266,7 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
     };
     let (spec, scene) = ProblemSpec::from_file(path).map_err(fail)?;
     let setup = spec.build(&scene).map_err(fail)?;
-    let scene_file = match &spec.scene {
-        towcable::plan::SceneRef::Path(rel) => path.parent().map(|p| p.join(rel)),
-        _ => None,
-    };
+    let scene_file = spec.scene.file(path.parent().unwrap_or(Path::new(".")));
     let inputs: Vec<&Path> = std::iter::once(path).chain(scene_file.as_deref()).collect();
     run_dir(out, &inputs, quiet)?;
     let start = std::time::Instant::now();
