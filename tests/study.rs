@@ -172,21 +172,21 @@ fn sweep_shards_merge_into_the_whole_sweep() {
     let shard2 = std::fs::read_to_string(file(2)).unwrap();
     let shard3 = std::fs::read_to_string(file(3)).unwrap();
     std::fs::write(file(3), &shard2).unwrap();
-    let err = sweep::merge(&one).unwrap_err();
+    let err = sweep::merge(&one).unwrap_err().to_string();
     assert!(err.contains("renamed or misplaced"), "{err}");
     let other = sweep::run_sweep(&scene, &speeds, &[0.5, 1.0, 3.0], tol, shard(3), &|_, _| {}).unwrap();
     std::fs::write(file(3), sweep::csv(&other)).unwrap();
-    let err = sweep::merge(&one).unwrap_err();
+    let err = sweep::merge(&one).unwrap_err().to_string();
     assert!(err.contains("different grids"), "{err}");
     std::fs::write(file(3), &shard3).unwrap();
     assert!(sweep::merge(&one).is_ok());
     // A shard file of the days the sweep counted from 0 is refused, naming the new form.
     std::fs::write(one[0].join("sweep-0-of-4.csv"), &shard2).unwrap();
-    let err = sweep::merge(&one).unwrap_err();
+    let err = sweep::merge(&one).unwrap_err().to_string();
     assert!(err.contains("count from 1") && err.contains("--shard 1/4"), "{err}");
     std::fs::remove_file(one[0].join("sweep-0-of-4.csv")).unwrap();
     std::fs::remove_file(file(4)).unwrap();
-    assert!(sweep::merge(&one).unwrap_err().contains("missing shards [4]"));
+    assert!(sweep::merge(&one).unwrap_err().to_string().contains("missing shards [4]"));
     assert!(sweep::svg(&whole, 1.0).starts_with("<svg"));
 }
 

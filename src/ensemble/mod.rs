@@ -5,9 +5,7 @@
 //! The generator is ChaCha8 (`rand_chacha`), one stream per run from the seed: run `i` draws
 //! the same numbers on every machine, with any thread count and in any shard.
 
-mod sample;
-
-pub use sample::{Sample, Spread, SpreadSpec, Uncertainty, UncertaintySpec};
+pub use crate::scene::uncertainty::{Sample, Spread, SpreadSpec, Uncertainty, UncertaintySpec};
 
 use rayon::prelude::*;
 use serde::Serialize;

@@ -12,7 +12,8 @@ pub use crate::scene::problem::{
 use super::{Bands, Goal, Objective, PlanProblem, ScpSettings};
 use crate::disc::Grid;
 use crate::model::Effect;
-pub use crate::scene::problem::{PlanningEffects, PlanningScenarios, ScenarioSpec};
+pub use crate::scene::problem::{PlanningEffects, PlanningScenarios};
+pub use crate::scene::uncertainty::ScenarioSpec;
 use crate::scene::{Scene, SceneError};
 
 fn invalid(path: &str, reason: impl Into<String>) -> SceneError {
@@ -39,7 +40,7 @@ pub struct PlanSetup {
     /// Where the start point is on the earth, and when the maneuver starts.
     pub origin: Option<super::export::Origin>,
     /// The declared uncertainty (exact where the problem says nothing).
-    pub uncertainty: crate::ensemble::Uncertainty,
+    pub uncertainty: crate::scene::uncertainty::Uncertainty,
     /// With `planning.effects: "auto"`, the complete model (on the planning grid) to re-plan
     /// with where the reduced one cannot plan or check, and its scenarios' models.
     pub complete: Option<(crate::model::CableModel, Vec<super::Scenario>)>,
@@ -344,9 +345,7 @@ impl ProblemSpec {
         // ones that bind.
         let corner_specs = match self.planning.scenarios {
             PlanningScenarios::Auto => {
-                let c = uncertainty
-                    .corners(start.speed.max(self.goal.speed_m_s))
-                    .map_err(|r| invalid("planning.scenarios", r))?;
+                let c = uncertainty.corners(start.speed.max(self.goal.speed_m_s))?;
                 if c.is_empty() {
                     return Err(invalid(
                         "planning.scenarios",

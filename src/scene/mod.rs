@@ -8,6 +8,7 @@ mod build;
 pub mod problem;
 mod strict;
 mod types;
+pub mod uncertainty;
 
 use std::path::Path;
 use std::sync::Arc;

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::uncertainty::ScenarioSpec;
 use super::Scene;
 
 /// Limits of the tow vessel.
@@ -62,7 +63,7 @@ pub struct ProblemSpec {
     pub verification: VerificationSpec,
     /// What is uncertain at sea, for `towcable ensemble` (docs/problems.md; default: nothing).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub uncertainty: Option<crate::ensemble::UncertaintySpec>,
+    pub uncertainty: Option<super::uncertainty::UncertaintySpec>,
 }
 
 /// The objective: a name, or a name with settings.
@@ -265,94 +266,6 @@ pub struct PlanningSpec {
     pub scenarios: PlanningScenarios,
 }
 
-/// One robust-planning scenario: the nominal scene with these changes.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct ScenarioSpec {
-    /// Its name, for reports (default: `scenario N`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub name: Option<String>,
-    /// A uniform current of this speed, m/s, in place of the scene's (default: the scene's).
-    #[serde(default)]
-    pub current_speed_m_s: f64,
-    /// Its direction (toward), degrees from north.
-    #[serde(default)]
-    pub current_direction_deg: f64,
-    /// The scene's current profile scaled by this (default 1).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub current_scale: Option<f64>,
-    /// Cn, Ct and the drogue's drag area scaled by this (default 1).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub drag_scale: Option<f64>,
-    /// Added mass scaled by this (default 1).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub added_mass_scale: Option<f64>,
-    /// Weights in water scaled by this (default 1).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub weight_scale: Option<f64>,
-    /// A forecast's error: a uniform current of this speed, m/s, added to the scene's.
-    #[serde(default)]
-    pub current_error_m_s: f64,
-    /// Its direction (toward), degrees from north.
-    #[serde(default)]
-    pub current_error_direction_deg: f64,
-}
-
-impl ScenarioSpec {
-    /// The world it describes, as a sample of the uncertainty (the vessel flies exactly).
-    pub fn sample(&self) -> crate::ensemble::Sample {
-        crate::ensemble::Sample {
-            current_speed_m_s: self.current_speed_m_s,
-            current_direction_deg: self.current_direction_deg,
-            current_scale: self.current_scale.unwrap_or(1.0),
-            speed_error: 0.0,
-            cross_track_m: 0.0,
-            heading_error_deg: 0.0,
-            drag_scale: self.drag_scale.unwrap_or(1.0),
-            added_mass_scale: self.added_mass_scale.unwrap_or(1.0),
-            weight_scale: self.weight_scale.unwrap_or(1.0),
-            current_error_m_s: self.current_error_m_s,
-            current_error_direction_deg: self.current_error_direction_deg,
-        }
-    }
-
-    /// Checks every value, naming the field (`at` is the scenario's path).
-    pub fn validate(&self, at: &str) -> Result<(), crate::scene::SceneError> {
-        let bad = |field: &str, reason: &str| crate::scene::SceneError::Invalid {
-            path: format!("{at}.{field}"),
-            reason: reason.into(),
-        };
-        if !(self.current_speed_m_s >= 0.0 && self.current_speed_m_s.is_finite()) {
-            return Err(bad("current_speed_m_s", "must be a finite speed, zero or more"));
-        }
-        if !self.current_direction_deg.is_finite() {
-            return Err(bad("current_direction_deg", "must be a finite number"));
-        }
-        if !(self.current_error_m_s >= 0.0 && self.current_error_m_s.is_finite()) {
-            return Err(bad("current_error_m_s", "must be a finite speed, zero or more"));
-        }
-        if !self.current_error_direction_deg.is_finite() {
-            return Err(bad("current_error_direction_deg", "must be a finite number"));
-        }
-        if let Some(c) = self.current_scale {
-            if !(c >= 0.0 && c.is_finite()) {
-                return Err(bad("current_scale", "must be finite, zero or more"));
-            }
-        }
-        for (field, v) in [
-            ("drag_scale", self.drag_scale),
-            ("added_mass_scale", self.added_mass_scale),
-            ("weight_scale", self.weight_scale),
-        ] {
-            if let Some(v) = v {
-                if !(v > 0.0 && v.is_finite()) {
-                    return Err(bad(field, "must be a finite number greater than zero"));
-                }
-            }
-        }
-        Ok(())
-    }
-}
 
 /// `planning.effects`: the planning model's effects, or `"auto"`.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -13,8 +13,20 @@ pub mod sweep;
 
 use serde::{Deserialize, Serialize};
 
+use crate::plan::PlanError;
 use crate::scene::{Scene, SceneError};
 use crate::sim::{self, Observer, SimResult, StateView, StepRecord};
+
+/// Why a study could not run: its input, or the plan it studies.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    /// A scene, problem or tolerance that does not validate.
+    #[error(transparent)]
+    Spec(#[from] SceneError),
+    /// The plan under study could not be made.
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+}
 
 /// The effects on top of tension and drag that the studies know, in the order they list them.
 pub const EFFECTS: [&str; 5] = ["added_mass", "extension", "bending", "torsion", "rotary_inertia"];

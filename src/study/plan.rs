@@ -6,7 +6,7 @@
 use crate::model::Effect;
 use serde::Serialize;
 
-use super::EFFECTS;
+use super::{StudyError, EFFECTS};
 use crate::plan::{plan_with_rounds, verify_with, PlanningEffects, ProblemSpec, RoundObserver, Verification};
 use crate::scene::{Scene, SceneError};
 
@@ -108,11 +108,11 @@ fn plan_complete(
     scene: &Scene,
     complete: Vec<Effect>,
     observer: &mut dyn RoundObserver,
-) -> Result<ModelPlan, String> {
+) -> Result<ModelPlan, StudyError> {
     let mut s = spec.clone();
     s.planning.effects = Some(PlanningEffects::List(complete.clone()));
     s.verification.effects = Some(complete);
-    let setup = s.build(scene).map_err(|e| e.to_string())?;
+    let setup = s.build(scene)?;
     let model = if setup.problem.model.is_full() { "complete" } else { "reduced" };
     let effects = setup.problem.model.effects.iter().map(|e| e.name().to_string()).collect();
     let start = std::time::Instant::now();
@@ -146,16 +146,16 @@ pub fn run_plan_study(
     spec: &ProblemSpec,
     scene: &Scene,
     observer: &mut dyn RoundObserver,
-) -> Result<PlanStudy, String> {
+) -> Result<PlanStudy, StudyError> {
     // The planning model: the scene's effects that the reduced path carries.
     let planning: Vec<Effect> =
         scene.effects.iter().filter(|e| matches!(e, Effect::AddedMass | Effect::Extension)).copied().collect();
     let complete: Vec<Effect> = EFFECTS.iter().filter_map(|e| Effect::from_name(e)).collect();
     let mut reduced_spec = spec.clone();
     reduced_spec.planning.effects = Some(PlanningEffects::List(planning.clone()));
-    let setup = reduced_spec.build(scene).map_err(|e| e.to_string())?;
+    let setup = reduced_spec.build(scene)?;
     let started = std::time::Instant::now();
-    let outcome = plan_with_rounds(&setup, observer).map_err(|e| e.to_string())?;
+    let outcome = plan_with_rounds(&setup, observer)?;
     let reduced_time = started.elapsed().as_secs_f64();
     let plan = &outcome.plan;
     let check = |effects: Vec<Effect>| -> Result<(Verification, CheckSeries), SceneError> {
@@ -189,8 +189,8 @@ pub fn run_plan_study(
         };
         Ok((v, series))
     };
-    let (reduced, reduced_series) = check(planning.clone()).map_err(|e| e.to_string())?;
-    let (full, full_series) = check(complete.clone()).map_err(|e| e.to_string())?;
+    let (reduced, reduced_series) = check(planning.clone())?;
+    let (full, full_series) = check(complete.clone())?;
     let (rm, fm) = (Margins::of(&reduced, spec), Margins::of(&full, spec));
     let reduced_plan = ModelPlan {
         model: "reduced",

@@ -155,25 +155,132 @@ pub fn csv(points: &[SweepPoint]) -> String {
     out
 }
 
+/// Why sweep shards could not be read back or joined; each names the file and the fault.
+#[derive(Debug, thiserror::Error)]
+pub enum MergeError {
+    /// A file or directory that cannot be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file or directory.
+        path: String,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// A CSV file whose header is not a sweep's.
+    #[error("{file}: not a sweep shard (its header differs)")]
+    NotShard {
+        /// The file.
+        file: String,
+    },
+    /// A row that is not a sweep point.
+    #[error("{file} line {line}: {fault}")]
+    Row {
+        /// The file.
+        file: String,
+        /// The line, counted from 1 with the header.
+        line: usize,
+        /// What is wrong with it.
+        fault: String,
+    },
+    /// A shard file of the old layout, counted from 0.
+    #[error("{file}: shard 0 was written when the sweep counted shards from 0; shards now count from 1 (--shard 1/{count} to {count}/{count}): re-run the shards")]
+    CountedFromZero {
+        /// The file.
+        file: String,
+        /// Its split.
+        count: usize,
+    },
+    /// No shard file at all.
+    #[error("no sweep-i-of-n.csv shard files in {dirs}")]
+    NoShards {
+        /// The directories looked in.
+        dirs: String,
+    },
+    /// Shards of different splits.
+    #[error("shard files of different splits (n) in one sweep")]
+    MixedSplits,
+    /// A shard index beyond its split.
+    #[error("{file}: shard {index} of {count} does not exist")]
+    NoSuchShard {
+        /// The file.
+        file: String,
+        /// Its index.
+        index: usize,
+        /// Its split.
+        count: usize,
+    },
+    /// Shards not found.
+    #[error("missing shards [{missing}] of {count}")]
+    Missing {
+        /// Their indices.
+        missing: String,
+        /// The split.
+        count: usize,
+    },
+    /// A point in a shard that does not own it.
+    #[error("{file} holds point {point} of shard {owner} of {count}, not of shard {index}: a renamed or misplaced shard")]
+    Misplaced {
+        /// The file.
+        file: String,
+        /// The point's index.
+        point: usize,
+        /// The shard that owns it.
+        owner: usize,
+        /// The split.
+        count: usize,
+        /// The shard the file claims to be.
+        index: usize,
+    },
+    /// Shards of different grids (or settings).
+    #[error("the shards hold {points} points with {speeds} speeds and {rates} rates: shards of different grids (or settings) do not make one sweep")]
+    MixedGrids {
+        /// Points found.
+        points: usize,
+        /// Distinct speeds among them.
+        speeds: usize,
+        /// Distinct turn rates among them.
+        rates: usize,
+    },
+    /// A point off the grid of the others.
+    #[error("point {point} is at {speed_m_s} m/s and {turn_rate_deg_s} deg/s, off the grid of the others: shards of different grids")]
+    OffGrid {
+        /// The point's index.
+        point: usize,
+        /// Its speed.
+        speed_m_s: f64,
+        /// Its turn rate.
+        turn_rate_deg_s: f64,
+    },
+    /// A point in two files.
+    #[error("point {point} is in both {first} and {second}: a duplicate shard")]
+    Duplicate {
+        /// The point's index.
+        point: usize,
+        /// The file read first.
+        first: String,
+        /// The file read second.
+        second: String,
+    },
+}
+
 /// Reads points back from [`csv()`].
-pub fn parse_csv(text: &str, name: &str) -> Result<Vec<SweepPoint>, String> {
+pub fn parse_csv(text: &str, name: &str) -> Result<Vec<SweepPoint>, MergeError> {
     let mut lines = text.lines();
     if lines.next() != Some(HEADER) {
-        return Err(format!("{name}: not a sweep shard (its header differs)"));
+        return Err(MergeError::NotShard { file: name.into() });
     }
     lines
         .filter(|l| !l.trim().is_empty())
         .enumerate()
         .map(|(i, l)| {
-            let (head, status) = l.split_once(",\"").ok_or_else(|| format!("{name} line {}: no status", i + 2))?;
+            let row = |fault: String| MergeError::Row { file: name.into(), line: i + 2, fault };
+            let (head, status) = l.split_once(",\"").ok_or_else(|| row("no status".into()))?;
             let f: Vec<&str> = head.split(',').collect();
-            let num = |k: usize| -> Result<f64, String> {
-                f.get(k)
-                    .and_then(|v| v.parse().ok())
-                    .ok_or_else(|| format!("{name} line {}: field {} is not a number", i + 2, k + 1))
+            let num = |k: usize| -> Result<f64, MergeError> {
+                f.get(k).and_then(|v| v.parse().ok()).ok_or_else(|| row(format!("field {} is not a number", k + 1)))
             };
             if f.len() != 8 {
-                return Err(format!("{name} line {}: expected 9 fields", i + 2));
+                return Err(row("expected 9 fields".into()));
             }
             Ok(SweepPoint {
                 index: num(0)? as usize,
@@ -197,10 +304,11 @@ pub fn shard_file(shard: Shard) -> String {
 
 /// Joins the shard files in `dirs` (each shard's own directory, or one holding them all; all
 /// `n` shards must be there, each once) into one point list.
-pub fn merge(dirs: &[PathBuf]) -> Result<Vec<SweepPoint>, String> {
+pub fn merge(dirs: &[PathBuf]) -> Result<Vec<SweepPoint>, MergeError> {
     let mut found: Vec<(usize, usize, PathBuf)> = Vec::new();
     for dir in dirs {
-        let entries = std::fs::read_dir(dir).map_err(|e| format!("cannot read {}: {e}", dir.display()))?;
+        let read = |source| MergeError::Read { path: dir.display().to_string(), source };
+        let entries = std::fs::read_dir(dir).map_err(read)?;
         let mut names: Vec<_> = entries.flatten().map(|e| e.path()).collect();
         names.sort();
         for path in names {
@@ -209,10 +317,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Vec<SweepPoint>, String> {
                 if let Some((i, n)) = rest.split_once("-of-") {
                     if let (Ok(i), Ok(n)) = (i.parse::<usize>(), n.parse::<usize>()) {
                         if i == 0 {
-                            return Err(format!(
-                                "{}: shard 0 was written when the sweep counted shards from 0; shards now count from 1 (--shard 1/{n} to {n}/{n}): re-run the shards",
-                                path.display()
-                            ));
+                            return Err(MergeError::CountedFromZero { file: path.display().to_string(), count: n });
                         }
                         found.push((i, n, path));
                     }
@@ -222,37 +327,35 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Vec<SweepPoint>, String> {
     }
     let Some(&(_, n, _)) = found.first() else {
         let list: Vec<String> = dirs.iter().map(|d| d.display().to_string()).collect();
-        return Err(format!("no sweep-i-of-n.csv shard files in {}", list.join(", ")));
+        return Err(MergeError::NoShards { dirs: list.join(", ") });
     };
     if found.iter().any(|f| f.1 != n) {
-        return Err("shard files of different splits (n) in one sweep".into());
+        return Err(MergeError::MixedSplits);
     }
     if let Some(f) = found.iter().find(|f| f.0 > n) {
-        return Err(format!("{}: shard {} of {n} does not exist", f.2.display(), f.0));
+        return Err(MergeError::NoSuchShard { file: f.2.display().to_string(), index: f.0, count: n });
     }
     let missing: Vec<usize> = (1..=n).filter(|i| !found.iter().any(|f| f.0 == *i)).collect();
     if !missing.is_empty() {
         let list: Vec<String> = missing.iter().map(|i| i.to_string()).collect();
-        return Err(format!("missing shards [{}] of {n}", list.join(", ")));
+        return Err(MergeError::Missing { missing: list.join(", "), count: n });
     }
     let mut points: Vec<SweepPoint> = Vec::new();
     let mut owner: std::collections::BTreeMap<usize, String> = Default::default();
     found.sort_by_key(|f| f.0);
     for (i, _, path) in &found {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {name}: {e}"))?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| MergeError::Read { path: name.clone(), source })?;
         for p in parse_csv(&text, &name)? {
             // Shard i runs the points whose index is i modulo n: anything else is a renamed or
             // misplaced shard.
-            if Shard::of(p.index, n).index != *i {
-                return Err(format!(
-                    "{name} holds point {} of shard {} of {n}, not of shard {i}: a renamed or misplaced shard",
-                    p.index,
-                    Shard::of(p.index, n).index
-                ));
+            let owns = Shard::of(p.index, n).index;
+            if owns != *i {
+                return Err(MergeError::Misplaced { file: name, point: p.index, owner: owns, count: n, index: *i });
             }
             if let Some(other) = owner.insert(p.index, name.clone()) {
-                return Err(format!("point {} is in both {other} and {name}: a duplicate shard", p.index));
+                return Err(MergeError::Duplicate { point: p.index, first: other, second: name });
             }
             points.push(p);
         }
@@ -268,18 +371,12 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Vec<SweepPoint>, String> {
     };
     let (ns, nr) = (distinct(&|p| p.speed_m_s), distinct(&|p| p.turn_rate_deg_s));
     if points.len() != ns * nr || points.iter().enumerate().any(|(k, p)| p.index != k) {
-        return Err(format!(
-            "the shards hold {} points with {ns} speeds and {nr} rates: shards of different grids (or settings) do not make one sweep",
-            points.len()
-        ));
+        return Err(MergeError::MixedGrids { points: points.len(), speeds: ns, rates: nr });
     }
     for p in &points {
         let (row, col) = (&points[(p.index / nr) * nr], &points[p.index % nr]);
         if p.speed_m_s != row.speed_m_s || p.turn_rate_deg_s != col.turn_rate_deg_s {
-            return Err(format!(
-                "point {} is at {} m/s and {} deg/s, off the grid of the others: shards of different grids",
-                p.index, p.speed_m_s, p.turn_rate_deg_s
-            ));
+            return Err(MergeError::OffGrid { point: p.index, speed_m_s: p.speed_m_s, turn_rate_deg_s: p.turn_rate_deg_s });
         }
     }
     Ok(points)

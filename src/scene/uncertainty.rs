@@ -5,8 +5,7 @@ use rand_chacha::rand_core::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::scene::problem::ScenarioSpec;
-use crate::scene::{CurrentPoint, Scene, SceneError, TailSpec};
+use super::{CurrentPoint, Scene, SceneError, TailSpec};
 
 /// One uncertain quantity: `{"range": [low, high]}` (uniform) or `{"mean": m, "std": s}`
 /// (normal, truncated at three standard deviations).
@@ -328,6 +327,95 @@ impl Sample {
 }
 
 /// One value of one corner dimension: how it changes a scenario, and its name.
+/// One robust-planning scenario: the nominal scene with these changes.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    /// Its name, for reports (default: `scenario N`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// A uniform current of this speed, m/s, in place of the scene's (default: the scene's).
+    #[serde(default)]
+    pub current_speed_m_s: f64,
+    /// Its direction (toward), degrees from north.
+    #[serde(default)]
+    pub current_direction_deg: f64,
+    /// The scene's current profile scaled by this (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub current_scale: Option<f64>,
+    /// Cn, Ct and the drogue's drag area scaled by this (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drag_scale: Option<f64>,
+    /// Added mass scaled by this (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub added_mass_scale: Option<f64>,
+    /// Weights in water scaled by this (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weight_scale: Option<f64>,
+    /// A forecast's error: a uniform current of this speed, m/s, added to the scene's.
+    #[serde(default)]
+    pub current_error_m_s: f64,
+    /// Its direction (toward), degrees from north.
+    #[serde(default)]
+    pub current_error_direction_deg: f64,
+}
+
+impl ScenarioSpec {
+    /// The world it describes, as a sample of the uncertainty (the vessel flies exactly).
+    pub fn sample(&self) -> Sample {
+        Sample {
+            current_speed_m_s: self.current_speed_m_s,
+            current_direction_deg: self.current_direction_deg,
+            current_scale: self.current_scale.unwrap_or(1.0),
+            speed_error: 0.0,
+            cross_track_m: 0.0,
+            heading_error_deg: 0.0,
+            drag_scale: self.drag_scale.unwrap_or(1.0),
+            added_mass_scale: self.added_mass_scale.unwrap_or(1.0),
+            weight_scale: self.weight_scale.unwrap_or(1.0),
+            current_error_m_s: self.current_error_m_s,
+            current_error_direction_deg: self.current_error_direction_deg,
+        }
+    }
+
+    /// Checks every value, naming the field (`at` is the scenario's path).
+    pub fn validate(&self, at: &str) -> Result<(), SceneError> {
+        let bad = |field: &str, reason: &str| SceneError::Invalid {
+            path: format!("{at}.{field}"),
+            reason: reason.into(),
+        };
+        if !(self.current_speed_m_s >= 0.0 && self.current_speed_m_s.is_finite()) {
+            return Err(bad("current_speed_m_s", "must be a finite speed, zero or more"));
+        }
+        if !self.current_direction_deg.is_finite() {
+            return Err(bad("current_direction_deg", "must be a finite number"));
+        }
+        if !(self.current_error_m_s >= 0.0 && self.current_error_m_s.is_finite()) {
+            return Err(bad("current_error_m_s", "must be a finite speed, zero or more"));
+        }
+        if !self.current_error_direction_deg.is_finite() {
+            return Err(bad("current_error_direction_deg", "must be a finite number"));
+        }
+        if let Some(c) = self.current_scale {
+            if !(c >= 0.0 && c.is_finite()) {
+                return Err(bad("current_scale", "must be finite, zero or more"));
+            }
+        }
+        for (field, v) in [
+            ("drag_scale", self.drag_scale),
+            ("added_mass_scale", self.added_mass_scale),
+            ("weight_scale", self.weight_scale),
+        ] {
+            if let Some(v) = v {
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(bad(field, "must be a finite number greater than zero"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 type CornerOption = (Box<dyn Fn(&mut ScenarioSpec)>, String);
 
 /// More corners than this and `planning.scenarios: "auto"` asks the user to fix some
@@ -375,7 +463,7 @@ impl Uncertainty {
     /// `|e| speed_m_s`, added to the forecast error's largest (or, with none declared, in
     /// eight directions). Cross-track and heading errors change no band over a uniform
     /// current and give none. The nominal world is left out. `Err`: more than `MAX_CORNERS` (256) corners.
-    pub fn corners(&self, speed_m_s: f64) -> Result<Vec<ScenarioSpec>, String> {
+    pub fn corners(&self, speed_m_s: f64) -> Result<Vec<ScenarioSpec>, SceneError> {
         let mut out = vec![(ScenarioSpec::default(), Vec::<String>::new())];
         let mut times = |opts: Vec<CornerOption>| {
             if opts.is_empty() {
@@ -471,10 +559,13 @@ impl Uncertainty {
             })
             .collect();
         if corners.len() > MAX_CORNERS {
-            return Err(format!(
-                "the uncertainty has {} corners, more than {MAX_CORNERS}: fix some quantities or list planning.scenarios",
-                corners.len()
-            ));
+            return Err(SceneError::Invalid {
+                path: "planning.scenarios".into(),
+                reason: format!(
+                    "the uncertainty has {} corners, more than {MAX_CORNERS}: fix some quantities or list planning.scenarios",
+                    corners.len()
+                ),
+            });
         }
         Ok(corners)
     }
