@@ -326,7 +326,6 @@ impl Sample {
     }
 }
 
-/// One value of one corner dimension: how it changes a scenario, and its name.
 /// One robust-planning scenario: the nominal scene with these changes.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -416,6 +415,7 @@ impl ScenarioSpec {
     }
 }
 
+/// One value of one corner dimension: how it changes a scenario, and its name.
 type CornerOption = (Box<dyn Fn(&mut ScenarioSpec)>, String);
 
 /// More corners than this and `planning.scenarios: "auto"` asks the user to fix some
