@@ -11,23 +11,10 @@
 //! (nodes x steps) whose factorisation grew as `K ny^3`: 27 s per subproblem at 30 nodes and
 //! 100 steps, against a fraction of a second condensed.
 
+use super::decision::{control, width, SIGMA};
 use super::rollout::Reference;
 use crate::disc::AnyDisc;
 use crate::model::CableModel;
-
-/// Column of the total time.
-pub(super) const SIGMA: usize = 0;
-
-/// Column of control `i` of step `k` (0: the turn rate at the step's end times the step
-/// length, rad; 1: the speed change over the step, m/s; see [`super::track`]).
-pub(super) fn control(k: usize, i: usize) -> usize {
-    1 + 2 * k + i
-}
-
-/// Number of columns the state at step `k` depends on: the time and the controls before it.
-pub(super) fn width(k: usize) -> usize {
-    1 + 2 * k
-}
 
 /// The rollout's sensitivities, row-major with `ncol` columns (only the first `width(k)` of
 /// step `k` can be non-zero).

@@ -1,14 +1,13 @@
 //! The constraint catalogue: the soft rows (bands and end conditions, penalised) with their
 //! gradients, and the hard rows (vessel limits and the heading and speed goal, linear in the
-//! decision deviations).
+//! decision deviations), each a function of a reference.
 
 use nalgebra::Vector3;
 use serde::Serialize;
 
-use super::condense::{control, SIGMA};
-use super::rollout::Reference;
-use super::scp::Planner;
-use super::subproblem::Rows;
+use super::decision::{control, Rows, SIGMA};
+use super::rollout::{KindScale, Reference, Worlds};
+use super::{GoalLines, PlanProblem};
 use crate::disc::AnyDisc;
 use crate::model::CableModel;
 
@@ -111,23 +110,44 @@ pub(super) fn depths_in(d: &AnyDisc, model: &CableModel, y: &[f64]) -> Vec<f64> 
 /// The unit the least-tension rows are counted in, N.
 const LEAST_TENSION_UNIT: f64 = 10.0;
 
-impl Planner<'_> {
-    /// Depth of every node, m (the discretisation's own positions from the tow point).
-    pub(super) fn depths(&self, y: &[f64]) -> Vec<f64> {
-        depths_in(&self.disc, &self.problem.model, y)
+/// Position of node `j` of `y` on `d` along `dir` relative to the tow point, and its gradient
+/// with respect to the cable state (columns of `y`): the sum of the chords above it.
+fn along(d: &AnyDisc, model: &CableModel, y: &[f64], j: usize, dir: Vector3<f64>) -> (f64, Vec<(usize, f64)>) {
+    let mut value = 0.0;
+    let mut grad = Vec::new();
+    for i in 0..j {
+        let (chord, g) = d.chord(model, y, i);
+        value += chord.dot(&dir);
+        grad.extend(g.into_iter().map(|(col, d)| (col, d.dot(&dir))).filter(|(_, v)| *v != 0.0));
+    }
+    (value, grad)
+}
+
+/// The constraints of a problem: what its rows are measured against (the unknowns' scales,
+/// the steady tow at the goal, the new lines).
+pub(super) struct Constraints<'a> {
+    problem: &'a PlanProblem,
+    /// Reference size of each kind of quantity.
+    pub kind_scale: KindScale,
+    /// Depth of every node in the steady tow at the goal's speed and heading.
+    pub steady_depths: Vec<f64>,
+    /// The vessel's and the array's new lines (the feathers of the steady tows).
+    pub lines: GoalLines,
+}
+
+impl<'a> Constraints<'a> {
+    /// The constraints of `problem` measured against these.
+    pub(super) fn new(
+        problem: &'a PlanProblem,
+        kind_scale: KindScale,
+        steady_depths: Vec<f64>,
+        lines: GoalLines,
+    ) -> Self {
+        Self { problem, kind_scale, steady_depths, lines }
     }
 
-    /// Position of node `j` along `dir` relative to the tow point, and its gradient with
-    /// respect to the cable state (columns of `y`): the sum of the chords above it.
-    fn along(&self, y: &[f64], j: usize, dir: Vector3<f64>) -> (f64, Vec<(usize, f64)>) {
-        let mut value = 0.0;
-        let mut grad = Vec::new();
-        for i in 0..j {
-            let (chord, g) = self.disc.chord(&self.problem.model, y, i);
-            value += chord.dot(&dir);
-            grad.extend(g.into_iter().map(|(col, d)| (col, d.dot(&dir))).filter(|(_, v)| *v != 0.0));
-        }
-        (value, grad)
+    fn k(&self) -> usize {
+        self.problem.steps
     }
 
     /// The depth and tension bands at step `kk` of one world's states `y` (`world`: a
@@ -185,16 +205,16 @@ impl Planner<'_> {
 
     /// The soft constraints at a reference, with their gradients: the bands at every step, the
     /// goal and the steady, on-the-line end.
-    pub(super) fn soft(&self, r: &Reference) -> Vec<Soft> {
+    pub(super) fn soft(&self, worlds: &Worlds, r: &Reference) -> Vec<Soft> {
         let p = self.problem;
         let k = self.k();
         let b = &p.bands;
-        let d = &self.disc;
+        let d = &worlds.nominal.disc;
         let mut out = Vec::new();
         // The bands at every step, in the nominal world and in every scenario.
         for kk in 1..=k {
-            self.bands(&self.disc, &p.model, &r.y[kk], None, kk, &mut out);
-            for (w, world) in self.worlds.iter().enumerate() {
+            self.bands(d, &p.model, &r.y[kk], None, kk, &mut out);
+            for (w, world) in worlds.scenarios.iter().enumerate() {
                 self.bands(&world.disc, world.model, &r.worlds[w][kk], Some(w), kk, &mut out);
             }
         }
@@ -232,7 +252,7 @@ impl Planner<'_> {
             equality: true,
         });
         if let Some(tol) = p.goal.steady_depth_m {
-            let depths = self.depths(&r.y[k]);
+            let depths = depths_in(d, &p.model, &r.y[k]);
             for j in b.depth_nodes[0].max(1)..=b.depth_nodes[1] {
                 let off = depths[j] - self.steady_depths[j];
                 for sgn in [1.0, -1.0] {
@@ -248,7 +268,7 @@ impl Planner<'_> {
         }
         if let Some(tol) = p.goal.array_on_line_m {
             for j in b.depth_nodes[0]..=b.depth_nodes[1] {
-                let (side, g) = self.along(&r.y[k], j, normal);
+                let (side, g) = along(d, &p.model, &r.y[k], j, normal);
                 let off = cross + side - self.lines.array_offset_m;
                 for sgn in [1.0, -1.0] {
                     let mut grad: Vec<(Var, f64)> = g.iter().map(|(i, v)| (Var::Y(k, *i), sgn * v)).collect();
@@ -274,22 +294,21 @@ impl Planner<'_> {
     }
 
     /// Violation of the depth and tension bands only, in penalty units: how the start is chosen.
-    pub(super) fn band_violation(&self, r: &Reference) -> f64 {
-        self.soft(r).iter().filter(|s| s.kind.is_band()).map(Soft::violation).sum()
+    pub(super) fn band_violation(&self, worlds: &Worlds, r: &Reference) -> f64 {
+        self.soft(worlds, r).iter().filter(|s| s.kind.is_band()).map(Soft::violation).sum()
     }
 
     /// Summed violation of every soft constraint, in penalty units.
-    pub(super) fn violation(&self, r: &Reference) -> f64 {
-        self.soft(r).iter().map(Soft::violation).sum()
+    pub(super) fn violation(&self, worlds: &Worlds, r: &Reference) -> f64 {
+        self.soft(worlds, r).iter().map(Soft::violation).sum()
     }
 
     /// The vessel limits at every knot and step, and the heading and speed goal and the
     /// straight end, linear in the decision deviations (natural units): every candidate and
-    /// every rollout along the step meets them.
-    pub(super) fn hard_rows(&self) -> (Rows, Rows) {
+    /// every rollout along the step meets them; `time_cap` caps the time (smoothing).
+    pub(super) fn hard_rows(&self, r: &Reference, time_cap: Option<f64>) -> (Rows, Rows) {
         let p = self.problem;
         let k = self.k();
-        let r = &self.reference;
         let sigma = r.sigma;
         let (mut eq, mut ineq) = (Rows::default(), Rows::default());
         let (vmin, vmax) = (p.limits.speed_m_s[0], p.limits.speed_m_s[1]);
@@ -324,7 +343,7 @@ impl Planner<'_> {
                 ineq.push(&row, jmax * sigma * sigma - sgn * (rho1 - rho0));
             }
         }
-        let longest = self.time_cap.map_or(p.time_s[1], |cap| cap.min(p.time_s[1]));
+        let longest = time_cap.map_or(p.time_s[1], |cap| cap.min(p.time_s[1]));
         ineq.push(&[(SIGMA, 1.0)], longest - sigma);
         ineq.push(&[(SIGMA, -1.0)], sigma - p.time_s[0]);
         let end = r.s[k];

@@ -48,16 +48,18 @@
 
 mod condense;
 pub mod constraints;
+mod decision;
 pub mod export;
 pub mod guess;
+mod objective;
 pub mod problem;
 pub mod reference;
 mod rollout;
 pub mod rounds;
 pub mod scp;
-mod step;
 pub mod subproblem;
 pub mod track;
+mod trust;
 pub mod types;
 pub mod verify;
 

@@ -1,16 +1,16 @@
-//! Rollouts: the states a set of controls produces, by the vessel's track and the simulator's
-//! own stepper on the planning grid; and the second-order correction of the final offset.
+//! The worlds and their rollouts: each world (the nominal one and every robust-planning
+//! scenario) owns its model's planning grid, its steady start and the simulator's stepper on
+//! it; a rollout is the states a set of controls produces in every world, by the vessel's
+//! track and that stepper.
 
 use nalgebra::Vector3;
 
-use super::condense::{control, width};
-use super::scp::Planner;
 use super::track::{self, Knot};
-use super::{PlanError, Slack};
-use crate::disc::AnyDisc;
+use super::{PlanError, PlanProblem, Slack};
+use crate::disc::{AnyDisc, Grid, VarKind};
 use crate::model::{CableModel, TailModel};
 use crate::sim::stepper::NewtonError;
-use crate::sim::Stepper;
+use crate::sim::{self, Stepper};
 
 /// A reference: controls and total time, and the states they produce (`s`, `y` at k = 0..K,
 /// and each scenario's states). Every reference is a rollout, so it meets the dynamics exactly.
@@ -84,10 +84,6 @@ fn slack(model: &CableModel, disc: &AnyDisc, y: &[f64], t: f64) -> Option<Slack>
     (tension_n <= SLACK_TENSION_N).then(|| Slack { time_s: t, node, tension_n, s_m: disc.grid().s[node] })
 }
 
-pub(super) fn vel(psi: f64, v: f64) -> Vector3<f64> {
-    Vector3::new(v * psi.sin(), v * psi.cos(), 0.0)
-}
-
 /// Why a rollout failed: the planning step (from 1) and the last residual, or where the
 /// reduced model went slack.
 #[derive(Clone, Debug)]
@@ -118,86 +114,107 @@ fn residual_of(e: &NewtonError) -> f64 {
     }
 }
 
-impl Planner<'_> {
+/// The reference size of each kind of quantity, for the Newton test and the steady end.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct KindScale {
+    force: f64,
+    length: f64,
+    moment: f64,
+    strain: f64,
+}
+
+impl KindScale {
+    pub(super) fn of(&self, kind: VarKind) -> f64 {
+        match kind {
+            VarKind::Force => self.force,
+            VarKind::Length => self.length,
+            // The complete model's moments and angular rates: the sizes its simulator's
+            // Newton test uses.
+            VarKind::Moment => self.moment,
+            VarKind::Rate => 0.01,
+            VarKind::Strain => self.strain,
+            VarKind::Unit | VarKind::Speed => 1.0,
+        }
+    }
+}
+
+/// One world: its model on the planning grid, its steady start and its rollout's stepper.
+pub(super) struct World<'a> {
+    pub model: &'a CableModel,
+    pub disc: AnyDisc,
+    pub stepper: Stepper<'a>,
+    /// The steady tow at the start.
+    pub y0: Vec<f64>,
+}
+
+impl<'a> World<'a> {
+    /// `model` on `problem`'s planning grid, its steady start towed at `tow`, and the scales
+    /// of its unknowns. The rollout's Newton is full Newton, converged to 1e-11 of every
+    /// unknown's size.
+    pub(super) fn new(
+        problem: &PlanProblem,
+        model: &'a CableModel,
+        tow: Vector3<f64>,
+    ) -> Result<(Self, KindScale), PlanError> {
+        let disc = AnyDisc::new(model, Grid::new(model, problem.segments));
+        let mut stepper = Stepper::new(model, disc.clone(), 1.0, 1e-10, 30);
+        let y0 = sim::steady(&mut stepper, tow)
+            .map_err(|e| PlanError::SteadyTow { which: "at the start", reason: format!("{e}") })?;
+        let t_ref = (0..disc.grid().nodes()).fold(1.0f64, |m, j| m.max(disc.tension(&y0, j).abs()));
+        let kind_scale = KindScale {
+            force: t_ref,
+            length: model.length(),
+            moment: disc.moment_scale(&y0),
+            strain: model.strain_scale(t_ref),
+        };
+        stepper.scale = (0..disc.n()).map(|j| kind_scale.of(disc.var_kind(j))).collect();
+        stepper.tol = 1e-11;
+        stepper.max_iter = 25;
+        stepper.reuse_jacobian = false;
+        Ok((Self { model, disc, stepper, y0 }, kind_scale))
+    }
+}
+
+/// The nominal world and the scenarios' (robust planning), and the vessel's start: what a
+/// set of controls is rolled out in.
+pub(super) struct Worlds<'a> {
+    pub nominal: World<'a>,
+    pub scenarios: Vec<World<'a>>,
+    /// The vessel's start.
+    pub s0: Knot,
+}
+
+impl Worlds<'_> {
+    /// The reference of no steps: the start in every world.
+    pub(super) fn start(&self) -> Reference {
+        Reference {
+            controls: Vec::new(),
+            sigma: 0.0,
+            s: vec![self.s0],
+            y: vec![self.nominal.y0.clone()],
+            worlds: self.scenarios.iter().map(|w| vec![w.y0.clone()]).collect(),
+        }
+    }
+
     /// The states the controls produce: the vessel's exact track, and the cable by the
     /// simulator's stepper (generalized-alpha at `rho_infinity = 1`: the box step) from
-    /// the reference's initial states, in the nominal world and every scenario, each step
-    /// started from `guess` (or the previous step).
+    /// the steady starts, in the nominal world and every scenario, each step started from
+    /// `guess` (or the previous step).
     pub(super) fn rollout(
         &mut self,
         controls: &[[f64; 2]],
         sigma: f64,
         guess: Option<&Guess<'_>>,
     ) -> Result<Reference, RolloutFailure> {
-        let dt = sigma / self.k() as f64;
-        let s = track::integrate(self.reference.s[0], controls, sigma);
-        let y0 = self.reference.y[0].clone();
-        let model = &self.problem.model;
-        let y = roll(&mut self.stepper, &self.disc, model, &s, &y0, guess.map(|g| g.y), dt)?;
-        let mut worlds = Vec::with_capacity(self.worlds.len());
-        for (w, world) in self.worlds.iter_mut().enumerate() {
-            let y0 = &self.reference.worlds[w][0];
+        let dt = sigma / controls.len() as f64;
+        let s = track::integrate(self.s0, controls, sigma);
+        let n = &mut self.nominal;
+        let y = roll(&mut n.stepper, &n.disc, n.model, &s, &n.y0, guess.map(|g| g.y), dt)?;
+        let mut worlds = Vec::with_capacity(self.scenarios.len());
+        for (w, world) in self.scenarios.iter_mut().enumerate() {
             let g = guess.map(|g| &g.worlds[w][..]);
-            worlds.push(roll(&mut world.stepper, &world.disc, world.model, &s, y0, g, dt)?);
+            worlds.push(roll(&mut world.stepper, &world.disc, world.model, &s, &world.y0, g, dt)?);
         }
         Ok(Reference { controls: controls.to_vec(), sigma, s, y, worlds })
-    }
-
-    /// A second-order correction: the step's linearisation misses the vessel's final offset
-    /// (positions are nonlinear in the headings) by a little, which an exact penalty would
-    /// punish and reject (the Maratos effect). Newton on the offset alone, moving the controls
-    /// orthogonally to the heading and speed goals and the straight end, restores it. Kept only
-    /// if no vessel limit gets worse.
-    pub(super) fn correct_offset(&self, controls: &[[f64; 2]], sigma: f64) -> Option<Vec<[f64; 2]>> {
-        let p = self.problem;
-        let k = self.k();
-        let dt = sigma / k as f64;
-        let s0 = self.reference.s[0];
-        let ncol = width(k);
-        let mut c = controls.to_vec();
-        for _ in 0..4 {
-            let s = track::integrate(s0, &c, sigma);
-            let (cross, grad) = track::cross(&s, &c, sigma, ncol);
-            let e = cross - self.lines.vessel_offset_m;
-            if e.abs() < 1e-6 {
-                break;
-            }
-            let mut gp: Vec<f64> = (0..k).map(|j| grad[control(j, 0)]).collect();
-            let mut gv: Vec<f64> = (0..k).map(|j| grad[control(j, 1)]).collect();
-            // The straight end holds rho_K; the heading goal fixes the sum of the others.
-            gp[k - 1] = 0.0;
-            let mean_p = gp[..k - 1].iter().sum::<f64>() / (k - 1) as f64;
-            gp[..k - 1].iter_mut().for_each(|x| *x -= mean_p);
-            let mean_v = gv.iter().sum::<f64>() / k as f64;
-            gv.iter_mut().for_each(|x| *x -= mean_v);
-            let norm2: f64 = gp.iter().chain(&gv).map(|x| x * x).sum();
-            if norm2 <= 0.0 {
-                return None;
-            }
-            for j in 0..k {
-                c[j][0] -= e * gp[j] / norm2;
-                c[j][1] -= e * gv[j] / norm2;
-            }
-        }
-        // No vessel limit may get worse than it was.
-        let l = &p.limits;
-        let (rmax, amax) = (l.turn_rate_deg_s.to_radians() * dt, l.accel_m_s2 * dt);
-        let jmax = l.turn_accel_deg_s2.to_radians() * dt * dt;
-        let mut v = s0[3];
-        for j in 0..k {
-            v += c[j][1];
-            let prev = |cc: &[[f64; 2]]| if j > 0 { cc[j - 1][0] } else { 0.0 };
-            let jump = (c[j][0] - prev(&c)).abs();
-            let before = (controls[j][0] - prev(controls)).abs();
-            if c[j][0].abs() > rmax.max(controls[j][0].abs()) + 1e-12
-                || c[j][1].abs() > amax.max(controls[j][1].abs()) + 1e-12
-                || jump > jmax.max(before) + 1e-12
-                || v > l.speed_m_s[1] + 1e-9
-                || v < l.speed_m_s[0] - 1e-9
-            {
-                return None;
-            }
-        }
-        Some(c)
     }
 }

@@ -6,10 +6,12 @@ use std::collections::BTreeMap;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
-use super::condense::{self, control, width, Sensitivities, SingularStep, SIGMA};
-use super::constraints::{Soft, Var};
-use super::scp::Planner;
-use super::Objective;
+use super::condense::{self, Sensitivities, SingularStep};
+use super::constraints::{Constraints, Soft, Var};
+use super::decision::{control, width, Rows, SIGMA};
+use super::objective::Cost;
+use super::rollout::{Reference, Worlds};
+use super::{Objective, PlanProblem};
 
 /// Soft rows more than this many units inside their bounds start out of the subproblem.
 const SCREEN_UNITS: f64 = 0.1;
@@ -57,34 +59,6 @@ impl std::fmt::Display for SubproblemStatus {
     }
 }
 
-/// Linear rows collected for Clarabel: `A x + s = b`.
-#[derive(Clone, Default)]
-pub(super) struct Rows {
-    i: Vec<usize>,
-    j: Vec<usize>,
-    v: Vec<f64>,
-    b: Vec<f64>,
-    /// Rows already in their units (soft constraints): not equilibrated.
-    unit_rows: Vec<bool>,
-}
-
-impl Rows {
-    pub fn push(&mut self, coefs: &[(usize, f64)], rhs: f64) {
-        self.push_row(coefs, rhs, false);
-    }
-
-    fn push_row(&mut self, coefs: &[(usize, f64)], rhs: f64, in_units: bool) {
-        let r = self.b.len();
-        for &(j, v) in coefs.iter().filter(|c| c.1 != 0.0) {
-            self.i.push(r);
-            self.j.push(j);
-            self.v.push(v);
-        }
-        self.b.push(rhs);
-        self.unit_rows.push(in_units);
-    }
-}
-
 /// A subproblem's answer: the controls and time it proposes, and the states it predicts
 /// (the starting point of the rollout's Newton iterations).
 pub(super) struct Candidate {
@@ -95,8 +69,9 @@ pub(super) struct Candidate {
     pub worlds: Vec<Vec<Vec<f64>>>,
 }
 
-/// A linearisation about the reference: the condensed subproblem's data.
-pub(super) struct Linear {
+/// The condensed subproblem about a reference: its linearisation, rows and objective.
+pub(super) struct Subproblem<'a> {
+    problem: &'a PlanProblem,
     pub soft: Vec<Soft>,
     /// Gradient of every soft constraint in the subproblem's columns (natural units).
     pub grads: Vec<Vec<f64>>,
@@ -164,40 +139,48 @@ fn predicted(y: &[Vec<f64>], sens: &Sensitivities, d: &[f64]) -> Vec<Vec<f64>> {
 /// A subproblem that did not give a proposal.
 pub(super) struct Failed(pub SubproblemStatus);
 
-impl Planner<'_> {
-    /// The condensed subproblem about the reference (see the module docs): sensitivities,
-    /// hard rows, soft rows with dense gradients, objective and trust region.
-    pub(super) fn linearise(&self) -> Result<Linear, Failed> {
-        let p = self.problem;
-        let k = self.k();
-        let r = &self.reference;
+impl<'a> Subproblem<'a> {
+    /// The condensed subproblem about the reference `r` in `worlds` (see the module docs):
+    /// sensitivities, hard rows, soft rows with dense gradients, objective and the trust
+    /// region's `trust_weight`.
+    pub(super) fn about(
+        problem: &'a PlanProblem,
+        worlds: &Worlds,
+        rows: &Constraints,
+        cost: &Cost,
+        r: &Reference,
+        trust_weight: f64,
+    ) -> Result<Self, Failed> {
+        let p = problem;
+        let k = p.steps;
         let dt = r.sigma / k as f64;
+        let nz = p.bands.depth_nodes[1];
         let singular = |SingularStep(step)| Failed(SubproblemStatus::SingularStep(step));
-        let sens = condense::sensitivities(&p.model, &self.disc, r, &r.y, self.nz()).map_err(singular)?;
-        let world_sens = self
-            .worlds
+        let sens = condense::sensitivities(&p.model, &worlds.nominal.disc, r, &r.y, nz).map_err(singular)?;
+        let world_sens = worlds
+            .scenarios
             .iter()
             .zip(&r.worlds)
-            .map(|(w, y)| condense::sensitivities(w.model, &w.disc, r, y, self.nz()))
+            .map(|(w, y)| condense::sensitivities(w.model, &w.disc, r, y, nz))
             .collect::<Result<Vec<_>, _>>()
             .map_err(singular)?;
         let ncol = sens.ncol;
         let colscale: Vec<f64> = (0..ncol).map(|c| if c == SIGMA { 100.0 } else { 0.05 }).collect();
-        let (eq, hard) = self.hard_rows();
-        let soft = self.soft(r);
+        let (eq, hard) = rows.hard_rows(r, cost.time_cap);
+        let soft = rows.soft(worlds, r);
         let grads: Vec<Vec<f64>> = soft.iter().map(|c| dense_grad(&sens, &world_sens, &c.grad)).collect();
         // Objective and trust region (in scaled deviations).
         let mut hessian = BTreeMap::new();
         let mut add = |a: usize, b: usize, v: f64| *hessian.entry((a.min(b), a.max(b))).or_insert(0.0) += v;
         for c in 0..ncol {
-            add(c, c, 2.0 * self.trust_weight);
+            add(c, c, 2.0 * trust_weight);
         }
         let mut q = vec![0.0; ncol];
-        if p.objective == Objective::MinTime && self.time_cap.is_none() {
+        if p.objective == Objective::MinTime && !cost.smoothing() {
             q[SIGMA] = colscale[SIGMA];
         }
         if p.objective == Objective::LeastEffort {
-            let (w_r, w_a) = self.effort_weights();
+            let (w_r, w_a) = cost.effort_weights();
             for kk in 0..k {
                 for (ci, w) in [(0, w_r), (1, w_a)] {
                     let col = control(kk, ci);
@@ -212,7 +195,7 @@ impl Planner<'_> {
         // dependence on sigma (as 1 / sigma) enters the time's gradient.
         let mut colscale = colscale;
         let mut hard = hard;
-        let c = self.regularisation_scale(r.sigma);
+        let c = cost.regularisation_scale(r.sigma);
         if c > 0.0 {
             for kk in 0..k {
                 let aux = ncol + kk;
@@ -227,9 +210,9 @@ impl Planner<'_> {
                     hard.push(&row, -sgn * diff);
                 }
             }
-            q[SIGMA] -= self.regularisation(&r.controls, r.sigma) / r.sigma * colscale[SIGMA];
+            q[SIGMA] -= cost.regularisation(&r.controls, r.sigma) / r.sigma * colscale[SIGMA];
         }
-        let ch = self.heading_weight();
+        let ch = cost.heading_weight();
         if ch > 0.0 {
             for kk in 0..k {
                 let aux = colscale.len();
@@ -240,17 +223,18 @@ impl Planner<'_> {
                 }
             }
         }
-        Ok(Linear { sens, world_sens, soft, grads, eq, hard, colscale, hessian, q })
+        Ok(Self { problem, sens, world_sens, soft, grads, eq, hard, colscale, hessian, q })
     }
 
-    /// Solves the subproblem with the soft constraints' values `values` (the reference's, or
-    /// a second-order correction's). The soft rows far inside their bounds are left out, and
-    /// any the solution would break are added and the subproblem solved again, so the answer
-    /// is the full subproblem's.
-    pub(super) fn solve_linear(&self, lin: &Linear, values: &[f64]) -> Result<Proposal, Failed> {
+    /// Solves the subproblem about `r` (the reference it was built about) with the soft
+    /// constraints' values `values` (the reference's, or a second-order correction's), the
+    /// candidate's cost by `cost`. The soft rows far inside
+    /// their bounds are left out, and any the solution would break are added and the
+    /// subproblem solved again, so the answer is the full subproblem's.
+    pub(super) fn solve(&self, r: &Reference, cost: &Cost, values: &[f64]) -> Result<Proposal, Failed> {
+        let lin = self;
         let p = self.problem;
-        let k = self.k();
-        let r = &self.reference;
+        let k = p.steps;
         let (soft, grads, colscale) = (&lin.soft, &lin.grads, &lin.colscale);
         let ncol = colscale.len();
         let mut included: Vec<bool> =
@@ -259,7 +243,7 @@ impl Planner<'_> {
         let (x, status, note, n) = loop {
             passes += 1;
             let rows: Vec<usize> = (0..soft.len()).filter(|&i| included[i]).collect();
-            let (x, status, iterations, n) = self.solve_qp(lin, values, &rows)?;
+            let (x, status, iterations, n) = self.solve_qp(values, &rows)?;
             // A left-out row the step would break joins, and the subproblem is solved again.
             let mut added = 0;
             for i in 0..soft.len() {
@@ -290,19 +274,14 @@ impl Planner<'_> {
             worlds,
         };
         let slack: f64 = x[ncol..].iter().map(|s| s.max(0.0)).sum();
-        let predicted = self.cost_of(&cand.controls, cand.sigma) + p.scp.penalty * slack;
+        let predicted = cost.of_controls(&cand.controls, cand.sigma) + p.scp.penalty * slack;
         Ok(Proposal { cand, d, predicted, status, note, variables: n })
     }
 
     /// One Clarabel solve of the subproblem with the soft rows `rows`: the scaled deviations
     /// (then the slacks), the status, Clarabel's iterations and the number of variables.
-    fn solve_qp(
-        &self,
-        lin: &Linear,
-        values: &[f64],
-        rows: &[usize],
-    ) -> Result<(Vec<f64>, SubproblemStatus, u32, usize), Failed> {
-        let Linear { soft, grads, eq, hard, colscale, hessian, q, .. } = lin;
+    fn solve_qp(&self, values: &[f64], rows: &[usize]) -> Result<(Vec<f64>, SubproblemStatus, u32, usize), Failed> {
+        let Subproblem { soft, grads, eq, hard, colscale, hessian, q, .. } = self;
         let ncol = colscale.len();
         let n = ncol + rows.len();
         let mut ineq = hard.clone();

@@ -8,7 +8,10 @@
 //! decision variables. The turn acceleration over step `k` is `(rho_(k+1) - rho_k) / dt^2`.
 //! The vessel starts straight (`rho_0 = 0`) and the last control ends straight (`rho_K = 0`).
 
-use super::condense::{control, SIGMA};
+use nalgebra::Vector3;
+
+use super::decision::{control, width, SIGMA};
+use super::PlanProblem;
 use crate::motion::{step_displacement, step_heading, step_quadrature};
 
 /// A knot of the track: `(x, y, psi, v, r)` (m, m, rad, m/s, rad/s).
@@ -80,10 +83,76 @@ pub(super) fn cross(s: &[Knot], controls: &[[f64; 2]], sigma: f64, ncol: usize) 
     (value, grad)
 }
 
+/// The velocity over ground of heading `psi` (rad from north) at speed `v`.
+pub(super) fn vel(psi: f64, v: f64) -> Vector3<f64> {
+    Vector3::new(v * psi.sin(), v * psi.cos(), 0.0)
+}
+
+/// A second-order correction: the step's linearisation misses the vessel's final offset
+/// (positions are nonlinear in the headings) by a little, which an exact penalty would
+/// punish and reject (the Maratos effect). Newton on the offset alone, moving the controls
+/// orthogonally to the heading and speed goals and the straight end, restores it. Kept only
+/// if no vessel limit gets worse.
+pub(super) fn correct_offset(
+    p: &PlanProblem,
+    s0: Knot,
+    vessel_offset_m: f64,
+    controls: &[[f64; 2]],
+    sigma: f64,
+) -> Option<Vec<[f64; 2]>> {
+    let k = p.steps;
+    let dt = sigma / k as f64;
+    let ncol = width(k);
+    let mut c = controls.to_vec();
+    for _ in 0..4 {
+        let s = integrate(s0, &c, sigma);
+        let (offset, grad) = cross(&s, &c, sigma, ncol);
+        let e = offset - vessel_offset_m;
+        if e.abs() < 1e-6 {
+            break;
+        }
+        let mut gp: Vec<f64> = (0..k).map(|j| grad[control(j, 0)]).collect();
+        let mut gv: Vec<f64> = (0..k).map(|j| grad[control(j, 1)]).collect();
+        // The straight end holds rho_K; the heading goal fixes the sum of the others.
+        gp[k - 1] = 0.0;
+        let mean_p = gp[..k - 1].iter().sum::<f64>() / (k - 1) as f64;
+        gp[..k - 1].iter_mut().for_each(|x| *x -= mean_p);
+        let mean_v = gv.iter().sum::<f64>() / k as f64;
+        gv.iter_mut().for_each(|x| *x -= mean_v);
+        let norm2: f64 = gp.iter().chain(&gv).map(|x| x * x).sum();
+        if norm2 <= 0.0 {
+            return None;
+        }
+        for j in 0..k {
+            c[j][0] -= e * gp[j] / norm2;
+            c[j][1] -= e * gv[j] / norm2;
+        }
+    }
+    // No vessel limit may get worse than it was.
+    let l = &p.limits;
+    let (rmax, amax) = (l.turn_rate_deg_s.to_radians() * dt, l.accel_m_s2 * dt);
+    let jmax = l.turn_accel_deg_s2.to_radians() * dt * dt;
+    let mut v = s0[3];
+    for j in 0..k {
+        v += c[j][1];
+        let prev = |cc: &[[f64; 2]]| if j > 0 { cc[j - 1][0] } else { 0.0 };
+        let jump = (c[j][0] - prev(&c)).abs();
+        let before = (controls[j][0] - prev(controls)).abs();
+        if c[j][0].abs() > rmax.max(controls[j][0].abs()) + 1e-12
+            || c[j][1].abs() > amax.max(controls[j][1].abs()) + 1e-12
+            || jump > jmax.max(before) + 1e-12
+            || v > l.speed_m_s[1] + 1e-9
+            || v < l.speed_m_s[0] - 1e-9
+        {
+            return None;
+        }
+    }
+    Some(c)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::condense::width;
 
     /// The offset's gradient against central differences, every column.
     #[test]

@@ -266,7 +266,6 @@ pub struct PlanningSpec {
     pub scenarios: PlanningScenarios,
 }
 
-
 /// `planning.effects`: the planning model's effects, or `"auto"`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum PlanningEffects {

@@ -379,10 +379,8 @@ impl ScenarioSpec {
 
     /// Checks every value, naming the field (`at` is the scenario's path).
     pub fn validate(&self, at: &str) -> Result<(), SceneError> {
-        let bad = |field: &str, reason: &str| SceneError::Invalid {
-            path: format!("{at}.{field}"),
-            reason: reason.into(),
-        };
+        let bad =
+            |field: &str, reason: &str| SceneError::Invalid { path: format!("{at}.{field}"), reason: reason.into() };
         if !(self.current_speed_m_s >= 0.0 && self.current_speed_m_s.is_finite()) {
             return Err(bad("current_speed_m_s", "must be a finite speed, zero or more"));
         }

@@ -218,7 +218,9 @@ pub enum MergeError {
         count: usize,
     },
     /// A point in a shard that does not own it.
-    #[error("{file} holds point {point} of shard {owner} of {count}, not of shard {index}: a renamed or misplaced shard")]
+    #[error(
+        "{file} holds point {point} of shard {owner} of {count}, not of shard {index}: a renamed or misplaced shard"
+    )]
     Misplaced {
         /// The file.
         file: String,
@@ -345,8 +347,7 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Vec<SweepPoint>, MergeError> {
     found.sort_by_key(|f| f.0);
     for (i, _, path) in &found {
         let name = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|source| MergeError::Read { path: name.clone(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| MergeError::Read { path: name.clone(), source })?;
         for p in parse_csv(&text, &name)? {
             // Shard i runs the points whose index is i modulo n: anything else is a renamed or
             // misplaced shard.
@@ -376,7 +377,11 @@ pub fn merge(dirs: &[PathBuf]) -> Result<Vec<SweepPoint>, MergeError> {
     for p in &points {
         let (row, col) = (&points[(p.index / nr) * nr], &points[p.index % nr]);
         if p.speed_m_s != row.speed_m_s || p.turn_rate_deg_s != col.turn_rate_deg_s {
-            return Err(MergeError::OffGrid { point: p.index, speed_m_s: p.speed_m_s, turn_rate_deg_s: p.turn_rate_deg_s });
+            return Err(MergeError::OffGrid {
+                point: p.index,
+                speed_m_s: p.speed_m_s,
+                turn_rate_deg_s: p.turn_rate_deg_s,
+            });
         }
     }
     Ok(points)

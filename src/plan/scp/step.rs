@@ -3,10 +3,11 @@
 
 use std::time::Instant;
 
-use super::rollout::{Guess, Reference, RolloutFailure};
-use super::scp::Planner;
-use super::subproblem::{Candidate, Failed};
-use super::{IterRecord, Phase};
+use super::Planner;
+use crate::plan::rollout::{Guess, Reference, RolloutFailure};
+use crate::plan::subproblem::{Candidate, Failed, Subproblem};
+use crate::plan::track::correct_offset;
+use crate::plan::{IterRecord, Phase};
 
 impl Planner<'_> {
     /// One SCP iteration: solve the subproblem, then roll out its controls along the step,
@@ -16,20 +17,21 @@ impl Planner<'_> {
     pub fn iterate(&mut self, iteration: usize) -> IterRecord {
         let tr = self.problem.scp.trust_region.clone();
         let start = Instant::now();
-        let lin = self.linearise();
+        let lin =
+            Subproblem::about(self.problem, &self.worlds, &self.rows, &self.cost, &self.reference, self.trust.weight);
         let proposal = lin.as_ref().map_err(|f| Failed(f.0)).and_then(|lin| {
             let values: Vec<f64> = lin.soft.iter().map(|c| c.value).collect();
-            self.solve_linear(lin, &values)
+            lin.solve(&self.reference, &self.cost, &values)
         });
         let mut rec = IterRecord {
             iteration,
-            phase: if self.time_cap.is_some() { Phase::Smoothing } else { Phase::Objective },
+            phase: if self.cost.smoothing() { Phase::Smoothing } else { Phase::Objective },
             time_s: self.reference.sigma,
-            cost: self.cost(&self.reference),
+            cost: self.cost.of(&self.reference),
             violation: self.violation(&self.reference),
             predicted: 0.0,
             actual: 0.0,
-            trust_weight: self.trust_weight,
+            trust_weight: self.trust.weight,
             step: 0.0,
             subproblem: String::new(),
             subproblem_status: Default::default(),
@@ -42,7 +44,7 @@ impl Planner<'_> {
             (Err(Failed(status)), _) | (_, Err(Failed(status))) => {
                 rec.subproblem = status.to_string();
                 rec.subproblem_status = status;
-                self.trust_weight *= tr.refuse;
+                self.trust.refused();
                 return rec;
             }
         };
@@ -66,12 +68,13 @@ impl Planner<'_> {
                     if self.merit - m < tr.correct_below * rec.predicted {
                         let t0 = Instant::now();
                         let values: Vec<f64> = self
-                            .soft(t)
+                            .rows
+                            .soft(&self.worlds, t)
                             .iter()
                             .zip(&lin.grads)
                             .map(|(c, g)| c.value - g.iter().zip(&prop.d).map(|(a, b)| a * b).sum::<f64>())
                             .collect();
-                        if let Ok(p2) = self.solve_linear(&lin, &values) {
+                        if let Ok(p2) = lin.solve(&self.reference, &self.cost, &values) {
                             rec.solve_time_s += t0.elapsed().as_secs_f64();
                             if let Ok(t2) = self.trial(&p2.cand, 1.0) {
                                 let m2 = self.merit_of(&t2);
@@ -94,17 +97,13 @@ impl Planner<'_> {
                     if actual >= tr.accept_share * alpha * rec.predicted.max(0.0) && actual >= -1e-12 * self.merit.abs()
                     {
                         rec.time_s = cand.sigma;
-                        rec.cost = self.cost(&cand);
+                        rec.cost = self.cost.of(&cand);
                         rec.violation = self.violation(&cand);
                         rec.actual = actual;
                         rec.step = alpha;
                         rec.accepted = true;
                         let ratio = if rec.predicted > 0.0 { actual / rec.predicted } else { 1.0 };
-                        if alpha < 1.0 || ratio < tr.poor_ratio {
-                            self.trust_weight *= tr.tighten;
-                        } else if ratio > tr.good_ratio {
-                            self.trust_weight = (self.trust_weight / tr.loosen).max(tr.min_weight);
-                        }
+                        self.trust.accepted(alpha, ratio);
                         self.merit = m;
                         self.reference = cand;
                         return rec;
@@ -118,12 +117,12 @@ impl Planner<'_> {
                 None => format!("{}; rollout failed at step {} (residual {:.1e})", rec.subproblem, f.step, f.residual),
             };
         }
-        self.trust_weight *= tr.refuse;
+        self.trust.refused();
         rec
     }
 
     /// The rollout a fraction `alpha` of the way to a candidate, the vessel's final offset
-    /// corrected (see [`Planner::correct_offset`]).
+    /// corrected (see [`correct_offset`]).
     fn trial(&mut self, cand: &Candidate, alpha: f64) -> Result<Reference, RolloutFailure> {
         let r = &self.reference;
         let mix = |a: f64, b: f64| a + alpha * (b - a);
@@ -135,7 +134,8 @@ impl Planner<'_> {
         let y = blend(&r.y, &cand.y);
         let worlds: Vec<Vec<Vec<f64>>> = r.worlds.iter().zip(&cand.worlds).map(|(a, b)| blend(a, b)).collect();
         let sigma = mix(r.sigma, cand.sigma);
-        let controls = self.correct_offset(&controls, sigma).unwrap_or(controls);
-        self.rollout(&controls, sigma, Some(&Guess { y: &y, worlds: &worlds }))
+        let corrected = correct_offset(self.problem, r.s[0], self.rows.lines.vessel_offset_m, &controls, sigma);
+        let controls = corrected.unwrap_or(controls);
+        self.worlds.rollout(&controls, sigma, Some(&Guess { y: &y, worlds: &worlds }))
     }
 }

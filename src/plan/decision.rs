@@ -1,0 +1,46 @@
+//! The subproblem's decision columns (the total time, then two controls per step) and the
+//! linear rows over them that Clarabel receives.
+
+/// Column of the total time.
+pub(super) const SIGMA: usize = 0;
+
+/// Column of control `i` of step `k` (0: the turn rate at the step's end times the step
+/// length, rad; 1: the speed change over the step, m/s; see [`super::track`]).
+pub(super) fn control(k: usize, i: usize) -> usize {
+    1 + 2 * k + i
+}
+
+/// Number of columns the state at step `k` depends on: the time and the controls before it.
+pub(super) fn width(k: usize) -> usize {
+    1 + 2 * k
+}
+
+/// Linear rows collected for Clarabel: `A x + s = b`, triplets by row.
+#[derive(Clone, Default)]
+pub(super) struct Rows {
+    pub i: Vec<usize>,
+    pub j: Vec<usize>,
+    pub v: Vec<f64>,
+    pub b: Vec<f64>,
+    /// Rows already in their units (soft constraints): not equilibrated.
+    pub unit_rows: Vec<bool>,
+}
+
+impl Rows {
+    /// A row in natural units (equilibrated before the solve).
+    pub fn push(&mut self, coefs: &[(usize, f64)], rhs: f64) {
+        self.push_row(coefs, rhs, false);
+    }
+
+    /// A row, `in_units` if it is already scaled to its unit.
+    pub fn push_row(&mut self, coefs: &[(usize, f64)], rhs: f64, in_units: bool) {
+        let r = self.b.len();
+        for &(j, v) in coefs.iter().filter(|c| c.1 != 0.0) {
+            self.i.push(r);
+            self.j.push(j);
+            self.v.push(v);
+        }
+        self.b.push(rhs);
+        self.unit_rows.push(in_units);
+    }
+}

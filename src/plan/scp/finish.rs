@@ -1,0 +1,106 @@
+//! The plan read off the planner's reference: the vessel's knots and controls in degrees, the
+//! predicted bands in every world, the worst miss of an infeasible plan.
+
+use super::Planner;
+use crate::disc::AnyDisc;
+use crate::model::CableModel;
+use crate::plan::constraints::{depths_in, Soft};
+use crate::plan::{Infeasibility, IterRecord, Plan, PlanStatus, ScenarioPrediction, Smoothness};
+
+impl Planner<'_> {
+    /// One world's predicted depth range of the constrained nodes, tow tension and least
+    /// tension at every step.
+    #[allow(clippy::type_complexity)]
+    fn predicted_bands(&self, d: &AnyDisc, model: &CableModel, y: &[Vec<f64>]) -> (Vec<[f64; 2]>, Vec<f64>, Vec<f64>) {
+        let b = &self.problem.bands;
+        let (mut range, mut tow, mut least) = (Vec::new(), Vec::new(), Vec::new());
+        for yk in y {
+            let depths = depths_in(d, model, yk);
+            let (mut lo, mut hi, mut tmin) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY);
+            for j in b.depth_nodes[0]..=b.depth_nodes[1] {
+                lo = lo.min(depths[j]);
+                hi = hi.max(depths[j]);
+                tmin = tmin.min(d.tension(yk, j));
+            }
+            range.push([hi, lo]);
+            tow.push(d.tension(yk, 0));
+            least.push(tmin);
+        }
+        (range, tow, least)
+    }
+
+    /// The constraint the reference misses by most (in penalty units), in its own units.
+    fn worst_miss(&self) -> Option<Infeasibility> {
+        let soft = self.rows.soft(&self.worlds, &self.reference);
+        let worst = soft.iter().filter(|s| s.violation() > 0.0).max_by(|a, b| a.violation().total_cmp(&b.violation()));
+        worst.map(|w| Infeasibility { constraint: w.kind, by: w.violation() * w.unit })
+    }
+
+    pub(super) fn finish(self, status: PlanStatus, iterations: Vec<IterRecord>) -> Plan {
+        let violation = self.violation(&self.reference);
+        let k = self.k();
+        let r = &self.reference;
+        let dt = r.sigma / k as f64;
+        let p = self.problem;
+        let turn_rate: Vec<f64> = r.s.iter().map(|s| s[4].to_degrees()).collect();
+        let mut plan = Plan {
+            status,
+            t: Vec::new(),
+            vessel: Vec::new(),
+            controls: (0..k)
+                .map(|kk| {
+                    let rho0 = if kk > 0 { r.controls[kk - 1][0] } else { 0.0 };
+                    [(r.controls[kk][0] - rho0).to_degrees() / (dt * dt), r.controls[kk][1] / dt]
+                })
+                .collect(),
+            infeasible: if status == PlanStatus::Infeasible { self.worst_miss() } else { None },
+            smoothness: Smoothness::of(&turn_rate, dt),
+            least_time_s: self.least_time,
+            slack: self.slack,
+            turn_rate,
+            depth_range: Vec::new(),
+            tow_tension: Vec::new(),
+            min_tension: Vec::new(),
+            scenarios: Vec::new(),
+            lines: self.rows.lines,
+            iterations,
+            violation,
+            states: r.y.clone(),
+        };
+        for kk in 0..=k {
+            let s = r.s[kk];
+            plan.t.push(kk as f64 * dt);
+            plan.vessel.push([s[0], s[1], s[2].to_degrees().rem_euclid(360.0), s[3]]);
+        }
+        (plan.depth_range, plan.tow_tension, plan.min_tension) =
+            self.predicted_bands(&self.worlds.nominal.disc, &p.model, &r.y);
+        plan.scenarios = self.scenario_predictions();
+        plan
+    }
+
+    /// Each scenario's predicted bands at the reference, and their violation.
+    pub(super) fn scenario_predictions(&self) -> Vec<ScenarioPrediction> {
+        let r = &self.reference;
+        let mut soft = Vec::new();
+        self.worlds
+            .scenarios
+            .iter()
+            .enumerate()
+            .map(|(w, world)| {
+                let (depth_range, tow_tension, min_tension) =
+                    self.predicted_bands(&world.disc, world.model, &r.worlds[w]);
+                soft.clear();
+                for kk in 1..=self.k() {
+                    self.rows.bands(&world.disc, world.model, &r.worlds[w][kk], Some(w), kk, &mut soft);
+                }
+                ScenarioPrediction {
+                    name: self.problem.scenarios[w].name.clone(),
+                    depth_range,
+                    tow_tension,
+                    min_tension,
+                    band_violation: soft.iter().map(Soft::violation).sum(),
+                }
+            })
+            .collect()
+    }
+}
