@@ -88,6 +88,7 @@ pub mod model;
 pub mod motion;
 pub mod output;
 pub mod plan;
+pub mod run;
 pub mod scene;
 pub mod settings;
 pub mod shard;

@@ -5,7 +5,10 @@
 //! The generator is ChaCha8 (`rand_chacha`), one stream per run from the seed: run `i` draws
 //! the same numbers on every machine, with any thread count and in any shard.
 
+mod merge;
+
 pub use crate::scene::uncertainty::{Sample, Spread, SpreadSpec, Uncertainty, UncertaintySpec};
+pub use merge::{merge, MergeError, Merged};
 
 use rayon::prelude::*;
 use serde::Serialize;

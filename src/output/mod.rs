@@ -2,6 +2,7 @@
 //! (steady). Depth is positive down in every file; positions are x east, y north.
 
 mod figures;
+mod plan_files;
 pub mod plot;
 
 use std::io::Write;
@@ -15,6 +16,7 @@ use crate::sim::{Failure, Shape, SimResult, StepRecord};
 
 pub use crate::sim::Extremes;
 pub use figures::{ensemble_plot, plan_plot, run_plot, run_plot_of, shape_plot};
+pub use plan_files::{write_plan, ORIGIN_FILES, PLAN_FILES};
 
 /// The extremes over a run (kept by the driver as it runs).
 pub fn extremes(result: &SimResult) -> Extremes {

@@ -29,7 +29,8 @@ pub struct PlanSetup {
     pub check_model: crate::model::CableModel,
     /// Check grid.
     pub check_segments: usize,
-    /// Check time step fraction of the planning step.
+    /// The check's time step, s (`verification.time_step_s`; by default a quarter of the
+    /// planning step).
     pub check_dt: Option<f64>,
     /// The check scene's generalized-alpha damping.
     pub check_rho_infinity: f64,
@@ -76,7 +77,7 @@ impl ProblemSpec {
         }
         s.name = Some(format!("{} (planned maneuver)", self.name.as_deref().unwrap_or("plan")));
         s.description = Some("The plan's check: written by towcable plan.".into());
-        s.discretisation.segments = Some(self.verification.segments.unwrap_or(4 * self.planning.segments));
+        s.discretisation.segments = Some(self.check_segments());
         s.discretisation.nodes = None;
         s.discretisation.segment_length_m = None;
         s.discretisation.time_step_s = dt;
@@ -119,8 +120,85 @@ impl ProblemSpec {
         Ok((spec, scene))
     }
 
-    /// Builds the planning problem and the check.
+    /// Builds the planning problem and the check: every field validated (naming its path in
+    /// the problem file), the planning, check and scenario models built from the scene.
     pub fn build(&self, scene: &Scene) -> Result<PlanSetup, SceneError> {
+        self.validate_settings()?;
+        let planning_scene = self.planning_scene(scene);
+        let setup = planning_scene.build().map_err(|e| self.planning_error(e))?;
+        let scenarios = self.worlds(self.planning.scenarios.listed(), &planning_scene, "its planning scene")?;
+        let (objective, turn_accel_weight, smoothing_budget) = self.objective()?;
+        let origin = match &self.origin {
+            None => None,
+            Some(o) => Some(
+                super::export::Origin::new(o).map_err(|(field, reason)| invalid(&format!("origin.{field}"), reason))?,
+            ),
+        };
+        self.validate_goal_and_limits()?;
+        let bands = self.bands(&setup.model)?;
+        let start = setup.motion.state(0.0);
+        self.validate_start(&start)?;
+        let scp_default = ScpSettings::default();
+        let problem = PlanProblem {
+            model: setup.model.clone(),
+            segments: self.planning.segments,
+            steps: self.planning.steps,
+            time_s: [self.horizon.min_s, self.horizon.max_s],
+            start,
+            goal: Goal {
+                heading_deg: self.goal.heading_deg,
+                offset_m: self.goal.offset_m,
+                speed_m_s: self.goal.speed_m_s,
+                steady_tol: self.goal.steady_tol,
+                array_on_line_m: self.goal.array_on_line_m,
+                steady_depth_m: self.goal.steady_depth_m,
+            },
+            limits: self.limits.clone(),
+            bands,
+            objective,
+            turn_accel_weight,
+            smoothing_budget,
+            scp: ScpSettings {
+                max_iterations: self.scp.max_iterations.unwrap_or(scp_default.max_iterations),
+                violation_tol: self.scp.violation_tol.unwrap_or(scp_default.violation_tol),
+                step_tol: self.scp.step_tol.unwrap_or(scp_default.step_tol),
+                penalty: self.scp.penalty.unwrap_or(scp_default.penalty),
+                trust_weight: self.scp.trust_weight.unwrap_or(scp_default.trust_weight),
+                trust_region: scp_default.trust_region.clone(),
+            },
+            scenarios,
+        };
+        problem.scp.validate().map_err(|(field, reason)| invalid(&format!("scp.{field}"), reason))?;
+        let check_scene = self.check_scene(scene);
+        let check = check_scene.build().map_err(|e| self.check_error(e))?;
+        let uncertainty = self.uncertainty.clone().unwrap_or_default().validate("uncertainty")?;
+        let check_is_full = check.model.is_full();
+        let (corners, complete) =
+            self.corners_and_complete(&uncertainty, &start, planning_scene, &check_scene, check_is_full)?;
+        Ok(PlanSetup {
+            problem,
+            check_model: check.model,
+            check_segments: self.check_segments(),
+            check_dt: self.verification.time_step_s,
+            check_rho_infinity: check.settings.rho_infinity,
+            starts: self.planning.starts.unwrap_or(1),
+            verification: self.verification.clone(),
+            origin,
+            uncertainty,
+            complete,
+            check_scenarios: self.worlds(self.planning.scenarios.listed(), &check_scene, "its check scene")?,
+            corners,
+        })
+    }
+
+    /// The check grid's segments: `verification.segments`, by default four times the
+    /// planning grid's.
+    pub fn check_segments(&self) -> usize {
+        self.verification.segments.unwrap_or(4 * self.planning.segments)
+    }
+
+    /// The scene on the planning grid with the planning model's effects.
+    fn planning_scene(&self, scene: &Scene) -> Scene {
         let mut planning_scene = scene.clone();
         planning_scene.discretisation.segments = Some(self.planning.segments);
         planning_scene.discretisation.nodes = None;
@@ -131,30 +209,79 @@ impl ProblemSpec {
             Some(PlanningEffects::List(l)) => planning_scene.effects = l.clone(),
             Some(PlanningEffects::Auto) => planning_scene.effects.retain(|e| !complete_only.contains(e)),
         }
-        let label = |e: SceneError| match e {
+        planning_scene
+    }
+
+    /// The scene on the check grid with the check's effects.
+    fn check_scene(&self, scene: &Scene) -> Scene {
+        let mut check_scene = scene.clone();
+        if let Some(e) = &self.verification.effects {
+            check_scene.effects = e.clone();
+        }
+        check_scene.discretisation.segments = Some(self.check_segments());
+        check_scene.discretisation.nodes = None;
+        check_scene.discretisation.segment_length_m = None;
+        check_scene
+    }
+
+    /// A scene's error as a path of this file: inside an inline scene `scene.<path>`; in a
+    /// scene file, `scene` with the file and its field named in the reason.
+    fn scene_error(&self, e: SceneError) -> SceneError {
+        match (e, &self.scene) {
+            (SceneError::Invalid { path, reason }, SceneRef::Inline(_)) => {
+                SceneError::Invalid { path: format!("scene.{path}"), reason }
+            }
+            (SceneError::Invalid { path, reason }, SceneRef::Path(rel)) => {
+                SceneError::Invalid { path: "scene".into(), reason: format!("{rel}: field `{path}`: {reason}") }
+            }
+            (other, _) => other,
+        }
+    }
+
+    /// An error building the planning scene: the grid and the effects are this file's
+    /// `planning` settings, the rest the scene's.
+    fn planning_error(&self, e: SceneError) -> SceneError {
+        match e {
+            SceneError::Invalid { path, reason } if path.starts_with("discretisation.segments") => {
+                SceneError::Invalid { path: "planning.segments".into(), reason }
+            }
             SceneError::Invalid { path, reason } if path.starts_with("effects") && self.planning.effects.is_some() => {
                 SceneError::Invalid { path: format!("planning.{path}"), reason }
             }
-            other => other,
-        };
-        let setup = planning_scene.build().map_err(label)?;
-        // Robust planning's worlds, each the scene with its scenario's changes.
-        let worlds_of = |specs: &[ScenarioSpec], scene: &Scene, at: &str| -> Result<Vec<super::Scenario>, SceneError> {
-            let mut out = Vec::with_capacity(specs.len());
-            for (i, sc) in specs.iter().enumerate() {
-                let path = format!("planning.scenarios[{i}]");
-                sc.validate(&path)?;
-                let model = sc.sample().apply(scene).build().map_err(|e| invalid(&path, format!("{at}: {e}")))?.model;
-                out.push(super::Scenario {
-                    name: sc.name.clone().unwrap_or_else(|| format!("scenario {}", i + 1)),
-                    model,
-                });
+            other => self.scene_error(other),
+        }
+    }
+
+    /// An error building the check scene: the grid and the effects are this file's
+    /// `verification` settings, the rest the scene's.
+    fn check_error(&self, e: SceneError) -> SceneError {
+        match e {
+            SceneError::Invalid { path, reason } if path.starts_with("discretisation.segments") => {
+                SceneError::Invalid { path: "verification.segments".into(), reason }
             }
-            Ok(out)
-        };
-        let listed = self.planning.scenarios.listed();
-        let worlds = |scene: &Scene, at: &str| worlds_of(listed, scene, at);
-        let scenarios = worlds(&planning_scene, "its planning scene")?;
+            SceneError::Invalid { path, reason }
+                if path.starts_with("effects") && self.verification.effects.is_some() =>
+            {
+                SceneError::Invalid { path: format!("verification.{path}"), reason }
+            }
+            other => self.scene_error(other),
+        }
+    }
+
+    /// Robust planning's worlds, each the scene with its scenario's changes.
+    fn worlds(&self, specs: &[ScenarioSpec], scene: &Scene, at: &str) -> Result<Vec<super::Scenario>, SceneError> {
+        let mut out = Vec::with_capacity(specs.len());
+        for (i, sc) in specs.iter().enumerate() {
+            let path = format!("planning.scenarios[{i}]");
+            sc.validate(&path)?;
+            let model = sc.sample().apply(scene).build().map_err(|e| invalid(&path, format!("{at}: {e}")))?.model;
+            out.push(super::Scenario { name: sc.name.clone().unwrap_or_else(|| format!("scenario {}", i + 1)), model });
+        }
+        Ok(out)
+    }
+
+    /// The objective, its turn-acceleration weight and its smoothing budget.
+    fn objective(&self) -> Result<(Objective, f64, f64), SceneError> {
         let objective = match self.objective.kind.as_str() {
             "min_time" => Objective::MinTime,
             "least_effort" if self.horizon.min_s == self.horizon.max_s => Objective::LeastEffort,
@@ -173,12 +300,87 @@ impl ProblemSpec {
         if !(0.0..=0.5).contains(&smoothing_budget) {
             return Err(invalid("objective.smoothing_budget", "must be a share of the time from 0 to 0.5"));
         }
-        let origin = match &self.origin {
-            None => None,
-            Some(o) => Some(
-                super::export::Origin::new(o).map_err(|(field, reason)| invalid(&format!("origin.{field}"), reason))?,
-            ),
-        };
+        Ok((objective, turn_accel_weight, smoothing_budget))
+    }
+
+    /// The planning, SCP and verification settings, each bounded so that a plan and its
+    /// check take a bounded number of iterations and steps.
+    fn validate_settings(&self) -> Result<(), SceneError> {
+        let pl = &self.planning;
+        if !(2..=MAX_PLANNING_SEGMENTS).contains(&pl.segments) {
+            return Err(invalid(
+                "planning.segments",
+                format!("must be 2 to {MAX_PLANNING_SEGMENTS} (got {})", pl.segments),
+            ));
+        }
+        if pl.steps < 4 {
+            return Err(invalid("planning.steps", "needs at least 4 steps"));
+        }
+        if pl.steps > MAX_PLANNING_STEPS {
+            return Err(invalid("planning.steps", format!("must be at most {MAX_PLANNING_STEPS} (got {})", pl.steps)));
+        }
+        if let Some(n) = pl.starts {
+            if !(1..=super::guess::START_SETTLE_LENGTHS.len()).contains(&n) {
+                return Err(invalid("planning.starts", format!("must be 1 to 4 (got {n})")));
+            }
+        }
+        if let Some(n) = self.scp.max_iterations {
+            if n > MAX_SCP_ITERATIONS {
+                return Err(invalid("scp.max_iterations", format!("must be at most {MAX_SCP_ITERATIONS} (got {n})")));
+            }
+        }
+        let h = &self.horizon;
+        if !(h.min_s > 0.0 && h.max_s >= h.min_s) {
+            return Err(invalid("horizon", "needs 0 < min_s <= max_s"));
+        }
+        if h.max_s > MAX_HORIZON_S {
+            return Err(invalid(
+                "horizon.max_s",
+                format!("must be at most {MAX_HORIZON_S} s, a day (got {})", h.max_s),
+            ));
+        }
+        let v = &self.verification;
+        if let Some(n) = v.segments {
+            if n > MAX_CHECK_SEGMENTS {
+                return Err(invalid(
+                    "verification.segments",
+                    format!("must be at most {MAX_CHECK_SEGMENTS} (got {n})"),
+                ));
+            }
+        }
+        if let Some(dt) = v.time_step_s {
+            if !(dt > 0.0 && dt.is_finite()) {
+                return Err(invalid(
+                    "verification.time_step_s",
+                    format!("must be a time step greater than zero, s (got {dt})"),
+                ));
+            }
+            let steps = h.max_s / dt;
+            if steps > crate::scene::MAX_STEPS {
+                return Err(invalid(
+                    "verification.time_step_s",
+                    format!(
+                        "{steps:.3e} check steps over horizon.max_s = {} s; at most {:.0e}",
+                        h.max_s,
+                        crate::scene::MAX_STEPS
+                    ),
+                ));
+            }
+        }
+        if !(1..=MAX_ROUNDS).contains(&v.rounds) {
+            return Err(invalid("verification.rounds", format!("must be 1 to {MAX_ROUNDS} (got {})", v.rounds)));
+        }
+        if !(v.margin_m >= 0.0 && v.margin_m.is_finite()) {
+            return Err(invalid(
+                "verification.margin_m",
+                format!("must be a finite depth, zero or more, m (got {})", v.margin_m),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The goal's and the vessel limits' values.
+    fn validate_goal_and_limits(&self) -> Result<(), SceneError> {
         for (field, v) in
             [("goal.array_on_line_m", self.goal.array_on_line_m), ("goal.steady_depth_m", self.goal.steady_depth_m)]
         {
@@ -190,17 +392,6 @@ impl ProblemSpec {
         }
         if !(self.goal.steady_tol > 0.0 && self.goal.steady_tol.is_finite()) {
             return Err(invalid("goal.steady_tol", "must be greater than zero"));
-        }
-        if self.planning.steps < 4 {
-            return Err(invalid("planning.steps", "needs at least 4 steps"));
-        }
-        if let Some(n) = self.planning.starts {
-            if !(1..=super::guess::START_SETTLE_LENGTHS.len()).contains(&n) {
-                return Err(invalid("planning.starts", format!("must be 1 to 4 (got {n})")));
-            }
-        }
-        if !(self.horizon.min_s > 0.0 && self.horizon.max_s >= self.horizon.min_s) {
-            return Err(invalid("horizon", "needs 0 < min_s <= max_s"));
         }
         let l = &self.limits;
         if !(l.speed_m_s[0] > 0.0 && l.speed_m_s[1] >= l.speed_m_s[0] && l.speed_m_s[1].is_finite()) {
@@ -230,13 +421,17 @@ impl ProblemSpec {
                 return Err(invalid(path, "must be greater than zero"));
             }
         }
+        Ok(())
+    }
+
+    /// The depth and tension bands on the constrained section's nodes of the planning grid.
+    fn bands(&self, model: &crate::model::CableModel) -> Result<Bands, SceneError> {
         let c = &self.constraints;
         // Written so that NaN fails too.
         #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(c.depth_band_m[1] > c.depth_band_m[0]) {
             return Err(invalid("constraints.depth_band_m", "needs min < max"));
         }
-        let model = &setup.model;
         let k = match &c.section {
             None => model.sections.len() - 1,
             Some(name) => model
@@ -262,7 +457,17 @@ impl ProblemSpec {
                 ))
             }
         };
-        let start = setup.motion.state(0.0);
+        Ok(Bands {
+            depth_m: c.depth_band_m,
+            depth_nodes: [first, last],
+            max_tow_tension_n: c.max_tow_tension_n,
+            min_tension_n: c.min_tension_n.unwrap_or(f64::NEG_INFINITY),
+        })
+    }
+
+    /// The start is straight, and the limits reach the goal's heading and speed within the
+    /// horizon.
+    fn validate_start(&self, start: &crate::motion::VesselState) -> Result<(), SceneError> {
         if start.turn_rate_deg_s.abs() > 1e-9 {
             return Err(invalid(
                 "scene.tow_point",
@@ -290,59 +495,21 @@ impl ProblemSpec {
                 ),
             ));
         }
-        let scp_default = ScpSettings::default();
-        let problem = PlanProblem {
-            model: setup.model.clone(),
-            segments: self.planning.segments,
-            steps: self.planning.steps,
-            time_s: [self.horizon.min_s, self.horizon.max_s],
-            start,
-            goal: Goal {
-                heading_deg: self.goal.heading_deg,
-                offset_m: self.goal.offset_m,
-                speed_m_s: self.goal.speed_m_s,
-                steady_tol: self.goal.steady_tol,
-                array_on_line_m: self.goal.array_on_line_m,
-                steady_depth_m: self.goal.steady_depth_m,
-            },
-            limits: self.limits.clone(),
-            bands: Bands {
-                depth_m: c.depth_band_m,
-                depth_nodes: [first, last],
-                max_tow_tension_n: c.max_tow_tension_n,
-                min_tension_n: c.min_tension_n.unwrap_or(f64::NEG_INFINITY),
-            },
-            objective,
-            turn_accel_weight,
-            smoothing_budget,
-            scp: ScpSettings {
-                max_iterations: self.scp.max_iterations.unwrap_or(scp_default.max_iterations),
-                violation_tol: self.scp.violation_tol.unwrap_or(scp_default.violation_tol),
-                step_tol: self.scp.step_tol.unwrap_or(scp_default.step_tol),
-                penalty: self.scp.penalty.unwrap_or(scp_default.penalty),
-                trust_weight: self.scp.trust_weight.unwrap_or(scp_default.trust_weight),
-                trust_region: scp_default.trust_region.clone(),
-            },
-            scenarios,
-        };
-        problem.scp.validate().map_err(|(field, reason)| invalid(&format!("scp.{field}"), reason))?;
-        let mut check_scene = scene.clone();
-        if let Some(e) = &self.verification.effects {
-            check_scene.effects = e.clone();
-        }
-        let check_segments = self.verification.segments.unwrap_or(4 * self.planning.segments);
-        check_scene.discretisation.segments = Some(check_segments);
-        check_scene.discretisation.nodes = None;
-        check_scene.discretisation.segment_length_m = None;
-        let check = check_scene.build().map_err(|e| match e {
-            SceneError::Invalid { path, reason } => {
-                SceneError::Invalid { path: format!("verification ({path})"), reason }
-            }
-            other => other,
-        })?;
-        let uncertainty = self.uncertainty.clone().unwrap_or_default().validate("uncertainty")?;
-        // "auto" scenarios: every corner of the uncertainty, on each grid; the rounds keep the
-        // ones that bind.
+        Ok(())
+    }
+
+    /// With `planning.scenarios: "auto"`, every corner of the uncertainty on the planning and
+    /// check grids; with `planning.effects: "auto"`, the complete model to fall back on (the
+    /// check's, or failing that the reduced one with bending) and its scenarios.
+    #[allow(clippy::type_complexity)]
+    fn corners_and_complete(
+        &self,
+        uncertainty: &crate::scene::uncertainty::Uncertainty,
+        start: &crate::motion::VesselState,
+        mut planning_scene: Scene,
+        check_scene: &Scene,
+        check_is_full: bool,
+    ) -> Result<(Vec<CornerWorld>, Option<(crate::model::CableModel, Vec<super::Scenario>)>), SceneError> {
         let corner_specs = match self.planning.scenarios {
             PlanningScenarios::Auto => {
                 let c = uncertainty.corners(start.speed.max(self.goal.speed_m_s))?;
@@ -356,43 +523,42 @@ impl ProblemSpec {
             }
             PlanningScenarios::List(_) => Vec::new(),
         };
-        let mut corners: Vec<CornerWorld> = worlds_of(&corner_specs, &planning_scene, "its planning scene")?
+        let mut corners: Vec<CornerWorld> = self
+            .worlds(&corner_specs, &planning_scene, "its planning scene")?
             .into_iter()
-            .zip(worlds_of(&corner_specs, &check_scene, "its check scene")?)
+            .zip(self.worlds(&corner_specs, check_scene, "its check scene")?)
             .map(|(planning, check)| CornerWorld { planning, check, complete: None })
             .collect();
-        // "auto": the complete model to fall back on is the check's, or failing that the
-        // reduced one with bending.
-        let check_scenarios = worlds(&check_scene, "its check scene")?;
         let complete = match &self.planning.effects {
             Some(PlanningEffects::Auto) => {
-                if check.model.is_full() {
+                if check_is_full {
                     planning_scene.effects = check_scene.effects.clone();
                 } else {
                     planning_scene.effects.push(Effect::Bending);
                 }
-                let model = planning_scene.build().map_err(label)?.model;
-                let complete_corners = worlds_of(&corner_specs, &planning_scene, "its complete planning scene")?;
+                let model = planning_scene.build().map_err(|e| self.planning_error(e))?.model;
+                let complete_corners = self.worlds(&corner_specs, &planning_scene, "its complete planning scene")?;
                 for (c, w) in corners.iter_mut().zip(complete_corners) {
                     c.complete = Some(w);
                 }
-                Some((model, worlds(&planning_scene, "its complete planning scene")?))
+                let listed = self.planning.scenarios.listed();
+                Some((model, self.worlds(listed, &planning_scene, "its complete planning scene")?))
             }
             _ => None,
         };
-        Ok(PlanSetup {
-            problem,
-            check_model: check.model,
-            check_segments,
-            check_dt: self.verification.time_step_s,
-            check_rho_infinity: check.settings.rho_infinity,
-            starts: self.planning.starts.unwrap_or(1),
-            verification: self.verification.clone(),
-            origin,
-            uncertainty,
-            complete,
-            check_scenarios,
-            corners,
-        })
+        Ok((corners, complete))
     }
 }
+
+/// The most segments a planning grid may have.
+pub const MAX_PLANNING_SEGMENTS: usize = 200;
+/// The most time steps a plan may have.
+pub const MAX_PLANNING_STEPS: usize = 1000;
+/// The most SCP iterations a run of the loop may take.
+pub const MAX_SCP_ITERATIONS: usize = 1000;
+/// The most segments a check grid may have.
+pub const MAX_CHECK_SEGMENTS: usize = 20_000;
+/// The longest horizon, s: a day.
+pub const MAX_HORIZON_S: f64 = 86_400.0;
+/// The most rounds of planning and checking.
+pub const MAX_ROUNDS: usize = 20;

@@ -8,7 +8,6 @@ use super::{
     StartSpec, TailSpec, TowPointSpec, TurnSpec, WaterSpec,
 };
 use crate::model::Effect;
-use crate::sim::{self, Observer, SimResult};
 
 impl SectionSpec {
     /// A section of `length_m` with its diameter, mass and weight in water per metre and axial
@@ -187,37 +186,5 @@ impl Scene {
             ..DiscretisationSpec::new(segments, time_step_s, duration_s)
         };
         self
-    }
-}
-
-impl super::Setup {
-    /// Simulates the scene from its steady tow, the observers watching every step.
-    pub fn simulate(&self, observers: &mut [&mut dyn Observer]) -> SimResult {
-        sim::simulate(&self.model, self.motion.as_ref(), &self.settings, self.segments, observers)
-    }
-
-    /// The steady straight tow at the start's velocity.
-    pub fn steady(&self) -> SimResult {
-        sim::steady_tow(&self.model, self.motion.as_ref(), &self.settings, self.segments)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The constructors give the shipped reference tow, field for field (but its name and
-    /// output interval).
-    #[test]
-    fn the_reference_tow_is_the_shipped_one() {
-        let shipped = Scene::from_json(include_str!("../../problems/steady-tow.json")).unwrap();
-        let mut built = Scene::reference_tow();
-        built.schema = shipped.schema.clone();
-        built.name = shipped.name.clone();
-        built.description = shipped.description.clone();
-        built.discretisation.output_interval_s = shipped.discretisation.output_interval_s;
-        assert_eq!(built, shipped);
-        let steady = built.build().unwrap().steady();
-        assert_eq!(steady.status, crate::sim::Status::Completed);
     }
 }

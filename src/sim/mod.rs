@@ -4,11 +4,14 @@
 //! The stepper does one step; the [`driver`] owns the loop, the step cutting, the stop reason and
 //! the observers, so the CLI attaches a progress bar and the tests a recorder.
 
+mod adaptive;
 pub mod driver;
+pub mod result;
 pub mod steady;
 pub mod stepper;
 
-pub use driver::{simulate, steady_tow, Extremes, Observer, Shape, SimResult, StateView, Status, StepRecord};
+pub use driver::{simulate, steady_tow};
+pub use result::{Extremes, Observer, Shape, SimResult, StateView, Status, StepRecord};
 pub use steady::{steady, steady_with_tail_torque, SteadyError};
 pub use stepper::{GenAlpha, Stepper};
 

@@ -1,6 +1,8 @@
 //! Shared helpers: scenes built in code, a small random generator.
 #![allow(dead_code)]
 
+pub mod mutate;
+
 use towcable::scene::*;
 
 pub struct Lcg(pub u64);

@@ -236,135 +236,28 @@ fn write_csv(path: &Path, outcomes: &[RunOutcome]) -> Result<(), Box<dyn std::er
     Ok(())
 }
 
-/// Joins shard directories into one ensemble: the same problem, plan, seed and size, every
-/// shard present once.
+/// Joins shard directories into one ensemble (see [`towcable::ensemble::merge`]) and writes
+/// its files.
 fn merge(shards: &[PathBuf], out: &Path, quiet: bool) -> ExitCode {
-    let mut origin: Option<(PathBuf, serde_json::Value)> = None;
-    let mut seen: Vec<(usize, PathBuf)> = Vec::new();
-    let mut count = 0;
-    let mut header: Option<csv::StringRecord> = None;
-    let mut rows: Vec<(usize, csv::StringRecord)> = Vec::new();
-    for dir in shards {
-        let path = dir.join("ensemble.json");
-        let meta: serde_json::Value = match std::fs::read_to_string(&path)
-            .map_err(|e| e.to_string())
-            .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
-        {
-            Ok(v) => v,
-            Err(e) => return fail(&path, e),
-        };
-        // The files' contents decide, not their paths (shards may run from other directories).
-        const SAME: [&str; 4] = ["problem_digest", "plan_digest", "seed", "ensemble_runs"];
-        let key = |v: &serde_json::Value| SAME.map(|k| v[k].clone());
-        match &origin {
-            None => origin = Some((dir.clone(), meta.clone())),
-            Some((first, m)) => {
-                for (name, (a, b)) in SAME.iter().zip(key(m).iter().zip(key(&meta).iter())) {
-                    if a != b {
-                        return fail(dir, format!("another ensemble: its {name} is {b}, {} has {a}", first.display()));
-                    }
-                }
-            }
+    let merged = match towcable::ensemble::merge(shards) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
         }
-        let (index, n) = (
-            meta["shard"]["index"].as_u64().unwrap_or(0) as usize,
-            meta["shard"]["count"].as_u64().unwrap_or(0) as usize,
-        );
-        if count != 0 && n != count {
-            return fail(dir, format!("a shard of {n}, the others are of {count}"));
-        }
-        count = n;
-        if let Some((_, other)) = seen.iter().find(|(i, _)| *i == index) {
-            return fail(dir, format!("shard {index}/{n} again (also {})", other.display()));
-        }
-        seen.push((index, dir.clone()));
-        let csv_path = dir.join("ensemble.csv");
-        let mut rd = match csv::Reader::from_path(&csv_path) {
-            Ok(r) => r,
-            Err(e) => return fail(&csv_path, e),
-        };
-        let h = match rd.headers() {
-            Ok(h) => h.clone(),
-            Err(e) => return fail(&csv_path, e),
-        };
-        for r in rd.records() {
-            match r {
-                Ok(r) => rows.push((r.get(0).and_then(|v| v.parse().ok()).unwrap_or(usize::MAX), r)),
-                Err(e) => return fail(&csv_path, e),
-            }
-        }
-        header.get_or_insert(h);
-    }
-    let missing: Vec<String> =
-        (1..=count).filter(|i| !seen.iter().any(|(s, _)| s == i)).map(|i| format!("{i}/{count}")).collect();
-    if !missing.is_empty() {
-        return fail(Path::new("merge"), format!("missing shard(s) {}", missing.join(", ")));
-    }
-    let (Some((_, meta)), Some(header)) = (origin, header) else {
-        return fail(Path::new("merge"), "no shards");
     };
-    rows.sort_by_key(|r| r.0);
-    let want = meta["ensemble_runs"].as_u64().unwrap_or(0) as usize;
-    if rows.len() != want || rows.windows(2).any(|w| w[0].0 == w[1].0) {
-        return fail(
-            Path::new("merge"),
-            format!("the shards hold {} runs, not each of the ensemble's {want} once", rows.len()),
-        );
-    }
-    let col = |name: &str| header.iter().position(|h| h == name);
-    let (Some(cp), Some(cf), Some(cm), Some(cs)) = (col("passed"), col("failed"), col("miss"), col("straight_holds"))
-    else {
-        return fail(Path::new("merge"), "ensemble.csv lacks passed, failed, miss or straight_holds");
-    };
-    let passed = rows.iter().filter(|(_, r)| r.get(cp) == Some("true")).count();
-    let holds = |r: &csv::StringRecord| r.get(cs) == Some("true");
-    let holding = rows.iter().filter(|(_, r)| holds(r)).count();
-    let passed_holding = rows.iter().filter(|(_, r)| holds(r) && r.get(cp) == Some("true")).count();
-    let worst = rows.iter().filter(|(_, r)| r.get(cp) != Some("true")).max_by(|a, b| {
-        let m = |r: &csv::StringRecord| r.get(cm).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::INFINITY);
-        m(&a.1).total_cmp(&m(&b.1))
-    });
-    let summary = EnsembleSummary::new(
-        rows.len(),
-        passed,
-        [holding, passed_holding],
-        worst.map(|w| {
-            let constraint = w.1.get(cf).and_then(|c| serde_json::from_value(serde_json::Value::String(c.into())).ok());
-            (w.0, constraint, w.1.get(cm).and_then(|m| m.parse().ok()))
-        }),
-    );
     let inputs: Vec<PathBuf> = shards.iter().flat_map(|d| [d.join("ensemble.csv"), d.join("ensemble.json")]).collect();
     let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
     if let Err(code) = crate::run_dir(out, &inputs, true) {
         return code;
     }
-    let written = (|| -> Result<(), Box<dyn std::error::Error>> {
-        let mut w = csv::Writer::from_path(out.join("ensemble.csv"))?;
-        w.write_record(&header)?;
-        for (_, r) in &rows {
-            w.write_record(r)?;
-        }
-        w.flush()?;
-        Ok(())
-    })();
-    if let Err(e) = written {
+    if let Err(e) = merged.write_csv(&out.join("ensemble.csv")) {
         return fail(out, e);
     }
-    let origin = serde_json::json!({
-        "problem": meta["problem"],
-        "plan": meta["plan"],
-        "problem_digest": meta["problem_digest"],
-        "plan_digest": meta["plan_digest"],
-        "seed": meta["seed"],
-        "ensemble_runs": meta["ensemble_runs"],
-        "shard": {"index": 1, "count": 1},
-        "merged_shards": count,
-        "uncertainty": meta["uncertainty"],
-    });
-    if let Err(e) = output::write_json(&out.join("ensemble.json"), &summary_json(&summary, origin)) {
+    if let Err(e) = output::write_json(&out.join("ensemble.json"), &summary_json(&merged.summary, merged.origin())) {
         return fail(out, e);
     }
-    report(&summary, out, quiet)
+    report(&merged.summary, out, quiet)
 }
 
 /// FNV-1a (64 bit) of a file's bytes, as hex: the same on every machine and Rust version.

@@ -259,7 +259,7 @@ fn check_line(c: &towcable::plan::Check) -> String {
 }
 
 fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
-    use towcable::plan::{export, ProblemSpec};
+    use towcable::plan::ProblemSpec;
     let fail = |e: towcable::SceneError| {
         eprintln!("error: {}: {e}", path.display());
         ExitCode::from(2)
@@ -285,20 +285,7 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
     };
     let (p, check) = (&outcome.plan, &outcome.check);
     let wall = start.elapsed().as_secs_f64();
-    let io = |e: std::io::Error| io_fail(e);
-    output::write_json(&out.join("plan.json"), &output::plan_json(&outcome, &setup, wall)).map_err(io)?;
-    output::write_json(&out.join("verification.json"), &serde_json::to_value(check).unwrap_or_default()).map_err(io)?;
-    output::write_iterations(&out.join("iterations.csv"), &outcome.rounds).map_err(io)?;
-    std::fs::write(out.join("plan.svg"), output::plan_plot(p, check, &setup.problem.bands)).map_err(io)?;
-    let replay = spec.replay_scene(&scene, p, check.time_step_s);
-    output::write_json(&out.join("check-scene.json"), &serde_json::to_value(&replay).unwrap_or_default())
-        .map_err(io)?;
-    export::write_helm(&out.join("helm.csv"), &export::helm_samples(p, setup.origin.as_ref())).map_err(io)?;
-    if let Some(origin) = &setup.origin {
-        let name = spec.name.as_deref().unwrap_or("towcable plan");
-        export::write_gpx(&out.join("plan.gpx"), p, origin, name).map_err(io)?;
-        export::write_geojson(&out.join("plan.geojson"), p, origin, name).map_err(io)?;
-    }
+    output::write_plan(out, &outcome, &setup, &spec, &scene, wall).map_err(io_fail)?;
     let verified = outcome.verified(&setup);
     if !quiet || !verified {
         let s = &p.smoothness;

@@ -1,0 +1,195 @@
+//! The scene's tow-point motion: knots, a series of fixes, or a start and legs; every value
+//! checked with its path.
+
+use std::sync::Arc;
+
+use super::checks::{finite, invalid, non_negative, positive};
+use super::{KnotSpec, LegSpec, SampleSpec, Scene, SceneError, StartSpec, TurnDirection};
+use crate::motion::{Leg, LegPath, SeriesPath, TowMotion, VesselState};
+
+impl Scene {
+    pub(super) fn build_motion(&self) -> Result<Arc<dyn TowMotion>, SceneError> {
+        let tp = &self.tow_point;
+        if let Some(knots) = &tp.knots {
+            return self.knot_path(knots);
+        }
+        match (&tp.start, &tp.series) {
+            (Some(_), Some(_)) => Err(invalid("tow_point", "give either `start` with `legs`, or `series`, not both")),
+            (None, None) => Err(invalid("tow_point", "give `start` (with optional `legs`) or `series`")),
+            (None, Some(series)) => self.series_path(series),
+            (Some(start), None) => self.leg_path(start),
+        }
+    }
+
+    /// Knots: position, heading, speed and turn rate at given times (what `plan` writes).
+    fn knot_path(&self, knots: &[KnotSpec]) -> Result<Arc<dyn TowMotion>, SceneError> {
+        let tp = &self.tow_point;
+        if tp.start.is_some() || tp.series.is_some() || !tp.legs.is_empty() {
+            return Err(invalid("tow_point", "give `knots` alone (not with `start`, `legs` or `series`)"));
+        }
+        if knots.len() < 2 {
+            return Err(invalid("tow_point.knots", "needs at least two knots"));
+        }
+        let mut last = f64::NEG_INFINITY;
+        let mut out = Vec::with_capacity(knots.len());
+        for (k, kn) in knots.iter().enumerate() {
+            for (f, v) in [
+                ("x_m", kn.x_m),
+                ("y_m", kn.y_m),
+                ("heading_deg", kn.heading_deg),
+                ("speed_m_s", kn.speed_m_s),
+                ("turn_rate_deg_s", kn.turn_rate_deg_s),
+            ] {
+                finite(&format!("tow_point.knots[{k}].{f}"), v)?;
+            }
+            if !kn.t_s.is_finite() || kn.t_s <= last {
+                return Err(invalid(format!("tow_point.knots[{k}].t_s"), "times must be finite and increase strictly"));
+            }
+            last = kn.t_s;
+            out.push(crate::motion::Knot {
+                t: kn.t_s,
+                x: kn.x_m,
+                y: kn.y_m,
+                psi: kn.heading_deg.to_radians(),
+                v: kn.speed_m_s,
+                r: kn.turn_rate_deg_s.to_radians(),
+            });
+        }
+        if knots[0].t_s > 0.0 {
+            return Err(invalid("tow_point.knots[0].t_s", "the knots must start at or before t = 0"));
+        }
+        Ok(Arc::new(crate::motion::KnotPath::new(out)))
+    }
+
+    /// A series of fixes (a navigation log), with or without velocities.
+    fn series_path(&self, series: &[SampleSpec]) -> Result<Arc<dyn TowMotion>, SceneError> {
+        let tp = &self.tow_point;
+        if !tp.legs.is_empty() {
+            return Err(invalid("tow_point.legs", "legs need `start`, not `series`"));
+        }
+        if series.len() < 2 {
+            return Err(invalid("tow_point.series", "needs at least two samples"));
+        }
+        let mut last = f64::NEG_INFINITY;
+        for (k, s) in series.iter().enumerate() {
+            finite(&format!("tow_point.series[{k}].x_m"), s.x_m)?;
+            finite(&format!("tow_point.series[{k}].y_m"), s.y_m)?;
+            if !s.t_s.is_finite() || s.t_s <= last {
+                return Err(invalid(
+                    format!("tow_point.series[{k}].t_s"),
+                    "times must be finite and increase strictly",
+                ));
+            }
+            last = s.t_s;
+        }
+        if series[0].t_s > 0.0 {
+            return Err(invalid("tow_point.series[0].t_s", "the series must start at or before t = 0"));
+        }
+        if last < self.discretisation.duration_s {
+            return Err(invalid(
+                "tow_point.series",
+                format!("ends at t = {last} s, before duration_s = {}", self.discretisation.duration_s),
+            ));
+        }
+        let samples: Vec<_> = series.iter().map(|s| (s.t_s, s.x_m, s.y_m)).collect();
+        let with = series.iter().filter(|s| s.vx_m_s.is_some() && s.vy_m_s.is_some()).count();
+        let any = series.iter().filter(|s| s.vx_m_s.is_some() || s.vy_m_s.is_some()).count();
+        if with == series.len() {
+            let mut vels = Vec::with_capacity(series.len());
+            for (k, s) in series.iter().enumerate() {
+                let (vx, vy) = (s.vx_m_s.unwrap_or(0.0), s.vy_m_s.unwrap_or(0.0));
+                finite(&format!("tow_point.series[{k}].vx_m_s"), vx)?;
+                finite(&format!("tow_point.series[{k}].vy_m_s"), vy)?;
+                vels.push((vx, vy));
+            }
+            Ok(Arc::new(SeriesPath::with_velocities(&samples, &vels)))
+        } else if any > 0 {
+            let k = series.iter().position(|s| s.vx_m_s.is_none() || s.vy_m_s.is_none()).unwrap_or(0);
+            Err(invalid(format!("tow_point.series[{k}]"), "give vx_m_s and vy_m_s on every sample, or on none"))
+        } else {
+            Ok(Arc::new(SeriesPath::new(&samples)))
+        }
+    }
+
+    /// A start and legs.
+    fn leg_path(&self, start: &StartSpec) -> Result<Arc<dyn TowMotion>, SceneError> {
+        let tp = &self.tow_point;
+        non_negative("tow_point.start.speed_m_s", start.speed_m_s)?;
+        finite("tow_point.start.heading_deg", start.heading_deg)?;
+        finite("tow_point.start.x_m", start.x_m)?;
+        finite("tow_point.start.y_m", start.y_m)?;
+        let mut speed = start.speed_m_s;
+        let mut heading = start.heading_deg;
+        let mut legs = Vec::new();
+        for (k, leg) in tp.legs.iter().enumerate() {
+            let p = |f: &str| format!("tow_point.legs[{k}].{f}");
+            legs.push(match leg {
+                LegSpec::Hold(h) => {
+                    non_negative(&p("hold.duration_s"), h.duration_s)?;
+                    Leg::Hold { duration: h.duration_s }
+                }
+                LegSpec::Speed(s) => {
+                    non_negative(&p("speed.to_m_s"), s.to_m_s)?;
+                    positive(&p("speed.accel_m_s2"), s.accel_m_s2)?;
+                    let dv = s.to_m_s - speed;
+                    speed = s.to_m_s;
+                    Leg::Speed { accel: s.accel_m_s2 * dv.signum(), duration: dv.abs() / s.accel_m_s2 }
+                }
+                LegSpec::Turn(t) => {
+                    let sign = match t.direction {
+                        None | Some(TurnDirection::Starboard) => 1.0,
+                        Some(TurnDirection::Port) => -1.0,
+                    };
+                    let angle = match (t.by_deg, t.to_heading_deg) {
+                        (Some(by), None) => {
+                            positive(&p("turn.by_deg"), by)?;
+                            by
+                        }
+                        (None, Some(to)) => {
+                            finite(&p("turn.to_heading_deg"), to)?;
+                            let a = (sign * (to - heading)).rem_euclid(360.0);
+                            if a == 0.0 {
+                                return Err(invalid(p("turn.to_heading_deg"), "already on that heading"));
+                            }
+                            a
+                        }
+                        (None, None) => return Err(invalid(p("turn"), "a turn needs `by_deg` or `to_heading_deg`")),
+                        _ => return Err(invalid(p("turn"), "give only one of `by_deg` and `to_heading_deg`")),
+                    };
+                    let rate = match (t.rate_deg_s, t.radius_m) {
+                        (Some(r), None) => {
+                            positive(&p("turn.rate_deg_s"), r)?;
+                            r
+                        }
+                        (None, Some(radius)) => {
+                            positive(&p("turn.radius_m"), radius)?;
+                            if speed <= 0.0 {
+                                return Err(invalid(
+                                    p("turn.radius_m"),
+                                    "a turn of given radius needs a moving vessel",
+                                ));
+                            }
+                            (speed / radius).to_degrees()
+                        }
+                        (None, None) => return Err(invalid(p("turn"), "a turn needs `rate_deg_s` or `radius_m`")),
+                        _ => return Err(invalid(p("turn"), "give only one of `rate_deg_s` and `radius_m`")),
+                    };
+                    heading += sign * angle;
+                    Leg::Turn { rate_deg_s: sign * rate, duration: angle / rate }
+                }
+            });
+        }
+        let st = VesselState {
+            x: start.x_m,
+            y: start.y_m,
+            vx: 0.0,
+            vy: 0.0,
+            heading_deg: start.heading_deg,
+            speed: start.speed_m_s,
+            turn_rate_deg_s: 0.0,
+            heave: 0.0,
+            vz: 0.0,
+        };
+        Ok(Arc::new(LegPath::new(st, &legs)))
+    }
+}
