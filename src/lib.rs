@@ -81,6 +81,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod ad;
+pub mod angle;
 pub mod disc;
 pub mod ensemble;
 pub mod linalg;

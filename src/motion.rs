@@ -234,7 +234,7 @@ impl TowMotion for SeriesPath {
         let (vx, vy) = (vel(&self.x, &self.vx), vel(&self.y, &self.vy));
         let (ax, ay) = (acc(&self.x, &self.vx), acc(&self.y, &self.vy));
         let speed = vx.hypot(vy);
-        let heading = vx.atan2(vy).to_degrees().rem_euclid(360.0);
+        let heading = crate::angle::heading_deg(vx.atan2(vy).to_degrees());
         let turn = if speed > 1e-9 { ((vy * ax - vx * ay) / (speed * speed)).to_degrees() } else { 0.0 };
         VesselState {
             x: pos(&self.x, &self.vx),
@@ -346,7 +346,7 @@ impl TowMotion for KnotPath {
             y,
             vx: v * psi.sin(),
             vy: v * psi.cos(),
-            heading_deg: psi.to_degrees().rem_euclid(360.0),
+            heading_deg: crate::angle::heading_deg(psi.to_degrees()),
             speed: v,
             turn_rate_deg_s: r.to_degrees(),
             heave: 0.0,

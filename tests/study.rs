@@ -84,7 +84,7 @@ fn accuracy_settings_name_their_bad_fields() {
 }
 
 /// The largest node depth difference between two plain runs of the scene.
-fn depth_difference(scene: &Scene, a: &[String], b: &[String]) -> f64 {
+fn depth_difference(scene: &Scene, a: &[towcable::model::Effect], b: &[towcable::model::Effect]) -> f64 {
     let mut hist = Vec::new();
     for effects in [a, b] {
         let mut h = towcable::study::NodeHistory::default();
@@ -105,14 +105,14 @@ fn depth_difference(scene: &Scene, a: &[String], b: &[String]) -> f64 {
 fn the_reduced_study_is_the_plain_runs_and_its_verdict_follows_the_tolerance() {
     let scene = small_turn();
     let report = run_reduced(&scene, Tolerance::default()).unwrap();
-    let all: Vec<String> = towcable::study::EFFECTS.iter().map(|e| e.to_string()).collect();
+    let all = towcable::model::Effect::OPTIONAL;
     // Exactly the difference between a plain reduced run and a plain complete run.
     let plain = depth_difference(&scene, &[], &all);
     assert_eq!(report.reduced_vs_full.depth.value, plain);
     assert!(plain > 0.0, "the effects change something");
     assert_eq!(report.effects.len(), 5);
     let ext = report.effects.iter().find(|c| c.label == "+extension vs reduced").unwrap();
-    assert_eq!(ext.depth.value, depth_difference(&scene, &["extension".into()], &[]));
+    assert_eq!(ext.depth.value, depth_difference(&scene, &[towcable::model::Effect::Extension], &[]));
     // Loose enough: good enough, nothing matters. Tight: not good enough, and the effect with
     // the largest depth change alone is among those that matter.
     assert!(report.reduced_good_enough && report.effects_that_matter.is_empty(), "{report:?}");

@@ -57,6 +57,10 @@ impl Effect {
     pub const ALL: [Effect; 6] =
         [Effect::Drag, Effect::AddedMass, Effect::Extension, Effect::Bending, Effect::Torsion, Effect::RotaryInertia];
 
+    /// The effects on top of tension and drag, in the order the studies list them.
+    pub const OPTIONAL: [Effect; 5] =
+        [Effect::AddedMass, Effect::Extension, Effect::Bending, Effect::Torsion, Effect::RotaryInertia];
+
     /// Parses a scene-file name.
     pub fn from_name(name: &str) -> Option<Effect> {
         Effect::ALL.into_iter().find(|e| e.name() == name)

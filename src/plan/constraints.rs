@@ -107,8 +107,16 @@ pub(super) fn depths_in(d: &AnyDisc, model: &CableModel, y: &[f64]) -> Vec<f64> 
     d.positions(model, y, top).iter().map(|r| -r.z).collect()
 }
 
-/// The unit the least-tension rows are counted in, N.
-const LEAST_TENSION_UNIT: f64 = 10.0;
+/// The penalty units, what one unit of violation is in each constraint's measure: a metre of
+/// depth weighs a tenth, so 10 m of depth, 10 N of least tension (floors are a few hundred
+/// newtons), 1 kN of tow tension (peaks are some kilonewtons) and 10 m of offset count alike.
+pub(super) const DEPTH_UNIT_M: f64 = 10.0;
+/// See [`DEPTH_UNIT_M`].
+pub(super) const LEAST_TENSION_UNIT_N: f64 = 10.0;
+/// See [`DEPTH_UNIT_M`].
+pub(super) const TOW_TENSION_UNIT_N: f64 = 1000.0;
+/// See [`DEPTH_UNIT_M`].
+pub(super) const OFFSET_UNIT_M: f64 = 10.0;
 
 /// Position of node `j` of `y` on `d` along `dir` relative to the tow point, and its gradient
 /// with respect to the cable state (columns of `y`): the sum of the chords above it.
@@ -173,14 +181,14 @@ impl<'a> Constraints<'a> {
                 kind: SoftKind::DepthDeep,
                 value: depth - b.depth_m[1],
                 grad: col(1.0),
-                unit: 10.0,
+                unit: DEPTH_UNIT_M,
                 equality: false,
             });
             out.push(Soft {
                 kind: SoftKind::DepthShallow,
                 value: b.depth_m[0] - depth,
                 grad: col(-1.0),
-                unit: 10.0,
+                unit: DEPTH_UNIT_M,
                 equality: false,
             });
             if b.min_tension_n.is_finite() {
@@ -188,8 +196,7 @@ impl<'a> Constraints<'a> {
                     kind: SoftKind::LeastTension,
                     value: b.min_tension_n - d.tension(y, j),
                     grad: vec![(var_y(d.tension_index(j)), -1.0)],
-                    // Floors are a few hundred newtons: 10 N is what a metre of depth is.
-                    unit: LEAST_TENSION_UNIT,
+                    unit: LEAST_TENSION_UNIT_N,
                     equality: false,
                 });
             }
@@ -198,7 +205,7 @@ impl<'a> Constraints<'a> {
             kind: SoftKind::TowTension,
             value: d.tension(y, 0) - b.max_tow_tension_n,
             grad: vec![(var_y(d.tension_index(0)), 1.0)],
-            unit: 1000.0,
+            unit: TOW_TENSION_UNIT_N,
             equality: false,
         });
     }
@@ -248,7 +255,7 @@ impl<'a> Constraints<'a> {
             kind: SoftKind::FinalOffset,
             value: cross - self.lines.vessel_offset_m,
             grad: vec![(Var::Cross, 1.0)],
-            unit: 10.0,
+            unit: OFFSET_UNIT_M,
             equality: true,
         });
         if let Some(tol) = p.goal.steady_depth_m {
@@ -260,7 +267,7 @@ impl<'a> Constraints<'a> {
                         kind: SoftKind::SteadyDepth,
                         value: sgn * off - tol,
                         grad: vec![(Var::Z(k, j), sgn)],
-                        unit: 10.0,
+                        unit: DEPTH_UNIT_M,
                         equality: false,
                     });
                 }
@@ -277,7 +284,7 @@ impl<'a> Constraints<'a> {
                         kind: SoftKind::ArrayOnLine,
                         value: sgn * off - tol,
                         grad,
-                        unit: 10.0,
+                        unit: OFFSET_UNIT_M,
                         equality: false,
                     });
                 }
@@ -288,9 +295,7 @@ impl<'a> Constraints<'a> {
 
     /// The goal heading, rad, in the turn nearest to `psi`.
     pub(super) fn goal_heading(&self, psi: f64) -> f64 {
-        let tau = 2.0 * std::f64::consts::PI;
-        let g = self.problem.goal.heading_deg.to_radians();
-        g + ((psi - g) / tau).round() * tau
+        crate::angle::nearest_turn(self.problem.goal.heading_deg.to_radians(), psi)
     }
 
     /// Violation of the depth and tension bands only, in penalty units: how the start is chosen.

@@ -10,6 +10,21 @@ pub(super) fn control(k: usize, i: usize) -> usize {
     1 + 2 * k + i
 }
 
+/// The subproblem's unit of the total time, s: its deviations are counted in these.
+pub(super) const TIME_SCALE_S: f64 = 100.0;
+
+/// The subproblem's unit of a control (rad of turn per step, m/s of speed change).
+pub(super) const CONTROL_SCALE: f64 = 0.05;
+
+/// The unit of column `c` (see [`TIME_SCALE_S`], [`CONTROL_SCALE`]).
+pub(super) fn column_scale(c: usize) -> f64 {
+    if c == SIGMA {
+        TIME_SCALE_S
+    } else {
+        CONTROL_SCALE
+    }
+}
+
 /// Number of columns the state at step `k` depends on: the time and the controls before it.
 pub(super) fn width(k: usize) -> usize {
     1 + 2 * k

@@ -38,7 +38,7 @@ impl Naive {
         let states: Vec<_> = (0..=steps).map(|k| path.state(k as f64 * dt)).collect();
         let turn: Vec<f64> = states
             .windows(2)
-            .map(|w| ((w[1].heading_deg - w[0].heading_deg + 540.0).rem_euclid(360.0) - 180.0).to_radians())
+            .map(|w| crate::angle::signed_deg(w[1].heading_deg - w[0].heading_deg).to_radians())
             .collect();
         let total: f64 = turn.iter().sum();
         let mut rho: Vec<f64> = (1..steps).map(|k| 0.5 * (turn[k - 1] + turn[k])).collect();
@@ -60,7 +60,7 @@ pub fn start_state(problem: &PlanProblem) -> VesselState {
 /// a reversal turns towards the new line (to port for a negative offset), so a problem and its
 /// mirror image start from mirrored guesses.
 fn turn_angle(problem: &PlanProblem) -> f64 {
-    let turn = (problem.goal.heading_deg - problem.start.heading_deg).rem_euclid(360.0);
+    let turn = crate::angle::turn_deg(problem.start.heading_deg, problem.goal.heading_deg);
     if (turn - 180.0).abs() < 1e-9 && problem.goal.offset_m < 0.0 {
         -180.0
     } else if turn > 180.0 {

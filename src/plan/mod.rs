@@ -47,32 +47,37 @@
 //! reduction (a penalised trust region, as in PTR).
 
 mod condense;
-pub mod constraints;
+mod constraints;
 mod decision;
 pub mod export;
 pub mod guess;
 mod objective;
-pub mod problem;
+mod outcome;
+mod problem;
 pub mod reference;
 mod rollout;
 pub mod rounds;
-pub mod scp;
-pub mod subproblem;
-pub mod track;
+mod scp;
+mod settings;
+mod subproblem;
+mod track;
 mod trust;
-pub mod types;
+mod types;
 pub mod verify;
 
 pub use constraints::SoftKind;
 pub use guess::{naive_time, Naive};
+pub use outcome::{
+    Infeasibility, IterRecord, Phase, Plan, PlanError, PlanObserver, PlanStatus, ScenarioPrediction, Schedule, Slack,
+    Smoothness,
+};
 pub use problem::{CornerWorld, OriginSpec, PlanSetup, PlanningEffects, PlanningScenarios, ProblemSpec, SceneRef};
 pub use rounds::{plan_with_rounds, CornerChoice, ModelChoice, Outcome, Quiet, RoundObserver};
 pub use scp::{goal_lines, Planner};
-pub use subproblem::SubproblemStatus;
-pub use types::{
-    Bands, Goal, GoalLines, Infeasibility, IterRecord, Limits, Objective, Phase, Plan, PlanError, PlanObserver,
-    PlanProblem, PlanStatus, Scenario, ScenarioPrediction, Schedule, ScpSettings, Slack, Smoothness,
-    TrustRegionSettings, FEASIBILITY_TOL, SMOOTHING_BUDGET, SMOOTHING_HEADING_WEIGHT, SMOOTHING_WEIGHT,
-    TURN_ACCEL_WEIGHT,
+pub use settings::{
+    Objective, ScpSettings, TrustRegionSettings, FEASIBILITY_TOL, SMOOTHING_BUDGET, SMOOTHING_HEADING_WEIGHT,
+    SMOOTHING_WEIGHT, TURN_ACCEL_WEIGHT,
 };
+pub use subproblem::SubproblemStatus;
+pub use types::{Bands, Goal, GoalLines, Limits, PlanProblem, Scenario};
 pub use verify::{fastest_semicircle, semicircle, verify, verify_with, Check, Semicircle, Verification};

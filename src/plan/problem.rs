@@ -4,10 +4,7 @@
 
 use std::path::Path;
 
-pub use crate::scene::problem::{
-    ConstraintSpec, GoalSpec, HorizonSpec, ObjectiveSpec, OriginSpec, PlanningSpec, ProblemSpec, SceneRef, ScpSpec,
-    VerificationSpec,
-};
+pub use crate::scene::problem::{OriginSpec, ProblemSpec, SceneRef, VerificationSpec};
 
 use super::{Bands, Goal, Objective, PlanProblem, ScpSettings};
 use crate::disc::Grid;
@@ -480,7 +477,7 @@ impl ProblemSpec {
         // The least time the vessel's limits allow for the heading and speed change: a
         // turn-rate profile that ramps at the largest rate change (trapezoid or triangle).
         let l = &self.limits;
-        let turn = (self.goal.heading_deg - start.heading_deg).rem_euclid(360.0);
+        let turn = crate::angle::turn_deg(start.heading_deg, self.goal.heading_deg);
         let turn = turn.min(360.0 - turn);
         let (r, j) = (l.turn_rate_deg_s, l.turn_accel_deg_s2);
         let turn_time = if turn >= r * r / j { turn / r + r / j } else { 2.0 * (turn / j).sqrt() };

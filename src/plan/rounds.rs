@@ -118,8 +118,12 @@ pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> 
 /// The most passes over the corners.
 const CORNER_PASSES: usize = 4;
 
-/// A band missed by at least this, in its units (metres of depth, 10 N of tension), binds.
+/// A band missed by at least this, in its units (metres of depth, [`TENSION_MISS_UNIT_N`] of
+/// tension), binds.
 const CORNER_MISS: f64 = 0.01;
+
+/// The unit a corner's tension misses are counted in, N: 10 N weighs as a metre of depth.
+const TENSION_MISS_UNIT_N: f64 = 10.0;
 
 /// `planning.scenarios: "auto"`: plans for the nominal world, flies the plan in every corner
 /// on the planning grid, keeps as scenarios each band's worst corner that it breaks, re-plans
@@ -140,8 +144,8 @@ fn bind_corners(
         [
             most(&deep, 1.0) - b.depth_m[1],
             b.depth_m[0] + most(&shallow, -1.0),
-            (most(&p.tow_tension[k.clone()], 1.0) - b.max_tow_tension_n) / 10.0,
-            (b.min_tension_n + most(&p.min_tension[k], -1.0)) / 10.0,
+            (most(&p.tow_tension[k.clone()], 1.0) - b.max_tow_tension_n) / TENSION_MISS_UNIT_N,
+            (b.min_tension_n + most(&p.min_tension[k], -1.0)) / TENSION_MISS_UNIT_N,
         ]
     };
     let mut plan = {

@@ -8,7 +8,7 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, S
 
 use super::condense::{self, Sensitivities, SingularStep};
 use super::constraints::{Constraints, Soft, Var};
-use super::decision::{control, width, Rows, SIGMA};
+use super::decision::{column_scale, control, width, Rows, SIGMA};
 use super::objective::Cost;
 use super::rollout::{Reference, Worlds};
 use super::{Objective, PlanProblem};
@@ -165,7 +165,7 @@ impl<'a> Subproblem<'a> {
             .collect::<Result<Vec<_>, _>>()
             .map_err(singular)?;
         let ncol = sens.ncol;
-        let colscale: Vec<f64> = (0..ncol).map(|c| if c == SIGMA { 100.0 } else { 0.05 }).collect();
+        let colscale: Vec<f64> = (0..ncol).map(column_scale).collect();
         let (eq, hard) = rows.hard_rows(r, cost.time_cap);
         let soft = rows.soft(worlds, r);
         let grads: Vec<Vec<f64>> = soft.iter().map(|c| dense_grad(&sens, &world_sens, &c.grad)).collect();

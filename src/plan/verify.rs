@@ -348,7 +348,7 @@ pub fn verify_motion(
     let (depth_violation, tension_violation) = watch.violations(problem);
     let end = motion.state(duration);
     let line = Line::of(problem, lines.vessel_offset_m);
-    let heading_error = ((end.heading_deg - problem.goal.heading_deg + 540.0).rem_euclid(360.0) - 180.0).abs();
+    let heading_error = crate::angle::signed_deg(end.heading_deg - problem.goal.heading_deg).abs();
     let completed = run.status == sim::Status::Completed;
     let steady = steady_reference(model, segments, problem.goal.heading_deg, problem.goal.speed_m_s);
     let (tail_err, tow_err) = match steady {

@@ -147,7 +147,7 @@ impl Scene {
                         }
                         (None, Some(to)) => {
                             finite(&p("turn.to_heading_deg"), to)?;
-                            let a = (sign * (to - heading)).rem_euclid(360.0);
+                            let a = crate::angle::heading_deg(sign * (to - heading));
                             if a == 0.0 {
                                 return Err(invalid(p("turn.to_heading_deg"), "already on that heading"));
                             }

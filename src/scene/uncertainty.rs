@@ -494,7 +494,7 @@ impl Uncertainty {
                             s.current_speed_m_s = v;
                             s.current_direction_deg = d;
                         }),
-                        format!("current {v} m/s toward {:03.0}", d.rem_euclid(360.0)),
+                        format!("current {v} m/s toward {:03.0}", crate::angle::heading_deg(d)),
                     ));
                 }
             }
@@ -533,7 +533,7 @@ impl Uncertainty {
                                 s.current_error_m_s = error;
                                 s.current_error_direction_deg = d;
                             }) as Box<dyn Fn(&mut ScenarioSpec)>,
-                            format!("forecast {error} m/s off toward {:03.0}", d.rem_euclid(360.0)),
+                            format!("forecast {error} m/s off toward {:03.0}", crate::angle::heading_deg(d)),
                         )
                     })
                     .collect(),

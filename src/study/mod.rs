@@ -11,7 +11,9 @@ pub mod plan;
 pub mod reduced;
 pub mod sweep;
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
+
+use crate::model::Effect;
 
 use crate::plan::PlanError;
 use crate::scene::{Scene, SceneError};
@@ -28,32 +30,44 @@ pub enum StudyError {
     Plan(#[from] PlanError),
 }
 
-/// The effects on top of tension and drag that the studies know, in the order they list them.
-pub const EFFECTS: [&str; 5] = ["added_mass", "extension", "bending", "torsion", "rotary_inertia"];
-
 /// A named set of effects on top of tension and drag.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct EffectSet {
     /// Label in tables and plots.
     pub name: String,
-    /// The scene's `effects` list for this set.
-    pub effects: Vec<String>,
+    /// The effects on top of tension and drag.
+    pub effects: Vec<Effect>,
+}
+
+/// Names joined by `+` (`bending+torsion`).
+pub fn joined(effects: &[Effect]) -> String {
+    effects.iter().map(|e| e.name()).collect::<Vec<_>>().join("+")
 }
 
 impl EffectSet {
     /// Parses `reduced`, `all`, or effects joined by `+` (`bending+torsion`, `+extension`).
     pub fn parse(text: &str) -> Result<Self, SceneError> {
         let text = text.trim();
-        let effects: Vec<String> = match text {
+        let names: Vec<&str> = match text {
             "reduced" => Vec::new(),
-            "all" => EFFECTS.iter().map(|e| e.to_string()).collect(),
-            _ => text.trim_start_matches('+').split('+').map(|e| e.trim().to_string()).collect(),
+            "all" => Effect::OPTIONAL.iter().map(|e| e.name()).collect(),
+            _ => text.trim_start_matches('+').split('+').map(str::trim).collect(),
         };
-        if let Some(bad) = effects.iter().find(|e| !EFFECTS.contains(&e.as_str())) {
-            return Err(SceneError::Invalid {
-                path: "effect_sets".into(),
-                reason: format!("unknown effect `{bad}` in `{text}` (known: reduced, all, {})", EFFECTS.join(", ")),
-            });
+        let mut effects = Vec::with_capacity(names.len());
+        for name in names {
+            match Effect::from_name(name).filter(|e| Effect::OPTIONAL.contains(e)) {
+                Some(e) => effects.push(e),
+                None => {
+                    let known: Vec<&str> = Effect::OPTIONAL.iter().map(|e| e.name()).collect();
+                    return Err(SceneError::Invalid {
+                        path: "effect_sets".into(),
+                        reason: format!(
+                            "unknown effect `{name}` in `{text}` (known: reduced, all, {})",
+                            known.join(", ")
+                        ),
+                    });
+                }
+            }
         }
         Ok(Self { name: text.into(), effects })
     }
@@ -65,33 +79,32 @@ impl EffectSet {
 
     /// Every effect.
     pub fn all() -> Self {
-        Self::parse("all").expect("known effects")
+        Self { name: "all".into(), effects: Effect::OPTIONAL.to_vec() }
     }
 
     /// The reduced model with one effect added (with `bending` for the effects that act on
     /// the cable's frame).
-    pub fn with_one(effect: &str) -> Self {
-        let effects: Vec<String> = match effect {
-            "torsion" | "rotary_inertia" => vec!["bending".into(), effect.into()],
-            _ => vec![effect.into()],
+    pub fn with_one(effect: Effect) -> Self {
+        let effects = match effect {
+            Effect::Torsion | Effect::RotaryInertia => vec![Effect::Bending, effect],
+            _ => vec![effect],
         };
-        Self { name: format!("+{}", effects.join("+")), effects }
+        Self { name: format!("+{}", joined(&effects)), effects }
     }
 
     /// reduced; the reduced model plus each effect; all.
     pub fn defaults() -> Vec<Self> {
         let mut sets = vec![Self::reduced()];
-        sets.extend(EFFECTS.iter().map(|e| Self::with_one(e)));
+        sets.extend(Effect::OPTIONAL.iter().map(|&e| Self::with_one(e)));
         sets.push(Self::all());
         sets
     }
 }
 
 /// The scene with its effects, grid and time step replaced.
-pub fn variant(scene: &Scene, effects: &[String], segments: Option<usize>, time_step_s: Option<f64>) -> Scene {
+pub fn variant(scene: &Scene, effects: &[Effect], segments: Option<usize>, time_step_s: Option<f64>) -> Scene {
     let mut s = scene.clone();
-    // The study's effect sets hold names it has checked against the known effects.
-    s.effects = effects.iter().filter_map(|e| crate::model::Effect::from_name(e)).collect();
+    s.effects = effects.to_vec();
     if let Some(n) = segments {
         s.discretisation.segments = Some(n);
         s.discretisation.nodes = None;
@@ -156,13 +169,16 @@ mod tests {
 
     #[test]
     fn effect_sets_parse_and_name_bad_effects() {
-        assert_eq!(EffectSet::parse("reduced").unwrap().effects, Vec::<String>::new());
-        assert_eq!(EffectSet::parse("all").unwrap().effects.len(), 5);
-        assert_eq!(EffectSet::parse("bending+torsion").unwrap().effects, vec!["bending", "torsion"]);
+        let (bending, torsion) = (Effect::Bending, Effect::Torsion);
+        assert_eq!(EffectSet::parse("reduced").unwrap().effects, Vec::<Effect>::new());
+        assert_eq!(EffectSet::parse("all").unwrap(), EffectSet::all());
+        assert_eq!(EffectSet::parse("bending+torsion").unwrap().effects, vec![bending, torsion]);
         let e = EffectSet::parse("bending+twist").unwrap_err().to_string();
         assert!(e.contains("twist"), "{e}");
-        assert_eq!(EffectSet::with_one("torsion").effects, vec!["bending", "torsion"]);
-        assert_eq!(EffectSet::parse("+bending+torsion").unwrap().effects, vec!["bending", "torsion"]);
+        // Drag is always on: not an effect a set adds.
+        assert!(EffectSet::parse("drag").is_err());
+        assert_eq!(EffectSet::with_one(torsion).effects, vec![bending, torsion]);
+        assert_eq!(EffectSet::parse("+bending+torsion").unwrap().effects, vec![bending, torsion]);
         assert_eq!(EffectSet::defaults().len(), 7);
     }
 

@@ -6,7 +6,7 @@
 use crate::model::Effect;
 use serde::Serialize;
 
-use super::{StudyError, EFFECTS};
+use super::StudyError;
 use crate::plan::{plan_with_rounds, verify_with, PlanningEffects, ProblemSpec, RoundObserver, Verification};
 use crate::scene::{Scene, SceneError};
 
@@ -150,7 +150,7 @@ pub fn run_plan_study(
     // The planning model: the scene's effects that the reduced path carries.
     let planning: Vec<Effect> =
         scene.effects.iter().filter(|e| matches!(e, Effect::AddedMass | Effect::Extension)).copied().collect();
-    let complete: Vec<Effect> = EFFECTS.iter().filter_map(|e| Effect::from_name(e)).collect();
+    let complete: Vec<Effect> = Effect::OPTIONAL.to_vec();
     let mut reduced_spec = spec.clone();
     reduced_spec.planning.effects = Some(PlanningEffects::List(planning.clone()));
     let setup = reduced_spec.build(scene)?;

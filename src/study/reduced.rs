@@ -11,7 +11,8 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::{run, variant, EffectSet, NodeHistory, EFFECTS};
+use super::{joined, run, variant, EffectSet, NodeHistory};
+use crate::model::Effect;
 use crate::scene::{Scene, SceneError};
 use crate::sim::SimResult;
 
@@ -60,7 +61,7 @@ pub struct Comparison {
     /// What is compared, e.g. `reduced vs all` or `+bending vs reduced`.
     pub label: String,
     /// The effects of the run.
-    pub effects: Vec<String>,
+    pub effects: Vec<Effect>,
     /// Wall time of the run, s.
     pub wall_time_s: f64,
     /// `completed`, or where and why it failed.
@@ -107,14 +108,14 @@ pub struct Recorded {
 }
 
 /// Runs `scene` with `effects` on its own grid, recording every node.
-pub fn record(scene: &Scene, effects: &[String]) -> Result<Recorded, SceneError> {
+pub fn record(scene: &Scene, effects: &[Effect]) -> Result<Recorded, SceneError> {
     let mut history = NodeHistory::default();
     let result = run(&variant(scene, effects, None, None), Some(&mut history))?;
     Ok(Recorded { history, result })
 }
 
 /// Compares `a` against `base` over their common steps.
-pub fn compare(label: &str, a: &Recorded, base: &Recorded, tol: Tolerance, effects: &[String]) -> Comparison {
+pub fn compare(label: &str, a: &Recorded, base: &Recorded, tol: Tolerance, effects: &[Effect]) -> Comparison {
     let (ha, hb) = (&a.history, &base.history);
     let steps = ha.t.len().min(hb.t.len());
     let peak = hb.tension.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-12);
@@ -158,7 +159,7 @@ pub fn compare(label: &str, a: &Recorded, base: &Recorded, tol: Tolerance, effec
 pub fn run_reduced(scene: &Scene, tol: Tolerance) -> Result<ReducedReport, SceneError> {
     tol.validate()?;
     let mut sets = vec![EffectSet::reduced(), EffectSet::all()];
-    sets.extend(EFFECTS.iter().map(|e| EffectSet::with_one(e)));
+    sets.extend(Effect::OPTIONAL.iter().map(|&e| EffectSet::with_one(e)));
     for s in &sets {
         variant(scene, &s.effects, None, None).build()?;
     }
@@ -214,7 +215,7 @@ impl ReducedReport {
             out.push_str(&format!(
                 "{},{},{:.4},\"{}\",{:.6e},{},{},{:.6e},{},{},{:.6e},{},{},{}\n",
                 c.label,
-                c.effects.join("+"),
+                joined(&c.effects),
                 c.wall_time_s,
                 c.status.replace('"', "'"),
                 c.depth.value,

@@ -70,7 +70,7 @@ impl Planner<'_> {
         for kk in 0..=k {
             let s = r.s[kk];
             plan.t.push(kk as f64 * dt);
-            plan.vessel.push([s[0], s[1], s[2].to_degrees().rem_euclid(360.0), s[3]]);
+            plan.vessel.push([s[0], s[1], crate::angle::heading_deg(s[2].to_degrees()), s[3]]);
         }
         (plan.depth_range, plan.tow_tension, plan.min_tension) =
             self.predicted_bands(&self.worlds.nominal.disc, &p.model, &r.y);

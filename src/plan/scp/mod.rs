@@ -276,7 +276,7 @@ impl<'a> Planner<'a> {
             for o in observers.iter_mut() {
                 o.on_iter(&rec);
             }
-            let step_tol = if self.cost.smoothing() { super::types::SMOOTHING_STEP_TOL } else { p.scp.step_tol };
+            let step_tol = if self.cost.smoothing() { super::settings::SMOOTHING_STEP_TOL } else { p.scp.step_tol };
             let stationary = rec.subproblem_status.solved() && rec.predicted <= step_tol * self.merit.abs().max(1.0);
             let weight_used = rec.trust_weight;
             let accepted = rec.accepted;
@@ -335,7 +335,7 @@ impl<'a> Planner<'a> {
 mod tests {
     use super::*;
     use crate::plan::condense;
-    use crate::plan::decision::{control, SIGMA};
+    use crate::plan::decision::{column_scale, control, SIGMA};
     use crate::plan::rollout::Guess;
 
     /// The condensed linearisation (states, depths and the final offset as linear maps of the
@@ -400,7 +400,7 @@ mod tests {
                 for i in 0..planner.worlds.nominal.disc.n() {
                     let fd = (runs[0].y[kk][i] - runs[1].y[kk][i]) / (2.0 * eps);
                     let an = sens.y[kk][i * n + col];
-                    let scale = planner.worlds.nominal.stepper.scale[i] / if col == SIGMA { 100.0 } else { 0.05 };
+                    let scale = planner.worlds.nominal.stepper.scale[i] / column_scale(col);
                     let err = (fd - an).abs() / scale.max(fd.abs());
                     assert!(err < 1e-5, "dy[{kk}][{i}]/d col {col}: fd {fd:e} analytic {an:e}");
                     worst = worst.max(err);
@@ -418,7 +418,7 @@ mod tests {
                     for i in 0..world.disc.n() {
                         let fd = (runs[0].worlds[w][kk][i] - runs[1].worlds[w][kk][i]) / (2.0 * eps);
                         let an = ws.y[kk][i * n + col];
-                        let scale = world.stepper.scale[i] / if col == SIGMA { 100.0 } else { 0.05 };
+                        let scale = world.stepper.scale[i] / column_scale(col);
                         let err = (fd - an).abs() / scale.max(fd.abs());
                         assert!(err < 1e-5, "scenario {w}: dy[{kk}][{i}]/d col {col}: fd {fd:e} analytic {an:e}");
                         worst = worst.max(err);
