@@ -100,7 +100,6 @@ fn fmt_tick(v: f64, step: f64) -> String {
 /// Renders panels into one SVG document, `columns` panels per row.
 pub fn svg(panels: &[Panel], columns: usize) -> String {
     let (pw, ph) = (520.0, 340.0);
-    let (ml, mr, mt, mb) = (72.0, 24.0, 34.0, 48.0);
     let cols = columns.max(1);
     let rows = panels.len().div_ceil(cols);
     let (w, h) = (pw * cols as f64, ph * rows as f64);
@@ -111,7 +110,37 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
     );
     let _ = writeln!(out, r#"<rect width="{w}" height="{h}" fill="white"/>"#);
     for (k, p) in panels.iter().enumerate() {
-        let (ox, oy) = ((k % cols) as f64 * pw, (k / cols) as f64 * ph);
+        let f = Frame::of(p, (k % cols) as f64 * pw, (k / cols) as f64 * ph, pw, ph);
+        f.axes(&mut out, p);
+        f.bands(&mut out, p);
+        f.series(&mut out, p);
+        f.markers(&mut out, p);
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// One panel's place on the page and its axes' ranges (in log10 where an axis is log).
+struct Frame {
+    ox: f64,
+    oy: f64,
+    x0: f64,
+    y0: f64,
+    iw: f64,
+    ih: f64,
+    xl: f64,
+    xh: f64,
+    yl: f64,
+    yh: f64,
+    log_x: bool,
+    log_y: bool,
+    y_down: bool,
+}
+
+impl Frame {
+    /// Panel `p` at `(ox, oy)` in a cell `pw` x `ph`.
+    fn of(p: &Panel, ox: f64, oy: f64, pw: f64, ph: f64) -> Self {
+        let (ml, mr, mt, mb) = (72.0, 24.0, 34.0, 48.0);
         let (x0, y0, iw, ih) = (ox + ml, oy + mt, pw - ml - mr, ph - mt - mb);
         // On a log axis everything is placed by its log10; a non-positive value is not finite there.
         let tx = |x: f64| if p.log_x { x.log10() } else { x };
@@ -133,9 +162,42 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
                 xh = c + 0.5 * sy * iw;
             }
         }
-        let px = |x: f64| x0 + (x - xl) / (xh - xl) * iw;
+        Self { ox, oy, x0, y0, iw, ih, xl, xh, yl, yh, log_x: p.log_x, log_y: p.log_y, y_down: p.y_down }
+    }
+
+    fn tx(&self, x: f64) -> f64 {
+        if self.log_x {
+            x.log10()
+        } else {
+            x
+        }
+    }
+
+    fn ty(&self, y: f64) -> f64 {
+        if self.log_y {
+            y.log10()
+        } else {
+            y
+        }
+    }
+
+    fn px(&self, x: f64) -> f64 {
+        self.x0 + (x - self.xl) / (self.xh - self.xl) * self.iw
+    }
+
+    fn py(&self, y: f64) -> f64 {
+        let Self { y0, ih, yl, yh, .. } = *self;
+        if self.y_down {
+            y0 + (y - yl) / (yh - yl) * ih
+        } else {
+            y0 + ih - (y - yl) / (yh - yl) * ih
+        }
+    }
+
+    /// The title, the frame, the ticks with their grid lines, and the axis labels.
+    fn axes(&self, out: &mut String, p: &Panel) {
+        let Self { ox, oy, x0, y0, iw, ih, xl, xh, yl, yh, .. } = *self;
         let tick_label = |t: f64, step: f64, log: bool| if log { fmt_power(t) } else { fmt_tick(t, step) };
-        let py = |y: f64| if p.y_down { y0 + (y - yl) / (yh - yl) * ih } else { y0 + ih - (y - yl) / (yh - yl) * ih };
         let _ = writeln!(
             out,
             r#"<text x="{}" y="{}" font-size="14" font-weight="bold">{}</text>"#,
@@ -147,7 +209,7 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
         let sx = if p.log_x { 1.0f64.max(nice_step(xh - xl, 6.0).round()) } else { nice_step(xh - xl, 6.0) };
         let mut t = (xl / sx).ceil() * sx;
         while t <= xh {
-            let x = px(t);
+            let x = self.px(t);
             let _ = writeln!(
                 out,
                 r##"<line x1="{x:.1}" y1="{y0}" x2="{x:.1}" y2="{}" stroke="#ddd"/><text x="{x:.1}" y="{}" text-anchor="middle">{}</text>"##,
@@ -160,7 +222,7 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
         let sy = if p.log_y { 1.0f64.max(nice_step(yh - yl, 5.0).round()) } else { nice_step(yh - yl, 5.0) };
         let mut t = (yl / sy).ceil() * sy;
         while t <= yh {
-            let y = py(t);
+            let y = self.py(t);
             let _ = writeln!(
                 out,
                 r##"<line x1="{x0}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#ddd"/><text x="{}" y="{:.1}" text-anchor="end">{}</text>"##,
@@ -185,8 +247,13 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
             y0 + ih / 2.0,
             esc(&p.y_label)
         );
+    }
+
+    /// The bands: dashed lines across, labelled at the right.
+    fn bands(&self, out: &mut String, p: &Panel) {
+        let Self { x0, iw, .. } = *self;
         for b in &p.bands {
-            let y = py(ty(b.value));
+            let y = self.py(self.ty(b.value));
             let _ = writeln!(
                 out,
                 r#"<line x1="{x0}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="{}" stroke-width="1.5" stroke-dasharray="6 4"/><text x="{}" y="{:.1}" text-anchor="end" fill="{}">{}</text>"#,
@@ -198,13 +265,18 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
                 esc(&b.label)
             );
         }
+    }
+
+    /// The lines, each broken where a value is not finite, and their legend.
+    fn series(&self, out: &mut String, p: &Panel) {
+        let Self { x0, y0, .. } = *self;
         for (i, s) in p.series.iter().enumerate() {
             let mut d = String::new();
             let mut pen = false;
             for &(x, y) in &s.points {
-                let (x, y) = (tx(x), ty(y));
+                let (x, y) = (self.tx(x), self.ty(y));
                 if x.is_finite() && y.is_finite() {
-                    let _ = write!(d, "{}{:.1},{:.1} ", if pen { "L" } else { "M" }, px(x), py(y));
+                    let _ = write!(d, "{}{:.1},{:.1} ", if pen { "L" } else { "M" }, self.px(x), self.py(y));
                     pen = true;
                 } else {
                     pen = false;
@@ -233,12 +305,22 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
                 esc(&s.label)
             );
         }
+    }
+
+    /// The point markers and their legend, below the lines'.
+    fn markers(&self, out: &mut String, p: &Panel) {
+        let Self { x0, y0, .. } = *self;
         for (i, s) in p.markers.iter().enumerate() {
             for &(x, y) in &s.points {
-                let (x, y) = (tx(x), ty(y));
+                let (x, y) = (self.tx(x), self.ty(y));
                 if x.is_finite() && y.is_finite() {
-                    let _ =
-                        writeln!(out, r#"<circle cx="{:.1}" cy="{:.1}" r="3.5" fill="{}"/>"#, px(x), py(y), s.color);
+                    let _ = writeln!(
+                        out,
+                        r#"<circle cx="{:.1}" cy="{:.1}" r="3.5" fill="{}"/>"#,
+                        self.px(x),
+                        self.py(y),
+                        s.color
+                    );
                 }
             }
             let ly = y0 + 14.0 + 15.0 * (p.series.len() + i) as f64;
@@ -253,8 +335,6 @@ pub fn svg(panels: &[Panel], columns: usize) -> String {
             );
         }
     }
-    out.push_str("</svg>\n");
-    out
 }
 
 /// A tick label on a log axis: the value `10^t`.

@@ -275,14 +275,9 @@ fn mark_pareto(rows: &mut [AccuracyRow]) {
     }
 }
 
-/// Runs the study: every (effect set, segments, time step), in parallel; `progress` hears of
-/// every finished run (done, total, the row's label).
-pub fn run_accuracy(
-    scene: &Scene,
-    settings: &AccuracySettings,
-    progress: &(dyn Fn(usize, usize, &str) + Sync),
-) -> Result<AccuracyReport, SceneError> {
-    settings.validate()?;
+/// Every run of the study: each effect set on each grid and time step, then adaptive to each
+/// position tolerance; the reference last unless it is one of them (its index then).
+fn study_configs(scene: &Scene, settings: &AccuracySettings) -> (Vec<Config>, Option<usize>) {
     let (rn, rdt, rset) = settings.reference();
     let mut configs: Vec<Config> = Vec::new();
     for set in settings.sets() {
@@ -299,8 +294,21 @@ pub fn run_accuracy(
     let ref_index =
         configs.iter().position(|(s, n, dt, tol)| s.effects == rset.effects && *n == rn && *dt == rdt && tol.is_none());
     if ref_index.is_none() {
-        configs.push((rset.clone(), rn, rdt, None));
+        configs.push((rset, rn, rdt, None));
     }
+    (configs, ref_index)
+}
+
+/// Runs the study: every (effect set, segments, time step), in parallel; `progress` hears of
+/// every finished run (done, total, the row's label).
+pub fn run_accuracy(
+    scene: &Scene,
+    settings: &AccuracySettings,
+    progress: &(dyn Fn(usize, usize, &str) + Sync),
+) -> Result<AccuracyReport, SceneError> {
+    settings.validate()?;
+    let (rn, rdt, rset) = settings.reference();
+    let (configs, ref_index) = study_configs(scene, settings);
     // Every configuration must build before anything runs.
     for c in &configs {
         let set = &c.0;
