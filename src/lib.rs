@@ -71,11 +71,96 @@
 //! region. Every plan is re-simulated on a finer grid (at the fidelity the problem asks for).
 //!
 //! ## Layers
-//! [`scene`] (serde types and validation) builds a [`model::CableModel`] holding only the effects a
-//! scene asks for, and the [`settings`] both it and the simulator use; [`disc`] lays it on a grid (the reduced path or the complete one, each with
-//! only the unknowns its effects need); [`sim`] solves the steady tow and steps in time;
-//! [`plan`] plans maneuvers on top of both; [`output`] writes JSON, CSV and SVG plots (its [`output::plot`]); [`ad`] holds the
-//! dual numbers.
+//! From the bottom: [`ad`] (dual numbers, quaternions), [`linalg`] (the banded LU), [`angle`],
+//! [`model`] (the continuous physics, one module per effect), [`motion`] (the tow point's
+//! paths), [`disc`] (the residuals and their banded Jacobians on a grid: the reduced path or
+//! the complete one, each with only the unknowns its effects need), [`sim`] (the steady tow and
+//! time stepping: a [`sim::Stepper`] does one step, the driver owns the loop and its observers),
+//! [`plan`] (the SCP as parts that own their state: the worlds and their rollouts, the
+//! constraint rows, the cost in its phase, the trust region, the Clarabel subproblem, and the
+//! loop with its rounds and check), [`ensemble`] and [`study`] (many runs, in parallel). The
+//! spec layer [`scene`] holds the files' serde types, their schema and their validation, and
+//! turns a file into typed core values once ([`Scene::build`] gives a [`Setup`]; a problem file
+//! gives a [`plan::PlanSetup`]); it imports no solver, and [`run`] puts the simulator behind a
+//! [`Setup`]. [`output`] writes JSON, CSV and SVG ([`output::plot`]); [`shard`] splits runs for
+//! job arrays; the CLI (`src/bin`) only parses flags and prints.
+//!
+//! ## The public API, by task
+//!
+//! **Simulate a scene** ([`Scene`] from a file or built in code, [`Scene::build`] checks every
+//! value and binds only the effects it asks for, [`Setup::simulate`] runs it from its steady
+//! tow; the result keeps what it computed even when it fails):
+//!
+//! ```
+//! use towcable::{Scene, Status};
+//! let mut scene = Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/u-turn.json"))?;
+//! // Any field of the file can be changed in code: here a coarser grid and a short run.
+//! scene.discretisation.segments = Some(20);
+//! scene.discretisation.duration_s = 60.0;
+//! let result = scene.build()?.simulate(&mut []);
+//! assert_eq!(result.status, Status::Completed);
+//! assert!(result.extremes.tail_depth_m[1] > 100.0, "the array trails deep");
+//! # Ok::<(), towcable::SceneError>(())
+//! ```
+//!
+//! **The steady tow** ([`Setup::steady`]), here of the reference tow built in code:
+//!
+//! ```
+//! let steady = towcable::Scene::reference_tow().build()?.steady();
+//! let tail = steady.records[0].tail_depth;
+//! assert!(tail > 200.0 && tail < 320.0, "the drogue's depth at 3 m/s: {tail} m");
+//! # Ok::<(), towcable::SceneError>(())
+//! ```
+//!
+//! **Plan a maneuver** ([`plan::ProblemSpec`] reads a problem file and builds a
+//! [`plan::PlanSetup`]; [`plan::plan_with_rounds`] plans, checks on the finer grid and re-plans
+//! until the check passes; [`plan::Planner`] is the SCP itself, on a [`plan::PlanProblem`]):
+//!
+//! ```
+//! use towcable::plan::{reference::small_line_turn, PlanStatus, Planner};
+//! // A small line turn: 400 m of tow cable and 100 m of array onto the reciprocal line.
+//! let problem = small_line_turn(8, 12);
+//! let plan = Planner::new(&problem)?.solve(&mut []);
+//! assert!(matches!(plan.status, PlanStatus::Converged | PlanStatus::Stalled), "{}", plan.status);
+//! assert!(plan.duration() <= problem.time_s[1]);
+//! # Ok::<(), towcable::plan::PlanError>(())
+//! ```
+//!
+//! **Fly a plan in sampled worlds** ([`ensemble::run_ensemble`], one ChaCha8 stream per run, so
+//! a [`shard::Shard`] of the runs draws what the whole would):
+//!
+//! ```
+//! use towcable::shard::Shard;
+//! let half = Shard::parse("2/2")?;
+//! assert_eq!(half.runs(5), vec![1, 3]);
+//! assert!(Shard::parse("0/2").is_err(), "shards count from 1");
+//! # Ok::<(), towcable::shard::ShardError>(())
+//! ```
+//!
+//! **Study what accuracy costs** ([`study::accuracy::run_accuracy`]) and when the reduced model
+//! is good enough ([`study::reduced::run_reduced`], [`study::sweep::run_sweep`]), over effect
+//! sets named as on the command line:
+//!
+//! ```
+//! use towcable::{model::Effect, study::EffectSet};
+//! let set = EffectSet::parse("bending+torsion")?;
+//! assert_eq!(set.effects, vec![Effect::Bending, Effect::Torsion]);
+//! assert!(EffectSet::parse("bending+twist").is_err());
+//! # Ok::<(), towcable::SceneError>(())
+//! ```
+//!
+//! **Headings** are degrees clockwise from north, wrapped one way ([`angle`]):
+//!
+//! ```
+//! use towcable::angle::{signed_deg, turn_deg};
+//! assert_eq!(turn_deg(350.0, 10.0), 20.0);
+//! assert_eq!(signed_deg(190.0), -170.0);
+//! ```
+//!
+//! The lower layers are public for those who verify or extend the numerics: [`disc`] (the
+//! residuals and their banded Jacobians, which the tests check against finite differences),
+//! [`linalg`] (the banded LU) and [`ad`] (dual numbers and quaternions).
+
 #![deny(missing_docs)]
 // Index loops over several arrays at once read like the equations they discretise.
 #![allow(clippy::needless_range_loop)]

@@ -253,8 +253,11 @@ fn an_exact_world_is_the_plans_check_and_threads_do_not_change_the_runs() {
     let sunk = run_one(&setup, &check, &lines, &heavy, 1, 0);
     eprintln!("heavy world: deepest {} m, {:?} by {}", sunk.deepest_m, sunk.straight_failed, sunk.straight_miss);
     assert!(!sunk.passed && !sunk.straight_holds);
-    assert_eq!(sunk.straight_failed.as_deref(), Some("start:depth_deep"));
-    assert!(sunk.straight_miss > 0.0 && sunk.straight_miss <= sunk.deepest_m - setup.problem.bands.depth_m[1] + 1e-9);
+    use towcable::ensemble::{StraightEnd, StraightMiss};
+    use towcable::plan::verify::CheckKind;
+    assert_eq!(sunk.straight_failed, Some(StraightMiss::Band(StraightEnd::Start, CheckKind::DepthDeep)));
+    assert_eq!(sunk.straight_failed.unwrap().to_string(), "start:depth_deep");
+    assert!(sunk.straight_miss > 0.0 && sunk.straight_miss <= sunk.deepest_m - setup.problem.bands.depth_m.deep + 1e-9);
     let counted = EnsembleSummary::of(&[one.clone(), sunk]);
     assert_eq!(counted.straight_breaks, 1);
     assert_eq!(counted.passed_where_straight_holds, one.passed as usize);

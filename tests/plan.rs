@@ -47,8 +47,8 @@ fn plans_a_line_turn_that_meets_goal_and_limits_and_the_simulator_confirms_it() 
     assert_eq!(again.t, plan.t);
     assert_eq!(again.vessel, plan.vessel);
     // The forward simulator on a finer grid and step agrees with the plan's prediction.
-    let deepest = plan.depth_range.iter().map(|d| d[0]).fold(f64::NEG_INFINITY, f64::max);
-    let shallowest = plan.depth_range.iter().map(|d| d[1]).fold(f64::INFINITY, f64::min);
+    let deepest = plan.depth_range.iter().map(|d| d.deepest).fold(f64::NEG_INFINITY, f64::max);
+    let shallowest = plan.depth_range.iter().map(|d| d.shallowest).fold(f64::INFINITY, f64::min);
     let check = verify(&plan, &p, &p.model, 40, plan.duration() / 240.0);
     eprintln!(
         "predicted depth {shallowest:.2}..{deepest:.2} m; simulated {:.2}..{:.2} m; {check:?}",
@@ -231,7 +231,10 @@ fn a_warm_start_from_a_plan_reproduces_it() {
     let warm = Planner::warm(&p, &plan.schedule()).unwrap();
     let (r0, r1) = (warm.into_plan(), &plan);
     for (k, (a, b)) in r0.depth_range.iter().zip(&r1.depth_range).enumerate() {
-        assert!((a[0] - b[0]).abs() < 1e-6 && (a[1] - b[1]).abs() < 1e-6, "knot {k}: {a:?} vs {b:?}");
+        assert!(
+            (a.deepest - b.deepest).abs() < 1e-6 && (a.shallowest - b.shallowest).abs() < 1e-6,
+            "knot {k}: {a:?} vs {b:?}"
+        );
     }
 }
 
@@ -315,8 +318,8 @@ fn a_round_tightens_the_tow_tension_row_that_failed() {
     let failed: Vec<CheckKind> = check.failed().map(|c| c.name).collect();
     eprintln!("failed: {failed:?}");
     for (kind, now, was) in [
-        (CheckKind::DepthDeep, p.bands.depth_m[1], target.bands.depth_m[1]),
-        (CheckKind::DepthShallow, p.bands.depth_m[0], target.bands.depth_m[0]),
+        (CheckKind::DepthDeep, p.bands.depth_m.deep, target.bands.depth_m.deep),
+        (CheckKind::DepthShallow, p.bands.depth_m.shallow, target.bands.depth_m.shallow),
         (CheckKind::LeastTension, p.bands.min_tension_n, target.bands.min_tension_n),
     ] {
         assert_eq!(failed.contains(&kind), now != was, "{kind:?}: {was} -> {now}");
@@ -367,8 +370,8 @@ fn a_robust_plan_holds_every_scenario_band_where_the_nominal_plan_does_not() {
     // The nominal plan flown in the lighter world.
     let flown = Planner::warm(&robust, &plan.schedule()).unwrap().into_plan();
     let missed = flown.scenarios[0].band_violation;
-    let deepest = |r: &[[f64; 2]]| r.iter().fold(0.0f64, |m, d| m.max(d[0]));
-    let shallowest = |r: &[[f64; 2]]| r.iter().fold(f64::INFINITY, |m, d| m.min(d[1]));
+    let deepest = |r: &[towcable::plan::DepthRange]| r.iter().fold(0.0f64, |m, d| m.max(d.deepest));
+    let shallowest = |r: &[towcable::plan::DepthRange]| r.iter().fold(f64::INFINITY, |m, d| m.min(d.shallowest));
     eprintln!(
         "nominal {:.1}..{:.1} m, scenario {:.1}..{:.1} m",
         shallowest(&plan.depth_range),
@@ -389,7 +392,10 @@ fn a_robust_plan_holds_every_scenario_band_where_the_nominal_plan_does_not() {
     assert!(r.feasible(&robust.scp), "{:?} {}", r.status, r.violation);
     assert!(r.scenarios[0].band_violation <= FEASIBILITY_TOL, "{}", r.scenarios[0].band_violation);
     for (k, d) in r.scenarios[0].depth_range.iter().enumerate().skip(1) {
-        assert!(d[0] <= robust.bands.depth_m[1] + 0.2 && d[1] >= robust.bands.depth_m[0] - 0.2, "step {k}: {d:?}");
+        assert!(
+            d.deepest <= robust.bands.depth_m.deep + 0.2 && d.shallowest >= robust.bands.depth_m.shallow - 0.2,
+            "step {k}: {d:?}"
+        );
     }
 }
 

@@ -52,7 +52,7 @@ pub struct RunOutcome {
     /// If not, where and which band: `start:depth_deep`, `end:depth_shallow`, ... (or
     /// `start:steady` when that steady tow failed): the first end that misses, its band
     /// missed by most.
-    pub straight_failed: Option<String>,
+    pub straight_failed: Option<StraightMiss>,
     /// By how much, in its units (the most it missed by at that end).
     pub straight_miss: f64,
     /// The constrained section's depth range and the tow tension over time.
@@ -224,20 +224,61 @@ pub fn run_one(
     }
 }
 
+/// The end of a run whose straight steady tow is judged.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StraightEnd {
+    /// The run's start.
+    Start,
+    /// The run's end.
+    End,
+}
+
+/// Why a world's own straight tow cannot hold the bands, written `start:depth_deep` (the end,
+/// then the band missed by most) or `start:steady` (no steady tow there).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StraightMiss {
+    /// The steady tow could not be solved at this end.
+    NoSteadyTow(StraightEnd),
+    /// This end's steady tow misses this band by most.
+    Band(StraightEnd, CheckKind),
+}
+
+impl std::fmt::Display for StraightMiss {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let end = |e: &StraightEnd| match e {
+            StraightEnd::Start => "start",
+            StraightEnd::End => "end",
+        };
+        match self {
+            Self::NoSteadyTow(e) => write!(f, "{}:steady", end(e)),
+            Self::Band(e, c) => write!(f, "{}:{}", end(e), c.as_str()),
+        }
+    }
+}
+
+impl Serialize for StraightMiss {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
 /// Whether a world's own straight steady tows at the run's start and end keep the bands: the
 /// first end that does not, its band missed by most and the miss.
-fn straight(setup: &PlanSetup, built: &crate::scene::Setup) -> (Option<String>, f64) {
-    let ends = [("start", built.motion.state(0.0)), ("end", built.motion.state(built.settings.duration))];
+fn straight(setup: &PlanSetup, built: &crate::scene::Setup) -> (Option<StraightMiss>, f64) {
+    let ends = [
+        (StraightEnd::Start, built.motion.state(0.0)),
+        (StraightEnd::End, built.motion.state(built.settings.duration)),
+    ];
     for (at, state) in ends {
         match straight_checks(&setup.problem, &built.model, built.segments, state) {
-            Err(_) => return (Some(format!("{at}:steady")), f64::INFINITY),
+            Err(_) => return (Some(StraightMiss::NoSteadyTow(at)), f64::INFINITY),
             Ok(checks) => {
                 let worst = checks
                     .iter()
                     .filter(|c| !c.passed)
                     .max_by(|a, b| (-a.margin * weight(a.name)).total_cmp(&(-b.margin * weight(b.name))));
                 if let Some(w) = worst {
-                    return (Some(format!("{at}:{}", w.name.as_str())), -w.margin);
+                    return (Some(StraightMiss::Band(at, w.name)), -w.margin);
                 }
             }
         }

@@ -120,7 +120,10 @@ pub fn shape_plot(shape: &Shape) -> String {
 /// The depth band's edges, as drawn on the depth panels.
 fn depth_band_lines(bands: &crate::plan::Bands) -> Vec<crate::output::plot::Band> {
     use crate::output::plot::Band;
-    bands.depth_m.iter().map(|&value| Band { value, label: "band".into(), color: "#555" }).collect()
+    [bands.depth_m.shallow, bands.depth_m.deep]
+        .into_iter()
+        .map(|value| Band { value, label: "band".into(), color: "#555" })
+        .collect()
 }
 
 /// The tow-tension limit, as drawn on the tension panels.
@@ -200,13 +203,13 @@ pub fn plan_plot(plan: &crate::plan::Plan, check: &crate::plan::Verification, ba
                 series: vec![
                     Series {
                         label: "deepest".into(),
-                        points: plan.t.iter().zip(&plan.depth_range).map(|(t, d)| (*t, d[0])).collect(),
+                        points: plan.t.iter().zip(&plan.depth_range).map(|(t, d)| (*t, d.deepest)).collect(),
                         color: "#d62728",
                         dashed: false,
                     },
                     Series {
                         label: "shallowest".into(),
-                        points: plan.t.iter().zip(&plan.depth_range).map(|(t, d)| (*t, d[1])).collect(),
+                        points: plan.t.iter().zip(&plan.depth_range).map(|(t, d)| (*t, d.shallowest)).collect(),
                         color: "#ff7f0e",
                         dashed: false,
                     },

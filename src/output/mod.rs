@@ -407,13 +407,13 @@ pub fn plan_json(
         "t_s": p.t,
         "vessel": p.vessel.iter().zip(&p.turn_rate).map(|(v, r)| serde_json::json!({"x_m": v[0], "y_m": v[1], "heading_deg": v[2], "speed_m_s": v[3], "turn_rate_deg_s": r})).collect::<Vec<_>>(),
         "controls": p.controls.iter().map(|c| serde_json::json!({"turn_accel_deg_s2": c[0], "accel_m_s2": c[1]})).collect::<Vec<_>>(),
-        "predicted": {"depth_deepest_m": p.depth_range.iter().map(|d| d[0]).collect::<Vec<_>>(), "depth_shallowest_m": p.depth_range.iter().map(|d| d[1]).collect::<Vec<_>>(), "tow_tension_n": p.tow_tension, "least_tension_n": p.min_tension},
+        "predicted": {"depth_deepest_m": p.depth_range.iter().map(|d| d.deepest).collect::<Vec<_>>(), "depth_shallowest_m": p.depth_range.iter().map(|d| d.shallowest).collect::<Vec<_>>(), "tow_tension_n": p.tow_tension, "least_tension_n": p.min_tension},
         "planned_bands": outcome.planned_bands,
         "planned_goal": outcome.planned_goal,
         "lines": p.lines,
         "model": outcome.model,
         "corners": outcome.corners,
-        "scenarios": p.scenarios.iter().map(|s| serde_json::json!({"name": s.name, "band_violation": s.band_violation, "depth_deepest_m": s.depth_range.iter().map(|d| d[0]).collect::<Vec<_>>(), "depth_shallowest_m": s.depth_range.iter().map(|d| d[1]).collect::<Vec<_>>(), "tow_tension_n": s.tow_tension, "least_tension_n": s.min_tension})).collect::<Vec<_>>(),
+        "scenarios": p.scenarios.iter().map(|s| serde_json::json!({"name": s.name, "band_violation": s.band_violation, "depth_deepest_m": s.depth_range.iter().map(|d| d.deepest).collect::<Vec<_>>(), "depth_shallowest_m": s.depth_range.iter().map(|d| d.shallowest).collect::<Vec<_>>(), "tow_tension_n": s.tow_tension, "least_tension_n": s.min_tension})).collect::<Vec<_>>(),
         "slack_refused": p.slack,
     })
 }

@@ -179,14 +179,14 @@ impl<'a> Constraints<'a> {
             let col = |sgn: f64| if j == 0 { vec![] } else { vec![(var_z(j), sgn)] };
             out.push(Soft {
                 kind: SoftKind::DepthDeep,
-                value: depth - b.depth_m[1],
+                value: depth - b.depth_m.deep,
                 grad: col(1.0),
                 unit: DEPTH_UNIT_M,
                 equality: false,
             });
             out.push(Soft {
                 kind: SoftKind::DepthShallow,
-                value: b.depth_m[0] - depth,
+                value: b.depth_m.shallow - depth,
                 grad: col(-1.0),
                 unit: DEPTH_UNIT_M,
                 equality: false,

@@ -28,7 +28,7 @@ impl Naive {
         LegPath::new(start_state(problem), &self.legs)
     }
 
-    /// The planner's controls (see [`super::track`]) over `steps` equal steps: the speed at
+    /// The planner's controls (see the module docs of [`super`]) over `steps` equal steps: the speed at
     /// every knot as the path's, and a continuous turn rate, the average of the path's over
     /// the steps either side of each knot, straight at both ends and scaled so the heading
     /// changes by the path's turn exactly.

@@ -6,7 +6,7 @@
 //! `s = (x, y, heading, speed, turn rate)` as boundary value. The vessel's turn rate and speed
 //! are continuous, linear in time over each step (the controls are the turn acceleration and
 //! the acceleration per step, carried as the knot values `rho_(k+1) = r_(k+1) dt` and the speed
-//! changes `dv_k`, see [`track`]); heading and position are their exact integrals, and the
+//! changes `dv_k`, see the module `track`); heading and position are their exact integrals, and the
 //! check flies the same motion ([`crate::motion::KnotPath`]). The vessel starts and ends
 //! straight. The total time `sigma` is a variable (time dilation, `dt = sigma / K`).
 //!
@@ -79,5 +79,5 @@ pub use settings::{
     SMOOTHING_WEIGHT, TURN_ACCEL_WEIGHT,
 };
 pub use subproblem::SubproblemStatus;
-pub use types::{Bands, Goal, GoalLines, Limits, PlanProblem, Scenario};
+pub use types::{Bands, DepthBand, DepthRange, Goal, GoalLines, Limits, PlanProblem, Scenario};
 pub use verify::{fastest_semicircle, semicircle, verify, verify_with, Check, Semicircle, Verification};

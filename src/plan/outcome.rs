@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use super::{GoalLines, ScpSettings, FEASIBILITY_TOL};
+use super::{DepthRange, GoalLines, ScpSettings, FEASIBILITY_TOL};
 
 /// A scenario's predicted bands through a plan, on the planning grid.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -11,7 +11,7 @@ pub struct ScenarioPrediction {
     /// The scenario's name.
     pub name: String,
     /// Deepest and shallowest constrained node, m, at each time.
-    pub depth_range: Vec<[f64; 2]>,
+    pub depth_range: Vec<DepthRange>,
     /// Tow tension, N, at each time.
     pub tow_tension: Vec<f64>,
     /// Least tension on the constrained nodes, N, at each time.
@@ -272,7 +272,7 @@ pub struct Plan {
     /// reduced model stood in the planner's way.
     pub slack: Option<Slack>,
     /// Predicted depth of the deepest and shallowest constrained node, m, at each time.
-    pub depth_range: Vec<[f64; 2]>,
+    pub depth_range: Vec<DepthRange>,
     /// Predicted tension at the tow point, N, at each time.
     pub tow_tension: Vec<f64>,
     /// Predicted least tension on the constrained nodes, N, at each time.

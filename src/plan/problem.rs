@@ -6,7 +6,7 @@ use std::path::Path;
 
 pub use crate::scene::problem::{OriginSpec, ProblemSpec, SceneRef, VerificationSpec};
 
-use super::{Bands, Goal, Objective, PlanProblem, ScpSettings};
+use super::{Bands, DepthBand, Goal, Objective, PlanProblem, ScpSettings};
 use crate::disc::Grid;
 use crate::model::Effect;
 pub use crate::scene::problem::{PlanningEffects, PlanningScenarios};
@@ -455,7 +455,7 @@ impl ProblemSpec {
             }
         };
         Ok(Bands {
-            depth_m: c.depth_band_m,
+            depth_m: DepthBand { shallow: c.depth_band_m[0], deep: c.depth_band_m[1] },
             depth_nodes: [first, last],
             max_tow_tension_n: c.max_tow_tension_n,
             min_tension_n: c.min_tension_n.unwrap_or(f64::NEG_INFINITY),

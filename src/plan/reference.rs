@@ -2,7 +2,7 @@
 //! 400 m of tow cable and 100 m of array, turning onto the reciprocal line 800 m to starboard
 //! on 10 segments and 30 steps (converges in seconds).
 
-use super::{Bands, Goal, Limits, Objective, PlanProblem, ScpSettings};
+use super::{Bands, DepthBand, Goal, Limits, Objective, PlanProblem, ScpSettings};
 use crate::model::Effect;
 use crate::motion::VesselState;
 use crate::scene::Scene;
@@ -51,7 +51,7 @@ pub fn small_line_turn_with(segments: usize, steps: usize, effects: Option<&[Eff
         },
         limits: Limits { speed_m_s: [1.5, 4.0], turn_rate_deg_s: 1.0, accel_m_s2: 0.05, turn_accel_deg_s2: 0.02 },
         bands: Bands {
-            depth_m: [60.0, 140.0],
+            depth_m: DepthBand { shallow: 60.0, deep: 140.0 },
             depth_nodes: [first_array_node, segments],
             max_tow_tension_n: 15000.0,
             min_tension_n: 100.0,

@@ -140,10 +140,11 @@ fn bind_corners(
     // Each band's miss over the steps `k` (metres of depth, 10 N of tension; negative: held).
     let misses = |p: &super::ScenarioPrediction, k: std::ops::Range<usize>| {
         let most = |v: &[f64], sign: f64| v.iter().fold(f64::NEG_INFINITY, |m, x| m.max(sign * x));
-        let (deep, shallow): (Vec<f64>, Vec<f64>) = p.depth_range[k.clone()].iter().map(|d| (d[0], d[1])).unzip();
+        let (deep, shallow): (Vec<f64>, Vec<f64>) =
+            p.depth_range[k.clone()].iter().map(|d| (d.deepest, d.shallowest)).unzip();
         [
-            most(&deep, 1.0) - b.depth_m[1],
-            b.depth_m[0] + most(&shallow, -1.0),
+            most(&deep, 1.0) - b.depth_m.deep,
+            b.depth_m.shallow + most(&shallow, -1.0),
             (most(&p.tow_tension[k.clone()], 1.0) - b.max_tow_tension_n) / TENSION_MISS_UNIT_N,
             (b.min_tension_n + most(&p.min_tension[k], -1.0)) / TENSION_MISS_UNIT_N,
         ]
@@ -384,8 +385,8 @@ pub fn tighten(problem: &mut PlanProblem, target: &PlanProblem, check: &Verifica
             continue;
         }
         match c.name {
-            CheckKind::DepthDeep => b.depth_m[1] -= miss + margin_m,
-            CheckKind::DepthShallow => b.depth_m[0] += miss + margin_m,
+            CheckKind::DepthDeep => b.depth_m.deep -= miss + margin_m,
+            CheckKind::DepthShallow => b.depth_m.shallow += miss + margin_m,
             CheckKind::TowTension => b.max_tow_tension_n -= miss + margin_n,
             CheckKind::LeastTension => b.min_tension_n += miss + margin_n,
             CheckKind::ArrayOnLine => {
@@ -450,7 +451,7 @@ fn rounds_from(
         if let Some((_, check)) = &last {
             tighten(&mut problem, target, check, setup.verification.margin_m);
         }
-        if problem.bands.depth_m[1] <= problem.bands.depth_m[0] {
+        if problem.bands.depth_m.deep <= problem.bands.depth_m.shallow {
             break;
         }
     }

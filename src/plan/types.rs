@@ -57,11 +57,43 @@ impl GoalLines {
     }
 }
 
+/// A depth band, m, positive down: the constrained nodes stay between `shallow` and `deep`.
+/// Written as `[shallow, deep]`, as problem files give it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DepthBand {
+    /// The shallow edge, m.
+    pub shallow: f64,
+    /// The deep edge, m.
+    pub deep: f64,
+}
+
+impl Serialize for DepthBand {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        [self.shallow, self.deep].serialize(s)
+    }
+}
+
+/// The deepest and shallowest depth of the constrained nodes at one time, m. Written as
+/// `[deepest, shallowest]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DepthRange {
+    /// The deepest node's depth, m.
+    pub deepest: f64,
+    /// The shallowest node's depth, m.
+    pub shallowest: f64,
+}
+
+impl Serialize for DepthRange {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        [self.deepest, self.shallowest].serialize(s)
+    }
+}
+
 /// Depth and tension bands.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Bands {
-    /// `[min, max]` depth of the constrained nodes, m.
-    pub depth_m: [f64; 2],
+    /// The depth band of the constrained nodes, m.
+    pub depth_m: DepthBand,
     /// First and last node (inclusive) under the depth band, on the planning grid.
     pub depth_nodes: [usize; 2],
     /// Largest tension at the tow point, N.
@@ -91,10 +123,10 @@ pub struct PlanProblem {
     pub bands: Bands,
     /// What to minimise.
     pub objective: Objective,
-    /// Weight of the turn-acceleration regularisation, s (see [`TURN_ACCEL_WEIGHT`]).
+    /// Weight of the turn-acceleration regularisation, s (see [`super::TURN_ACCEL_WEIGHT`]).
     pub turn_accel_weight: f64,
     /// Share of the least time a min-time plan may give up to be smoothed (see
-    /// [`SMOOTHING_BUDGET`]; 0 skips the smoothing).
+    /// [`super::SMOOTHING_BUDGET`]; 0 skips the smoothing).
     pub smoothing_budget: f64,
     /// SCP settings.
     pub scp: ScpSettings,

@@ -210,7 +210,7 @@ impl BandWatch {
     /// The largest violation of the bands: `(depth m, tension N)`.
     fn violations(&self, problem: &PlanProblem) -> (f64, f64) {
         let b = &problem.bands;
-        let depth = (self.deepest - b.depth_m[1]).max(b.depth_m[0] - self.shallowest).max(0.0);
+        let depth = (self.deepest - b.depth_m.deep).max(b.depth_m.shallow - self.shallowest).max(0.0);
         let tension = (self.max_tow - b.max_tow_tension_n).max(b.min_tension_n - self.min_tension).max(0.0);
         (depth, tension)
     }
@@ -219,8 +219,8 @@ impl BandWatch {
     fn band_checks(&self, problem: &PlanProblem) -> Vec<Check> {
         let b = &problem.bands;
         let mut checks = vec![
-            Check::at_most(CheckKind::DepthDeep, self.deepest, b.depth_m[1]),
-            Check::at_least(CheckKind::DepthShallow, self.shallowest, b.depth_m[0]),
+            Check::at_most(CheckKind::DepthDeep, self.deepest, b.depth_m.deep),
+            Check::at_least(CheckKind::DepthShallow, self.shallowest, b.depth_m.shallow),
             Check::at_most(CheckKind::TowTension, self.max_tow, b.max_tow_tension_n),
         ];
         if b.min_tension_n.is_finite() {
@@ -377,8 +377,8 @@ pub fn verify_motion(
         max_tension_violation_n: tension_violation,
         deepest_m: watch.deepest,
         shallowest_m: watch.shallowest,
-        depth_margin_deep_m: b.depth_m[1] - watch.deepest,
-        depth_margin_shallow_m: watch.shallowest - b.depth_m[0],
+        depth_margin_deep_m: b.depth_m.deep - watch.deepest,
+        depth_margin_shallow_m: watch.shallowest - b.depth_m.shallow,
         max_tow_tension_n: watch.max_tow,
         min_tension_n: watch.min_tension,
         heading_error_deg: heading_error,

@@ -180,8 +180,8 @@ impl towcable::plan::RoundObserver for IterPrinter {
             let tol = |v: Option<f64>| v.map(|v| format!("{v:.2} m")).unwrap_or_else(|| "not asked".into());
             eprintln!(
                 "round {round}: planning with depth band {:.1}..{:.1} m, tow tension at most {:.0} N, {}, array on the line within {}, steady depth within {}",
-                b.depth_m[0],
-                b.depth_m[1],
+                b.depth_m.shallow,
+                b.depth_m.deep,
                 b.max_tow_tension_n,
                 if b.min_tension_n.is_finite() {
                     format!("least tension {:.0} N", b.min_tension_n)

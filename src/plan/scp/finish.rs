@@ -5,13 +5,18 @@ use super::Planner;
 use crate::disc::AnyDisc;
 use crate::model::CableModel;
 use crate::plan::constraints::{depths_in, Soft};
-use crate::plan::{Infeasibility, IterRecord, Plan, PlanStatus, ScenarioPrediction, Smoothness};
+use crate::plan::{DepthRange, Infeasibility, IterRecord, Plan, PlanStatus, ScenarioPrediction, Smoothness};
 
 impl Planner<'_> {
     /// One world's predicted depth range of the constrained nodes, tow tension and least
     /// tension at every step.
     #[allow(clippy::type_complexity)]
-    fn predicted_bands(&self, d: &AnyDisc, model: &CableModel, y: &[Vec<f64>]) -> (Vec<[f64; 2]>, Vec<f64>, Vec<f64>) {
+    fn predicted_bands(
+        &self,
+        d: &AnyDisc,
+        model: &CableModel,
+        y: &[Vec<f64>],
+    ) -> (Vec<DepthRange>, Vec<f64>, Vec<f64>) {
         let b = &self.problem.bands;
         let (mut range, mut tow, mut least) = (Vec::new(), Vec::new(), Vec::new());
         for yk in y {
@@ -22,7 +27,7 @@ impl Planner<'_> {
                 hi = hi.max(depths[j]);
                 tmin = tmin.min(d.tension(yk, j));
             }
-            range.push([hi, lo]);
+            range.push(DepthRange { deepest: hi, shallowest: lo });
             tow.push(d.tension(yk, 0));
             least.push(tmin);
         }
