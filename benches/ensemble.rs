@@ -7,7 +7,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use towcable::ensemble::{run_ensemble, EnsembleSummary, Shard};
-use towcable::plan::{goal_lines, Planner, ProblemSpec};
+use towcable::plan::{goal_lines, Planner};
+use towcable::scene::ProblemSpec;
 
 fn ensemble(c: &mut Criterion) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/line-turn-robust.json");

@@ -7,7 +7,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use towcable::model::Effect;
-use towcable::plan::{PlanProblem, PlanStatus, Planner, PlanningEffects, ProblemSpec};
+use towcable::plan::{PlanProblem, PlanStatus, Planner};
+use towcable::scene::{PlanningEffects, ProblemSpec};
 
 fn line_turn(segments: Option<usize>, steps: Option<usize>, complete: bool) -> PlanProblem {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/line-turn.json");

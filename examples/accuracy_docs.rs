@@ -8,7 +8,8 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use towcable::plan::{plan_with_rounds, ProblemSpec, Quiet};
+use towcable::plan::{plan_with_rounds, Quiet};
+use towcable::scene::ProblemSpec;
 use towcable::study::accuracy::{run_accuracy, short, AccuracyReport, AccuracySettings};
 use towcable::study::plan::run_plan_study;
 use towcable::study::reduced::{run_reduced, ReducedReport, Tolerance};

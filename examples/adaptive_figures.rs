@@ -5,8 +5,9 @@
 //!
 //! `cargo run --release --example adaptive_figures` (about 25 s on two cores).
 
-use towcable::plan::{plan_with_rounds, ProblemSpec, Quiet};
+use towcable::plan::{plan_with_rounds, Quiet};
 use towcable::scene::AdaptiveSpec;
+use towcable::scene::ProblemSpec;
 use towcable::study::run;
 use towcable::Scene;
 

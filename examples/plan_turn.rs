@@ -5,6 +5,7 @@
 //! `cargo run --release --example plan_turn [PROBLEM]` (default problems/line-turn.json).
 
 use towcable::plan::*;
+use towcable::scene::ProblemSpec;
 
 /// Prints each SCP iteration and each round's check, as the command line does.
 struct Print;

@@ -112,12 +112,13 @@
 //! # Ok::<(), towcable::SceneError>(())
 //! ```
 //!
-//! **Plan a maneuver** ([`plan::ProblemSpec`] reads a problem file and builds a
+//! **Plan a maneuver** ([`scene::ProblemSpec`] reads a problem file and builds a
 //! [`plan::PlanSetup`]; [`plan::plan_with_rounds`] plans, checks on the finer grid and re-plans
 //! until the check passes; [`plan::Planner`] is the SCP itself, on a [`plan::PlanProblem`]):
 //!
 //! ```
-//! use towcable::plan::{reference::small_line_turn, PlanStatus, Planner};
+//! use towcable::plan::{PlanStatus, Planner};
+//! use towcable::reference::small_line_turn;
 //! // A small line turn: 400 m of tow cable and 100 m of array onto the reciprocal line.
 //! let problem = small_line_turn(8, 12);
 //! let plan = Planner::new(&problem)?.solve(&mut []);
@@ -174,12 +175,14 @@ pub mod model;
 pub mod motion;
 pub mod output;
 pub mod plan;
+pub mod reference;
 pub mod run;
 pub mod scene;
 pub mod settings;
 pub mod shard;
 pub mod sim;
 pub mod study;
+pub mod uncertainty;
 
 pub use scene::{Scene, SceneError, Setup};
 pub use sim::{simulate, SimResult, SimSettings, Status};

@@ -3,7 +3,8 @@
 //! applied as declared, and a world without uncertainty judged as the plan's own check.
 
 use towcable::ensemble::*;
-use towcable::plan::{plan_with_rounds, verify_with, Planner, ProblemSpec, Quiet};
+use towcable::plan::{plan_with_rounds, verify_with, Planner, Quiet};
+use towcable::scene::ProblemSpec;
 use towcable::{Scene, SceneError};
 
 /// The on-line turn's starting guess as a plan (no SCP iterations: fast) and its check scene.
@@ -137,7 +138,7 @@ fn the_corners_of_an_uncertainty_are_every_combination_of_its_corner_values() {
 fn auto_scenarios_need_an_uncertainty_and_a_bad_value_is_named() {
     let path = format!("{}/problems/line-turn.json", env!("CARGO_MANIFEST_DIR"));
     let (mut spec, scene) = ProblemSpec::from_file(&path).unwrap();
-    spec.planning.scenarios = towcable::plan::PlanningScenarios::Auto;
+    spec.planning.scenarios = towcable::scene::PlanningScenarios::Auto;
     match spec.build(&scene) {
         Err(SceneError::Invalid { path, reason }) => {
             assert_eq!(path, "planning.scenarios");

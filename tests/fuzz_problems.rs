@@ -9,7 +9,8 @@ mod common;
 use common::mutate::{any_value, mutate, names_a_real_place};
 use common::Scratch;
 use proptest::prelude::*;
-use towcable::plan::{plan_with_rounds, ProblemSpec, Quiet};
+use towcable::plan::{plan_with_rounds, Quiet};
+use towcable::scene::ProblemSpec;
 use towcable::SceneError;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");

@@ -4,10 +4,11 @@
 mod common;
 
 use towcable::plan::*;
+use towcable::scene::ProblemSpec;
 use towcable::SceneError;
 
 fn problem() -> PlanProblem {
-    towcable::plan::reference::small_line_turn(10, 30)
+    towcable::reference::small_line_turn(10, 30)
 }
 
 #[test]

@@ -4,6 +4,7 @@
 
 use towcable::model::Effect;
 use towcable::plan::*;
+use towcable::scene::{PlanningEffects, ProblemSpec};
 
 fn spec(name: &str) -> (ProblemSpec, towcable::scene::Scene) {
     ProblemSpec::from_file(format!("{}/problems/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()

@@ -296,7 +296,7 @@ fn an_error_inside_an_inline_scene_keeps_its_path() {
     let dir = common::Scratch::new("inline");
     let path = dir.join("inline.json");
     std::fs::write(&path, p.to_string()).unwrap();
-    match towcable::plan::ProblemSpec::from_file(&path) {
+    match towcable::scene::ProblemSpec::from_file(&path) {
         Err(SceneError::Schema { path, .. }) => assert_eq!(path, "scene.cable.sections[0].diameter_m"),
         other => panic!("{other:?}"),
     }

@@ -9,7 +9,8 @@ use pyo3::prelude::*;
 use serde_json::{json, Value};
 
 use towcable::output::{self, RunInfo, TimeseriesRow};
-use towcable::plan::{export, ProblemSpec};
+use towcable::plan::export;
+use towcable::scene::ProblemSpec;
 use towcable::sim::SimResult;
 use towcable::{Scene, SceneError as RustSceneError};
 

@@ -3,7 +3,8 @@
 
 use std::path::Path;
 
-use crate::plan::{export, Outcome, PlanSetup, ProblemSpec};
+use crate::plan::{export, Outcome, PlanSetup};
+use crate::scene::ProblemSpec;
 use crate::scene::Scene;
 
 /// The files every plan writes (with an origin, also [`ORIGIN_FILES`]).

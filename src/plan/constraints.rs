@@ -295,7 +295,7 @@ impl<'a> Constraints<'a> {
 
     /// The goal heading, rad, in the turn nearest to `psi`.
     pub(super) fn goal_heading(&self, psi: f64) -> f64 {
-        crate::angle::nearest_turn(self.problem.goal.heading_deg.to_radians(), psi)
+        crate::angle::nearest_turn(self.problem.goal.heading_rad(), psi)
     }
 
     /// Violation of the depth and tension bands only, in penalty units: how the start is chosen.
@@ -318,9 +318,9 @@ impl<'a> Constraints<'a> {
         let (mut eq, mut ineq) = (Rows::default(), Rows::default());
         let (vmin, vmax) = (p.limits.speed_m_s[0], p.limits.speed_m_s[1]);
         let kf = k as f64;
-        let rmax = p.limits.turn_rate_deg_s.to_radians() / kf;
+        let rmax = p.limits.turn_rate_rad_s() / kf;
         let amax = p.limits.accel_m_s2 / kf;
-        let jmax = p.limits.turn_accel_deg_s2.to_radians() / (kf * kf);
+        let jmax = p.limits.turn_accel_rad_s2() / (kf * kf);
         let mut speed_row = Vec::with_capacity(k);
         for kk in 1..=k {
             // The speed at knot kk is the sum of the changes before it.

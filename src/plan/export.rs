@@ -14,7 +14,7 @@ use geographiclib_rs::{DirectGeodesic, Geodesic, InverseGeodesic};
 use serde::Serialize;
 use time::OffsetDateTime;
 
-use super::{OriginSpec, Plan};
+use super::Plan;
 use crate::motion::{KnotPath, TowMotion};
 
 /// Largest interval between helm.csv's samples, s.
@@ -32,20 +32,9 @@ pub struct Origin {
 }
 
 impl Origin {
-    /// From a problem file's `origin`; the error names the field.
-    pub fn new(spec: &OriginSpec) -> Result<Self, (&'static str, String)> {
-        if !(spec.lat_deg.is_finite() && spec.lat_deg.abs() <= 90.0) {
-            return Err(("lat_deg", format!("must be within -90..90 degrees, not {}", spec.lat_deg)));
-        }
-        if !(spec.lon_deg.is_finite() && spec.lon_deg.abs() <= 180.0) {
-            return Err(("lon_deg", format!("must be within -180..180 degrees, not {}", spec.lon_deg)));
-        }
-        let start = match &spec.time_utc {
-            None => OffsetDateTime::UNIX_EPOCH,
-            Some(t) => OffsetDateTime::parse(t, &time::format_description::well_known::Rfc3339)
-                .map_err(|e| ("time_utc", format!("`{t}` is not an RFC 3339 time ({e})")))?,
-        };
-        Ok(Self { lat_deg: spec.lat_deg, lon_deg: spec.lon_deg, start })
+    /// At `lat_deg`, `lon_deg` (WGS84) from the start of the Unix epoch.
+    pub fn at(lat_deg: f64, lon_deg: f64) -> Self {
+        Self { lat_deg, lon_deg, start: OffsetDateTime::UNIX_EPOCH }
     }
 
     /// Latitude and longitude, degrees, of the point `x` m east and `y` m north.
@@ -230,7 +219,7 @@ mod tests {
     #[test]
     fn geodesic_round_trip_within_a_millimetre() {
         for (lat0, lon0) in [(57.5, 1.25), (-33.9, 179.99), (84.0, -45.0)] {
-            let o = Origin::new(&OriginSpec { lat_deg: lat0, lon_deg: lon0, time_utc: None }).unwrap();
+            let o = Origin::at(lat0, lon0);
             assert_eq!(o.to_lat_lon(0.0, 0.0), (lat0, lon0));
             for (x, y) in [(2000.0, -150.0), (-3500.0, 4200.0), (0.0, 12_000.0), (0.3, 0.0)] {
                 let (lat, lon) = o.to_lat_lon(x, y);
@@ -239,19 +228,8 @@ mod tests {
             }
         }
         // North is north: 1000 m north of 57.5 N is about 0.00898 degrees of latitude.
-        let o = Origin::new(&OriginSpec { lat_deg: 57.5, lon_deg: 1.25, time_utc: None }).unwrap();
+        let o = Origin::at(57.5, 1.25);
         let (lat, lon) = o.to_lat_lon(0.0, 1000.0);
         assert!((lat - 57.5 - 0.008_98).abs() < 2e-5 && (lon - 1.25).abs() < 1e-12, "{lat} {lon}");
-    }
-
-    #[test]
-    fn bad_origins_name_their_field() {
-        let bad = |lat, lon, t: Option<&str>| {
-            Origin::new(&OriginSpec { lat_deg: lat, lon_deg: lon, time_utc: t.map(String::from) })
-        };
-        assert_eq!(bad(91.0, 0.0, None).unwrap_err().0, "lat_deg");
-        assert_eq!(bad(0.0, f64::NAN, None).unwrap_err().0, "lon_deg");
-        assert_eq!(bad(0.0, 0.0, Some("yesterday")).unwrap_err().0, "time_utc");
-        assert!(bad(0.0, 0.0, Some("2026-06-01T08:00:00Z")).is_ok());
     }
 }

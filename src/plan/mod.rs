@@ -53,12 +53,11 @@ pub mod export;
 pub mod guess;
 mod objective;
 mod outcome;
-mod problem;
-pub mod reference;
 mod rollout;
 pub mod rounds;
 mod scp;
 mod settings;
+mod setup;
 mod subproblem;
 mod track;
 mod trust;
@@ -71,13 +70,13 @@ pub use outcome::{
     Infeasibility, IterRecord, Phase, Plan, PlanError, PlanObserver, PlanStatus, ScenarioPrediction, Schedule, Slack,
     Smoothness,
 };
-pub use problem::{CornerWorld, OriginSpec, PlanSetup, PlanningEffects, PlanningScenarios, ProblemSpec, SceneRef};
 pub use rounds::{plan_with_rounds, CornerChoice, ModelChoice, Outcome, Quiet, RoundObserver};
 pub use scp::{goal_lines, Planner};
 pub use settings::{
     Objective, ScpSettings, TrustRegionSettings, FEASIBILITY_TOL, SMOOTHING_BUDGET, SMOOTHING_HEADING_WEIGHT,
     SMOOTHING_WEIGHT, TURN_ACCEL_WEIGHT,
 };
+pub use setup::{CornerWorld, PlanSetup};
 pub use subproblem::SubproblemStatus;
-pub use types::{Bands, DepthBand, DepthRange, Goal, GoalLines, Limits, PlanProblem, Scenario};
+pub use types::{Bands, DepthBand, DepthRange, Goal, GoalLines, PlanProblem, Scenario, VesselLimits};
 pub use verify::{fastest_semicircle, semicircle, verify, verify_with, Check, Semicircle, Verification};

@@ -50,7 +50,7 @@ impl<'a> Cost<'a> {
     /// squares.
     pub(super) fn effort_weights(&self) -> (f64, f64) {
         let l = &self.problem.limits;
-        (1.0 / l.turn_rate_deg_s.to_radians().powi(2), 1.0 / l.accel_m_s2.powi(2))
+        (1.0 / l.turn_rate_rad_s().powi(2), 1.0 / l.accel_m_s2.powi(2))
     }
 
     /// `c` of the regularisation `c sum |rho_(k+1) - rho_k|` at total time `sigma`: it is
@@ -60,7 +60,7 @@ impl<'a> Cost<'a> {
     /// In the smoothing phase the weight is [`super::SMOOTHING_WEIGHT`].
     pub(super) fn regularisation_scale(&self, sigma: f64) -> f64 {
         let dt = sigma / self.problem.steps as f64;
-        self.regularisation_weight() / (self.problem.limits.turn_rate_deg_s.to_radians() * dt)
+        self.regularisation_weight() / (self.problem.limits.turn_rate_rad_s() * dt)
     }
 
     /// The smoothing phase's weight of the heading turned in total, per radian.

@@ -284,7 +284,7 @@ fn needs_complete(o: &Outcome, setup: &PlanSetup) -> Option<String> {
             s.time_s, s.node, s.s_m
         ));
     }
-    let margin = setup.verification.margin_m;
+    let margin = setup.margin_m;
     o.check
         .failed()
         .filter(|c| match c.name {
@@ -414,7 +414,7 @@ fn rounds_from(
     let mut problem = target.clone();
     let mut rounds = Vec::new();
     let mut last: Option<(Plan, Verification)> = None;
-    for round in 1..=setup.verification.rounds.max(1) {
+    for round in 1..=setup.rounds.max(1) {
         observer.on_round_start(round, &problem);
         let planner = match (&last, warm) {
             (Some((prev, _)), _) => Planner::warm(&problem, &prev.schedule())
@@ -445,11 +445,11 @@ fn rounds_from(
         let done = check.passed && plan.feasible(&problem.scp);
         let hopeless = plan.status == PlanStatus::Infeasible;
         last = Some((plan, check));
-        if done || hopeless || round == setup.verification.rounds.max(1) {
+        if done || hopeless || round == setup.rounds.max(1) {
             break;
         }
         if let Some((_, check)) = &last {
-            tighten(&mut problem, target, check, setup.verification.margin_m);
+            tighten(&mut problem, target, check, setup.margin_m);
         }
         if problem.bands.depth_m.deep <= problem.bands.depth_m.shallow {
             break;

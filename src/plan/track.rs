@@ -130,8 +130,8 @@ pub(super) fn correct_offset(
     }
     // No vessel limit may get worse than it was.
     let l = &p.limits;
-    let (rmax, amax) = (l.turn_rate_deg_s.to_radians() * dt, l.accel_m_s2 * dt);
-    let jmax = l.turn_accel_deg_s2.to_radians() * dt * dt;
+    let (rmax, amax) = (l.turn_rate_rad_s() * dt, l.accel_m_s2 * dt);
+    let jmax = l.turn_accel_rad_s2() * dt * dt;
     let mut v = s0[3];
     for j in 0..k {
         v += c[j][1];

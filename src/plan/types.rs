@@ -4,7 +4,6 @@ use serde::Serialize;
 
 use crate::model::CableModel;
 use crate::motion::VesselState;
-pub use crate::scene::problem::Limits;
 
 use super::{Objective, ScpSettings};
 
@@ -28,6 +27,13 @@ pub struct Goal {
     /// The array settled at the end: every constrained node within this distance of its depth
     /// in the steady tow at the final speed, m (`None`: not asked).
     pub steady_depth_m: Option<f64>,
+}
+
+impl Goal {
+    /// The heading to end on, rad.
+    pub fn heading_rad(&self) -> f64 {
+        self.heading_deg.to_radians()
+    }
 }
 
 /// The new lines, cross-track from the vessel's start to starboard of the initial course, m.
@@ -54,6 +60,31 @@ impl GoalLines {
             array_offset_m: offset_m + feather_m[0],
             feather_m,
         }
+    }
+}
+
+/// The tow vessel's limits, as the planner holds them.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct VesselLimits {
+    /// `[min, max]` speed, m/s.
+    pub speed_m_s: [f64; 2],
+    /// Largest turn rate, deg/s.
+    pub turn_rate_deg_s: f64,
+    /// Largest acceleration, m/s^2.
+    pub accel_m_s2: f64,
+    /// Largest rate of change of the turn rate, deg/s^2.
+    pub turn_accel_deg_s2: f64,
+}
+
+impl VesselLimits {
+    /// Largest turn rate, rad/s.
+    pub fn turn_rate_rad_s(&self) -> f64 {
+        self.turn_rate_deg_s.to_radians()
+    }
+
+    /// Largest rate of change of the turn rate, rad/s^2.
+    pub fn turn_accel_rad_s2(&self) -> f64 {
+        self.turn_accel_deg_s2.to_radians()
     }
 }
 
@@ -118,7 +149,7 @@ pub struct PlanProblem {
     /// The goal.
     pub goal: Goal,
     /// Vessel limits.
-    pub limits: Limits,
+    pub limits: VesselLimits,
     /// Bands.
     pub bands: Bands,
     /// What to minimise.

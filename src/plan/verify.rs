@@ -472,7 +472,7 @@ pub fn fastest_semicircle(
 ) -> Option<Semicircle> {
     let [vmin, vmax] = problem.limits.speed_m_s;
     let radius = problem.goal.offset_m.abs() / 2.0;
-    let vmax = vmax.min(problem.limits.turn_rate_deg_s.to_radians() * radius);
+    let vmax = vmax.min(problem.limits.turn_rate_rad_s() * radius);
     let run = |v: f64| semicircle(problem, model, segments, dt, v, tol);
     let top = run(vmax);
     if top.passed {

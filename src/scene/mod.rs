@@ -10,6 +10,7 @@ mod checks;
 mod grid;
 mod motion;
 pub mod problem;
+mod problem_build;
 mod strict;
 mod types;
 pub mod uncertainty;
@@ -19,6 +20,10 @@ use std::sync::Arc;
 
 use checks::{invalid, non_negative, positive};
 
+pub use problem::{PlanningEffects, PlanningScenarios, ProblemSpec, SceneRef};
+pub use problem_build::{
+    MAX_CHECK_SEGMENTS, MAX_HORIZON_S, MAX_PLANNING_SEGMENTS, MAX_PLANNING_STEPS, MAX_ROUNDS, MAX_SCP_ITERATIONS,
+};
 pub use types::{
     AdaptiveSpec, CableSpec, ClampedSpec, CurrentPoint, DiscretisationSpec, DrogueSpec, EndSpec, HoldSpec, KnotSpec,
     LegSpec, SampleSpec, Scene, SectionSpec, SolverSpec, SpeedSpec, StartSpec, TailSpec, TowPointSpec, TurnDirection,

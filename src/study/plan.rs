@@ -7,7 +7,8 @@ use crate::model::Effect;
 use serde::Serialize;
 
 use super::StudyError;
-use crate::plan::{plan_with_rounds, verify_with, PlanningEffects, ProblemSpec, RoundObserver, Verification};
+use crate::plan::{plan_with_rounds, verify_with, RoundObserver, Verification};
+use crate::scene::{PlanningEffects, ProblemSpec};
 use crate::scene::{Scene, SceneError};
 
 /// Margins of one check: positive means inside the band.

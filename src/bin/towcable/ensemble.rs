@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use towcable::ensemble::{run_ensemble, EnsembleSummary, RunOutcome, Sample, Shard};
 use towcable::output;
-use towcable::plan::ProblemSpec;
+use towcable::scene::ProblemSpec;
 use towcable::Scene;
 
 /// `towcable ensemble PROBLEM --plan DIR ...`, or `towcable ensemble merge DIR... --out DIR`.

@@ -259,7 +259,7 @@ fn check_line(c: &towcable::plan::Check) -> String {
 }
 
 fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
-    use towcable::plan::ProblemSpec;
+    use towcable::scene::ProblemSpec;
     let fail = |e: towcable::SceneError| {
         eprintln!("error: {}: {e}", path.display());
         ExitCode::from(2)

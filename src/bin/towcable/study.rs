@@ -232,7 +232,7 @@ fn reduced_study(a: ReducedArgs, quiet: bool) -> Result<ExitCode, ExitCode> {
     let is_problem = serde_json::from_str::<serde_json::Value>(&text).map(|v| v.get("goal").is_some()).unwrap_or(false);
     run_dir(&out, &[&file], quiet)?;
     if is_problem {
-        let (spec, scene) = towcable::plan::ProblemSpec::from_file(&file).map_err(|e| bad_input(&file, e))?;
+        let (spec, scene) = towcable::scene::ProblemSpec::from_file(&file).map_err(|e| bad_input(&file, e))?;
         let r = plan_study::run_plan_study(&spec, &scene, &mut IterPrinter { quiet }).map_err(|e| {
             eprintln!("error: {e}");
             ExitCode::from(1)

@@ -156,7 +156,7 @@ impl<'a> Planner<'a> {
         let psi0 = start.heading_deg.to_radians();
         let (mut nominal, kind_scale) = World::new(problem, model, vel(psi0, start.speed))?;
         let goal_speed = problem.goal.speed_m_s.max(problem.limits.speed_m_s[0]);
-        let y_end = sim::steady(&mut nominal.stepper, vel(problem.goal.heading_deg.to_radians(), goal_speed))
+        let y_end = sim::steady(&mut nominal.stepper, vel(problem.goal.heading_rad(), goal_speed))
             .map_err(|e| PlanError::SteadyTow { which: "at the goal's speed", reason: format!("{e}") })?;
         let mut scenarios = Vec::with_capacity(problem.scenarios.len());
         for sc in &problem.scenarios {
@@ -342,7 +342,7 @@ mod tests {
     /// time and the controls) matches central differences of rollouts, column by column.
     #[test]
     fn sensitivities_match_finite_differences_of_rollouts() {
-        check_sensitivities(&crate::plan::reference::small_line_turn(8, 12));
+        check_sensitivities(&crate::reference::small_line_turn(8, 12));
     }
 
     /// The same for the complete model, with every effect and a clamped tow point (whose held
@@ -351,7 +351,7 @@ mod tests {
     fn complete_model_sensitivities_match_finite_differences_of_rollouts() {
         use crate::model::{Effect, TowEnd};
         let all = [Effect::AddedMass, Effect::Extension, Effect::Bending, Effect::Torsion, Effect::RotaryInertia];
-        let mut p = crate::plan::reference::small_line_turn_with(8, 12, Some(&all));
+        let mut p = crate::reference::small_line_turn_with(8, 12, Some(&all));
         check_sensitivities(&p);
         p.model.tow_end = TowEnd::Clamped { pitch_deg: 20.0 };
         check_sensitivities(&p);
@@ -360,7 +360,7 @@ mod tests {
     /// And each robust-planning scenario's (here a current across the track and less drag).
     #[test]
     fn scenario_sensitivities_match_finite_differences_of_rollouts() {
-        let mut p = crate::plan::reference::small_line_turn(8, 12);
+        let mut p = crate::reference::small_line_turn(8, 12);
         let mut model = p.model.clone();
         model.current = crate::model::CurrentProfile::new(vec![(0.0, [0.2, -0.1])]);
         for s in &mut model.sections {

@@ -2,9 +2,9 @@
 //! 400 m of tow cable and 100 m of array, turning onto the reciprocal line 800 m to starboard
 //! on 10 segments and 30 steps (converges in seconds).
 
-use super::{Bands, DepthBand, Goal, Limits, Objective, PlanProblem, ScpSettings};
 use crate::model::Effect;
 use crate::motion::VesselState;
+use crate::plan::{Bands, DepthBand, Goal, Objective, PlanProblem, ScpSettings, VesselLimits};
 use crate::scene::Scene;
 
 /// The small line turn (see the module docs), on `segments` and `steps`.
@@ -15,7 +15,7 @@ pub fn small_line_turn(segments: usize, steps: usize) -> PlanProblem {
 /// The small line turn planned with the model of `effects` (the scene's, added mass and
 /// extension, if `None`).
 pub fn small_line_turn_with(segments: usize, steps: usize, effects: Option<&[Effect]>) -> PlanProblem {
-    let mut scene = Scene::from_json(include_str!("../../problems/steady-tow.json")).expect("shipped scene");
+    let mut scene = Scene::from_json(include_str!("../problems/steady-tow.json")).expect("shipped scene");
     if let Some(e) = effects {
         scene.effects = e.to_vec();
     }
@@ -49,7 +49,7 @@ pub fn small_line_turn_with(segments: usize, steps: usize, effects: Option<&[Eff
             array_on_line_m: Some(10.0),
             steady_depth_m: Some(2.0),
         },
-        limits: Limits { speed_m_s: [1.5, 4.0], turn_rate_deg_s: 1.0, accel_m_s2: 0.05, turn_accel_deg_s2: 0.02 },
+        limits: VesselLimits { speed_m_s: [1.5, 4.0], turn_rate_deg_s: 1.0, accel_m_s2: 0.05, turn_accel_deg_s2: 0.02 },
         bands: Bands {
             depth_m: DepthBand { shallow: 60.0, deep: 140.0 },
             depth_nodes: [first_array_node, segments],
@@ -57,8 +57,8 @@ pub fn small_line_turn_with(segments: usize, steps: usize, effects: Option<&[Eff
             min_tension_n: 100.0,
         },
         objective: Objective::MinTime,
-        turn_accel_weight: super::TURN_ACCEL_WEIGHT,
-        smoothing_budget: super::SMOOTHING_BUDGET,
+        turn_accel_weight: crate::plan::TURN_ACCEL_WEIGHT,
+        smoothing_budget: crate::plan::SMOOTHING_BUDGET,
         scp: ScpSettings::default(),
         scenarios: Vec::new(),
     }

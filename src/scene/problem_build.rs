@@ -1,71 +1,46 @@
-//! Problem files for the planner: reading, validation with JSON paths, and the build into a
-//! [`PlanProblem`] (the file's serde types are in `crate::scene::problem`). Documented in
-//! docs/problems.md.
+//! Problem files for the planner: reading, validation with JSON paths, and the build into the
+//! typed core values of a planning run, a [`PlanSetup`] (the file's serde types are in
+//! [`super::problem`]). Documented in docs/problems.md.
 
 use std::path::Path;
 
-pub use crate::scene::problem::{OriginSpec, ProblemSpec, SceneRef, VerificationSpec};
+use super::checks::invalid;
+use time::OffsetDateTime;
 
-use super::{Bands, DepthBand, Goal, Objective, PlanProblem, ScpSettings};
+use super::problem::{OriginSpec, PlanningEffects, PlanningScenarios, ProblemSpec, SceneRef};
+use super::uncertainty::{ScenarioSpec, Uncertainty};
+use super::{Scene, SceneError};
 use crate::disc::Grid;
 use crate::model::Effect;
-pub use crate::scene::problem::{PlanningEffects, PlanningScenarios};
-pub use crate::scene::uncertainty::ScenarioSpec;
-use crate::scene::{Scene, SceneError};
+use crate::plan::export::Origin;
+use crate::plan::{
+    self, Bands, CornerWorld, DepthBand, Goal, Objective, PlanProblem, PlanSetup, ScpSettings, VesselLimits,
+};
 
-fn invalid(path: &str, reason: impl Into<String>) -> SceneError {
-    SceneError::Invalid { path: path.into(), reason: reason.into() }
-}
-
-/// Everything a planning run needs.
-#[derive(Clone, Debug)]
-pub struct PlanSetup {
-    /// The planning problem.
-    pub problem: PlanProblem,
-    /// The model of the check.
-    pub check_model: crate::model::CableModel,
-    /// Check grid.
-    pub check_segments: usize,
-    /// The check's time step, s (`verification.time_step_s`; by default a quarter of the
-    /// planning step).
-    pub check_dt: Option<f64>,
-    /// The check scene's generalized-alpha damping.
-    pub check_rho_infinity: f64,
-    /// Starting guesses to plan from.
-    pub starts: usize,
-    /// Verification settings.
-    pub verification: VerificationSpec,
-    /// Where the start point is on the earth, and when the maneuver starts.
-    pub origin: Option<super::export::Origin>,
-    /// The declared uncertainty (exact where the problem says nothing).
-    pub uncertainty: crate::scene::uncertainty::Uncertainty,
-    /// With `planning.effects: "auto"`, the complete model (on the planning grid) to re-plan
-    /// with where the reduced one cannot plan or check, and its scenarios' models.
-    pub complete: Option<(crate::model::CableModel, Vec<super::Scenario>)>,
-    /// The robust plan's scenarios on the check grid, with the check's effects.
-    pub check_scenarios: Vec<super::Scenario>,
-    /// With `planning.scenarios: "auto"`, every corner of the uncertainty: the candidates the
-    /// rounds keep the binding ones of (empty otherwise).
-    pub corners: Vec<CornerWorld>,
-}
-
-/// A corner of the uncertainty, a candidate scenario: its world on the planning grid, on the
-/// check grid, and with `planning.effects: "auto"` with the complete planning model.
-#[derive(Clone, Debug)]
-pub struct CornerWorld {
-    /// On the planning grid, with the planning model's effects.
-    pub planning: super::Scenario,
-    /// On the check grid, with the check's effects.
-    pub check: super::Scenario,
-    /// With the complete planning model.
-    pub complete: Option<super::Scenario>,
+impl OriginSpec {
+    /// The start point and time; the error names the field.
+    pub fn build(&self) -> Result<Origin, (&'static str, String)> {
+        let spec = self;
+        if !(spec.lat_deg.is_finite() && spec.lat_deg.abs() <= 90.0) {
+            return Err(("lat_deg", format!("must be within -90..90 degrees, not {}", spec.lat_deg)));
+        }
+        if !(spec.lon_deg.is_finite() && spec.lon_deg.abs() <= 180.0) {
+            return Err(("lon_deg", format!("must be within -180..180 degrees, not {}", spec.lon_deg)));
+        }
+        let start = match &spec.time_utc {
+            None => OffsetDateTime::UNIX_EPOCH,
+            Some(t) => OffsetDateTime::parse(t, &time::format_description::well_known::Rfc3339)
+                .map_err(|e| ("time_utc", format!("`{t}` is not an RFC 3339 time ({e})")))?,
+        };
+        Ok(Origin { lat_deg: spec.lat_deg, lon_deg: spec.lon_deg, start })
+    }
 }
 
 impl ProblemSpec {
     /// The check as a scene file: the check's cable, grid and effects, the vessel following the
     /// plan's positions and velocities, over the plan's duration at time step `dt`. Simulating
     /// it (`towcable simulate`, or any study) replays the check.
-    pub fn replay_scene(&self, scene: &Scene, plan: &super::Plan, dt: f64) -> Scene {
+    pub fn replay_scene(&self, scene: &Scene, plan: &plan::Plan, dt: f64) -> Scene {
         let mut s = scene.clone();
         // Written elsewhere: a schema path relative to the problem would point nowhere.
         s.schema = None;
@@ -88,7 +63,7 @@ impl ProblemSpec {
         s.tow_point.knots = Some(
             plan.knots()
                 .iter()
-                .map(|k| crate::scene::KnotSpec {
+                .map(|k| super::KnotSpec {
                     t_s: k.t,
                     x_m: k.x,
                     y_m: k.y,
@@ -104,12 +79,12 @@ impl ProblemSpec {
     /// Reads and validates a problem file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<(ProblemSpec, Scene), SceneError> {
         let p = path.as_ref();
-        Self::from_json(&crate::scene::read_capped(p)?, p.parent().unwrap_or(Path::new(".")))
+        Self::from_json(&super::read_capped(p)?, p.parent().unwrap_or(Path::new(".")))
     }
 
     /// Parses a problem from JSON text; a scene given by path is read relative to `base`.
     pub fn from_json(text: &str, base: &Path) -> Result<(ProblemSpec, Scene), SceneError> {
-        let spec: ProblemSpec = crate::scene::parse_document(text)?;
+        let spec: ProblemSpec = super::parse_document(text)?;
         let scene = match &spec.scene {
             SceneRef::Inline(s) => (**s).clone(),
             SceneRef::Path(rel) => Scene::from_file(base.join(rel)).map_err(|e| invalid("scene", format!("{e}")))?,
@@ -127,9 +102,7 @@ impl ProblemSpec {
         let (objective, turn_accel_weight, smoothing_budget) = self.objective()?;
         let origin = match &self.origin {
             None => None,
-            Some(o) => Some(
-                super::export::Origin::new(o).map_err(|(field, reason)| invalid(&format!("origin.{field}"), reason))?,
-            ),
+            Some(o) => Some(o.build().map_err(|(field, reason)| invalid(format!("origin.{field}"), reason))?),
         };
         self.validate_goal_and_limits()?;
         let bands = self.bands(&setup.model)?;
@@ -150,7 +123,12 @@ impl ProblemSpec {
                 array_on_line_m: self.goal.array_on_line_m,
                 steady_depth_m: self.goal.steady_depth_m,
             },
-            limits: self.limits.clone(),
+            limits: VesselLimits {
+                speed_m_s: self.limits.speed_m_s,
+                turn_rate_deg_s: self.limits.turn_rate_deg_s,
+                accel_m_s2: self.limits.accel_m_s2,
+                turn_accel_deg_s2: self.limits.turn_accel_deg_s2,
+            },
             bands,
             objective,
             turn_accel_weight,
@@ -165,7 +143,7 @@ impl ProblemSpec {
             },
             scenarios,
         };
-        problem.scp.validate().map_err(|(field, reason)| invalid(&format!("scp.{field}"), reason))?;
+        problem.scp.validate().map_err(|(field, reason)| invalid(format!("scp.{field}"), reason))?;
         let check_scene = self.check_scene(scene);
         let check = check_scene.build().map_err(|e| self.check_error(e))?;
         let uncertainty = self.uncertainty.clone().unwrap_or_default().validate("uncertainty")?;
@@ -179,7 +157,8 @@ impl ProblemSpec {
             check_dt: self.verification.time_step_s,
             check_rho_infinity: check.settings.rho_infinity,
             starts: self.planning.starts.unwrap_or(1),
-            verification: self.verification.clone(),
+            rounds: self.verification.rounds,
+            margin_m: self.verification.margin_m,
             origin,
             uncertainty,
             complete,
@@ -266,13 +245,13 @@ impl ProblemSpec {
     }
 
     /// Robust planning's worlds, each the scene with its scenario's changes.
-    fn worlds(&self, specs: &[ScenarioSpec], scene: &Scene, at: &str) -> Result<Vec<super::Scenario>, SceneError> {
+    fn worlds(&self, specs: &[ScenarioSpec], scene: &Scene, at: &str) -> Result<Vec<plan::Scenario>, SceneError> {
         let mut out = Vec::with_capacity(specs.len());
         for (i, sc) in specs.iter().enumerate() {
             let path = format!("planning.scenarios[{i}]");
             sc.validate(&path)?;
             let model = sc.sample().apply(scene).build().map_err(|e| invalid(&path, format!("{at}: {e}")))?.model;
-            out.push(super::Scenario { name: sc.name.clone().unwrap_or_else(|| format!("scenario {}", i + 1)), model });
+            out.push(plan::Scenario { name: sc.name.clone().unwrap_or_else(|| format!("scenario {}", i + 1)), model });
         }
         Ok(out)
     }
@@ -289,11 +268,11 @@ impl ProblemSpec {
                 return Err(invalid("objective", format!("`{other}` is not known (min_time, least_effort)")));
             }
         };
-        let turn_accel_weight = self.objective.turn_accel_weight.unwrap_or(super::TURN_ACCEL_WEIGHT);
+        let turn_accel_weight = self.objective.turn_accel_weight.unwrap_or(plan::TURN_ACCEL_WEIGHT);
         if !(turn_accel_weight >= 0.0 && turn_accel_weight.is_finite()) {
             return Err(invalid("objective.turn_accel_weight", "must be a finite number, zero or more"));
         }
-        let smoothing_budget = self.objective.smoothing_budget.unwrap_or(super::SMOOTHING_BUDGET);
+        let smoothing_budget = self.objective.smoothing_budget.unwrap_or(plan::SMOOTHING_BUDGET);
         if !(0.0..=0.5).contains(&smoothing_budget) {
             return Err(invalid("objective.smoothing_budget", "must be a share of the time from 0 to 0.5"));
         }
@@ -317,7 +296,7 @@ impl ProblemSpec {
             return Err(invalid("planning.steps", format!("must be at most {MAX_PLANNING_STEPS} (got {})", pl.steps)));
         }
         if let Some(n) = pl.starts {
-            if !(1..=super::guess::START_SETTLE_LENGTHS.len()).contains(&n) {
+            if !(1..=plan::guess::START_SETTLE_LENGTHS.len()).contains(&n) {
                 return Err(invalid("planning.starts", format!("must be 1 to 4 (got {n})")));
             }
         }
@@ -353,13 +332,13 @@ impl ProblemSpec {
                 ));
             }
             let steps = h.max_s / dt;
-            if steps > crate::scene::MAX_STEPS {
+            if steps > super::MAX_STEPS {
                 return Err(invalid(
                     "verification.time_step_s",
                     format!(
                         "{steps:.3e} check steps over horizon.max_s = {} s; at most {:.0e}",
                         h.max_s,
-                        crate::scene::MAX_STEPS
+                        super::MAX_STEPS
                     ),
                 ));
             }
@@ -501,12 +480,12 @@ impl ProblemSpec {
     #[allow(clippy::type_complexity)]
     fn corners_and_complete(
         &self,
-        uncertainty: &crate::scene::uncertainty::Uncertainty,
+        uncertainty: &Uncertainty,
         start: &crate::motion::VesselState,
         mut planning_scene: Scene,
         check_scene: &Scene,
         check_is_full: bool,
-    ) -> Result<(Vec<CornerWorld>, Option<(crate::model::CableModel, Vec<super::Scenario>)>), SceneError> {
+    ) -> Result<(Vec<CornerWorld>, Option<(crate::model::CableModel, Vec<plan::Scenario>)>), SceneError> {
         let corner_specs = match self.planning.scenarios {
             PlanningScenarios::Auto => {
                 let c = uncertainty.corners(start.speed.max(self.goal.speed_m_s))?;
@@ -559,3 +538,19 @@ pub const MAX_CHECK_SEGMENTS: usize = 20_000;
 pub const MAX_HORIZON_S: f64 = 86_400.0;
 /// The most rounds of planning and checking.
 pub const MAX_ROUNDS: usize = 20;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_origins_name_their_field() {
+        let bad = |lat, lon, t: Option<&str>| {
+            OriginSpec { lat_deg: lat, lon_deg: lon, time_utc: t.map(String::from) }.build()
+        };
+        assert_eq!(bad(91.0, 0.0, None).unwrap_err().0, "lat_deg");
+        assert_eq!(bad(0.0, f64::NAN, None).unwrap_err().0, "lon_deg");
+        assert_eq!(bad(0.0, 0.0, Some("yesterday")).unwrap_err().0, "time_utc");
+        assert!(bad(0.0, 0.0, Some("2026-06-01T08:00:00Z")).is_ok());
+    }
+}

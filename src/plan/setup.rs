@@ -1,0 +1,51 @@
+//! What a planning run needs, as typed core values: the planning problem, the check's model,
+//! grid and step, the rounds, the uncertainty and the robust plan's worlds (built from a
+//! problem file by [`crate::scene::ProblemSpec::build`]).
+
+use super::PlanProblem;
+
+/// Everything a planning run needs.
+#[derive(Clone, Debug)]
+pub struct PlanSetup {
+    /// The planning problem.
+    pub problem: PlanProblem,
+    /// The model of the check.
+    pub check_model: crate::model::CableModel,
+    /// Check grid.
+    pub check_segments: usize,
+    /// The check's time step, s (`verification.time_step_s`; by default a quarter of the
+    /// planning step).
+    pub check_dt: Option<f64>,
+    /// The check scene's generalized-alpha damping.
+    pub check_rho_infinity: f64,
+    /// Starting guesses to plan from.
+    pub starts: usize,
+    /// Rounds of planning and checking at most (`verification.rounds`).
+    pub rounds: usize,
+    /// How far past a missed check a re-plan tightens its band, m (`verification.margin_m`).
+    pub margin_m: f64,
+    /// Where the start point is on the earth, and when the maneuver starts.
+    pub origin: Option<super::export::Origin>,
+    /// The declared uncertainty (exact where the problem says nothing).
+    pub uncertainty: crate::uncertainty::Uncertainty,
+    /// With `planning.effects: "auto"`, the complete model (on the planning grid) to re-plan
+    /// with where the reduced one cannot plan or check, and its scenarios' models.
+    pub complete: Option<(crate::model::CableModel, Vec<super::Scenario>)>,
+    /// The robust plan's scenarios on the check grid, with the check's effects.
+    pub check_scenarios: Vec<super::Scenario>,
+    /// With `planning.scenarios: "auto"`, every corner of the uncertainty: the candidates the
+    /// rounds keep the binding ones of (empty otherwise).
+    pub corners: Vec<CornerWorld>,
+}
+
+/// A corner of the uncertainty, a candidate scenario: its world on the planning grid, on the
+/// check grid, and with `planning.effects: "auto"` with the complete planning model.
+#[derive(Clone, Debug)]
+pub struct CornerWorld {
+    /// On the planning grid, with the planning model's effects.
+    pub planning: super::Scenario,
+    /// On the check grid, with the check's effects.
+    pub check: super::Scenario,
+    /// With the complete planning model.
+    pub complete: Option<super::Scenario>,
+}
