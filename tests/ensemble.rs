@@ -222,7 +222,7 @@ fn an_exact_world_is_the_plans_check_and_threads_do_not_change_the_runs() {
     // Judged by the bands; the end conditions are reported as the check measured them.
     let bands = ["depth_deep", "depth_shallow", "tow_tension", "least_tension"];
     let judged = own.checks.iter().filter(|c| bands.contains(&c.name.as_str())).all(|c| c.passed);
-    assert_eq!(one.passed, judged && own.simulation == "completed");
+    assert_eq!(one.passed, judged && own.simulation.completed());
     assert_eq!(one.array_off_line_m, own.array_off_line_m);
     assert_eq!(one.tail_settle_m.to_bits(), own.steady_tail_depth_error_m.to_bits());
     // The plan's own world keeps its bands on its straight tows.
@@ -278,7 +278,7 @@ fn the_envelope_is_the_least_and_greatest_over_the_runs_that_reach_each_time() {
         passed: true,
         failed: None,
         miss: 0.0,
-        simulation: "completed".into(),
+        simulation: towcable::sim::RunEnd::Completed,
         straight_holds: true,
         straight_failed: None,
         straight_miss: 0.0,

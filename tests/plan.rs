@@ -55,7 +55,7 @@ fn plans_a_line_turn_that_meets_goal_and_limits_and_the_simulator_confirms_it() 
         "predicted depth {shallowest:.2}..{deepest:.2} m; simulated {:.2}..{:.2} m; {check:?}",
         check.shallowest_m, check.deepest_m
     );
-    assert_eq!(check.simulation, "completed");
+    assert!(check.simulation.completed(), "{}", check.simulation);
     assert!(check.heading_error_deg < 1e-6 && check.offset_error_m < 0.01, "{check:?}");
     assert!(check.array_off_line_m < 10.0 + 1.0, "the array ends on the line: {}", check.array_off_line_m);
     assert!((check.deepest_m - deepest).abs() < 5.0 && (check.shallowest_m - shallowest).abs() < 5.0);
@@ -424,7 +424,7 @@ fn in_a_cross_current_the_array_ends_on_its_line_and_the_vessel_flies_the_feathe
     assert!((end[0] - l.vessel_offset_m).abs() < 0.1, "the vessel ends on its line: {end:?} {l:?}");
     let check = verify(&plan, &p, &p.model, 40, plan.duration() / 240.0);
     eprintln!("{check:?}");
-    assert_eq!(check.simulation, "completed");
+    assert!(check.simulation.completed(), "{}", check.simulation);
     assert!(check.offset_error_m < 0.1, "{}", check.offset_error_m);
     assert!(check.array_off_line_m < 10.0 + 1.0, "the array ends on its line: {}", check.array_off_line_m);
 }

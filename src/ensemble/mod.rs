@@ -45,7 +45,7 @@ pub struct RunOutcome {
     /// By how much, in its units.
     pub miss: f64,
     /// The simulation's status ("completed" or why it stopped).
-    pub simulation: String,
+    pub simulation: crate::sim::RunEnd,
     /// This world's own straight steady tows, at the run's start and at its end (heading and
     /// speed), keep every band: if not, no plan could hold the run.
     pub straight_holds: bool,
@@ -180,7 +180,7 @@ pub fn run_one(
         passed: false,
         failed: None,
         miss: f64::INFINITY,
-        simulation: why,
+        simulation: crate::sim::RunEnd::NotBuilt(why),
         series: Default::default(),
         straight_holds: false,
         straight_failed: None,
@@ -203,7 +203,7 @@ pub fn run_one(
     );
     let missed: Vec<_> = check.checks.iter().filter(|c| judged(c.name) && !c.passed).collect();
     let worst = missed.iter().max_by(|a, b| (-a.margin * weight(a.name)).total_cmp(&(-b.margin * weight(b.name))));
-    let completed = check.simulation == "completed";
+    let completed = check.simulation.completed();
     RunOutcome {
         run,
         sample,

@@ -351,7 +351,7 @@ fn plan_model(
 /// world's).
 pub fn with_worst_bands(mut check: Verification, scenarios: &[Verification]) -> Verification {
     for s in scenarios {
-        check.passed &= s.simulation == "completed";
+        check.passed &= s.simulation.completed();
         for c in s.checks.iter().filter(|c| {
             matches!(
                 c.name,

@@ -132,8 +132,8 @@ pub struct Verification {
     pub steady_tail_depth_error_m: f64,
     /// Tow tension at the end minus the steady tow's, N.
     pub steady_tow_tension_error_n: f64,
-    /// The simulator's status.
-    pub simulation: String,
+    /// How the check's simulation ended.
+    pub simulation: crate::sim::RunEnd,
     /// Check grid: segments and time step, s.
     pub segments: usize,
     /// Time step of the check, s.
@@ -386,10 +386,7 @@ pub fn verify_motion(
         array_off_line_m: array_off_line,
         steady_tail_depth_error_m: tail_err,
         steady_tow_tension_error_n: tow_err,
-        simulation: match &run.failure {
-            None => "completed".into(),
-            Some(f) => format!("failed {f}"),
-        },
+        simulation: crate::sim::RunEnd::of(&run),
         segments,
         time_step_s: dt,
         series: watch.series,

@@ -66,11 +66,32 @@ pub struct ProblemSpec {
     pub uncertainty: Option<super::uncertainty::UncertaintySpec>,
 }
 
+/// What a plan minimises, as a problem file names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObjectiveKind {
+    /// `"min_time"`: the total time.
+    MinTime,
+    /// `"least_effort"`: the control effort over a fixed horizon.
+    LeastEffort,
+}
+
+impl ObjectiveKind {
+    /// From its name in a file; the error says which names there are.
+    fn parse(name: &str) -> Result<Self, String> {
+        match name {
+            "min_time" => Ok(Self::MinTime),
+            "least_effort" => Ok(Self::LeastEffort),
+            other => Err(format!("`{other}` is not known (min_time, least_effort)")),
+        }
+    }
+}
+
 /// The objective: a name, or a name with settings.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct ObjectiveSpec {
     /// `"min_time"` or `"least_effort"`.
-    pub kind: String,
+    pub kind: ObjectiveKind,
     /// Weight of the turn-acceleration regularisation, s (default
     /// [`crate::plan::TURN_ACCEL_WEIGHT`]).
     pub turn_accel_weight: Option<f64>,
@@ -81,7 +102,7 @@ pub struct ObjectiveSpec {
 
 impl Default for ObjectiveSpec {
     fn default() -> Self {
-        Self { kind: "min_time".into(), turn_accel_weight: None, smoothing_budget: None }
+        Self { kind: ObjectiveKind::MinTime, turn_accel_weight: None, smoothing_budget: None }
     }
 }
 
@@ -104,10 +125,14 @@ impl<'de> Deserialize<'de> for ObjectiveSpec {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         use serde::de::Error;
         match serde_json::Value::deserialize(d)? {
-            serde_json::Value::String(kind) => Ok(Self { kind, turn_accel_weight: None, smoothing_budget: None }),
+            serde_json::Value::String(kind) => {
+                let kind = ObjectiveKind::parse(&kind).map_err(D::Error::custom)?;
+                Ok(Self { kind, turn_accel_weight: None, smoothing_budget: None })
+            }
             v @ serde_json::Value::Object(_) => {
                 let o: ObjectiveObject = serde_json::from_value(v).map_err(D::Error::custom)?;
-                Ok(Self { kind: o.kind, turn_accel_weight: o.turn_accel_weight, smoothing_budget: o.smoothing_budget })
+                let kind = ObjectiveKind::parse(&o.kind).map_err(D::Error::custom)?;
+                Ok(Self { kind, turn_accel_weight: o.turn_accel_weight, smoothing_budget: o.smoothing_budget })
             }
             _ => Err(D::Error::custom(
                 "expected \"min_time\", \"least_effort\" or an object {\"kind\", \"turn_accel_weight\", \"smoothing_budget\"}",

@@ -7,7 +7,7 @@ use std::path::Path;
 use super::checks::invalid;
 use time::OffsetDateTime;
 
-use super::problem::{OriginSpec, PlanningEffects, PlanningScenarios, ProblemSpec, SceneRef};
+use super::problem::{ObjectiveKind, OriginSpec, PlanningEffects, PlanningScenarios, ProblemSpec, SceneRef};
 use super::uncertainty::{ScenarioSpec, Uncertainty};
 use super::{Scene, SceneError};
 use crate::disc::Grid;
@@ -258,14 +258,11 @@ impl ProblemSpec {
 
     /// The objective, its turn-acceleration weight and its smoothing budget.
     fn objective(&self) -> Result<(Objective, f64, f64), SceneError> {
-        let objective = match self.objective.kind.as_str() {
-            "min_time" => Objective::MinTime,
-            "least_effort" if self.horizon.min_s == self.horizon.max_s => Objective::LeastEffort,
-            "least_effort" => {
+        let objective = match self.objective.kind {
+            ObjectiveKind::MinTime => Objective::MinTime,
+            ObjectiveKind::LeastEffort if self.horizon.min_s == self.horizon.max_s => Objective::LeastEffort,
+            ObjectiveKind::LeastEffort => {
                 return Err(invalid("horizon", "least_effort needs a fixed horizon: min_s == max_s"));
-            }
-            other => {
-                return Err(invalid("objective", format!("`{other}` is not known (min_time, least_effort)")));
             }
         };
         let turn_accel_weight = self.objective.turn_accel_weight.unwrap_or(plan::TURN_ACCEL_WEIGHT);

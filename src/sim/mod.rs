@@ -11,7 +11,7 @@ pub mod steady;
 pub mod stepper;
 
 pub use driver::{simulate, steady_tow};
-pub use result::{Extremes, Observer, Shape, SimResult, StateView, Status, StepRecord};
+pub use result::{Extremes, Observer, RunEnd, Shape, SimResult, StateView, Status, StepRecord};
 pub use steady::{steady, steady_with_tail_torque, SteadyError};
 pub use stepper::{GenAlpha, Stepper};
 

@@ -198,6 +198,50 @@ pub trait Observer {
     fn on_final(&mut self, _result: &SimResult) {}
 }
 
+/// How a run ended, as a check or an ensemble reports it; written `completed`, or `failed`
+/// with where and why, or why the run could not be built.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunEnd {
+    /// The run reached its end.
+    Completed,
+    /// The run stopped: where and why.
+    Failed(Failure),
+    /// The run could not be built (the reason).
+    NotBuilt(String),
+}
+
+impl RunEnd {
+    /// How `result` ended (an interrupted run counts as failed, without a failure to name).
+    pub fn of(result: &SimResult) -> Self {
+        match &result.failure {
+            None if result.status == Status::Completed => Self::Completed,
+            None => Self::NotBuilt("interrupted".into()),
+            Some(f) => Self::Failed(f.clone()),
+        }
+    }
+
+    /// Whether the run reached its end.
+    pub fn completed(&self) -> bool {
+        *self == Self::Completed
+    }
+}
+
+impl std::fmt::Display for RunEnd {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Completed => f.write_str("completed"),
+            Self::Failed(failure) => write!(f, "failed {failure}"),
+            Self::NotBuilt(why) => f.write_str(why),
+        }
+    }
+}
+
+impl Serialize for RunEnd {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
 /// A failed run's result before its first step: nothing computed yet.
 pub(super) fn empty_result(nodes: usize) -> SimResult {
     SimResult {

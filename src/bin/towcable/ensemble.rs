@@ -226,7 +226,7 @@ fn write_csv(path: &Path, outcomes: &[RunOutcome]) -> Result<(), Box<dyn std::er
         row.push(o.passed.to_string());
         row.push(o.failed.map(|c| c.as_str().to_string()).unwrap_or_default());
         row.push(o.miss.to_string());
-        row.push(o.simulation.clone());
+        row.push(o.simulation.to_string());
         row.push(o.straight_holds.to_string());
         row.push(o.straight_failed.map(|m| m.to_string()).unwrap_or_default());
         row.push(o.straight_miss.to_string());
