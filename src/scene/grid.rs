@@ -2,7 +2,7 @@
 //! and bounded so that a run takes a bounded number of steps and writes a bounded output.
 
 use super::checks::{finite, invalid, non_negative, positive};
-use super::{Scene, SceneError, MAX_OUTPUT_VALUES, MAX_SHAPES, MAX_STEPS};
+use super::{Overrides, Scene, SceneError, MAX_OUTPUT_VALUES, MAX_SHAPES, MAX_STEPS};
 use crate::settings::{default_rho_infinity, SimSettings};
 
 impl Scene {
@@ -13,10 +13,15 @@ impl Scene {
         total: f64,
         sections: usize,
         bending_on: bool,
+        o: &Overrides,
     ) -> Result<(usize, SimSettings), SceneError> {
         let d = &self.discretisation;
         // The field the grid came from names any error about its size.
-        let (segments, grid_field) = match (d.segments, d.nodes, d.segment_length_m) {
+        let grid = match o.segments {
+            Some(n) => (Some(n), None, None),
+            None => (d.segments, d.nodes, d.segment_length_m),
+        };
+        let (segments, grid_field) = match grid {
             (Some(n), None, None) => (n, "discretisation.segments"),
             (None, Some(n), None) => (n.saturating_sub(1), "discretisation.nodes"),
             (None, None, Some(h)) => {

@@ -110,15 +110,23 @@ impl Scene {
 
     /// Validates every value and builds the model, motion and settings.
     pub fn build(&self) -> Result<Setup, SceneError> {
+        self.build_with(&Overrides::default())
+    }
+
+    /// [`Scene::build`] with the grid or the effects taken from elsewhere (a plan's planning
+    /// or check model, a study's row), the scene itself left as it is. An error about them
+    /// names the scene's field they stand for (`discretisation.segments`, `effects[k]`).
+    pub fn build_with(&self, o: &Overrides) -> Result<Setup, SceneError> {
         let water = &self.water;
         positive("water.density_kg_m3", water.density_kg_m3)?;
         positive("water.gravity_m_s2", water.gravity_m_s2)?;
-        let effects = self.effects()?;
+        let listed = o.effects.as_deref().unwrap_or(&self.effects);
+        let effects = effect_set(listed)?;
         let bending_on = effects.contains(&Effect::Bending);
         let torsion_on = effects.contains(&Effect::Torsion);
         let rotary_on = effects.contains(&Effect::RotaryInertia);
         if (torsion_on || rotary_on) && !bending_on {
-            let k = self.effects.iter().position(|e| matches!(e, Effect::Torsion | Effect::RotaryInertia)).unwrap_or(0);
+            let k = listed.iter().position(|e| matches!(e, Effect::Torsion | Effect::RotaryInertia)).unwrap_or(0);
             return Err(invalid(
                 format!("effects[{k}]"),
                 "torsion and rotary_inertia need `bending` (they act on the cable's frame)",
@@ -139,7 +147,7 @@ impl Scene {
         let motion = self.build_motion()?;
         let tow_end = self.tow_end(bending_on)?;
         let total: f64 = sections.iter().map(|s| s.length).sum();
-        let (segments, settings) = self.run_settings(total, sections.len(), bending_on)?;
+        let (segments, settings) = self.run_settings(total, sections.len(), bending_on, o)?;
         let model = CableModel {
             sections,
             drag: Arc::new(Morison),
@@ -156,21 +164,36 @@ impl Scene {
 
     /// The effects the scene asks for, sorted, drag always included.
     pub fn effects(&self) -> Result<Vec<Effect>, SceneError> {
-        let mut out = vec![Effect::Drag];
-        for (k, e) in self.effects.iter().enumerate() {
-            if let Some(first) = self.effects[..k].iter().position(|n| n == e) {
-                return Err(invalid(
-                    format!("effects[{k}]"),
-                    format!("`{}` is listed twice (also effects[{first}])", e.name()),
-                ));
-            }
-            if !out.contains(e) {
-                out.push(*e);
-            }
-        }
-        out.sort();
-        Ok(out)
+        effect_set(&self.effects)
     }
+}
+
+/// What a run built from a scene takes from elsewhere: each given one replaces the scene's.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Overrides {
+    /// Segments of the grid (in place of `discretisation.segments`, `nodes` or
+    /// `segment_length_m`).
+    pub segments: Option<usize>,
+    /// The effects (in place of `effects`).
+    pub effects: Option<Vec<Effect>>,
+}
+
+/// The effects `listed` (a scene's `effects`), sorted, drag always included.
+fn effect_set(listed: &[Effect]) -> Result<Vec<Effect>, SceneError> {
+    let mut out = vec![Effect::Drag];
+    for (k, e) in listed.iter().enumerate() {
+        if let Some(first) = listed[..k].iter().position(|n| n == e) {
+            return Err(invalid(
+                format!("effects[{k}]"),
+                format!("`{}` is listed twice (also effects[{first}])", e.name()),
+            ));
+        }
+        if !out.contains(e) {
+            out.push(*e);
+        }
+    }
+    out.sort();
+    Ok(out)
 }
 
 fn strip_position(msg: &str) -> String {

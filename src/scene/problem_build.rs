@@ -9,7 +9,7 @@ use time::OffsetDateTime;
 
 use super::problem::{ObjectiveKind, OriginSpec, PlanningEffects, PlanningScenarios, ProblemSpec, SceneRef};
 use super::uncertainty::{ScenarioSpec, Uncertainty};
-use super::{Scene, SceneError};
+use super::{Overrides, Scene, SceneError};
 use crate::disc::Grid;
 use crate::model::Effect;
 use crate::plan::export::Origin;
@@ -96,9 +96,9 @@ impl ProblemSpec {
     /// the problem file), the planning, check and scenario models built from the scene.
     pub fn build(&self, scene: &Scene) -> Result<PlanSetup, SceneError> {
         self.validate_settings()?;
-        let planning_scene = self.planning_scene(scene);
-        let setup = planning_scene.build().map_err(|e| self.planning_error(e))?;
-        let scenarios = self.worlds(self.planning.scenarios.listed(), &planning_scene, "its planning scene")?;
+        let planning = self.planning_overrides(scene);
+        let setup = scene.build_with(&planning).map_err(|e| self.planning_error(e))?;
+        let scenarios = self.worlds(self.planning.scenarios.listed(), scene, &planning, "its planning scene")?;
         let (objective, turn_accel_weight, smoothing_budget) = self.objective()?;
         let origin = match &self.origin {
             None => None,
@@ -144,12 +144,12 @@ impl ProblemSpec {
             scenarios,
         };
         problem.scp.validate().map_err(|(field, reason)| invalid(format!("scp.{field}"), reason))?;
-        let check_scene = self.check_scene(scene);
-        let check = check_scene.build().map_err(|e| self.check_error(e))?;
+        let checking = self.check_overrides();
+        let check = scene.build_with(&checking).map_err(|e| self.check_error(e))?;
         let uncertainty = self.uncertainty.clone().unwrap_or_default().validate("uncertainty")?;
         let check_is_full = check.model.is_full();
         let (corners, complete) =
-            self.corners_and_complete(&uncertainty, &start, planning_scene, &check_scene, check_is_full)?;
+            self.corners_and_complete(&uncertainty, &start, scene, planning, &checking, check_is_full)?;
         Ok(PlanSetup {
             problem,
             check_model: check.model,
@@ -162,7 +162,7 @@ impl ProblemSpec {
             origin,
             uncertainty,
             complete,
-            check_scenarios: self.worlds(self.planning.scenarios.listed(), &check_scene, "its check scene")?,
+            check_scenarios: self.worlds(self.planning.scenarios.listed(), scene, &checking, "its check scene")?,
             corners,
         })
     }
@@ -173,31 +173,22 @@ impl ProblemSpec {
         self.verification.segments.unwrap_or(4 * self.planning.segments)
     }
 
-    /// The scene on the planning grid with the planning model's effects.
-    fn planning_scene(&self, scene: &Scene) -> Scene {
-        let mut planning_scene = scene.clone();
-        planning_scene.discretisation.segments = Some(self.planning.segments);
-        planning_scene.discretisation.nodes = None;
-        planning_scene.discretisation.segment_length_m = None;
+    /// The planning grid and the planning model's effects.
+    fn planning_overrides(&self, scene: &Scene) -> Overrides {
         let complete_only = [Effect::Bending, Effect::Torsion, Effect::RotaryInertia];
-        match &self.planning.effects {
-            None => {}
-            Some(PlanningEffects::List(l)) => planning_scene.effects = l.clone(),
-            Some(PlanningEffects::Auto) => planning_scene.effects.retain(|e| !complete_only.contains(e)),
-        }
-        planning_scene
+        let effects = match &self.planning.effects {
+            None => None,
+            Some(PlanningEffects::List(l)) => Some(l.clone()),
+            Some(PlanningEffects::Auto) => {
+                Some(scene.effects.iter().copied().filter(|e| !complete_only.contains(e)).collect())
+            }
+        };
+        Overrides { segments: Some(self.planning.segments), effects }
     }
 
-    /// The scene on the check grid with the check's effects.
-    fn check_scene(&self, scene: &Scene) -> Scene {
-        let mut check_scene = scene.clone();
-        if let Some(e) = &self.verification.effects {
-            check_scene.effects = e.clone();
-        }
-        check_scene.discretisation.segments = Some(self.check_segments());
-        check_scene.discretisation.nodes = None;
-        check_scene.discretisation.segment_length_m = None;
-        check_scene
+    /// The check grid and the check's effects.
+    fn check_overrides(&self) -> Overrides {
+        Overrides { segments: Some(self.check_segments()), effects: self.verification.effects.clone() }
     }
 
     /// A scene's error as a path of this file: inside an inline scene `scene.<path>`; in a
@@ -245,12 +236,18 @@ impl ProblemSpec {
     }
 
     /// Robust planning's worlds, each the scene with its scenario's changes.
-    fn worlds(&self, specs: &[ScenarioSpec], scene: &Scene, at: &str) -> Result<Vec<plan::Scenario>, SceneError> {
+    fn worlds(
+        &self,
+        specs: &[ScenarioSpec],
+        scene: &Scene,
+        o: &Overrides,
+        at: &str,
+    ) -> Result<Vec<plan::Scenario>, SceneError> {
         let mut out = Vec::with_capacity(specs.len());
         for (i, sc) in specs.iter().enumerate() {
             let path = format!("planning.scenarios[{i}]");
             sc.validate(&path)?;
-            let model = sc.sample().apply(scene).build().map_err(|e| invalid(&path, format!("{at}: {e}")))?.model;
+            let model = sc.sample().apply(scene).build_with(o).map_err(|e| invalid(&path, format!("{at}: {e}")))?.model;
             out.push(plan::Scenario { name: sc.name.clone().unwrap_or_else(|| format!("scenario {}", i + 1)), model });
         }
         Ok(out)
@@ -479,8 +476,9 @@ impl ProblemSpec {
         &self,
         uncertainty: &Uncertainty,
         start: &crate::motion::VesselState,
-        mut planning_scene: Scene,
-        check_scene: &Scene,
+        scene: &Scene,
+        mut planning: Overrides,
+        checking: &Overrides,
         check_is_full: bool,
     ) -> Result<(Vec<CornerWorld>, Option<(crate::model::CableModel, Vec<plan::Scenario>)>), SceneError> {
         let corner_specs = match self.planning.scenarios {
@@ -497,25 +495,27 @@ impl ProblemSpec {
             PlanningScenarios::List(_) => Vec::new(),
         };
         let mut corners: Vec<CornerWorld> = self
-            .worlds(&corner_specs, &planning_scene, "its planning scene")?
+            .worlds(&corner_specs, scene, &planning, "its planning scene")?
             .into_iter()
-            .zip(self.worlds(&corner_specs, check_scene, "its check scene")?)
+            .zip(self.worlds(&corner_specs, scene, checking, "its check scene")?)
             .map(|(planning, check)| CornerWorld { planning, check, complete: None })
             .collect();
         let complete = match &self.planning.effects {
             Some(PlanningEffects::Auto) => {
                 if check_is_full {
-                    planning_scene.effects = check_scene.effects.clone();
+                    planning.effects = Some(checking.effects.clone().unwrap_or_else(|| scene.effects.clone()));
                 } else {
-                    planning_scene.effects.push(Effect::Bending);
+                    let mut effects = planning.effects.take().unwrap_or_else(|| scene.effects.clone());
+                    effects.push(Effect::Bending);
+                    planning.effects = Some(effects);
                 }
-                let model = planning_scene.build().map_err(|e| self.planning_error(e))?.model;
-                let complete_corners = self.worlds(&corner_specs, &planning_scene, "its complete planning scene")?;
+                let model = scene.build_with(&planning).map_err(|e| self.planning_error(e))?.model;
+                let complete_corners = self.worlds(&corner_specs, scene, &planning, "its complete planning scene")?;
                 for (c, w) in corners.iter_mut().zip(complete_corners) {
                     c.complete = Some(w);
                 }
                 let listed = self.planning.scenarios.listed();
-                Some((model, self.worlds(listed, &planning_scene, "its complete planning scene")?))
+                Some((model, self.worlds(listed, scene, &planning, "its complete planning scene")?))
             }
             _ => None,
         };
