@@ -45,7 +45,7 @@ impl BandMatrix {
     }
 
     /// Whether `(row, col)` lies inside the band.
-    pub fn in_band(&self, row: usize, col: usize) -> bool {
+    pub(crate) fn in_band(&self, row: usize, col: usize) -> bool {
         row < self.n && col < self.n && row <= col + self.kl && col <= row + self.ku
     }
 

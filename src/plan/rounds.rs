@@ -349,7 +349,7 @@ fn plan_model(
 /// scenarios' worst where one is worse, and passed only if every scenario's simulation
 /// completed too: what a robust plan is judged by (the end conditions are the nominal
 /// world's).
-pub fn with_worst_bands(mut check: Verification, scenarios: &[Verification]) -> Verification {
+pub(crate) fn with_worst_bands(mut check: Verification, scenarios: &[Verification]) -> Verification {
     for s in scenarios {
         check.passed &= s.simulation.completed();
         for c in s.checks.iter().filter(|c| {

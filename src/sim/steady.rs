@@ -41,7 +41,7 @@ impl From<NewtonError> for SteadyError {
 }
 
 /// An approximate steady state by marching the discrete force balance from the tail up.
-pub fn march_from_tail(model: &CableModel, disc: &Discretisation, tow_velocity: Vector3<f64>) -> Vec<f64> {
+pub(crate) fn march_from_tail(model: &CableModel, disc: &Discretisation, tow_velocity: Vector3<f64>) -> Vec<f64> {
     let nv = disc.nv;
     let n_nodes = disc.grid.nodes();
     let mut y = vec![0.0; disc.n()];
@@ -171,7 +171,7 @@ fn arc(a: &Vector3<f64>, b: &Vector3<f64>) -> Quat<f64> {
 
 /// Frames along the cable from tangents, by parallel transport from a frame whose third axis is
 /// the first tangent (so the frames carry no twist).
-pub fn frames_from_tangents(tangents: &[Vector3<f64>]) -> Vec<[f64; 4]> {
+pub(crate) fn frames_from_tangents(tangents: &[Vector3<f64>]) -> Vec<[f64; 4]> {
     let z = Vector3::new(0.0, 0.0, 1.0);
     let q0 = tangents[0];
     let mut p = if q0.dot(&z) > -0.5 { arc(&z, &q0) } else { arc(&-z, &q0).mul(Quat([0.0, 1.0, 0.0, 0.0])) };

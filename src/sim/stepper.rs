@@ -33,7 +33,7 @@ pub struct GenAlpha {
 
 impl GenAlpha {
     /// Second-order parameters for a high-frequency spectral radius `rho` in [0, 1].
-    pub fn from_rho(rho: f64) -> Self {
+    pub(crate) fn from_rho(rho: f64) -> Self {
         let alpha_m = 0.5 * (3.0 - rho) / (1.0 + rho);
         let alpha_f = 1.0 / (1.0 + rho);
         Self { alpha_m, alpha_f, gamma: 0.5 + alpha_m - alpha_f }
@@ -44,7 +44,7 @@ impl GenAlpha {
     /// equations: `Ydot = ydot_n + alpha_m (ydot_(n+1) - ydot_n)` must be the derivative at
     /// the state's level `t_n + alpha_f h`, so the lag is `alpha_f - alpha_m` (= `1/2 - gamma`,
     /// which is what makes the constant step second order).
-    pub fn rate_lag(&self) -> f64 {
+    pub(crate) fn rate_lag(&self) -> f64 {
         self.alpha_f - self.alpha_m
     }
 
@@ -56,7 +56,7 @@ impl GenAlpha {
     /// steps alternating 2 and 4 s: 0.080 m, and 0.027 m with steps half as long (2.9x); shifted,
     /// 0.059 m and 0.015 m (4.0x, the second order of a constant step). The second derivative
     /// is taken from the two rates.
-    pub fn shift_rates(&self, ydot: &[f64], ydot_before: &[f64], h_before: f64, h: f64, out: &mut [f64]) {
+    pub(crate) fn shift_rates(&self, ydot: &[f64], ydot_before: &[f64], h_before: f64, h: f64, out: &mut [f64]) {
         let c = self.rate_lag() * (h - h_before) / h_before;
         for ((o, a), b) in out.iter_mut().zip(ydot).zip(ydot_before) {
             *o = a + c * (a - b);

@@ -42,7 +42,7 @@ pub struct SweepPoint {
 }
 
 /// The maneuver of a sweep point.
-pub fn point_scene(scene: &Scene, speed: f64, rate: f64) -> Scene {
+pub(crate) fn point_scene(scene: &Scene, speed: f64, rate: f64) -> Scene {
     let mut s = scene.clone();
     let start =
         s.tow_point.start.clone().unwrap_or(StartSpec { x_m: 0.0, y_m: 0.0, heading_deg: 0.0, speed_m_s: speed });

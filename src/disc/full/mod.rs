@@ -178,7 +178,7 @@ impl FullDiscretisation {
     }
 
     /// Offset of cell `i`'s moment unknowns.
-    pub fn cell_offset(&self, i: usize) -> usize {
+    pub(crate) fn cell_offset(&self, i: usize) -> usize {
         self.node_offset(i) + self.lay.nv
     }
 
@@ -283,7 +283,7 @@ impl FullDiscretisation {
     }
 
     /// Stretch of cell `i`.
-    pub fn cell_stretch(&self, sec: &SectionModel, y: &[f64], i: usize) -> f64 {
+    pub(crate) fn cell_stretch(&self, sec: &SectionModel, y: &[f64], i: usize) -> f64 {
         let t = 0.5 * (self.tension(y, i) + self.tension(y, i + 1));
         1.0 + strain_and_rates(sec, t, self.cell_moment(y, i)[2]).0 .0
     }
