@@ -428,3 +428,67 @@ fn in_a_cross_current_the_array_ends_on_its_line_and_the_vessel_flies_the_feathe
     assert!(check.offset_error_m < 0.1, "{}", check.offset_error_m);
     assert!(check.array_off_line_m < 10.0 + 1.0, "the array ends on its line: {}", check.array_off_line_m);
 }
+
+/// Each input that used to slip through is refused, naming its full path in the file: a zero
+/// or negative check step (zero hung the planner), a negative margin, a bad value inside an
+/// inline scene, a planning grid of no segments, a mass whose products overflow.
+#[test]
+fn the_inputs_that_slipped_through_are_refused_by_their_full_path() {
+    let read = |f: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(format!("{}/problems/{f}", env!("CARGO_MANIFEST_DIR"))).unwrap())
+            .unwrap()
+    };
+    let mut base = read("line-turn.json");
+    let mut scene = read("steady-tow.json");
+    scene.as_object_mut().unwrap().remove("$schema");
+    base["scene"] = scene;
+    let refused = |change: &dyn Fn(&mut serde_json::Value)| -> String {
+        let mut v = base.clone();
+        change(&mut v);
+        let built = ProblemSpec::from_json(&v.to_string(), std::path::Path::new("."))
+            .and_then(|(spec, scene)| spec.build(&scene).map(|_| ()));
+        match built {
+            Err(SceneError::Invalid { path, .. }) | Err(SceneError::Schema { path, .. }) => path,
+            other => panic!("not refused: {other:?}"),
+        }
+    };
+    assert_eq!(refused(&|v| v["verification"]["time_step_s"] = 0.0.into()), "verification.time_step_s");
+    assert_eq!(refused(&|v| v["verification"]["time_step_s"] = (-1.0).into()), "verification.time_step_s");
+    assert_eq!(refused(&|v| v["verification"]["margin_m"] = (-1.0).into()), "verification.margin_m");
+    assert_eq!(refused(&|v| v["verification"]["rounds"] = 0.into()), "verification.rounds");
+    assert_eq!(refused(&|v| v["verification"]["segments"] = 0.into()), "verification.segments");
+    assert_eq!(
+        refused(&|v| v["scene"]["cable"]["sections"][0]["length_m"] = (-5.0).into()),
+        "scene.cable.sections[0].length_m"
+    );
+    assert_eq!(refused(&|v| v["planning"]["segments"] = 0.into()), "planning.segments");
+    assert_eq!(refused(&|v| v["planning"]["steps"] = 100_000.into()), "planning.steps");
+    assert_eq!(
+        refused(&|v| v["scene"]["cable"]["sections"][0]["mass_kg_m"] = 1e300.into()),
+        "scene.cable.sections[0].mass_kg_m"
+    );
+    assert_eq!(refused(&|v| v["horizon"]["max_s"] = 1e9.into()), "horizon.max_s");
+}
+
+/// A run built with overrides is the run of the scene patched with them: the planning and
+/// check models come from the scene as it is.
+#[test]
+fn a_scene_built_with_overrides_is_the_scene_patched_with_them() {
+    use towcable::model::Effect;
+    use towcable::scene::{Overrides, Scene};
+    let scene = Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/steady-tow.json")).unwrap();
+    let effects = vec![Effect::AddedMass, Effect::Bending];
+    let built = scene.build_with(&Overrides { segments: Some(26), effects: Some(effects.clone()) }).unwrap();
+    let mut patched = scene.clone();
+    patched.discretisation.segments = Some(26);
+    patched.discretisation.nodes = None;
+    patched.discretisation.segment_length_m = None;
+    patched.effects = effects;
+    let expected = patched.build().unwrap();
+    assert_eq!((built.segments, &built.model.effects), (expected.segments, &expected.model.effects));
+    assert_eq!(built.model.sections, expected.model.sections);
+    assert_eq!(built.settings.rho_infinity, expected.settings.rho_infinity);
+    // An override's error names the scene field it stands for.
+    let e = scene.build_with(&Overrides { segments: Some(1), effects: None }).unwrap_err();
+    assert_eq!(e.path(), "discretisation.segments");
+}
