@@ -78,11 +78,11 @@ pub enum ObjectiveKind {
 
 impl ObjectiveKind {
     /// From its name in a file; the error says which names there are.
-    fn parse(name: &str) -> Result<Self, String> {
+    fn parse<E: serde::de::Error>(name: &str) -> Result<Self, E> {
         match name {
             "min_time" => Ok(Self::MinTime),
             "least_effort" => Ok(Self::LeastEffort),
-            other => Err(format!("`{other}` is not known (min_time, least_effort)")),
+            other => Err(E::custom(format!("`{other}` is not known (min_time, least_effort)"))),
         }
     }
 }
@@ -126,12 +126,12 @@ impl<'de> Deserialize<'de> for ObjectiveSpec {
         use serde::de::Error;
         match serde_json::Value::deserialize(d)? {
             serde_json::Value::String(kind) => {
-                let kind = ObjectiveKind::parse(&kind).map_err(D::Error::custom)?;
+                let kind = ObjectiveKind::parse(&kind)?;
                 Ok(Self { kind, turn_accel_weight: None, smoothing_budget: None })
             }
             v @ serde_json::Value::Object(_) => {
                 let o: ObjectiveObject = serde_json::from_value(v).map_err(D::Error::custom)?;
-                let kind = ObjectiveKind::parse(&o.kind).map_err(D::Error::custom)?;
+                let kind = ObjectiveKind::parse(&o.kind)?;
                 Ok(Self { kind, turn_accel_weight: o.turn_accel_weight, smoothing_budget: o.smoothing_budget })
             }
             _ => Err(D::Error::custom(
