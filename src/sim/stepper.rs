@@ -56,7 +56,7 @@ impl GenAlpha {
     /// steps alternating 2 and 4 s: 0.080 m, and 0.027 m with steps half as long (2.9x); shifted,
     /// 0.059 m and 0.015 m (4.0x, the second order of a constant step). The second derivative
     /// is taken from the two rates.
-    pub(crate) fn shift_rates(&self, ydot: &[f64], ydot_before: &[f64], h_before: f64, h: f64, out: &mut [f64]) {
+    pub fn shift_rates(&self, ydot: &[f64], ydot_before: &[f64], h_before: f64, h: f64, out: &mut [f64]) {
         let c = self.rate_lag() * (h - h_before) / h_before;
         for ((o, a), b) in out.iter_mut().zip(ydot).zip(ydot_before) {
             *o = a + c * (a - b);
