@@ -52,7 +52,7 @@ impl Naive {
 }
 
 /// The vessel at the start, at no less than the least speed.
-pub fn start_state(problem: &PlanProblem) -> VesselState {
+pub(crate) fn start_state(problem: &PlanProblem) -> VesselState {
     VesselState { speed: problem.start.speed.max(problem.limits.speed_m_s[0]), ..problem.start }
 }
 

@@ -270,7 +270,7 @@ impl Observer for BandWatch {
 /// in `model`'s world, on a grid of `segments` (the simulator's initial steady tow; no time
 /// is stepped): whether that world's straight run before or after a maneuver can keep them
 /// at all. `Err`: the steady tow failed, and why.
-pub fn straight_checks(
+pub(crate) fn straight_checks(
     problem: &PlanProblem,
     model: &CableModel,
     segments: usize,
@@ -331,7 +331,7 @@ pub fn verify_with(
 /// The checks of [`verify_with`] for any tow-point motion over `duration`: what a plan's check
 /// scene gives, also in a perturbed world (the Monte Carlo ensemble, [`crate::ensemble`]).
 #[allow(clippy::too_many_arguments)]
-pub fn verify_motion(
+pub(crate) fn verify_motion(
     motion: &dyn TowMotion,
     duration: f64,
     problem: &PlanProblem,

@@ -226,7 +226,7 @@ pub const MAX_FILE_BYTES: u64 = 16 << 20;
 
 /// Reads a file of at most [`MAX_FILE_BYTES`] (a device or a runaway file is refused, not read
 /// until memory runs out).
-pub fn read_capped(p: &Path) -> Result<String, SceneError> {
+pub(crate) fn read_capped(p: &Path) -> Result<String, SceneError> {
     use std::io::Read;
     let io = |source| SceneError::Io { path: p.display().to_string(), source };
     let mut text = String::new();
@@ -246,7 +246,7 @@ pub fn read_capped(p: &Path) -> Result<String, SceneError> {
 /// Parses one JSON document into `T` with the path of any error: a leading byte-order mark is
 /// skipped, anything after the document is refused, and a struct accepts only an object (not
 /// the positional array serde would take).
-pub fn parse_document<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SceneError> {
+pub(crate) fn parse_document<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, SceneError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let de = &mut serde_json::Deserializer::from_str(text);
     // serde_json reports some shape errors in valid JSON as syntax errors (an enum given null,
