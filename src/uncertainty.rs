@@ -6,6 +6,8 @@ use rand_chacha::rand_core::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
+use crate::model::{AddedMassLaw, CableModel, CurrentProfile, Morison, TailModel};
+
 /// A validated spread.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub enum Spread {
@@ -188,5 +190,48 @@ impl Spread {
 
     pub(crate) fn is_exact(&self) -> bool {
         self.corner_values().len() == 1
+    }
+}
+
+impl Sample {
+    /// The world this sample describes, from `model`'s: drag, added mass and weight scaled,
+    /// the current scaled, replaced by a uniform one or with the forecast's error added. The
+    /// vessel's errors (speed, cross track, heading) are the motion's, not the model's: a
+    /// robust plan's scenarios have none. The same numbers, operation for operation, as the
+    /// scene with the sample applied, built again.
+    pub fn world(&self, model: &CableModel) -> CableModel {
+        let mut m = model.clone();
+        for sec in &mut m.sections {
+            sec.hydro.cn *= self.drag_scale;
+            sec.hydro.ct *= self.drag_scale;
+            sec.hydro.ca *= self.added_mass_scale;
+            sec.weight *= self.weight_scale;
+            if sec.added_mass.is_some() {
+                sec.added_mass = Some(Morison.added_mass(&sec.hydro));
+            }
+        }
+        if let TailModel::Drogue { drag_area, drag_factor, weight, .. } = &mut m.tail {
+            *drag_area *= self.drag_scale;
+            *drag_factor = 0.5 * m.density * *drag_area;
+            *weight *= self.weight_scale;
+        }
+        let mut points: Vec<(f64, [f64; 2])> =
+            m.current.points().iter().map(|&(d, v)| (d, v.map(|x| x * self.current_scale))).collect();
+        if self.current_speed_m_s != 0.0 {
+            let th = self.current_direction_deg.to_radians();
+            points = vec![(0.0, [self.current_speed_m_s * th.sin(), self.current_speed_m_s * th.cos()])];
+        }
+        if self.current_error_m_s != 0.0 {
+            let th = self.current_error_direction_deg.to_radians();
+            let e = [self.current_error_m_s * th.sin(), self.current_error_m_s * th.cos()];
+            if points.is_empty() {
+                points = vec![(0.0, [0.0, 0.0])];
+            }
+            for (_, v) in &mut points {
+                *v = [v[0] + e[0], v[1] + e[1]];
+            }
+        }
+        m.current = CurrentProfile::new(points);
+        m
     }
 }

@@ -342,3 +342,43 @@ fn the_shipped_robust_plan_holds_its_bands_in_95_percent_of_200_worlds_and_the_n
     // Robustness costs time, a little.
     assert!(t_robust > t_nominal && t_robust < 1.05 * t_nominal, "{t_robust} against {t_nominal}");
 }
+
+/// A robust plan's world built from the core model is, number for number, the scene with the
+/// scenario applied and built again: drag, added mass, weight, the drogue and the current.
+#[test]
+fn a_scenario_world_from_the_model_is_the_rebuilt_scene() {
+    use towcable::scene::uncertainty::ScenarioSpec;
+    let mut scene = towcable::Scene::reference_tow();
+    scene.water.current = vec![
+        towcable::scene::CurrentPoint { depth_m: 0.0, velocity_m_s: [0.1, -0.05] },
+        towcable::scene::CurrentPoint { depth_m: 200.0, velocity_m_s: [0.03, 0.02] },
+    ];
+    let base = scene.build().unwrap().model;
+    for sc in [
+        ScenarioSpec {
+            drag_scale: Some(1.1),
+            added_mass_scale: Some(0.8),
+            weight_scale: Some(0.9),
+            ..Default::default()
+        },
+        ScenarioSpec {
+            current_scale: Some(1.3),
+            current_error_m_s: 0.1,
+            current_error_direction_deg: 45.0,
+            ..Default::default()
+        },
+        ScenarioSpec {
+            current_speed_m_s: 0.2,
+            current_direction_deg: 270.0,
+            drag_scale: Some(0.9),
+            ..Default::default()
+        },
+    ] {
+        let sample = sc.sample();
+        let rebuilt = sample.apply(&scene).build().unwrap().model;
+        let world = sample.world(&base);
+        assert_eq!(world.sections, rebuilt.sections, "{sc:?}");
+        assert_eq!(world.tail, rebuilt.tail, "{sc:?}");
+        assert_eq!(world.current, rebuilt.current, "{sc:?}");
+    }
+}

@@ -234,7 +234,7 @@ impl Discretisation {
                     }
                 }
             }
-            TailModel::Drogue { drag_factor, weight, mass } => {
+            TailModel::Drogue { drag_factor, weight, mass, .. } => {
                 res[row] = 0.5 * (qn.norm_squared() - 1.0);
                 let q = self.q(y_mid, nn);
                 let t = self.tension(y_mid, nn);

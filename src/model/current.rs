@@ -15,6 +15,11 @@ impl CurrentProfile {
         Self { points }
     }
 
+    /// The profile's `(depth, [east, north])` points.
+    pub fn points(&self) -> &[(f64, [f64; 2])] {
+        &self.points
+    }
+
     /// True when there is no current anywhere.
     pub fn is_still(&self) -> bool {
         self.points.iter().all(|(_, v)| v[0] == 0.0 && v[1] == 0.0)

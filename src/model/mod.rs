@@ -171,6 +171,8 @@ pub enum TailModel {
     Free,
     /// A drogue or tow body: a point with quadratic drag, weight in water and mass.
     Drogue {
+        /// `Cd A`, m^2.
+        drag_area: f64,
         /// `0.5 rho Cd A`, kg/m: drag force is `-k |U| U`.
         drag_factor: f64,
         /// Weight in water, N.

@@ -99,6 +99,7 @@ impl Scene {
                 at_most("tail.drogue.weight_in_water_n", d.weight_in_water_n.abs(), MAX_DROGUE_N)?;
                 at_most("tail.drogue.mass_kg", d.mass_kg, MAX_DROGUE_KG)?;
                 TailModel::Drogue {
+                    drag_area: d.drag_area_m2,
                     drag_factor: 0.5 * water.density_kg_m3 * d.drag_area_m2,
                     weight: d.weight_in_water_n,
                     mass: d.mass_kg,

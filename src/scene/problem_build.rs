@@ -11,7 +11,7 @@ use super::problem::{ObjectiveKind, OriginSpec, PlanningEffects, PlanningScenari
 use super::uncertainty::{ScenarioSpec, Uncertainty};
 use super::{Overrides, Scene, SceneError};
 use crate::disc::Grid;
-use crate::model::Effect;
+use crate::model::{CableModel, Effect};
 use crate::plan::export::Origin;
 use crate::plan::{
     self, Bands, CornerWorld, DepthBand, Goal, Objective, PlanProblem, PlanSetup, ScpSettings, VesselLimits,
@@ -98,7 +98,7 @@ impl ProblemSpec {
         self.validate_settings()?;
         let planning = self.planning_overrides(scene);
         let setup = scene.build_with(&planning).map_err(|e| self.planning_error(e))?;
-        let scenarios = self.worlds(self.planning.scenarios.listed(), scene, &planning, "its planning scene")?;
+        let scenarios = self.worlds(self.planning.scenarios.listed(), &setup.model)?;
         let (objective, turn_accel_weight, smoothing_budget) = self.objective()?;
         let origin = match &self.origin {
             None => None,
@@ -147,9 +147,10 @@ impl ProblemSpec {
         let checking = self.check_overrides();
         let check = scene.build_with(&checking).map_err(|e| self.check_error(e))?;
         let uncertainty = self.uncertainty.clone().unwrap_or_default().validate("uncertainty")?;
-        let check_is_full = check.model.is_full();
+        let check_scenarios = self.worlds(self.planning.scenarios.listed(), &check.model)?;
+        let worlds = [&problem.model, &check.model];
         let (corners, complete) =
-            self.corners_and_complete(&uncertainty, &start, scene, planning, &checking, check_is_full)?;
+            self.corners_and_complete(&uncertainty, &start, scene, planning, &checking, worlds)?;
         Ok(PlanSetup {
             problem,
             check_model: check.model,
@@ -162,7 +163,7 @@ impl ProblemSpec {
             origin,
             uncertainty,
             complete,
-            check_scenarios: self.worlds(self.planning.scenarios.listed(), scene, &checking, "its check scene")?,
+            check_scenarios,
             corners,
         })
     }
@@ -235,19 +236,13 @@ impl ProblemSpec {
         }
     }
 
-    /// Robust planning's worlds, each the scene with its scenario's changes.
-    fn worlds(
-        &self,
-        specs: &[ScenarioSpec],
-        scene: &Scene,
-        o: &Overrides,
-        at: &str,
-    ) -> Result<Vec<plan::Scenario>, SceneError> {
+    /// Robust planning's worlds, each `base` (the planning or the check model) with its
+    /// scenario's changes.
+    fn worlds(&self, specs: &[ScenarioSpec], base: &CableModel) -> Result<Vec<plan::Scenario>, SceneError> {
         let mut out = Vec::with_capacity(specs.len());
         for (i, sc) in specs.iter().enumerate() {
-            let path = format!("planning.scenarios[{i}]");
-            sc.validate(&path)?;
-            let model = sc.sample().apply(scene).build_with(o).map_err(|e| invalid(&path, format!("{at}: {e}")))?.model;
+            sc.validate(&format!("planning.scenarios[{i}]"))?;
+            let model = sc.sample().world(base);
             out.push(plan::Scenario { name: sc.name.clone().unwrap_or_else(|| format!("scenario {}", i + 1)), model });
         }
         Ok(out)
@@ -479,8 +474,8 @@ impl ProblemSpec {
         scene: &Scene,
         mut planning: Overrides,
         checking: &Overrides,
-        check_is_full: bool,
-    ) -> Result<(Vec<CornerWorld>, Option<(crate::model::CableModel, Vec<plan::Scenario>)>), SceneError> {
+        [planning_model, check_model]: [&CableModel; 2],
+    ) -> Result<(Vec<CornerWorld>, Option<(CableModel, Vec<plan::Scenario>)>), SceneError> {
         let corner_specs = match self.planning.scenarios {
             PlanningScenarios::Auto => {
                 let c = uncertainty.corners(start.speed.max(self.goal.speed_m_s))?;
@@ -495,14 +490,14 @@ impl ProblemSpec {
             PlanningScenarios::List(_) => Vec::new(),
         };
         let mut corners: Vec<CornerWorld> = self
-            .worlds(&corner_specs, scene, &planning, "its planning scene")?
+            .worlds(&corner_specs, planning_model)?
             .into_iter()
-            .zip(self.worlds(&corner_specs, scene, checking, "its check scene")?)
+            .zip(self.worlds(&corner_specs, check_model)?)
             .map(|(planning, check)| CornerWorld { planning, check, complete: None })
             .collect();
         let complete = match &self.planning.effects {
             Some(PlanningEffects::Auto) => {
-                if check_is_full {
+                if check_model.is_full() {
                     planning.effects = Some(checking.effects.clone().unwrap_or_else(|| scene.effects.clone()));
                 } else {
                     let mut effects = planning.effects.take().unwrap_or_else(|| scene.effects.clone());
@@ -510,12 +505,13 @@ impl ProblemSpec {
                     planning.effects = Some(effects);
                 }
                 let model = scene.build_with(&planning).map_err(|e| self.planning_error(e))?.model;
-                let complete_corners = self.worlds(&corner_specs, scene, &planning, "its complete planning scene")?;
+                let complete_corners = self.worlds(&corner_specs, &model)?;
                 for (c, w) in corners.iter_mut().zip(complete_corners) {
                     c.complete = Some(w);
                 }
                 let listed = self.planning.scenarios.listed();
-                Some((model, self.worlds(listed, scene, &planning, "its complete planning scene")?))
+                let scenarios = self.worlds(listed, &model)?;
+                Some((model, scenarios))
             }
             _ => None,
         };
