@@ -210,9 +210,8 @@ impl Sample {
                 sec.added_mass = Some(Morison.added_mass(&sec.hydro));
             }
         }
-        if let TailModel::Drogue { drag_area, drag_factor, weight, .. } = &mut m.tail {
+        if let TailModel::Drogue { drag_area, weight, .. } = &mut m.tail {
             *drag_area *= self.drag_scale;
-            *drag_factor = 0.5 * m.density * *drag_area;
             *weight *= self.weight_scale;
         }
         let mut points: Vec<(f64, [f64; 2])> =

@@ -234,7 +234,8 @@ impl Discretisation {
                     }
                 }
             }
-            TailModel::Drogue { drag_factor, weight, mass, .. } => {
+            TailModel::Drogue { drag_area, weight, mass } => {
+                let drag_factor = model.drogue_drag_factor(drag_area);
                 res[row] = 0.5 * (qn.norm_squared() - 1.0);
                 let q = self.q(y_mid, nn);
                 let t = self.tension(y_mid, nn);

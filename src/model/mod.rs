@@ -171,10 +171,9 @@ pub enum TailModel {
     Free,
     /// A drogue or tow body: a point with quadratic drag, weight in water and mass.
     Drogue {
-        /// `Cd A`, m^2.
+        /// `Cd A`, m^2: drag force is `-k |U| U` with `k = 0.5 rho Cd A` (see
+        /// [`CableModel::drogue_drag_factor`]).
         drag_area: f64,
-        /// `0.5 rho Cd A`, kg/m: drag force is `-k |U| U`.
-        drag_factor: f64,
         /// Weight in water, N.
         weight: f64,
         /// Mass including any added mass, kg.
@@ -206,6 +205,11 @@ pub struct CableModel {
 }
 
 impl CableModel {
+    /// A drogue's `k = 0.5 rho Cd A`, kg/m, for its drag area `Cd A`.
+    pub fn drogue_drag_factor(&self, drag_area: f64) -> f64 {
+        0.5 * self.density * drag_area
+    }
+
     /// Total unstretched length, m.
     pub fn length(&self) -> f64 {
         self.sections.iter().map(|s| s.length).sum()

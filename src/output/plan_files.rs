@@ -39,3 +39,17 @@ pub fn write_plan(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A plan's files are among the files a new run clears, so a directory never mixes two
+    /// plans' results.
+    #[test]
+    fn a_plans_files_are_cleared_by_a_new_run() {
+        for f in PLAN_FILES.iter().chain(&ORIGIN_FILES) {
+            assert!(super::super::RUN_FILES.contains(f), "{f} is not in RUN_FILES");
+        }
+    }
+}

@@ -4,24 +4,19 @@
 use super::TrustRegionSettings;
 
 /// The trust region's weight and the rules that move it.
-pub(super) struct TrustRegion {
+pub(super) struct TrustRegion<'a> {
     /// The weight `w_tr` on `|d / scale|^2`.
     pub weight: f64,
     /// The weight each run of the loop starts from, and the least a stationary point is
     /// judged at.
     initial: f64,
-    settings: TrustRegionSettings,
+    settings: &'a TrustRegionSettings,
 }
 
-impl TrustRegion {
-    /// A trust region at `initial` weight.
-    pub(super) fn new(initial: f64, settings: TrustRegionSettings) -> Self {
+impl<'a> TrustRegion<'a> {
+    /// A trust region at `initial` weight, moved by `settings`.
+    pub(super) fn new(initial: f64, settings: &'a TrustRegionSettings) -> Self {
         Self { weight: initial, initial, settings }
-    }
-
-    /// The rules.
-    pub(super) fn settings(&self) -> &TrustRegionSettings {
-        &self.settings
     }
 
     /// Back to the initial weight (a new run of the loop).
@@ -41,7 +36,7 @@ impl TrustRegion {
 
     /// A step accepted at fraction `alpha` that achieved `ratio` of its predicted gain.
     pub(super) fn accepted(&mut self, alpha: f64, ratio: f64) {
-        let tr = &self.settings;
+        let tr = self.settings;
         if alpha < 1.0 || ratio < tr.poor_ratio {
             self.weight *= tr.tighten;
         } else if ratio > tr.good_ratio {

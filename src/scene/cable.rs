@@ -88,7 +88,6 @@ impl Scene {
 
     /// The tail: free, or a drogue.
     pub(super) fn tail(&self) -> Result<TailModel, SceneError> {
-        let water = &self.water;
         Ok(match &self.tail {
             TailSpec::Free => TailModel::Free,
             TailSpec::Drogue(d) => {
@@ -98,12 +97,7 @@ impl Scene {
                 at_most("tail.drogue.drag_area_m2", d.drag_area_m2, MAX_DROGUE_AREA_M2)?;
                 at_most("tail.drogue.weight_in_water_n", d.weight_in_water_n.abs(), MAX_DROGUE_N)?;
                 at_most("tail.drogue.mass_kg", d.mass_kg, MAX_DROGUE_KG)?;
-                TailModel::Drogue {
-                    drag_area: d.drag_area_m2,
-                    drag_factor: 0.5 * water.density_kg_m3 * d.drag_area_m2,
-                    weight: d.weight_in_water_n,
-                    mass: d.mass_kg,
-                }
+                TailModel::Drogue { drag_area: d.drag_area_m2, weight: d.weight_in_water_n, mass: d.mass_kg }
             }
         })
     }

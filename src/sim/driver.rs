@@ -195,7 +195,6 @@ pub fn simulate(
         motion,
         settings,
         stepper,
-        nodes,
         result,
         ydot_shifted: vec![0.0; y.len()],
         y,
@@ -204,7 +203,6 @@ pub fn simulate(
         ydot_new: vec![0.0; n],
         t: 0.0,
         h: dt,
-        dt,
         proposed: dt,
         min_tension: rec.min_tension,
         t_ref,
@@ -226,7 +224,6 @@ struct Run<'a> {
     settings: &'a SimSettings,
     stepper: Stepper<'a>,
     disc: AnyDisc,
-    nodes: usize,
     result: SimResult,
     y: Vec<f64>,
     ydot: Vec<f64>,
@@ -236,8 +233,6 @@ struct Run<'a> {
     t: f64,
     /// The step being tried.
     h: f64,
-    /// The scene's time step.
-    dt: f64,
     /// The error control's proposed next step (the scene's step without it).
     proposed: f64,
     min_tension: f64,
@@ -259,7 +254,7 @@ impl Run<'_> {
     /// interrupted.
     fn steps(&mut self, observers: &mut [&mut dyn Observer]) -> bool {
         let settings = self.settings;
-        let dt = self.dt;
+        let dt = settings.time_step;
         let n_steps = (settings.duration / dt - 1e-9).ceil().max(0.0) as usize;
         // The next output time, counted from the interval (a sum of tiny intervals would never
         // reach the run's time).
@@ -323,9 +318,10 @@ impl Run<'_> {
     /// or accepts it (and moves the target to where it landed). The Newton iterations it took,
     /// or [`Stopped`] (the failure recorded, its iterations counted).
     fn advance(&mut self, t_target: f64) -> Result<usize, Stopped> {
-        let (model, motion, settings, dt) = (self.model, self.motion, self.settings, self.dt);
+        let (model, motion, settings) = (self.model, self.motion, self.settings);
+        let dt = settings.time_step;
         let disc = &self.disc;
-        let nodes = self.nodes;
+        let nodes = disc.grid().nodes();
         let result = &mut self.result;
         // A step cut for Newton's sake grows back to the error control's proposal.
         let planned = self.proposed;

@@ -206,16 +206,18 @@ pub enum RunEnd {
     Completed,
     /// The run stopped: where and why.
     Failed(Failure),
+    /// An observer stopped the run before its end.
+    Interrupted,
     /// The run could not be built (the reason).
     NotBuilt(String),
 }
 
 impl RunEnd {
-    /// How `result` ended (an interrupted run counts as failed, without a failure to name).
+    /// How `result` ended.
     pub fn of(result: &SimResult) -> Self {
         match &result.failure {
-            None if result.status == Status::Completed => Self::Completed,
-            None => Self::NotBuilt("interrupted".into()),
+            None if result.status == Status::Interrupted => Self::Interrupted,
+            None => Self::Completed,
             Some(f) => Self::Failed(f.clone()),
         }
     }
@@ -231,6 +233,7 @@ impl std::fmt::Display for RunEnd {
         match self {
             Self::Completed => f.write_str("completed"),
             Self::Failed(failure) => write!(f, "failed {failure}"),
+            Self::Interrupted => f.write_str("interrupted"),
             Self::NotBuilt(why) => f.write_str(why),
         }
     }

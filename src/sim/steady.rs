@@ -77,7 +77,8 @@ fn march_once(model: &CableModel, grid: &Grid, u: Vector3<f64>, z: &[f64], nv: u
     };
     let down = Vector3::new(0.0, 0.0, -1.0);
     let (mut q_b, mut t_b, free) = match model.tail {
-        TailModel::Drogue { drag_factor, weight, .. } => {
+        TailModel::Drogue { drag_area, weight, .. } => {
+            let drag_factor = model.drogue_drag_factor(drag_area);
             let (uc, _) = model.current.at_height(z[nn]);
             let (drag, _) = drogue_drag(drag_factor, &(u - uc));
             let f = drag - Vector3::new(0.0, 0.0, weight);

@@ -178,7 +178,8 @@ impl FullDiscretisation {
                 let n = self.node(yn, model);
                 out[..3].copy_from_slice(&n.f.0);
             }
-            TailModel::Drogue { drag_factor, weight, mass, .. } => {
+            TailModel::Drogue { drag_area, weight, mass } => {
+                let drag_factor = model.drogue_drag_factor(drag_area);
                 let (m, d) = (self.node(ym, model), self.node(yd, model));
                 let force = m.p.rotate(m.f);
                 let (uc, duc) = model.current.at_height(m.z.val());

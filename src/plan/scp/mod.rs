@@ -51,7 +51,7 @@ pub struct Planner<'a> {
     rows: Constraints<'a>,
     /// The objective in its phase.
     cost: Cost<'a>,
-    trust: TrustRegion,
+    trust: TrustRegion<'a>,
     reference: Reference,
     merit: f64,
     /// The least time found (or, for a warm start, given), once smoothing started from it.
@@ -172,7 +172,7 @@ impl<'a> Planner<'a> {
             reference: worlds.start(),
             rows: Constraints::new(problem, kind_scale, steady_depths, lines),
             cost: Cost::new(problem),
-            trust: TrustRegion::new(problem.scp.trust_weight, problem.scp.trust_region.clone()),
+            trust: TrustRegion::new(problem.scp.trust_weight, &problem.scp.trust_region),
             merit: f64::INFINITY,
             least_time: None,
             slack: None,
@@ -266,7 +266,7 @@ impl<'a> Planner<'a> {
     /// One run of the SCP loop (up to the iteration limit), its records appended.
     fn run(&mut self, observers: &mut [&mut dyn PlanObserver], records: &mut Vec<IterRecord>) -> PlanStatus {
         let p = self.problem;
-        let max_refusals = self.trust.settings().max_refusals;
+        let max_refusals = p.scp.trust_region.max_refusals;
         let mut status = PlanStatus::IterationLimit;
         let mut rejections = 0;
         let mut looked_looser = false;

@@ -15,7 +15,7 @@ impl Planner<'_> {
     /// The trust weight follows: loosened when the full step did as predicted, tightened
     /// when it had to be shortened or was refused.
     pub fn iterate(&mut self, iteration: usize) -> IterRecord {
-        let tr = self.problem.scp.trust_region.clone();
+        let tr = &self.problem.scp.trust_region;
         let start = Instant::now();
         let lin =
             Subproblem::about(self.problem, &self.worlds, &self.rows, &self.cost, &self.reference, self.trust.weight);
