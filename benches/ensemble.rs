@@ -6,7 +6,7 @@
 //! `cargo bench --bench ensemble`. Figures and the command go to docs/performance.md.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use towcable::ensemble::{run_ensemble, EnsembleSummary, Shard};
+use towcable::ensemble::{run_ensemble, CheckRun, EnsembleSummary, Shard};
 use towcable::plan::{goal_lines, Planner};
 use towcable::scene::ProblemSpec;
 
@@ -16,7 +16,7 @@ fn ensemble(c: &mut Criterion) {
     let setup = spec.build(&scene).unwrap();
     let plan = Planner::new(&setup.problem).unwrap().solve(&mut []);
     let dt = plan.duration() / setup.problem.steps as f64 / 4.0;
-    let check = spec.replay_scene(&scene, &plan, dt);
+    let check = CheckRun::of_plan(&setup, &plan, dt);
     let lines = goal_lines(&setup.problem).unwrap();
     let runs = || run_ensemble(&setup, &check, &lines, &setup.uncertainty, 1, 200, Shard::WHOLE, &|| {});
     let s = EnsembleSummary::of(&runs());

@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Runs every shipped scene (simulate, steady) and plan, and a small ensemble of
-line-turn-robust.json, with two towcable binaries, and compares their files byte for byte,
-wall times and real-time factors masked. Prints each file that differs and a count.
+line-turn-robust.json, and the studies (reduced on a scene and on a problem, a small sweep and a
+small accuracy grid), with two towcable binaries, and compares their files byte for byte,
+wall times and real-time factors masked (the studies' tables and pictures, which
+print wall times, are left out: their CSV and JSON are compared). Prints each file that differs and a count.
 
     python3 scripts/compare_outputs.py OLD_BINARY NEW_BINARY [--skip NAME ...]
 
@@ -15,7 +17,7 @@ import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-WALL = re.compile(r'"(wall_time_s|solve_time_s|planning_time_s|real_time_factor)": *[-0-9.eE+]+')
+WALL = re.compile(r'"([a-z_]*wall_time_s|solve_time_s|planning_time_s|real_time_factor)": *[-0-9.eE+]+')
 STDOUT_TIMES = re.compile(r"in [0-9.]+ s|[0-9.]+ s of planning|\[[0-9.]+ s\]")
 
 
@@ -30,6 +32,17 @@ def run_all(binary, out):
             d = os.path.join(out, f"{name}-{k}")
             r = subprocess.run([binary, "-q", k, path, "--out", d], capture_output=True, text=True)
             open(d + ".stdout", "w").write(r.stdout + r.stderr)
+    studies = [
+        ["study", "reduced", os.path.join(ROOT, "problems", "u-turn.json")],
+        ["study", "reduced", os.path.join(ROOT, "problems", "line-turn-on-line.json")],
+        ["study", "sweep", os.path.join(ROOT, "problems", "u-turn.json"), "--speeds", "2,3", "--rates", "0.3"],
+        ["study", "accuracy", os.path.join(ROOT, "problems", "u-turn.json"), "--segments", "10,20",
+         "--time-steps", "2,4", "--effects", "reduced,bending", "--position-tols", "0.1"],
+    ]
+    for k, args in enumerate(studies):
+        d = os.path.join(out, f"study-{k}-{args[1]}")
+        r = subprocess.run([binary, "-q", *args, "--out", d], capture_output=True, text=True)
+        open(d + ".stdout", "w").write(r.stdout + r.stderr)
     plan = os.path.join(out, "line-turn-robust-plan")
     subprocess.run([binary, "-q", "ensemble", os.path.join(ROOT, "problems", "line-turn-robust.json"),
                     "--plan", plan, "--runs", "12", "--out", os.path.join(out, "ens")], capture_output=True)
@@ -38,12 +51,19 @@ def run_all(binary, out):
 def normalised(path, base):
     text = open(path, errors="replace").read().replace(base, "DIR")
     text = WALL.sub("W", text)
-    if path.endswith("iterations.csv"):
-        # The solve_time_s column (the 13th) is a wall time.
-        text = "\n".join(",".join(l.split(",")[:12] + l.split(",")[13:]) for l in text.split("\n"))
+    if path.endswith(".csv"):
+        # Wall-time columns (solve_time_s, wall_time_s, reduced_wall_time_s, ...) are masked.
+        rows = [l.split(",") for l in text.split("\n")]
+        timed = [k for k, h in enumerate(rows[0]) if "time_s" in h and "wall" in h or h == "solve_time_s"]
+        text = "\n".join(",".join("W" if k in timed else c for k, c in enumerate(r)) for r in rows)
     if path.endswith(".stdout"):
         text = STDOUT_TIMES.sub("T", text)
     return text
+
+
+def timed_only(path):
+    """A study's tables and pictures print wall times (masked in its CSV and JSON)."""
+    return "/study-" in path and path.endswith((".md", ".svg"))
 
 
 def main():
@@ -56,6 +76,8 @@ def main():
             for f in files:
                 pa = os.path.join(root, f)
                 pb = os.path.join(b, os.path.relpath(pa, a))
+                if timed_only(pa):
+                    continue
                 n += 1
                 if not os.path.exists(pb) or normalised(pa, a) != normalised(pb, b):
                     differ += 1

@@ -280,19 +280,19 @@ const GAUSS: [(f64, f64); 4] = [
 
 /// Heading at fraction `s` of a step that starts at heading `psi0` with heading increments
 /// `rho0 = r0 dt` and `rho1 = r1 dt` (the turn rates at its ends times its length).
-pub fn step_heading(psi0: f64, rho0: f64, rho1: f64, s: f64) -> f64 {
+pub(crate) fn step_heading(psi0: f64, rho0: f64, rho1: f64, s: f64) -> f64 {
     psi0 + rho0 * (s - 0.5 * s * s) + rho1 * 0.5 * s * s
 }
 
 /// The quadrature points of a step: `(fraction, weight)`, the weights summing to 1.
-pub fn step_quadrature() -> &'static [(f64, f64)] {
+pub(crate) fn step_quadrature() -> &'static [(f64, f64)] {
     &GAUSS
 }
 
 /// The displacement `(east, north)` over the first fraction `s` of a step of length `dt` from
 /// a knot at heading `psi0` and speed `v0`, turn-rate increments `rho0, rho1` and speed change
 /// `dv` over the whole step.
-pub fn step_displacement(psi0: f64, v0: f64, rho0: f64, rho1: f64, dv: f64, dt: f64, s: f64) -> (f64, f64) {
+pub(crate) fn step_displacement(psi0: f64, v0: f64, rho0: f64, rho1: f64, dv: f64, dt: f64, s: f64) -> (f64, f64) {
     let (mut dx, mut dy) = (0.0, 0.0);
     for &(q, w) in &GAUSS {
         let u = q * s;

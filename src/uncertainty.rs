@@ -7,6 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::model::{AddedMassLaw, CableModel, CurrentProfile, Morison, TailModel};
+use crate::motion::{Knot, KnotPath};
 
 /// A validated spread.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -128,6 +129,40 @@ impl Uncertainty {
 }
 
 impl Sample {
+    /// A planned track as this world's vessel flies it: rotated about its first knot by the
+    /// heading error, offset to starboard of the first heading by the cross-track error, and
+    /// flown `1 + speed_error` times as fast (so it ends at [`Sample::flown_duration`]).
+    pub fn fly(&self, path: &KnotPath) -> KnotPath {
+        let knots = path.knots();
+        let Some(first) = knots.first().copied() else {
+            return path.clone();
+        };
+        let k = 1.0 + self.speed_error;
+        let turn = self.heading_error_deg.to_radians();
+        let (c, s) = (turn.cos(), turn.sin());
+        let shift = [self.cross_track_m * first.psi.cos(), -self.cross_track_m * first.psi.sin()];
+        let flown = knots
+            .iter()
+            .map(|kn| {
+                let (dx, dy) = (kn.x - first.x, kn.y - first.y);
+                Knot {
+                    t: kn.t / k,
+                    x: first.x + dx * c + dy * s + shift[0],
+                    y: first.y - dx * s + dy * c + shift[1],
+                    psi: kn.psi + turn,
+                    v: kn.v * k,
+                    r: kn.r * k,
+                }
+            })
+            .collect();
+        KnotPath::new(flown)
+    }
+
+    /// How long this world's vessel takes over a planned track of `duration` s.
+    pub fn flown_duration(&self, duration: f64) -> f64 {
+        duration / (1.0 + self.speed_error)
+    }
+
     /// The names of the sampled values, in the order of [`Sample::values`].
     pub const NAMES: [&'static str; 11] = [
         "current_speed_m_s",

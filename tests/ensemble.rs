@@ -7,15 +7,38 @@ use towcable::plan::{plan_with_rounds, verify_with, Planner, Quiet};
 use towcable::scene::ProblemSpec;
 use towcable::{Scene, SceneError};
 
-/// The on-line turn's starting guess as a plan (no SCP iterations: fast) and its check scene.
-fn plan_and_check() -> (towcable::plan::PlanSetup, ProblemSpec, Scene, towcable::plan::Plan) {
+/// The on-line turn's starting guess as a plan (no SCP iterations: fast) and its check.
+fn plan_and_check() -> (towcable::plan::PlanSetup, ProblemSpec, CheckRun, towcable::plan::Plan) {
     let path = format!("{}/problems/line-turn-on-line.json", env!("CARGO_MANIFEST_DIR"));
     let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
     let setup = spec.build(&scene).unwrap();
     let plan = Planner::new(&setup.problem).unwrap().into_plan();
     let dt = plan.duration() / setup.problem.steps as f64 / 4.0;
-    let check = spec.replay_scene(&scene, &plan, dt);
+    let check = CheckRun::of_plan(&setup, &plan, dt);
     (setup, spec, check, plan)
+}
+
+/// The check a plan writes as check-scene.json, read back, is the check it flies: the same
+/// model, grid and steps, and the track to the round trip of its angles through degrees.
+#[test]
+fn the_written_check_scene_reads_back_as_the_plans_check() {
+    let path = format!("{}/problems/line-turn-on-line.json", env!("CARGO_MANIFEST_DIR"));
+    let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
+    let (setup, _, check, plan) = plan_and_check();
+    let written = serde_json::to_string(&spec.replay_scene(&scene, &plan, check.time_step)).unwrap();
+    let read = CheckRun::from_scene(&Scene::from_json(&written).unwrap()).unwrap();
+    assert_eq!(read.model.sections, setup.check_model.sections);
+    assert_eq!(read.model.current, setup.check_model.current);
+    assert_eq!((read.segments, read.time_step, read.duration), (check.segments, check.time_step, check.duration));
+    assert_eq!(read.rho_infinity, check.rho_infinity);
+    assert_eq!(read.track.knots().len(), check.track.knots().len());
+    for (a, b) in read.track.knots().iter().zip(check.track.knots()) {
+        assert_eq!((a.t, a.x, a.y, a.v), (b.t, b.x, b.y, b.v));
+        assert!((a.psi - b.psi).abs() <= 1e-15 * b.psi.abs().max(1.0) && (a.r - b.r).abs() <= 1e-15, "{a:?} {b:?}");
+    }
+    // A scene that flies no planned track is refused, naming what it lacks.
+    let e = CheckRun::from_scene(&Scene::reference_tow()).unwrap_err().to_string();
+    assert!(e.contains("tow_point.knots"), "{e}");
 }
 
 fn spread(range: [f64; 2]) -> Option<SpreadSpec> {
@@ -170,37 +193,35 @@ fn a_sampled_world_is_applied_as_declared() {
         current_error_m_s: 0.0,
         current_error_direction_deg: 0.0,
     };
-    let w = sample.apply(&check);
-    let (s0, s1) = (&check.cable.sections[0], &w.cable.sections[0]);
+    let w = sample.world(&check.model);
+    let (s0, s1) = (&check.model.sections[0], &w.sections[0]);
     assert_eq!(
-        (s1.cn, s1.ct, s1.ca, s1.weight_in_water_n_m),
-        (1.5 * s0.cn, 1.5 * s0.ct, 0.5 * s0.ca, 2.0 * s0.weight_in_water_n_m)
+        (s1.hydro.cn, s1.hydro.ct, s1.hydro.ca, s1.weight),
+        (1.5 * s0.hydro.cn, 1.5 * s0.hydro.ct, 0.5 * s0.hydro.ca, 2.0 * s0.weight)
     );
-    let c = &w.water.current[0];
-    assert!((c.velocity_m_s[0] - 0.2).abs() < 1e-12 && c.velocity_m_s[1].abs() < 1e-12, "east: {:?}", c.velocity_m_s);
-    let (k0, k1) = (check.tow_point.knots.as_ref().unwrap(), w.tow_point.knots.as_ref().unwrap());
-    assert!((w.discretisation.duration_s - check.discretisation.duration_s / 1.1).abs() < 1e-9);
+    let c = w.current.points()[0].1;
+    assert!((c[0] - 0.2).abs() < 1e-12 && c[1].abs() < 1e-12, "east: {c:?}");
+    let (k0, k1) = (check.track.knots(), sample.fly(&check.track));
+    let k1 = k1.knots();
+    assert!((sample.flown_duration(check.duration) - check.duration / 1.1).abs() < 1e-9);
     // A quarter turn to starboard about the start, then 5 m to starboard of the start heading.
     let (a, b) = (&k0[k0.len() / 2], &k1[k1.len() / 2]);
-    let (dx, dy) = (a.x_m - k0[0].x_m, a.y_m - k0[0].y_m);
-    let psi0 = k0[0].heading_deg.to_radians();
-    let want = [k0[0].x_m + dy + 5.0 * psi0.cos(), k0[0].y_m - dx - 5.0 * psi0.sin()];
-    assert!((b.x_m - want[0]).abs() < 1e-9 && (b.y_m - want[1]).abs() < 1e-9, "{b:?} against {want:?}");
-    assert!((b.heading_deg - a.heading_deg - 90.0).abs() < 1e-12);
-    assert!((b.t_s - a.t_s / 1.1).abs() < 1e-9 && (b.speed_m_s - 1.1 * a.speed_m_s).abs() < 1e-12);
+    let (dx, dy) = (a.x - k0[0].x, a.y - k0[0].y);
+    let psi0 = k0[0].psi;
+    let want = [k0[0].x + dy + 5.0 * psi0.cos(), k0[0].y - dx - 5.0 * psi0.sin()];
+    assert!((b.x - want[0]).abs() < 1e-9 && (b.y - want[1]).abs() < 1e-9, "{b:?} against {want:?}");
+    assert!((b.psi - a.psi - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    assert!((b.t - a.t / 1.1).abs() < 1e-9 && (b.v - 1.1 * a.v).abs() < 1e-12 && (b.r - 1.1 * a.r).abs() < 1e-15);
     // A scene's own current profile, scaled (no uniform current drawn).
-    let mut with_profile = check.clone();
-    with_profile.water.current = vec![
-        towcable::scene::CurrentPoint { depth_m: 0.0, velocity_m_s: [0.1, 0.2] },
-        towcable::scene::CurrentPoint { depth_m: 300.0, velocity_m_s: [0.0, 0.05] },
-    ];
-    let scaled = Sample { current_speed_m_s: 0.0, current_scale: 2.0, ..sample.clone() }.apply(&with_profile);
-    let v: Vec<[f64; 2]> = scaled.water.current.iter().map(|c| c.velocity_m_s).collect();
+    let mut with_profile = check.model.clone();
+    with_profile.current = towcable::model::CurrentProfile::new(vec![(0.0, [0.1, 0.2]), (300.0, [0.0, 0.05])]);
+    let scaled = Sample { current_speed_m_s: 0.0, current_scale: 2.0, ..sample.clone() }.world(&with_profile);
+    let v: Vec<[f64; 2]> = scaled.current.points().iter().map(|p| p.1).collect();
     assert_eq!(v, vec![[0.2, 0.4], [0.0, 0.1]]);
     // The forecast's error, 0.1 m/s toward the south, added at every depth of the forecast.
     let erred = Sample { current_speed_m_s: 0.0, current_error_m_s: 0.1, current_error_direction_deg: 180.0, ..sample }
-        .apply(&with_profile);
-    let v: Vec<[f64; 2]> = erred.water.current.iter().map(|c| c.velocity_m_s).collect();
+        .world(&with_profile);
+    let v: Vec<[f64; 2]> = erred.current.points().iter().map(|p| p.1).collect();
     assert!((v[0][0] - 0.1).abs() < 1e-12 && (v[0][1] - 0.1).abs() < 1e-12, "{v:?}");
     assert!(v[1][0].abs() < 1e-12 && (v[1][1] + 0.05).abs() < 1e-12, "{v:?}");
 }
@@ -211,7 +232,7 @@ fn an_exact_world_is_the_plans_check_and_threads_do_not_change_the_runs() {
     let exact = UncertaintySpec::default().validate("uncertainty").unwrap();
     let lines = towcable::plan::goal_lines(&setup.problem).unwrap();
     let one = run_one(&setup, &check, &lines, &exact, 1, 0);
-    let dt = check.discretisation.time_step_s;
+    let dt = check.time_step;
     let own =
         verify_with(&plan, &setup.problem, &setup.check_model, setup.check_segments, dt, setup.check_rho_infinity);
     eprintln!("exact world: {one:?}; check deepest {} shallowest {}", own.deepest_m, own.shallowest_m);
@@ -312,7 +333,7 @@ fn the_shipped_robust_plan_holds_its_bands_in_95_percent_of_200_worlds_and_the_n
             assert!(s.band_violation <= towcable::plan::FEASIBILITY_TOL, "{name}: {} {}", s.name, s.band_violation);
         }
         let dt = plan.duration() / setup.problem.steps as f64 / 4.0;
-        let check = spec.replay_scene(&scene, plan, dt);
+        let check = CheckRun::of_plan(&setup, plan, dt);
         let lines = towcable::plan::goal_lines(&setup.problem).unwrap();
         let runs = run_ensemble(&setup, &check, &lines, &setup.uncertainty, 1, 200, Shard::WHOLE, &|| {});
         let s = EnsembleSummary::of(&runs);
@@ -341,44 +362,4 @@ fn the_shipped_robust_plan_holds_its_bands_in_95_percent_of_200_worlds_and_the_n
     assert!(nominal.passed + 20 <= robust.passed, "nominal {} against robust {}", nominal.passed, robust.passed);
     // Robustness costs time, a little.
     assert!(t_robust > t_nominal && t_robust < 1.05 * t_nominal, "{t_robust} against {t_nominal}");
-}
-
-/// A robust plan's world built from the core model is, number for number, the scene with the
-/// scenario applied and built again: drag, added mass, weight, the drogue and the current.
-#[test]
-fn a_scenario_world_from_the_model_is_the_rebuilt_scene() {
-    use towcable::scene::uncertainty::ScenarioSpec;
-    let mut scene = towcable::Scene::reference_tow();
-    scene.water.current = vec![
-        towcable::scene::CurrentPoint { depth_m: 0.0, velocity_m_s: [0.1, -0.05] },
-        towcable::scene::CurrentPoint { depth_m: 200.0, velocity_m_s: [0.03, 0.02] },
-    ];
-    let base = scene.build().unwrap().model;
-    for sc in [
-        ScenarioSpec {
-            drag_scale: Some(1.1),
-            added_mass_scale: Some(0.8),
-            weight_scale: Some(0.9),
-            ..Default::default()
-        },
-        ScenarioSpec {
-            current_scale: Some(1.3),
-            current_error_m_s: 0.1,
-            current_error_direction_deg: 45.0,
-            ..Default::default()
-        },
-        ScenarioSpec {
-            current_speed_m_s: 0.2,
-            current_direction_deg: 270.0,
-            drag_scale: Some(0.9),
-            ..Default::default()
-        },
-    ] {
-        let sample = sc.sample();
-        let rebuilt = sample.apply(&scene).build().unwrap().model;
-        let world = sample.world(&base);
-        assert_eq!(world.sections, rebuilt.sections, "{sc:?}");
-        assert_eq!(world.tail, rebuilt.tail, "{sc:?}");
-        assert_eq!(world.current, rebuilt.current, "{sc:?}");
-    }
 }

@@ -478,7 +478,9 @@ fn a_scene_built_with_overrides_is_the_scene_patched_with_them() {
     use towcable::scene::{Overrides, Scene};
     let scene = Scene::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/steady-tow.json")).unwrap();
     let effects = vec![Effect::AddedMass, Effect::Bending];
-    let built = scene.build_with(&Overrides { segments: Some(26), effects: Some(effects.clone()) }).unwrap();
+    let built = scene
+        .build_with(&Overrides { segments: Some(26), effects: Some(effects.clone()), ..Default::default() })
+        .unwrap();
     let mut patched = scene.clone();
     patched.discretisation.segments = Some(26);
     patched.discretisation.nodes = None;
@@ -489,6 +491,30 @@ fn a_scene_built_with_overrides_is_the_scene_patched_with_them() {
     assert_eq!(built.model.sections, expected.model.sections);
     assert_eq!(built.settings.rho_infinity, expected.settings.rho_infinity);
     // An override's error names the scene field it stands for.
-    let e = scene.build_with(&Overrides { segments: Some(1), effects: None }).unwrap_err();
+    let e = scene.build_with(&Overrides { segments: Some(1), ..Default::default() }).unwrap_err();
     assert_eq!(e.path(), "discretisation.segments");
+    // A study's time step and adaptive steps, and a fixed-step run of an adaptive scene.
+    use towcable::scene::{AdaptiveSpec, Stepping};
+    let adaptive = Stepping::Adaptive(AdaptiveSpec::positions(0.05));
+    let built = scene.build_with(&Overrides { time_step_s: Some(0.7), stepping: adaptive, ..Default::default() });
+    let mut patched = scene.clone();
+    patched.discretisation.time_step_s = 0.7;
+    patched.discretisation.adaptive = Some(AdaptiveSpec::positions(0.05));
+    assert_eq!(built.unwrap().settings, patched.build().unwrap().settings);
+    let fixed = patched.build_with(&Overrides { stepping: Stepping::Fixed, ..Default::default() }).unwrap();
+    assert_eq!(fixed.settings.adaptive, None);
+    assert_eq!(fixed.settings.time_step, 0.7);
+    // A maneuver flown for its own duration, shapes every twentieth of it.
+    use std::sync::Arc;
+    use towcable::motion::{Leg, LegPath, TowMotion};
+    let start = scene.build().unwrap().motion.state(0.0);
+    let path = LegPath::new(start, &[Leg::Turn { rate_deg_s: 0.5, duration: 360.0 }]);
+    let maneuver = towcable::scene::Maneuver { motion: Arc::new(path), duration_s: 500.0 };
+    let flown = scene.build_with(&Overrides { maneuver: Some(maneuver), ..Default::default() }).unwrap();
+    assert_eq!((flown.settings.duration, flown.settings.output_interval), (500.0, 25.0));
+    assert!((flown.motion.state(360.0).heading_deg - start.heading_deg - 180.0).abs() < 1e-9);
+    // Its length bounded as the scene's own: a year at the scene's step is refused.
+    let long = towcable::scene::Maneuver { motion: flown.motion.clone(), duration_s: 3.2e7 };
+    let e = scene.build_with(&Overrides { maneuver: Some(long), ..Default::default() }).unwrap_err();
+    assert_eq!(e.path(), "discretisation.time_step_s");
 }

@@ -7,7 +7,7 @@ use towcable::shard::Shard;
 use towcable::sim;
 use towcable::study::accuracy::{run_accuracy, AccuracySettings};
 use towcable::study::reduced::{run_reduced, Tolerance};
-use towcable::study::{sweep, variant};
+use towcable::study::{build, sweep};
 
 /// A 400 m tow turning at 1 deg/s for 200 s, on 16 segments at a 1 s step.
 fn small_turn() -> Scene {
@@ -88,7 +88,7 @@ fn depth_difference(scene: &Scene, a: &[towcable::model::Effect], b: &[towcable:
     let mut hist = Vec::new();
     for effects in [a, b] {
         let mut h = towcable::study::NodeHistory::default();
-        let setup = variant(scene, effects, None, None).build().unwrap();
+        let setup = build(scene, effects, Default::default()).unwrap();
         let r = sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut [&mut h]);
         assert_eq!(r.status, sim::Status::Completed);
         hist.push(h);

@@ -138,7 +138,9 @@ fn ensemble(
 ) -> PyResult<String> {
     let (spec, scene) = ProblemSpec::from_json(problem_json, Path::new(base_dir)).map_err(scene_error)?;
     let setup = spec.build(&scene).map_err(scene_error)?;
-    let check = Scene::from_json(check_scene_json).map_err(scene_error)?;
+    let check = Scene::from_json(check_scene_json)
+        .and_then(|s| towcable::ensemble::CheckRun::from_scene(&s))
+        .map_err(scene_error)?;
     if runs == 0 {
         return Err(scene_error(RustSceneError::Invalid { path: "runs".into(), reason: "must be at least 1".into() }));
     }

@@ -111,7 +111,7 @@ impl Boundary {
 
     /// The tangent a clamped tow point holds at heading `heading_deg`: aft of the heading,
     /// `pitch_deg` below the horizontal (`None` for a pinned end).
-    pub fn clamped_tangent(model: &CableModel, heading_deg: f64) -> Option<Vector3<f64>> {
+    pub(crate) fn clamped_tangent(model: &CableModel, heading_deg: f64) -> Option<Vector3<f64>> {
         match model.tow_end {
             TowEnd::Pinned => None,
             TowEnd::Clamped { pitch_deg } => {
@@ -202,7 +202,7 @@ impl AnyDisc {
     }
 
     /// The node nearest unknown `k` (for failure reports).
-    pub fn col_node(&self, k: usize) -> usize {
+    pub(crate) fn col_node(&self, k: usize) -> usize {
         match self {
             AnyDisc::Reduced(d) => k / d.nv,
             AnyDisc::Full(d) => (k.saturating_sub(d.lay.nx) / d.lay.nb).min(d.grid.cells()),
@@ -267,7 +267,7 @@ impl AnyDisc {
     }
 
     /// The column of the tension at node `j` (an unknown of both models).
-    pub fn tension_index(&self, j: usize) -> usize {
+    pub(crate) fn tension_index(&self, j: usize) -> usize {
         match self {
             AnyDisc::Reduced(d) => j * d.nv + var::T,
             AnyDisc::Full(d) => d.tension_index(j),
@@ -320,7 +320,7 @@ impl AnyDisc {
     /// The boundary values of a step to a tow point moving on heading `heading` (rad, from
     /// north) at `speed`, at its depth, from the state `y_old`: the frame the complete model's
     /// roll gauge follows, and a clamped end's tangent, as the simulator sets them.
-    pub fn tow_boundary(&self, model: &CableModel, y_old: &[f64], heading: f64, speed: f64) -> Boundary {
+    pub(crate) fn tow_boundary(&self, model: &CableModel, y_old: &[f64], heading: f64, speed: f64) -> Boundary {
         let velocity = Vector3::new(speed * heading.sin(), speed * heading.cos(), 0.0);
         Boundary {
             frame_ref: self.top_frame(y_old),
@@ -331,7 +331,7 @@ impl AnyDisc {
 
     /// The derivatives of the residual at `y_new` with respect to the tow point's heading and
     /// speed in [`AnyDisc::tow_boundary`]: `(row, dR/dheading, dR/dspeed)`.
-    pub fn tow_boundary_derivative(
+    pub(crate) fn tow_boundary_derivative(
         &self,
         model: &CableModel,
         y_new: &[f64],
@@ -369,7 +369,7 @@ impl AnyDisc {
     }
 
     /// What unknown `k` (global index) measures.
-    pub fn var_kind(&self, k: usize) -> VarKind {
+    pub(crate) fn var_kind(&self, k: usize) -> VarKind {
         match self {
             AnyDisc::Reduced(d) => match k % d.nv {
                 var::T => VarKind::Force,

@@ -14,13 +14,13 @@ use crate::model::{CableModel, TailModel};
 /// Offsets of the unknowns within a node block.
 pub mod var {
     /// Unit tangent `q` (3).
-    pub const Q: usize = 0;
+    pub(crate) const Q: usize = 0;
     /// Velocity `u` (3).
     pub const U: usize = 3;
     /// Tension `T`.
     pub const T: usize = 6;
     /// Height `z` (only when the current is sheared).
-    pub const Z: usize = 7;
+    pub(crate) const Z: usize = 7;
 }
 
 /// The discretised cable: grid, layout and band pattern.
@@ -84,7 +84,7 @@ impl Discretisation {
     }
 
     /// First and last column a row can touch (the fixed pattern).
-    pub fn row_columns(&self, row: usize) -> (usize, usize) {
+    pub(crate) fn row_columns(&self, row: usize) -> (usize, usize) {
         let nv = self.nv;
         let n_cells = self.grid.cells();
         if row < self.ntop {

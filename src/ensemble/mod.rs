@@ -13,10 +13,12 @@ pub use merge::{merge, MergeError, Merged};
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::model::CableModel;
+use crate::motion::{KnotPath, TowMotion};
 use crate::plan::verify::{straight_checks, verify_motion, CheckKind};
 use crate::plan::GoalLines;
 use crate::plan::PlanSetup;
-use crate::scene::Scene;
+use crate::scene::{Scene, SceneError};
 
 /// One run of an ensemble: what was sampled and how the plan held.
 #[derive(Clone, Debug, Serialize)]
@@ -156,50 +158,80 @@ fn weight(k: CheckKind) -> f64 {
     }
 }
 
-/// Runs sample `run` of the ensemble: the check scene in that world, judged by the plan's
+/// The plan's check as the ensemble flies it: the check's model, grid and steps, and the
+/// planned track, each world's drawn from them (nothing is rebuilt from a file per run).
+#[derive(Clone, Debug)]
+pub struct CheckRun {
+    /// The check's cable and water.
+    pub model: CableModel,
+    /// The planned track.
+    pub track: KnotPath,
+    /// Grid segments.
+    pub segments: usize,
+    /// Fixed time step, s.
+    pub time_step: f64,
+    /// The time scheme's high-frequency damping.
+    pub rho_infinity: f64,
+    /// The planned duration, s.
+    pub duration: f64,
+}
+
+impl CheckRun {
+    /// The check of `plan` as `towcable plan` flies it: the problem's check model and grid, at
+    /// time step `dt`.
+    pub fn of_plan(setup: &PlanSetup, plan: &crate::plan::Plan, dt: f64) -> Self {
+        Self {
+            model: setup.check_model.clone(),
+            track: KnotPath::new(plan.knots()),
+            segments: setup.check_segments,
+            time_step: dt,
+            rho_infinity: setup.check_rho_infinity,
+            duration: plan.duration(),
+        }
+    }
+
+    /// The check a scene describes: a plan's check-scene.json (its knots are the track).
+    pub fn from_scene(scene: &Scene) -> Result<Self, SceneError> {
+        let built = scene.build()?;
+        Ok(Self {
+            track: scene.knot_path()?,
+            model: built.model,
+            segments: built.segments,
+            time_step: built.settings.time_step,
+            rho_infinity: built.settings.rho_infinity,
+            duration: built.settings.duration,
+        })
+    }
+}
+
+/// Runs sample `run` of the ensemble: the check in that world, judged by the plan's
 /// checks, its array against the nominal world's new line (`lines`, [`crate::plan::goal_lines`]).
 pub fn run_one(
     setup: &PlanSetup,
-    check_scene: &Scene,
+    nominal: &CheckRun,
     lines: &GoalLines,
     uncertainty: &Uncertainty,
     seed: u64,
     run: usize,
 ) -> RunOutcome {
     let sample = uncertainty.sample(seed, run);
-    let scene = sample.apply(check_scene);
-    let fail = |why: String| RunOutcome {
-        run,
-        sample: sample.clone(),
-        deepest_m: f64::NAN,
-        shallowest_m: f64::NAN,
-        max_tow_tension_n: f64::NAN,
-        min_tension_n: f64::NAN,
-        array_off_line_m: f64::NAN,
-        tail_settle_m: f64::NAN,
-        passed: false,
-        failed: None,
-        miss: f64::INFINITY,
-        simulation: crate::sim::RunEnd::NotBuilt(why),
-        series: Default::default(),
-        straight_holds: false,
-        straight_failed: None,
-        straight_miss: f64::NAN,
+    let track = sample.fly(&nominal.track);
+    let world = World {
+        model: sample.world(&nominal.model),
+        duration: sample.flown_duration(nominal.duration),
+        motion: &track,
+        segments: nominal.segments,
     };
-    let built = match scene.build() {
-        Ok(b) => b,
-        Err(e) => return fail(format!("the sampled scene is invalid: {e}")),
-    };
-    let (straight_failed, straight_miss) = straight(setup, &built);
+    let (straight_failed, straight_miss) = straight(setup, &world);
     let check = verify_motion(
-        built.motion.as_ref(),
-        built.settings.duration,
+        world.motion,
+        world.duration,
         &setup.problem,
         lines,
-        &built.model,
-        built.segments,
-        built.settings.time_step,
-        built.settings.rho_infinity,
+        &world.model,
+        world.segments,
+        nominal.time_step,
+        nominal.rho_infinity,
     );
     let missed: Vec<_> = check.checks.iter().filter(|c| judged(c.name) && !c.passed).collect();
     let worst = missed.iter().max_by(|a, b| (-a.margin * weight(a.name)).total_cmp(&(-b.margin * weight(b.name))));
@@ -262,15 +294,20 @@ impl Serialize for StraightMiss {
     }
 }
 
+/// One sampled world's check: its model, and the track as its vessel flies it.
+struct World<'a> {
+    model: CableModel,
+    motion: &'a KnotPath,
+    duration: f64,
+    segments: usize,
+}
+
 /// Whether a world's own straight steady tows at the run's start and end keep the bands: the
 /// first end that does not, its band missed by most and the miss.
-fn straight(setup: &PlanSetup, built: &crate::scene::Setup) -> (Option<StraightMiss>, f64) {
-    let ends = [
-        (StraightEnd::Start, built.motion.state(0.0)),
-        (StraightEnd::End, built.motion.state(built.settings.duration)),
-    ];
+fn straight(setup: &PlanSetup, world: &World<'_>) -> (Option<StraightMiss>, f64) {
+    let ends = [(StraightEnd::Start, world.motion.state(0.0)), (StraightEnd::End, world.motion.state(world.duration))];
     for (at, state) in ends {
-        match straight_checks(&setup.problem, &built.model, built.segments, state) {
+        match straight_checks(&setup.problem, &world.model, world.segments, state) {
             Err(_) => return (Some(StraightMiss::NoSteadyTow(at)), f64::INFINITY),
             Ok(checks) => {
                 let worst = checks
@@ -323,7 +360,7 @@ pub fn envelope(
 #[allow(clippy::too_many_arguments)]
 pub fn run_ensemble(
     setup: &PlanSetup,
-    check_scene: &Scene,
+    nominal: &CheckRun,
     lines: &GoalLines,
     uncertainty: &Uncertainty,
     seed: u64,
@@ -335,7 +372,7 @@ pub fn run_ensemble(
         .runs(runs)
         .into_par_iter()
         .map(|run| {
-            let o = run_one(setup, check_scene, lines, uncertainty, seed, run);
+            let o = run_one(setup, nominal, lines, uncertainty, seed, run);
             progress();
             o
         })

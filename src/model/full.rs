@@ -24,9 +24,9 @@ use super::{CableModel, SectionModel, TwistMeasure};
 
 /// Under compression a cable buckles instead of pushing: below zero tension its axial compliance
 /// rises smoothly from `1/EA` to `SLACK_SOFTENING / EA` over a few [`SLACK_TRANSITION_N`].
-pub const SLACK_SOFTENING: f64 = 100.0;
+pub(crate) const SLACK_SOFTENING: f64 = 100.0;
 /// Tension scale of the slack law's transition, N.
-pub const SLACK_TRANSITION_N: f64 = 10.0;
+pub(crate) const SLACK_TRANSITION_N: f64 = 10.0;
 
 /// The slack law: `eps(T) = c T + (c_s - c) T0 softminus(T/T0)`, `softminus(x) = -ln(1 + e^-x)`.
 /// Smooth and monotone; it equals `c T` to within `(c_s - c) T0 e^(-T/T0)` in tension, and leaves
@@ -78,7 +78,7 @@ pub fn strain_and_rates<S: Real>(sec: &SectionModel, tension: S, mt: S) -> ((S, 
 }
 
 /// Derivative of the tangent `e3(p)` along `dp` (any scaling of `p`).
-pub fn d_tangent<S: Real>(p: Quat<S>, dp: Quat<S>) -> V3<S> {
+pub(crate) fn d_tangent<S: Real>(p: Quat<S>, dp: Quat<S>) -> V3<S> {
     let [w, x, y, z] = p.0;
     let [dw, dx, dy, dz] = dp.0;
     let two = |a: S| a + a;
@@ -94,7 +94,7 @@ pub fn d_tangent<S: Real>(p: Quat<S>, dp: Quat<S>) -> V3<S> {
 }
 
 /// Body angular rate of a frame moving as `dp`: `2 vec(p* dp) / |p|^2` (as for `kappa` along s).
-pub fn body_rate<S: Real>(p: Quat<S>, dp: Quat<S>) -> V3<S> {
+pub(crate) fn body_rate<S: Real>(p: Quat<S>, dp: Quat<S>) -> V3<S> {
     let r = p.conj().mul(dp).vec();
     r.mul(S::cst(2.0) / p.norm2())
 }
@@ -102,7 +102,7 @@ pub fn body_rate<S: Real>(p: Quat<S>, dp: Quat<S>) -> V3<S> {
 /// Curvature-twist vector the constitutive laws give: `(e M1/EI, e M2/EI, kappa3)`, where
 /// `kappa3 = tau` (geometric), `tau + phi' cos(theta)` (report's law, `azimuth_twist` supplies
 /// `phi' cos(theta)`), or 0 without torsion.
-pub fn law_curvature<S: Real>(
+pub(crate) fn law_curvature<S: Real>(
     sec: &SectionModel,
     e: S,
     m1: S,
@@ -122,7 +122,7 @@ pub fn law_curvature<S: Real>(
 
 /// `phi' cos(theta)` from the tangent and its derivative: `e3_z (e3 x e3')_z / (1 - e3_z^2)`.
 /// Singular at a vertical tangent, as the report's twist law is.
-pub fn azimuth_twist<S: Real>(e3: V3<S>, e3_s: V3<S>) -> S {
+pub(crate) fn azimuth_twist<S: Real>(e3: V3<S>, e3_s: V3<S>) -> S {
     let c = e3.cross(e3_s).at(2);
     let ez = e3.at(2);
     ez * c / (S::cst(1.0) - ez * ez)
@@ -131,7 +131,7 @@ pub fn azimuth_twist<S: Real>(e3: V3<S>, e3_s: V3<S>) -> S {
 /// Rotary-inertia torque in body components: Euler's equations with `I = diag(I0, I0, 2 I0)`
 /// for a material (twisting) frame; for the twist-free frame, the non-spinning section's
 /// `I0 e3 x d^2 e3/dt^2`, whose body components are `I0 (w1' - w3 w2, w2' + w3 w1, 0)`.
-pub fn rotary_torque<S: Real>(i0: f64, w: V3<S>, wdot: V3<S>, material_frame: bool) -> V3<S> {
+pub(crate) fn rotary_torque<S: Real>(i0: f64, w: V3<S>, wdot: V3<S>, material_frame: bool) -> V3<S> {
     let [w1, w2, w3] = w.0;
     let [a1, a2, a3] = wdot.0;
     if material_frame {

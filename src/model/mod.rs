@@ -206,7 +206,7 @@ pub struct CableModel {
 
 impl CableModel {
     /// A drogue's `k = 0.5 rho Cd A`, kg/m, for its drag area `Cd A`.
-    pub fn drogue_drag_factor(&self, drag_area: f64) -> f64 {
+    pub(crate) fn drogue_drag_factor(&self, drag_area: f64) -> f64 {
         0.5 * self.density * drag_area
     }
 
@@ -217,13 +217,13 @@ impl CableModel {
 
     /// The strain a tension of `force` N makes in the most compliant section (1e-12 when the
     /// cable is inextensible): the size of the complete model's strain unknowns.
-    pub fn strain_scale(&self, force: f64) -> f64 {
+    pub(crate) fn strain_scale(&self, force: f64) -> f64 {
         let c = self.sections.iter().filter_map(|s| s.compliance).fold(0.0f64, f64::max);
         (force.max(1.0) * c).max(1e-12)
     }
 
     /// Whether the depth must be carried in the state (a sheared current).
-    pub fn needs_depth(&self) -> bool {
+    pub(crate) fn needs_depth(&self) -> bool {
         self.current.is_sheared()
     }
 

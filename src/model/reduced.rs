@@ -31,7 +31,7 @@ pub struct LoadEval {
 
 /// The distributed load for a given stretch `e`, with `dS/de` in place of `dS/dT`; the weight is
 /// scaled by `weight_scale` (1, or less during a load continuation).
-pub fn load_with_stretch(
+pub(crate) fn load_with_stretch(
     model: &CableModel,
     sec: &SectionModel,
     q: &Vector3<f64>,
@@ -56,7 +56,7 @@ pub fn load_with_stretch(
 }
 
 /// Distributed load on a section at state `(q, u, T, z)`.
-pub fn distributed_load(
+pub(crate) fn distributed_load(
     model: &CableModel,
     sec: &SectionModel,
     q: &Vector3<f64>,
@@ -135,7 +135,7 @@ pub fn momentum(flux_s: &Vector3<f64>, load: &LoadEval, inert: &InertiaEval) -> 
 
 /// The rate of the stretched tangent, `d(e q)/dt = e q_t + q de/dT T_t`.
 #[inline]
-pub fn stretched_tangent_rate(
+pub(crate) fn stretched_tangent_rate(
     sec: &SectionModel,
     q: &Vector3<f64>,
     q_t: &Vector3<f64>,
@@ -166,7 +166,7 @@ pub fn point_residual(model: &CableModel, sec: &SectionModel, p: &PointJet) -> [
 }
 
 /// Drag of the tail drogue, `-k |U| U`, and its derivative with respect to `U`.
-pub fn drogue_drag(k: f64, rel: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
+pub(crate) fn drogue_drag(k: f64, rel: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
     // |U| regularised as sqrt(|U|^2 + u0^2): the drag keeps a derivative at zero flow (a
     // drogue that starts from rest pulls as soon as it moves) and changes by at most
     // k u0^2 / 2 (1.3 mN for the reference drogue).
@@ -176,4 +176,4 @@ pub fn drogue_drag(k: f64, rel: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
 }
 
 /// Below about this relative speed, m/s, the drogue's drag turns from quadratic to linear.
-pub const DROGUE_LINEAR_BELOW_M_S: f64 = 0.01;
+pub(crate) const DROGUE_LINEAR_BELOW_M_S: f64 = 0.01;

@@ -35,7 +35,7 @@ pub enum SoftKind {
 
 impl SoftKind {
     /// The unit the constraint is measured in, for people.
-    pub fn unit_name(self) -> &'static str {
+    pub(crate) fn unit_name(self) -> &'static str {
         match self {
             Self::LeastTension | Self::TowTension => "N",
             Self::SteadyEnd => "of its size",
@@ -44,7 +44,7 @@ impl SoftKind {
     }
 
     /// Whether it is one of the depth and tension bands (not an end condition).
-    pub fn is_band(self) -> bool {
+    pub(crate) fn is_band(self) -> bool {
         matches!(self, Self::DepthDeep | Self::DepthShallow | Self::LeastTension | Self::TowTension)
     }
 }

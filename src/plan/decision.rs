@@ -48,7 +48,7 @@ impl Rows {
     }
 
     /// A row, `in_units` if it is already scaled to its unit.
-    pub fn push_row(&mut self, coefs: &[(usize, f64)], rhs: f64, in_units: bool) {
+    pub(crate) fn push_row(&mut self, coefs: &[(usize, f64)], rhs: f64, in_units: bool) {
         let r = self.b.len();
         for &(j, v) in coefs.iter().filter(|c| c.1 != 0.0) {
             self.i.push(r);

@@ -9,7 +9,7 @@ pub const SETTLE_LENGTHS: f64 = 1.5;
 
 /// The settling lengths of the starting guesses `planning.starts` picks from, in order: the SCP
 /// is local, and from these it lands in different turns (a few per cent apart).
-pub const START_SETTLE_LENGTHS: [f64; 4] = [SETTLE_LENGTHS, 1.0, 2.0, 0.75];
+pub(crate) const START_SETTLE_LENGTHS: [f64; 4] = [SETTLE_LENGTHS, 1.0, 2.0, 0.75];
 
 /// A naive maneuver: legs from the start, and the time it is given.
 #[derive(Clone, Debug, PartialEq)]
@@ -111,7 +111,7 @@ pub fn turn_onto_line(problem: &PlanProblem, radius: f64, settle: f64) -> Naive 
 }
 
 /// The radii, as multiples of half the goal's offset, the planner tries for its start.
-pub const RADIUS_FACTORS: [f64; 8] = [1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0];
+pub(crate) const RADIUS_FACTORS: [f64; 8] = [1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0];
 
 /// The plain semicircle (or arc) onto the new line: the planner's first starting guess and the
 /// time reported as the naive maneuver's.

@@ -138,7 +138,7 @@ pub struct Smoothness {
 
 impl Smoothness {
     /// Turn rates below this (deg/s) have no sign.
-    pub const IGNORE_BELOW_DEG_S: f64 = 0.02;
+    pub(crate) const IGNORE_BELOW_DEG_S: f64 = 0.02;
 
     /// Of a turn-rate history at knots `rates` (deg/s, linear between them) over steps `dt` s.
     pub fn of(rates: &[f64], dt: f64) -> Self {

@@ -105,7 +105,7 @@ impl From<RolloutFailure> for PlanError {
 /// The tension at or below which the reduced model is slack and its rollout stops, N (the
 /// simulator's default `solver.slack_tension_n`): without tension the tension-and-drag model
 /// loses its transverse stiffness and is ill-posed.
-pub const SLACK_TENSION_N: f64 = 0.0;
+pub(crate) const SLACK_TENSION_N: f64 = 0.0;
 
 fn residual_of(e: &NewtonError) -> f64 {
     match e {

@@ -80,20 +80,20 @@ impl Check {
 
 /// The vessel's final heading within this of the goal's, degrees (the plan's heading is exact;
 /// this catches a check that did not fly the plan).
-pub const HEADING_TOL_DEG: f64 = 0.1;
+pub(crate) const HEADING_TOL_DEG: f64 = 0.1;
 
 /// The vessel's final offset within this of the goal's, m.
-pub const OFFSET_TOL_M: f64 = 1.0;
+pub(crate) const OFFSET_TOL_M: f64 = 1.0;
 
 /// The check's extremes over time: at every check step.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct CheckSeries {
     /// Time, s.
     pub t: Vec<f64>,
-    /// Deepest constrained node, m.
-    pub deepest_m: Vec<f64>,
     /// Shallowest constrained node, m.
     pub shallowest_m: Vec<f64>,
+    /// Deepest constrained node, m.
+    pub deepest_m: Vec<f64>,
     /// Tow-point tension, N.
     pub tow_tension_n: Vec<f64>,
 }

@@ -2,8 +2,9 @@
 //! and bounded so that a run takes a bounded number of steps and writes a bounded output.
 
 use super::checks::{finite, invalid, non_negative, positive};
-use super::{Overrides, Scene, SceneError, MAX_OUTPUT_VALUES, MAX_SHAPES, MAX_STEPS};
-use crate::settings::{default_rho_infinity, SimSettings};
+use super::AdaptiveSpec;
+use super::{Overrides, Scene, SceneError, Stepping, MAX_OUTPUT_VALUES, MAX_SHAPES, MAX_STEPS};
+use crate::settings::{default_rho_infinity, AdaptiveSettings, SimSettings};
 
 impl Scene {
     /// The grid's segments for a cable of `total` metres in `sections` sections, and the
@@ -42,60 +43,46 @@ impl Scene {
         if segments > 200_000 {
             return Err(invalid(grid_field, format!("{segments} segments: more than 200000 is not supported")));
         }
-        positive("discretisation.time_step_s", d.time_step_s)?;
-        non_negative("discretisation.duration_s", d.duration_s)?;
-        let output_interval = d.output_interval_s.unwrap_or_else(|| (d.duration_s / 20.0).max(d.time_step_s));
+        let time_step = o.time_step_s.unwrap_or(d.time_step_s);
+        positive("discretisation.time_step_s", time_step)?;
+        let (duration, output_interval) = match &o.maneuver {
+            Some(m) => (m.duration_s, None),
+            None => (d.duration_s, d.output_interval_s),
+        };
+        non_negative("discretisation.duration_s", duration)?;
+        let output_interval = output_interval.unwrap_or_else(|| (duration / 20.0).max(time_step));
         positive("discretisation.output_interval_s", output_interval)?;
-        if output_interval < d.time_step_s * (1.0 - 1e-9) {
+        if output_interval < time_step * (1.0 - 1e-9) {
             return Err(invalid(
                 "discretisation.output_interval_s",
-                format!("shapes are taken at the ends of steps: the interval must be at least time_step_s = {} s (got {output_interval} s)", d.time_step_s),
+                format!("shapes are taken at the ends of steps: the interval must be at least time_step_s = {time_step} s (got {output_interval} s)"),
             ));
         }
         let rho_infinity = d.rho_infinity.unwrap_or(default_rho_infinity(bending_on));
         if !(0.0..=1.0).contains(&rho_infinity) {
             return Err(invalid("discretisation.rho_infinity", "high-frequency spectral radius must lie in [0, 1]"));
         }
-        let adaptive = match &d.adaptive {
-            None => None,
-            Some(a) => {
-                positive("discretisation.adaptive.position_tol_m", a.position_tol_m)?;
-                if let Some(t) = a.tension_tol_n {
-                    positive("discretisation.adaptive.tension_tol_n", t)?;
-                }
-                let min_step = a.min_step_s.unwrap_or(d.time_step_s / 8.0);
-                positive("discretisation.adaptive.min_step_s", min_step)?;
-                let max_step = a.max_step_s.unwrap_or(output_interval);
-                positive("discretisation.adaptive.max_step_s", max_step)?;
-                if max_step < min_step {
-                    return Err(invalid(
-                        "discretisation.adaptive.max_step_s",
-                        format!("must be at least min_step_s = {min_step} s (got {max_step} s)"),
-                    ));
-                }
-                Some(crate::settings::AdaptiveSettings {
-                    position_tol: a.position_tol_m,
-                    tension_tol: a.tension_tol_n.unwrap_or(f64::INFINITY),
-                    min_step,
-                    max_step,
-                })
-            }
+        let adaptive_spec = match &o.stepping {
+            Stepping::AsScene => d.adaptive.as_ref(),
+            Stepping::Fixed => None,
+            Stepping::Adaptive(a) => Some(a),
         };
+        let adaptive = adaptive_settings(adaptive_spec, time_step, output_interval)?;
         // Bounds on what a run may ask for: steps, shapes and values written (with adaptive
         // steps, as many as the least step allows).
-        let least_step = adaptive.as_ref().map_or(d.time_step_s, |a| a.min_step.min(d.time_step_s));
-        let steps = (d.duration_s / least_step).ceil();
+        let least_step = adaptive.as_ref().map_or(time_step, |a| a.min_step.min(time_step));
+        let steps = (duration / least_step).ceil();
         if steps > MAX_STEPS {
             return Err(invalid(
                 if adaptive.is_some() { "discretisation.adaptive.min_step_s" } else { "discretisation.time_step_s" },
-                format!("{steps:.3e} steps over duration_s = {} s; at most {MAX_STEPS:.0e} (take a longer step or a shorter run)", d.duration_s),
+                format!("{steps:.3e} steps over duration_s = {duration} s; at most {MAX_STEPS:.0e} (take a longer step or a shorter run)"),
             ));
         }
-        let shapes = (d.duration_s / output_interval).floor().min(steps) + 2.0;
+        let shapes = (duration / output_interval).floor().min(steps) + 2.0;
         if shapes > MAX_SHAPES {
             return Err(invalid(
                 "discretisation.output_interval_s",
-                format!("{shapes:.3e} shapes over duration_s = {} s; at most {MAX_SHAPES:.0e}", d.duration_s),
+                format!("{shapes:.3e} shapes over duration_s = {duration} s; at most {MAX_SHAPES:.0e}"),
             ));
         }
         let values = shapes * (segments as f64 + 1.0) * 6.0 + (steps + 1.0) * 15.0;
@@ -114,8 +101,8 @@ impl Scene {
         }
         finite("solver.slack_tension_n", sv.slack_tension_n)?;
         let settings = SimSettings {
-            time_step: d.time_step_s,
-            duration: d.duration_s,
+            time_step,
+            duration,
             output_interval,
             rho_infinity,
             newton_tolerance: sv.newton_tolerance,
@@ -127,4 +114,38 @@ impl Scene {
         };
         Ok((segments, settings))
     }
+}
+
+/// Adaptive steps as `spec` asks for them (none without one), their defaults from the first
+/// step and the output interval.
+fn adaptive_settings(
+    spec: Option<&AdaptiveSpec>,
+    time_step: f64,
+    output_interval: f64,
+) -> Result<Option<AdaptiveSettings>, SceneError> {
+    Ok(match spec {
+        None => None,
+        Some(a) => {
+            positive("discretisation.adaptive.position_tol_m", a.position_tol_m)?;
+            if let Some(t) = a.tension_tol_n {
+                positive("discretisation.adaptive.tension_tol_n", t)?;
+            }
+            let min_step = a.min_step_s.unwrap_or(time_step / 8.0);
+            positive("discretisation.adaptive.min_step_s", min_step)?;
+            let max_step = a.max_step_s.unwrap_or(output_interval);
+            positive("discretisation.adaptive.max_step_s", max_step)?;
+            if max_step < min_step {
+                return Err(invalid(
+                    "discretisation.adaptive.max_step_s",
+                    format!("must be at least min_step_s = {min_step} s (got {max_step} s)"),
+                ));
+            }
+            Some(AdaptiveSettings {
+                position_tol: a.position_tol_m,
+                tension_tol: a.tension_tol_n.unwrap_or(f64::INFINITY),
+                min_step,
+                max_step,
+            })
+        }
+    })
 }

@@ -144,7 +144,10 @@ impl Scene {
         let points = self.current_points()?;
         let tp = &self.tow_point;
         non_negative("tow_point.depth_m", tp.depth_m)?;
-        let motion = self.build_motion()?;
+        let motion = match &o.maneuver {
+            Some(m) => m.motion.clone(),
+            None => self.build_motion()?,
+        };
         let tow_end = self.tow_end(bending_on)?;
         let total: f64 = sections.iter().map(|s| s.length).sum();
         let (segments, settings) = self.run_settings(total, sections.len(), bending_on, o)?;
@@ -169,13 +172,41 @@ impl Scene {
 }
 
 /// What a run built from a scene takes from elsewhere: each given one replaces the scene's.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default)]
 pub struct Overrides {
     /// Segments of the grid (in place of `discretisation.segments`, `nodes` or
     /// `segment_length_m`).
     pub segments: Option<usize>,
     /// The effects (in place of `effects`).
     pub effects: Option<Vec<Effect>>,
+    /// The time step, s (in place of `discretisation.time_step_s`).
+    pub time_step_s: Option<f64>,
+    /// Fixed or adaptive steps (in place of `discretisation.adaptive`).
+    pub stepping: Stepping,
+    /// The tow point's motion and the run's length (in place of `tow_point` and
+    /// `discretisation.duration_s`; shapes then every twentieth of it, as by default).
+    pub maneuver: Option<Maneuver>,
+}
+
+/// How a run built with [`Overrides`] steps in time.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Stepping {
+    /// As the scene says.
+    #[default]
+    AsScene,
+    /// Fixed steps.
+    Fixed,
+    /// Adaptive steps under these tolerances.
+    Adaptive(AdaptiveSpec),
+}
+
+/// A tow-point motion and how long to fly it.
+#[derive(Clone, Debug)]
+pub struct Maneuver {
+    /// The motion.
+    pub motion: Arc<dyn TowMotion>,
+    /// The run's duration, s.
+    pub duration_s: f64,
 }
 
 /// The effects `listed` (a scene's `effects`), sorted, drag always included.

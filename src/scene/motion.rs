@@ -5,13 +5,22 @@ use std::sync::Arc;
 
 use super::checks::{finite, invalid, non_negative, positive};
 use super::{KnotSpec, LegSpec, SampleSpec, Scene, SceneError, StartSpec, TurnDirection};
-use crate::motion::{Leg, LegPath, SeriesPath, TowMotion, VesselState};
+use crate::motion::{KnotPath, Leg, LegPath, SeriesPath, TowMotion, VesselState};
 
 impl Scene {
+    /// The planned track the scene flies (`tow_point.knots`, what `plan` writes in its
+    /// check-scene.json), validated as [`Scene::build`] does.
+    pub fn knot_path(&self) -> Result<KnotPath, SceneError> {
+        match &self.tow_point.knots {
+            Some(knots) => self.knot_path_of(knots),
+            None => Err(invalid("tow_point.knots", "a planned track is needed here (a plan's check-scene.json)")),
+        }
+    }
+
     pub(super) fn build_motion(&self) -> Result<Arc<dyn TowMotion>, SceneError> {
         let tp = &self.tow_point;
         if let Some(knots) = &tp.knots {
-            return self.knot_path(knots);
+            return Ok(Arc::new(self.knot_path_of(knots)?));
         }
         match (&tp.start, &tp.series) {
             (Some(_), Some(_)) => Err(invalid("tow_point", "give either `start` with `legs`, or `series`, not both")),
@@ -22,7 +31,7 @@ impl Scene {
     }
 
     /// Knots: position, heading, speed and turn rate at given times (what `plan` writes).
-    fn knot_path(&self, knots: &[KnotSpec]) -> Result<Arc<dyn TowMotion>, SceneError> {
+    fn knot_path_of(&self, knots: &[KnotSpec]) -> Result<KnotPath, SceneError> {
         let tp = &self.tow_point;
         if tp.start.is_some() || tp.series.is_some() || !tp.legs.is_empty() {
             return Err(invalid("tow_point", "give `knots` alone (not with `start`, `legs` or `series`)"));
@@ -58,7 +67,7 @@ impl Scene {
         if knots[0].t_s > 0.0 {
             return Err(invalid("tow_point.knots[0].t_s", "the knots must start at or before t = 0"));
         }
-        Ok(Arc::new(crate::motion::KnotPath::new(out)))
+        Ok(KnotPath::new(out))
     }
 
     /// A series of fixes (a navigation log), with or without velocities.

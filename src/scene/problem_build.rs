@@ -184,12 +184,16 @@ impl ProblemSpec {
                 Some(scene.effects.iter().copied().filter(|e| !complete_only.contains(e)).collect())
             }
         };
-        Overrides { segments: Some(self.planning.segments), effects }
+        Overrides { segments: Some(self.planning.segments), effects, ..Default::default() }
     }
 
     /// The check grid and the check's effects.
     fn check_overrides(&self) -> Overrides {
-        Overrides { segments: Some(self.check_segments()), effects: self.verification.effects.clone() }
+        Overrides {
+            segments: Some(self.check_segments()),
+            effects: self.verification.effects.clone(),
+            ..Default::default()
+        }
     }
 
     /// A scene's error as a path of this file: inside an inline scene `scene.<path>`; in a

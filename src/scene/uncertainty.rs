@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{CurrentPoint, Scene, SceneError, TailSpec};
+use super::SceneError;
 pub use crate::uncertainty::{Sample, Spread, Uncertainty};
 
 /// One uncertain quantity: `{"range": [low, high]}` (uniform) or `{"mean": m, "std": s}`
@@ -150,62 +150,6 @@ pub struct ScenarioSpec {
     /// Its direction (toward), degrees from north.
     #[serde(default)]
     pub current_error_direction_deg: f64,
-}
-
-impl Sample {
-    /// The scene in this world: its cable's coefficients scaled, a uniform current (or the
-    /// scene's scaled), the forecast's error added to it, and the
-    /// tow point's knots flown faster or slower, rotated about their start and offset.
-    pub fn apply(&self, scene: &Scene) -> Scene {
-        let mut s = scene.clone();
-        for sec in &mut s.cable.sections {
-            sec.cn *= self.drag_scale;
-            sec.ct *= self.drag_scale;
-            sec.ca *= self.added_mass_scale;
-            sec.weight_in_water_n_m *= self.weight_scale;
-        }
-        if let TailSpec::Drogue(d) = &mut s.tail {
-            d.drag_area_m2 *= self.drag_scale;
-            d.weight_in_water_n *= self.weight_scale;
-        }
-        for c in &mut s.water.current {
-            c.velocity_m_s = c.velocity_m_s.map(|v| v * self.current_scale);
-        }
-        if self.current_speed_m_s != 0.0 {
-            let th = self.current_direction_deg.to_radians();
-            let v = [self.current_speed_m_s * th.sin(), self.current_speed_m_s * th.cos()];
-            s.water.current = vec![CurrentPoint { depth_m: 0.0, velocity_m_s: v }];
-        }
-        if self.current_error_m_s != 0.0 {
-            let th = self.current_error_direction_deg.to_radians();
-            let e = [self.current_error_m_s * th.sin(), self.current_error_m_s * th.cos()];
-            if s.water.current.is_empty() {
-                s.water.current = vec![CurrentPoint { depth_m: 0.0, velocity_m_s: [0.0, 0.0] }];
-            }
-            for c in &mut s.water.current {
-                c.velocity_m_s = [c.velocity_m_s[0] + e[0], c.velocity_m_s[1] + e[1]];
-            }
-        }
-        let k = 1.0 + self.speed_error;
-        if let Some(knots) = s.tow_point.knots.as_mut() {
-            if let Some(first) = knots.first().cloned() {
-                let (d, psi0) = (self.heading_error_deg.to_radians(), first.heading_deg.to_radians());
-                let (c, sn) = (d.cos(), d.sin());
-                let shift = [self.cross_track_m * psi0.cos(), -self.cross_track_m * psi0.sin()];
-                for kn in knots.iter_mut() {
-                    let (dx, dy) = (kn.x_m - first.x_m, kn.y_m - first.y_m);
-                    kn.x_m = first.x_m + dx * c + dy * sn + shift[0];
-                    kn.y_m = first.y_m - dx * sn + dy * c + shift[1];
-                    kn.heading_deg += self.heading_error_deg;
-                    kn.t_s /= k;
-                    kn.speed_m_s *= k;
-                    kn.turn_rate_deg_s *= k;
-                }
-            }
-            s.discretisation.duration_s /= k;
-        }
-        s
-    }
 }
 
 impl ScenarioSpec {

@@ -198,8 +198,8 @@ pub trait Observer {
     fn on_final(&mut self, _result: &SimResult) {}
 }
 
-/// How a run ended, as a check or an ensemble reports it; written `completed`, or `failed`
-/// with where and why, or why the run could not be built.
+/// How a run ended, as a check or an ensemble reports it; written `completed`, `failed` with
+/// where and why, or `interrupted`.
 #[derive(Clone, Debug, PartialEq)]
 pub enum RunEnd {
     /// The run reached its end.
@@ -208,8 +208,6 @@ pub enum RunEnd {
     Failed(Failure),
     /// An observer stopped the run before its end.
     Interrupted,
-    /// The run could not be built (the reason).
-    NotBuilt(String),
 }
 
 impl RunEnd {
@@ -234,7 +232,6 @@ impl std::fmt::Display for RunEnd {
             Self::Completed => f.write_str("completed"),
             Self::Failed(failure) => write!(f, "failed {failure}"),
             Self::Interrupted => f.write_str("interrupted"),
-            Self::NotBuilt(why) => f.write_str(why),
         }
     }
 }

@@ -11,8 +11,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::{interpolate, run, variant, EffectSet};
-use crate::scene::{Scene, SceneError};
+use super::{build, interpolate, run, EffectSet};
+use crate::scene::{AdaptiveSpec, Overrides, Scene, SceneError, Setup, Stepping};
 use crate::sim::{SimResult, Status};
 
 /// The study's grid. Defaults: half, once and twice the scene's segments; twice, once and half
@@ -193,17 +193,19 @@ fn adaptive_segments(scene: &Scene, segments: &[usize]) -> usize {
 /// One configuration of the study: effect set, segments, time step, adaptive tolerance.
 type Config = (EffectSet, usize, f64, Option<f64>);
 
-/// The scene of a configuration: fixed steps, or adaptive ones to a position tolerance.
-fn config_scene(scene: &Scene, (set, n, dt, tol): &Config) -> Scene {
-    let mut v = variant(scene, &set.effects, Some(*n), Some(*dt));
-    v.discretisation.adaptive = tol.map(crate::scene::AdaptiveSpec::positions);
-    v
+/// The run of a configuration: fixed steps, or adaptive ones to a position tolerance.
+fn config_setup(scene: &Scene, (set, n, dt, tol): &Config) -> Result<Setup, SceneError> {
+    let stepping = match tol {
+        Some(t) => Stepping::Adaptive(AdaptiveSpec::positions(*t)),
+        None => Stepping::Fixed,
+    };
+    build(scene, &set.effects, Overrides { segments: Some(*n), time_step_s: Some(*dt), stepping, ..Default::default() })
 }
 
-fn simulate(v: &Scene) -> Result<Outcome, SceneError> {
-    let result = run(v, None)?;
+fn simulate(setup: &Setup) -> Outcome {
+    let result = run(setup, None);
     let s = result.shapes.last().map(|sh| sh.s.clone()).unwrap_or_default();
-    Ok(Outcome { result, s })
+    Outcome { result, s }
 }
 
 /// Errors of a run against the reference.
@@ -309,22 +311,25 @@ pub fn run_accuracy(
     settings.validate()?;
     let (rn, rdt, rset) = settings.reference();
     let (configs, ref_index) = study_configs(scene, settings);
-    // Every configuration must build before anything runs.
-    for c in &configs {
-        let set = &c.0;
-        config_scene(scene, c).build().map_err(|e| match e {
-            SceneError::Invalid { path, reason } => {
-                SceneError::Invalid { path: format!("{} ({path})", set.name), reason }
-            }
-            other => other,
-        })?;
-    }
+    // Every configuration is built before anything runs.
+    let setups = configs
+        .iter()
+        .map(|c| {
+            config_setup(scene, c).map_err(|e| match e {
+                SceneError::Invalid { path, reason } => {
+                    SceneError::Invalid { path: format!("{} ({path})", c.0.name), reason }
+                }
+                other => other,
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let done = AtomicUsize::new(0);
     let total = configs.len();
     let outcomes: Vec<Outcome> = configs
         .par_iter()
-        .map(|c| {
-            let o = simulate(&config_scene(scene, c)).expect("built above");
+        .zip(&setups)
+        .map(|(c, setup)| {
+            let o = simulate(setup);
             let k = done.fetch_add(1, Ordering::SeqCst) + 1;
             let (set, n, dt, tol) = c;
             let steps = match tol {

@@ -16,7 +16,7 @@ use serde::Serialize;
 use crate::model::Effect;
 
 use crate::plan::PlanError;
-use crate::scene::{Scene, SceneError};
+use crate::scene::{Overrides, Scene, SceneError, Setup};
 use crate::sim::{self, Observer, SimResult, StateView, StepRecord};
 
 /// Why a study could not run: its input, or the plan it studies.
@@ -101,20 +101,9 @@ impl EffectSet {
     }
 }
 
-/// The scene with its effects, grid and time step replaced.
-pub fn variant(scene: &Scene, effects: &[Effect], segments: Option<usize>, time_step_s: Option<f64>) -> Scene {
-    let mut s = scene.clone();
-    s.effects = effects.to_vec();
-    if let Some(n) = segments {
-        s.discretisation.segments = Some(n);
-        s.discretisation.nodes = None;
-        s.discretisation.segment_length_m = None;
-    }
-    if let Some(dt) = time_step_s {
-        s.discretisation.time_step_s = dt;
-        // The scene's damping default depends on the effects: let it follow them.
-    }
-    s
+/// The scene built with `effects` (a study's row) in place of its own, the rest as `o` says.
+pub fn build(scene: &Scene, effects: &[Effect], o: Overrides) -> Result<Setup, SceneError> {
+    scene.build_with(&Overrides { effects: Some(effects.to_vec()), ..o })
 }
 
 /// Node by node, step by step: depth and tension of every node, and its position.
@@ -139,14 +128,13 @@ impl Observer for NodeHistory {
     }
 }
 
-/// Runs a scene: the simulation, optionally recording every node.
-pub fn run(scene: &Scene, history: Option<&mut NodeHistory>) -> Result<SimResult, SceneError> {
-    let setup = scene.build()?;
+/// Runs a built scene, optionally recording every node.
+pub fn run(setup: &Setup, history: Option<&mut NodeHistory>) -> SimResult {
     let mut observers: Vec<&mut dyn Observer> = Vec::new();
     if let Some(h) = history {
         observers.push(h);
     }
-    Ok(sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut observers))
+    sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut observers)
 }
 
 /// Linear interpolation of `(t, v)` at `at` (clamped to the ends).

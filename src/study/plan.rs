@@ -7,6 +7,7 @@ use crate::model::Effect;
 use serde::Serialize;
 
 use super::StudyError;
+use crate::plan::verify::CheckSeries;
 use crate::plan::{plan_with_rounds, verify_with, RoundObserver, Verification};
 use crate::scene::{PlanningEffects, ProblemSpec};
 use crate::scene::{Scene, SceneError};
@@ -33,19 +34,6 @@ impl Margins {
             tow_tension_n: spec.constraints.max_tow_tension_n - v.max_tow_tension_n,
         }
     }
-}
-
-/// A check's time series (the check replayed as a scene).
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct CheckSeries {
-    /// Times, s.
-    pub t: Vec<f64>,
-    /// Shallowest node of the constrained section, m.
-    pub shallowest_m: Vec<f64>,
-    /// Deepest node of the constrained section, m.
-    pub deepest_m: Vec<f64>,
-    /// Tow tension, N.
-    pub tow_tension_n: Vec<f64>,
 }
 
 /// The plan one model made, checked with the complete model.
@@ -159,39 +147,16 @@ pub fn run_plan_study(
     let outcome = plan_with_rounds(&setup, observer)?;
     let reduced_time = started.elapsed().as_secs_f64();
     let plan = &outcome.plan;
-    let check = |effects: Vec<Effect>| -> Result<(Verification, CheckSeries), SceneError> {
+    let check = |effects: Vec<Effect>| -> Result<Verification, SceneError> {
         let mut s = spec.clone();
         s.verification.effects = Some(effects);
         let su = s.build(scene)?;
         let dt = su.check_dt.unwrap_or(plan.duration() / su.problem.steps as f64 / 4.0);
-        let v = verify_with(plan, &su.problem, &su.check_model, su.check_segments, dt, su.check_rho_infinity);
-        // The same check replayed as a scene, for its time series over the constrained section.
-        let mut hist = super::NodeHistory::default();
-        let run = super::run(&s.replay_scene(scene, plan, dt), Some(&mut hist))?;
-        let sections = &scene.cable.sections;
-        let idx = spec
-            .constraints
-            .section
-            .as_ref()
-            .and_then(|name| sections.iter().position(|c| c.name.as_deref() == Some(name.as_str())))
-            .unwrap_or(sections.len() - 1);
-        let start: f64 = sections[..idx].iter().map(|c| c.length_m).sum();
-        let end = start + sections[idx].length_m;
-        let arc = run.shapes.first().map(|sh| sh.s.clone()).unwrap_or_default();
-        let nodes: Vec<usize> = (0..arc.len()).filter(|&j| arc[j] >= start - 1e-6 && arc[j] <= end + 1e-6).collect();
-        let over = |f: fn(f64, f64) -> f64, init: f64| -> Vec<f64> {
-            hist.depth.iter().map(|d| nodes.iter().map(|&j| d[j]).fold(init, f)).collect()
-        };
-        let series = CheckSeries {
-            t: hist.t.clone(),
-            shallowest_m: over(f64::min, f64::INFINITY),
-            deepest_m: over(f64::max, f64::NEG_INFINITY),
-            tow_tension_n: run.records.iter().map(|r| r.tow_tension).collect(),
-        };
-        Ok((v, series))
+        Ok(verify_with(plan, &su.problem, &su.check_model, su.check_segments, dt, su.check_rho_infinity))
     };
-    let (reduced, reduced_series) = check(planning.clone())?;
-    let (full, full_series) = check(complete.clone())?;
+    let reduced = check(planning.clone())?;
+    let full = check(complete.clone())?;
+    let (reduced_series, full_series) = (reduced.series.clone(), full.series.clone());
     let (rm, fm) = (Margins::of(&reduced, spec), Margins::of(&full, spec));
     let reduced_plan = ModelPlan {
         model: "reduced",

@@ -11,9 +11,9 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::{joined, run, variant, EffectSet, NodeHistory};
+use super::{build, joined, run, EffectSet, NodeHistory};
 use crate::model::Effect;
-use crate::scene::{Scene, SceneError};
+use crate::scene::{Overrides, Scene, SceneError, Setup};
 use crate::sim::SimResult;
 
 /// Tolerances: 1 m of depth and 2 % of tension by default.
@@ -107,11 +107,11 @@ pub struct Recorded {
     pub result: SimResult,
 }
 
-/// Runs `scene` with `effects` on its own grid, recording every node.
-pub fn record(scene: &Scene, effects: &[Effect]) -> Result<Recorded, SceneError> {
+/// Runs a built scene, recording every node.
+pub fn record(setup: &Setup) -> Recorded {
     let mut history = NodeHistory::default();
-    let result = run(&variant(scene, effects, None, None), Some(&mut history))?;
-    Ok(Recorded { history, result })
+    let result = run(setup, Some(&mut history));
+    Recorded { history, result }
 }
 
 /// Compares `a` against `base` over their common steps.
@@ -160,10 +160,8 @@ pub fn run_reduced(scene: &Scene, tol: Tolerance) -> Result<ReducedReport, Scene
     tol.validate()?;
     let mut sets = vec![EffectSet::reduced(), EffectSet::all()];
     sets.extend(Effect::OPTIONAL.iter().map(|&e| EffectSet::with_one(e)));
-    for s in &sets {
-        variant(scene, &s.effects, None, None).build()?;
-    }
-    let runs: Vec<Recorded> = sets.par_iter().map(|s| record(scene, &s.effects).expect("built above")).collect();
+    let setups = sets.iter().map(|s| build(scene, &s.effects, Overrides::default())).collect::<Result<Vec<_>, _>>()?;
+    let runs: Vec<Recorded> = setups.par_iter().map(record).collect();
     let reduced = &runs[0];
     let full = &runs[1];
     let reduced_vs_full = compare("reduced vs all", reduced, full, tol, &[]);

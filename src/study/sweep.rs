@@ -9,13 +9,16 @@
 //! batch scheduler's job array can spread it.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use rayon::prelude::*;
 use serde::Serialize;
 
 use super::reduced::{compare, record, Tolerance};
-use super::EffectSet;
-use crate::scene::{HoldSpec, LegSpec, Scene, SceneError, StartSpec, TurnSpec};
+use super::{build, EffectSet};
+use crate::model::Effect;
+use crate::motion::{Leg, LegPath, VesselState};
+use crate::scene::{Maneuver, Overrides, Scene, SceneError, Setup};
 use crate::shard::Shard;
 
 /// One point of the sweep.
@@ -41,29 +44,32 @@ pub struct SweepPoint {
     pub status: String,
 }
 
-/// The maneuver of a sweep point.
-pub(crate) fn point_scene(scene: &Scene, speed: f64, rate: f64) -> Scene {
-    let mut s = scene.clone();
-    let start =
-        s.tow_point.start.clone().unwrap_or(StartSpec { x_m: 0.0, y_m: 0.0, heading_deg: 0.0, speed_m_s: speed });
-    s.tow_point.start = Some(StartSpec { speed_m_s: speed, ..start });
-    s.tow_point.series = None;
-    let length: f64 = s.cable.sections.iter().map(|c| c.length_m).sum();
+/// A sweep point's maneuver: from the scene's start (its position and heading) at `speed`,
+/// a minute straight, a half turn to starboard at `rate` deg/s, then a straight as long as
+/// the cable takes to pass the turn.
+fn point_maneuver(scene: &Scene, speed: f64, rate: f64) -> Result<Maneuver, SceneError> {
+    let (x, y, heading) = scene.tow_point.start.as_ref().map_or((0.0, 0.0, 0.0), |s| (s.x_m, s.y_m, s.heading_deg));
+    for (path, v) in [("tow_point.start.x_m", x), ("tow_point.start.y_m", y), ("tow_point.start.heading_deg", heading)]
+    {
+        if !v.is_finite() {
+            return Err(SceneError::Invalid { path: path.into(), reason: format!("must be finite (got {v})") });
+        }
+    }
+    let length: f64 = scene.cable.sections.iter().map(|c| c.length_m).sum();
     let settle = length / speed;
-    s.tow_point.legs = vec![
-        LegSpec::Hold(HoldSpec { duration_s: 60.0 }),
-        LegSpec::Turn(TurnSpec {
-            by_deg: Some(180.0),
-            to_heading_deg: None,
-            direction: Some(crate::scene::TurnDirection::Starboard),
-            rate_deg_s: Some(rate),
-            radius_m: None,
-        }),
-        LegSpec::Hold(HoldSpec { duration_s: settle }),
+    let start =
+        VesselState { x, y, vx: 0.0, vy: 0.0, heading_deg: heading, speed, turn_rate_deg_s: 0.0, heave: 0.0, vz: 0.0 };
+    let legs = [
+        Leg::Hold { duration: 60.0 },
+        Leg::Turn { rate_deg_s: rate, duration: 180.0 / rate },
+        Leg::Hold { duration: settle },
     ];
-    s.discretisation.duration_s = 60.0 + 180.0 / rate + settle;
-    s.discretisation.output_interval_s = None;
-    s
+    Ok(Maneuver { motion: Arc::new(LegPath::new(start, &legs)), duration_s: 60.0 + 180.0 / rate + settle })
+}
+
+/// A sweep point's run with `effects`.
+fn point_setup(scene: &Scene, maneuver: &Maneuver, effects: &[Effect]) -> Result<Setup, SceneError> {
+    build(scene, effects, Overrides { maneuver: Some(maneuver.clone()), ..Default::default() })
 }
 
 /// Runs the points of the grid that belong to `shard` (all for [`Shard::WHOLE`]), in parallel.
@@ -94,19 +100,22 @@ pub fn run_sweep(
         }
     }
     let (reduced, full) = (EffectSet::reduced(), EffectSet::all());
-    for &(_, v, r) in &points {
-        for set in [&reduced, &full] {
-            super::variant(&point_scene(scene, v, r), &set.effects, None, None).build()?;
-        }
-    }
+    // Every point is built before anything runs.
+    let setups = points
+        .iter()
+        .map(|&(_, v, r)| {
+            let m = point_maneuver(scene, v, r)?;
+            Ok((point_setup(scene, &m, &reduced.effects)?, point_setup(scene, &m, &full.effects)?))
+        })
+        .collect::<Result<Vec<_>, SceneError>>()?;
     let done = std::sync::atomic::AtomicUsize::new(0);
     let total = points.len();
     Ok(points
         .par_iter()
-        .map(|&(index, v, r)| {
-            let s = point_scene(scene, v, r);
-            let a = record(&s, &reduced.effects).expect("built above");
-            let b = record(&s, &full.effects).expect("built above");
+        .zip(&setups)
+        .map(|(&(index, v, r), (reduced_setup, full_setup))| {
+            let a = record(reduced_setup);
+            let b = record(full_setup);
             let c = compare("reduced vs all", &a, &b, tol, &[]);
             let status = match (&a.result.failure, &b.result.failure) {
                 (None, None) => "completed".to_string(),

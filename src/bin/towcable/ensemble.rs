@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use towcable::ensemble::{run_ensemble, EnsembleSummary, RunOutcome, Sample, Shard};
+use towcable::ensemble::{run_ensemble, CheckRun, EnsembleSummary, RunOutcome, Sample, Shard};
 use towcable::output;
 use towcable::scene::ProblemSpec;
 use towcable::Scene;
@@ -100,8 +100,8 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
         Err(e) => return fail(problem, e),
     };
     let check_path = plan.join("check-scene.json");
-    let check = match Scene::from_file(&check_path) {
-        Ok(s) => s,
+    let check = match Scene::from_file(&check_path).and_then(|s| CheckRun::from_scene(&s)) {
+        Ok(c) => c,
         Err(e) => return fail(&check_path, e),
     };
     let out = crate::out_dir(&a.out, problem, "ensemble");

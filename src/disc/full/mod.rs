@@ -72,7 +72,7 @@ pub const P: usize = 0;
 /// Offset of the velocity.
 pub const U: usize = 4;
 /// Offset of the body force `(V1, V2, T)`.
-pub const F: usize = 7;
+pub(crate) const F: usize = 7;
 
 /// The complete model laid on a grid.
 #[derive(Clone, Debug)]
@@ -208,7 +208,7 @@ impl FullDiscretisation {
     }
 
     /// Column window `[lo, hi)` a row can touch (the fixed pattern).
-    pub fn row_columns(&self, row: usize) -> (usize, usize) {
+    pub(crate) fn row_columns(&self, row: usize) -> (usize, usize) {
         let n = self.grid.cells();
         if row < self.lay.ntop {
             return (0, self.lay.nx + self.lay.nv);
@@ -289,7 +289,7 @@ impl FullDiscretisation {
     }
 
     /// Curvature-twist `(kappa1, kappa2, kappa3)` of cell `i` from its constitutive laws.
-    pub fn cell_curvature(&self, model: &CableModel, y: &[f64], i: usize) -> [f64; 3] {
+    pub(crate) fn cell_curvature(&self, model: &CableModel, y: &[f64], i: usize) -> [f64; 3] {
         let sec = &model.sections[self.grid.cell_section[i]];
         let t = 0.5 * (self.tension(y, i) + self.tension(y, i + 1));
         let m = self.cell_moment(y, i);
@@ -342,7 +342,7 @@ impl FullDiscretisation {
 
     /// Unit tangent at node `j` and its derivatives with respect to the node's quaternion,
     /// `grad[c][k] = d e3_c / d p_k`.
-    pub fn tangent_gradient(&self, y: &[f64], j: usize) -> ([f64; 3], [[f64; 4]; 3]) {
+    pub(crate) fn tangent_gradient(&self, y: &[f64], j: usize) -> ([f64; 3], [[f64; 4]; 3]) {
         let p = self.quaternion(y, j);
         let q = Quat(std::array::from_fn::<Dual<4>, 4, _>(|k| Dual::var(p[k], k, 1.0)));
         let e3 = q.axes()[2];
@@ -350,14 +350,14 @@ impl FullDiscretisation {
     }
 
     /// The column of the tension at node `j`.
-    pub fn tension_index(&self, j: usize) -> usize {
+    pub(crate) fn tension_index(&self, j: usize) -> usize {
         self.node_offset(j) + F + 2
     }
 
     /// The roll gauge's row (no spin about the tangent relative to the previous step's frame)
     /// and its derivatives with respect to that previous frame's quaternion `frame_ref`, at the
     /// tow point's new quaternion in `y_new`: the part of `dR/dy_n` the boundary carries.
-    pub fn gauge_reference_derivative(&self, y_new: &[f64], frame_ref: [f64; 4]) -> (usize, [f64; 4]) {
+    pub(crate) fn gauge_reference_derivative(&self, y_new: &[f64], frame_ref: [f64; 4]) -> (usize, [f64; 4]) {
         let row = 3 + self.lay.z.is_some() as usize;
         let pref = Quat(std::array::from_fn::<Dual<4>, 4, _>(|k| Dual::var(frame_ref[k], k, 1.0)));
         let pn = self.quaternion(y_new, 0).map(Dual::cst);
@@ -367,7 +367,7 @@ impl FullDiscretisation {
 
     /// The rows of a clamped tow point's held tangent, `e1 . t` and `e2 . t`, and their
     /// derivatives with respect to the heading the tangent is held at (`None` for a pinned end).
-    pub fn clamp_heading_derivative(
+    pub(crate) fn clamp_heading_derivative(
         &self,
         model: &CableModel,
         y_new: &[f64],
