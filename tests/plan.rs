@@ -506,7 +506,7 @@ fn a_scene_built_with_overrides_is_the_scene_patched_with_them() {
     assert_eq!(fixed.settings.time_step, 0.7);
     // A maneuver flown for its own duration, shapes every twentieth of it.
     use std::sync::Arc;
-    use towcable::motion::{Leg, LegPath, TowMotion};
+    use towcable::motion::{Leg, LegPath};
     let start = scene.build().unwrap().motion.state(0.0);
     let path = LegPath::new(start, &[Leg::Turn { rate_deg_s: 0.5, duration: 360.0 }]);
     let maneuver = towcable::scene::Maneuver { motion: Arc::new(path), duration_s: 500.0 };
