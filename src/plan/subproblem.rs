@@ -80,6 +80,9 @@ pub(super) struct Subproblem<'a> {
     world_sens: Vec<Sensitivities>,
     eq: Rows,
     hard: Rows,
+    /// Mirror pairs of soft rows: `mirrors[i]` for the second of two rows whose gradients are
+    /// opposite apart from the time's column (the two sides of one two-sided bound).
+    mirrors: Vec<bool>,
     colscale: Vec<f64>,
     /// The objective's Hessian (upper triangle, scaled columns) and gradient; the columns are
     /// the decisions, then one auxiliary column per step for the regularisation.
@@ -136,6 +139,29 @@ fn predicted(y: &[Vec<f64>], sens: &Sensitivities, d: &[f64]) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// Rows at least this dense in the decisions are worth a lifted column when they pair up.
+const LIFT_BELOW_DENSITY: usize = 8;
+
+/// Which soft rows are the mirror of the row before them: the same kind, and a gradient that
+/// is exactly the other's negated in every column but the time's (both sides of a two-sided
+/// bound, `|q| <= tol`), dense enough that one shared column `w = grad . d` for the pair
+/// costs less in Clarabel's factorisation than two dense rows.
+fn mirror_pairs(soft: &[Soft], grads: &[Vec<f64>]) -> Vec<bool> {
+    let mut mirrors = vec![false; soft.len()];
+    for i in 1..soft.len() {
+        let (a, b) = (&grads[i - 1], &grads[i]);
+        let dense = a.iter().filter(|g| **g != 0.0).count() >= LIFT_BELOW_DENSITY;
+        let opposite = a.iter().zip(b).enumerate().all(|(c, (x, y))| c == SIGMA || *x == -*y);
+        mirrors[i] = !mirrors[i - 1]
+            && soft[i].kind == soft[i - 1].kind
+            && !soft[i].equality
+            && !soft[i - 1].equality
+            && dense
+            && opposite;
+    }
+    mirrors
+}
+
 /// A subproblem that did not give a proposal.
 pub(super) struct Failed(pub SubproblemStatus);
 
@@ -169,6 +195,7 @@ impl<'a> Subproblem<'a> {
         let (eq, hard) = rows.hard_rows(r, cost.time_cap);
         let soft = rows.soft(worlds, r);
         let grads: Vec<Vec<f64>> = soft.iter().map(|c| dense_grad(&sens, &world_sens, &c.grad)).collect();
+        let mirrors = mirror_pairs(&soft, &grads);
         // Objective and trust region (in scaled deviations).
         let mut hessian = BTreeMap::new();
         let mut add = |a: usize, b: usize, v: f64| *hessian.entry((a.min(b), a.max(b))).or_insert(0.0) += v;
@@ -223,7 +250,20 @@ impl<'a> Subproblem<'a> {
                 }
             }
         }
-        Ok(Self { problem, sens, world_sens, soft, grads, eq, hard, colscale, hessian, q })
+        Ok(Self { problem, sens, world_sens, soft, grads, eq, hard, mirrors, colscale, hessian, q })
+    }
+
+    /// The mirror pairs that share a column.
+    #[cfg(test)]
+    pub(super) fn mirror_count(&self) -> usize {
+        self.mirrors.iter().filter(|m| **m).count()
+    }
+
+    /// The same subproblem with every mirror pair written out as two rows.
+    #[cfg(test)]
+    pub(super) fn without_mirrors(mut self) -> Self {
+        self.mirrors.iter_mut().for_each(|m| *m = false);
+        self
     }
 
     /// Solves the subproblem about `r` (the reference it was built about) with the soft
@@ -281,26 +321,54 @@ impl<'a> Subproblem<'a> {
     /// One Clarabel solve of the subproblem with the soft rows `rows`: the scaled deviations
     /// (then the slacks), the status, Clarabel's iterations and the number of variables.
     fn solve_qp(&self, values: &[f64], rows: &[usize]) -> Result<(Vec<f64>, SubproblemStatus, u32, usize), Failed> {
-        let Subproblem { soft, grads, eq, hard, colscale, hessian, q, .. } = self;
+        let Subproblem { soft, grads, eq, hard, mirrors, colscale, hessian, q, .. } = self;
         let ncol = colscale.len();
-        let n = ncol + rows.len();
+        // A mirror pair with both rows in shares a lifted column, after the slacks.
+        let shared: Vec<bool> = rows.windows(2).map(|w| w[1] == w[0] + 1 && mirrors[w[1]]).collect();
+        let lifted = shared.iter().filter(|s| **s).count();
+        let n = ncol + rows.len() + lifted;
         let mut ineq = hard.clone();
+        let mut eq = eq.clone();
+        let mut column = ncol + rows.len();
         // Soft rows, each with its slack: g + grad d <= unit * slack (both signs for an
-        // equality), slack >= 0.
+        // equality), slack >= 0; the two rows of a shared pair through their column w.
         for (s, &i) in rows.iter().enumerate() {
             let c = &soft[i];
             let slack = ncol + s;
+            let pair_first = shared.get(s).copied().unwrap_or(false);
+            let pair_second = s > 0 && shared[s - 1];
             for sgn in if c.equality { &[1.0, -1.0][..] } else { &[1.0][..] } {
-                let mut row: Vec<(usize, f64)> =
-                    grads[i].iter().enumerate().map(|(j, v)| (j, sgn * v / c.unit)).collect();
+                let mut row: Vec<(usize, f64)> = if pair_first || pair_second {
+                    if pair_first {
+                        // w = grad d over every column but the time's, in the row's unit.
+                        let mut def: Vec<(usize, f64)> = grads[i]
+                            .iter()
+                            .enumerate()
+                            .filter(|(j, _)| *j != SIGMA)
+                            .map(|(j, v)| (j, v / c.unit))
+                            .collect();
+                        def.push((column, -1.0));
+                        eq.push_row(&def, 0.0, true);
+                    }
+                    let w = if pair_first { column } else { column - 1 };
+                    // The mirror's part is -w in the first row's unit.
+                    let k = if pair_first { 1.0 } else { -soft[i - 1].unit / c.unit };
+                    vec![(SIGMA, sgn * grads[i][SIGMA] / c.unit), (w, sgn * k)]
+                } else {
+                    grads[i].iter().enumerate().map(|(j, v)| (j, sgn * v / c.unit)).collect()
+                };
                 row.push((slack, -1.0));
                 ineq.push_row(&row, -sgn * values[i] / c.unit, true);
+            }
+            if pair_first {
+                column += 1;
             }
             ineq.push_row(&[(slack, -1.0)], 0.0, true);
         }
         let colscale = |c: usize| if c < ncol { colscale[c] } else { 1.0 };
         let mut qq = q.to_vec();
-        qq.resize(n, self.problem.scp.penalty);
+        qq.resize(ncol + rows.len(), self.problem.scp.penalty);
+        qq.resize(n, 0.0);
         let (pi, pj, pv): (Vec<usize>, Vec<usize>, Vec<f64>) = {
             let (mut a, mut b, mut c) = (Vec::new(), Vec::new(), Vec::new());
             for (&(i, j), &v) in hessian {
@@ -340,20 +408,34 @@ impl<'a> Subproblem<'a> {
         }
         let a = CscMatrix::new_from_triplets(b.len(), n, i, j, v);
         let cones = [SupportedConeT::ZeroConeT(m_eq), SupportedConeT::NonnegativeConeT(b.len() - m_eq)];
-        let settings = DefaultSettings {
-            verbose: false,
-            presolve_enable: false,
-            direct_solve_method: "qdldl".into(),
-            max_iter: 200,
-            ..Default::default()
-        };
-        let mut solver = DefaultSolver::new(&pm, &qq, &a, &b, &cones, settings)
-            .map_err(|_| Failed(SubproblemStatus::SetupFailed))?;
-        solver.solve();
-        let status = SubproblemStatus::Clarabel(solver.solution.status);
-        if !status.solved() {
-            return Err(Failed(status));
+        // Without iterative refinement first (a third of Clarabel's time on these dense rows,
+        // the same solution to 1e-9); with it if that does not solve, as before.
+        let mut last = SubproblemStatus::SetupFailed;
+        let mut solved = None;
+        for refine in [false, true] {
+            let settings = DefaultSettings {
+                verbose: false,
+                presolve_enable: false,
+                direct_solve_method: "qdldl".into(),
+                max_iter: 200,
+                iterative_refinement_enable: refine,
+                ..Default::default()
+            };
+            let Ok(mut solver) = DefaultSolver::new(&pm, &qq, &a, &b, &cones, settings) else {
+                continue;
+            };
+            solver.solve();
+            last = SubproblemStatus::Clarabel(solver.solution.status);
+            if matches!(solver.solution.status, SolverStatus::Solved) || (refine && last.solved()) {
+                solved = Some(solver.solution);
+                break;
+            }
         }
-        Ok((solver.solution.x.clone(), status, solver.solution.iterations, n))
+        let Some(solution) = solved else {
+            return Err(Failed(last));
+        };
+        let status = SubproblemStatus::Clarabel(solution.status);
+        // The lifted columns are the subproblem's own: the caller sees decisions and slacks.
+        Ok((solution.x[..ncol + rows.len()].to_vec(), status, solution.iterations, n))
     }
 }

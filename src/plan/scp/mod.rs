@@ -434,4 +434,33 @@ mod tests {
         }
         eprintln!("largest scaled difference {worst:e}");
     }
+
+    /// The subproblem with each mirror pair of soft rows through one shared column (both sides
+    /// of the steady end, of the steady depth and of the array's line) is the subproblem with
+    /// every row written out: the same step, to Clarabel's tolerance.
+    #[test]
+    fn mirror_pairs_through_a_shared_column_give_the_same_step() {
+        use crate::plan::subproblem::Subproblem;
+        let p = crate::reference::small_line_turn(8, 12);
+        let planner = Planner::new(&p).unwrap();
+        let r = &planner.reference;
+        let lin = Subproblem::about(&p, &planner.worlds, &planner.rows, &planner.cost, r, 1.0).ok().unwrap();
+        let pairs = lin.mirror_count();
+        assert!(pairs >= 10, "only {pairs} mirror pairs");
+        let values: Vec<f64> = lin.soft.iter().map(|c| c.value).collect();
+        let lifted = lin.solve(r, &planner.cost, &values).ok().unwrap();
+        let plain = lin.without_mirrors().solve(r, &planner.cost, &values).ok().unwrap();
+        eprintln!(
+            "{pairs} pairs; lifted: {} ({} variables); plain: {} ({} variables)",
+            lifted.note, lifted.variables, plain.note, plain.variables
+        );
+        // The same rows, each pair with both rows in through one more column.
+        assert_eq!(lifted.note, plain.note);
+        assert!(lifted.variables > plain.variables && lifted.variables <= plain.variables + pairs);
+        let scale = plain.d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for (c, (a, b)) in lifted.d.iter().zip(&plain.d).enumerate() {
+            assert!((a - b).abs() <= 1e-6 * scale, "column {c}: {a} against {b}");
+        }
+        assert!((lifted.predicted - plain.predicted).abs() <= 1e-6 * plain.predicted.abs().max(1.0));
+    }
 }
