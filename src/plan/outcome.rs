@@ -122,7 +122,7 @@ pub struct Slack {
     pub tension_n: f64,
 }
 
-/// The smoothness of a plan's turn rate.
+/// The smoothness of a plan's turn rate and speed.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Smoothness {
     /// Sign changes of the turn rate, ignoring rates below [`Smoothness::IGNORE_BELOW_DEG_S`].
@@ -134,14 +134,23 @@ pub struct Smoothness {
     pub peak_turn_rate_deg_s: f64,
     /// Largest turn acceleration, deg/s^2.
     pub peak_turn_accel_deg_s2: f64,
+    /// Changes of direction of the speed (from rising to falling or back), each after a
+    /// swing of at least [`Smoothness::SPEED_ORDER_M_S`]: the engine orders a bridge gives.
+    pub speed_reversals: usize,
+    /// Total variation of the speed over the maneuver, m/s.
+    pub speed_variation_m_s: f64,
 }
 
 impl Smoothness {
     /// Turn rates below this (deg/s) have no sign.
     pub(crate) const IGNORE_BELOW_DEG_S: f64 = 0.02;
 
-    /// Of a turn-rate history at knots `rates` (deg/s, linear between them) over steps `dt` s.
-    pub fn of(rates: &[f64], dt: f64) -> Self {
+    /// The least swing of the speed that counts as a change of direction, m/s (0.1 kn).
+    pub const SPEED_ORDER_M_S: f64 = 0.05;
+
+    /// Of a turn-rate history at knots `rates` (deg/s) and the speeds there (m/s), linear
+    /// between knots `dt` s apart.
+    pub fn of(rates: &[f64], speeds: &[f64], dt: f64) -> Self {
         let peak = rates.iter().fold(0.0f64, |m, r| m.max(r.abs()));
         let variation: f64 = rates.windows(2).map(|w| (w[1] - w[0]).abs()).sum();
         let signs: Vec<f64> =
@@ -151,8 +160,40 @@ impl Smoothness {
             turn_rate_variation_over_peak: if peak > 0.0 { variation / peak } else { 0.0 },
             peak_turn_rate_deg_s: peak,
             peak_turn_accel_deg_s2: rates.windows(2).fold(0.0f64, |m, w| m.max((w[1] - w[0]).abs() / dt)),
+            speed_reversals: reversals(speeds, Self::SPEED_ORDER_M_S),
+            speed_variation_m_s: speeds.windows(2).map(|w| (w[1] - w[0]).abs()).sum(),
         }
     }
+}
+
+/// Changes of direction of `values`, each counted once the values have swung back by `swing`
+/// from their last extreme (a hysteresis: wiggles smaller than `swing` are no change).
+fn reversals(values: &[f64], swing: f64) -> usize {
+    let Some(&first) = values.first() else {
+        return 0;
+    };
+    let (mut count, mut rising, mut extreme, mut low, mut high) = (0, None, first, first, first);
+    for &v in &values[1..] {
+        match rising {
+            None => {
+                (low, high) = (low.min(v), high.max(v));
+                if v - low >= swing {
+                    (rising, extreme) = (Some(true), v);
+                } else if high - v >= swing {
+                    (rising, extreme) = (Some(false), v);
+                }
+            }
+            Some(up) => {
+                if (up && v > extreme) || (!up && v < extreme) {
+                    extreme = v;
+                } else if (extreme - v).abs() >= swing {
+                    count += 1;
+                    (rising, extreme) = (Some(!up), v);
+                }
+            }
+        }
+    }
+    count
 }
 
 /// A vessel schedule at the knots: what a later round (or any warm start) starts from.
@@ -326,5 +367,23 @@ impl Plan {
                 r: r.to_radians(),
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn speed_reversals_count_swings_of_an_engine_order_and_ignore_wiggles() {
+        // Up, a 0.03 dip (a wiggle), up, down by 1 (one reversal), a 0.02 rise, down.
+        assert_eq!(reversals(&[0.0, 1.0, 0.97, 2.0, 1.0, 1.02, 0.0], 0.05), 1);
+        assert_eq!(reversals(&[3.0, 4.0, 3.0, 4.0, 3.0], 0.05), 3);
+        assert_eq!(reversals(&[3.0, 3.01, 2.99, 3.0], 0.05), 0);
+        assert_eq!(reversals(&[], 0.05), 0);
+        let s = Smoothness::of(&[0.0, 0.5, 0.5, 0.0], &[3.0, 3.5, 3.2, 3.2], 10.0);
+        assert_eq!(s.speed_reversals, 1);
+        assert!((s.speed_variation_m_s - 0.8).abs() < 1e-12);
+        assert_eq!(s.turn_rate_sign_changes, 0);
     }
 }
