@@ -16,6 +16,11 @@ use super::{Objective, PlanProblem};
 /// Soft rows more than this many units inside their bounds start out of the subproblem.
 const SCREEN_UNITS: f64 = 0.1;
 
+/// A side of a two-sided bound (a mirror pair) starts out of the subproblem when it is more
+/// than this share of the bound's width inside, at the reference and at the last solution:
+/// such a bound's width can be far below its unit (the steady end's is 0.15 % of a size).
+const SCREEN_WIDTH_SHARE: f64 = 0.05;
+
 /// How a subproblem ended.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum SubproblemStatus {
@@ -83,6 +88,8 @@ pub(super) struct Subproblem<'a> {
     /// Mirror pairs of soft rows: `mirrors[i]` for the second of two rows whose gradients are
     /// opposite apart from the time's column (the two sides of one two-sided bound).
     mirrors: Vec<bool>,
+    /// Whether a mirror pair shares a lifted column (off only to test that it changes nothing).
+    share_columns: bool,
     colscale: Vec<f64>,
     /// The objective's Hessian (upper triangle, scaled columns) and gradient; the columns are
     /// the decisions, then one auxiliary column per step for the regularisation.
@@ -100,6 +107,9 @@ pub(super) struct Proposal {
     /// Clarabel's status, rows and passes, for people.
     pub note: String,
     pub variables: usize,
+    /// The sides of two-sided bounds within [`SCREEN_WIDTH_SHARE`] of their bound at the
+    /// solution: where the next subproblem starts ([`Subproblem::solve`]'s `near`).
+    pub near: Vec<bool>,
 }
 
 /// A soft constraint's gradient in the subproblem's columns (natural units), from the
@@ -250,7 +260,20 @@ impl<'a> Subproblem<'a> {
                 }
             }
         }
-        Ok(Self { problem, sens, world_sens, soft, grads, eq, hard, mirrors, colscale, hessian, q })
+        Ok(Self {
+            problem,
+            sens,
+            world_sens,
+            soft,
+            grads,
+            eq,
+            hard,
+            mirrors,
+            share_columns: true,
+            colscale,
+            hessian,
+            q,
+        })
     }
 
     /// The mirror pairs that share a column.
@@ -262,7 +285,7 @@ impl<'a> Subproblem<'a> {
     /// The same subproblem with every mirror pair written out as two rows.
     #[cfg(test)]
     pub(super) fn without_mirrors(mut self) -> Self {
-        self.mirrors.iter_mut().for_each(|m| *m = false);
+        self.share_columns = false;
         self
     }
 
@@ -270,15 +293,22 @@ impl<'a> Subproblem<'a> {
     /// constraints' values `values` (the reference's, or a second-order correction's), the
     /// candidate's cost by `cost`. The soft rows far inside
     /// their bounds are left out, and any the solution would break are added and the
-    /// subproblem solved again, so the answer is the full subproblem's.
-    pub(super) fn solve(&self, r: &Reference, cost: &Cost, values: &[f64]) -> Result<Proposal, Failed> {
+    /// subproblem solved again, so the answer is the full subproblem's. A side of a two-sided
+    /// bound is left out when it is far inside for its width, unless it is `near` (its bound
+    /// at the last solution: the active set changes little from one iteration to the next).
+    pub(super) fn solve(&self, r: &Reference, cost: &Cost, values: &[f64], near: &[bool]) -> Result<Proposal, Failed> {
         let lin = self;
         let p = self.problem;
         let k = p.steps;
         let (soft, grads, colscale) = (&lin.soft, &lin.grads, &lin.colscale);
         let ncol = colscale.len();
-        let mut included: Vec<bool> =
-            soft.iter().zip(values).map(|(c, v)| c.equality || v / c.unit > -SCREEN_UNITS).collect();
+        let widths = self.pair_widths(values);
+        let mut included: Vec<bool> = (0..soft.len())
+            .map(|i| match widths[i] {
+                Some(w) => values[i] > -SCREEN_WIDTH_SHARE * w || near.get(i).copied().unwrap_or(false),
+                None => soft[i].equality || values[i] / soft[i].unit > -SCREEN_UNITS,
+            })
+            .collect();
         let mut passes = 0;
         let (x, status, note, n) = loop {
             passes += 1;
@@ -302,6 +332,15 @@ impl<'a> Subproblem<'a> {
                 break (x, status, note, n);
             }
         };
+        let near: Vec<bool> = (0..soft.len())
+            .map(|i| {
+                widths[i].is_some_and(|w| {
+                    let pred =
+                        values[i] + grads[i].iter().enumerate().map(|(c, g)| g * colscale[c] * x[c]).sum::<f64>();
+                    pred > -SCREEN_WIDTH_SHARE * w
+                })
+            })
+            .collect();
         let d: Vec<f64> = (0..ncol).map(|c| x[c] * colscale[c]).collect();
         let y = predicted(&r.y, &lin.sens, &d);
         let worlds = r.worlds.iter().zip(&lin.world_sens).map(|(y, s)| predicted(y, s, &d)).collect();
@@ -315,7 +354,19 @@ impl<'a> Subproblem<'a> {
         };
         let slack: f64 = x[ncol..].iter().map(|s| s.max(0.0)).sum();
         let predicted = cost.of_controls(&cand.controls, cand.sigma) + p.scp.penalty * slack;
-        Ok(Proposal { cand, d, predicted, status, note, variables: n })
+        Ok(Proposal { cand, d, predicted, status, note, variables: n, near })
+    }
+
+    /// The width of the two-sided bound each row is a side of (the sum of both sides' values
+    /// is minus twice the half-width), `None` for a row that is no side of one.
+    fn pair_widths(&self, values: &[f64]) -> Vec<Option<f64>> {
+        let m = &self.mirrors;
+        (0..values.len())
+            .map(|i| {
+                let other = if m[i] { Some(i - 1) } else { (i + 1 < m.len() && m[i + 1]).then_some(i + 1) };
+                other.map(|o| -(values[i] + values[o])).filter(|w| *w > 0.0)
+            })
+            .collect()
     }
 
     /// One Clarabel solve of the subproblem with the soft rows `rows`: the scaled deviations
@@ -324,7 +375,8 @@ impl<'a> Subproblem<'a> {
         let Subproblem { soft, grads, eq, hard, mirrors, colscale, hessian, q, .. } = self;
         let ncol = colscale.len();
         // A mirror pair with both rows in shares a lifted column, after the slacks.
-        let shared: Vec<bool> = rows.windows(2).map(|w| w[1] == w[0] + 1 && mirrors[w[1]]).collect();
+        let shared: Vec<bool> =
+            rows.windows(2).map(|w| self.share_columns && w[1] == w[0] + 1 && mirrors[w[1]]).collect();
         let lifted = shared.iter().filter(|s| **s).count();
         let n = ncol + rows.len() + lifted;
         let mut ineq = hard.clone();

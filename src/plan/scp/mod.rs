@@ -58,6 +58,8 @@ pub struct Planner<'a> {
     least_time: Option<f64>,
     /// The last trial whose reduced-model rollout went slack (and was refused).
     slack: Option<Slack>,
+    /// The soft rows near their bound at the last subproblem's solution.
+    near: Vec<bool>,
 }
 
 impl<'a> Planner<'a> {
@@ -176,6 +178,7 @@ impl<'a> Planner<'a> {
             merit: f64::INFINITY,
             least_time: None,
             slack: None,
+            near: Vec::new(),
             worlds,
         })
     }
@@ -448,8 +451,8 @@ mod tests {
         let pairs = lin.mirror_count();
         assert!(pairs >= 10, "only {pairs} mirror pairs");
         let values: Vec<f64> = lin.soft.iter().map(|c| c.value).collect();
-        let lifted = lin.solve(r, &planner.cost, &values).ok().unwrap();
-        let plain = lin.without_mirrors().solve(r, &planner.cost, &values).ok().unwrap();
+        let lifted = lin.solve(r, &planner.cost, &values, &[]).ok().unwrap();
+        let plain = lin.without_mirrors().solve(r, &planner.cost, &values, &[]).ok().unwrap();
         eprintln!(
             "{pairs} pairs; lifted: {} ({} variables); plain: {} ({} variables)",
             lifted.note, lifted.variables, plain.note, plain.variables

@@ -21,7 +21,7 @@ impl Planner<'_> {
             Subproblem::about(self.problem, &self.worlds, &self.rows, &self.cost, &self.reference, self.trust.weight);
         let proposal = lin.as_ref().map_err(|f| Failed(f.0)).and_then(|lin| {
             let values: Vec<f64> = lin.soft.iter().map(|c| c.value).collect();
-            lin.solve(&self.reference, &self.cost, &values)
+            lin.solve(&self.reference, &self.cost, &values, &self.near)
         });
         let mut rec = IterRecord {
             iteration,
@@ -49,6 +49,7 @@ impl Planner<'_> {
             }
         };
         rec.subproblem = prop.note.clone();
+        self.near = prop.near.clone();
         rec.subproblem_status = prop.status;
         rec.variables = prop.variables;
         rec.predicted = self.merit - prop.predicted;
@@ -74,8 +75,9 @@ impl Planner<'_> {
                             .zip(&lin.grads)
                             .map(|(c, g)| c.value - g.iter().zip(&prop.d).map(|(a, b)| a * b).sum::<f64>())
                             .collect();
-                        if let Ok(p2) = lin.solve(&self.reference, &self.cost, &values) {
+                        if let Ok(p2) = lin.solve(&self.reference, &self.cost, &values, &prop.near) {
                             rec.solve_time_s += t0.elapsed().as_secs_f64();
+                            self.near = p2.near.clone();
                             if let Ok(t2) = self.trial(&p2.cand, 1.0) {
                                 let m2 = self.merit_of(&t2);
                                 if m2 < *m {
