@@ -304,9 +304,12 @@ impl<'a> Subproblem<'a> {
         let ncol = colscale.len();
         let widths = self.pair_widths(values);
         let mut included: Vec<bool> = (0..soft.len())
-            .map(|i| match widths[i] {
-                Some(w) => values[i] > -SCREEN_WIDTH_SHARE * w || near.get(i).copied().unwrap_or(false),
-                None => soft[i].equality || values[i] / soft[i].unit > -SCREEN_UNITS,
+            .map(|i| {
+                near.get(i).copied().unwrap_or(false)
+                    || match widths[i] {
+                        Some(w) => values[i] > -SCREEN_WIDTH_SHARE * w,
+                        None => soft[i].equality || values[i] / soft[i].unit > -SCREEN_UNITS,
+                    }
             })
             .collect();
         let mut passes = 0;
@@ -334,11 +337,11 @@ impl<'a> Subproblem<'a> {
         };
         let near: Vec<bool> = (0..soft.len())
             .map(|i| {
-                widths[i].is_some_and(|w| {
-                    let pred =
-                        values[i] + grads[i].iter().enumerate().map(|(c, g)| g * colscale[c] * x[c]).sum::<f64>();
-                    pred > -SCREEN_WIDTH_SHARE * w
-                })
+                let pred = values[i] + grads[i].iter().enumerate().map(|(c, g)| g * colscale[c] * x[c]).sum::<f64>();
+                match widths[i] {
+                    Some(w) => pred > -SCREEN_WIDTH_SHARE * w,
+                    None => !soft[i].equality && pred / soft[i].unit > -SCREEN_UNITS,
+                }
             })
             .collect();
         let d: Vec<f64> = (0..ncol).map(|c| x[c] * colscale[c]).collect();
