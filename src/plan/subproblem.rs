@@ -372,12 +372,13 @@ impl<'a> Subproblem<'a> {
             .collect()
     }
 
-    /// One Clarabel solve of the subproblem with the soft rows `rows`: the scaled deviations
-    /// (then the slacks), the status, Clarabel's iterations and the number of variables.
-    fn solve_qp(&self, values: &[f64], rows: &[usize]) -> Result<(Vec<f64>, SubproblemStatus, u32, usize), Failed> {
-        let Subproblem { soft, grads, eq, hard, mirrors, colscale, hessian, q, .. } = self;
+    /// The equality and inequality rows of a solve with the soft rows `rows`, and the number
+    /// of variables: the decisions, a slack per soft row, then a lifted column per shared
+    /// mirror pair. Each soft row `g + grad d <= unit * slack` (both signs for an equality),
+    /// `slack >= 0`; the two rows of a shared pair through their column `w = grad d`.
+    fn rows_with(&self, values: &[f64], rows: &[usize]) -> (Rows, Rows, usize) {
+        let Subproblem { soft, grads, eq, hard, mirrors, colscale, .. } = self;
         let ncol = colscale.len();
-        // A mirror pair with both rows in shares a lifted column, after the slacks.
         let shared: Vec<bool> =
             rows.windows(2).map(|w| self.share_columns && w[1] == w[0] + 1 && mirrors[w[1]]).collect();
         let lifted = shared.iter().filter(|s| **s).count();
@@ -385,26 +386,20 @@ impl<'a> Subproblem<'a> {
         let mut ineq = hard.clone();
         let mut eq = eq.clone();
         let mut column = ncol + rows.len();
-        // Soft rows, each with its slack: g + grad d <= unit * slack (both signs for an
-        // equality), slack >= 0; the two rows of a shared pair through their column w.
         for (s, &i) in rows.iter().enumerate() {
             let c = &soft[i];
             let slack = ncol + s;
             let pair_first = shared.get(s).copied().unwrap_or(false);
             let pair_second = s > 0 && shared[s - 1];
+            if pair_first {
+                // w = grad d over every column but the time's, in the row's unit.
+                let mut def: Vec<(usize, f64)> =
+                    grads[i].iter().enumerate().filter(|(j, _)| *j != SIGMA).map(|(j, v)| (j, v / c.unit)).collect();
+                def.push((column, -1.0));
+                eq.push_row(&def, 0.0, true);
+            }
             for sgn in if c.equality { &[1.0, -1.0][..] } else { &[1.0][..] } {
                 let mut row: Vec<(usize, f64)> = if pair_first || pair_second {
-                    if pair_first {
-                        // w = grad d over every column but the time's, in the row's unit.
-                        let mut def: Vec<(usize, f64)> = grads[i]
-                            .iter()
-                            .enumerate()
-                            .filter(|(j, _)| *j != SIGMA)
-                            .map(|(j, v)| (j, v / c.unit))
-                            .collect();
-                        def.push((column, -1.0));
-                        eq.push_row(&def, 0.0, true);
-                    }
                     let w = if pair_first { column } else { column - 1 };
                     // The mirror's part is -w in the first row's unit.
                     let k = if pair_first { 1.0 } else { -soft[i - 1].unit / c.unit };
@@ -420,6 +415,15 @@ impl<'a> Subproblem<'a> {
             }
             ineq.push_row(&[(slack, -1.0)], 0.0, true);
         }
+        (eq, ineq, n)
+    }
+
+    /// One Clarabel solve of the subproblem with the soft rows `rows`: the scaled deviations
+    /// (then the slacks), the status, Clarabel's iterations and the number of variables.
+    fn solve_qp(&self, values: &[f64], rows: &[usize]) -> Result<(Vec<f64>, SubproblemStatus, u32, usize), Failed> {
+        let Subproblem { colscale, hessian, q, .. } = self;
+        let ncol = colscale.len();
+        let (eq, ineq, n) = self.rows_with(values, rows);
         let colscale = |c: usize| if c < ncol { colscale[c] } else { 1.0 };
         let mut qq = q.to_vec();
         qq.resize(ncol + rows.len(), self.problem.scp.penalty);
