@@ -320,7 +320,7 @@ impl AnyDisc {
     /// The boundary values of a step to a tow point moving on heading `heading` (rad, from
     /// north) at `speed`, at its depth, from the state `y_old`: the frame the complete model's
     /// roll gauge follows, and a clamped end's tangent, as the simulator sets them.
-    pub(crate) fn tow_boundary(&self, model: &CableModel, y_old: &[f64], heading: f64, speed: f64) -> Boundary {
+    pub fn tow_boundary(&self, model: &CableModel, y_old: &[f64], heading: f64, speed: f64) -> Boundary {
         let velocity = Vector3::new(speed * heading.sin(), speed * heading.cos(), 0.0);
         Boundary {
             frame_ref: self.top_frame(y_old),

@@ -206,7 +206,7 @@ pub struct CableModel {
 
 impl CableModel {
     /// A drogue's `k = 0.5 rho Cd A`, kg/m, for its drag area `Cd A`.
-    pub(crate) fn drogue_drag_factor(&self, drag_area: f64) -> f64 {
+    pub fn drogue_drag_factor(&self, drag_area: f64) -> f64 {
         0.5 * self.density * drag_area
     }
 

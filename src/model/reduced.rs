@@ -31,7 +31,7 @@ pub struct LoadEval {
 
 /// The distributed load for a given stretch `e`, with `dS/de` in place of `dS/dT`; the weight is
 /// scaled by `weight_scale` (1, or less during a load continuation).
-pub(crate) fn load_with_stretch(
+pub fn load_with_stretch(
     model: &CableModel,
     sec: &SectionModel,
     q: &Vector3<f64>,
@@ -56,7 +56,7 @@ pub(crate) fn load_with_stretch(
 }
 
 /// Distributed load on a section at state `(q, u, T, z)`.
-pub(crate) fn distributed_load(
+pub fn distributed_load(
     model: &CableModel,
     sec: &SectionModel,
     q: &Vector3<f64>,
@@ -135,7 +135,7 @@ pub fn momentum(flux_s: &Vector3<f64>, load: &LoadEval, inert: &InertiaEval) -> 
 
 /// The rate of the stretched tangent, `d(e q)/dt = e q_t + q de/dT T_t`.
 #[inline]
-pub(crate) fn stretched_tangent_rate(
+pub fn stretched_tangent_rate(
     sec: &SectionModel,
     q: &Vector3<f64>,
     q_t: &Vector3<f64>,

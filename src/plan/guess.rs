@@ -111,7 +111,7 @@ pub fn turn_onto_line(problem: &PlanProblem, radius: f64, settle: f64) -> Naive 
 }
 
 /// The radii, as multiples of half the goal's offset, the planner tries for its start.
-pub(crate) const RADIUS_FACTORS: [f64; 8] = [1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0];
+pub const RADIUS_FACTORS: [f64; 8] = [1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0];
 
 /// The plain semicircle (or arc) onto the new line: the planner's first starting guess and the
 /// time reported as the naive maneuver's.

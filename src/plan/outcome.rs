@@ -143,7 +143,7 @@ pub struct Smoothness {
 
 impl Smoothness {
     /// Turn rates below this (deg/s) have no sign.
-    pub(crate) const IGNORE_BELOW_DEG_S: f64 = 0.02;
+    pub const IGNORE_BELOW_DEG_S: f64 = 0.02;
 
     /// The least swing of the speed that counts as a change of direction, m/s (0.1 kn).
     pub const SPEED_ORDER_M_S: f64 = 0.05;
