@@ -4,10 +4,17 @@
 /// Column of the total time.
 pub(super) const SIGMA: usize = 0;
 
-/// Column of control `i` of step `k` (0: the turn rate at the step's end times the step
-/// length, rad; 1: the speed change over the step, m/s; see [`super::track`]).
+/// Controls per step: 0, the turn rate at the step's end times the step length, rad; 1, the
+/// speed change over the step, m/s (the track they fly: `plan/track.rs`). A third lever (the
+/// winch's rate) is one more here and in [`StepControls`].
+pub const CONTROLS: usize = 2;
+
+/// One step's controls, in the order of [`CONTROLS`].
+pub type StepControls = [f64; CONTROLS];
+
+/// Column of control `i` of step `k`.
 pub(super) fn control(k: usize, i: usize) -> usize {
-    1 + 2 * k + i
+    1 + CONTROLS * k + i
 }
 
 /// The subproblem's unit of the total time, s: its deviations are counted in these.
@@ -27,7 +34,7 @@ pub(super) fn column_scale(c: usize) -> f64 {
 
 /// Number of columns the state at step `k` depends on: the time and the controls before it.
 pub(super) fn width(k: usize) -> usize {
-    1 + 2 * k
+    1 + CONTROLS * k
 }
 
 /// Linear rows collected for Clarabel: `A x + s = b`, triplets by row.

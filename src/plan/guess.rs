@@ -1,6 +1,6 @@
 //! Naive maneuvers: the planner's starting guesses and the baseline a plan must beat.
 
-use super::PlanProblem;
+use super::{PlanProblem, StepControls};
 use crate::motion::{Leg, LegPath, TowMotion, VesselState};
 
 /// A starting guess holds straight after its turn for this many cable lengths: long enough for
@@ -32,7 +32,7 @@ impl Naive {
     /// every knot as the path's, and a continuous turn rate, the average of the path's over
     /// the steps either side of each knot, straight at both ends and scaled so the heading
     /// changes by the path's turn exactly.
-    pub fn controls(&self, problem: &PlanProblem, steps: usize) -> Vec<[f64; 2]> {
+    pub fn controls(&self, problem: &PlanProblem, steps: usize) -> Vec<StepControls> {
         let path = self.path(problem);
         let dt = self.duration / steps as f64;
         let states: Vec<_> = (0..=steps).map(|k| path.state(k as f64 * dt)).collect();

@@ -49,6 +49,7 @@
 mod condense;
 mod constraints;
 mod decision;
+pub use decision::{StepControls, CONTROLS};
 pub mod export;
 pub mod guess;
 mod objective;

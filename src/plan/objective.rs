@@ -3,7 +3,7 @@
 //! capped (see the module docs of [`super`]).
 
 use super::rollout::Reference;
-use super::{Objective, PlanProblem};
+use super::{Objective, PlanProblem, StepControls};
 
 /// The cost of a reference in the current phase.
 pub(super) struct Cost<'a> {
@@ -30,7 +30,7 @@ impl<'a> Cost<'a> {
     }
 
     /// [`Cost::of`] for controls and a total time.
-    pub(super) fn of_controls(&self, controls: &[[f64; 2]], sigma: f64) -> f64 {
+    pub(super) fn of_controls(&self, controls: &[StepControls], sigma: f64) -> f64 {
         if self.time_cap.is_some() {
             let turned: f64 = controls.iter().map(|c| c[0].abs()).sum();
             return self.regularisation(controls, sigma) + self.heading_weight() * turned;
@@ -81,7 +81,7 @@ impl<'a> Cost<'a> {
     }
 
     /// The regularisation's value for controls and a total time.
-    pub(super) fn regularisation(&self, controls: &[[f64; 2]], sigma: f64) -> f64 {
+    pub(super) fn regularisation(&self, controls: &[StepControls], sigma: f64) -> f64 {
         if self.regularisation_weight() == 0.0 {
             return 0.0;
         }

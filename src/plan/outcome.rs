@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use super::{DepthRange, GoalLines, ScpSettings, FEASIBILITY_TOL};
+use super::{DepthRange, GoalLines, ScpSettings, StepControls, FEASIBILITY_TOL};
 
 /// A scenario's predicted bands through a plan, on the planning grid.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -301,7 +301,7 @@ pub struct Plan {
     /// Turn rate at each time, deg/s (linear between them).
     pub turn_rate: Vec<f64>,
     /// `(turn acceleration deg/s^2, acceleration m/s^2)` over each step.
-    pub controls: Vec<[f64; 2]>,
+    pub controls: Vec<StepControls>,
     /// The constraint missed by most, when infeasible.
     pub infeasible: Option<Infeasibility>,
     /// How smooth the turn rate is.

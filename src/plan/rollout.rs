@@ -6,7 +6,7 @@
 use nalgebra::Vector3;
 
 use super::track::{self, Knot};
-use super::{PlanError, PlanProblem, Slack};
+use super::{PlanError, PlanProblem, Slack, StepControls};
 use crate::disc::{AnyDisc, Grid, VarKind};
 use crate::model::{CableModel, TailModel};
 use crate::sim::stepper::NewtonError;
@@ -17,7 +17,7 @@ use crate::sim::{self, Stepper};
 #[derive(Clone, Debug)]
 pub(super) struct Reference {
     /// `(rho_(k+1), dv_k)` per step (see [`super::track`]).
-    pub controls: Vec<[f64; 2]>,
+    pub controls: Vec<StepControls>,
     pub sigma: f64,
     pub s: Vec<Knot>,
     pub y: Vec<Vec<f64>>,
@@ -202,7 +202,7 @@ impl Worlds<'_> {
     /// `guess` (or the previous step).
     pub(super) fn rollout(
         &mut self,
-        controls: &[[f64; 2]],
+        controls: &[StepControls],
         sigma: f64,
         guess: Option<&Guess<'_>>,
     ) -> Result<Reference, RolloutFailure> {

@@ -11,6 +11,7 @@ use super::constraints::{Constraints, Soft, Var};
 use super::decision::{column_scale, control, width, Rows, SIGMA};
 use super::objective::Cost;
 use super::rollout::{Reference, Worlds};
+use super::StepControls;
 use super::{Objective, PlanProblem};
 
 /// Soft rows more than this many units inside their bounds start out of the subproblem.
@@ -67,7 +68,7 @@ impl std::fmt::Display for SubproblemStatus {
 /// A subproblem's answer: the controls and time it proposes, and the states it predicts
 /// (the starting point of the rollout's Newton iterations).
 pub(super) struct Candidate {
-    pub controls: Vec<[f64; 2]>,
+    pub controls: Vec<StepControls>,
     pub sigma: f64,
     pub y: Vec<Vec<f64>>,
     /// Each scenario's predicted states.

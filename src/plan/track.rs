@@ -11,14 +11,14 @@
 use nalgebra::Vector3;
 
 use super::decision::{control, width, SIGMA};
-use super::PlanProblem;
+use super::{PlanProblem, StepControls};
 use crate::motion::{step_displacement, step_heading, step_quadrature};
 
 /// A knot of the track: `(x, y, psi, v, r)` (m, m, rad, m/s, rad/s).
 pub(super) type Knot = [f64; 5];
 
 /// The knots the controls produce from `s0` over total time `sigma`.
-pub(super) fn integrate(s0: Knot, controls: &[[f64; 2]], sigma: f64) -> Vec<Knot> {
+pub(super) fn integrate(s0: Knot, controls: &[StepControls], sigma: f64) -> Vec<Knot> {
     let dt = sigma / controls.len() as f64;
     let mut s = Vec::with_capacity(controls.len() + 1);
     s.push([s0[0], s0[1], s0[2], s0[3], 0.0]);
@@ -36,7 +36,7 @@ pub(super) fn integrate(s0: Knot, controls: &[[f64; 2]], sigma: f64) -> Vec<Knot
 /// The final cross-track offset from the initial course (positive to starboard of heading
 /// `h0`) of the track `s` made by `controls` over `sigma`, and its gradient in the
 /// subproblem's columns (`ncol` of them).
-pub(super) fn cross(s: &[Knot], controls: &[[f64; 2]], sigma: f64, ncol: usize) -> (f64, Vec<f64>) {
+pub(super) fn cross(s: &[Knot], controls: &[StepControls], sigma: f64, ncol: usize) -> (f64, Vec<f64>) {
     let k_steps = controls.len();
     let dt = sigma / k_steps as f64;
     let h0 = s[0][2];
@@ -97,9 +97,9 @@ pub(super) fn correct_offset(
     p: &PlanProblem,
     s0: Knot,
     vessel_offset_m: f64,
-    controls: &[[f64; 2]],
+    controls: &[StepControls],
     sigma: f64,
-) -> Option<Vec<[f64; 2]>> {
+) -> Option<Vec<StepControls>> {
     let k = p.steps;
     let dt = sigma / k as f64;
     let ncol = width(k);
@@ -135,7 +135,7 @@ pub(super) fn correct_offset(
     let mut v = s0[3];
     for j in 0..k {
         v += c[j][1];
-        let prev = |cc: &[[f64; 2]]| if j > 0 { cc[j - 1][0] } else { 0.0 };
+        let prev = |cc: &[StepControls]| if j > 0 { cc[j - 1][0] } else { 0.0 };
         let jump = (c[j][0] - prev(&c)).abs();
         let before = (controls[j][0] - prev(controls)).abs();
         if c[j][0].abs() > rmax.max(controls[j][0].abs()) + 1e-12
@@ -153,12 +153,13 @@ pub(super) fn correct_offset(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plan::decision::CONTROLS;
 
     /// The offset's gradient against central differences, every column.
     #[test]
     fn cross_gradient_matches_central_differences() {
         let k = 7;
-        let controls: Vec<[f64; 2]> = (0..k)
+        let controls: Vec<StepControls> = (0..k)
             .map(|i| [0.1 * ((i as f64) * 0.9).sin() * if i == k - 1 { 0.0 } else { 1.0 }, 0.02 * i as f64 - 0.05])
             .collect();
         let s0 = [10.0, -5.0, 0.3, 3.0, 0.0];
@@ -176,7 +177,7 @@ mod tests {
                 if col == SIGMA {
                     sg += sgn * eps;
                 } else {
-                    c[(col - 1) / 2][(col - 1) % 2] += sgn * eps;
+                    c[(col - 1) / CONTROLS][(col - 1) % CONTROLS] += sgn * eps;
                 }
                 let s = integrate(s0, &c, sg);
                 cross(&s, &c, sg, ncol).0

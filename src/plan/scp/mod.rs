@@ -16,6 +16,7 @@ use super::track::vel;
 use super::trust::TrustRegion;
 use super::{
     GoalLines, IterRecord, Objective, Plan, PlanError, PlanObserver, PlanProblem, PlanStatus, Schedule, Slack,
+    StepControls,
 };
 use crate::disc::AnyDisc;
 use crate::sim;
@@ -128,7 +129,8 @@ impl<'a> Planner<'a> {
         let k = self.k();
         let (rates, speeds) = (&schedule.turn_rate_deg_s, &schedule.speed_m_s);
         let dt = schedule.time_s / k as f64;
-        let c: Vec<[f64; 2]> = (0..k).map(|j| [rates[j + 1].to_radians() * dt, speeds[j + 1] - speeds[j]]).collect();
+        let c: Vec<StepControls> =
+            (0..k).map(|j| [rates[j + 1].to_radians() * dt, speeds[j + 1] - speeds[j]]).collect();
         let r = self.worlds.rollout(&c, schedule.time_s, None)?;
         self.set_reference(r);
         Ok(())
@@ -338,7 +340,7 @@ impl<'a> Planner<'a> {
 mod tests {
     use super::*;
     use crate::plan::condense;
-    use crate::plan::decision::{column_scale, control, SIGMA};
+    use crate::plan::decision::{column_scale, control, CONTROLS, SIGMA};
     use crate::plan::rollout::Guess;
 
     /// The condensed linearisation (states, depths and the final offset as linear maps of the
@@ -393,7 +395,7 @@ mod tests {
                 if col == SIGMA {
                     sigma += sgn * eps;
                 } else {
-                    c[(col - 1) / 2][(col - 1) % 2] += sgn * eps;
+                    c[(col - 1) / CONTROLS][(col - 1) % CONTROLS] += sgn * eps;
                 }
                 let guess = Guess { y: &r.y, worlds: &r.worlds };
                 runs.push(planner.worlds.rollout(&c, sigma, Some(&guess)).unwrap());

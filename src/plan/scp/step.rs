@@ -7,7 +7,7 @@ use super::Planner;
 use crate::plan::rollout::{Guess, Reference, RolloutFailure};
 use crate::plan::subproblem::{Candidate, Failed, Subproblem};
 use crate::plan::track::correct_offset;
-use crate::plan::{IterRecord, Phase};
+use crate::plan::{IterRecord, Phase, StepControls};
 
 impl Planner<'_> {
     /// One SCP iteration: solve the subproblem, then roll out its controls along the step,
@@ -128,7 +128,7 @@ impl Planner<'_> {
     fn trial(&mut self, cand: &Candidate, alpha: f64) -> Result<Reference, RolloutFailure> {
         let r = &self.reference;
         let mix = |a: f64, b: f64| a + alpha * (b - a);
-        let controls: Vec<[f64; 2]> =
+        let controls: Vec<StepControls> =
             r.controls.iter().zip(&cand.controls).map(|(a, b)| [mix(a[0], b[0]), mix(a[1], b[1])]).collect();
         let blend = |from: &[Vec<f64>], to: &[Vec<f64>]| -> Vec<Vec<f64>> {
             from.iter().zip(to).map(|(a, b)| a.iter().zip(b).map(|(x, y)| mix(*x, *y)).collect()).collect()
