@@ -108,8 +108,8 @@ pub(super) struct Proposal {
     /// Clarabel's status, rows and passes, for people.
     pub note: String,
     pub variables: usize,
-    /// The sides of two-sided bounds within [`SCREEN_WIDTH_SHARE`] of their bound at the
-    /// solution: where the next subproblem starts ([`Subproblem::solve`]'s `near`).
+    /// The soft rows (equalities aside, always in) near their bound at the solution, as the
+    /// screen judges them: where the next subproblem starts ([`Subproblem::solve`]'s `near`).
     pub near: Vec<bool>,
 }
 
@@ -151,7 +151,7 @@ fn predicted(y: &[Vec<f64>], sens: &Sensitivities, d: &[f64]) -> Vec<Vec<f64>> {
 }
 
 /// Rows at least this dense in the decisions are worth a lifted column when they pair up.
-const LIFT_BELOW_DENSITY: usize = 8;
+const LIFT_FROM_NONZEROS: usize = 8;
 
 /// Which soft rows are the mirror of the row before them: the same kind, and a gradient that
 /// is exactly the other's negated in every column but the time's (both sides of a two-sided
@@ -161,7 +161,7 @@ fn mirror_pairs(soft: &[Soft], grads: &[Vec<f64>]) -> Vec<bool> {
     let mut mirrors = vec![false; soft.len()];
     for i in 1..soft.len() {
         let (a, b) = (&grads[i - 1], &grads[i]);
-        let dense = a.iter().filter(|g| **g != 0.0).count() >= LIFT_BELOW_DENSITY;
+        let dense = a.iter().filter(|g| **g != 0.0).count() >= LIFT_FROM_NONZEROS;
         let opposite = a.iter().zip(b).enumerate().all(|(c, (x, y))| c == SIGMA || *x == -*y);
         mirrors[i] = !mirrors[i - 1]
             && soft[i].kind == soft[i - 1].kind
@@ -295,37 +295,29 @@ impl<'a> Subproblem<'a> {
     /// candidate's cost by `cost`. The soft rows far inside
     /// their bounds are left out, and any the solution would break are added and the
     /// subproblem solved again, so the answer is the full subproblem's. A side of a two-sided
-    /// bound is left out when it is far inside for its width, unless it is `near` (its bound
-    /// at the last solution: the active set changes little from one iteration to the next).
+    /// bound counts as far inside by its bound's width, not its unit; a row `near` its bound
+    /// at the last solution starts in (the active set changes little from one iteration to
+    /// the next).
     pub(super) fn solve(&self, r: &Reference, cost: &Cost, values: &[f64], near: &[bool]) -> Result<Proposal, Failed> {
         let lin = self;
         let p = self.problem;
         let k = p.steps;
-        let (soft, grads, colscale) = (&lin.soft, &lin.grads, &lin.colscale);
+        let (soft, colscale) = (&lin.soft, &lin.colscale);
         let ncol = colscale.len();
         let widths = self.pair_widths(values);
         let mut included: Vec<bool> = (0..soft.len())
-            .map(|i| {
-                near.get(i).copied().unwrap_or(false)
-                    || match widths[i] {
-                        Some(w) => values[i] > -SCREEN_WIDTH_SHARE * w,
-                        None => soft[i].equality || values[i] / soft[i].unit > -SCREEN_UNITS,
-                    }
-            })
+            .map(|i| near.get(i).copied().unwrap_or(false) || self.within_screen(i, values[i], widths[i]))
             .collect();
         let mut passes = 0;
-        let (x, status, note, n) = loop {
+        let (x, at, status, note, n) = loop {
             passes += 1;
             let rows: Vec<usize> = (0..soft.len()).filter(|&i| included[i]).collect();
             let (x, status, iterations, n) = self.solve_qp(values, &rows)?;
+            let at = self.values_at(values, &x);
             // A left-out row the step would break joins, and the subproblem is solved again.
             let mut added = 0;
             for i in 0..soft.len() {
-                if included[i] {
-                    continue;
-                }
-                let pred = values[i] + grads[i].iter().enumerate().map(|(c, g)| g * colscale[c] * x[c]).sum::<f64>();
-                if pred > 1e-9 * soft[i].unit {
+                if !included[i] && at[i] > 1e-9 * soft[i].unit {
                     included[i] = true;
                     added += 1;
                 }
@@ -333,18 +325,11 @@ impl<'a> Subproblem<'a> {
             if added == 0 {
                 let note =
                     format!("{status} in {iterations}; {}/{} soft rows; {passes} pass(es)", rows.len(), soft.len());
-                break (x, status, note, n);
+                break (x, at, status, note, n);
             }
         };
-        let near: Vec<bool> = (0..soft.len())
-            .map(|i| {
-                let pred = values[i] + grads[i].iter().enumerate().map(|(c, g)| g * colscale[c] * x[c]).sum::<f64>();
-                match widths[i] {
-                    Some(w) => pred > -SCREEN_WIDTH_SHARE * w,
-                    None => !soft[i].equality && pred / soft[i].unit > -SCREEN_UNITS,
-                }
-            })
-            .collect();
+        let near: Vec<bool> =
+            (0..soft.len()).map(|i| !soft[i].equality && self.within_screen(i, at[i], widths[i])).collect();
         let d: Vec<f64> = (0..ncol).map(|c| x[c] * colscale[c]).collect();
         let y = predicted(&r.y, &lin.sens, &d);
         let worlds = r.worlds.iter().zip(&lin.world_sens).map(|(y, s)| predicted(y, s, &d)).collect();
@@ -359,6 +344,27 @@ impl<'a> Subproblem<'a> {
         let slack: f64 = x[ncol..].iter().map(|s| s.max(0.0)).sum();
         let predicted = cost.of_controls(&cand.controls, cand.sigma) + p.scp.penalty * slack;
         Ok(Proposal { cand, d, predicted, status, note, variables: n, near })
+    }
+
+    /// Whether soft row `i` at `value` is near enough its bound to be in the subproblem: within
+    /// [`SCREEN_WIDTH_SHARE`] of its bound's width for a side of a two-sided bound, within
+    /// [`SCREEN_UNITS`] of its unit otherwise (an equality always).
+    fn within_screen(&self, i: usize, value: f64, width: Option<f64>) -> bool {
+        let c = &self.soft[i];
+        match width {
+            Some(w) => value > -SCREEN_WIDTH_SHARE * w,
+            None => c.equality || value / c.unit > -SCREEN_UNITS,
+        }
+    }
+
+    /// Every soft row's value the linearisation predicts at the solution `x` (scaled columns).
+    fn values_at(&self, values: &[f64], x: &[f64]) -> Vec<f64> {
+        let colscale = &self.colscale;
+        values
+            .iter()
+            .zip(&self.grads)
+            .map(|(v, g)| v + g.iter().enumerate().map(|(c, gc)| gc * colscale[c] * x[c]).sum::<f64>())
+            .collect()
     }
 
     /// The width of the two-sided bound each row is a side of (the sum of both sides' values

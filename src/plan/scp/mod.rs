@@ -59,7 +59,7 @@ pub struct Planner<'a> {
     least_time: Option<f64>,
     /// The last trial whose reduced-model rollout went slack (and was refused).
     slack: Option<Slack>,
-    /// The soft rows near their bound at the last subproblem's solution.
+    /// The soft rows near their bound at the last subproblem's solution: where the next starts.
     near: Vec<bool>,
 }
 

@@ -39,7 +39,7 @@ impl Planner<'_> {
             solve_time_s: start.elapsed().as_secs_f64(),
             accepted: false,
         };
-        let (lin, prop) = match (lin, proposal) {
+        let (lin, mut prop) = match (lin, proposal) {
             (Ok(lin), Ok(prop)) => (lin, prop),
             (Err(Failed(status)), _) | (_, Err(Failed(status))) => {
                 rec.subproblem = status.to_string();
@@ -49,7 +49,7 @@ impl Planner<'_> {
             }
         };
         rec.subproblem = prop.note.clone();
-        self.near = prop.near.clone();
+        self.near = std::mem::take(&mut prop.near);
         rec.subproblem_status = prop.status;
         rec.variables = prop.variables;
         rec.predicted = self.merit - prop.predicted;
@@ -75,9 +75,9 @@ impl Planner<'_> {
                             .zip(&lin.grads)
                             .map(|(c, g)| c.value - g.iter().zip(&prop.d).map(|(a, b)| a * b).sum::<f64>())
                             .collect();
-                        if let Ok(p2) = lin.solve(&self.reference, &self.cost, &values, &prop.near) {
+                        if let Ok(mut p2) = lin.solve(&self.reference, &self.cost, &values, &self.near) {
                             rec.solve_time_s += t0.elapsed().as_secs_f64();
-                            self.near = p2.near.clone();
+                            self.near = std::mem::take(&mut p2.near);
                             if let Ok(t2) = self.trial(&p2.cand, 1.0) {
                                 let m2 = self.merit_of(&t2);
                                 if m2 < *m {
