@@ -61,5 +61,6 @@ pub fn small_line_turn_with(segments: usize, steps: usize, effects: Option<&[Eff
         smoothing_budget: crate::plan::SMOOTHING_BUDGET,
         scp: ScpSettings::default(),
         scenarios: Vec::new(),
+        restart: None,
     }
 }

@@ -13,6 +13,7 @@
 
 use super::decision::{control, width, SIGMA};
 use super::rollout::Reference;
+use super::LineFrame;
 use crate::disc::AnyDisc;
 use crate::model::CableModel;
 
@@ -24,7 +25,7 @@ pub(super) struct Sensitivities {
     pub y: Vec<Vec<f64>>,
     /// `d depth(node j) / d(...)` for nodes 1..=nz (row `j - 1`), for k = 0..=K.
     pub z: Vec<Vec<f64>>,
-    /// `d cross_K / d(...)`: the vessel's final offset from the initial course.
+    /// `d cross_K / d(...)`: the vessel's final offset in the lines' frame.
     pub cross: Vec<f64>,
 }
 
@@ -34,13 +35,14 @@ pub(super) struct SingularStep(pub usize);
 
 /// Propagates the sensitivities along the rollout `r` (its track, controls and total time) of
 /// one world's states `y` (the nominal `r.y` or a scenario's); `nz` is the deepest node whose
-/// depth is constrained.
+/// depth is constrained, `frame` the lines' (for the final offset).
 pub(super) fn sensitivities(
     model: &CableModel,
     any: &AnyDisc,
     r: &Reference,
     y: &[Vec<f64>],
     nz: usize,
+    frame: &LineFrame,
 ) -> Result<Sensitivities, SingularStep> {
     let Reference { s, controls, sigma, .. } = r;
     let sigma = *sigma;
@@ -48,6 +50,7 @@ pub(super) fn sensitivities(
     let ny = y[0].len();
     let ncol = width(k_steps);
     let dt = sigma / k_steps as f64;
+    let start_rate = s[0][4];
     let mut sy = vec![vec![0.0; ny * ncol]];
     let mut pivots = Vec::new();
     for kk in 0..k_steps {
@@ -63,8 +66,10 @@ pub(super) fn sensitivities(
         }
         // The boundary rows' dependence on the tow point's heading and speed at step k+1: the
         // speed is the sum of the changes 0..=k, the heading psi_0 + sum (rho_j + rho_(j+1)) / 2,
-        // so rho_1..rho_k count whole and rho_(k+1) (control k) half.
+        // so rho_1..rho_k count whole, rho_(k+1) (control k) half, and the start's
+        // rho_0 = r_0 sigma / K half (through sigma).
         for (row, dpsi, dv) in any.tow_boundary_derivative(model, y1, psi, v) {
+            rhs[row * ncol + SIGMA] += 0.5 * dpsi * start_rate / k_steps as f64;
             for j in 0..=kk {
                 let half = if j == kk { 0.5 } else { 1.0 };
                 rhs[row * ncol + control(j, 0)] += half * dpsi;
@@ -78,7 +83,7 @@ pub(super) fn sensitivities(
         sy.push(rhs);
     }
     let z = (0..=k_steps).map(|kk| depth_rows(model, any, &y[kk], &sy[kk], ncol, width(kk), nz)).collect();
-    let (_, cross) = super::track::cross(s, controls, sigma, ncol);
+    let (_, cross) = super::track::cross(frame, s, controls, sigma, ncol);
     Ok(Sensitivities { ncol, y: sy, z, cross })
 }
 

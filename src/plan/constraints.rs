@@ -248,9 +248,10 @@ impl<'a> Constraints<'a> {
         }
         // The goal: the vessel's offset, and the array settled and on the new line.
         let end = r.s[k];
-        let h0 = r.s[0][2];
+        let frame = p.line_frame();
+        let h0 = frame.heading_rad;
         let normal = Vector3::new(h0.cos(), -h0.sin(), 0.0);
-        let cross = (end[0] - r.s[0][0]) * normal.x + (end[1] - r.s[0][1]) * normal.y;
+        let cross = frame.cross(end[0], end[1]);
         out.push(Soft {
             kind: SoftKind::FinalOffset,
             value: cross - self.lines.vessel_offset_m,
@@ -330,9 +331,11 @@ impl<'a> Constraints<'a> {
             let neg: Vec<(usize, f64)> = speed_row.iter().map(|(c, x)| (*c, -x)).collect();
             ineq.push(&neg, v - vmin);
         }
+        // The start's rho_0 = r_0 sigma / K moves with sigma.
+        let start_rho_per_sigma = r.start_rho() / sigma;
         for kk in 0..k {
             let [rho1, dv] = r.controls[kk];
-            let rho0 = if kk > 0 { r.controls[kk - 1][0] } else { 0.0 };
+            let rho0 = if kk > 0 { r.controls[kk - 1][0] } else { r.start_rho() };
             for sgn in [1.0, -1.0] {
                 // The turn rate at knot kk + 1, |rho| <= r_max sigma / K, and the acceleration,
                 // |dv| <= a_max sigma / K.
@@ -344,6 +347,8 @@ impl<'a> Constraints<'a> {
                 let mut row = vec![(control(kk, 0), sgn), (SIGMA, -2.0 * jmax * sigma)];
                 if kk > 0 {
                     row.push((control(kk - 1, 0), -sgn));
+                } else {
+                    row[1].1 -= sgn * start_rho_per_sigma;
                 }
                 ineq.push(&row, jmax * sigma * sigma - sgn * (rho1 - rho0));
             }
@@ -352,8 +357,10 @@ impl<'a> Constraints<'a> {
         ineq.push(&[(SIGMA, 1.0)], longest - sigma);
         ineq.push(&[(SIGMA, -1.0)], sigma - p.time_s[0]);
         let end = r.s[k];
-        // psi_K = psi_0 + rho_1 + ... + rho_(K-1) + rho_K / 2 (rho_0 = 0).
-        let heading: Vec<(usize, f64)> = (0..k).map(|j| (control(j, 0), if j + 1 == k { 0.5 } else { 1.0 })).collect();
+        // psi_K = psi_0 + rho_0 / 2 + rho_1 + ... + rho_(K-1) + rho_K / 2 (rho_0 = r_0 sigma / K).
+        let mut heading: Vec<(usize, f64)> =
+            (0..k).map(|j| (control(j, 0), if j + 1 == k { 0.5 } else { 1.0 })).collect();
+        heading.push((SIGMA, 0.5 * start_rho_per_sigma));
         let speed: Vec<(usize, f64)> = (0..k).map(|j| (control(j, 1), 1.0)).collect();
         eq.push(&heading, self.goal_heading(end[2]) - end[2]);
         eq.push(&speed, p.goal.speed_m_s - end[3]);

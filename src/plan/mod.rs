@@ -54,6 +54,7 @@ pub mod export;
 pub mod guess;
 mod objective;
 mod outcome;
+pub mod replan;
 mod rollout;
 pub mod rounds;
 mod scp;
@@ -71,6 +72,7 @@ pub use outcome::{
     Infeasibility, IterRecord, Phase, Plan, PlanError, PlanObserver, PlanStatus, ScenarioPrediction, Schedule, Slack,
     Smoothness,
 };
+pub use replan::{fly_to, Measured, Remainder};
 pub use rounds::{plan_with_rounds, CornerChoice, ModelChoice, Outcome, Quiet, RoundObserver};
 pub use scp::{goal_lines, Planner};
 pub use settings::{
@@ -79,5 +81,7 @@ pub use settings::{
 };
 pub use setup::{CornerWorld, PlanSetup};
 pub use subproblem::SubproblemStatus;
-pub use types::{Bands, DepthBand, DepthRange, Goal, GoalLines, PlanProblem, Scenario, VesselLimits};
+pub use types::{
+    Bands, DepthBand, DepthRange, Goal, GoalLines, LineFrame, PlanProblem, Restart, Scenario, VesselLimits,
+};
 pub use verify::{fastest_semicircle, semicircle, verify, verify_with, Check, Semicircle, Verification};

@@ -85,7 +85,8 @@ impl<'a> Cost<'a> {
         if self.regularisation_weight() == 0.0 {
             return 0.0;
         }
-        let mut prev = 0.0;
+        // The start's rho_0 = r_0 sigma / K.
+        let mut prev = self.problem.start_turn_rate_rad_s() * sigma / self.problem.steps as f64;
         let sum: f64 = controls
             .iter()
             .map(|c| {

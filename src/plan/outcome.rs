@@ -99,6 +99,22 @@ pub enum PlanError {
     /// The reduced model went slack: no rollout of the maneuver keeps the cable in tension.
     #[error("the reduced model went slack at t = {:.0} s, node {} ({:.0} m from the tow point; tension {:.1} N): the tension-and-drag model is ill-posed without tension; plan with bending (planning.effects: \"auto\", or a list with \"bending\")", .0.time_s, .0.node, .0.s_m, .0.tension_n)]
     Slack(Slack),
+    /// A re-plan's cable state does not fit the planning grid.
+    #[error("restart: the cable state has {given} unknowns; the planning grid has {unknowns}")]
+    RestartCable {
+        /// Unknowns given.
+        given: usize,
+        /// Unknowns of the planning grid.
+        unknowns: usize,
+    },
+    /// A re-plan asked of a plan or a moment that cannot give one.
+    #[error("re-plan: {field}: {reason}")]
+    Replan {
+        /// The value at fault.
+        field: &'static str,
+        /// Why.
+        reason: String,
+    },
     /// A rollout's Newton failed.
     #[error("rollout failed at step {step} (residual {residual:.2e})")]
     Rollout {
@@ -338,17 +354,18 @@ impl Plan {
         self.status != PlanStatus::Infeasible && self.violation <= FEASIBILITY_TOL.max(scp.violation_tol)
     }
 
-    /// Total time of the maneuver, s.
+    /// Total time of the maneuver, s (when it ends, for a re-plan: its times are the maneuver's).
     pub fn duration(&self) -> f64 {
         *self.t.last().unwrap_or(&0.0)
     }
 
-    /// The vessel's schedule at the knots: what a later round starts from.
+    /// The vessel's schedule at the knots: what a later round starts from (its time the
+    /// plan's own, from its first knot: a re-plan's starts part-way).
     pub fn schedule(&self) -> Schedule {
         Schedule {
             turn_rate_deg_s: self.turn_rate.clone(),
             speed_m_s: self.vessel.iter().map(|v| v[3]).collect(),
-            time_s: self.duration(),
+            time_s: self.duration() - self.t.first().copied().unwrap_or(0.0),
         }
     }
 

@@ -25,6 +25,14 @@ pub(super) struct Reference {
     pub worlds: Vec<Vec<Vec<f64>>>,
 }
 
+impl Reference {
+    /// The start's `rho_0 = r_0 sigma / K` (0 from a straight start): the turn rate the
+    /// vessel starts at, per step.
+    pub fn start_rho(&self) -> f64 {
+        self.s[0][4] * self.sigma / self.controls.len().max(1) as f64
+    }
+}
+
 /// Guesses of the states at every step, nominal and per scenario, for a rollout's Newton.
 pub(super) struct Guess<'g> {
     pub y: &'g [Vec<f64>],
@@ -148,18 +156,51 @@ pub(super) struct World<'a> {
 }
 
 impl<'a> World<'a> {
-    /// `model` on `problem`'s planning grid, its steady start towed at `tow`, and the scales
-    /// of its unknowns. The rollout's Newton is full Newton, converged to 1e-11 of every
-    /// unknown's size.
+    /// `model` on `problem`'s planning grid, its start (the steady tow towed at `tow`, or a
+    /// re-plan's cable state) and the scales of its unknowns.
     pub(super) fn new(
         problem: &PlanProblem,
         model: &'a CableModel,
         tow: Vector3<f64>,
     ) -> Result<(Self, KindScale), PlanError> {
+        match &problem.restart {
+            Some(restart) => {
+                let (mut world, scale) = Self::starting(problem, model, Some(restart.sizes_from.clone()), tow)?;
+                if restart.cable.len() != world.y0.len() {
+                    return Err(PlanError::RestartCable { given: restart.cable.len(), unknowns: world.y0.len() });
+                }
+                world.y0 = restart.cable.clone();
+                Ok((world, scale))
+            }
+            None => Self::starting(problem, model, None, tow),
+        }
+    }
+
+    /// `model` on `problem`'s planning grid started from the cable state `y0`.
+    pub(super) fn from_state(
+        problem: &PlanProblem,
+        model: &'a CableModel,
+        y0: Vec<f64>,
+    ) -> Result<(Self, KindScale), PlanError> {
+        Self::starting(problem, model, Some(y0), Vector3::zeros())
+    }
+
+    /// The world from `y0`, or from the steady tow towed at `tow`. The rollout's Newton is
+    /// full Newton, converged to 1e-11 of every unknown's size.
+    fn starting(
+        problem: &PlanProblem,
+        model: &'a CableModel,
+        y0: Option<Vec<f64>>,
+        tow: Vector3<f64>,
+    ) -> Result<(Self, KindScale), PlanError> {
         let disc = AnyDisc::new(model, Grid::new(model, problem.segments));
         let mut stepper = Stepper::new(model, disc.clone(), 1.0, 1e-10, 30);
-        let y0 = sim::steady(&mut stepper, tow)
-            .map_err(|e| PlanError::SteadyTow { which: "at the start", reason: format!("{e}") })?;
+        let y0 = match y0 {
+            Some(y) if y.len() == disc.n() => y,
+            Some(y) => return Err(PlanError::RestartCable { given: y.len(), unknowns: disc.n() }),
+            None => sim::steady(&mut stepper, tow)
+                .map_err(|e| PlanError::SteadyTow { which: "at the start", reason: format!("{e}") })?,
+        };
         let t_ref = (0..disc.grid().nodes()).fold(1.0f64, |m, j| m.max(disc.tension(&y0, j).abs()));
         let kind_scale = KindScale {
             force: t_ref,

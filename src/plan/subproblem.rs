@@ -193,12 +193,13 @@ impl<'a> Subproblem<'a> {
         let dt = r.sigma / k as f64;
         let nz = p.bands.depth_nodes[1];
         let singular = |SingularStep(step)| Failed(SubproblemStatus::SingularStep(step));
-        let sens = condense::sensitivities(&p.model, &worlds.nominal.disc, r, &r.y, nz).map_err(singular)?;
+        let frame = p.line_frame();
+        let sens = condense::sensitivities(&p.model, &worlds.nominal.disc, r, &r.y, nz, &frame).map_err(singular)?;
         let world_sens = worlds
             .scenarios
             .iter()
             .zip(&r.worlds)
-            .map(|(w, y)| condense::sensitivities(w.model, &w.disc, r, y, nz))
+            .map(|(w, y)| condense::sensitivities(w.model, &w.disc, r, y, nz, &frame))
             .collect::<Result<Vec<_>, _>>()
             .map_err(singular)?;
         let ncol = sens.ncol;
@@ -239,11 +240,13 @@ impl<'a> Subproblem<'a> {
                 let aux = ncol + kk;
                 colscale.push(colscale[control(0, 0)]);
                 q.push(c * colscale[aux]);
-                let diff = r.controls[kk][0] - if kk > 0 { r.controls[kk - 1][0] } else { 0.0 };
+                let diff = r.controls[kk][0] - if kk > 0 { r.controls[kk - 1][0] } else { r.start_rho() };
                 for sgn in [1.0, -1.0] {
                     let mut row = vec![(control(kk, 0), sgn), (aux, -1.0)];
                     if kk > 0 {
                         row.push((control(kk - 1, 0), -sgn));
+                    } else {
+                        row.push((SIGMA, -sgn * r.start_rho() / r.sigma));
                     }
                     hard.push(&row, -sgn * diff);
                 }

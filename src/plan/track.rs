@@ -6,12 +6,14 @@
 //! `psi_(k+1) = psi_k + (rho_k + rho_(k+1)) / 2` does not depend on the total time, so the heading
 //! goal, the turn-rate limit `|rho_k| <= r_max sigma / K` and the speed rows are linear in the
 //! decision variables. The turn acceleration over step `k` is `(rho_(k+1) - rho_k) / dt^2`.
-//! The vessel starts straight (`rho_0 = 0`) and the last control ends straight (`rho_K = 0`).
+//! The vessel starts at its start's turn rate `r_0` (`rho_0 = r_0 sigma / K`: 0 from a straight
+//! start, not for a re-plan part-way through a turn) and the last control ends straight
+//! (`rho_K = 0`).
 
 use nalgebra::Vector3;
 
 use super::decision::{control, width, SIGMA};
-use super::{PlanProblem, StepControls};
+use super::{LineFrame, PlanProblem, StepControls};
 use crate::motion::{step_displacement, step_heading, step_quadrature};
 
 /// A knot of the track: `(x, y, psi, v, r)` (m, m, rad, m/s, rad/s).
@@ -21,8 +23,8 @@ pub(super) type Knot = [f64; 5];
 pub(super) fn integrate(s0: Knot, controls: &[StepControls], sigma: f64) -> Vec<Knot> {
     let dt = sigma / controls.len() as f64;
     let mut s = Vec::with_capacity(controls.len() + 1);
-    s.push([s0[0], s0[1], s0[2], s0[3], 0.0]);
-    let mut rho0 = 0.0;
+    s.push(s0);
+    let mut rho0 = s0[4] * dt;
     for c in controls {
         let a = *s.last().expect("start");
         let (rho1, dv) = (c[0], c[1]);
@@ -33,13 +35,19 @@ pub(super) fn integrate(s0: Knot, controls: &[StepControls], sigma: f64) -> Vec<
     s
 }
 
-/// The final cross-track offset from the initial course (positive to starboard of heading
-/// `h0`) of the track `s` made by `controls` over `sigma`, and its gradient in the
-/// subproblem's columns (`ncol` of them).
-pub(super) fn cross(s: &[Knot], controls: &[StepControls], sigma: f64, ncol: usize) -> (f64, Vec<f64>) {
+/// The final cross-track offset in the lines' `frame` (positive to starboard of its course)
+/// of the track `s` made by `controls` over `sigma`, and its gradient in the subproblem's
+/// columns (`ncol` of them).
+pub(super) fn cross(
+    frame: &LineFrame,
+    s: &[Knot],
+    controls: &[StepControls],
+    sigma: f64,
+    ncol: usize,
+) -> (f64, Vec<f64>) {
     let k_steps = controls.len();
     let dt = sigma / k_steps as f64;
-    let h0 = s[0][2];
+    let h0 = frame.heading_rad;
     let g = |psi: f64| h0.cos() * psi.sin() - h0.sin() * psi.cos();
     let dg = |psi: f64| h0.cos() * psi.cos() + h0.sin() * psi.sin();
     // Per step: the value, the heading weight G_k = dt sum w v g'(psi) (what a shift of the
@@ -48,8 +56,9 @@ pub(super) fn cross(s: &[Knot], controls: &[StepControls], sigma: f64, ncol: usi
     let mut value = 0.0;
     let (mut heading_w, mut speed_w) = (vec![0.0; k_steps], vec![0.0; k_steps]);
     let (mut own_rho0, mut own_rho1, mut own_dv) = (vec![0.0; k_steps], vec![0.0; k_steps], vec![0.0; k_steps]);
+    let start_rho = s[0][4] * dt;
     for k in 0..k_steps {
-        let rho0 = if k == 0 { 0.0 } else { controls[k - 1][0] };
+        let rho0 = if k == 0 { start_rho } else { controls[k - 1][0] };
         let (rho1, dv) = (controls[k][0], controls[k][1]);
         for &(q, w) in step_quadrature() {
             let psi = step_heading(s[k][2], rho0, rho1, q);
@@ -64,7 +73,10 @@ pub(super) fn cross(s: &[Knot], controls: &[StepControls], sigma: f64, ncol: usi
         }
     }
     let mut grad = vec![0.0; ncol];
-    grad[SIGMA] = value / sigma;
+    // The start's rho_0 = r_0 sigma / K turns step 0 by its profile and every later step by 1/2.
+    let by_start_rho = own_rho0[0] + 0.5 * heading_w[1..].iter().sum::<f64>();
+    grad[SIGMA] = value / sigma + by_start_rho * s[0][4] / k_steps as f64;
+    let value = value + frame.cross(s[0][0], s[0][1]);
     // rho_j (column control(j - 1, 0)) turns the heading of every later step by 1, of step j
     // by 1/2 plus its own profile, and of step j - 1 by its profile; dv_j speeds up every
     // later step by 1 and step j by its profile.
@@ -103,10 +115,11 @@ pub(super) fn correct_offset(
     let k = p.steps;
     let dt = sigma / k as f64;
     let ncol = width(k);
+    let frame = p.line_frame();
     let mut c = controls.to_vec();
     for _ in 0..4 {
         let s = integrate(s0, &c, sigma);
-        let (offset, grad) = cross(&s, &c, sigma, ncol);
+        let (offset, grad) = cross(&frame, &s, &c, sigma, ncol);
         let e = offset - vessel_offset_m;
         if e.abs() < 1e-6 {
             break;
@@ -135,7 +148,7 @@ pub(super) fn correct_offset(
     let mut v = s0[3];
     for j in 0..k {
         v += c[j][1];
-        let prev = |cc: &[StepControls]| if j > 0 { cc[j - 1][0] } else { 0.0 };
+        let prev = |cc: &[StepControls]| if j > 0 { cc[j - 1][0] } else { s0[4] * dt };
         let jump = (c[j][0] - prev(&c)).abs();
         let before = (controls[j][0] - prev(controls)).abs();
         if c[j][0].abs() > rmax.max(controls[j][0].abs()) + 1e-12
@@ -162,13 +175,15 @@ mod tests {
         let controls: Vec<StepControls> = (0..k)
             .map(|i| [0.1 * ((i as f64) * 0.9).sin() * if i == k - 1 { 0.0 } else { 1.0 }, 0.02 * i as f64 - 0.05])
             .collect();
-        let s0 = [10.0, -5.0, 0.3, 3.0, 0.0];
+        // A start part-way through a turn, measured in another start's frame.
+        let s0 = [10.0, -5.0, 0.3, 3.0, 0.002];
+        let frame = LineFrame { x: -40.0, y: 25.0, heading_rad: 0.1 };
         let sigma = 500.0;
         let ncol = width(k);
         let s = integrate(s0, &controls, sigma);
-        let (value, grad) = cross(&s, &controls, sigma, ncol);
-        let h0 = s0[2];
-        let direct = (s[k][0] - s0[0]) * h0.cos() - (s[k][1] - s0[1]) * h0.sin();
+        let (value, grad) = cross(&frame, &s, &controls, sigma, ncol);
+        let h0 = frame.heading_rad;
+        let direct = (s[k][0] - frame.x) * h0.cos() - (s[k][1] - frame.y) * h0.sin();
         assert!((value - direct).abs() < 1e-9, "{value} vs {direct}");
         for col in 0..ncol {
             let eps = if col == SIGMA { 1e-3 } else { 1e-6 };
@@ -180,7 +195,7 @@ mod tests {
                     c[(col - 1) / CONTROLS][(col - 1) % CONTROLS] += sgn * eps;
                 }
                 let s = integrate(s0, &c, sg);
-                cross(&s, &c, sg, ncol).0
+                cross(&frame, &s, &c, sg, ncol).0
             };
             let fd = (run(1.0) - run(-1.0)) / (2.0 * eps);
             assert!((fd - grad[col]).abs() < 1e-5 * (1.0 + fd.abs()), "column {col}: fd {fd} analytic {}", grad[col]);

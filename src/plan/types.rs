@@ -164,6 +164,62 @@ pub struct PlanProblem {
     /// Other worlds the plan must hold its bands in (robust planning; empty: the nominal one
     /// alone). They share the controls; each has its own rollout and bands.
     pub scenarios: Vec<Scenario>,
+    /// Part-way through a maneuver (a re-plan, see [`super::Remainder`]): the cable's state,
+    /// and the lines and their frame kept from the maneuver's start. `None`: the plan starts
+    /// from the steady tow at `start`.
+    pub restart: Option<Restart>,
+}
+
+impl PlanProblem {
+    /// The vessel's turn rate at the start, rad/s (0 but for a re-plan part-way through a turn).
+    pub fn start_turn_rate_rad_s(&self) -> f64 {
+        self.start.turn_rate_deg_s.to_radians()
+    }
+
+    /// The frame the lines are measured in: the maneuver's start (the restart's, for a re-plan).
+    pub fn line_frame(&self) -> LineFrame {
+        match &self.restart {
+            Some(r) => r.frame,
+            None => LineFrame { x: self.start.x, y: self.start.y, heading_rad: self.start.heading_deg.to_radians() },
+        }
+    }
+}
+
+/// Where the lines are measured from: the maneuver's start point and its initial course
+/// (cross-track positive to starboard of it).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LineFrame {
+    /// East, m.
+    pub x: f64,
+    /// North, m.
+    pub y: f64,
+    /// The initial course, rad from north.
+    pub heading_rad: f64,
+}
+
+impl LineFrame {
+    /// The cross-track position of `(x, y)`, m, to starboard of the initial course.
+    pub fn cross(&self, x: f64, y: f64) -> f64 {
+        let h = self.heading_rad;
+        (x - self.x) * h.cos() - (y - self.y) * h.sin()
+    }
+}
+
+/// A planning problem's start part-way through a maneuver: what a re-plan starts from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Restart {
+    /// Time since the maneuver began, s: a re-plan's times are counted from the maneuver's
+    /// start, as the plan it replaces.
+    pub elapsed_s: f64,
+    /// The cable's unknowns on the planning grid (in every world).
+    pub cable: Vec<f64>,
+    /// The maneuver's steady start on the planning grid: the sizes of the unknowns (which the
+    /// steady end and the Newton test are measured in) are the maneuver's, not the moment's.
+    pub sizes_from: Vec<f64>,
+    /// The lines the maneuver ends on, kept from its plan.
+    pub lines: GoalLines,
+    /// The frame they are measured in (the maneuver's start).
+    pub frame: LineFrame,
 }
 
 /// A world besides the nominal one that a robust plan must hold its bands in: the cable and

@@ -142,6 +142,7 @@ impl ProblemSpec {
                 trust_region: scp_default.trust_region.clone(),
             },
             scenarios,
+            restart: None,
         };
         problem.scp.validate().map_err(|(field, reason)| invalid(format!("scp.{field}"), reason))?;
         let checking = self.check_overrides();

@@ -54,7 +54,7 @@ impl Planner<'_> {
             vessel: Vec::new(),
             controls: (0..k)
                 .map(|kk| {
-                    let rho0 = if kk > 0 { r.controls[kk - 1][0] } else { 0.0 };
+                    let rho0 = if kk > 0 { r.controls[kk - 1][0] } else { r.start_rho() };
                     [(r.controls[kk][0] - rho0).to_degrees() / (dt * dt), r.controls[kk][1] / dt]
                 })
                 .collect(),
@@ -72,9 +72,17 @@ impl Planner<'_> {
             violation,
             states: r.y.clone(),
         };
+        // A re-plan's times are the maneuver's.
+        let elapsed = p.restart.as_ref().map_or(0.0, |r| r.elapsed_s);
+        if elapsed != 0.0 {
+            plan.least_time_s = plan.least_time_s.map(|l| l + elapsed);
+            if let Some(slack) = &mut plan.slack {
+                slack.time_s += elapsed;
+            }
+        }
         for kk in 0..=k {
             let s = r.s[kk];
-            plan.t.push(kk as f64 * dt);
+            plan.t.push(elapsed + kk as f64 * dt);
             plan.vessel.push([s[0], s[1], crate::angle::heading_deg(s[2].to_degrees()), s[3]]);
         }
         (plan.depth_range, plan.tow_tension, plan.min_tension) =

@@ -166,10 +166,14 @@ impl<'a> Planner<'a> {
         for sc in &problem.scenarios {
             scenarios.push(World::new(problem, &sc.model, vel(psi0, start.speed))?.0);
         }
-        let s0 = [start.x, start.y, psi0, start.speed, 0.0];
+        let s0 = [start.x, start.y, psi0, start.speed, problem.start_turn_rate_rad_s()];
         let steady_depths = depths_in(&nominal.disc, model, &y_end);
         let feather = |y: &[f64]| feather(&nominal.disc, problem, y, psi0);
-        let lines = GoalLines::new(problem.goal.offset_m, [feather(&nominal.y0), feather(&y_end)]);
+        // A re-plan keeps its maneuver's lines.
+        let lines = match &problem.restart {
+            Some(restart) => restart.lines,
+            None => GoalLines::new(problem.goal.offset_m, [feather(&nominal.y0), feather(&y_end)]),
+        };
         let worlds = Worlds { nominal, scenarios, s0 };
         Ok(Self {
             problem,
@@ -375,16 +379,83 @@ mod tests {
         check_sensitivities(&p);
     }
 
+    /// A re-plan's problem part-way through the turn of a small line turn, from the plan's own
+    /// state a knot before the one turning fastest (the remainder takes over there).
+    fn mid_turn_remainder() -> PlanProblem {
+        let p = crate::reference::small_line_turn(8, 12);
+        let plan = Planner::new(&p).unwrap().solve(&mut []);
+        let last = plan.t.len() - 1 - crate::plan::replan::MIN_REMAINDER_STEPS;
+        let k = (1..=last).max_by(|a, b| plan.turn_rate[*a].abs().total_cmp(&plan.turn_rate[*b].abs())).unwrap();
+        let t = plan.t[k - 1];
+        let vessel = crate::motion::TowMotion::state(&crate::motion::KnotPath::new(plan.knots()), t);
+        let now = crate::plan::Measured { elapsed_s: t, vessel, cable: plan.states[k - 1].clone() };
+        let remainder = crate::plan::Remainder::new(&p, &plan, now).unwrap().problem;
+        assert!(remainder.start.turn_rate_deg_s.abs() > 0.05, "{}", remainder.start.turn_rate_deg_s);
+        remainder
+    }
+
+    /// The same from a re-plan's start: a turning vessel (the start's `rho_0 = r_0 sigma / K`
+    /// moves with the time), a cable that is not the steady tow, the lines in the maneuver's
+    /// frame.
+    #[test]
+    fn restart_sensitivities_match_finite_differences_of_rollouts() {
+        check_sensitivities(&mid_turn_remainder());
+    }
+
+    /// The hard rows (speed and turn rate at every knot, acceleration and turn acceleration
+    /// over every step, horizon, heading goal, straight end) are the linearisation of what
+    /// they bound, column by column, from a turning start.
+    #[test]
+    fn hard_rows_match_central_differences_from_a_turning_start() {
+        let p = mid_turn_remainder();
+        let mut planner = Planner::new(&p).unwrap();
+        let r = planner.reference.clone();
+        let k = planner.k();
+        let (eq, ineq) = planner.rows.hard_rows(&r, None);
+        for col in [SIGMA, control(0, 0), control(0, 1), control(1, 0), control(k / 2, 1), control(k - 1, 0)] {
+            let eps = if col == SIGMA { 1e-3 } else { 1e-6 };
+            let mut rows = Vec::new();
+            for sgn in [1.0, -1.0] {
+                let (mut c, mut sigma) = (r.controls.clone(), r.sigma);
+                if col == SIGMA {
+                    sigma += sgn * eps;
+                } else {
+                    c[(col - 1) / CONTROLS][(col - 1) % CONTROLS] += sgn * eps;
+                }
+                let guess = Guess { y: &r.y, worlds: &r.worlds };
+                let moved = planner.worlds.rollout(&c, sigma, Some(&guess)).unwrap();
+                rows.push(planner.rows.hard_rows(&moved, None));
+            }
+            for (at, plus, minus, what) in
+                [(&eq, &rows[0].0, &rows[1].0, "equality"), (&ineq, &rows[0].1, &rows[1].1, "inequality")]
+            {
+                let mut a = vec![0.0; at.b.len()];
+                for t in 0..at.v.len() {
+                    if at.j[t] == col {
+                        a[at.i[t]] += at.v[t];
+                    }
+                }
+                for row in 0..at.b.len() {
+                    // A d = b(r) - b(r + d): the rows' right-hand sides are limit - value.
+                    let fd = (minus.b[row] - plus.b[row]) / (2.0 * eps);
+                    assert!(
+                        (fd - a[row]).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "{what} row {row}, column {col}: fd {fd:e} row {:e}",
+                        a[row]
+                    );
+                }
+            }
+        }
+    }
+
     fn check_sensitivities(p: &PlanProblem) {
         let mut planner = Planner::new(p).unwrap();
         let r = planner.reference.clone();
         let nz = p.bands.depth_nodes[1];
-        let sens = condense::sensitivities(&p.model, &planner.worlds.nominal.disc, &r, &r.y, nz).unwrap();
+        let frame = p.line_frame();
+        let sens = condense::sensitivities(&p.model, &planner.worlds.nominal.disc, &r, &r.y, nz, &frame).unwrap();
         let k = planner.k();
-        let cross = |rr: &Reference| {
-            let h0 = rr.s[0][2];
-            (rr.s[k][0] - rr.s[0][0]) * h0.cos() - (rr.s[k][1] - rr.s[0][1]) * h0.sin()
-        };
+        let cross = |rr: &Reference| frame.cross(rr.s[k][0], rr.s[k][1]);
         let mut worst = 0.0f64;
         for col in [SIGMA, control(0, 0), control(0, 1), control(5, 0), control(7, 1), control(k - 1, 0)] {
             let eps = if col == SIGMA { 1e-3 } else { 1e-6 };
@@ -419,7 +490,7 @@ mod tests {
                 }
                 // Each scenario's states, from its own sensitivities.
                 for (w, world) in planner.worlds.scenarios.iter().enumerate() {
-                    let ws = condense::sensitivities(world.model, &world.disc, &r, &r.worlds[w], nz).unwrap();
+                    let ws = condense::sensitivities(world.model, &world.disc, &r, &r.worlds[w], nz, &frame).unwrap();
                     for i in 0..world.disc.n() {
                         let fd = (runs[0].worlds[w][kk][i] - runs[1].worlds[w][kk][i]) / (2.0 * eps);
                         let an = ws.y[kk][i * n + col];

@@ -1,0 +1,205 @@
+//! Re-planning part-way through a maneuver: the rest of it from the vessel's and the cable's
+//! state as measured (or as a filter estimates it), warm from the rest of the last plan.
+//!
+//! The remainder starts at the last plan's first knot from the measured moment on: the state
+//! is predicted to it (the vessel flies what it is ordered meanwhile, so the new plan takes
+//! over from a state it will really be in), and the remainder keeps the last plan's knots, so
+//! its warm start is the rest of the last plan exactly. It is a planning problem of its own
+//! ([`Remainder::problem`]): the same goal, limits and bands, starting from the predicted
+//! state (the vessel may be turning: its turn rate is the first knot's,
+//! `rho_0 = r_0 sigma / K`), measuring the lines in the maneuver's frame, the lines themselves
+//! kept from the last plan (a re-estimated current would otherwise move the line the array was
+//! sent to). Its times are counted from the maneuver's start. A smoothed plan's remainder
+//! starts smoothing at once, its time cap the same absolute time as the last plan's; only if
+//! that cannot meet the constraints does it look for the least time again.
+
+use super::rollout::World;
+use super::{Plan, PlanError, PlanObserver, PlanProblem, Planner, Restart, Schedule};
+use crate::motion::{Knot, KnotPath, TowMotion, VesselState};
+use crate::sim::stepper::NewtonError;
+
+/// The fewest steps a remainder is planned on: closer to the end the vessel flies the rest of
+/// its plan.
+pub const MIN_REMAINDER_STEPS: usize = 4;
+
+/// The vessel and the cable at a moment of a maneuver, as the planner's model has them: what
+/// a re-plan starts from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Measured {
+    /// Time since the maneuver began, s.
+    pub elapsed_s: f64,
+    /// The vessel: position, heading, speed over ground and turn rate.
+    pub vessel: VesselState,
+    /// The cable's unknowns on the planning grid.
+    pub cable: Vec<f64>,
+}
+
+/// The rest of a maneuver, ready to plan.
+#[derive(Clone, Debug)]
+pub struct Remainder {
+    /// The remainder's planning problem (see the module docs).
+    pub problem: PlanProblem,
+    /// The rest of the last plan from the remainder's first knot: the warm start.
+    pub warm: Schedule,
+    /// The last plan's least time, counted from the remainder's start (the smoothing's base).
+    least_time_s: Option<f64>,
+}
+
+impl Remainder {
+    /// The rest of `problem`'s maneuver (the maneuver's own problem, perhaps with a
+    /// re-estimated model) from the state measured `now`, warm from `last` (its plan, or an
+    /// earlier re-plan).
+    pub fn new(problem: &PlanProblem, last: &Plan, now: Measured) -> Result<Self, PlanError> {
+        let refuse = |field: &'static str, reason: String| Err(PlanError::Replan { field, reason });
+        if problem.restart.is_some() {
+            return refuse("problem", "is already a remainder: re-plan from the maneuver's own problem".into());
+        }
+        let (start, end) = (last.t.first().copied().unwrap_or(0.0), last.duration());
+        let t_m = now.elapsed_s;
+        if !(t_m.is_finite() && t_m >= start && t_m < end) {
+            return refuse("elapsed_s", format!("must lie within the last plan, [{start}, {end}) s; got {t_m}"));
+        }
+        let v = &now.vessel;
+        for (field, x) in [
+            ("vessel.x", v.x),
+            ("vessel.y", v.y),
+            ("vessel.heading_deg", v.heading_deg),
+            ("vessel.speed", v.speed),
+            ("vessel.turn_rate_deg_s", v.turn_rate_deg_s),
+        ] {
+            if !x.is_finite() {
+                return refuse(field, format!("must be a finite number, not {x}"));
+            }
+        }
+        if let Some(bad) = now.cable.iter().position(|x| !x.is_finite()) {
+            return refuse("cable", format!("unknown {bad} is {}", now.cable[bad]));
+        }
+        // The remainder takes over at the first knot at least a tenth of a step ahead, to
+        // which the state is predicted.
+        let lead = 0.1 * (end - start) / (last.t.len() - 1).max(1) as f64;
+        let k = last.t.partition_point(|t| *t < t_m + lead);
+        let steps = last.t.len() - 1 - k;
+        if steps < MIN_REMAINDER_STEPS {
+            return refuse(
+                "elapsed_s",
+                format!(
+                    "{t_m} s leaves {steps} of the last plan's steps, fewer than a re-plan needs \
+                     ({MIN_REMAINDER_STEPS}): fly the rest of the plan"
+                ),
+            );
+        }
+        let (vessel, cable) = predict(problem, last, &now, k)?;
+        let start = super::guess::start_state(problem);
+        let tow = super::track::vel(start.heading_deg.to_radians(), start.speed);
+        let sizes_from = World::new(problem, &problem.model, tow)?.0.y0;
+        let t0 = last.t[k];
+        let least_time_s = last.least_time_s.filter(|l| *l > t0).map(|l| l - t0);
+        // The smoothing's cap stays the absolute time the last plan's was.
+        let smoothing_budget = match (least_time_s, last.least_time_s) {
+            (Some(least), Some(was)) => (was * (1.0 + problem.smoothing_budget) - t0) / least - 1.0,
+            _ => problem.smoothing_budget,
+        };
+        let remainder = PlanProblem {
+            steps,
+            time_s: [(problem.time_s[0] - t0).max(0.0), problem.time_s[1] - t0],
+            start: vessel,
+            smoothing_budget,
+            restart: Some(Restart { elapsed_s: t0, cable, sizes_from, lines: last.lines, frame: problem.line_frame() }),
+            ..problem.clone()
+        };
+        let warm = Schedule {
+            turn_rate_deg_s: last.turn_rate[k..].to_vec(),
+            speed_m_s: last.vessel[k..].iter().map(|v| v[3]).collect(),
+            time_s: end - t0,
+        };
+        Ok(Self { problem: remainder, warm, least_time_s })
+    }
+
+    /// When the remainder starts, s from the maneuver's start (the last plan's knot it takes
+    /// over at).
+    pub fn start_s(&self) -> f64 {
+        self.problem.restart.as_ref().map_or(0.0, |r| r.elapsed_s)
+    }
+
+    /// Plans the remainder: the SCP from the warm start, smoothing at once where the last
+    /// plan was smoothed. Its times are counted from the maneuver's start.
+    pub fn plan(&self, observers: &mut [&mut dyn PlanObserver]) -> Result<Plan, PlanError> {
+        Ok(Planner::warm(&self.problem, &self.warm)?.smoothing_from(self.least_time_s).solve(observers))
+    }
+}
+
+/// The vessel and the cable predicted from the moment measured `now` to the last plan's knot
+/// `k` (ahead of it): the vessel flies the last plan's turn rate and speed (what it is ordered)
+/// from its measured position and heading, and reaches the knot at the plan's turn rate and
+/// speed; the cable takes one box step in `problem`'s model.
+fn predict(problem: &PlanProblem, last: &Plan, now: &Measured, k: usize) -> Result<(VesselState, Vec<f64>), PlanError> {
+    let knots = last.knots();
+    let (t_m, t0) = (now.elapsed_s, last.t[k]);
+    let (knot, m) = (knots[k], &now.vessel);
+    let ordered = KnotPath::new(knots.clone()).state(t_m);
+    let from = Knot {
+        t: t_m,
+        x: m.x,
+        y: m.y,
+        psi: m.heading_deg.to_radians(),
+        v: ordered.speed,
+        r: ordered.turn_rate_deg_s.to_radians(),
+    };
+    let vessel = KnotPath::new(vec![from, Knot { t: t0, ..knot }]).state(t0);
+    let (mut world, _) = World::from_state(problem, &problem.model, now.cable.clone())?;
+    let cable = step_to(&mut world, problem, &now.cable, &vessel, t0 - t_m, 1)?;
+    Ok((VesselState { speed: knot.v, turn_rate_deg_s: knot.r.to_degrees(), ..vessel }, cable))
+}
+
+/// One step of `world` from `y` over `dt` to the tow point's state `to` (`step`: which, for the
+/// error).
+fn step_to(
+    world: &mut World<'_>,
+    problem: &PlanProblem,
+    y: &[f64],
+    to: &VesselState,
+    dt: f64,
+    step: usize,
+) -> Result<Vec<f64>, PlanError> {
+    let n = y.len();
+    let (mut y1, mut ydot, rate) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let bc = world.disc.tow_boundary(&problem.model, y, to.heading_deg.to_radians(), to.speed);
+    world.stepper.step(y, &rate, dt, bc, &mut y1, &mut ydot).map_err(|e| PlanError::Rollout {
+        step,
+        residual: match e {
+            NewtonError::NoConvergence { residual, .. } => residual,
+            _ => f64::NAN,
+        },
+    })?;
+    Ok(y1)
+}
+
+/// Steps per planning step [`fly_to`] takes.
+pub const FLY_SUBSTEPS: usize = 8;
+
+/// Flies `plan` in `problem`'s model on its planning grid, from the plan's start (the steady
+/// tow, or a re-plan's cable) to `t` (s, from the maneuver's start), [`FLY_SUBSTEPS`] box steps
+/// per planning step: the state a re-plan at `t` would see if the world were `problem`'s, close
+/// to the physical one (the planning step's own box steps carry a step-to-step oscillation of
+/// the stiff unknowns, the axial tension's, that a measured state does not have), and how tests
+/// and benchmarks make one.
+pub fn fly_to(problem: &PlanProblem, plan: &Plan, t: f64) -> Result<Measured, PlanError> {
+    let (start, end) = (plan.t.first().copied().unwrap_or(0.0), plan.duration());
+    if !(t.is_finite() && t >= start && t <= end) {
+        return Err(PlanError::Replan { field: "t", reason: format!("must lie within the plan, [{start}, {end}] s") });
+    }
+    let path = KnotPath::new(plan.knots());
+    let first = path.state(start);
+    let tow = super::track::vel(first.heading_deg.to_radians(), first.speed);
+    let (mut world, _) = World::new(problem, &problem.model, tow)?;
+    let mut y = world.y0.clone();
+    let h = (end - start) / ((plan.t.len() - 1).max(1) * FLY_SUBSTEPS) as f64;
+    let steps = ((t - start) / h).ceil() as usize;
+    for step in 1..=steps {
+        let (from, to) = (start + (step - 1) as f64 * h, (start + step as f64 * h).min(t));
+        if to > from {
+            y = step_to(&mut world, problem, &y, &path.state(to), to - from, step)?;
+        }
+    }
+    Ok(Measured { elapsed_s: t, vessel: path.state(t), cable: y })
+}

@@ -1,0 +1,121 @@
+//! Re-planning part-way through a maneuver (the closed loop's step): from the plan's own state
+//! the remainder is the rest of the plan; after the current changes it is re-planned to meet
+//! every constraint in the changed world, taking over continuously from the last plan; bad
+//! requests are refused naming what is wrong.
+
+use towcable::model::CurrentProfile;
+use towcable::motion::{KnotPath, TowMotion};
+use towcable::plan::*;
+
+fn problem() -> PlanProblem {
+    towcable::reference::small_line_turn(8, 12)
+}
+
+/// The knot (before the last few) where the plan turns fastest.
+fn turning_knot(plan: &Plan) -> usize {
+    let last = plan.t.len() - 1 - replan::MIN_REMAINDER_STEPS;
+    (1..=last).max_by(|a, b| plan.turn_rate[*a].abs().total_cmp(&plan.turn_rate[*b].abs())).unwrap()
+}
+
+/// The plan's own state at its knot `k`, as a measurement.
+fn at_knot(plan: &Plan, k: usize) -> Measured {
+    let vessel = KnotPath::new(plan.knots()).state(plan.t[k]);
+    Measured { elapsed_s: plan.t[k], vessel, cable: plan.states[k].clone() }
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * (1.0 + b.abs())
+}
+
+#[test]
+fn from_the_plans_own_state_the_remainder_is_the_rest_of_the_plan() {
+    let p = problem();
+    let plan = Planner::new(&p).unwrap().solve(&mut []);
+    let k = turning_knot(&plan);
+    // Measured a knot before: the remainder takes over at k, predicted by the plan's own step.
+    let remainder = Remainder::new(&p, &plan, at_knot(&plan, k - 1)).unwrap();
+    assert_eq!(remainder.start_s(), plan.t[k]);
+    assert_eq!(remainder.problem.steps, plan.t.len() - 1 - k);
+    assert!(remainder.problem.start.turn_rate_deg_s.abs() > 0.05, "not turning at the takeover knot");
+    // The warm start, rolled out, is the plan from k on: the same knots, states and bands.
+    let warm = Planner::warm(&remainder.problem, &remainder.warm).unwrap().into_plan();
+    assert_eq!(warm.t.len(), plan.t.len() - k);
+    for (j, kk) in (k..plan.t.len()).enumerate() {
+        assert!(close(warm.t[j], plan.t[kk], 1e-12), "time at knot {kk}");
+        for c in 0..4 {
+            assert!(close(warm.vessel[j][c], plan.vessel[kk][c], 1e-9), "vessel {c} at knot {kk}");
+        }
+        assert!(close(warm.turn_rate[j], plan.turn_rate[kk], 1e-9), "turn rate at knot {kk}");
+        assert!(close(warm.tow_tension[j], plan.tow_tension[kk], 1e-9), "tow tension at knot {kk}");
+        assert!(close(warm.depth_range[j].deepest, plan.depth_range[kk].deepest, 1e-9), "depth at knot {kk}");
+    }
+    assert_eq!(warm.lines, plan.lines);
+    // Every soft row of the rest is what it was in the plan: as feasible.
+    assert!(warm.violation <= plan.violation + 1e-9, "{} against {}", warm.violation, plan.violation);
+    // Re-planned, it stays within the plan's smoothing cap and meets every constraint.
+    let replanned = remainder.plan(&mut []).unwrap();
+    assert!(replanned.feasible(&p.scp), "{:?}, violation {}", replanned.status, replanned.violation);
+    let cap = plan.least_time_s.unwrap() * (1.0 + p.smoothing_budget);
+    assert!(replanned.duration() <= cap + 1e-6, "{} beyond the cap {cap}", replanned.duration());
+    assert_eq!(replanned.t[0], plan.t[k]);
+}
+
+#[test]
+fn after_the_current_changes_the_replan_holds_the_bands_and_takes_over_continuously() {
+    let p = problem();
+    let plan = Planner::new(&p).unwrap().solve(&mut []);
+    // 0.05 m/s more current to starboard of the first line.
+    let mut world = p.clone();
+    world.model.current = CurrentProfile::new(vec![(0.0, [0.05, 0.0])]);
+    let k = turning_knot(&plan);
+    let t = 0.5 * (plan.t[k - 1] + plan.t[k]);
+    let now = fly_to(&world, &plan, t).unwrap();
+    // In the changed world the rest of the plan misses what the plan met.
+    let remainder = Remainder::new(&world, &plan, now).unwrap();
+    let warm = Planner::warm(&remainder.problem, &remainder.warm).unwrap().into_plan();
+    assert!(warm.violation > 10.0 * p.scp.violation_tol, "the change made no difference: {}", warm.violation);
+    let replanned = remainder.plan(&mut []).unwrap();
+    assert!(replanned.feasible(&p.scp), "{:?}, violation {}", replanned.status, replanned.violation);
+    // It takes over at the plan's knot, at the plan's turn rate and speed, on the plan's lines.
+    assert_eq!(replanned.t[0], plan.t[k]);
+    assert!(close(replanned.turn_rate[0], plan.turn_rate[k], 1e-12));
+    assert!(close(replanned.vessel[0][3], plan.vessel[k][3], 1e-12));
+    assert_eq!(replanned.lines, plan.lines);
+    // What it predicts in the changed world holds every band.
+    let b = &p.bands;
+    for (j, d) in replanned.depth_range.iter().enumerate() {
+        assert!(
+            d.deepest <= b.depth_m.deep + 0.01 && d.shallowest >= b.depth_m.shallow - 0.01,
+            "depth at knot {j}: {d:?}"
+        );
+    }
+    assert!(replanned.tow_tension.iter().all(|t| *t <= b.max_tow_tension_n + 10.0));
+}
+
+#[test]
+fn a_replan_that_cannot_be_made_is_refused_naming_what_is_wrong() {
+    let p = problem();
+    let plan = Planner::new(&p).unwrap().solve(&mut []);
+    let good = at_knot(&plan, 2);
+    let refused = |now: Measured, problem: &PlanProblem| match Remainder::new(problem, &plan, now) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("accepted"),
+    };
+    let end = plan.duration();
+    for (now, says) in [
+        (Measured { elapsed_s: f64::NAN, ..good.clone() }, "elapsed_s"),
+        (Measured { elapsed_s: end + 1.0, ..good.clone() }, "elapsed_s"),
+        (at_knot(&plan, plan.t.len() - 3), "fly the rest of the plan"),
+        (Measured { cable: vec![f64::NAN; good.cable.len()], ..good.clone() }, "cable"),
+    ] {
+        let e = refused(now, &p);
+        assert!(e.contains(says), "{e}");
+    }
+    let short = Measured { cable: good.cable[1..].to_vec(), ..good.clone() };
+    let e = Remainder::new(&p, &plan, short).map(|r| r.plan(&mut [])).err().map(|e| e.to_string());
+    let e = e.expect("a cable of the wrong size was accepted");
+    assert!(e.contains("unknowns"), "{e}");
+    let remainder = Remainder::new(&p, &plan, good.clone()).unwrap();
+    let e = refused(good, &remainder.problem);
+    assert!(e.contains("already a remainder"), "{e}");
+}
