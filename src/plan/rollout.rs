@@ -185,8 +185,10 @@ impl<'a> World<'a> {
         Self::starting(problem, model, Some(y0), Vector3::zeros())
     }
 
-    /// The world from `y0`, or from the steady tow towed at `tow`. The rollout's Newton is
-    /// full Newton, converged to 1e-11 of every unknown's size.
+    /// The world from `y0`, or from the steady tow towed at `tow`. The rollout's Newton
+    /// reuses its Jacobian while it contracts fast (as the simulator's does: the complete
+    /// model's dual-number Jacobian was most of a complete-model plan's rollouts), converged to
+    /// 1e-11 of every unknown's size.
     fn starting(
         problem: &PlanProblem,
         model: &'a CableModel,
@@ -211,7 +213,7 @@ impl<'a> World<'a> {
         stepper.scale = (0..disc.n()).map(|j| kind_scale.of(disc.var_kind(j))).collect();
         stepper.tol = 1e-11;
         stepper.max_iter = 25;
-        stepper.reuse_jacobian = false;
+        stepper.reuse_jacobian = true;
         Ok((Self { model, disc, stepper, y0 }, kind_scale))
     }
 }

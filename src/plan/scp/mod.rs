@@ -450,6 +450,10 @@ mod tests {
 
     fn check_sensitivities(p: &PlanProblem) {
         let mut planner = Planner::new(p).unwrap();
+        // Differences of rollouts converged to round-off (full Newton): a reused Jacobian
+        // stops within the tolerance, which a difference over 1e-6 would magnify.
+        planner.worlds.nominal.stepper.reuse_jacobian = false;
+        planner.worlds.scenarios.iter_mut().for_each(|w| w.stepper.reuse_jacobian = false);
         let r = planner.reference.clone();
         let nz = p.bands.depth_nodes[1];
         let frame = p.line_frame();
