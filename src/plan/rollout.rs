@@ -4,6 +4,7 @@
 //! track and that stepper.
 
 use nalgebra::Vector3;
+use rayon::prelude::*;
 
 use super::track::{self, Knot};
 use super::{PlanError, PlanProblem, Slack, StepControls};
@@ -252,12 +253,26 @@ impl Worlds<'_> {
         let dt = sigma / controls.len() as f64;
         let s = track::integrate(self.s0, controls, sigma);
         let n = &mut self.nominal;
-        let y = roll(&mut n.stepper, &n.disc, n.model, &s, &n.y0, guess.map(|g| g.y), dt)?;
-        let mut worlds = Vec::with_capacity(self.scenarios.len());
-        for (w, world) in self.scenarios.iter_mut().enumerate() {
-            let g = guess.map(|g| &g.worlds[w][..]);
-            worlds.push(roll(&mut world.stepper, &world.disc, world.model, &s, &world.y0, g, dt)?);
+        let mut nominal = || roll(&mut n.stepper, &n.disc, n.model, &s, &n.y0, guess.map(|g| g.y), dt);
+        if self.scenarios.is_empty() {
+            // No pool job: a thread outside rayon's pool (the first start) would wait for a
+            // worker busy with another start.
+            let y = nominal()?;
+            return Ok(Reference { controls: controls.to_vec(), sigma, s, y, worlds: Vec::new() });
         }
-        Ok(Reference { controls: controls.to_vec(), sigma, s, y, worlds })
+        // The worlds are independent: rolled out in parallel (a robust plan's corners and
+        // scenarios), each exactly as alone.
+        let (y, worlds) = rayon::join(nominal, || {
+            self.scenarios
+                .par_iter_mut()
+                .enumerate()
+                .map(|(w, world)| {
+                    let g = guess.map(|g| &g.worlds[w][..]);
+                    roll(&mut world.stepper, &world.disc, world.model, &s, &world.y0, g, dt)
+                })
+                .collect::<Result<Vec<_>, _>>()
+        });
+        let y = y?;
+        Ok(Reference { controls: controls.to_vec(), sigma, s, y, worlds: worlds? })
     }
 }

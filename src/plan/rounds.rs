@@ -111,8 +111,58 @@ pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> 
     if setup.corners.is_empty() {
         return plan_setup(setup, None, observer);
     }
-    let (bound, warm, choice) = bind_corners(setup, observer)?;
-    plan_setup(&bound, Some(&warm), observer).map(|o| Outcome { corners: Some(choice), ..o })
+    // Each start binds its own corners and plans its rounds: the first here, with the
+    // observer, the others meanwhile on the thread pool, silently; the best stands.
+    let robust = |settle: f64, observer: &mut dyn RoundObserver| {
+        let (bound, warm, choice) = bind_corners(setup, settle, observer)?;
+        // The corners' last plan was planned for the bound problem itself: its least time holds.
+        plan_setup(&bound, Some(Warm { plan: &warm, same_problem: true }), observer).map(|o| Outcome {
+            corners: Some(choice),
+            settle_lengths: settle,
+            ..o
+        })
+    };
+    let starts = &START_SETTLE_LENGTHS[..setup.starts.clamp(1, START_SETTLE_LENGTHS.len())];
+    let outcomes: Vec<Result<Outcome, PlanError>> = std::thread::scope(|scope| {
+        let others = scope.spawn(|| starts[1..].par_iter().map(|&s| robust(s, &mut Quiet)).collect::<Vec<_>>());
+        let mut all = vec![robust(starts[0], observer)];
+        all.extend(others.join().unwrap_or_else(|_| vec![Err(PlanError::NoStart)]));
+        all
+    });
+    best_of(outcomes, setup, observer)
+}
+
+/// The best of several starts' outcomes: a verified plan over one that is not, then the
+/// shorter (or, neither verified, the less violating); each reported to the observer.
+fn best_of(
+    outcomes: Vec<Result<Outcome, PlanError>>,
+    setup: &PlanSetup,
+    observer: &mut dyn RoundObserver,
+) -> Result<Outcome, PlanError> {
+    let mut best: Option<Outcome> = None;
+    let mut last_error = None;
+    for o in outcomes {
+        match o {
+            Err(e) => last_error = Some(e),
+            Ok(o) => {
+                let verified = o.verified(setup);
+                observer.on_start_end(o.settle_lengths, &o, verified);
+                let better = match &best {
+                    None => true,
+                    Some(b) => match (verified, b.verified(setup)) {
+                        (true, false) => true,
+                        (false, true) => false,
+                        (true, true) => o.plan.duration() < b.plan.duration(),
+                        (false, false) => o.plan.violation < b.plan.violation,
+                    },
+                };
+                if better {
+                    best = Some(o);
+                }
+            }
+        }
+    }
+    best.ok_or_else(|| last_error.unwrap_or(PlanError::NoStart))
 }
 
 /// The most passes over the corners.
@@ -131,6 +181,7 @@ const TENSION_MISS_UNIT_N: f64 = 10.0;
 /// the setup with the kept corners as its scenarios, the last plan and the report.
 fn bind_corners(
     setup: &PlanSetup,
+    settle: f64,
     observer: &mut dyn RoundObserver,
 ) -> Result<(PlanSetup, Plan, CornerChoice), PlanError> {
     let corners = &setup.corners;
@@ -151,7 +202,7 @@ fn bind_corners(
     };
     let mut plan = {
         let mut obs: [&mut dyn PlanObserver; 1] = [&mut Forward(observer)];
-        Planner::new(&setup.problem)?.solve(&mut obs)
+        Planner::from_start(&setup.problem, settle)?.solve(&mut obs)
     };
     let mut choice = CornerChoice {
         candidates: corners.len(),
@@ -206,7 +257,8 @@ fn bind_corners(
         let mut robust = setup.problem.clone();
         robust.scenarios = chosen.iter().map(|&i| corners[i].planning.clone()).collect();
         let mut obs: [&mut dyn PlanObserver; 1] = [&mut Forward(observer)];
-        plan = Planner::warm(&robust, &plan.schedule()).or_else(|_| Planner::new(&robust))?.solve(&mut obs);
+        plan =
+            Planner::warm(&robust, &plan.schedule()).or_else(|_| Planner::from_start(&robust, settle))?.solve(&mut obs);
     }
     let mut bound = setup.clone();
     bound.corners = Vec::new();
@@ -219,7 +271,19 @@ fn bind_corners(
 }
 
 /// [`plan_with_rounds`] with the setup's scenarios as they are, warm from `warm` if given.
-fn plan_setup(setup: &PlanSetup, warm: Option<&Plan>, observer: &mut dyn RoundObserver) -> Result<Outcome, PlanError> {
+/// A plan to start the rounds from: one planned for the same problem (its least time is the
+/// smoothing's base), or for another (another model's: it gives the schedule only).
+#[derive(Clone, Copy)]
+struct Warm<'p> {
+    plan: &'p Plan,
+    same_problem: bool,
+}
+
+fn plan_setup(
+    setup: &PlanSetup,
+    warm: Option<Warm<'_>>,
+    observer: &mut dyn RoundObserver,
+) -> Result<Outcome, PlanError> {
     let first = plan_model(setup, &setup.problem, warm, observer);
     let Some((complete, complete_scenarios)) = &setup.complete else {
         return first
@@ -244,8 +308,8 @@ fn plan_setup(setup: &PlanSetup, warm: Option<&Plan>, observer: &mut dyn RoundOb
     let mut problem = setup.problem.clone();
     problem.model = complete.clone();
     problem.scenarios = complete_scenarios.clone();
-    let warm = first.as_ref().ok().map(|o| &o.plan);
-    let reduced_time_s = warm.map(Plan::duration);
+    let warm = first.as_ref().ok().map(|o| Warm { plan: &o.plan, same_problem: false });
+    let reduced_time_s = warm.map(|w| w.plan.duration());
     let second = plan_model(setup, &problem, warm, observer);
     let choice = |model, why: String, complete_time_s| ModelChoice {
         reduced_time_s,
@@ -301,7 +365,7 @@ fn needs_complete(o: &Outcome, setup: &PlanSetup) -> Option<String> {
 fn plan_model(
     setup: &PlanSetup,
     problem: &PlanProblem,
-    warm: Option<&Plan>,
+    warm: Option<Warm<'_>>,
     observer: &mut dyn RoundObserver,
 ) -> Result<Outcome, PlanError> {
     let starts = &START_SETTLE_LENGTHS[..setup.starts.clamp(1, START_SETTLE_LENGTHS.len())];
@@ -319,30 +383,7 @@ fn plan_model(
         all.extend(others.join().unwrap_or_else(|_| vec![Err(PlanError::NoStart)]));
         all
     });
-    let mut best: Option<Outcome> = None;
-    let mut last_error = None;
-    for o in outcomes {
-        match o {
-            Err(e) => last_error = Some(e),
-            Ok(o) => {
-                let verified = o.verified(setup);
-                observer.on_start_end(o.settle_lengths, &o, verified);
-                let better = match &best {
-                    None => true,
-                    Some(b) => match (verified, b.verified(setup)) {
-                        (true, false) => true,
-                        (false, true) => false,
-                        (true, true) => o.plan.duration() < b.plan.duration(),
-                        (false, false) => o.plan.violation < b.plan.violation,
-                    },
-                };
-                if better {
-                    best = Some(o);
-                }
-            }
-        }
-    }
-    best.ok_or_else(|| last_error.unwrap_or(PlanError::NoStart))
+    best_of(outcomes, setup, observer)
 }
 
 /// The nominal check with each band check (depth, tow and least tension) replaced by the
@@ -408,7 +449,7 @@ fn rounds_from(
     setup: &PlanSetup,
     target: &PlanProblem,
     settle: f64,
-    warm: Option<&Plan>,
+    warm: Option<Warm<'_>>,
     observer: &mut dyn RoundObserver,
 ) -> Result<Outcome, PlanError> {
     let mut problem = target.clone();
@@ -420,8 +461,11 @@ fn rounds_from(
             (Some((prev, _)), _) => Planner::warm(&problem, &prev.schedule())
                 .map(|p| p.smoothing_from(prev.least_time_s))
                 .or_else(|_| Planner::from_start(&problem, settle)),
+            (None, Some(Warm { plan: prev, same_problem: true })) => Planner::warm(&problem, &prev.schedule())
+                .map(|p| p.smoothing_from(prev.least_time_s))
+                .or_else(|_| Planner::from_start(&problem, settle)),
             // Another model's plan: its time is no least time of this one's.
-            (None, Some(prev)) => {
+            (None, Some(Warm { plan: prev, .. })) => {
                 Planner::warm(&problem, &prev.schedule()).or_else(|_| Planner::from_start(&problem, settle))
             }
             (None, None) => Planner::from_start(&problem, settle),

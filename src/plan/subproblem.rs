@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use rayon::prelude::*;
 
 use super::condense::{self, Sensitivities, SingularStep};
 use super::constraints::{Constraints, Soft, Var};
@@ -194,14 +195,22 @@ impl<'a> Subproblem<'a> {
         let nz = p.bands.depth_nodes[1];
         let singular = |SingularStep(step)| Failed(SubproblemStatus::SingularStep(step));
         let frame = p.line_frame();
-        let sens = condense::sensitivities(&p.model, &worlds.nominal.disc, r, &r.y, nz, &frame).map_err(singular)?;
-        let world_sens = worlds
-            .scenarios
-            .iter()
-            .zip(&r.worlds)
-            .map(|(w, y)| condense::sensitivities(w.model, &w.disc, r, y, nz, &frame))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(singular)?;
+        // Each world's sensitivities are its own: computed in parallel where there are several
+        // (no pool job otherwise: see `Worlds::rollout`).
+        let nominal = || condense::sensitivities(&p.model, &worlds.nominal.disc, r, &r.y, nz, &frame);
+        let (sens, world_sens) = if worlds.scenarios.is_empty() {
+            (nominal(), Ok(Vec::new()))
+        } else {
+            rayon::join(nominal, || {
+                worlds
+                    .scenarios
+                    .par_iter()
+                    .zip(&r.worlds)
+                    .map(|(w, y)| condense::sensitivities(w.model, &w.disc, r, y, nz, &frame))
+                    .collect::<Result<Vec<_>, _>>()
+            })
+        };
+        let (sens, world_sens) = (sens.map_err(singular)?, world_sens.map_err(singular)?);
         let ncol = sens.ncol;
         let colscale: Vec<f64> = (0..ncol).map(column_scale).collect();
         let (eq, hard) = rows.hard_rows(r, cost.time_cap);
