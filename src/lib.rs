@@ -127,6 +127,24 @@
 //! # Ok::<(), towcable::plan::PlanError>(())
 //! ```
 //!
+//! **Re-plan part-way through** ([`plan::Remainder`]: the rest of a maneuver from a measured
+//! state, taken over at the last plan's next knot, warm from the rest of the plan):
+//!
+//! ```
+//! use towcable::motion::{KnotPath, TowMotion};
+//! use towcable::plan::{Measured, Planner, Remainder};
+//! let problem = towcable::reference::small_line_turn(8, 12);
+//! let plan = Planner::new(&problem)?.solve(&mut []);
+//! // Measured at the plan's fourth knot (here: its own prediction there).
+//! let t = plan.t[3];
+//! let now = Measured { elapsed_s: t, vessel: KnotPath::new(plan.knots()).state(t), cable: plan.states[3].clone() };
+//! let rest = Remainder::new(&problem, &plan, now)?;
+//! let replanned = rest.plan(&mut [])?;
+//! assert_eq!(replanned.t[0], plan.t[4], "it takes over at the next knot");
+//! assert!(replanned.feasible(&problem.scp));
+//! # Ok::<(), towcable::plan::PlanError>(())
+//! ```
+//!
 //! **Fly a plan in sampled worlds** ([`ensemble::run_ensemble`], one ChaCha8 stream per run, so
 //! a [`shard::Shard`] of the runs draws what the whole would):
 //!

@@ -7,8 +7,9 @@
 //! are continuous, linear in time over each step (the controls are the turn acceleration and
 //! the acceleration per step, carried as the knot values `rho_(k+1) = r_(k+1) dt` and the speed
 //! changes `dv_k`, see the module `track`); heading and position are their exact integrals, and the
-//! check flies the same motion ([`crate::motion::KnotPath`]). The vessel starts and ends
-//! straight. The total time `sigma` is a variable (time dilation, `dt = sigma / K`).
+//! check flies the same motion ([`crate::motion::KnotPath`]). The vessel ends straight; it
+//! starts straight, or for a re-plan ([`Remainder`]) at its turn rate then (`rho_0 =
+//! r_0 sigma / K`). The total time `sigma` is a variable (time dilation, `dt = sigma / K`).
 //!
 //! Every reference is a *rollout*: the controls `c = (rho, dv)` and `sigma` are integrated
 //! through the vessel kinematics and the box step (Newton at each step), so the reference
