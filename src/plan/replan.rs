@@ -89,8 +89,9 @@ impl Remainder {
             );
         }
         let (vessel, cable) = predict(problem, last, &now, k)?;
-        let start = super::guess::start_state(problem);
-        let tow = super::track::vel(start.heading_deg.to_radians(), start.speed);
+        // The unknowns' sizes are the maneuver's: its steady start's, in this model.
+        let first = super::guess::start_state(problem);
+        let tow = super::track::vel(first.heading_deg.to_radians(), first.speed);
         let sizes_from = World::new(problem, &problem.model, tow)?.0.y0;
         let t0 = last.t[k];
         let least_time_s = last.least_time_s.filter(|l| *l > t0).map(|l| l - t0);
