@@ -8,7 +8,6 @@
 //! `cargo bench --bench replan`. Figures and the command go to docs/performance.md.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use towcable::model::CurrentProfile;
 use towcable::plan::{fly_to, PlanProblem, Planner, Remainder};
 use towcable::scene::ProblemSpec;
 
@@ -22,10 +21,7 @@ fn line_turn() -> PlanProblem {
 fn with_changed_current(p: &PlanProblem) -> PlanProblem {
     let mut changed = p.clone();
     let h = p.start.heading_deg.to_radians();
-    let (east, north) = (0.05 * h.cos(), -0.05 * h.sin());
-    let points = p.model.current.points().iter().map(|(z, [u, v])| (*z, [u + east, v + north])).collect::<Vec<_>>();
-    let points = if points.is_empty() { vec![(0.0, [east, north])] } else { points };
-    changed.model.current = CurrentProfile::new(points);
+    changed.model.current = p.model.current.plus([0.05 * h.cos(), -0.05 * h.sin()]);
     changed
 }
 

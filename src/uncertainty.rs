@@ -255,17 +255,11 @@ impl Sample {
             let th = self.current_direction_deg.to_radians();
             points = vec![(0.0, [self.current_speed_m_s * th.sin(), self.current_speed_m_s * th.cos()])];
         }
+        m.current = CurrentProfile::new(points);
         if self.current_error_m_s != 0.0 {
             let th = self.current_error_direction_deg.to_radians();
-            let e = [self.current_error_m_s * th.sin(), self.current_error_m_s * th.cos()];
-            if points.is_empty() {
-                points = vec![(0.0, [0.0, 0.0])];
-            }
-            for (_, v) in &mut points {
-                *v = [v[0] + e[0], v[1] + e[1]];
-            }
+            m.current = m.current.plus([self.current_error_m_s * th.sin(), self.current_error_m_s * th.cos()]);
         }
-        m.current = CurrentProfile::new(points);
         m
     }
 }

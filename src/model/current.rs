@@ -15,6 +15,15 @@ impl CurrentProfile {
         Self { points }
     }
 
+    /// This profile with `[east, north]` m/s more at every depth (still water: that alone).
+    pub fn plus(&self, v: [f64; 2]) -> Self {
+        let mut points = if self.points.is_empty() { vec![(0.0, [0.0, 0.0])] } else { self.points.clone() };
+        for (_, p) in &mut points {
+            *p = [p[0] + v[0], p[1] + v[1]];
+        }
+        Self { points }
+    }
+
     /// The profile's `(depth, [east, north])` points.
     pub fn points(&self) -> &[(f64, [f64; 2])] {
         &self.points

@@ -331,8 +331,7 @@ impl<'a> Constraints<'a> {
             let neg: Vec<(usize, f64)> = speed_row.iter().map(|(c, x)| (*c, -x)).collect();
             ineq.push(&neg, v - vmin);
         }
-        // The start's rho_0 = r_0 sigma / K moves with sigma.
-        let start_rho_per_sigma = r.start_rho() / sigma;
+        let start_rho_per_sigma = r.start_rho_per_sigma();
         for kk in 0..k {
             let [rho1, dv] = r.controls[kk];
             let rho0 = if kk > 0 { r.controls[kk - 1][0] } else { r.start_rho() };

@@ -137,7 +137,7 @@ fn predict(problem: &PlanProblem, last: &Plan, now: &Measured, k: usize) -> Resu
     let knots = last.knots();
     let (t_m, t0) = (now.elapsed_s, last.t[k]);
     let (knot, m) = (knots[k], &now.vessel);
-    let ordered = KnotPath::new(knots.clone()).state(t_m);
+    let ordered = KnotPath::new(knots).state(t_m);
     let from = Knot {
         t: t_m,
         x: m.x,
@@ -147,7 +147,7 @@ fn predict(problem: &PlanProblem, last: &Plan, now: &Measured, k: usize) -> Resu
         r: ordered.turn_rate_deg_s.to_radians(),
     };
     let vessel = KnotPath::new(vec![from, Knot { t: t0, ..knot }]).state(t0);
-    let (mut world, _) = World::from_state(problem, &problem.model, now.cable.clone())?;
+    let (mut world, _) = World::from_state(problem, &problem.model, &now.cable)?;
     let cable = step_to(&mut world, problem, &now.cable, &vessel, t0 - t_m, 1)?;
     Ok((VesselState { speed: knot.v, turn_rate_deg_s: knot.r.to_degrees(), ..vessel }, cable))
 }

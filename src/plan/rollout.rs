@@ -32,6 +32,11 @@ impl Reference {
     pub fn start_rho(&self) -> f64 {
         self.s[0][4] * self.sigma / self.controls.len().max(1) as f64
     }
+
+    /// `d rho_0 / d sigma`: the start's turn rate moves with the step length.
+    pub fn start_rho_per_sigma(&self) -> f64 {
+        self.start_rho() / self.sigma
+    }
 }
 
 /// Guesses of the states at every step, nominal and per scenario, for a rollout's Newton.
@@ -158,7 +163,7 @@ pub(super) struct World<'a> {
 
 impl<'a> World<'a> {
     /// `model` on `problem`'s planning grid, its start (the steady tow towed at `tow`, or a
-    /// re-plan's cable state) and the scales of its unknowns.
+    /// re-plan's cable state) and the scales of its unknowns (a re-plan's are its maneuver's).
     pub(super) fn new(
         problem: &PlanProblem,
         model: &'a CableModel,
@@ -166,49 +171,51 @@ impl<'a> World<'a> {
     ) -> Result<(Self, KindScale), PlanError> {
         match &problem.restart {
             Some(restart) => {
-                let (mut world, scale) = Self::starting(problem, model, Some(restart.sizes_from.clone()), tow)?;
-                if restart.cable.len() != world.y0.len() {
-                    return Err(PlanError::RestartCable { given: restart.cable.len(), unknowns: world.y0.len() });
-                }
-                world.y0 = restart.cable.clone();
-                Ok((world, scale))
+                Self::starting(problem, model, Start::State { y0: &restart.cable, sizes: &restart.sizes_from })
             }
-            None => Self::starting(problem, model, None, tow),
+            None => Self::starting(problem, model, Start::Steady(tow)),
         }
     }
 
-    /// `model` on `problem`'s planning grid started from the cable state `y0`.
+    /// `model` on `problem`'s planning grid started from the cable state `y0`, its unknowns'
+    /// sizes `y0`'s.
     pub(super) fn from_state(
         problem: &PlanProblem,
         model: &'a CableModel,
-        y0: Vec<f64>,
+        y0: &[f64],
     ) -> Result<(Self, KindScale), PlanError> {
-        Self::starting(problem, model, Some(y0), Vector3::zeros())
+        Self::starting(problem, model, Start::State { y0, sizes: y0 })
     }
 
-    /// The world from `y0`, or from the steady tow towed at `tow`. The rollout's Newton
-    /// reuses its Jacobian while it contracts fast (as the simulator's does: the complete
-    /// model's dual-number Jacobian was most of a complete-model plan's rollouts), converged to
-    /// 1e-11 of every unknown's size.
+    /// The world from `start`. The rollout's Newton reuses its Jacobian while it contracts fast
+    /// (as the simulator's does: the complete model's dual-number Jacobian was most of a
+    /// complete-model plan's rollouts), converged to 1e-11 of every unknown's size.
     fn starting(
         problem: &PlanProblem,
         model: &'a CableModel,
-        y0: Option<Vec<f64>>,
-        tow: Vector3<f64>,
+        start: Start<'_>,
     ) -> Result<(Self, KindScale), PlanError> {
         let disc = AnyDisc::new(model, Grid::new(model, problem.segments));
         let mut stepper = Stepper::new(model, disc.clone(), 1.0, 1e-10, 30);
-        let y0 = match y0 {
-            Some(y) if y.len() == disc.n() => y,
-            Some(y) => return Err(PlanError::RestartCable { given: y.len(), unknowns: disc.n() }),
-            None => sim::steady(&mut stepper, tow)
-                .map_err(|e| PlanError::SteadyTow { which: "at the start", reason: format!("{e}") })?,
+        let (y0, sizes) = match start {
+            Start::State { y0, sizes } => {
+                if let Some(bad) = [y0, sizes].into_iter().find(|y| y.len() != disc.n()) {
+                    return Err(PlanError::RestartCable { given: bad.len(), unknowns: disc.n() });
+                }
+                (y0.to_vec(), Some(sizes))
+            }
+            Start::Steady(tow) => (
+                sim::steady(&mut stepper, tow)
+                    .map_err(|e| PlanError::SteadyTow { which: "at the start", reason: format!("{e}") })?,
+                None,
+            ),
         };
-        let t_ref = (0..disc.grid().nodes()).fold(1.0f64, |m, j| m.max(disc.tension(&y0, j).abs()));
+        let sizes = sizes.unwrap_or(&y0);
+        let t_ref = (0..disc.grid().nodes()).fold(1.0f64, |m, j| m.max(disc.tension(sizes, j).abs()));
         let kind_scale = KindScale {
             force: t_ref,
             length: model.length(),
-            moment: disc.moment_scale(&y0),
+            moment: disc.moment_scale(sizes),
             strain: model.strain_scale(t_ref),
         };
         stepper.scale = (0..disc.n()).map(|j| kind_scale.of(disc.var_kind(j))).collect();
@@ -217,6 +224,13 @@ impl<'a> World<'a> {
         stepper.reuse_jacobian = true;
         Ok((Self { model, disc, stepper, y0 }, kind_scale))
     }
+}
+
+/// Where a world starts: the steady tow towed at a velocity, or a given cable state with the
+/// state its unknowns' sizes are measured on (a re-plan: its maneuver's steady start).
+enum Start<'s> {
+    Steady(Vector3<f64>),
+    State { y0: &'s [f64], sizes: &'s [f64] },
 }
 
 /// The nominal world and the scenarios' (robust planning), and the vessel's start: what a

@@ -111,8 +111,7 @@ pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> 
     if setup.corners.is_empty() {
         return plan_setup(setup, None, observer);
     }
-    // Each start binds its own corners and plans its rounds: the first here, with the
-    // observer, the others meanwhile on the thread pool, silently; the best stands.
+    // Each start binds its own corners and plans its rounds.
     let robust = |settle: f64, observer: &mut dyn RoundObserver| {
         let (bound, warm, choice) = bind_corners(setup, settle, observer)?;
         // The corners' last plan was planned for the bound problem itself: its least time holds.
@@ -122,23 +121,30 @@ pub fn plan_with_rounds(setup: &PlanSetup, observer: &mut dyn RoundObserver) -> 
             ..o
         })
     };
-    let starts = &START_SETTLE_LENGTHS[..setup.starts.clamp(1, START_SETTLE_LENGTHS.len())];
+    best_of_starts(setup, starts_of(setup), observer, robust)
+}
+
+/// The starting guesses `planning.starts` asks for (see [`START_SETTLE_LENGTHS`]).
+fn starts_of(setup: &PlanSetup) -> &'static [f64] {
+    &START_SETTLE_LENGTHS[..setup.starts.clamp(1, START_SETTLE_LENGTHS.len())]
+}
+
+/// Plans from every start with `plan`: the first here, with the observer (its progress is what
+/// a user sees), the others meanwhile on the thread pool, silently. The best stands: a
+/// verified plan over one that is not, then the shorter (or, neither verified, the less
+/// violating); each reported to the observer.
+fn best_of_starts(
+    setup: &PlanSetup,
+    starts: &[f64],
+    observer: &mut dyn RoundObserver,
+    plan: impl Fn(f64, &mut dyn RoundObserver) -> Result<Outcome, PlanError> + Sync,
+) -> Result<Outcome, PlanError> {
     let outcomes: Vec<Result<Outcome, PlanError>> = std::thread::scope(|scope| {
-        let others = scope.spawn(|| starts[1..].par_iter().map(|&s| robust(s, &mut Quiet)).collect::<Vec<_>>());
-        let mut all = vec![robust(starts[0], observer)];
+        let others = scope.spawn(|| starts[1..].par_iter().map(|&s| plan(s, &mut Quiet)).collect::<Vec<_>>());
+        let mut all = vec![plan(starts[0], observer)];
         all.extend(others.join().unwrap_or_else(|_| vec![Err(PlanError::NoStart)]));
         all
     });
-    best_of(outcomes, setup, observer)
-}
-
-/// The best of several starts' outcomes: a verified plan over one that is not, then the
-/// shorter (or, neither verified, the less violating); each reported to the observer.
-fn best_of(
-    outcomes: Vec<Result<Outcome, PlanError>>,
-    setup: &PlanSetup,
-    observer: &mut dyn RoundObserver,
-) -> Result<Outcome, PlanError> {
     let mut best: Option<Outcome> = None;
     let mut last_error = None;
     for o in outcomes {
@@ -270,7 +276,6 @@ fn bind_corners(
     Ok((bound, plan, choice))
 }
 
-/// [`plan_with_rounds`] with the setup's scenarios as they are, warm from `warm` if given.
 /// A plan to start the rounds from: one planned for the same problem (its least time is the
 /// smoothing's base), or for another (another model's: it gives the schedule only).
 #[derive(Clone, Copy)]
@@ -279,6 +284,7 @@ struct Warm<'p> {
     same_problem: bool,
 }
 
+/// [`plan_with_rounds`] with the setup's scenarios as they are, warm from `warm` if given.
 fn plan_setup(
     setup: &PlanSetup,
     warm: Option<Warm<'_>>,
@@ -368,22 +374,11 @@ fn plan_model(
     warm: Option<Warm<'_>>,
     observer: &mut dyn RoundObserver,
 ) -> Result<Outcome, PlanError> {
-    let starts = &START_SETTLE_LENGTHS[..setup.starts.clamp(1, START_SETTLE_LENGTHS.len())];
+    let starts = starts_of(setup);
     if warm.is_some() || starts.len() == 1 {
         return rounds_from(setup, problem, starts[0], warm, observer);
     }
-    // The first start runs here, with the observer (its progress is what a user sees); the
-    // others run meanwhile on the thread pool, silently.
-    let outcomes: Vec<Result<Outcome, PlanError>> = std::thread::scope(|scope| {
-        let others = scope.spawn(|| {
-            starts[1..].par_iter().map(|&s| rounds_from(setup, problem, s, None, &mut Quiet)).collect::<Vec<_>>()
-        });
-        let first = rounds_from(setup, problem, starts[0], None, observer);
-        let mut all = vec![first];
-        all.extend(others.join().unwrap_or_else(|_| vec![Err(PlanError::NoStart)]));
-        all
-    });
-    best_of(outcomes, setup, observer)
+    best_of_starts(setup, starts, observer, |s, o| rounds_from(setup, problem, s, None, o))
 }
 
 /// The nominal check with each band check (depth, tow and least tension) replaced by the
@@ -457,18 +452,15 @@ fn rounds_from(
     let mut last: Option<(Plan, Verification)> = None;
     for round in 1..=setup.rounds.max(1) {
         observer.on_round_start(round, &problem);
-        let planner = match (&last, warm) {
-            (Some((prev, _)), _) => Planner::warm(&problem, &prev.schedule())
-                .map(|p| p.smoothing_from(prev.least_time_s))
+        // The last round's plan, else the given warm start: a plan of this problem (bands
+        // tightened or not) keeps its least time; another model's time is no least time of
+        // this one's.
+        let from = last.as_ref().map(|(plan, _)| Warm { plan, same_problem: true }).or(warm);
+        let planner = match from {
+            Some(Warm { plan: prev, same_problem }) => Planner::warm(&problem, &prev.schedule())
+                .map(|p| if same_problem { p.smoothing_from(prev.least_time_s) } else { p })
                 .or_else(|_| Planner::from_start(&problem, settle)),
-            (None, Some(Warm { plan: prev, same_problem: true })) => Planner::warm(&problem, &prev.schedule())
-                .map(|p| p.smoothing_from(prev.least_time_s))
-                .or_else(|_| Planner::from_start(&problem, settle)),
-            // Another model's plan: its time is no least time of this one's.
-            (None, Some(Warm { plan: prev, .. })) => {
-                Planner::warm(&problem, &prev.schedule()).or_else(|_| Planner::from_start(&problem, settle))
-            }
-            (None, None) => Planner::from_start(&problem, settle),
+            None => Planner::from_start(&problem, settle),
         }?;
         let plan = {
             let mut obs: [&mut dyn PlanObserver; 1] = [&mut Forward(observer)];

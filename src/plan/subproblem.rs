@@ -255,7 +255,7 @@ impl<'a> Subproblem<'a> {
                     if kk > 0 {
                         row.push((control(kk - 1, 0), -sgn));
                     } else {
-                        row.push((SIGMA, -sgn * r.start_rho() / r.sigma));
+                        row.push((SIGMA, -sgn * r.start_rho_per_sigma()));
                     }
                     hard.push(&row, -sgn * diff);
                 }
@@ -346,9 +346,7 @@ impl<'a> Subproblem<'a> {
         let y = predicted(&r.y, &lin.sens, &d);
         let worlds = r.worlds.iter().zip(&lin.world_sens).map(|(y, s)| predicted(y, s, &d)).collect();
         let cand = Candidate {
-            controls: (0..k)
-                .map(|kk| [r.controls[kk][0] + d[control(kk, 0)], r.controls[kk][1] + d[control(kk, 1)]])
-                .collect(),
+            controls: (0..k).map(|kk| std::array::from_fn(|i| r.controls[kk][i] + d[control(kk, i)])).collect(),
             sigma: r.sigma + d[SIGMA],
             y,
             worlds,

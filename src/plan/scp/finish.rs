@@ -74,11 +74,9 @@ impl Planner<'_> {
         };
         // A re-plan's times are the maneuver's.
         let elapsed = p.restart.as_ref().map_or(0.0, |r| r.elapsed_s);
-        if elapsed != 0.0 {
-            plan.least_time_s = plan.least_time_s.map(|l| l + elapsed);
-            if let Some(slack) = &mut plan.slack {
-                slack.time_s += elapsed;
-            }
+        plan.least_time_s = plan.least_time_s.map(|l| l + elapsed);
+        if let Some(slack) = &mut plan.slack {
+            slack.time_s += elapsed;
         }
         for kk in 0..=k {
             let s = r.s[kk];

@@ -129,7 +129,7 @@ impl Planner<'_> {
         let r = &self.reference;
         let mix = |a: f64, b: f64| a + alpha * (b - a);
         let controls: Vec<StepControls> =
-            r.controls.iter().zip(&cand.controls).map(|(a, b)| [mix(a[0], b[0]), mix(a[1], b[1])]).collect();
+            r.controls.iter().zip(&cand.controls).map(|(a, b)| std::array::from_fn(|i| mix(a[i], b[i]))).collect();
         let blend = |from: &[Vec<f64>], to: &[Vec<f64>]| -> Vec<Vec<f64>> {
             from.iter().zip(to).map(|(a, b)| a.iter().zip(b).map(|(x, y)| mix(*x, *y)).collect()).collect()
         };
