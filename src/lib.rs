@@ -186,6 +186,7 @@
 
 pub mod ad;
 pub mod angle;
+pub mod control;
 pub mod disc;
 pub mod ensemble;
 pub mod linalg;

@@ -326,32 +326,37 @@ impl KnotPath {
 
 impl TowMotion for KnotPath {
     fn state(&self, t: f64) -> VesselState {
-        let n = self.knots.len();
-        let (first, last) = (self.knots[0], self.knots[n - 1]);
-        let (psi, v, r, x, y) = if n == 1 || t < first.t || t > last.t {
-            // Before the first knot and after the last the vessel holds course and speed.
-            let a = if n > 1 && t > last.t { last } else { first };
-            let tau = t - a.t;
-            (a.psi, a.v, 0.0, a.x + a.v * a.psi.sin() * tau, a.y + a.v * a.psi.cos() * tau)
-        } else {
-            let k = (self.knots.partition_point(|kn| kn.t <= t).max(1) - 1).min(n - 2);
-            let (a, b) = (self.knots[k], self.knots[k + 1]);
-            let dt = b.t - a.t;
-            let (rho0, rho1, dv, s) = (a.r * dt, b.r * dt, b.v - a.v, (t - a.t) / dt);
-            let (dx, dy) = step_displacement(a.psi, a.v, rho0, rho1, dv, dt, s);
-            (step_heading(a.psi, rho0, rho1, s), a.v + dv * s, a.r + (b.r - a.r) * s, a.x + dx, a.y + dy)
-        };
-        VesselState {
-            x,
-            y,
-            vx: v * psi.sin(),
-            vy: v * psi.cos(),
-            heading_deg: crate::angle::heading_deg(psi.to_degrees()),
-            speed: v,
-            turn_rate_deg_s: r.to_degrees(),
-            heave: 0.0,
-            vz: 0.0,
-        }
+        knot_state(&self.knots, t)
+    }
+}
+
+/// The state at `t` on a track through `knots` (at least one; [`KnotPath`]'s motion).
+pub fn knot_state(knots: &[Knot], t: f64) -> VesselState {
+    let n = knots.len();
+    let (first, last) = (knots[0], knots[n - 1]);
+    let (psi, v, r, x, y) = if n == 1 || t < first.t || t > last.t {
+        // Before the first knot and after the last the vessel holds course and speed.
+        let a = if n > 1 && t > last.t { last } else { first };
+        let tau = t - a.t;
+        (a.psi, a.v, 0.0, a.x + a.v * a.psi.sin() * tau, a.y + a.v * a.psi.cos() * tau)
+    } else {
+        let k = (knots.partition_point(|kn| kn.t <= t).max(1) - 1).min(n - 2);
+        let (a, b) = (knots[k], knots[k + 1]);
+        let dt = b.t - a.t;
+        let (rho0, rho1, dv, s) = (a.r * dt, b.r * dt, b.v - a.v, (t - a.t) / dt);
+        let (dx, dy) = step_displacement(a.psi, a.v, rho0, rho1, dv, dt, s);
+        (step_heading(a.psi, rho0, rho1, s), a.v + dv * s, a.r + (b.r - a.r) * s, a.x + dx, a.y + dy)
+    };
+    VesselState {
+        x,
+        y,
+        vx: v * psi.sin(),
+        vy: v * psi.cos(),
+        heading_deg: crate::angle::heading_deg(psi.to_degrees()),
+        speed: v,
+        turn_rate_deg_s: r.to_degrees(),
+        heave: 0.0,
+        vz: 0.0,
     }
 }
 

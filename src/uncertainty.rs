@@ -129,6 +129,23 @@ impl Uncertainty {
 }
 
 impl Sample {
+    /// The nominal world: nothing scaled, moved or replaced.
+    pub fn nominal() -> Self {
+        Self {
+            current_speed_m_s: 0.0,
+            current_direction_deg: 0.0,
+            current_scale: 1.0,
+            speed_error: 0.0,
+            cross_track_m: 0.0,
+            heading_error_deg: 0.0,
+            drag_scale: 1.0,
+            added_mass_scale: 1.0,
+            weight_scale: 1.0,
+            current_error_m_s: 0.0,
+            current_error_direction_deg: 0.0,
+        }
+    }
+
     /// A planned track as this world's vessel flies it: rotated about its first knot by the
     /// heading error, offset to starboard of the first heading by the cross-track error, and
     /// flown `1 + speed_error` times as fast (so it ends at [`Sample::flown_duration`]).

@@ -275,3 +275,69 @@ pub fn plan_plot(plan: &crate::plan::Plan, check: &crate::plan::Verification, ba
         2,
     )
 }
+
+/// A picture of a closed-loop run: the array's depth range against its band, the tow
+/// tension against its limit, and the drag's and the current's estimates against the truth.
+pub fn fly_plot(o: &crate::control::FlyOutcome, bands: &crate::plan::Bands) -> String {
+    use crate::output::plot::{svg, Panel, Series};
+    let line = |label: &str, pts: Vec<(f64, f64)>, color: &'static str, dashed: bool| Series {
+        label: label.into(),
+        points: pts,
+        color,
+        dashed,
+    };
+    let s = &o.series;
+    let w = &o.world.sample;
+    let truth_drag =
+        vec![(s.first().map_or(0.0, |x| x.t), w.drag_scale), (s.last().map_or(0.0, |x| x.t), w.drag_scale)];
+    svg(
+        &[
+            Panel {
+                title: "Depth of the constrained section, flown closed loop".into(),
+                x_label: "time from the maneuver's start (s)".into(),
+                y_label: "depth (m)".into(),
+                series: vec![
+                    line("deepest", s.iter().map(|x| (x.t, x.deepest_m)).collect(), "#d62728", false),
+                    line("shallowest", s.iter().map(|x| (x.t, x.shallowest_m)).collect(), "#ff7f0e", false),
+                ],
+                bands: depth_band_lines(bands),
+                y_down: true,
+                ..Default::default()
+            },
+            Panel {
+                title: "Tension at the tow point".into(),
+                x_label: "time (s)".into(),
+                y_label: "tension (N)".into(),
+                series: vec![line("tow tension", s.iter().map(|x| (x.t, x.tow_tension_n)).collect(), "#1f77b4", false)],
+                bands: vec![tow_limit_line(bands)],
+                ..Default::default()
+            },
+            Panel {
+                title: "Speed: ordered and made good".into(),
+                x_label: "time (s)".into(),
+                y_label: "speed (m/s)".into(),
+                series: vec![
+                    line("ordered", s.iter().map(|x| (x.t, x.ordered.speed_m_s)).collect(), "#7f7f7f", true),
+                    line("made good", s.iter().map(|x| (x.t, x.speed_m_s)).collect(), "#2ca02c", false),
+                ],
+                ..Default::default()
+            },
+            Panel {
+                title: "The drag's scale: estimated and true".into(),
+                x_label: "time (s)".into(),
+                y_label: "drag scale".into(),
+                series: vec![
+                    line(
+                        "estimate",
+                        s.iter().filter(|x| x.est_drag_scale.is_finite()).map(|x| (x.t, x.est_drag_scale)).collect(),
+                        "#9467bd",
+                        false,
+                    ),
+                    line("truth", truth_drag, "#000000", true),
+                ],
+                ..Default::default()
+            },
+        ],
+        2,
+    )
+}

@@ -15,8 +15,8 @@ use serde::Serialize;
 use crate::sim::{Failure, Shape, SimResult, StepRecord};
 
 pub use crate::sim::Extremes;
-pub use figures::{ensemble_plot, plan_plot, run_plot, run_plot_of, shape_plot};
-pub use plan_files::{write_plan, ORIGIN_FILES, PLAN_FILES};
+pub use figures::{ensemble_plot, fly_plot, plan_plot, run_plot, run_plot_of, shape_plot};
+pub use plan_files::{read_plan, read_planned_bands, write_plan, ORIGIN_FILES, PLAN_FILES};
 
 /// The extremes over a run (kept by the driver as it runs).
 pub fn extremes(result: &SimResult) -> Extremes {
@@ -240,6 +240,11 @@ pub const RUN_FILES: &[&str] = &[
     "ensemble.csv",
     "ensemble.json",
     "ensemble.svg",
+    "flight.csv",
+    "replans.csv",
+    "fly.svg",
+    "flown.gpx",
+    "flown.geojson",
 ];
 
 /// The first of `inputs` that a run into `dir` would remove or write over (an input inside

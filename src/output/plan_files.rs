@@ -40,6 +40,107 @@ pub fn write_plan(
     Ok(())
 }
 
+/// The bands a plan was planned to (plan.json's `planned_bands`: the problem's, tightened by
+/// the rounds where a check missed), on `problem`'s nodes; the problem's if the file has none.
+pub fn read_planned_bands(path: &Path, problem: &crate::plan::PlanProblem) -> Result<crate::plan::Bands, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", path.display()))?;
+    let b = &v["planned_bands"];
+    let mut bands = problem.bands.clone();
+    if let (Some(shallow), Some(deep)) = (b["depth_m"][0].as_f64(), b["depth_m"][1].as_f64()) {
+        if shallow.partial_cmp(&deep) != Some(std::cmp::Ordering::Less) {
+            return Err(format!("{}: `planned_bands.depth_m` needs shallow < deep", path.display()));
+        }
+        bands.depth_m = crate::plan::DepthBand { shallow, deep };
+    }
+    if let Some(t) = b["max_tow_tension_n"].as_f64() {
+        bands.max_tow_tension_n = t;
+    }
+    if let Some(t) = b["min_tension_n"].as_f64() {
+        bands.min_tension_n = t;
+    }
+    Ok(bands)
+}
+
+/// A plan read back from its plan.json (what `towcable fly` and a closed-loop ensemble
+/// start from): its status, knots, schedule, lines and prediction. Refused, naming the
+/// field, if a field is missing or the knots do not line up.
+pub fn read_plan(path: &Path) -> Result<crate::plan::Plan, String> {
+    use crate::plan::{DepthRange, GoalLines, Plan, PlanStatus, Smoothness};
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", path.display()))?;
+    let bad = |field: &str, why: &str| format!("{}: `{field}` {why}", path.display());
+    let numbers = |field: &str, v: &serde_json::Value| -> Result<Vec<f64>, String> {
+        v.as_array()
+            .ok_or_else(|| bad(field, "must be an array of numbers"))?
+            .iter()
+            .map(|x| x.as_f64().ok_or_else(|| bad(field, "must be an array of numbers")))
+            .collect()
+    };
+    let status = match v["status"].as_str() {
+        Some("converged") => PlanStatus::Converged,
+        Some("stalled") => PlanStatus::Stalled,
+        Some("iteration_limit") => PlanStatus::IterationLimit,
+        Some("infeasible") => PlanStatus::Infeasible,
+        _ => return Err(bad("status", "must be converged, stalled, iteration_limit or infeasible")),
+    };
+    let t = numbers("t_s", &v["t_s"])?;
+    let knots = v["vessel"].as_array().ok_or_else(|| bad("vessel", "must be an array of knots"))?;
+    if t.len() < 2 || knots.len() != t.len() || t.windows(2).any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater)) {
+        return Err(bad("t_s", "needs at least two increasing times, one per knot of `vessel`"));
+    }
+    let mut vessel = Vec::with_capacity(t.len());
+    let mut turn_rate = Vec::with_capacity(t.len());
+    for (k, knot) in knots.iter().enumerate() {
+        let f = |name: &str| {
+            knot[name]
+                .as_f64()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| bad(&format!("vessel[{k}].{name}"), "must be a number"))
+        };
+        vessel.push([f("x_m")?, f("y_m")?, f("heading_deg")?, f("speed_m_s")?]);
+        turn_rate.push(f("turn_rate_deg_s")?);
+    }
+    let controls = match v["controls"].as_array() {
+        Some(c) => c
+            .iter()
+            .map(|c| [c["turn_accel_deg_s2"].as_f64().unwrap_or(0.0), c["accel_m_s2"].as_f64().unwrap_or(0.0)])
+            .collect(),
+        None => Vec::new(),
+    };
+    let l = &v["lines"];
+    let num = |x: &serde_json::Value, field: &str| x.as_f64().ok_or_else(|| bad(field, "must be a number"));
+    let lines = GoalLines {
+        vessel_offset_m: num(&l["vessel_offset_m"], "lines.vessel_offset_m")?,
+        array_offset_m: num(&l["array_offset_m"], "lines.array_offset_m")?,
+        feather_m: [num(&l["feather_m"][0], "lines.feather_m")?, num(&l["feather_m"][1], "lines.feather_m")?],
+    };
+    let p = &v["predicted"];
+    let deep = numbers("predicted.depth_deepest_m", &p["depth_deepest_m"]).unwrap_or_default();
+    let shallow = numbers("predicted.depth_shallowest_m", &p["depth_shallowest_m"]).unwrap_or_default();
+    let speeds: Vec<f64> = vessel.iter().map(|v| v[3]).collect();
+    let dt = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
+    Ok(Plan {
+        status,
+        smoothness: Smoothness::of(&turn_rate, &speeds, dt),
+        t,
+        vessel,
+        turn_rate,
+        controls,
+        infeasible: None,
+        least_time_s: v["least_time_s"].as_f64(),
+        slack: None,
+        depth_range: deep.iter().zip(&shallow).map(|(d, s)| DepthRange { deepest: *d, shallowest: *s }).collect(),
+        tow_tension: numbers("predicted.tow_tension_n", &p["tow_tension_n"]).unwrap_or_default(),
+        min_tension: Vec::new(),
+        scenarios: Vec::new(),
+        lines,
+        iterations: Vec::new(),
+        violation: v["violation"].as_f64().unwrap_or(0.0),
+        states: Vec::new(),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -73,7 +73,7 @@ pub use outcome::{
     Infeasibility, IterRecord, Phase, Plan, PlanError, PlanObserver, PlanStatus, ScenarioPrediction, Schedule, Slack,
     Smoothness,
 };
-pub use replan::{fly_to, Measured, Remainder};
+pub use replan::{fly_to, CablePredictor, Measured, Remainder};
 pub use rounds::{plan_with_rounds, CornerChoice, ModelChoice, Outcome, Quiet, RoundObserver};
 pub use scp::{goal_lines, Planner};
 pub use settings::{

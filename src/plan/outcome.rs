@@ -369,6 +369,35 @@ impl Plan {
         }
     }
 
+    /// A track alone as a plan (no prediction, no iterations): a flown track, for the
+    /// helm, GPX and GeoJSON writers.
+    pub fn of_track(t: Vec<f64>, vessel: Vec<[f64; 4]>, turn_rate: Vec<f64>, lines: GoalLines) -> Self {
+        let speeds: Vec<f64> = vessel.iter().map(|v| v[3]).collect();
+        let dt = match (t.first(), t.last()) {
+            (Some(a), Some(b)) if t.len() > 1 => (b - a) / (t.len() - 1) as f64,
+            _ => 1.0,
+        };
+        Self {
+            status: PlanStatus::Converged,
+            smoothness: Smoothness::of(&turn_rate, &speeds, dt),
+            controls: Vec::new(),
+            t,
+            vessel,
+            turn_rate,
+            infeasible: None,
+            least_time_s: None,
+            slack: None,
+            depth_range: Vec::new(),
+            tow_tension: Vec::new(),
+            min_tension: Vec::new(),
+            scenarios: Vec::new(),
+            lines,
+            iterations: Vec::new(),
+            violation: 0.0,
+            states: Vec::new(),
+        }
+    }
+
     /// The track's knots, for [`crate::motion::KnotPath`]: the motion the plan flies.
     pub fn knots(&self) -> Vec<crate::motion::Knot> {
         self.t

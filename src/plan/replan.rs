@@ -204,3 +204,66 @@ pub fn fly_to(problem: &PlanProblem, plan: &Plan, t: f64) -> Result<Measured, Pl
     }
     Ok(Measured { elapsed_s: t, vessel: path.state(t), cable: y })
 }
+
+/// The planner's own model flown from a cable state, step by step along a track: what a
+/// closed loop's filter predicts the cable to be between measurements and hands a re-plan
+/// ([`Measured::cable`]). Each step is the rollouts' box step on the planning grid.
+#[derive(Clone, Debug)]
+pub struct CablePredictor {
+    problem: PlanProblem,
+    y: Vec<f64>,
+}
+
+impl CablePredictor {
+    /// The steady straight tow of `problem`'s model at `heading_deg` and `speed` (m/s over
+    /// ground).
+    pub fn steady(problem: &PlanProblem, heading_deg: f64, speed: f64) -> Result<Self, PlanError> {
+        let problem = PlanProblem { restart: None, ..problem.clone() };
+        let tow = super::track::vel(heading_deg.to_radians(), speed);
+        let y = World::new(&problem, &problem.model, tow)?.0.y0;
+        Ok(Self { problem, y })
+    }
+
+    /// One box step of `dt` s to the tow point's state `to`.
+    pub fn step(&mut self, to: &VesselState, dt: f64) -> Result<(), PlanError> {
+        let (mut world, _) = World::from_state(&self.problem, &self.problem.model, &self.y)?;
+        self.y = step_to(&mut world, &self.problem, &self.y, to, dt, 1)?;
+        Ok(())
+    }
+
+    /// Goes on in another model (a re-estimated one) from the state reached.
+    pub fn set_model(&mut self, model: crate::model::CableModel) {
+        self.problem.model = model;
+    }
+
+    /// The model it flies.
+    pub fn model(&self) -> &crate::model::CableModel {
+        &self.problem.model
+    }
+
+    /// The cable's unknowns on the planning grid.
+    pub fn state(&self) -> &[f64] {
+        &self.y
+    }
+
+    /// Depths at arc lengths `s_m` from the tow point, m (linear between the grid's nodes).
+    pub fn depths(&self, s_m: &[f64]) -> Vec<f64> {
+        let model = &self.problem.model;
+        let disc = crate::disc::AnyDisc::new(model, crate::disc::Grid::new(model, self.problem.segments));
+        let r = disc.positions(model, &self.y, nalgebra::Vector3::new(0.0, 0.0, -model.tow_depth));
+        let s = &disc.grid().s;
+        s_m.iter()
+            .map(|&x| {
+                let k = (s.partition_point(|v| *v <= x).max(1) - 1).min(s.len() - 2);
+                let w = ((x - s[k]) / (s[k + 1] - s[k])).clamp(0.0, 1.0);
+                -(r[k].z + w * (r[k + 1].z - r[k].z))
+            })
+            .collect()
+    }
+
+    /// The tension at the tow point, N.
+    pub fn tow_tension(&self) -> f64 {
+        let model = &self.problem.model;
+        crate::disc::AnyDisc::new(model, crate::disc::Grid::new(model, self.problem.segments)).tension(&self.y, 0)
+    }
+}

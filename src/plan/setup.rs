@@ -36,6 +36,8 @@ pub struct PlanSetup {
     /// With `planning.scenarios: "auto"`, every corner of the uncertainty: the candidates the
     /// rounds keep the binding ones of (empty otherwise).
     pub corners: Vec<CornerWorld>,
+    /// The closed-loop controller and its sensors (`control`), if the problem has one.
+    pub control: Option<crate::control::Control>,
 }
 
 /// A corner of the uncertainty, a candidate scenario: its world on the planning grid, on the

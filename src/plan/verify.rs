@@ -152,15 +152,15 @@ impl Verification {
 
 /// Extremes over the constrained arc lengths at every step, and the array's distance from
 /// the new line.
-struct BandWatch {
+pub(crate) struct BandWatch {
     s_range: [f64; 2],
     line: Line,
-    deepest: f64,
-    shallowest: f64,
-    min_tension: f64,
-    max_tow: f64,
+    pub(crate) deepest: f64,
+    pub(crate) shallowest: f64,
+    pub(crate) min_tension: f64,
+    pub(crate) max_tow: f64,
     /// `(t, farthest constrained node from the line)` at every step.
-    off_line: Vec<(f64, f64)>,
+    pub(crate) off_line: Vec<(f64, f64)>,
     tail_depth: f64,
     tow_tension: f64,
     series: CheckSeries,
@@ -190,7 +190,7 @@ impl Line {
 }
 
 impl BandWatch {
-    fn new(problem: &PlanProblem, lines: &GoalLines) -> Self {
+    pub(crate) fn new(problem: &PlanProblem, lines: &GoalLines) -> Self {
         let plan_grid = Grid::new(&problem.model, problem.segments);
         let s_range = [plan_grid.s[problem.bands.depth_nodes[0]], plan_grid.s[problem.bands.depth_nodes[1]]];
         Self {
@@ -208,7 +208,7 @@ impl BandWatch {
     }
 
     /// The largest violation of the bands: `(depth m, tension N)`.
-    fn violations(&self, problem: &PlanProblem) -> (f64, f64) {
+    pub(crate) fn violations(&self, problem: &PlanProblem) -> (f64, f64) {
         let b = &problem.bands;
         let depth = (self.deepest - b.depth_m.deep).max(b.depth_m.shallow - self.shallowest).max(0.0);
         let tension = (self.max_tow - b.max_tow_tension_n).max(b.min_tension_n - self.min_tension).max(0.0);
@@ -216,7 +216,7 @@ impl BandWatch {
     }
 
     /// The depth band, the tow tension and the least tension, as checks.
-    fn band_checks(&self, problem: &PlanProblem) -> Vec<Check> {
+    pub(crate) fn band_checks(&self, problem: &PlanProblem) -> Vec<Check> {
         let b = &problem.bands;
         let mut checks = vec![
             Check::at_most(CheckKind::DepthDeep, self.deepest, b.depth_m.deep),

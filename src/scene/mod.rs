@@ -7,6 +7,7 @@
 mod build;
 mod cable;
 mod checks;
+pub mod control;
 mod grid;
 mod motion;
 pub mod problem;

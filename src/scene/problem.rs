@@ -64,6 +64,10 @@ pub struct ProblemSpec {
     /// What is uncertain at sea, for `towcable ensemble` (docs/problems.md; default: nothing).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub uncertainty: Option<super::uncertainty::UncertaintySpec>,
+    /// The closed-loop controller and what the vessel measures, for `towcable fly` and
+    /// `towcable ensemble --closed-loop` (docs/problems.md; default: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control: Option<super::control::ControlSpec>,
 }
 
 /// What a plan minimises, as a problem file names it.
@@ -223,6 +227,10 @@ pub struct GoalSpec {
     /// distance of its steady depth at the final speed, m (default 2; `null` to drop).
     #[serde(default = "steady_depth")]
     pub steady_depth_m: Option<f64>,
+    /// The speeds a closed-loop controller may hold on a line to keep the array in its band,
+    /// `[low, high]` m/s, within `limits.speed_m_s` (default: `speed_m_s` alone).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub line_speed_m_s: Option<[f64; 2]>,
 }
 
 fn steady_depth() -> Option<f64> {

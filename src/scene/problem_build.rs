@@ -152,6 +152,7 @@ impl ProblemSpec {
         let worlds = [&problem.model, &check.model];
         let (corners, complete) =
             self.corners_and_complete(&uncertainty, &start, scene, planning, &checking, worlds)?;
+        let control = self.control(&problem)?;
         Ok(PlanSetup {
             problem,
             check_model: check.model,
@@ -166,7 +167,31 @@ impl ProblemSpec {
             complete,
             check_scenarios,
             corners,
+            control,
         })
+    }
+
+    /// The line speeds (`goal.line_speed_m_s`) and the `control` object.
+    fn control(&self, problem: &PlanProblem) -> Result<Option<crate::control::Control>, SceneError> {
+        let [min, max] = self.limits.speed_m_s;
+        let line_speed_m_s = match self.goal.line_speed_m_s {
+            None => [self.goal.speed_m_s; 2],
+            Some([lo, hi]) if !(lo > 0.0 && lo <= hi && hi.is_finite()) => {
+                return Err(invalid("goal.line_speed_m_s", format!("needs 0 < low <= high, finite; got [{lo}, {hi}]")))
+            }
+            Some([lo, hi]) if lo < min || hi > max => {
+                return Err(invalid(
+                    "goal.line_speed_m_s",
+                    format!("[{lo}, {hi}] m/s leaves the vessel's speed limits, limits.speed_m_s = [{min}, {max}]"),
+                ))
+            }
+            Some(range) => range,
+        };
+        let Some(spec) = &self.control else { return Ok(None) };
+        let grid = Grid::new(&problem.model, problem.segments);
+        let [first, last] = problem.bands.depth_nodes;
+        let cx = super::control::ControlContext { section_m: [grid.s[first], grid.s[last]], line_speed_m_s };
+        spec.validate(&cx).map(Some)
     }
 
     /// The check grid's segments: `verification.segments`, by default four times the

@@ -2,6 +2,7 @@
 //! accuracy and the reduced model.
 
 mod ensemble;
+mod fly;
 mod progress;
 mod study;
 
@@ -57,6 +58,13 @@ enum Command {
     /// Wilson interval, the worst run) and DIR/ensemble.svg (the depth and tension envelopes). Exit code 0 only if every run passed.
     /// `towcable ensemble merge DIR... --out DIR` joins shards.
     Ensemble(ensemble::Command),
+    /// Fly a plan closed loop: the problem's `control` re-plans from what the vessel measures
+    /// (in the nominal world, or in world N of the ensemble with `--world N --seed S`):
+    /// DIR/summary.json (the bands' verdicts, the world, every re-plan), DIR/flight.csv (truth
+    /// and estimate at every tick), DIR/replans.csv, DIR/helm.csv (ordered and flown), DIR/fly.svg
+    /// and with the problem's origin DIR/flown.gpx and DIR/flown.geojson. Exit code 0 only if
+    /// every band held.
+    Fly(fly::Args),
     /// Studies: what accuracy costs in time, and when the reduced model is good enough.
     #[command(subcommand)]
     Study(study::Study),
@@ -317,6 +325,7 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
         Command::Plan { problem, out } => plan(&problem, &out_dir(&out, &problem, "plan"), cli.quiet),
         Command::Study(s) => study::run(s, cli.quiet),
         Command::Ensemble(a) => Ok(ensemble::run(&a, cli.quiet)),
+        Command::Fly(a) => Ok(fly::run(&a, cli.quiet)),
         Command::Schema { kind } => {
             let schema =
                 if kind == "scene" { towcable::scene::scene_schema() } else { towcable::scene::problem_schema() };

@@ -1,0 +1,463 @@
+//! The controller: from measurements to orders. It keeps the vessel on its first line, flies
+//! the plan through the maneuver (re-planning the rest of it from its estimate every
+//! `replan_interval_s`), then keeps the new line; on a line it holds the speed within the
+//! line speeds that keeps the array's steady tow inside its band in the estimated world.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::estimate::Estimator;
+use super::{Control, Measurement};
+use crate::disc::Grid;
+use crate::model::CableModel;
+use crate::motion::{KnotPath, TowMotion};
+use crate::plan::{goal_lines, CablePredictor, Plan, PlanProblem, PlanStatus, Remainder};
+
+/// The line-keeping loop's natural frequency, rad/s: the cross-track error decays over
+/// about a minute, slower than the compass and the GNSS fix settle, faster than the array.
+const LINE_OMEGA: f64 = 0.02;
+
+/// Its damping ratio.
+const LINE_ZETA: f64 = 0.8;
+
+/// Along the planned track, the speed closes the distance to the plan at this rate, 1/s.
+const ALONG_GAIN: f64 = 0.01;
+
+/// The most the along-track loop adds to the planned speed, m/s.
+const ALONG_MAX_M_S: f64 = 0.1;
+
+/// The drag is fitted this often, s.
+const FIT_INTERVAL_S: f64 = 30.0;
+
+/// A line speed keeps the array at least this far inside its depth band in the steady tow
+/// (m; a tenth of a newton's worth per newton of tension band).
+const LINE_MARGIN_M: f64 = 2.0;
+
+/// Candidate line speeds across the range.
+const LINE_SPEEDS: usize = 13;
+
+/// The orders of one tick.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Command {
+    /// The speed ordered, m/s (what the engine is asked for).
+    pub speed_m_s: f64,
+    /// The turn rate ordered, deg/s.
+    pub turn_rate_deg_s: f64,
+}
+
+/// What the controller is doing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// On the first line, before the maneuver.
+    FirstLine,
+    /// Flying the plan.
+    Maneuver,
+    /// On the new line.
+    NewLine,
+}
+
+/// How a re-plan went.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReplanStatus {
+    /// Planned and taken.
+    Taken,
+    /// The planner's answer missed a constraint or its iteration budget: the vessel flies
+    /// the last plan.
+    Rejected,
+    /// The planner failed: the vessel flies the last plan.
+    Failed,
+    /// No re-plan this close to the end: the vessel flies the rest of its plan.
+    Refused,
+}
+
+/// One re-plan.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ReplanRecord {
+    /// When, s of the maneuver.
+    pub t_s: f64,
+    /// The knot it takes over at, s.
+    pub takes_over_s: Option<f64>,
+    /// How it went.
+    pub status: ReplanStatus,
+    /// Why, in words.
+    pub reason: String,
+    /// The planner's status.
+    pub plan_status: Option<PlanStatus>,
+    /// SCP iterations.
+    pub iterations: usize,
+    /// Wall time, s (not reproducible; nothing depends on it).
+    pub wall_time_s: f64,
+    /// The maneuver's planned end, s.
+    pub planned_end_s: Option<f64>,
+    /// Predicted margins on the planning grid: to the deep edge, to the shallow edge, m.
+    pub predicted_depth_margins_m: Option<[f64; 2]>,
+    /// Predicted margin to the tow-tension limit, N.
+    pub predicted_tension_margin_n: Option<f64>,
+    /// The goal speed it planned to, m/s.
+    pub goal_speed_m_s: f64,
+    /// The estimate it planned in: the drag's scale and the current's error (east, north).
+    pub drag_scale: f64,
+    /// m/s.
+    pub current_error_m_s: [f64; 2],
+}
+
+/// The closed-loop controller. Its input is the time and the measurements; it holds the
+/// maneuver's problem (the planner's model, limits and bands), the plan it flies and its
+/// filter.
+#[derive(Clone, Debug)]
+pub struct Controller {
+    problem: PlanProblem,
+    control: Control,
+    plan: Plan,
+    path: KnotPath,
+    estimator: Option<Estimator>,
+    /// The last orders: speed m/s, turn rate rad/s.
+    order: (f64, f64),
+    /// The speeds chosen for the first and the new line, m/s.
+    line_speeds: [f64; 2],
+    next_replan: f64,
+    replanning: bool,
+    next_fit: f64,
+    replans: Vec<ReplanRecord>,
+    /// Why the filter could not go on, if it could not (the vessel then flies its plan).
+    filter_failure: Option<String>,
+    /// The check's model and grid, for the filter's drag fit.
+    reference: Option<(CableModel, usize)>,
+}
+
+impl Controller {
+    /// A controller for `problem`'s maneuver flying `plan`.
+    pub fn new(problem: &PlanProblem, plan: &Plan, control: &Control) -> Self {
+        Self {
+            problem: PlanProblem { restart: None, ..problem.clone() },
+            control: control.clone(),
+            plan: plan.clone(),
+            path: KnotPath::new(plan.knots()),
+            estimator: None,
+            order: (problem.start.speed, 0.0),
+            line_speeds: [problem.start.speed, problem.goal.speed_m_s],
+            next_replan: 0.0,
+            replanning: true,
+            next_fit: f64::NEG_INFINITY,
+            replans: Vec::new(),
+            filter_failure: None,
+            reference: None,
+        }
+    }
+
+    /// The check's model (the problem's own, not a sampled world) and grid: the filter fits
+    /// the drag against the planner's model corrected by its grid's steady error against it.
+    pub fn with_reference(mut self, model: CableModel, segments: usize) -> Self {
+        self.reference = Some((model, segments));
+        self
+    }
+
+    /// The plan flown now.
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
+    /// Every re-plan so far.
+    pub fn replans(&self) -> &[ReplanRecord] {
+        &self.replans
+    }
+
+    /// The filter's estimate, once there are readings.
+    pub fn estimator(&self) -> Option<&Estimator> {
+        self.estimator.as_ref()
+    }
+
+    /// Why the filter stopped, if it did.
+    pub fn filter_failure(&self) -> Option<&str> {
+        self.filter_failure.as_deref()
+    }
+
+    /// The speeds chosen for the first and the new line, m/s.
+    pub fn line_speeds(&self) -> [f64; 2] {
+        self.line_speeds
+    }
+
+    /// What it is doing at `t`.
+    pub fn phase(&self, t: f64) -> Phase {
+        if t < 0.0 {
+            Phase::FirstLine
+        } else if t < self.plan.duration() {
+            Phase::Maneuver
+        } else {
+            Phase::NewLine
+        }
+    }
+
+    /// Whether the run is over at `t`: the plan flown and the new line held.
+    pub fn finished(&self, t: f64) -> bool {
+        t >= self.plan.duration() + self.control.hold_after_s - 1e-9
+    }
+
+    /// The orders at `t` (s of the maneuver) given the readings taken at `t`.
+    pub fn tick(&mut self, t: f64, readings: &[Measurement]) -> Command {
+        match &mut self.estimator {
+            None => match Estimator::start(&self.problem, &self.control, self.reference.clone(), t, readings) {
+                Ok(mut e) => {
+                    e.set_knots(&run_in_knots(&self.plan, &self.problem, t));
+                    self.estimator = Some(e);
+                    self.choose_line_speeds();
+                    self.next_fit = t + FIT_INTERVAL_S;
+                    self.order.0 = self.line_speeds[0];
+                }
+                Err(why) => self.filter_failure = Some(why),
+            },
+            Some(e) if self.filter_failure.is_none() => {
+                if let Err(why) = e.advance(t, self.order) {
+                    self.filter_failure = Some(why);
+                }
+                e.correct(readings);
+                if let Some(why) = e.failure() {
+                    self.filter_failure = Some(why.to_string());
+                }
+                if t >= self.next_fit {
+                    e.fit_drag();
+                    self.next_fit += FIT_INTERVAL_S;
+                    self.choose_line_speeds();
+                }
+            }
+            Some(_) => {}
+        }
+        if t >= self.next_replan - 1e-9 && self.replanning && self.filter_failure.is_none() && self.estimator.is_some()
+        {
+            self.replan(t);
+            while self.next_replan <= t + 1e-9 {
+                self.next_replan += self.control.replan_interval_s;
+            }
+        }
+        let (speed, turn_rate) = self.steer(t);
+        self.limit(speed, turn_rate)
+    }
+
+    /// The wanted speed over ground and turn rate (rad/s) before the limits.
+    fn steer(&self, t: f64) -> (f64, f64) {
+        let Some(est) = self.estimator.as_ref().map(|e| *e.estimate()) else {
+            // Without an estimate the vessel flies its plan's orders.
+            let p = self.path.state(t.max(0.0));
+            return (p.speed, p.turn_rate_deg_s.to_radians());
+        };
+        let ratio = est.speed_ratio.max(0.5);
+        let (point, heading, speed, rate, along) = match self.phase(t) {
+            Phase::FirstLine => {
+                let s = &self.problem.start;
+                ([s.x, s.y], s.heading_deg.to_radians(), self.line_speeds[0], 0.0, None)
+            }
+            Phase::Maneuver => {
+                // The orders take a tick to act: the plan's rates a tick ahead, its place now.
+                let (p, next) = (self.path.state(t), self.path.state(t + self.control.time_step_s));
+                ([p.x, p.y], p.heading_deg.to_radians(), next.speed, next.turn_rate_deg_s.to_radians(), Some(()))
+            }
+            Phase::NewLine => {
+                // The vessel's new line, across from the start by the last plan's offset.
+                let (s, off) = (&self.problem.start, self.plan.lines.vessel_offset_m);
+                let h0 = s.heading_deg.to_radians();
+                let point = [s.x + off * h0.cos(), s.y - off * h0.sin()];
+                (point, self.problem.goal.heading_deg.to_radians(), self.line_speeds[1], 0.0, None)
+            }
+        };
+        let (dx, dy) = (est.x - point[0], est.y - point[1]);
+        let cross = dx * heading.cos() - dy * heading.sin();
+        let heading_error = crate::angle::signed_deg((est.heading_rad - heading).to_degrees()).to_radians();
+        let v = est.speed_m_s.max(0.5);
+        let turn = rate - LINE_OMEGA * LINE_OMEGA / v * cross - 2.0 * LINE_ZETA * LINE_OMEGA * heading_error;
+        let mut wanted = speed;
+        if along.is_some() {
+            let ahead = dx * heading.sin() + dy * heading.cos();
+            wanted -= (ALONG_GAIN * ahead).clamp(-ALONG_MAX_M_S, ALONG_MAX_M_S);
+        }
+        (wanted / ratio, turn)
+    }
+
+    /// The orders within the vessel's limits and rates from the last orders.
+    fn limit(&mut self, speed: f64, turn_rate: f64) -> Command {
+        let l = &self.problem.limits;
+        let dt = self.control.time_step_s;
+        let (v0, r0) = self.order;
+        let dv = l.accel_m_s2 * dt;
+        let dr = l.turn_accel_deg_s2.to_radians() * dt;
+        let r_max = l.turn_rate_deg_s.to_radians();
+        let speed = if speed.is_finite() { speed } else { v0 };
+        let turn_rate = if turn_rate.is_finite() { turn_rate } else { r0 };
+        let v = speed.clamp(v0 - dv, v0 + dv).clamp(l.speed_m_s[0], l.speed_m_s[1]);
+        let r = turn_rate.clamp(r0 - dr, r0 + dr).clamp(-r_max, r_max);
+        self.order = (v, r);
+        Command { speed_m_s: v, turn_rate_deg_s: r.to_degrees() }
+    }
+
+    /// The line speeds in the estimated world, for the first line's heading and the new one's.
+    fn choose_line_speeds(&mut self) {
+        let Some(e) = &self.estimator else { return };
+        let model = e.model().clone();
+        let s = &self.problem.start;
+        let g = &self.problem.goal;
+        self.line_speeds = [
+            best_line_speed(&self.problem, &model, s.heading_deg, s.speed, self.control.line_speed_m_s),
+            best_line_speed(&self.problem, &model, g.heading_deg, g.speed_m_s, self.control.line_speed_m_s),
+        ];
+    }
+
+    /// Re-plans the rest of the maneuver from the estimate at `t`.
+    fn replan(&mut self, t: f64) {
+        let Some(est) = &self.estimator else { return };
+        let e = *est.estimate();
+        let mut problem = PlanProblem { model: est.model().clone(), scenarios: Vec::new(), ..self.problem.clone() };
+        problem.goal.speed_m_s = self.line_speeds[1];
+        problem.scp.max_iterations = self.control.replan_max_iterations;
+        let margin = self.control.band_margin_m;
+        let b = &mut problem.bands;
+        if b.depth_m.deep - b.depth_m.shallow > 2.0 * margin {
+            b.depth_m.deep -= margin;
+            b.depth_m.shallow += margin;
+        }
+        b.max_tow_tension_n -= 10.0 * margin;
+        b.min_tension_n += 10.0 * margin;
+        let mut record = ReplanRecord {
+            t_s: t,
+            takes_over_s: None,
+            status: ReplanStatus::Failed,
+            reason: String::new(),
+            plan_status: None,
+            iterations: 0,
+            wall_time_s: 0.0,
+            planned_end_s: None,
+            predicted_depth_margins_m: None,
+            predicted_tension_margin_n: None,
+            goal_speed_m_s: problem.goal.speed_m_s,
+            drag_scale: e.drag_scale,
+            current_error_m_s: e.current_error_m_s,
+        };
+        let remainder = match Remainder::new(&problem, &self.plan, est.measured()) {
+            Ok(mut r) => {
+                // The array's line stays where it was sent; the vessel's moves with the
+                // feather the estimated current gives it there.
+                if let (Ok(lines), Some(restart)) = (goal_lines(&problem), r.problem.restart.as_mut()) {
+                    let l = &mut restart.lines;
+                    l.feather_m[1] = lines.feather_m[1];
+                    l.vessel_offset_m = l.array_offset_m - lines.feather_m[1];
+                }
+                r
+            }
+            Err(why) => {
+                // Too close to the end (or past it): the rest of the plan is flown as it is.
+                self.replanning = false;
+                record.status = ReplanStatus::Refused;
+                record.reason = format!("{why}");
+                self.replans.push(record);
+                return;
+            }
+        };
+        record.takes_over_s = Some(remainder.start_s());
+        let clock = Instant::now();
+        let planned = remainder.plan(&mut []);
+        record.wall_time_s = clock.elapsed().as_secs_f64();
+        match planned {
+            Err(why) => record.reason = format!("{why}: flying the last plan"),
+            Ok(plan) => {
+                record.plan_status = Some(plan.status);
+                record.iterations = plan.iterations.len();
+                record.planned_end_s = Some(plan.duration());
+                let b = &self.problem.bands;
+                let deep = plan.depth_range.iter().map(|d| d.deepest).fold(f64::NEG_INFINITY, f64::max);
+                let shallow = plan.depth_range.iter().map(|d| d.shallowest).fold(f64::INFINITY, f64::min);
+                let tow = plan.tow_tension.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                record.predicted_depth_margins_m = Some([b.depth_m.deep - deep, shallow - b.depth_m.shallow]);
+                record.predicted_tension_margin_n = Some(b.max_tow_tension_n - tow);
+                let least = plan.min_tension.iter().copied().fold(f64::INFINITY, f64::min);
+                let bands_held = record.predicted_depth_margins_m.is_some_and(|m| m[0] >= 0.0 && m[1] >= 0.0)
+                    && tow <= b.max_tow_tension_n
+                    && least.partial_cmp(&b.min_tension_n) != Some(std::cmp::Ordering::Less);
+                // An end condition missed while every band holds: the new line's keeping
+                // settles the array, and the plan is still the best one for the bands.
+                let end_only = plan.infeasible.as_ref().filter(|i| !i.constraint.is_band() && bands_held);
+                if plan.feasible(&problem.scp) || end_only.is_some() {
+                    record.status = ReplanStatus::Taken;
+                    record.reason = match end_only {
+                        Some(i) => format!("taken: every band held, {i}"),
+                        None => format!("taken ({})", plan.status.as_str()),
+                    };
+                    self.path = KnotPath::new(plan.knots());
+                    if let Some(e) = &mut self.estimator {
+                        e.set_knots(&plan_knots(&plan));
+                    }
+                    self.plan = plan;
+                } else {
+                    record.status = ReplanStatus::Rejected;
+                    record.reason = format!(
+                        "{} after {} iterations ({}): flying the last plan",
+                        plan.status.as_str(),
+                        record.iterations,
+                        plan.infeasible.as_ref().map_or(format!("violation {:.3}", plan.violation), |i| format!("{i}"))
+                    );
+                }
+            }
+        }
+        self.replans.push(record);
+    }
+}
+
+/// A plan's knots as the coarse predictor takes them: `(t, heading deg, speed)`.
+fn plan_knots(plan: &Plan) -> Vec<(f64, f64, f64)> {
+    plan.t.iter().zip(&plan.vessel).map(|(t, v)| (*t, v[2], v[3])).collect()
+}
+
+/// The coarse predictor's knots from the run-in's start `t0` to the plan's end: the run-in in
+/// equal steps no longer than the plan's along the first line (at the estimated speed), then
+/// the plan's knots.
+fn run_in_knots(plan: &Plan, problem: &PlanProblem, t0: f64) -> Vec<(f64, f64, f64)> {
+    let step = plan.t.get(1).zip(plan.t.first()).map_or(f64::INFINITY, |(b, a)| b - a);
+    let start = plan.t.first().copied().unwrap_or(0.0);
+    let n = ((start - t0) / step).ceil().max(0.0) as usize;
+    let h = problem.start.heading_deg;
+    let mut knots: Vec<_> = (1..=n).map(|i| (t0 + (start - t0) * i as f64 / n as f64, h, f64::NAN)).collect();
+    knots.extend(plan_knots(plan).into_iter().skip(1));
+    knots
+}
+
+/// The line speed for `heading_deg` in `model`: of the speeds in `range`, the one nearest
+/// `prefer` whose steady tow keeps the array [`LINE_MARGIN_M`] inside its band and the tow
+/// tension under its limit; if none does, the one that keeps the array farthest inside.
+pub(crate) fn best_line_speed(
+    problem: &PlanProblem,
+    model: &CableModel,
+    heading_deg: f64,
+    prefer: f64,
+    range: [f64; 2],
+) -> f64 {
+    let prefer = prefer.clamp(range[0], range[1]);
+    if range[1] - range[0] < 1e-9 {
+        return prefer;
+    }
+    let mut speeds: Vec<f64> =
+        (0..LINE_SPEEDS).map(|i| range[0] + (range[1] - range[0]) * i as f64 / (LINE_SPEEDS - 1) as f64).collect();
+    speeds.push(prefer);
+    speeds.sort_by(|a, b| (a - prefer).abs().total_cmp(&(b - prefer).abs()).then(a.total_cmp(b)));
+    let grid = Grid::new(model, problem.segments);
+    let [first, last] = problem.bands.depth_nodes;
+    let arcs: Vec<f64> = grid.s[first..=last].to_vec();
+    let p = PlanProblem { model: model.clone(), restart: None, scenarios: Vec::new(), ..problem.clone() };
+    let b = &problem.bands;
+    let mut best = (f64::NEG_INFINITY, prefer);
+    for v in speeds {
+        let Ok(cable) = CablePredictor::steady(&p, heading_deg, v) else { continue };
+        let depths = cable.depths(&arcs);
+        let deep = depths.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let shallow = depths.iter().copied().fold(f64::INFINITY, f64::min);
+        let margin = (b.depth_m.deep - deep)
+            .min(shallow - b.depth_m.shallow)
+            .min(0.1 * (b.max_tow_tension_n - cable.tow_tension()));
+        if margin >= LINE_MARGIN_M {
+            return v;
+        }
+        if margin > best.0 {
+            best = (margin, v);
+        }
+    }
+    best.1
+}
