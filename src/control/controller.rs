@@ -27,6 +27,16 @@ const ALONG_GAIN: f64 = 0.01;
 /// The most the along-track loop adds to the planned speed, m/s.
 const ALONG_MAX_M_S: f64 = 0.1;
 
+/// Extra rounds a re-plan may take when its check on the check's grid misses a band.
+const CHECK_ROUNDS: usize = 2;
+
+/// A missed side is tightened this far past the miss, m (ten newtons per metre of tension).
+const CHECK_MARGIN_M: f64 = 0.5;
+
+/// The room a re-plan's check asks for inside each band, m (ten newtons per metre of
+/// tension): the check's box steps along the planned track are not the truth's.
+const CHECK_ROOM_M: f64 = 1.0;
+
 /// The drag is fitted this often, s.
 const FIT_INTERVAL_S: f64 = 30.0;
 
@@ -98,6 +108,12 @@ pub struct ReplanRecord {
     pub predicted_tension_margin_n: Option<f64>,
     /// The goal speed it planned to, m/s.
     pub goal_speed_m_s: f64,
+    /// Rounds planned (a round more for each check on the check's grid that missed).
+    pub rounds: usize,
+    /// The last round's check on the check's grid: by how much it came closer than the
+    /// check's room ([`CHECK_ROOM_M`]) to the deep edge, the shallow edge (m), the tow
+    /// tension's limit and the least tension (N); negative: held with room to spare.
+    pub checked_misses: Option<[f64; 4]>,
     /// The estimate it planned in: the drag's scale and the current's error (east, north).
     pub drag_scale: f64,
     /// m/s.
@@ -124,8 +140,9 @@ pub struct Controller {
     replans: Vec<ReplanRecord>,
     /// Why the filter could not go on, if it could not (the vessel then flies its plan).
     filter_failure: Option<String>,
-    /// The check's model and grid, for the filter's drag fit.
-    reference: Option<(CableModel, usize)>,
+    /// The check's model and grid, for the filter's drag fit and the re-plans' check, and the
+    /// bands the check judges.
+    reference: Option<(CableModel, usize, crate::plan::Bands)>,
 }
 
 impl Controller {
@@ -148,10 +165,12 @@ impl Controller {
         }
     }
 
-    /// The check's model (the problem's own, not a sampled world) and grid: the filter fits
-    /// the drag against the planner's model corrected by its grid's steady error against it.
-    pub fn with_reference(mut self, model: CableModel, segments: usize) -> Self {
-        self.reference = Some((model, segments));
+    /// The check's model (the problem's own, not a sampled world), grid and bands (the
+    /// problem's): the filter fits the drag against the planner's model corrected by its
+    /// grid's steady error against it, and each re-plan is flown on it from the filter's
+    /// state there and planned again, tighter, where it misses.
+    pub fn with_reference(mut self, model: CableModel, segments: usize, bands: crate::plan::Bands) -> Self {
+        self.reference = Some((model, segments, bands));
         self
     }
 
@@ -199,7 +218,13 @@ impl Controller {
     /// The orders at `t` (s of the maneuver) given the readings taken at `t`.
     pub fn tick(&mut self, t: f64, readings: &[Measurement]) -> Command {
         match &mut self.estimator {
-            None => match Estimator::start(&self.problem, &self.control, self.reference.clone(), t, readings) {
+            None => match Estimator::start(
+                &self.problem,
+                &self.control,
+                self.reference.clone().map(|r| (r.0, r.1)),
+                t,
+                readings,
+            ) {
                 Ok(mut e) => {
                     e.set_knots(&run_in_knots(&self.plan, &self.problem, t));
                     self.estimator = Some(e);
@@ -303,6 +328,27 @@ impl Controller {
         ];
     }
 
+    /// By how much `plan` (the remainder's) misses each band on the check's grid, flown from
+    /// the filter's state there: `[deep m, shallow m, tow tension N, least tension N]`.
+    fn check_misses(&self, remainder: &Remainder, plan: &Plan) -> Option<[f64; 4]> {
+        let est = self.estimator.as_ref()?;
+        let (_, _, bands) = self.reference.as_ref()?;
+        let grid = Grid::new(&self.problem.model, self.problem.segments);
+        let [first, last] = self.problem.bands.depth_nodes;
+        let (a, b) = (grid.s[first], grid.s[last]);
+        let arcs: Vec<f64> = (0..=16).map(|i| a + (b - a) * i as f64 / 16.0).collect();
+        let after = KnotPath::new(plan.knots());
+        let w = est.check_flight(&self.path, &after, remainder.start_s(), plan.duration(), &arcs)?;
+        // The check asks for room: its grid is the truth's, its steps and its track are not.
+        let room = CHECK_ROOM_M;
+        Some([
+            w[0] - (bands.depth_m.deep - room),
+            (bands.depth_m.shallow + room) - w[1],
+            w[2] - (bands.max_tow_tension_n - 10.0 * room),
+            (bands.min_tension_n + 10.0 * room) - w[3],
+        ])
+    }
+
     /// Re-plans the rest of the maneuver from the estimate at `t`.
     fn replan(&mut self, t: f64) {
         let Some(est) = &self.estimator else { return };
@@ -330,6 +376,8 @@ impl Controller {
             predicted_depth_margins_m: None,
             predicted_tension_margin_n: None,
             goal_speed_m_s: problem.goal.speed_m_s,
+            rounds: 0,
+            checked_misses: None,
             drag_scale: e.drag_scale,
             current_error_m_s: e.current_error_m_s,
         };
@@ -354,49 +402,78 @@ impl Controller {
             }
         };
         record.takes_over_s = Some(remainder.start_s());
+        let mut remainder = remainder;
         let clock = Instant::now();
-        let planned = remainder.plan(&mut []);
-        record.wall_time_s = clock.elapsed().as_secs_f64();
-        match planned {
-            Err(why) => record.reason = format!("{why}: flying the last plan"),
-            Ok(plan) => {
-                record.plan_status = Some(plan.status);
-                record.iterations = plan.iterations.len();
-                record.planned_end_s = Some(plan.duration());
-                let b = &self.problem.bands;
-                let deep = plan.depth_range.iter().map(|d| d.deepest).fold(f64::NEG_INFINITY, f64::max);
-                let shallow = plan.depth_range.iter().map(|d| d.shallowest).fold(f64::INFINITY, f64::min);
-                let tow = plan.tow_tension.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                record.predicted_depth_margins_m = Some([b.depth_m.deep - deep, shallow - b.depth_m.shallow]);
-                record.predicted_tension_margin_n = Some(b.max_tow_tension_n - tow);
-                let least = plan.min_tension.iter().copied().fold(f64::INFINITY, f64::min);
-                let bands_held = record.predicted_depth_margins_m.is_some_and(|m| m[0] >= 0.0 && m[1] >= 0.0)
-                    && tow <= b.max_tow_tension_n
-                    && least.partial_cmp(&b.min_tension_n) != Some(std::cmp::Ordering::Less);
-                // An end condition missed while every band holds: the new line's keeping
-                // settles the array, and the plan is still the best one for the bands.
-                let end_only = plan.infeasible.as_ref().filter(|i| !i.constraint.is_band() && bands_held);
-                if plan.feasible(&problem.scp) || end_only.is_some() {
-                    record.status = ReplanStatus::Taken;
-                    record.reason = match end_only {
-                        Some(i) => format!("taken: every band held, {i}"),
-                        None => format!("taken ({})", plan.status.as_str()),
-                    };
-                    self.path = KnotPath::new(plan.knots());
-                    if let Some(e) = &mut self.estimator {
-                        e.set_knots(&plan_knots(&plan));
-                    }
-                    self.plan = plan;
-                } else {
-                    record.status = ReplanStatus::Rejected;
-                    record.reason = format!(
-                        "{} after {} iterations ({}): flying the last plan",
-                        plan.status.as_str(),
-                        record.iterations,
-                        plan.infeasible.as_ref().map_or(format!("violation {:.3}", plan.violation), |i| format!("{i}"))
-                    );
+        for round in 0..=CHECK_ROUNDS {
+            let planned = remainder.plan(&mut []);
+            record.wall_time_s = clock.elapsed().as_secs_f64();
+            let plan = match planned {
+                Err(why) => {
+                    record.reason = format!("{why}: flying the last plan");
+                    break;
+                }
+                Ok(plan) => plan,
+            };
+            record.rounds = round + 1;
+            record.plan_status = Some(plan.status);
+            record.iterations += plan.iterations.len();
+            record.planned_end_s = Some(plan.duration());
+            let b = &self.problem.bands;
+            let deep = plan.depth_range.iter().map(|d| d.deepest).fold(f64::NEG_INFINITY, f64::max);
+            let shallow = plan.depth_range.iter().map(|d| d.shallowest).fold(f64::INFINITY, f64::min);
+            let tow = plan.tow_tension.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            record.predicted_depth_margins_m = Some([b.depth_m.deep - deep, shallow - b.depth_m.shallow]);
+            record.predicted_tension_margin_n = Some(b.max_tow_tension_n - tow);
+            let least = plan.min_tension.iter().copied().fold(f64::INFINITY, f64::min);
+            let bands_held = record.predicted_depth_margins_m.is_some_and(|m| m[0] >= 0.0 && m[1] >= 0.0)
+                && tow <= b.max_tow_tension_n
+                && least.partial_cmp(&b.min_tension_n) != Some(std::cmp::Ordering::Less);
+            // An end condition missed while every band holds: the new line's keeping
+            // settles the array, and the plan is still the best one for the bands.
+            let end_only = plan.infeasible.as_ref().filter(|i| !i.constraint.is_band() && bands_held);
+            if !(plan.feasible(&remainder.problem.scp) || end_only.is_some()) {
+                record.status = ReplanStatus::Rejected;
+                record.reason = format!(
+                    "{} after {} iterations ({}): flying the last plan",
+                    plan.status.as_str(),
+                    record.iterations,
+                    plan.infeasible.as_ref().map_or(format!("violation {:.3}", plan.violation), |i| format!("{i}"))
+                );
+                break;
+            }
+            // Judged on the check's grid, from the filter's own state on it.
+            let misses = self.check_misses(&remainder, &plan);
+            record.checked_misses = misses;
+            let missed = misses.is_some_and(|m| m.iter().any(|x| *x > 0.0));
+            if missed && round < CHECK_ROUNDS {
+                // As the planner's rounds do: the missed sides tightened past the miss.
+                let m = misses.unwrap_or_default();
+                let bands = &mut remainder.problem.bands;
+                bands.depth_m.deep -= m[0].max(0.0) + if m[0] > 0.0 { CHECK_MARGIN_M } else { 0.0 };
+                bands.depth_m.shallow += m[1].max(0.0) + if m[1] > 0.0 { CHECK_MARGIN_M } else { 0.0 };
+                bands.max_tow_tension_n -= m[2].max(0.0) + if m[2] > 0.0 { 10.0 * CHECK_MARGIN_M } else { 0.0 };
+                bands.min_tension_n += m[3].max(0.0) + if m[3] > 0.0 { 10.0 * CHECK_MARGIN_M } else { 0.0 };
+                if bands.depth_m.shallow < bands.depth_m.deep {
+                    continue;
                 }
             }
+            record.status = ReplanStatus::Taken;
+            record.reason = match (end_only, missed) {
+                (_, true) => format!(
+                    "taken, its check still missing a band by {:.2}",
+                    misses.map_or(0.0, |m| m.iter().copied().fold(0.0, f64::max))
+                ),
+                (Some(i), false) => format!("taken: every band held, {i}"),
+                (None, false) => format!("taken ({})", plan.status.as_str()),
+            };
+            // The tightening stays for the re-plans to come.
+            self.problem.bands = remainder.problem.bands.clone();
+            self.path = KnotPath::new(plan.knots());
+            if let Some(e) = &mut self.estimator {
+                e.set_knots(&plan_knots(&plan));
+            }
+            self.plan = plan;
+            break;
         }
         self.replans.push(record);
     }

@@ -5,7 +5,7 @@ use serde::Serialize;
 
 use super::{Control, Measurement, Reading};
 use crate::model::CableModel;
-use crate::motion::VesselState;
+use crate::motion::{TowMotion, VesselState};
 use crate::plan::{CablePredictor, Measured, PlanProblem};
 use crate::uncertainty::Sample;
 
@@ -114,6 +114,9 @@ pub struct Estimator {
     /// starts from (a state between knots, or one flown in shorter steps, carries the box
     /// step's undamped sawtooth of the tension into the re-plan, and its steady end fails).
     coarse: Flown,
+    /// The cable on the check's grid in the check's model (with the estimate), flown as the
+    /// fine predictor is: what a re-plan is checked from.
+    check: Option<Flown>,
     /// The knots the coarse predictor steps to next: the plan's ahead, each with the heading
     /// (degrees) and speed (m/s) the vessel is ordered to have there (a speed of NaN: the
     /// estimate's).
@@ -210,6 +213,7 @@ impl Estimator {
             current_readings: 1.0,
             order: (speed, 0.0),
             coarse: Flown { cable, track: vec![(t, h, speed)] },
+            check: None,
             fine,
             knots_ahead: Vec::new(),
             at_knot: est.vessel(),
@@ -219,6 +223,10 @@ impl Estimator {
             misfit: Misfit::default(),
             failure: None,
         };
+        me.check = me.reference.as_ref().and_then(|(model, segments)| {
+            let p = me.check_problem(model, *segments);
+            Some(Flown { cable: CablePredictor::steady(&p, h, speed).ok()?, track: vec![(t, h, speed)] })
+        });
         me.take_misfit(&b);
         me.fit_drag();
         Ok(me)
@@ -281,6 +289,12 @@ impl Estimator {
             self.fine
                 .step_to(t, h, self.est.speed_m_s)
                 .map_err(|e| format!("the cable's prediction at {t:.1} s: {e}"))?;
+            if let Some(check) = &mut self.check {
+                // The check's own predictor failing only leaves the re-plans unchecked.
+                if check.step_to(t, h, self.est.speed_m_s).is_err() {
+                    self.check = None;
+                }
+            }
         }
         Ok(())
     }
@@ -448,7 +462,47 @@ impl Estimator {
             self.fine = fine;
             self.coarse = coarse;
             self.flown_with = (self.est.drag_scale, self.est.current_error_m_s);
+            if let (Some(check), Some((model, segments))) = (&self.check, &self.reference) {
+                self.check = check.replayed(&self.check_problem(model, *segments));
+            }
         }
+    }
+
+    /// The check's model with the estimate, on the check's grid.
+    fn check_problem(&self, model: &CableModel, segments: usize) -> PlanProblem {
+        let model = with_estimate(model, self.est.drag_scale, self.est.current_error_m_s);
+        PlanProblem { model, segments, ..self.problem.clone() }
+    }
+
+    /// The extremes of the bands' quantities, `[deepest, shallowest, largest tow tension,
+    /// least tension on the section]`, when the check's predictor flies on from now along
+    /// `path` (the last plan's track until `takes_over`, then `plan`'s) to `end`, in steps of
+    /// [`PREDICT_STEP_S`]: a re-plan judged on a finer grid than its own. `None` without a
+    /// check predictor, or if it fails.
+    pub fn check_flight(
+        &self,
+        before: &dyn TowMotion,
+        after: &dyn TowMotion,
+        takes_over: f64,
+        end: f64,
+        arcs: &[f64],
+    ) -> Option<[f64; 4]> {
+        let check = self.check.as_ref()?;
+        let mut cable = check.cable.clone();
+        let mut t = check.last_t();
+        let mut worst = [f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY];
+        while t < end - 1e-9 {
+            let t1 = (t + PREDICT_STEP_S).min(end);
+            let s = if t1 < takes_over { before.state(t1) } else { after.state(t1) };
+            cable.step(&towed(s.heading_deg, s.speed), t1 - t).ok()?;
+            let depths = cable.depths(arcs);
+            worst[0] = depths.iter().copied().fold(worst[0], f64::max);
+            worst[1] = depths.iter().copied().fold(worst[1], f64::min);
+            worst[2] = worst[2].max(cable.tow_tension());
+            worst[3] = worst[3].min(cable.least_tension_between(arcs[0], arcs[arcs.len() - 1]));
+            t = t1;
+        }
+        Some(worst)
     }
 }
 

@@ -376,8 +376,11 @@ pub fn fly(
     let grid = crate::disc::Grid::new(&problem.model, problem.segments);
     let s_range = [grid.s[problem.bands.depth_nodes[0]], grid.s[problem.bands.depth_nodes[1]]];
     let replanned = crate::plan::PlanProblem { bands: planned_bands.clone(), ..problem.clone() };
-    let mut controller =
-        Controller::new(&replanned, plan, control).with_reference(setup.check_model.clone(), setup.check_segments);
+    let mut controller = Controller::new(&replanned, plan, control).with_reference(
+        setup.check_model.clone(),
+        setup.check_segments,
+        problem.bands.clone(),
+    );
     let mut sensors = Sensors::new(control, sample.heading_error_deg, world.seed, world.run, -run_in);
     // The first look: the world's steady tow at the plan's start speed, where the vessel is.
     let speed_factor = 1.0 + sample.speed_error;

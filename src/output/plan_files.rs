@@ -86,7 +86,10 @@ pub fn read_plan(path: &Path) -> Result<crate::plan::Plan, String> {
     };
     let t = numbers("t_s", &v["t_s"])?;
     let knots = v["vessel"].as_array().ok_or_else(|| bad("vessel", "must be an array of knots"))?;
-    if t.len() < 2 || knots.len() != t.len() || t.windows(2).any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater)) {
+    if t.len() < 2
+        || knots.len() != t.len()
+        || t.windows(2).any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+    {
         return Err(bad("t_s", "needs at least two increasing times, one per knot of `vessel`"));
     }
     let mut vessel = Vec::with_capacity(t.len());

@@ -261,6 +261,17 @@ impl CablePredictor {
             .collect()
     }
 
+    /// The least tension on the nodes between arc lengths `from_m` and `to_m`, N.
+    pub fn least_tension_between(&self, from_m: f64, to_m: f64) -> f64 {
+        let model = &self.problem.model;
+        let disc = crate::disc::AnyDisc::new(model, crate::disc::Grid::new(model, self.problem.segments));
+        let s = &disc.grid().s;
+        (0..s.len())
+            .filter(|&j| s[j] >= from_m - 1e-9 && s[j] <= to_m + 1e-9)
+            .map(|j| disc.tension(&self.y, j))
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// The tension at the tow point, N.
     pub fn tow_tension(&self) -> f64 {
         let model = &self.problem.model;

@@ -18,7 +18,7 @@ pub struct ControlSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub replan_max_iterations: Option<usize>,
     /// A re-plan keeps the array this much inside its depth band, m, and the tensions ten
-    /// newtons per metre inside theirs (default 1).
+    /// newtons per metre inside theirs, beyond the bands the plan was planned to (default 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub band_margin_m: Option<f64>,
     /// Seconds on the first line before the maneuver starts (default 120).
@@ -220,7 +220,7 @@ impl ControlSpec {
         Ok(Control {
             replan_interval_s: positive("control.replan_interval_s", self.replan_interval_s)?,
             replan_max_iterations,
-            band_margin_m: non_negative("control.band_margin_m", self.band_margin_m.unwrap_or(1.0))?,
+            band_margin_m: non_negative("control.band_margin_m", self.band_margin_m.unwrap_or(0.0))?,
             run_in_s: non_negative("control.run_in_s", self.run_in_s.unwrap_or(120.0))?,
             hold_after_s: non_negative("control.hold_after_s", self.hold_after_s.unwrap_or(120.0))?,
             time_step_s,
