@@ -100,13 +100,14 @@ pub struct FlyOutcome {
     pub min_tension_n: f64,
     /// The plan it started from: its time, s.
     pub planned_time_s: f64,
-    /// The maneuver's time as flown, s, counted as plan.json counts a plan's: from the
-    /// maneuver's start until the array is on its new line (`goal.array_on_line_m`) and its
-    /// tail within `goal.steady_depth_m` of its depth at the run's end, for good; `None` if
-    /// the array had not settled by the run's end.
-    pub maneuver_time_s: Option<f64>,
-    /// The end of the last plan taken, s.
-    pub planned_end_s: f64,
+    /// The maneuver's time as flown, counted as plan.json counts a plan's: the end of the
+    /// last plan taken (where its array is on its new line and settled, on the planning
+    /// grid), s.
+    pub maneuver_time_s: f64,
+    /// When the truth's array settled for good: on its new line (`goal.array_on_line_m`)
+    /// and its tail within `goal.steady_depth_m` of its depth at the run's end, s; `None`
+    /// if it had not by the run's end.
+    pub settled_s: Option<f64>,
     /// The line speeds the controller held at the end: first line, new line, m/s.
     pub line_speeds_m_s: [f64; 2],
     /// Every re-plan.
@@ -452,8 +453,8 @@ pub fn fly(
         max_tow_tension_n: watch.max_tow,
         min_tension_n: watch.min_tension,
         planned_time_s: plan.duration(),
-        maneuver_time_s: settled_from(&bridge.series, &watch.off_line, run_in, &problem.goal),
-        planned_end_s: c.plan().duration(),
+        maneuver_time_s: c.plan().duration(),
+        settled_s: settled_from(&bridge.series, &watch.off_line, run_in, &problem.goal),
         line_speeds_m_s: c.line_speeds(),
         replans: c.replans().to_vec(),
         largest_current_error_m_s: bridge.largest[0],

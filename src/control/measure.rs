@@ -174,3 +174,84 @@ impl Sensors {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::{Dropout, Gnss, Noise, SensorSet};
+
+    fn control(noise: f64) -> Control {
+        let n = Noise { std: noise, rate_hz: 1.0 };
+        Control {
+            replan_interval_s: 60.0,
+            replan_max_iterations: 30,
+            band_margin_m: 0.0,
+            run_in_s: 0.0,
+            hold_after_s: 0.0,
+            time_step_s: 0.5,
+            line_speed_m_s: [3.0, 3.0],
+            sensors: SensorSet {
+                gnss: Gnss { position_std_m: 2.0 * noise, velocity_std_m_s: noise, rate_hz: 1.0 },
+                log: n,
+                heading: Noise { std: noise, rate_hz: 0.5 },
+                depth: None,
+                tension: Some(n),
+            },
+            dropouts: vec![Dropout { sensor: SensorKind::Gnss, from_s: 3.0, until_s: 5.0 }],
+        }
+    }
+
+    fn truth(t: f64) -> Truth {
+        Truth {
+            t,
+            position: [10.0, 20.0],
+            velocity: [0.0, 3.0],
+            heading_deg: 0.0,
+            surface_current: [0.2, 0.1],
+            sensor_depths: Vec::new(),
+            tow_tension_n: 1000.0,
+        }
+    }
+
+    #[test]
+    fn sensors_read_at_their_rates_exactly_without_noise_and_fall_silent_in_a_dropout() {
+        let mut s = Sensors::new(&control(0.0), 1.5, 1, 0, 0.0);
+        let mut gnss = Vec::new();
+        let mut headings = 0;
+        for k in 0..16 {
+            let t = 0.5 * k as f64;
+            for m in s.read(&truth(t)) {
+                match m.reading {
+                    Reading::Gnss { x, .. } => {
+                        assert_eq!(x, 10.0);
+                        gnss.push(m.t);
+                    }
+                    Reading::Log { along_m_s, across_m_s } => {
+                        // Through the water: the velocity over ground less the current, in
+                        // the vessel's axes (heading north: along is north, across is east).
+                        assert!((along_m_s - 2.9).abs() < 1e-12 && (across_m_s + 0.2).abs() < 1e-12);
+                    }
+                    Reading::Heading { deg } => {
+                        assert!((deg - 1.5).abs() < 1e-12, "the compass's bias");
+                        headings += 1;
+                    }
+                    Reading::Tension { n } => assert_eq!(n, 1000.0),
+                    Reading::Depth { .. } => panic!("no depth sensors declared"),
+                }
+            }
+        }
+        assert_eq!(gnss, vec![0.0, 1.0, 2.0, 5.0, 6.0, 7.0], "1 Hz, silent from 3 s to 5 s");
+        assert_eq!(headings, 4, "0.5 Hz over 8 s");
+    }
+
+    #[test]
+    fn noise_is_drawn_from_the_seed_and_the_run_alone() {
+        let read = |seed, run| {
+            let mut s = Sensors::new(&control(0.1), 0.0, seed, run, 0.0);
+            (0..10).flat_map(|k| s.read(&truth(k as f64))).collect::<Vec<_>>()
+        };
+        assert_eq!(read(3, 4), read(3, 4));
+        assert_ne!(read(3, 4), read(3, 5));
+        assert_ne!(read(3, 4), read(2, 4));
+    }
+}

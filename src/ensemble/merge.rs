@@ -87,7 +87,7 @@ pub struct Merged {
 }
 
 /// The fields every shard of one ensemble shares.
-const SAME: [&str; 4] = ["problem_digest", "plan_digest", "seed", "ensemble_runs"];
+const SAME: [&str; 5] = ["problem_digest", "plan_digest", "seed", "ensemble_runs", "closed_loop"];
 
 /// Rows of ensemble.csv, each with its run number.
 type Rows = Vec<(usize, csv::StringRecord)>;
@@ -183,7 +183,27 @@ fn summary_of(header: &csv::StringRecord, rows: &[(usize, csv::StringRecord)]) -
         let m = |r: &csv::StringRecord| r.get(cm).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::INFINITY);
         m(&a.1).total_cmp(&m(&b.1))
     });
-    Ok(EnsembleSummary::new(
+    // A closed-loop ensemble's own columns.
+    let closed: Vec<super::ClosedLoopRun> = match super::ClosedLoopRun::NAMES.map(col) {
+        [Some(a), Some(b), Some(c), Some(d), Some(e), Some(f), Some(g), Some(h)] => rows
+            .iter()
+            .map(|(_, r)| {
+                let v = |i: usize| r.get(i).and_then(|x| x.parse::<f64>().ok()).unwrap_or(f64::NAN);
+                super::ClosedLoopRun {
+                    replans: v(a) as usize,
+                    replans_taken: v(b) as usize,
+                    replan_wall_median_s: v(c),
+                    replan_wall_max_s: v(d),
+                    largest_current_error_m_s: v(e),
+                    largest_drag_error: v(f),
+                    maneuver_time_s: v(g),
+                    settled_s: v(h),
+                }
+            })
+            .collect(),
+        _ => Vec::new(),
+    };
+    let summary = EnsembleSummary::new(
         rows.len(),
         passed,
         [holding, passed_holding],
@@ -191,7 +211,8 @@ fn summary_of(header: &csv::StringRecord, rows: &[(usize, csv::StringRecord)]) -
             let constraint = w.1.get(cf).and_then(|c| serde_json::from_value(serde_json::Value::String(c.into())).ok());
             (w.0, constraint, w.1.get(cm).and_then(|m| m.parse().ok()))
         }),
-    ))
+    );
+    Ok(EnsembleSummary { closed_loop: super::ClosedLoopSummary::of(&closed), ..summary })
 }
 
 impl Merged {

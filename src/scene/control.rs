@@ -267,3 +267,52 @@ impl ControlSpec {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::scene::{ProblemSpec, SceneError};
+
+    /// problems/line-turn-sea.json with `edit` applied, built: the error's path and reason.
+    fn refused(edit: impl Fn(&mut serde_json::Value)) -> (String, String) {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems");
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("line-turn-sea.json")).unwrap()).unwrap();
+        edit(&mut v);
+        let (spec, scene) = ProblemSpec::from_json(&v.to_string(), &dir).unwrap();
+        match spec.build(&scene) {
+            Err(SceneError::Invalid { path, reason }) => (path, reason),
+            other => panic!("not refused: {:?}", other.map(|s| s.control)),
+        }
+    }
+
+    #[test]
+    fn bad_control_values_are_refused_naming_their_field() {
+        let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>)> = vec![
+            ("control.replan_interval_s", Box::new(|v| v["control"]["replan_interval_s"] = (-1.0).into())),
+            ("control.sensors.gnss.rate_hz", Box::new(|v| v["control"]["sensors"]["gnss"]["rate_hz"] = 5.0.into())),
+            ("control.sensors.log.std_m_s", Box::new(|v| v["control"]["sensors"]["log"]["std_m_s"] = (-0.1).into())),
+            ("control.dropouts[0].sensor", Box::new(|v| v["control"]["dropouts"][0]["sensor"] = "sonar".into())),
+            ("control.dropouts[0].duration_s", Box::new(|v| v["control"]["dropouts"][0]["duration_s"] = 0.0.into())),
+            (
+                "control.sensors.depth",
+                Box::new(|v| v["control"]["sensors"]["depth"]["positions_m"] = serde_json::json!([0.0])),
+            ),
+            (
+                "control.sensors.depth.positions_m[1]",
+                Box::new(|v| {
+                    let d = &mut v["control"]["sensors"]["depth"];
+                    d.as_object_mut().unwrap().remove("spacing_m");
+                    d["positions_m"] = serde_json::json!([0.0, 5000.0]);
+                }),
+            ),
+            ("goal.line_speed_m_s", Box::new(|v| v["goal"]["line_speed_m_s"] = serde_json::json!([2.7, 9.0]))),
+            ("goal.line_speed_m_s", Box::new(|v| v["goal"]["line_speed_m_s"] = serde_json::json!([3.3, 2.7]))),
+            ("control.replan_max_iterations", Box::new(|v| v["control"]["replan_max_iterations"] = 0.into())),
+        ];
+        for (field, edit) in cases {
+            let (path, reason) = refused(edit);
+            assert_eq!(path, field, "{reason}");
+            assert!(!reason.is_empty());
+        }
+    }
+}

@@ -3,7 +3,9 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use towcable::ensemble::{run_ensemble, CheckRun, EnsembleSummary, RunOutcome, Sample, Shard};
+use towcable::ensemble::{
+    run_closed_loop_ensemble, run_ensemble, CheckRun, ClosedLoopRun, EnsembleSummary, RunOutcome, Sample, Shard,
+};
 use towcable::output;
 use towcable::scene::ProblemSpec;
 use towcable::Scene;
@@ -54,6 +56,13 @@ pub struct Args {
     /// Output directory (default out/NAME-ensemble, NAME the problem file's).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Fly every world closed loop: the problem's `control` re-plans from what the vessel
+    /// measures (the plan directory's plan.json is flown), as `towcable fly --world N` does.
+    #[arg(long, conflicts_with = "open_loop")]
+    closed_loop: bool,
+    /// Fly the plan's check in every world as it was planned (the default).
+    #[arg(long)]
+    open_loop: bool,
 }
 
 fn fail(what: &Path, e: impl std::fmt::Display) -> ExitCode {
@@ -104,6 +113,21 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
         Ok(c) => c,
         Err(e) => return fail(&check_path, e),
     };
+    // Closed loop: the plan itself and the bands it was planned to.
+    let plan_json = plan.join("plan.json");
+    let flown = if a.closed_loop {
+        if setup.control.is_none() {
+            return fail(problem, "has no `control` object: --closed-loop needs one (docs/problems.md)");
+        }
+        match towcable::output::read_plan(&plan_json)
+            .and_then(|p| towcable::output::read_planned_bands(&plan_json, &setup.problem).map(|b| (p, b)))
+        {
+            Ok(f) => f,
+            Err(e) => return fail(&plan_json, e),
+        }
+    } else {
+        (towcable::plan::Plan::of_track(Vec::new(), Vec::new(), Vec::new(), lines), setup.problem.bands.clone())
+    };
     let out = crate::out_dir(&a.out, problem, "ensemble");
     if let Err(code) = crate::run_dir(&out, &[problem, &check_path], true) {
         return code;
@@ -112,7 +136,11 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
     let bar =
         crate::progress::Progress::new(quiet, "ensemble", "runs", 1.0, "{bar:30} {pos}/{len} runs [{elapsed_precise}]");
     bar.set_length(mine as u64);
-    let outcomes = run_ensemble(&setup, &check, &lines, &setup.uncertainty, a.seed, a.runs, shard, &|| bar.inc(1));
+    let outcomes = if a.closed_loop {
+        run_closed_loop_ensemble(&setup, &flown.0, &flown.1, &setup.uncertainty, a.seed, a.runs, shard, &|| bar.inc(1))
+    } else {
+        run_ensemble(&setup, &check, &lines, &setup.uncertainty, a.seed, a.runs, shard, &|| bar.inc(1))
+    };
     bar.finish();
     let summary = EnsembleSummary::of(&outcomes);
     if let Err(e) = write_csv(&out.join("ensemble.csv"), &outcomes) {
@@ -133,6 +161,7 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
             "ensemble_runs": a.runs,
             "shard": shard,
             "uncertainty": spec.uncertainty,
+            "closed_loop": a.closed_loop,
         }),
     );
     if let Err(e) = output::write_json(&out.join("ensemble.json"), &json) {
@@ -214,6 +243,10 @@ fn write_csv(path: &Path, outcomes: &[RunOutcome]) -> Result<(), Box<dyn std::er
         .iter()
         .map(|s| s.to_string()),
     );
+    let closed = outcomes.iter().any(|o| o.closed_loop.is_some());
+    if closed {
+        head.extend(ClosedLoopRun::NAMES.iter().map(|s| s.to_string()));
+    }
     w.write_record(&head)?;
     for o in outcomes {
         let mut row = vec![o.run.to_string()];
@@ -230,6 +263,12 @@ fn write_csv(path: &Path, outcomes: &[RunOutcome]) -> Result<(), Box<dyn std::er
         row.push(o.straight_holds.to_string());
         row.push(o.straight_failed.map(|m| m.to_string()).unwrap_or_default());
         row.push(o.straight_miss.to_string());
+        if closed {
+            match &o.closed_loop {
+                Some(c) => row.extend(c.values().iter().map(|v| v.to_string())),
+                None => row.extend(ClosedLoopRun::NAMES.iter().map(|_| String::new())),
+            }
+        }
         w.write_record(&row)?;
     }
     w.flush()?;

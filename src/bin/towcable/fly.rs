@@ -90,7 +90,11 @@ pub fn run(a: &Args, quiet: bool) -> ExitCode {
             if outcome.passed { "held every band" } else { "missed a band" },
             outcome.replans.len(),
             taken,
-            outcome.maneuver_time_s.map_or("not settled by the end".into(), |t| format!("{t:.1} s")),
+            format!(
+                "{:.1} s, the array {}",
+                outcome.maneuver_time_s,
+                outcome.settled_s.map_or("not settled on its line by the end".into(), |t| format!("settled at {t:.0} s"))
+            ),
             outcome.planned_time_s,
             outcome.deepest_m,
             outcome.shallowest_m,

@@ -1,0 +1,105 @@
+//! The closed loop at sea: the controller sees only its measurements, its filter finds the
+//! world it flies in, and it holds the bands flying a plan it re-plans as it goes. Each run
+//! flies problems/line-turn-sea.json's maneuver (about 1700 s of truth) in a few seconds.
+
+use towcable::control::{fly, FlyOutcome, FlyWorld};
+use towcable::plan::{plan_with_rounds, Bands, Plan, PlanSetup, RoundObserver};
+use towcable::scene::ProblemSpec;
+use towcable::uncertainty::Sample;
+
+struct Quiet;
+impl towcable::plan::PlanObserver for Quiet {}
+impl RoundObserver for Quiet {}
+
+fn sea() -> PlanSetup {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/line-turn-sea.json");
+    let (spec, scene) = ProblemSpec::from_file(path).unwrap();
+    spec.build(&scene).unwrap()
+}
+
+/// The problem's plan (its first start, as `towcable plan` plans it) and the bands it was
+/// planned to.
+fn planned(setup: &PlanSetup) -> (Plan, Bands) {
+    let setup = PlanSetup { starts: 1, ..setup.clone() };
+    let outcome = plan_with_rounds(&setup, &mut Quiet).unwrap();
+    assert!(outcome.verified(&setup), "the sea problem's plan verifies");
+    (outcome.plan, outcome.planned_bands)
+}
+
+fn world(sample: Sample) -> FlyWorld {
+    FlyWorld { sample, seed: 7, run: 0 }
+}
+
+fn flown(setup: &PlanSetup, plan: &(Plan, Bands), sample: Sample) -> FlyOutcome {
+    fly(setup, &plan.0, &plan.1, &world(sample), &|_| false).unwrap()
+}
+
+#[test]
+fn two_worlds_that_give_the_same_measurements_give_the_same_orders() {
+    // Without depth sensors and load cell the controller sees only the vessel, whose motion
+    // does not depend on the cable: worlds of different drag then measure alike.
+    let mut setup = sea();
+    let control = setup.control.as_mut().unwrap();
+    control.sensors.depth = None;
+    control.sensors.tension = None;
+    let plan = planned(&setup);
+    let a = flown(&setup, &plan, Sample::nominal());
+    let b = flown(&setup, &plan, Sample { drag_scale: 1.15, ..Sample::nominal() });
+    assert_eq!(a.series.len(), b.series.len());
+    for (x, y) in a.series.iter().zip(&b.series) {
+        assert_eq!(x.ordered, y.ordered, "the orders at {} s", x.t);
+    }
+    // The worlds differ: the array does not fly alike.
+    let deepest = |o: &FlyOutcome| o.series.iter().map(|s| s.deepest_m).fold(f64::NEG_INFINITY, f64::max);
+    assert!((deepest(&a) - deepest(&b)).abs() > 1.0, "{} against {}", deepest(&a), deepest(&b));
+    assert_eq!(a.replans.len(), b.replans.len());
+}
+
+#[test]
+fn a_drag_ten_percent_high_is_found_through_noise_and_a_gnss_gap() {
+    let setup = sea();
+    let control = setup.control.as_ref().unwrap();
+    let gap = control.dropouts.iter().find(|d| d.sensor == towcable::control::SensorKind::Gnss).unwrap();
+    assert_eq!((gap.from_s, gap.until_s), (300.0, 330.0), "the problem's 30 s GNSS gap");
+    let plan = planned(&setup);
+    let o = flown(&setup, &plan, Sample { drag_scale: 1.1, ..Sample::nominal() });
+    assert!(o.simulation.completed(), "{}", o.simulation);
+    assert!(o.filter_failure.is_none(), "{:?}", o.filter_failure);
+    // The estimate ends within 3 % of the world's drag.
+    assert!((o.final_drag_scale / 1.1 - 1.0).abs() < 0.03, "drag estimate {}", o.final_drag_scale);
+    // Noise in, no NaN out: every estimate and order is a number once the filter started.
+    for s in &o.series {
+        for v in [s.est_x, s.est_y, s.est_heading_deg, s.est_speed_m_s, s.est_drag_scale, s.ordered.speed_m_s] {
+            assert!(v.is_finite(), "at {} s", s.t);
+        }
+    }
+    // Through the gap the position is dead-reckoned: the estimate stays within 10 m.
+    for s in o.series.iter().filter(|s| s.t >= 300.0 && s.t < 330.0) {
+        assert!((s.est_x - s.x).hypot(s.est_y - s.y) < 10.0, "at {} s", s.t);
+    }
+    assert!(o.replans.iter().any(|r| r.status == towcable::control::ReplanStatus::Taken));
+}
+
+#[test]
+fn still_water_without_noise_holds_every_band_and_finds_the_world() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/line-turn.json");
+    let (mut spec, scene) = ProblemSpec::from_file(path).unwrap();
+    let control = serde_json::json!({
+        "replan_interval_s": 60,
+        "sensors": {
+            "gnss": {"position_std_m": 0, "velocity_std_m_s": 0},
+            "log": {"std_m_s": 0},
+            "heading": {"std_deg": 0},
+            "depth": {"spacing_m": 50, "std_m": 0},
+            "tension": {"std_fraction": 0}
+        }
+    });
+    spec.control = Some(serde_json::from_value(control).unwrap());
+    let setup = spec.build(&scene).unwrap();
+    let plan = planned(&setup);
+    let o = flown(&setup, &plan, Sample::nominal());
+    assert!(o.passed, "{:?}", o.checks);
+    assert!(o.replans.iter().all(|r| r.status != towcable::control::ReplanStatus::Rejected), "{:?}", o.replans);
+    assert!((o.final_drag_scale - 1.0).abs() < 0.005, "drag estimate {}", o.final_drag_scale);
+    assert!(o.largest_current_error_m_s < 1e-6, "{}", o.largest_current_error_m_s);
+}
