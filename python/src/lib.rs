@@ -164,6 +164,108 @@ fn ensemble(
     Ok(out.to_string())
 }
 
+/// The problem built, and the plan (plan.json's content) with the bands it was planned to.
+fn closed_loop_inputs(
+    problem_json: &str,
+    base_dir: &str,
+    plan_json: &str,
+) -> PyResult<(towcable::plan::PlanSetup, towcable::plan::Plan, towcable::plan::Bands)> {
+    let (spec, scene) = ProblemSpec::from_json(problem_json, Path::new(base_dir)).map_err(scene_error)?;
+    let setup = spec.build(&scene).map_err(scene_error)?;
+    if setup.control.is_none() {
+        return Err(scene_error(RustSceneError::Invalid {
+            path: "control".into(),
+            reason: "the problem has no `control` object: nothing to fly closed loop".into(),
+        }));
+    }
+    let v: serde_json::Value =
+        serde_json::from_str(plan_json).map_err(|e| PyValueError::new_err(format!("plan: not JSON: {e}")))?;
+    let plan = output::plan_from_json(&v).map_err(|e| PyValueError::new_err(format!("plan: {e}")))?;
+    let bands =
+        output::planned_bands_from_json(&v, &setup.problem).map_err(|e| PyValueError::new_err(format!("plan: {e}")))?;
+    Ok((setup, plan, bands))
+}
+
+/// One closed-loop run (as `towcable fly`): the plan (plan.json's content) flown by the
+/// problem's controller in the nominal world, or in world `world` of the ensemble with `seed`.
+#[pyfunction]
+#[pyo3(signature = (problem_json, base_dir, plan_json, world, seed))]
+fn fly(
+    py: Python<'_>,
+    problem_json: &str,
+    base_dir: &str,
+    plan_json: &str,
+    world: Option<usize>,
+    seed: u64,
+) -> PyResult<String> {
+    let (setup, plan, bands) = closed_loop_inputs(problem_json, base_dir, plan_json)?;
+    let sample = match world {
+        Some(n) => setup.uncertainty.sample(seed, n),
+        None => towcable::uncertainty::Sample::nominal(),
+    };
+    let flying = towcable::control::FlyWorld { sample, seed, run: world.unwrap_or(0) };
+    let out = py.allow_threads(move || {
+        towcable::control::fly(&setup, &plan, &bands, &flying, &|_| false).map(|o| {
+            let s = &o.series;
+            let col = |f: &dyn Fn(&towcable::control::FlownSample) -> f64| s.iter().map(f).collect::<Vec<_>>();
+            let series = json!({
+                "t_s": col(&|x| x.t),
+                "x_m": col(&|x| x.x),
+                "y_m": col(&|x| x.y),
+                "heading_deg": col(&|x| x.heading_deg),
+                "speed_m_s": col(&|x| x.speed_m_s),
+                "est_x_m": col(&|x| x.est_x),
+                "est_y_m": col(&|x| x.est_y),
+                "est_drag_scale": col(&|x| x.est_drag_scale),
+                "ordered_speed_m_s": col(&|x| x.ordered.speed_m_s),
+                "ordered_turn_rate_deg_s": col(&|x| x.ordered.turn_rate_deg_s),
+                "deepest_m": col(&|x| x.deepest_m),
+                "shallowest_m": col(&|x| x.shallowest_m),
+                "tow_tension_n": col(&|x| x.tow_tension_n),
+            });
+            json!({"summary": o, "series": series})
+        })
+    });
+    out.map(|v| v.to_string()).map_err(PyValueError::new_err)
+}
+
+/// A closed-loop ensemble (as `towcable ensemble --closed-loop`): this shard's runs.
+#[pyfunction]
+#[pyo3(signature = (problem_json, base_dir, plan_json, runs, seed, shard_index, shard_count))]
+#[allow(clippy::too_many_arguments)]
+fn ensemble_closed_loop(
+    py: Python<'_>,
+    problem_json: &str,
+    base_dir: &str,
+    plan_json: &str,
+    runs: usize,
+    seed: u64,
+    shard_index: usize,
+    shard_count: usize,
+) -> PyResult<String> {
+    let (setup, plan, bands) = closed_loop_inputs(problem_json, base_dir, plan_json)?;
+    if runs == 0 {
+        return Err(scene_error(RustSceneError::Invalid { path: "runs".into(), reason: "must be at least 1".into() }));
+    }
+    let shard = towcable::ensemble::Shard::parse(&format!("{shard_index}/{shard_count}"))
+        .map_err(|e| PyValueError::new_err(format!("shard: {e}")))?;
+    let out = py.allow_threads(move || {
+        let outcomes = towcable::ensemble::run_closed_loop_ensemble(
+            &setup,
+            &plan,
+            &bands,
+            &setup.uncertainty,
+            seed,
+            runs,
+            shard,
+            &|| {},
+        );
+        let summary = towcable::ensemble::EnsembleSummary::of(&outcomes);
+        json!({"summary": summary, "runs": outcomes})
+    });
+    Ok(out.to_string())
+}
+
 /// The Rust core of the towcable package.
 #[pymodule]
 fn _towcable(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -172,5 +274,7 @@ fn _towcable(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(plan, m)?)?;
     m.add_function(wrap_pyfunction!(ensemble, m)?)?;
+    m.add_function(wrap_pyfunction!(fly, m)?)?;
+    m.add_function(wrap_pyfunction!(ensemble_closed_loop, m)?)?;
     Ok(())
 }

@@ -110,3 +110,40 @@ def test_plan_gives_the_plan_its_check_and_the_helm():
     assert all(0.2 <= r["sample"]["current_speed_m_s"] <= 0.3 for r in moved.runs)
     again = towcable.ensemble(spec, res.check_scene, runs=3, seed=3)
     assert [r["deepest_m"] for r in again.runs] == [r["deepest_m"] for r in moved.runs]
+
+
+def _sea():
+    problem = os.path.join(ROOT, "problems", "line-turn-sea.json")
+    return problem, towcable.plan(problem)
+
+
+def test_fly_closes_the_loop_and_shards_merge_to_the_whole():
+    problem, res = _sea()
+    assert res.verification["passed"] is True
+    run = towcable.fly(problem, res, world=3, seed=1)
+    assert run.summary["world"]["run"] == 3 and len(run.replans) > 5
+    assert run.series["t_s"][0] < 0 and np.all(np.isfinite(run.series["est_drag_scale"]))
+    # Shards of a closed-loop ensemble merge to the same runs as one process.
+    whole = towcable.ensemble(problem, res, runs=2, seed=1, closed_loop=True)
+    parts = [towcable.ensemble(problem, res, runs=2, seed=1, closed_loop=True, shard=(i, 2)) for i in (1, 2)]
+    merged = towcable.merge(parts)
+    drop = ("closed_loop",)
+    strip = lambda r: {k: v for k, v in r.items() if k not in drop}
+    assert [strip(r) for r in merged.runs] == [strip(r) for r in whole.runs]
+    assert merged.summary["passed"] == whole.summary["passed"]
+    assert [r["closed_loop"]["replans"] for r in merged.runs] == [r["closed_loop"]["replans"] for r in whole.runs]
+
+
+def test_dask_runs_the_shards_of_a_closed_loop_ensemble():
+    distributed = pytest.importorskip("dask.distributed")
+    problem, res = _sea()
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True) as cluster:
+        with distributed.Client(cluster) as client:
+            futures = [
+                client.submit(towcable.ensemble, problem, res.plan, 2, 1, True, (i, 2), pure=False) for i in (1, 2)
+            ]
+            merged = towcable.merge(client.gather(futures))
+    whole = towcable.ensemble(problem, res, runs=2, seed=1, closed_loop=True)
+    assert [r["run"] for r in merged.runs] == [0, 1]
+    assert [r["passed"] for r in merged.runs] == [r["passed"] for r in whole.runs]
+    assert [r["deepest_m"] for r in merged.runs] == [r["deepest_m"] for r in whole.runs]

@@ -19,7 +19,19 @@ import numpy as np
 from ._towcable import SceneError
 from . import _towcable
 
-__all__ = ["SceneError", "RunResult", "PlanResult", "EnsembleResult", "steady", "simulate", "plan", "ensemble"]
+__all__ = [
+    "SceneError",
+    "RunResult",
+    "PlanResult",
+    "EnsembleResult",
+    "FlyResult",
+    "steady",
+    "simulate",
+    "plan",
+    "ensemble",
+    "merge",
+    "fly",
+]
 
 
 def _document(x):
@@ -120,10 +132,96 @@ class EnsembleResult:
         return self.summary["pass_fraction"]
 
 
-def ensemble(problem, plan, runs=100, seed=1):
+def _plan_text(plan):
+    """plan.json's content as text, from a PlanResult, a dict or a path."""
+    if isinstance(plan, PlanResult):
+        return json.dumps(plan.plan)
+    if isinstance(plan, dict):
+        return json.dumps(plan)
+    with open(plan) as f:
+        return f.read()
+
+
+def ensemble(problem, plan, runs=100, seed=1, closed_loop=False, shard=(1, 1)):
     """Flies a plan's check (a PlanResult, or its check scene as a path or dict) in `runs`
-    worlds sampled from the problem's `uncertainty` with `seed`, as `towcable ensemble`."""
+    worlds sampled from the problem's `uncertainty` with `seed`, as `towcable ensemble`.
+
+    With `closed_loop=True` every world is flown by the problem's `control` (as `towcable
+    ensemble --closed-loop`); `plan` is then a PlanResult, plan.json's content as a dict, or
+    a plan.json path, and `shard=(i, n)` runs this share of the runs (runs i-1, i-1+n, ...),
+    for `merge` to join."""
     text, base, _ = _document(problem)
+    if closed_loop:
+        i, n = shard
+        out = _towcable.ensemble_closed_loop(text, base, _plan_text(plan), int(runs), int(seed), int(i), int(n))
+        return EnsembleResult(json.loads(out))
+    if tuple(shard) != (1, 1):
+        raise ValueError("shard: the open-loop ensemble runs whole here; shard it with the command line")
     check = plan.check_scene if isinstance(plan, PlanResult) else plan
     check_text, _, _ = _document(check)
     return EnsembleResult(json.loads(_towcable.ensemble(text, base, check_text, int(runs), int(seed))))
+
+
+def merge(results):
+    """Joins the EnsembleResults of one closed-loop ensemble's shards: the runs in run order
+    and the summary over them (as `towcable ensemble merge`)."""
+    runs = sorted((r for res in results for r in res.runs), key=lambda r: r["run"])
+    if len({r["run"] for r in runs}) != len(runs):
+        raise ValueError("merge: a run is in two shards")
+    return EnsembleResult({"summary": _summary(runs), "runs": runs})
+
+
+def _wilson(k, n):
+    if n == 0:
+        return [0.0, 1.0]
+    z = 1.959963984540054
+    p = k / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * (p * (1 - p) / n + z * z / (4 * n * n)) ** 0.5 / d
+    return [max(c - h, 0.0), min(c + h, 1.0)]
+
+
+def _summary(runs):
+    """The summary of an ensemble's runs, as ensemble.json has it (the pass counts)."""
+    n = len(runs)
+    passed = sum(1 for r in runs if r["passed"])
+    holding = [r for r in runs if r["straight_holds"]]
+    passed_holding = sum(1 for r in holding if r["passed"])
+    return {
+        "runs": n,
+        "passed": passed,
+        "pass_fraction": passed / n if n else float("nan"),
+        "pass_fraction_95": _wilson(passed, n),
+        "straight_breaks": n - len(holding),
+        "passed_where_straight_holds": passed_holding,
+        "pass_fraction_where_straight_holds": passed_holding / len(holding) if holding else float("nan"),
+        "pass_fraction_where_straight_holds_95": _wilson(passed_holding, len(holding)),
+    }
+
+
+class FlyResult:
+    """One closed-loop run: `summary` (as fly's summary.json: the bands' checks, the world,
+    every re-plan, the maneuver's time) and `series` (numpy arrays of the truth, the estimate
+    and the orders at every tick)."""
+
+    def __init__(self, data):
+        self.summary = data["summary"]
+        self.series = _arrays(data["series"])
+
+    @property
+    def passed(self):
+        return self.summary["passed"]
+
+    @property
+    def replans(self):
+        return self.summary["replans"]
+
+
+def fly(problem, plan, world=None, seed=1):
+    """Flies a plan closed loop (as `towcable fly`): the problem's `control` re-plans from
+    what the vessel measures, in the nominal world or in world `world` of the ensemble with
+    `seed`. `plan` is a PlanResult, plan.json's content as a dict, or a plan.json path."""
+    text, base, _ = _document(problem)
+    w = None if world is None else int(world)
+    return FlyResult(json.loads(_towcable.fly(text, base, _plan_text(plan), w, int(seed))))

@@ -35,14 +35,14 @@ const CHECK_MARGIN_M: f64 = 0.5;
 
 /// The room a re-plan's check asks for inside each band, m (ten newtons per metre of
 /// tension): the check's box steps along the planned track are not the truth's.
-const CHECK_ROOM_M: f64 = 1.0;
+const CHECK_ROOM_M: f64 = 2.5;
 
 /// The drag is fitted this often, s.
 const FIT_INTERVAL_S: f64 = 30.0;
 
 /// A line speed keeps the array at least this far inside its depth band in the steady tow
 /// (m; a tenth of a newton's worth per newton of tension band).
-const LINE_MARGIN_M: f64 = 2.0;
+const LINE_MARGIN_M: f64 = 3.0;
 
 /// Candidate line speeds across the range.
 const LINE_SPEEDS: usize = 13;
@@ -227,10 +227,12 @@ impl Controller {
             ) {
                 Ok(mut e) => {
                     e.set_knots(&run_in_knots(&self.plan, &self.problem, t));
+                    let ratio = e.estimate().speed_ratio.max(0.5);
                     self.estimator = Some(e);
                     self.choose_line_speeds();
                     self.next_fit = t + FIT_INTERVAL_S;
-                    self.order.0 = self.line_speeds[0];
+                    // The run starts at the line speed chosen: the order that makes it good.
+                    self.order.0 = self.line_speeds[0] / ratio;
                 }
                 Err(why) => self.filter_failure = Some(why),
             },
@@ -328,6 +330,17 @@ impl Controller {
         ];
     }
 
+    /// Flies `plan` from now on, its bands kept for the re-plans to come (the tightening of
+    /// its rounds stays).
+    fn take(&mut self, plan: Plan, bands: crate::plan::Bands) {
+        self.problem.bands = bands;
+        self.path = KnotPath::new(plan.knots());
+        if let Some(e) = &mut self.estimator {
+            e.set_knots(&plan_knots(&plan));
+        }
+        self.plan = plan;
+    }
+
     /// By how much `plan` (the remainder's) misses each band on the check's grid, flown from
     /// the filter's state there: `[deep m, shallow m, tow tension N, least tension N]`.
     fn check_misses(&self, remainder: &Remainder, plan: &Plan) -> Option<[f64; 4]> {
@@ -404,7 +417,14 @@ impl Controller {
         record.takes_over_s = Some(remainder.start_s());
         let mut remainder = remainder;
         let clock = Instant::now();
+        // The last round's plan whose check missed, and the bands it was planned to: taken
+        // if a tighter round cannot be (it is the estimated world's, the last plan is not).
+        let mut fallback: Option<(Plan, crate::plan::Bands, f64)> = None;
         for round in 0..=CHECK_ROUNDS {
+            if round > 0 {
+                // A tighter round starts from a plan near the answer: half the budget.
+                remainder.problem.scp.max_iterations = (self.control.replan_max_iterations / 2).max(1);
+            }
             let planned = remainder.plan(&mut []);
             record.wall_time_s = clock.elapsed().as_secs_f64();
             let plan = match planned {
@@ -415,64 +435,68 @@ impl Controller {
                 Ok(plan) => plan,
             };
             record.rounds = round + 1;
-            record.plan_status = Some(plan.status);
             record.iterations += plan.iterations.len();
-            record.planned_end_s = Some(plan.duration());
             let b = &self.problem.bands;
             let deep = plan.depth_range.iter().map(|d| d.deepest).fold(f64::NEG_INFINITY, f64::max);
             let shallow = plan.depth_range.iter().map(|d| d.shallowest).fold(f64::INFINITY, f64::min);
             let tow = plan.tow_tension.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            record.predicted_depth_margins_m = Some([b.depth_m.deep - deep, shallow - b.depth_m.shallow]);
-            record.predicted_tension_margin_n = Some(b.max_tow_tension_n - tow);
             let least = plan.min_tension.iter().copied().fold(f64::INFINITY, f64::min);
-            let bands_held = record.predicted_depth_margins_m.is_some_and(|m| m[0] >= 0.0 && m[1] >= 0.0)
+            let margins = [b.depth_m.deep - deep, shallow - b.depth_m.shallow];
+            let bands_held = margins[0] >= 0.0
+                && margins[1] >= 0.0
                 && tow <= b.max_tow_tension_n
                 && least.partial_cmp(&b.min_tension_n) != Some(std::cmp::Ordering::Less);
             // An end condition missed while every band holds: the new line's keeping
             // settles the array, and the plan is still the best one for the bands.
-            let end_only = plan.infeasible.as_ref().filter(|i| !i.constraint.is_band() && bands_held);
+            let end_only = plan.infeasible.as_ref().filter(|i| !i.constraint.is_band() && bands_held).cloned();
             if !(plan.feasible(&remainder.problem.scp) || end_only.is_some()) {
-                record.status = ReplanStatus::Rejected;
-                record.reason = format!(
-                    "{} after {} iterations ({}): flying the last plan",
-                    plan.status.as_str(),
-                    record.iterations,
-                    plan.infeasible.as_ref().map_or(format!("violation {:.3}", plan.violation), |i| format!("{i}"))
-                );
+                let why =
+                    plan.infeasible.as_ref().map_or(format!("violation {:.3}", plan.violation), |i| format!("{i}"));
+                if let Some((earlier, bands, miss)) = fallback.take() {
+                    record.status = ReplanStatus::Taken;
+                    record.reason = format!(
+                        "taken from round {round}, its check missing a band by {miss:.2} (round {} {why})",
+                        round + 1
+                    );
+                    self.take(earlier, bands);
+                } else {
+                    record.status = ReplanStatus::Rejected;
+                    record.reason = format!("{} ({why}): flying the last plan", plan.status.as_str());
+                }
                 break;
             }
+            record.plan_status = Some(plan.status);
+            record.planned_end_s = Some(plan.duration());
+            record.predicted_depth_margins_m = Some(margins);
+            record.predicted_tension_margin_n = Some(b.max_tow_tension_n - tow);
             // Judged on the check's grid, from the filter's own state on it.
             let misses = self.check_misses(&remainder, &plan);
             record.checked_misses = misses;
-            let missed = misses.is_some_and(|m| m.iter().any(|x| *x > 0.0));
-            if missed && round < CHECK_ROUNDS {
+            let miss = misses.map_or(0.0, |m| m.iter().copied().fold(0.0, f64::max));
+            if miss > 0.0 && round < CHECK_ROUNDS {
                 // As the planner's rounds do: the missed sides tightened past the miss.
                 let m = misses.unwrap_or_default();
+                let before = remainder.problem.bands.clone();
                 let bands = &mut remainder.problem.bands;
-                bands.depth_m.deep -= m[0].max(0.0) + if m[0] > 0.0 { CHECK_MARGIN_M } else { 0.0 };
-                bands.depth_m.shallow += m[1].max(0.0) + if m[1] > 0.0 { CHECK_MARGIN_M } else { 0.0 };
-                bands.max_tow_tension_n -= m[2].max(0.0) + if m[2] > 0.0 { 10.0 * CHECK_MARGIN_M } else { 0.0 };
-                bands.min_tension_n += m[3].max(0.0) + if m[3] > 0.0 { 10.0 * CHECK_MARGIN_M } else { 0.0 };
+                let past = |x: f64, scale: f64| if x > 0.0 { x + scale * CHECK_MARGIN_M } else { 0.0 };
+                bands.depth_m.deep -= past(m[0], 1.0);
+                bands.depth_m.shallow += past(m[1], 1.0);
+                bands.max_tow_tension_n -= past(m[2], 10.0);
+                bands.min_tension_n += past(m[3], 10.0);
                 if bands.depth_m.shallow < bands.depth_m.deep {
+                    fallback = Some((plan, before, miss));
                     continue;
                 }
+                remainder.problem.bands = before;
             }
             record.status = ReplanStatus::Taken;
-            record.reason = match (end_only, missed) {
-                (_, true) => format!(
-                    "taken, its check still missing a band by {:.2}",
-                    misses.map_or(0.0, |m| m.iter().copied().fold(0.0, f64::max))
-                ),
+            record.reason = match (end_only, miss > 0.0) {
+                (_, true) => format!("taken, its check still missing a band by {miss:.2}"),
                 (Some(i), false) => format!("taken: every band held, {i}"),
                 (None, false) => format!("taken ({})", plan.status.as_str()),
             };
-            // The tightening stays for the re-plans to come.
-            self.problem.bands = remainder.problem.bands.clone();
-            self.path = KnotPath::new(plan.knots());
-            if let Some(e) = &mut self.estimator {
-                e.set_knots(&plan_knots(&plan));
-            }
-            self.plan = plan;
+            let bands = remainder.problem.bands.clone();
+            self.take(plan, bands);
             break;
         }
         self.replans.push(record);

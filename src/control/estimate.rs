@@ -12,6 +12,10 @@ use crate::uncertainty::Sample;
 /// The cable predictor's step, s: the re-plan's own prediction takes eight per planning step.
 pub const PREDICT_STEP_S: f64 = 4.0;
 
+/// The step a re-plan's check flies in, s: shorter than the predictors', for the tension's
+/// quicker swings near the tail.
+pub const CHECK_STEP_S: f64 = 2.0;
+
 /// The current's running mean spans at most this many readings.
 const CURRENT_WINDOW: f64 = 120.0;
 
@@ -28,6 +32,9 @@ const SPEED_RATIO_GAIN: f64 = 0.01;
 /// this gain per tick: the box step's stiff mode is undamped, so the compass's and GNSS's
 /// noise at every step would pile up in the predicted tension as a sawtooth.
 const SMOOTH_GAIN: f64 = 0.01;
+
+/// Gauss-Newton steps on the first readings.
+const FIRST_FITS: usize = 4;
 
 /// A fit of the drag moves it by at most this much.
 const MAX_DRAG_STEP: f64 = 0.1;
@@ -177,13 +184,38 @@ impl Estimator {
         t: f64,
         first: &[Measurement],
     ) -> Result<Self, String> {
-        let b = Batch::of(first);
-        let (Some(g), Some(log), Some(h)) = (b.gnss, b.log, b.heading) else {
+        // The first look may span a while of the steady tow: its readings by instant.
+        let mut batches: Vec<Batch<'_>> = Vec::new();
+        let mut from = 0;
+        for k in 1..=first.len() {
+            if k == first.len() || first[k].t != first[from].t {
+                batches.push(Batch::of(&first[from..k]));
+                from = k;
+            }
+        }
+        let last = |f: &dyn Fn(&Batch<'_>) -> bool| batches.iter().rev().find(|b| f(b));
+        let (Some(g), Some(h)) =
+            (last(&|b| b.gnss.is_some()).and_then(|b| b.gnss), last(&|b| b.heading.is_some()).and_then(|b| b.heading))
+        else {
             return Err("the first readings need GNSS, the log and the compass".into());
         };
         let heading_rad = h.to_radians();
-        let w = water_velocity(log, heading_rad);
-        let current = [g[2] - w[0], g[3] - w[1]];
+        // The current: the mean over the first look's pairs of GNSS and log readings.
+        let (mut sum, mut pairs) = ([0.0; 2], 0.0);
+        for b in &batches {
+            if let (Some(g), Some(log)) = (b.gnss, b.log) {
+                let w = water_velocity(log, b.heading.map_or(heading_rad, f64::to_radians));
+                sum = [sum[0] + g[2] - w[0], sum[1] + g[3] - w[1]];
+                pairs += 1.0;
+            }
+        }
+        if pairs == 0.0 {
+            return Err("the first readings need GNSS, the log and the compass".into());
+        }
+        let current = [sum[0] / pairs, sum[1] / pairs];
+        // The speed made good per the plan's start speed, which the vessel was ordered.
+        let made_good: Vec<f64> = batches.iter().filter_map(|b| b.gnss).map(|g| g[2].hypot(g[3])).collect();
+        let speed_ratio = made_good.iter().sum::<f64>() / made_good.len() as f64 / problem.start.speed.max(0.1);
         let surface = problem.model.current.at_height(0.0).0;
         let forecast_surface = [surface.x, surface.y];
         let speed = g[2].hypot(g[3]);
@@ -194,7 +226,7 @@ impl Estimator {
             heading_rad,
             speed_m_s: speed,
             turn_rate_rad_s: 0.0,
-            speed_ratio: 1.0,
+            speed_ratio,
             current_m_s: current,
             current_error_m_s: [current[0] - forecast_surface[0], current[1] - forecast_surface[1]],
             drag_scale: 1.0,
@@ -210,7 +242,7 @@ impl Estimator {
             control: control.clone(),
             est,
             forecast_surface,
-            current_readings: 1.0,
+            current_readings: pairs,
             order: (speed, 0.0),
             coarse: Flown { cable, track: vec![(t, h, speed)] },
             check: None,
@@ -227,8 +259,14 @@ impl Estimator {
             let p = me.check_problem(model, *segments);
             Some(Flown { cable: CablePredictor::steady(&p, h, speed).ok()?, track: vec![(t, h, speed)] })
         });
-        me.take_misfit(&b);
-        me.fit_drag();
+        // The first look is of a steady tow: its misfit is fitted to convergence (each step
+        // against the steady tow of the drag the last one found).
+        for _ in 0..FIRST_FITS {
+            for b in &batches {
+                me.take_misfit(b);
+            }
+            me.fit_drag();
+        }
         Ok(me)
     }
 
@@ -477,7 +515,7 @@ impl Estimator {
     /// The extremes of the bands' quantities, `[deepest, shallowest, largest tow tension,
     /// least tension on the section]`, when the check's predictor flies on from now along
     /// `path` (the last plan's track until `takes_over`, then `plan`'s) to `end`, in steps of
-    /// [`PREDICT_STEP_S`]: a re-plan judged on a finer grid than its own. `None` without a
+    /// [`CHECK_STEP_S`]: a re-plan judged on a finer grid than its own. `None` without a
     /// check predictor, or if it fails.
     pub fn check_flight(
         &self,
@@ -492,7 +530,7 @@ impl Estimator {
         let mut t = check.last_t();
         let mut worst = [f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY];
         while t < end - 1e-9 {
-            let t1 = (t + PREDICT_STEP_S).min(end);
+            let t1 = (t + CHECK_STEP_S).min(end);
             let s = if t1 < takes_over { before.state(t1) } else { after.state(t1) };
             cable.step(&towed(s.heading_deg, s.speed), t1 - t).ok()?;
             let depths = cable.depths(arcs);

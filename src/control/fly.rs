@@ -24,6 +24,10 @@ use crate::settings::SimSettings;
 use crate::sim::{self, Observer, RunEnd, StateView, StepRecord};
 use crate::uncertainty::Sample as World;
 
+/// The controller's first look, s: its readings of the world's steady tow at the plan's start
+/// speed before the run starts, at the speed it chooses from them.
+pub const FIRST_LOOK_S: f64 = 60.0;
+
 /// The world a run flies in: the sampled values, and the seed and run its sensors' noise is
 /// drawn from.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -382,7 +386,7 @@ pub fn fly(
         setup.check_segments,
         problem.bands.clone(),
     );
-    let mut sensors = Sensors::new(control, sample.heading_error_deg, world.seed, world.run, -run_in);
+    let mut sensors = Sensors::new(control, sample.heading_error_deg, world.seed, world.run, -run_in - FIRST_LOOK_S);
     // The first look: the world's steady tow at the plan's start speed, where the vessel is.
     let speed_factor = 1.0 + sample.speed_error;
     let place = |v: f64| {
@@ -393,9 +397,16 @@ pub fn fly(
         );
         VesselState { x, y, vx: v * h0.sin(), vy: v * h0.cos(), speed: v, turn_rate_deg_s: 0.0, ..start }
     };
-    let mut probe = steady_truth(&model, setup.check_segments, place(start.speed * speed_factor), &depth_arcs)?;
-    probe.t = -run_in;
-    let first = sensors.read(&probe);
+    let look = place(start.speed * speed_factor);
+    let probe = steady_truth(&model, setup.check_segments, look, &depth_arcs)?;
+    let mut first = Vec::new();
+    let ticks = (FIRST_LOOK_S / dt).round() as usize;
+    for k in 0..=ticks {
+        let t = -run_in - (ticks - k) as f64 * dt;
+        let back = -run_in - t;
+        let position = [look.x - look.vx * back, look.y - look.vy * back];
+        first.extend(sensors.read(&Truth { t, position, ..probe.clone() }));
+    }
     let cmd = controller.tick(-run_in, &first);
     // The run starts steady at the speed the controller chose from that look.
     let v0 = cmd.speed_m_s * speed_factor;

@@ -16,7 +16,9 @@ use crate::sim::{Failure, Shape, SimResult, StepRecord};
 
 pub use crate::sim::Extremes;
 pub use figures::{ensemble_plot, fly_plot, plan_plot, run_plot, run_plot_of, shape_plot};
-pub use plan_files::{read_plan, read_planned_bands, write_plan, ORIGIN_FILES, PLAN_FILES};
+pub use plan_files::{
+    plan_from_json, planned_bands_from_json, read_plan, read_planned_bands, write_plan, ORIGIN_FILES, PLAN_FILES,
+};
 
 /// The extremes over a run (kept by the driver as it runs).
 pub fn extremes(result: &SimResult) -> Extremes {

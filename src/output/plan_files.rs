@@ -43,13 +43,24 @@ pub fn write_plan(
 /// The bands a plan was planned to (plan.json's `planned_bands`: the problem's, tightened by
 /// the rounds where a check missed), on `problem`'s nodes; the problem's if the file has none.
 pub fn read_planned_bands(path: &Path, problem: &crate::plan::PlanProblem) -> Result<crate::plan::Bands, String> {
+    planned_bands_from_json(&read_json(path)?, problem).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn read_json(path: &Path) -> Result<serde_json::Value, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", path.display()))
+}
+
+/// [`read_planned_bands`] of plan.json's content.
+pub fn planned_bands_from_json(
+    v: &serde_json::Value,
+    problem: &crate::plan::PlanProblem,
+) -> Result<crate::plan::Bands, String> {
     let b = &v["planned_bands"];
     let mut bands = problem.bands.clone();
     if let (Some(shallow), Some(deep)) = (b["depth_m"][0].as_f64(), b["depth_m"][1].as_f64()) {
         if shallow.partial_cmp(&deep) != Some(std::cmp::Ordering::Less) {
-            return Err(format!("{}: `planned_bands.depth_m` needs shallow < deep", path.display()));
+            return Err("`planned_bands.depth_m` needs shallow < deep".into());
         }
         bands.depth_m = crate::plan::DepthBand { shallow, deep };
     }
@@ -66,10 +77,13 @@ pub fn read_planned_bands(path: &Path, problem: &crate::plan::PlanProblem) -> Re
 /// start from): its status, knots, schedule, lines and prediction. Refused, naming the
 /// field, if a field is missing or the knots do not line up.
 pub fn read_plan(path: &Path) -> Result<crate::plan::Plan, String> {
+    plan_from_json(&read_json(path)?).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// [`read_plan`] of plan.json's content.
+pub fn plan_from_json(v: &serde_json::Value) -> Result<crate::plan::Plan, String> {
     use crate::plan::{DepthRange, GoalLines, Plan, PlanStatus, Smoothness};
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", path.display()))?;
-    let bad = |field: &str, why: &str| format!("{}: `{field}` {why}", path.display());
+    let bad = |field: &str, why: &str| format!("`{field}` {why}");
     let numbers = |field: &str, v: &serde_json::Value| -> Result<Vec<f64>, String> {
         v.as_array()
             .ok_or_else(|| bad(field, "must be an array of numbers"))?
