@@ -78,7 +78,9 @@
 //! time stepping: a [`sim::Stepper`] does one step, the driver owns the loop and its observers),
 //! [`plan`] (the SCP as parts that own their state: the worlds and their rollouts, the
 //! constraint rows, the cost in its phase, the trust region, the Clarabel subproblem, and the
-//! loop with its rounds and check), [`ensemble`] and [`study`] (many runs, in parallel). The
+//! loop with its rounds and check), [`control`] (the closed loop: measurements, the filter over
+//! the planner's model, the controller that re-plans, and the loop that flies it against a
+//! simulated truth), [`ensemble`] and [`study`] (many runs, in parallel). The
 //! spec layer [`scene`] holds the files' serde types, their schema and their validation, and
 //! turns a file into typed core values once ([`Scene::build`] gives a [`Setup`]; a problem file
 //! gives a [`plan::PlanSetup`]); it imports no solver, and [`run`] puts the simulator behind a
@@ -154,6 +156,26 @@
 //! assert_eq!(half.runs(5), vec![1, 3]);
 //! assert!(Shard::parse("0/2").is_err(), "shards count from 1");
 //! # Ok::<(), towcable::shard::ShardError>(())
+//! ```
+//!
+//! **Fly it closed loop** ([`control::fly`]: the problem's `control` re-plans from what the
+//! vessel measures, in one sampled world; [`control::Controller`] alone takes measurements and
+//! gives orders; [`ensemble::run_closed_loop_ensemble`] flies every world so). A run flies
+//! about 1700 s of truth in seconds, so this example is compiled, not run (tests/closed_loop.rs
+//! runs it):
+//!
+//! ```no_run
+//! use towcable::control::{fly, FlyWorld};
+//! use towcable::plan::{plan_with_rounds, Quiet};
+//! use towcable::uncertainty::Sample;
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/line-turn-sea.json");
+//! let (spec, scene) = towcable::scene::ProblemSpec::from_file(path)?;
+//! let setup = spec.build(&scene)?;
+//! let outcome = plan_with_rounds(&setup, &mut Quiet).expect("a plan");
+//! let world = FlyWorld { sample: Sample { drag_scale: 1.1, ..Sample::nominal() }, seed: 1, run: 0 };
+//! let flown = fly(&setup, &outcome.plan, &outcome.planned_bands, &world, &|_| false).expect("a run");
+//! println!("held every band: {}, drag found {:.3}", flown.passed, flown.final_drag_scale);
+//! # Ok::<(), towcable::SceneError>(())
 //! ```
 //!
 //! **Study what accuracy costs** ([`study::accuracy::run_accuracy`]) and when the reduced model

@@ -3,13 +3,9 @@
 //! flies problems/line-turn-sea.json's maneuver (about 1700 s of truth) in a few seconds.
 
 use towcable::control::{fly, FlyOutcome, FlyWorld};
-use towcable::plan::{plan_with_rounds, Bands, Plan, PlanSetup, RoundObserver};
+use towcable::plan::{plan_with_rounds, Bands, Plan, PlanSetup, Quiet};
 use towcable::scene::ProblemSpec;
 use towcable::uncertainty::Sample;
-
-struct Quiet;
-impl towcable::plan::PlanObserver for Quiet {}
-impl RoundObserver for Quiet {}
 
 fn sea() -> PlanSetup {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/line-turn-sea.json");
@@ -81,7 +77,7 @@ fn a_drag_ten_percent_high_is_found_through_noise_and_a_gnss_gap() {
 }
 
 #[test]
-fn still_water_without_noise_holds_every_band_and_finds_the_world() {
+fn still_water_without_noise_flies_the_plan_and_finds_the_world() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/line-turn.json");
     let (mut spec, scene) = ProblemSpec::from_file(path).unwrap();
     let control = serde_json::json!({
@@ -96,10 +92,26 @@ fn still_water_without_noise_holds_every_band_and_finds_the_world() {
     });
     spec.control = Some(serde_json::from_value(control).unwrap());
     let setup = spec.build(&scene).unwrap();
-    let plan = planned(&setup);
+    // The plan as `towcable plan` makes it (both starts), and its own check.
+    let outcome = plan_with_rounds(&setup, &mut Quiet).unwrap();
+    assert!(outcome.verified(&setup));
+    let check = outcome.check.clone();
+    let plan = (outcome.plan, outcome.planned_bands);
     let o = flown(&setup, &plan, Sample::nominal());
     assert!(o.passed, "{:?}", o.checks);
-    assert!(o.replans.iter().all(|r| r.status != towcable::control::ReplanStatus::Rejected), "{:?}", o.replans);
+    // The closed loop flies the plan: the depth margins within 0.5 m of the plan's own check
+    // (which flies the check's grid open loop).
+    let (b, deep, shallow) = (&setup.problem.bands.depth_m, check.depth_margin_deep_m, check.depth_margin_shallow_m);
+    assert!(
+        ((b.deep - o.deepest_m) - deep).abs() <= 0.5,
+        "deep margin {} against the check's {deep}",
+        b.deep - o.deepest_m
+    );
+    assert!(
+        ((o.shallowest_m - b.shallow) - shallow).abs() <= 0.5,
+        "shallow margin {} against the check's {shallow}",
+        o.shallowest_m - b.shallow
+    );
     assert!((o.final_drag_scale - 1.0).abs() < 0.005, "drag estimate {}", o.final_drag_scale);
     assert!(o.largest_current_error_m_s < 1e-6, "{}", o.largest_current_error_m_s);
 }

@@ -296,6 +296,7 @@ fn the_envelope_is_the_least_and_greatest_over_the_runs_that_reach_each_time() {
         min_tension_n: 0.0,
         array_off_line_m: 0.0,
         tail_settle_m: 0.0,
+        closed_loop: None,
         passed: true,
         failed: None,
         miss: 0.0,

@@ -21,12 +21,6 @@ const LINE_OMEGA: f64 = 0.02;
 /// Its damping ratio.
 const LINE_ZETA: f64 = 0.8;
 
-/// Along the planned track, the speed closes the distance to the plan at this rate, 1/s.
-const ALONG_GAIN: f64 = 0.01;
-
-/// The most the along-track loop adds to the planned speed, m/s.
-const ALONG_MAX_M_S: f64 = 0.1;
-
 /// Extra rounds a re-plan may take when its check on the check's grid misses a band.
 const CHECK_ROUNDS: usize = 2;
 
@@ -111,7 +105,7 @@ pub struct ReplanRecord {
     /// Rounds planned (a round more for each check on the check's grid that missed).
     pub rounds: usize,
     /// The last round's check on the check's grid: by how much it came closer than the
-    /// check's room ([`CHECK_ROOM_M`]) to the deep edge, the shallow edge (m), the tow
+    /// check's room (2.5 m, 25 N) to the deep edge, the shallow edge (m), the tow
     /// tension's limit and the least tension (N); negative: held with room to spare.
     pub checked_misses: Option<[f64; 4]>,
     /// The estimate it planned in: the drag's scale and the current's error (east, north).
@@ -271,22 +265,22 @@ impl Controller {
             return (p.speed, p.turn_rate_deg_s.to_radians());
         };
         let ratio = est.speed_ratio.max(0.5);
-        let (point, heading, speed, rate, along) = match self.phase(t) {
+        let (point, heading, speed, rate) = match self.phase(t) {
             Phase::FirstLine => {
                 let s = &self.problem.start;
-                ([s.x, s.y], s.heading_deg.to_radians(), self.line_speeds[0], 0.0, None)
+                ([s.x, s.y], s.heading_deg.to_radians(), self.line_speeds[0], 0.0)
             }
             Phase::Maneuver => {
                 // The orders take a tick to act: the plan's rates a tick ahead, its place now.
                 let (p, next) = (self.path.state(t), self.path.state(t + self.control.time_step_s));
-                ([p.x, p.y], p.heading_deg.to_radians(), next.speed, next.turn_rate_deg_s.to_radians(), Some(()))
+                ([p.x, p.y], p.heading_deg.to_radians(), next.speed, next.turn_rate_deg_s.to_radians())
             }
             Phase::NewLine => {
                 // The vessel's new line, across from the start by the last plan's offset.
                 let (s, off) = (&self.problem.start, self.plan.lines.vessel_offset_m);
                 let h0 = s.heading_deg.to_radians();
                 let point = [s.x + off * h0.cos(), s.y - off * h0.sin()];
-                (point, self.problem.goal.heading_deg.to_radians(), self.line_speeds[1], 0.0, None)
+                (point, self.problem.goal.heading_deg.to_radians(), self.line_speeds[1], 0.0)
             }
         };
         let (dx, dy) = (est.x - point[0], est.y - point[1]);
@@ -294,12 +288,10 @@ impl Controller {
         let heading_error = crate::angle::signed_deg((est.heading_rad - heading).to_degrees()).to_radians();
         let v = est.speed_m_s.max(0.5);
         let turn = rate - LINE_OMEGA * LINE_OMEGA / v * cross - 2.0 * LINE_ZETA * LINE_OMEGA * heading_error;
-        let mut wanted = speed;
-        if along.is_some() {
-            let ahead = dx * heading.sin() + dy * heading.cos();
-            wanted -= (ALONG_GAIN * ahead).clamp(-ALONG_MAX_M_S, ALONG_MAX_M_S);
-        }
-        (wanted / ratio, turn)
+        // Along the track the speed is the plan's: a loop closing the distance to the plan
+        // drove the vessel to its speed and turn-rate limits where the plan rides them (the
+        // re-plans start from where the vessel is).
+        (speed / ratio, turn)
     }
 
     /// The orders within the vessel's limits and rates from the last orders.

@@ -515,7 +515,7 @@ impl Estimator {
     /// The extremes of the bands' quantities, `[deepest, shallowest, largest tow tension,
     /// least tension on the section]`, when the check's predictor flies on from now along
     /// `path` (the last plan's track until `takes_over`, then `plan`'s) to `end`, in steps of
-    /// [`CHECK_STEP_S`]: a re-plan judged on a finer grid than its own. `None` without a
+    /// `CHECK_STEP_S` (2 s): a re-plan judged on a finer grid than its own. `None` without a
     /// check predictor, or if it fails.
     pub fn check_flight(
         &self,

@@ -473,15 +473,7 @@ pub fn run_closed_loop_ensemble(
     shard: Shard,
     progress: &(dyn Fn() + Sync),
 ) -> Vec<RunOutcome> {
-    shard
-        .runs(runs)
-        .into_par_iter()
-        .map(|run| {
-            let o = run_one_closed(setup, plan, planned_bands, uncertainty, seed, run);
-            progress();
-            o
-        })
-        .collect()
+    in_parallel(runs, shard, progress, |run| run_one_closed(setup, plan, planned_bands, uncertainty, seed, run))
 }
 
 /// The end of a run whose straight steady tow is judged.
@@ -596,11 +588,22 @@ pub fn run_ensemble(
     shard: Shard,
     progress: &(dyn Fn() + Sync),
 ) -> Vec<RunOutcome> {
+    in_parallel(runs, shard, progress, |run| run_one(setup, nominal, lines, uncertainty, seed, run))
+}
+
+/// This shard's share of `runs`, each by `one` in parallel (rayon), `progress` called once per
+/// finished run; in run order.
+fn in_parallel(
+    runs: usize,
+    shard: Shard,
+    progress: &(dyn Fn() + Sync),
+    one: impl Fn(usize) -> RunOutcome + Sync,
+) -> Vec<RunOutcome> {
     shard
         .runs(runs)
         .into_par_iter()
         .map(|run| {
-            let o = run_one(setup, nominal, lines, uncertainty, seed, run);
+            let o = one(run);
             progress();
             o
         })

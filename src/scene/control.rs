@@ -285,9 +285,12 @@ mod tests {
         }
     }
 
+    /// A field's path and the edit that makes it bad.
+    type Case = (&'static str, Box<dyn Fn(&mut serde_json::Value)>);
+
     #[test]
     fn bad_control_values_are_refused_naming_their_field() {
-        let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>)> = vec![
+        let cases: Vec<Case> = vec![
             ("control.replan_interval_s", Box::new(|v| v["control"]["replan_interval_s"] = (-1.0).into())),
             ("control.sensors.gnss.rate_hz", Box::new(|v| v["control"]["sensors"]["gnss"]["rate_hz"] = 5.0.into())),
             ("control.sensors.log.std_m_s", Box::new(|v| v["control"]["sensors"]["log"]["std_m_s"] = (-0.1).into())),

@@ -85,24 +85,23 @@ pub fn run(a: &Args, quiet: bool) -> ExitCode {
     }
     if !quiet {
         let taken = outcome.replans.iter().filter(|r| r.status == towcable::control::ReplanStatus::Taken).count();
+        let settled = match outcome.settled_s {
+            Some(t) => format!("settled at {t:.0} s"),
+            None => "not settled on its line by the end".to_string(),
+        };
+        let missed = match outcome.failed {
+            Some(k) => format!("; {} missed by {:.2}", k.as_str(), outcome.miss),
+            None => String::new(),
+        };
         eprintln!(
-            "{}: {} re-plans ({} taken), maneuver {} (planned {:.1} s), deepest {:.1} m, shallowest {:.1} m, tow tension {:.0} N{} -> {}",
+            "{}: {} re-plans ({taken} taken), maneuver {:.1} s, the array {settled} (planned {:.1} s), deepest {:.1} m, shallowest {:.1} m, tow tension {:.0} N{missed} -> {}",
             if outcome.passed { "held every band" } else { "missed a band" },
             outcome.replans.len(),
-            taken,
-            format!(
-                "{:.1} s, the array {}",
-                outcome.maneuver_time_s,
-                outcome.settled_s.map_or("not settled on its line by the end".into(), |t| format!("settled at {t:.0} s"))
-            ),
+            outcome.maneuver_time_s,
             outcome.planned_time_s,
             outcome.deepest_m,
             outcome.shallowest_m,
             outcome.max_tow_tension_n,
-            match outcome.failed {
-                Some(k) => format!("; {} missed by {:.2}", k.as_str(), outcome.miss),
-                None => String::new(),
-            },
             out.display()
         );
     }
