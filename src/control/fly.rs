@@ -171,7 +171,8 @@ struct Bridge<'a> {
     dt: f64,
     speed_factor: f64,
     series: Vec<Sample>,
-    truth: [f64; 3],
+    /// The world's drag scale, to measure the estimate's error.
+    drag_scale: f64,
     largest: [f64; 2],
     finished: bool,
     stop: &'a (dyn Fn(f64) -> bool + Sync),
@@ -236,7 +237,7 @@ impl Observer for Bridge<'_> {
             let c = self.model.current.at_height(0.0).0;
             let dc = (e.current_m_s[0] - c.x).hypot(e.current_m_s[1] - c.y);
             self.largest[0] = self.largest[0].max(dc);
-            self.largest[1] = self.largest[1].max((e.drag_scale - self.truth[0]).abs());
+            self.largest[1] = self.largest[1].max((e.drag_scale - self.drag_scale).abs());
         }
         self.series.push(Sample {
             t,
@@ -424,7 +425,7 @@ pub fn fly(
         dt,
         speed_factor,
         series: Vec::new(),
-        truth: [sample.drag_scale, 0.0, 0.0],
+        drag_scale: sample.drag_scale,
         largest: [0.0; 2],
         finished: false,
         stop,

@@ -23,6 +23,7 @@
 
 mod controller;
 mod estimate;
+mod flown;
 mod fly;
 mod measure;
 

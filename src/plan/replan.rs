@@ -211,6 +211,8 @@ pub fn fly_to(problem: &PlanProblem, plan: &Plan, t: f64) -> Result<Measured, Pl
 #[derive(Clone, Debug)]
 pub struct CablePredictor {
     problem: PlanProblem,
+    /// The model on the grid, for the depths and tensions read off a state.
+    disc: crate::disc::AnyDisc,
     y: Vec<f64>,
 }
 
@@ -220,8 +222,8 @@ impl CablePredictor {
     pub fn steady(problem: &PlanProblem, heading_deg: f64, speed: f64) -> Result<Self, PlanError> {
         let problem = PlanProblem { restart: None, ..problem.clone() };
         let tow = super::track::vel(heading_deg.to_radians(), speed);
-        let y = World::new(&problem, &problem.model, tow)?.0.y0;
-        Ok(Self { problem, y })
+        let (world, _) = World::new(&problem, &problem.model, tow)?;
+        Ok(Self { disc: world.disc, y: world.y0, problem })
     }
 
     /// One box step of `dt` s to the tow point's state `to`.
@@ -233,6 +235,7 @@ impl CablePredictor {
 
     /// Goes on in another model (a re-estimated one) from the state reached.
     pub fn set_model(&mut self, model: crate::model::CableModel) {
+        self.disc = crate::disc::AnyDisc::new(&model, crate::disc::Grid::new(&model, self.problem.segments));
         self.problem.model = model;
     }
 
@@ -248,8 +251,7 @@ impl CablePredictor {
 
     /// Depths at arc lengths `s_m` from the tow point, m (linear between the grid's nodes).
     pub fn depths(&self, s_m: &[f64]) -> Vec<f64> {
-        let model = &self.problem.model;
-        let disc = crate::disc::AnyDisc::new(model, crate::disc::Grid::new(model, self.problem.segments));
+        let (model, disc) = (&self.problem.model, &self.disc);
         let r = disc.positions(model, &self.y, nalgebra::Vector3::new(0.0, 0.0, -model.tow_depth));
         let s = &disc.grid().s;
         s_m.iter()
@@ -263,18 +265,15 @@ impl CablePredictor {
 
     /// The least tension on the nodes between arc lengths `from_m` and `to_m`, N.
     pub fn least_tension_between(&self, from_m: f64, to_m: f64) -> f64 {
-        let model = &self.problem.model;
-        let disc = crate::disc::AnyDisc::new(model, crate::disc::Grid::new(model, self.problem.segments));
-        let s = &disc.grid().s;
+        let s = &self.disc.grid().s;
         (0..s.len())
             .filter(|&j| s[j] >= from_m - 1e-9 && s[j] <= to_m + 1e-9)
-            .map(|j| disc.tension(&self.y, j))
+            .map(|j| self.disc.tension(&self.y, j))
             .fold(f64::INFINITY, f64::min)
     }
 
     /// The tension at the tow point, N.
     pub fn tow_tension(&self) -> f64 {
-        let model = &self.problem.model;
-        crate::disc::AnyDisc::new(model, crate::disc::Grid::new(model, self.problem.segments)).tension(&self.y, 0)
+        self.disc.tension(&self.y, 0)
     }
 }
