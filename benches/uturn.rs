@@ -50,7 +50,7 @@ fn newton_parts(c: &mut Criterion) {
     let lv = Levels { cy: 0.55, cd: 2.0 };
     let mut res = vec![0.0; y.len()];
     let mut jac = disc.new_jacobian();
-    let at = EvalPoint { y_new: &y, y_mid: &y, ydot_mid: &zero, top, levels: lv };
+    let at = EvalPoint { y_new: &y, y_mid: &y, ydot_mid: &zero, top, levels: lv, time: 0.0 };
     let mut g = c.benchmark_group("newton iteration, 100 segments");
     g.bench_function("residual only", |b| b.iter(|| disc.assemble(model, &at, &mut res, None)));
     g.bench_function("residual and Jacobian", |b| b.iter(|| disc.assemble(model, &at, &mut res, Some(&mut jac))));

@@ -14,7 +14,9 @@
 //!
 //! `D` is the drag law ([`model::DragLaw`]; Morison by default,
 //! `-0.5 rho Cn d |U_n| U_n - 0.5 rho Ct pi d |U_t| U_t`), and `m_n = Ca rho pi d^2/4` the normal
-//! added mass. In Euler angles
+//! added mass. The current `u_c(t, z)` ([`model::Current`]) is a depth profile, or profiles
+//! at times linear between them, plus a tidal stream of harmonic constituents; the loads take
+//! it at the time level of the scheme's states. In Euler angles
 //! `q = (sin phi sin theta, -cos phi sin theta, cos theta)` these are exactly (66)-(71) (tested);
 //! the unit vector has no singularity at a vertical tangent, where the angles have one.
 //!

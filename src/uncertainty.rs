@@ -266,13 +266,13 @@ impl Sample {
             *drag_area *= self.drag_scale;
             *weight *= self.weight_scale;
         }
-        let mut points: Vec<(f64, [f64; 2])> =
-            m.current.points().iter().map(|&(d, v)| (d, v.map(|x| x * self.current_scale))).collect();
+        m.current = m.current.scaled(self.current_scale);
         if self.current_speed_m_s != 0.0 {
+            // A drawn current replaces the scene's, tide and all: uniform and steady.
             let th = self.current_direction_deg.to_radians();
-            points = vec![(0.0, [self.current_speed_m_s * th.sin(), self.current_speed_m_s * th.cos()])];
+            let v = [self.current_speed_m_s * th.sin(), self.current_speed_m_s * th.cos()];
+            m.current = CurrentProfile::new(vec![(0.0, v)]).into();
         }
-        m.current = CurrentProfile::new(points);
         if self.current_error_m_s != 0.0 {
             let th = self.current_error_direction_deg.to_radians();
             m.current = m.current.plus([self.current_error_m_s * th.sin(), self.current_error_m_s * th.cos()]);

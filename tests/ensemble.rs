@@ -199,7 +199,7 @@ fn a_sampled_world_is_applied_as_declared() {
         (s1.hydro.cn, s1.hydro.ct, s1.hydro.ca, s1.weight),
         (1.5 * s0.hydro.cn, 1.5 * s0.hydro.ct, 0.5 * s0.hydro.ca, 2.0 * s0.weight)
     );
-    let c = w.current.points()[0].1;
+    let c = w.current.as_steady().unwrap().points()[0].1;
     assert!((c[0] - 0.2).abs() < 1e-12 && c[1].abs() < 1e-12, "east: {c:?}");
     let (k0, k1) = (check.track.knots(), sample.fly(&check.track));
     let k1 = k1.knots();
@@ -214,14 +214,14 @@ fn a_sampled_world_is_applied_as_declared() {
     assert!((b.t - a.t / 1.1).abs() < 1e-9 && (b.v - 1.1 * a.v).abs() < 1e-12 && (b.r - 1.1 * a.r).abs() < 1e-15);
     // A scene's own current profile, scaled (no uniform current drawn).
     let mut with_profile = check.model.clone();
-    with_profile.current = towcable::model::CurrentProfile::new(vec![(0.0, [0.1, 0.2]), (300.0, [0.0, 0.05])]);
+    with_profile.current = towcable::model::CurrentProfile::new(vec![(0.0, [0.1, 0.2]), (300.0, [0.0, 0.05])]).into();
     let scaled = Sample { current_speed_m_s: 0.0, current_scale: 2.0, ..sample.clone() }.world(&with_profile);
-    let v: Vec<[f64; 2]> = scaled.current.points().iter().map(|p| p.1).collect();
+    let v: Vec<[f64; 2]> = scaled.current.as_steady().unwrap().points().iter().map(|p| p.1).collect();
     assert_eq!(v, vec![[0.2, 0.4], [0.0, 0.1]]);
     // The forecast's error, 0.1 m/s toward the south, added at every depth of the forecast.
     let erred = Sample { current_speed_m_s: 0.0, current_error_m_s: 0.1, current_error_direction_deg: 180.0, ..sample }
         .world(&with_profile);
-    let v: Vec<[f64; 2]> = erred.current.points().iter().map(|p| p.1).collect();
+    let v: Vec<[f64; 2]> = erred.current.as_steady().unwrap().points().iter().map(|p| p.1).collect();
     assert!((v[0][0] - 0.1).abs() < 1e-12 && (v[0][1] - 0.1).abs() < 1e-12, "{v:?}");
     assert!(v[1][0].abs() < 1e-12 && (v[1][1] + 0.05).abs() < 1e-12, "{v:?}");
 }

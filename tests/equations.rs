@@ -38,7 +38,7 @@ fn test_model(compliance: Option<f64>, added: Option<AddedMass>) -> (CableModel,
     let model = CableModel {
         sections: vec![sec.clone()],
         drag: Arc::new(Morison),
-        current: CurrentProfile::default(),
+        current: CurrentProfile::default().into(),
         tail: TailModel::Free,
         tow_depth: 0.0,
         density: 1025.0,
@@ -125,6 +125,7 @@ fn check_against_seed(compliance: Option<f64>, seed: u64) {
             tension_s: t_s,
             tension_t: t_t,
             z: -10.0,
+            t: 0.0,
         };
         let ours = point_residual(&model, &sec, &jet);
         // Morison magnitudes for the seed's generic D_n, D_t.
@@ -192,6 +193,7 @@ fn morison_added_mass_acts_on_the_normal_acceleration_only() {
         tension_s: 0.0,
         tension_t: 0.0,
         z: 0.0,
+        t: 0.0,
     };
     let r = point_residual(&model, &sec, &jet);
     let expect = -(acc * sec.mass + (acc - q * acc.dot(&q)) * m_n) - Vector3::new(0.0, 0.0, sec.weight);
@@ -215,6 +217,7 @@ fn vertical_tangent_is_an_ordinary_state() {
         tension_s: -11.0,
         tension_t: 0.0,
         z: -5.0,
+        t: 0.0,
     };
     let r = point_residual(&model, &sec, &jet);
     // Hanging at rest: T' q - w0 z^ = 0 when T' = w0 along a downward tangent.
@@ -253,7 +256,12 @@ fn check_jacobian(scene: &towcable::Scene, seed: u64) {
     let eval = |y: &[f64], res: &mut [f64], jac: Option<&mut towcable::linalg::BandMatrix>| {
         let ym: Vec<f64> = (0..n).map(|j| yn[j] + lv.cy * (y[j] - yn[j])).collect();
         let ydm: Vec<f64> = (0..n).map(|j| yd[j] + lv.cd * (y[j] - yn[j])).collect();
-        disc.assemble(model, &EvalPoint { y_new: y, y_mid: &ym, ydot_mid: &ydm, top: vel, levels: lv }, res, jac);
+        disc.assemble(
+            model,
+            &EvalPoint { y_new: y, y_mid: &ym, ydot_mid: &ydm, top: vel, levels: lv, time: 0.0 },
+            res,
+            jac,
+        );
     };
     let mut jac = disc.new_jacobian();
     let mut r0 = vec![0.0; n];
@@ -346,11 +354,12 @@ fn check_full_jacobian(scene: &towcable::Scene, seed: u64) {
         frame_ref: [0.9, 0.1, -0.2, 0.3],
         clamp: Some(Vector3::new(0.0, -0.8, -0.6)),
         tail_torque: 1.5,
+        time: 0.0,
     };
     let eval = |y: &[f64], res: &mut [f64], jac: Option<&mut towcable::linalg::BandMatrix>| {
         let ym: Vec<f64> = (0..n).map(|j| yn[j] + lv.cy * (y[j] - yn[j])).collect();
         let ydm: Vec<f64> = (0..n).map(|j| yd[j] + lv.cd * (y[j] - yn[j])).collect();
-        disc.assemble(model, &EvalPoint { y_new: y, y_mid: &ym, ydot_mid: &ydm, top, levels: lv }, res, jac);
+        disc.assemble(model, &EvalPoint { y_new: y, y_mid: &ym, ydot_mid: &ydm, top, levels: lv, time: 0.0 }, res, jac);
     };
     let mut jac = disc.new_jacobian();
     let mut r0 = vec![0.0; n];
@@ -418,7 +427,21 @@ fn full_jacobian_clamped_torsion_without_rotary_inertia() {
 /// `O(h^2)` (the stretched tangent's rate is averaged over the nodes, not taken at the centre).
 #[test]
 fn solver_cell_is_the_point_residual_at_the_box_centre() {
-    let (model, sec) = test_model(Some(2e-6), Some(AddedMass { normal: 1.3, tangential: 0.2 }));
+    let (mut model, sec) = test_model(Some(2e-6), Some(AddedMass { normal: 1.3, tangential: 0.2 }));
+    // A current that changes in time: the cell must see it at the evaluation's time.
+    let m2 = TidalConstituent {
+        omega_rad_s: 28.984_104_2_f64.to_radians() / 3600.0,
+        major_m_s: 0.6,
+        minor_m_s: -0.2,
+        direction_rad: 0.7,
+        phase_rad: 1.1,
+    };
+    let table = vec![
+        (0.0, CurrentProfile::new(vec![(0.0, [0.1, 0.2])])),
+        (7200.0, CurrentProfile::new(vec![(0.0, [-0.3, 0.0])])),
+    ];
+    model.current = Current::in_time(table).with_tide(vec![m2], 1234.0);
+    let when = 3000.0;
     let disc = Discretisation::new(&model, Grid::new(&model, 10));
     let (n, nv) = (disc.n(), disc.nv);
     let mut rng = Lcg(7);
@@ -441,6 +464,7 @@ fn solver_cell_is_the_point_residual_at_the_box_centre() {
         ydot_mid: &yd,
         top: Boundary::new(Vector3::new(0.0, 3.0, 0.0), 0.0),
         levels: Levels { cy: 0.5, cd: 0.1 },
+        time: when,
     };
     let mut res = vec![0.0; n];
     disc.assemble(&model, &at, &mut res, None);
@@ -460,6 +484,7 @@ fn solver_cell_is_the_point_residual_at_the_box_centre() {
             tension_s: (tb - ta) / h,
             tension_t: 0.5 * (disc.tension(&yd, a) + disc.tension(&yd, b)),
             z: 0.0,
+            t: when,
         };
         let point = point_residual(&model, &sec, &jet);
         let row = disc.ntop + i * (1 + disc.nc) + 1;

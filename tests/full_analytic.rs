@@ -96,6 +96,7 @@ fn run_manual(
             frame_ref: d.quaternion(&y, 0),
             clamp: None,
             tail_torque: torque(t),
+            time: t,
         };
         st.step(&y, &ydot, dt, bc, &mut yn, &mut ydn).unwrap_or_else(|e| panic!("step {k} failed: {e:?}"));
         std::mem::swap(&mut y, &mut yn);

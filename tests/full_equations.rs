@@ -71,7 +71,7 @@ fn model(twist: TwistMeasure) -> (CableModel, SectionModel) {
     let m = CableModel {
         sections: vec![sec.clone()],
         drag: Arc::new(Morison),
-        current: CurrentProfile::default(),
+        current: CurrentProfile::default().into(),
         tail: TailModel::Free,
         tow_depth: 0.0,
         density: 1025.0,
@@ -121,7 +121,7 @@ fn check(twist: TwistMeasure, seed: u64) {
         ];
         let (p, p_s) = euler_quat(phi, th, psi, [ps, ts, qs]);
         let (_, p_t) = euler_quat(phi, th, psi, [pt, tt, qt]);
-        let jet = FullJet { p, p_s, p_t, u, u_s, u_t, f, f_s, f_t, m, m_s, m_t, w, w_t, z: -5.0 };
+        let jet = FullJet { p, p_s, p_t, u, u_s, u_t, f, f_s, f_t, m, m_s, m_t, w, w_t, z: -5.0, t: 0.0 };
         let ours = point_residual(&model, &sec, &jet);
 
         // The seed. Stretch from the coupled laws as the model inverts them.

@@ -23,6 +23,7 @@ fn check(effects: &[&str]) {
         frame_ref: disc.top_frame(&y0),
         clamp: None,
         tail_torque: 0.0,
+        time: 2.0,
     };
     let mut y1 = vec![0.0; y0.len()];
     let mut ydot = vec![0.0; y0.len()];

@@ -409,7 +409,7 @@ fn a_robust_plan_holds_every_scenario_band_where_the_nominal_plan_does_not() {
 fn in_a_cross_current_the_array_ends_on_its_line_and_the_vessel_flies_the_feathered_line() {
     let mut p = problem();
     // 0.3 m/s setting 045: across and along both tracks.
-    p.model.current = towcable::model::CurrentProfile::new(vec![(0.0, [0.2121, 0.2121])]);
+    p.model.current = towcable::model::CurrentProfile::new(vec![(0.0, [0.2121, 0.2121])]).into();
     let plan = Planner::new(&p).unwrap().solve(&mut []);
     let l = plan.lines;
     eprintln!("{:?}, {:.1} s, {:?}", l, plan.duration(), plan.status);

@@ -66,7 +66,7 @@ fn after_the_current_changes_the_replan_holds_the_bands_and_takes_over_continuou
     let plan = Planner::new(&p).unwrap().solve(&mut []);
     // 0.05 m/s more current to starboard of the first line.
     let mut world = p.clone();
-    world.model.current = CurrentProfile::new(vec![(0.0, [0.05, 0.0])]);
+    world.model.current = CurrentProfile::new(vec![(0.0, [0.05, 0.0])]).into();
     let k = turning_knot(&plan);
     let t = 0.5 * (plan.t[k - 1] + plan.t[k]);
     let now = fly_to(&world, &plan, t).unwrap();

@@ -216,7 +216,7 @@ impl Estimator {
         // The speed made good per the plan's start speed, which the vessel was ordered.
         let made_good: Vec<f64> = batches.iter().filter_map(|b| b.gnss).map(|g| g[2].hypot(g[3])).collect();
         let speed_ratio = made_good.iter().sum::<f64>() / made_good.len() as f64 / problem.start.speed.max(0.1);
-        let surface = problem.model.current.at_height(0.0).0;
+        let surface = problem.model.current.at(0.0, 0.0).0;
         let forecast_surface = [surface.x, surface.y];
         let speed = g[2].hypot(g[3]);
         let est = Estimate {

@@ -188,7 +188,7 @@ fn interpolate(s: &[f64], v: impl Fn(usize) -> f64, x: f64) -> f64 {
 impl Bridge<'_> {
     fn truth(&self, t: f64, rec: &StepRecord, positions: &[Vector3<f64>], s: &[f64]) -> Truth {
         let v = self.path.state(t + self.run_in);
-        let c = self.model.current.at_height(0.0).0;
+        let c = self.model.current.at(0.0, 0.0).0;
         Truth {
             t,
             position: [v.x, v.y],
@@ -234,7 +234,7 @@ impl Observer for Bridge<'_> {
         let v = self.path.state(rec.t);
         let est = self.controller.estimator().map(|e| *e.estimate());
         if let (Some(e), true) = (est, t >= 0.0) {
-            let c = self.model.current.at_height(0.0).0;
+            let c = self.model.current.at(0.0, 0.0).0;
             let dc = (e.current_m_s[0] - c.x).hypot(e.current_m_s[1] - c.y);
             self.largest[0] = self.largest[0].max(dc);
             self.largest[1] = self.largest[1].max((e.drag_scale - self.drag_scale).abs());
@@ -285,7 +285,7 @@ fn steady_truth(model: &CableModel, segments: usize, state: VesselState, arcs: &
         return Err(format!("the world's steady tow at the start: {}", f.reason));
     }
     let (depths, tension) = grab.0.ok_or("the world's steady tow gave no state")?;
-    let c = model.current.at_height(0.0).0;
+    let c = model.current.at(0.0, 0.0).0;
     Ok(Truth {
         t: 0.0,
         position: [state.x, state.y],
@@ -372,6 +372,9 @@ pub fn fly(
     stop: &(dyn Fn(f64) -> bool + Sync),
 ) -> Result<FlyOutcome, String> {
     let control = setup.control.as_ref().ok_or("the problem has no `control` object: nothing to fly closed loop")?;
+    if !setup.check_model.current.is_steady() {
+        return Err("the closed loop flies a steady current only: this scene's current changes in time (water.tide or water.current_table)".into());
+    }
     let problem = &setup.problem;
     let sample = &world.sample;
     let model = sample.world(&setup.check_model);

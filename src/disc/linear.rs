@@ -34,8 +34,14 @@ impl AnyDisc {
         let yd: Vec<f64> = y0.iter().zip(y1).map(|(a, b)| (b - a) / dt).collect();
         let mut residual = vec![0.0; n];
         let mut scratch = vec![0.0; n];
-        let at =
-            |cy: f64, cd: f64| EvalPoint { y_new: y1, y_mid: &ym, ydot_mid: &yd, top: bc, levels: Levels { cy, cd } };
+        let at = |cy: f64, cd: f64| EvalPoint {
+            y_new: y1,
+            y_mid: &ym,
+            ydot_mid: &yd,
+            top: bc,
+            levels: Levels { cy, cd },
+            time: bc.time - 0.5 * dt,
+        };
         let mut d_new = self.new_jacobian();
         self.assemble(model, &at(0.5, 1.0 / dt), &mut residual, Some(&mut d_new));
         // Rows imposed at n+1 (constraints, boundary values) appear at every level; remove them.

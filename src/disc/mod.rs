@@ -86,6 +86,8 @@ pub struct EvalPoint<'a> {
     pub top: Boundary,
     /// `dY/dy` and `dYdot/dy`.
     pub levels: Levels,
+    /// Time of the loads (`n + alpha_f`; a steady solve's own time), s: the current's clock.
+    pub time: f64,
 }
 
 /// Boundary values at `n + 1`: the tow point's motion and frame, and any torque on the tail.
@@ -101,12 +103,19 @@ pub struct Boundary {
     pub clamp: Option<Vector3<f64>>,
     /// Complete model with torsion: twisting moment applied at the tail, N m.
     pub tail_torque: f64,
+    /// Time at `n + 1`, s (the current's clock).
+    pub time: f64,
 }
 
 impl Boundary {
     /// Velocity and height only (the reduced model needs no more).
     pub fn new(velocity: Vector3<f64>, z: f64) -> Self {
-        Self { velocity, z, frame_ref: [1.0, 0.0, 0.0, 0.0], clamp: None, tail_torque: 0.0 }
+        Self { velocity, z, frame_ref: [1.0, 0.0, 0.0, 0.0], clamp: None, tail_torque: 0.0, time: 0.0 }
+    }
+
+    /// These values at time `t` s.
+    pub fn at_time(self, t: f64) -> Self {
+        Self { time: t, ..self }
     }
 
     /// The tangent a clamped tow point holds at heading `heading_deg`: aft of the heading,

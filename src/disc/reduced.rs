@@ -182,7 +182,7 @@ impl Discretisation {
     /// velocity (and height) at `n + 1`, per cell the unit-tangent constraint at `n + 1` and the
     /// box-averaged equations, and the tail's conditions.
     pub fn assemble(&self, model: &CableModel, at: &EvalPoint<'_>, res: &mut [f64], mut jac: Option<&mut BandMatrix>) {
-        let EvalPoint { y_new, y_mid, ydot_mid, top, levels: lv } = *at;
+        let EvalPoint { y_new, y_mid, ydot_mid, top, levels: lv, .. } = *at;
         let nv = self.nv;
         if let Some(j) = jac.as_deref_mut() {
             j.clear();
@@ -240,7 +240,7 @@ impl Discretisation {
                 let q = self.q(y_mid, nn);
                 let t = self.tension(y_mid, nn);
                 let z = self.z(y_mid, nn, model);
-                let (uc, duc) = model.current.at_height(z);
+                let (uc, duc) = model.current.at(at.time, z);
                 let rel = self.u(y_mid, nn) - uc;
                 let (drag, jd) = drogue_drag(drag_factor, &rel);
                 let acc = self.u(ydot_mid, nn);
@@ -294,7 +294,7 @@ impl Discretisation {
         // cell, the stretched tangent's rate averaged over its two nodes.
         let qm = (qa + qb) * 0.5;
         let um = (ua + ub) * 0.5;
-        let load = distributed_load(model, sec, &qm, &um, 0.5 * (ta + tb), 0.5 * (za + zb));
+        let load = distributed_load(model, sec, &qm, &um, 0.5 * (ta + tb), at.time, 0.5 * (za + zb));
         let acc = (uda + udb) * 0.5;
         let inert = inertia(sec, &qm, &acc);
         let mom = momentum(&((qb * tb - qa * ta) / h), &load, &inert);

@@ -175,26 +175,31 @@ pub struct FullJet {
     pub w_t: [f64; 3],
     /// Height.
     pub z: f64,
+    /// Time, s (the current's clock).
+    pub t: f64,
 }
 
-/// The distributed load `e D(u - u_c(z), q/|q|) - w0 z^` (weight scaled by `weight_scale`) for
+/// The distributed load `e D(u - u_c(t, z), q/|q|) - w0 z^` (weight scaled by `weight_scale`) for
 /// any scalar: its value and first derivatives from [`load_with_stretch`]'s exact Jacobian, so a
 /// dual number carries `dS/d(q, u, e, z)` (the drag law itself is written for `f64`).
 // Always inlined: with dual numbers each vector is a kilobyte, and a call copies them.
 #[inline(always)]
+// The load's arguments are the point's state, time and height: no struct would say more.
+#[allow(clippy::too_many_arguments)]
 pub fn load<S: Real>(
     model: &CableModel,
     sec: &SectionModel,
     q: V3<S>,
     u: V3<S>,
     e: S,
+    time: f64,
     z: S,
     weight_scale: f64,
 ) -> V3<S> {
     let qv = Vector3::from(q.val());
     let uv = Vector3::from(u.val());
     let ev = e.val();
-    let l = load_with_stretch(model, sec, &qv, &uv, ev, z.val(), weight_scale);
+    let l = load_with_stretch(model, sec, &qv, &uv, ev, time, z.val(), weight_scale);
     let dq = q.sub(V3::cst(q.val()));
     let du = u.sub(V3::cst(u.val()));
     let de = e - S::cst(ev);
@@ -251,7 +256,7 @@ pub fn point_residual(model: &super::CableModel, sec: &SectionModel, j: &FullJet
     // Momentum: (R F_b)' = R (F_b' + kappa x F_b).
     let fs = V3(j.f_s).add(kappa.cross(f));
     let flux = e1.mul(fs.at(0)).add(e2.mul(fs.at(1))).add(e3.mul(fs.at(2)));
-    let mom = momentum(flux, load(model, sec, e3, V3(j.u), e, j.z, 1.0), inertia(sec, e3, V3(j.u_t))).0;
+    let mom = momentum(flux, load(model, sec, e3, V3(j.u), e, j.t, j.z, 1.0), inertia(sec, e3, V3(j.u_t))).0;
     // Compatibility: u' = d(e e3)/dt.
     let edot = de_dt * j.f_t[2] + de_dmt * j.m_t[2];
     let e3dot = d_tangent(p, Quat(j.p_t));

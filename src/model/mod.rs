@@ -20,7 +20,7 @@ pub mod reduced;
 
 use std::sync::Arc;
 
-pub use current::CurrentProfile;
+pub use current::{Current, CurrentProfile, TidalConstituent};
 pub use drag::{AddedMass, AddedMassLaw, DragEval, DragLaw, HydroSection, IsotropicAddedMass, Morison};
 
 /// An effect a scene can ask for.
@@ -188,8 +188,8 @@ pub struct CableModel {
     pub sections: Vec<SectionModel>,
     /// Drag law for the cable.
     pub drag: Arc<dyn DragLaw>,
-    /// Current by depth.
-    pub current: CurrentProfile,
+    /// Current by depth and time.
+    pub current: Current,
     /// Tail termination.
     pub tail: TailModel,
     /// Depth of the tow point below the surface, m.
@@ -235,5 +235,16 @@ impl CableModel {
     /// Whether an effect is on.
     pub fn has(&self, effect: Effect) -> bool {
         self.effects.contains(&effect)
+    }
+
+    /// This model with its current's clock `dt` s on: its time 0 is this one's `dt` (a run that
+    /// starts `dt` s later).
+    pub fn later(&self, dt: f64) -> Self {
+        Self { current: self.current.shifted(dt), ..self.clone() }
+    }
+
+    /// This model in the current of time `t` held for ever (a steady tow at `t`).
+    pub fn frozen_at(&self, t: f64) -> Self {
+        Self { current: self.current.frozen_at(t), ..self.clone() }
     }
 }

@@ -31,18 +31,21 @@ pub struct LoadEval {
 
 /// The distributed load for a given stretch `e`, with `dS/de` in place of `dS/dT`; the weight is
 /// scaled by `weight_scale` (1, or less during a load continuation).
+// The load's arguments are the point's state, time and height: no struct would say more.
+#[allow(clippy::too_many_arguments)]
 pub fn load_with_stretch(
     model: &CableModel,
     sec: &SectionModel,
     q: &Vector3<f64>,
     u: &Vector3<f64>,
     e: f64,
+    time: f64,
     z: f64,
     weight_scale: f64,
 ) -> LoadEval {
     let qn = q.norm();
     let t = q / qn;
-    let (uc, duc) = model.current.at_height(z);
+    let (uc, duc) = model.current.at(time, z);
     let rel = u - uc;
     let drag = model.drag.eval(&sec.hydro, &rel, &t);
     let dt_dq = (Matrix3::identity() - t * t.transpose()) / qn;
@@ -55,17 +58,18 @@ pub fn load_with_stretch(
     }
 }
 
-/// Distributed load on a section at state `(q, u, T, z)`.
+/// Distributed load on a section at state `(q, u, T, z)` at time `time` (the current's clock).
 pub fn distributed_load(
     model: &CableModel,
     sec: &SectionModel,
     q: &Vector3<f64>,
     u: &Vector3<f64>,
     tension: f64,
+    time: f64,
     z: f64,
 ) -> LoadEval {
     let (e, de) = stretch(sec, tension);
-    let mut l = load_with_stretch(model, sec, q, u, e, z, 1.0);
+    let mut l = load_with_stretch(model, sec, q, u, e, time, z, 1.0);
     l.d_t *= de;
     l
 }
@@ -123,6 +127,8 @@ pub struct PointJet {
     pub tension_t: f64,
     /// Height (z up).
     pub z: f64,
+    /// Time, s (the current's clock).
+    pub t: f64,
 }
 
 /// Momentum balance, eqs (66)-(68): `(T q)_s + S - M a`, from the tension flux's derivative
@@ -158,7 +164,7 @@ pub fn compatibility(u_s: &Vector3<f64>, stretched_rate: &Vector3<f64>) -> Vecto
 /// [`momentum`], [`compatibility`], [`distributed_load`], [`inertia`] and
 /// [`stretched_tangent_rate`].
 pub fn point_residual(model: &CableModel, sec: &SectionModel, p: &PointJet) -> [f64; 6] {
-    let load = distributed_load(model, sec, &p.q, &p.u, p.tension, p.z);
+    let load = distributed_load(model, sec, &p.q, &p.u, p.tension, p.t, p.z);
     let inert = inertia(sec, &p.q, &p.u_t);
     let mom = momentum(&(p.q * p.tension_s + p.q_s * p.tension), &load, &inert);
     let comp = compatibility(&p.u_s, &stretched_tangent_rate(sec, &p.q, &p.q_t, p.tension, p.tension_t));

@@ -56,7 +56,8 @@ pub(super) fn sensitivities(
     for kk in 0..k_steps {
         let (y0, y1) = (&y[kk], &y[kk + 1]);
         let (psi, v) = (s[kk + 1][2], s[kk + 1][3]);
-        let bc = any.tow_boundary(model, y0, psi, v);
+        // The current's change with the step's length is left out (the rollout has it exactly).
+        let bc = any.tow_boundary(model, y0, psi, v).at_time((kk + 1) as f64 * dt);
         let step = any.box_step(model, y0, y1, dt, bc);
         let w = width(kk + 1);
         let mut rhs = vec![0.0; ny * ncol];

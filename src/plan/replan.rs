@@ -100,7 +100,15 @@ impl Remainder {
             (Some(least), Some(was)) => (was * (1.0 + problem.smoothing_budget) - t0) / least - 1.0,
             _ => problem.smoothing_budget,
         };
+        // The remainder's clock starts at its first knot.
+        let later = |m: &crate::model::CableModel| m.later(t0);
         let remainder = PlanProblem {
+            model: later(&problem.model),
+            scenarios: problem
+                .scenarios
+                .iter()
+                .map(|s| super::Scenario { model: later(&s.model), ..s.clone() })
+                .collect(),
             steps,
             time_s: [(problem.time_s[0] - t0).max(0.0), problem.time_s[1] - t0],
             start: vessel,
@@ -148,23 +156,24 @@ fn predict(problem: &PlanProblem, last: &Plan, now: &Measured, k: usize) -> Resu
     };
     let vessel = KnotPath::new(vec![from, Knot { t: t0, ..knot }]).state(t0);
     let (mut world, _) = World::from_state(problem, &problem.model, &now.cable)?;
-    let cable = step_to(&mut world, problem, &now.cable, &vessel, t0 - t_m, 1)?;
+    let cable = step_to(&mut world, problem, &now.cable, &vessel, t0, t0 - t_m, 1)?;
     Ok((VesselState { speed: knot.v, turn_rate_deg_s: knot.r.to_degrees(), ..vessel }, cable))
 }
 
-/// One step of `world` from `y` over `dt` to the tow point's state `to` (`step`: which, for the
-/// error).
+/// One step of `world` from `y` over `dt` to the tow point's state `to` at time `t` (`step`:
+/// which, for the error).
 fn step_to(
     world: &mut World<'_>,
     problem: &PlanProblem,
     y: &[f64],
     to: &VesselState,
+    t: f64,
     dt: f64,
     step: usize,
 ) -> Result<Vec<f64>, PlanError> {
     let n = y.len();
     let (mut y1, mut ydot, rate) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let bc = world.disc.tow_boundary(&problem.model, y, to.heading_deg.to_radians(), to.speed);
+    let bc = world.disc.tow_boundary(&problem.model, y, to.heading_deg.to_radians(), to.speed).at_time(t);
     world.stepper.step(y, &rate, dt, bc, &mut y1, &mut ydot).map_err(|e| PlanError::Rollout {
         step,
         residual: match e {
@@ -199,7 +208,7 @@ pub fn fly_to(problem: &PlanProblem, plan: &Plan, t: f64) -> Result<Measured, Pl
     for step in 1..=steps {
         let (from, to) = (start + (step - 1) as f64 * h, (start + step as f64 * h).min(t));
         if to > from {
-            y = step_to(&mut world, problem, &y, &path.state(to), to - from, step)?;
+            y = step_to(&mut world, problem, &y, &path.state(to), to, to - from, step)?;
         }
     }
     Ok(Measured { elapsed_s: t, vessel: path.state(t), cable: y })
@@ -214,6 +223,8 @@ pub struct CablePredictor {
     /// The model on the grid, for the depths and tensions read off a state.
     disc: crate::disc::AnyDisc,
     y: Vec<f64>,
+    /// The state's time on the model's clock, s.
+    t: f64,
 }
 
 impl CablePredictor {
@@ -223,13 +234,14 @@ impl CablePredictor {
         let problem = PlanProblem { restart: None, ..problem.clone() };
         let tow = super::track::vel(heading_deg.to_radians(), speed);
         let (world, _) = World::new(&problem, &problem.model, tow)?;
-        Ok(Self { disc: world.disc, y: world.y0, problem })
+        Ok(Self { disc: world.disc, y: world.y0, problem, t: 0.0 })
     }
 
     /// One box step of `dt` s to the tow point's state `to`.
     pub fn step(&mut self, to: &VesselState, dt: f64) -> Result<(), PlanError> {
         let (mut world, _) = World::from_state(&self.problem, &self.problem.model, &self.y)?;
-        self.y = step_to(&mut world, &self.problem, &self.y, to, dt, 1)?;
+        self.y = step_to(&mut world, &self.problem, &self.y, to, self.t + dt, dt, 1)?;
+        self.t += dt;
         Ok(())
     }
 

@@ -62,7 +62,7 @@ fn roll(
     let mut rate = vec![0.0; ny];
     let (mut y1, mut ydot) = (vec![0.0; ny], vec![0.0; ny]);
     for kk in 0..s.len() - 1 {
-        let bc = disc.tow_boundary(model, &y[kk], s[kk + 1][2], s[kk + 1][3]);
+        let bc = disc.tow_boundary(model, &y[kk], s[kk + 1][2], s[kk + 1][3]).at_time((kk + 1) as f64 * dt);
         let mut last = f64::INFINITY;
         let mut converged = false;
         for start in [guess.map(|g| &g[kk + 1]), Some(&y[kk])].into_iter().flatten() {

@@ -141,6 +141,7 @@ impl Scene {
             effects: Vec::new(),
             solver: SolverSpec::default(),
             twist_measure: None,
+            start_utc: None,
         }
     }
 

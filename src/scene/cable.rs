@@ -102,26 +102,6 @@ impl Scene {
         })
     }
 
-    /// The current profile's points: (depth, velocity east and north).
-    pub(super) fn current_points(&self) -> Result<Vec<(f64, [f64; 2])>, SceneError> {
-        let water = &self.water;
-        let mut last_depth = f64::NEG_INFINITY;
-        let mut points = Vec::new();
-        for (k, c) in water.current.iter().enumerate() {
-            let p = format!("water.current[{k}].depth_m");
-            non_negative(&p, c.depth_m)?;
-            if c.depth_m <= last_depth {
-                return Err(invalid(p, "depths must increase strictly down the profile"));
-            }
-            for (j, v) in c.velocity_m_s.iter().enumerate() {
-                finite(&format!("water.current[{k}].velocity_m_s[{j}]"), *v)?;
-            }
-            last_depth = c.depth_m;
-            points.push((c.depth_m, c.velocity_m_s));
-        }
-        Ok(points)
-    }
-
     /// The tow point's end condition.
     pub(super) fn tow_end(&self, bending_on: bool) -> Result<TowEnd, SceneError> {
         let tp = &self.tow_point;

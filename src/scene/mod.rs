@@ -8,6 +8,7 @@ mod build;
 mod cable;
 mod checks;
 pub mod control;
+pub mod current;
 mod grid;
 mod motion;
 pub mod problem;
@@ -31,7 +32,7 @@ pub use types::{
     TurnSpec, WaterSpec,
 };
 
-use crate::model::{CableModel, CurrentProfile, Effect, Morison};
+use crate::model::{CableModel, Effect, Morison};
 use crate::motion::TowMotion;
 use crate::settings::SimSettings;
 
@@ -142,7 +143,7 @@ impl Scene {
         let twist_measure = self.twist_measure.unwrap_or_default();
         let sections = self.sections(&effects)?;
         let tail = self.tail()?;
-        let points = self.current_points()?;
+        let current = self.current(self.start_utc(o.start_utc)?)?;
         let tp = &self.tow_point;
         non_negative("tow_point.depth_m", tp.depth_m)?;
         let motion = match &o.maneuver {
@@ -155,7 +156,7 @@ impl Scene {
         let model = CableModel {
             sections,
             drag: Arc::new(Morison),
-            current: CurrentProfile::new(points),
+            current,
             tail,
             tow_depth: tp.depth_m,
             density: water.density_kg_m3,
@@ -187,6 +188,8 @@ pub struct Overrides {
     /// The tow point's motion and the run's length (in place of `tow_point` and
     /// `discretisation.duration_s`; shapes then every twentieth of it, as by default).
     pub maneuver: Option<Maneuver>,
+    /// When the run starts, UTC (in place of `start_utc`): the current's clock.
+    pub start_utc: Option<time::OffsetDateTime>,
 }
 
 /// How a run built with [`Overrides`] steps in time.

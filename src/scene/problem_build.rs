@@ -58,6 +58,10 @@ impl ProblemSpec {
         s.discretisation.duration_s = plan.duration();
         s.discretisation.output_interval_s = Some((plan.duration() / 20.0).max(dt));
         s.tow_point.start = None;
+        // The replay starts when the maneuver does: the current's clock.
+        if let Some(t) = self.origin.as_ref().and_then(|o| o.time_utc.clone()) {
+            s.start_utc = Some(t);
+        }
         s.tow_point.legs = Vec::new();
         s.tow_point.series = None;
         s.tow_point.knots = Some(
@@ -96,14 +100,21 @@ impl ProblemSpec {
     /// the problem file), the planning, check and scenario models built from the scene.
     pub fn build(&self, scene: &Scene) -> Result<PlanSetup, SceneError> {
         self.validate_settings()?;
+        let origin = match &self.origin {
+            None => None,
+            Some(o) => {
+                let mut origin = o.build().map_err(|(field, reason)| invalid(format!("origin.{field}"), reason))?;
+                // Without its own time the maneuver starts when the scene's run does.
+                if let (None, Some(start)) = (&o.time_utc, scene.start_utc(None).ok().flatten()) {
+                    origin.start = start;
+                }
+                Some(origin)
+            }
+        };
         let planning = self.planning_overrides(scene);
         let setup = scene.build_with(&planning).map_err(|e| self.planning_error(e))?;
         let scenarios = self.worlds(self.planning.scenarios.listed(), &setup.model)?;
         let (objective, turn_accel_weight, smoothing_budget) = self.objective()?;
-        let origin = match &self.origin {
-            None => None,
-            Some(o) => Some(o.build().map_err(|(field, reason)| invalid(format!("origin.{field}"), reason))?),
-        };
         self.validate_goal_and_limits()?;
         let bands = self.bands(&setup.model)?;
         let start = setup.motion.state(0.0);
@@ -188,6 +199,12 @@ impl ProblemSpec {
             Some(range) => range,
         };
         let Some(spec) = &self.control else { return Ok(None) };
+        if !problem.model.current.is_steady() {
+            return Err(invalid(
+                "control",
+                "the closed loop flies a steady current only: this scene's current changes in time (water.tide or water.current_table)",
+            ));
+        }
         let grid = Grid::new(&problem.model, problem.segments);
         let [first, last] = problem.bands.depth_nodes;
         let cx = super::control::ControlContext { section_m: [grid.s[first], grid.s[last]], line_speed_m_s };
@@ -210,7 +227,13 @@ impl ProblemSpec {
                 Some(scene.effects.iter().copied().filter(|e| !complete_only.contains(e)).collect())
             }
         };
-        Overrides { segments: Some(self.planning.segments), effects, ..Default::default() }
+        Overrides { segments: Some(self.planning.segments), effects, start_utc: self.start_utc(), ..Default::default() }
+    }
+
+    /// The maneuver's start in UTC, when `origin.time_utc` gives it (validated in `build`).
+    fn start_utc(&self) -> Option<time::OffsetDateTime> {
+        let text = self.origin.as_ref()?.time_utc.as_ref()?;
+        super::current::utc("origin.time_utc", text).ok()
     }
 
     /// The check grid and the check's effects.
@@ -218,6 +241,7 @@ impl ProblemSpec {
         Overrides {
             segments: Some(self.check_segments()),
             effects: self.verification.effects.clone(),
+            start_utc: self.start_utc(),
             ..Default::default()
         }
     }

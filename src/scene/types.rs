@@ -35,6 +35,10 @@ pub struct Scene {
     /// Twist measure of the torsion laws: `"geometric"` (default) or `"report"` (psi' alone).
     #[serde(default)]
     pub twist_measure: Option<crate::model::TwistMeasure>,
+    /// When the run starts (its time 0), RFC 3339, e.g. `"2026-06-01T06:00:00Z"`: needed by a
+    /// tide and by a current table with times in UTC (a problem's `origin.time_utc` replaces it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_utc: Option<String>,
 }
 
 /// The cable as ordered sections.
@@ -121,9 +125,15 @@ pub struct WaterSpec {
     /// Gravity, m/s^2 (default 9.81).
     #[serde(default = "gravity")]
     pub gravity_m_s2: f64,
-    /// Current profile by depth (default: none).
+    /// Current profile by depth, steady (default: none).
     #[serde(default)]
     pub current: Vec<CurrentPoint>,
+    /// Or: profiles at times, linear in time between rows and held beyond the first and last.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub current_table: Vec<super::current::CurrentTableRow>,
+    /// A tidal stream of harmonic constituents, added at every depth.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tide: Option<super::current::TideSpec>,
 }
 
 fn sea_density() -> f64 {
@@ -135,7 +145,13 @@ fn gravity() -> f64 {
 
 impl Default for WaterSpec {
     fn default() -> Self {
-        Self { density_kg_m3: sea_density(), gravity_m_s2: gravity(), current: Vec::new() }
+        Self {
+            density_kg_m3: sea_density(),
+            gravity_m_s2: gravity(),
+            current: Vec::new(),
+            current_table: Vec::new(),
+            tide: None,
+        }
     }
 }
 

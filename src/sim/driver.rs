@@ -339,7 +339,14 @@ impl Run<'_> {
             h = h.min(t_target - t);
             let (pos, vel) = tow_point(motion, model, t + h);
             let clamp = Boundary::clamped_tangent(model, motion.state(t + h).heading_deg);
-            let top = Boundary { velocity: vel, z: pos.z, frame_ref: disc.top_frame(&self.y), clamp, tail_torque: 0.0 };
+            let top = Boundary {
+                velocity: vel,
+                z: pos.z,
+                frame_ref: disc.top_frame(&self.y),
+                clamp,
+                tail_torque: 0.0,
+                time: t + h,
+            };
             self.stepper.careful = cuts > 0;
             let last = self.last_step.as_ref().map(|(h_last, before)| (*h_last, before.as_slice()));
             let rates = self.stepper.ga.start_rates(&self.ydot, last, h, &mut self.ydot_shifted);

@@ -1,5 +1,7 @@
 //! The steady straight tow: a march from the tail gives a close guess, Newton on the steady
-//! residual (the time stepper's residual with zero rates) makes it exact.
+//! residual (the time stepper's residual with zero rates) makes it exact. It is the tow in the
+//! current of the model's time 0; a steady tow at another time is solved in the model with its
+//! current frozen there ([`crate::model::Current::frozen_at`]).
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -79,7 +81,7 @@ fn march_once(model: &CableModel, grid: &Grid, u: Vector3<f64>, z: &[f64], nv: u
     let (mut q_b, mut t_b, free) = match model.tail {
         TailModel::Drogue { drag_area, weight, .. } => {
             let drag_factor = model.drogue_drag_factor(drag_area);
-            let (uc, _) = model.current.at_height(z[nn]);
+            let (uc, _) = model.current.at(0.0, z[nn]);
             let (drag, _) = drogue_drag(drag_factor, &(u - uc));
             let f = drag - Vector3::new(0.0, 0.0, weight);
             if f.norm() > 0.0 {
@@ -92,14 +94,14 @@ fn march_once(model: &CableModel, grid: &Grid, u: Vector3<f64>, z: &[f64], nv: u
             // Tail direction: where the load on the last element is parallel to it (the discrete
             // free-end condition), found by bisection in the plane of the flow and the vertical.
             let sec = &model.sections[grid.cell_section[nn - 1]];
-            let (uc, _) = model.current.at_height(z[nn]);
+            let (uc, _) = model.current.at(0.0, z[nn]);
             let rel = u - uc;
             let back = if rel.norm() > 0.0 { -rel / rel.norm() } else { Vector3::zeros() };
             let q_at = |b: f64| (back * b.cos() + down * b.sin()).normalize();
             let normal_load = |b: f64| {
                 let q = q_at(b);
                 let n = back * (-b.sin()) + down * b.cos();
-                distributed_load(model, sec, &q, &u, 0.0, z[nn]).force.dot(&n)
+                distributed_load(model, sec, &q, &u, 0.0, 0.0, z[nn]).force.dot(&n)
             };
             let q = if rel.norm() == 0.0 {
                 down
@@ -128,7 +130,7 @@ fn march_once(model: &CableModel, grid: &Grid, u: Vector3<f64>, z: &[f64], nv: u
         let zm = 0.5 * (z[i] + z[i + 1]);
         // Newton on G(F_a) = F_a - F_b - h S(q_bar, T_bar), F_a = T_a q_a: the load is stiff
         // relative to a small tension near the tail, so a fixed point would not converge.
-        let mut f_a = f_b + distributed_load(model, sec, &q_b, &u, t_b, zm).force * h;
+        let mut f_a = f_b + distributed_load(model, sec, &q_b, &u, t_b, 0.0, zm).force * h;
         if tail_cell && f_a.norm() == 0.0 {
             f_a = q_b * 1e-9;
         }
@@ -136,7 +138,7 @@ fn march_once(model: &CableModel, grid: &Grid, u: Vector3<f64>, z: &[f64], nv: u
             let t_a = f_a.norm();
             let q_a = if t_a > 0.0 { f_a / t_a } else { q_b };
             let (qm, wq) = if tail_cell { (q_a, 1.0) } else { ((q_a + q_b) * 0.5, 0.5) };
-            let load = distributed_load(model, sec, &qm, &u, 0.5 * (t_a + t_b), zm);
+            let load = distributed_load(model, sec, &qm, &u, 0.5 * (t_a + t_b), 0.0, zm);
             let g = f_a - f_b - load.force * h;
             let dq_df = if t_a > 0.0 { (Matrix3::identity() - q_a * q_a.transpose()) / t_a } else { Matrix3::zeros() };
             let dg = Matrix3::identity() - (load.d_q * dq_df * wq + load.d_t * q_a.transpose() * 0.5) * h;
@@ -231,8 +233,8 @@ fn idle_drogue(model: &CableModel, tow_velocity: Vector3<f64>) -> bool {
     match model.tail {
         TailModel::Drogue { weight, .. } => {
             let deepest = -model.tow_depth - model.length();
-            let (uc, _) = model.current.at_height(deepest);
-            let (uc0, _) = model.current.at_height(-model.tow_depth);
+            let (uc, _) = model.current.at(0.0, deepest);
+            let (uc0, _) = model.current.at(0.0, -model.tow_depth);
             weight == 0.0 && (tow_velocity - uc).norm() == 0.0 && (tow_velocity - uc0).norm() == 0.0
         }
         TailModel::Free => false,
@@ -293,6 +295,7 @@ fn steady_full(
         frame_ref: disc.quaternion(y, 0),
         clamp,
         tail_torque,
+        time: 0.0,
     };
     let top = top_for(&y);
     let first = solve_exactly(stepper, &mut y, top);

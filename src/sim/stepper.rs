@@ -199,6 +199,7 @@ impl<'a> Stepper<'a> {
         &mut self,
         y: &mut [f64],
         top: Boundary,
+        time: f64,
         reuse: bool,
         mut levels: impl FnMut(&[f64], &mut [f64], &mut [f64]) -> Levels,
     ) -> Result<usize, NewtonError> {
@@ -215,7 +216,7 @@ impl<'a> Stepper<'a> {
             let lv = levels(y, &mut self.y_mid, &mut self.ydot_mid);
             let factor = refresh || self.factored != Some(lv);
             let jac = if factor { Some(&mut self.jac) } else { None };
-            let at = EvalPoint { y_new: y, y_mid: &self.y_mid, ydot_mid: &self.ydot_mid, top, levels: lv };
+            let at = EvalPoint { y_new: y, y_mid: &self.y_mid, ydot_mid: &self.ydot_mid, top, levels: lv, time };
             self.disc.assemble(self.model, &at, &mut self.res, jac);
             if let Some(r) = self.res.iter().position(|v| !v.is_finite()) {
                 self.factored = None;
@@ -271,7 +272,8 @@ impl<'a> Stepper<'a> {
                         y[j] = self.y_trial[j] + lambda * self.res[j];
                     }
                     let lv = levels(y, &mut self.y_mid, &mut self.ydot_mid);
-                    let at = EvalPoint { y_new: y, y_mid: &self.y_mid, ydot_mid: &self.ydot_mid, top, levels: lv };
+                    let at =
+                        EvalPoint { y_new: y, y_mid: &self.y_mid, ydot_mid: &self.ydot_mid, top, levels: lv, time };
                     self.disc.assemble(self.model, &at, &mut self.res_trial, None);
                     let merit: f64 = self.res_trial.iter().zip(&self.row_scale).map(|(v, r)| (v * r) * (v * r)).sum();
                     if merit.is_finite() && merit < (1.0 - 1e-4 * lambda) * merit0 {
@@ -310,7 +312,7 @@ impl<'a> Stepper<'a> {
     /// Solves the steady residual (`Ydot = 0`) from the guess in `y`.
     pub fn solve_steady(&mut self, y: &mut [f64], top: Boundary) -> Result<usize, NewtonError> {
         self.factored = None;
-        self.newton(y, top, false, |y, ym, yd| {
+        self.newton(y, top, top.time, false, |y, ym, yd| {
             ym.copy_from_slice(y);
             yd.iter_mut().for_each(|v| *v = 0.0);
             Levels { cy: 1.0, cd: 0.0 }
@@ -318,7 +320,7 @@ impl<'a> Stepper<'a> {
     }
 
     /// One step of length `dt` from `(y_n, ydot_n)`; writes `(y, ydot)` at `n + 1`.
-    /// `top` holds the tow point's velocity and height at `t_{n+1}`.
+    /// `top` holds the tow point's velocity and height at `t_{n+1}`, and that time.
     pub fn step(
         &mut self,
         y_n: &[f64],
@@ -335,7 +337,9 @@ impl<'a> Stepper<'a> {
         let c1 = 1.0 / (gamma * dt);
         let c2 = (1.0 - gamma) / gamma;
         let reuse = self.reuse_jacobian && !self.careful;
-        let iters = self.newton(y, top, reuse, |y, ym, yd| {
+        // The loads act at n + alpha_f, where the scheme's states are.
+        let time = top.time - (1.0 - alpha_f) * dt;
+        let iters = self.newton(y, top, time, reuse, |y, ym, yd| {
             for j in 0..y.len() {
                 let ydot_new = (y[j] - y_n[j]) * c1 - c2 * ydot_n[j];
                 ym[j] = y_n[j] + alpha_f * (y[j] - y_n[j]);

@@ -68,6 +68,7 @@ pub fn reference_tow(speed: f64, segments: usize, effects: &[&str]) -> Scene {
         effects: effects.iter().map(|s| towcable::model::Effect::from_name(s).expect("a known effect")).collect(),
         solver: SolverSpec::default(),
         twist_measure: None,
+        start_utc: None,
     }
 }
 

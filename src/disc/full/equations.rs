@@ -18,7 +18,7 @@ impl FullDiscretisation {
     // Kept out of line: inlined into the group dispatch it crowds out the inlining of its own
     // vector arithmetic (measured: 2.5 % more instructions on stop-full.json).
     #[inline(never)]
-    fn cell<S: Real>(&self, model: &CableModel, i: usize, y: &[S], yd: &[S], out: &mut [S]) {
+    fn cell<S: Real>(&self, model: &CableModel, i: usize, y: &[S], yd: &[S], time: f64, out: &mut [S]) {
         let l = &self.lay;
         let sec = &model.sections[self.grid.cell_section[i]];
         let h = self.grid.s[i + 1] - self.grid.s[i];
@@ -44,7 +44,7 @@ impl FullDiscretisation {
         let zm = (a.z + b.z) * half;
         // Momentum (50)-(52): the model's terms, the internal force's flux differenced across
         // the cell, load and inertia at its centre.
-        let load = full::load(model, sec, qm, um, e, zm, self.gravity_scale);
+        let load = full::load(model, sec, qm, um, e, time, zm, self.gravity_scale);
         let acc = da.u.add(db.u).mul(half);
         let mom = full::momentum(fb.sub(fa).scale(inv_h), load, full::inertia(sec, qm, acc));
         // Compatibility (60)-(62): u' = d(e e3)/dt, the rates averaged over the cell.
@@ -83,7 +83,7 @@ impl FullDiscretisation {
     /// Node `j`'s equations on its window `[cell j-1 | node j | cell j]` (with the tow-point
     /// unknowns ahead of node 0).
     fn node_eqs<S: Real>(&self, model: &CableModel, j: usize, w: Window<'_, S>, bc: &Boundary, out: &mut [S]) {
-        let Window { new: yn, mid: ym, rate: yd } = w;
+        let Window { new: yn, mid: ym, rate: yd, .. } = w;
         let l = &self.lay;
         let n_cells = self.grid.cells();
         let at = if j == 0 { l.nx } else { l.ncv };
@@ -172,7 +172,7 @@ impl FullDiscretisation {
     }
 
     fn bottom_eqs<S: Real>(&self, model: &CableModel, w: Window<'_, S>, out: &mut [S]) {
-        let Window { new: yn, mid: ym, rate: yd } = w;
+        let Window { new: yn, mid: ym, rate: yd, time } = w;
         match model.tail {
             TailModel::Free => {
                 let n = self.node(yn, model);
@@ -182,7 +182,7 @@ impl FullDiscretisation {
                 let drag_factor = model.drogue_drag_factor(drag_area);
                 let (m, d) = (self.node(ym, model), self.node(yd, model));
                 let force = m.p.rotate(m.f);
-                let (uc, duc) = model.current.at_height(m.z.val());
+                let (uc, duc) = model.current.at(time, m.z.val());
                 let rel = Vector3::from(m.u.val()) - uc;
                 let (drag, jd) = drogue_drag(drag_factor, &rel);
                 let du = m.u.sub(V3::cst(m.u.val()));
@@ -225,7 +225,7 @@ impl FullDiscretisation {
         bc: &Boundary,
         out: &mut [S],
     ) -> usize {
-        let Window { new: yn, mid: ym, rate: yd } = w;
+        let Window { new: yn, mid: ym, rate: yd, time } = w;
         let l = &self.lay;
         match group {
             Group::Top => {
@@ -237,7 +237,7 @@ impl FullDiscretisation {
                 l.nne
             }
             Group::Cell(i) => {
-                self.cell(model, i, ym, yd, &mut out[..l.nce]);
+                self.cell(model, i, ym, yd, time, &mut out[..l.nce]);
                 l.nce
             }
             Group::Bottom => {
@@ -257,7 +257,7 @@ impl FullDiscretisation {
                     self.eval_group(
                         model,
                         g,
-                        Window { new: &y_new[lo..hi], mid: &y_mid[lo..hi], rate: &ydot_mid[lo..hi] },
+                        Window { new: &y_new[lo..hi], mid: &y_mid[lo..hi], rate: &ydot_mid[lo..hi], time: at.time },
                         &top,
                         &mut res[row..],
                     );
@@ -297,8 +297,13 @@ impl FullDiscretisation {
                 }
             }
             let [yn, ym, yd] = &bufs;
-            let rows =
-                self.eval_group(model, g, Window { new: &yn[..w], mid: &ym[..w], rate: &yd[..w] }, top, &mut out);
+            let rows = self.eval_group(
+                model,
+                g,
+                Window { new: &yn[..w], mid: &ym[..w], rate: &yd[..w], time: at.time },
+                top,
+                &mut out,
+            );
             for (r, o) in out[..rows].iter().enumerate() {
                 res[row + r] = o.v;
                 for k in 0..w {
@@ -318,6 +323,8 @@ struct Window<'a, S> {
     new: &'a [S],
     mid: &'a [S],
     rate: &'a [S],
+    /// Time of the loads (the mid level's), s.
+    time: f64,
 }
 
 #[derive(Clone, Copy, Debug)]

@@ -160,8 +160,18 @@ impl<'a> Planner<'a> {
         let psi0 = start.heading_deg.to_radians();
         let (mut nominal, kind_scale) = World::new(problem, model, vel(psi0, start.speed))?;
         let goal_speed = problem.goal.speed_m_s.max(problem.limits.speed_m_s[0]);
-        let y_end = sim::steady(&mut nominal.stepper, vel(problem.goal.heading_rad(), goal_speed))
-            .map_err(|e| PlanError::SteadyTow { which: "at the goal's speed", reason: format!("{e}") })?;
+        let goal_tow = vel(problem.goal.heading_rad(), goal_speed);
+        let y_end = if model.current.is_steady() {
+            sim::steady(&mut nominal.stepper, goal_tow)
+        } else {
+            // The goal's steady tow is in the current of the naive turn's end: the maneuver's
+            // end is a decision, and over a turn a tide moves little.
+            let at_end = model.frozen_at(guess::naive_time(problem));
+            let mut stepper = crate::sim::Stepper::new(&at_end, nominal.disc.clone(), 1.0, 1e-11, 25);
+            stepper.scale = nominal.stepper.scale.clone();
+            sim::steady(&mut stepper, goal_tow)
+        }
+        .map_err(|e| PlanError::SteadyTow { which: "at the goal's speed", reason: format!("{e}") })?;
         let mut scenarios = Vec::with_capacity(problem.scenarios.len());
         for sc in &problem.scenarios {
             scenarios.push(World::new(problem, &sc.model, vel(psi0, start.speed))?.0);
@@ -371,7 +381,7 @@ mod tests {
     fn scenario_sensitivities_match_finite_differences_of_rollouts() {
         let mut p = crate::reference::small_line_turn(8, 12);
         let mut model = p.model.clone();
-        model.current = crate::model::CurrentProfile::new(vec![(0.0, [0.2, -0.1])]);
+        model.current = crate::model::CurrentProfile::new(vec![(0.0, [0.2, -0.1])]).into();
         for s in &mut model.sections {
             s.weight *= 0.9;
         }
