@@ -27,7 +27,8 @@ def run_all(binary, out):
         name, path = f[:-5], os.path.join(ROOT, "problems", f)
         if name in skip:
             continue
-        kind = ["plan"] if "goal" in json.load(open(path)) else ["simulate", "steady"]
+        doc = json.load(open(path))
+        kind = ["survey"] if "lines" in doc else ["plan"] if "goal" in doc else ["simulate", "steady"]
         for k in kind:
             d = os.path.join(out, f"{name}-{k}")
             r = subprocess.run([binary, "-q", k, path, "--out", d], capture_output=True, text=True)

@@ -82,7 +82,8 @@
 //! constraint rows, the cost in its phase, the trust region, the Clarabel subproblem, and the
 //! loop with its rounds and check), [`control`] (the closed loop: measurements, the filter over
 //! the planner's model, the controller that re-plans, and the loop that flies it against a
-//! simulated truth), [`ensemble`] and [`study`] (many runs, in parallel). The
+//! simulated truth), [`survey`] (every line change of a survey in the tide of its hour, and
+//! the route for the bridge), [`ensemble`] and [`study`] (many runs, in parallel). The
 //! spec layer [`scene`] holds the files' serde types, their schema and their validation, and
 //! turns a file into typed core values once ([`Scene::build`] gives a [`Setup`]; a problem file
 //! gives a [`plan::PlanSetup`]); it imports no solver, and [`run`] puts the simulator behind a
@@ -180,6 +181,19 @@
 //! # Ok::<(), towcable::SceneError>(())
 //! ```
 //!
+//! **Plan a whole survey** ([`scene::survey::SurveySpec`] reads a survey file into a
+//! [`survey::Survey`]; [`survey::plan_survey`] plans every line change in the current of its
+//! hour; [`survey::write_survey`] writes the route as RTZ, GPX, GeoJSON and helm.csv). Each turn
+//! is a plan of seconds, so this example is compiled, not run (tests/survey.rs runs one):
+//!
+//! ```no_run
+//! use towcable::scene::survey::SurveySpec;
+//! let survey = SurveySpec::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/survey-12.json"))?;
+//! let planned = towcable::survey::plan_survey(&survey, &survey.given_order(), &mut (), &|| false).expect("the lines' steady tows");
+//! println!("{:.2} h, every turn verified: {}", planned.total_s() / 3600.0, planned.verified());
+//! # Ok::<(), towcable::SceneError>(())
+//! ```
+//!
 //! **Study what accuracy costs** ([`study::accuracy::run_accuracy`]) and when the reduced model
 //! is good enough ([`study::reduced::run_reduced`], [`study::sweep::run_sweep`]), over effect
 //! sets named as on the command line:
@@ -225,6 +239,7 @@ pub mod settings;
 pub mod shard;
 pub mod sim;
 pub mod study;
+pub mod survey;
 pub mod uncertainty;
 
 pub use scene::{Scene, SceneError, Setup};

@@ -13,9 +13,11 @@ fn root() -> &'static Path {
 
 #[test]
 fn the_shipped_schemas_are_the_generated_ones() {
-    for (name, generated) in
-        [("scene", towcable::scene::scene_schema()), ("problem", towcable::scene::problem_schema())]
-    {
+    for (name, generated) in [
+        ("scene", towcable::scene::scene_schema()),
+        ("problem", towcable::scene::problem_schema()),
+        ("survey", towcable::scene::survey_schema()),
+    ] {
         let shipped = read(&root().join(format!("docs/schema/{name}.schema.json")));
         assert!(
             shipped == generated,
@@ -29,11 +31,18 @@ fn the_shipped_schemas_are_the_generated_ones() {
 fn shipped_files_validate_and_a_misspelt_field_does_not() {
     let scene = jsonschema::validator_for(&towcable::scene::scene_schema()).unwrap();
     let problem = jsonschema::validator_for(&towcable::scene::problem_schema()).unwrap();
+    let survey = jsonschema::validator_for(&towcable::scene::survey_schema()).unwrap();
     let mut checked = 0;
     for entry in std::fs::read_dir(root().join("problems")).unwrap() {
         let path = entry.unwrap().path();
         let v = read(&path);
-        let (validator, kind) = if v.get("goal").is_some() { (&problem, "problem") } else { (&scene, "scene") };
+        let (validator, kind) = if v.get("lines").is_some() {
+            (&survey, "survey")
+        } else if v.get("goal").is_some() {
+            (&problem, "problem")
+        } else {
+            (&scene, "scene")
+        };
         let errors: Vec<String> = validator.iter_errors(&v).map(|e| format!("{} at {}", e, e.instance_path)).collect();
         assert!(errors.is_empty(), "{} against the {kind} schema: {errors:?}", path.display());
         assert!(

@@ -229,6 +229,29 @@ fn fly(
     out.map(|v| v.to_string()).map_err(PyValueError::new_err)
 }
 
+/// A survey (as `towcable survey`): every line change planned in the current of its hour and
+/// checked; survey.json's content, the route's waypoints and the helm's columns; with `out_dir`
+/// every file `towcable survey` writes, written there too.
+#[pyfunction]
+#[pyo3(signature = (survey_json, base_dir, out_dir))]
+fn survey(py: Python<'_>, survey_json: &str, base_dir: &str, out_dir: Option<String>) -> PyResult<String> {
+    use towcable::survey::{plan_survey, route::Route, survey_json as summary, write_survey, Order};
+    let s = towcable::scene::survey::SurveySpec::from_json(survey_json, Path::new(base_dir)).map_err(scene_error)?;
+    if s.order == Order::Best {
+        return Err(PyValueError::new_err("field `order`: \"best\" is not built yet; use \"given\""));
+    }
+    let out = py.allow_threads(move || -> Result<Value, String> {
+        let o = plan_survey(&s, &s.given_order(), &mut (), &|| false)?;
+        if let Some(dir) = out_dir {
+            let dir = Path::new(&dir);
+            std::fs::create_dir_all(dir).and_then(|_| write_survey(dir, &s, &o)).map_err(|e| format!("writing {}: {e}", dir.display()))?;
+        }
+        let route = Route::of(&s, &o);
+        Ok(json!({"summary": summary(&s, &o), "waypoints": route.waypoints, "helm": columns(&route.helm)}))
+    });
+    out.map(|v| v.to_string()).map_err(PyValueError::new_err)
+}
+
 /// A closed-loop ensemble (as `towcable ensemble --closed-loop`): this shard's runs.
 #[pyfunction]
 #[pyo3(signature = (problem_json, base_dir, plan_json, runs, seed, shard_index, shard_count))]
@@ -276,5 +299,6 @@ fn _towcable(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(ensemble, m)?)?;
     m.add_function(wrap_pyfunction!(fly, m)?)?;
     m.add_function(wrap_pyfunction!(ensemble_closed_loop, m)?)?;
+    m.add_function(wrap_pyfunction!(survey, m)?)?;
     Ok(())
 }

@@ -147,3 +147,28 @@ def test_dask_runs_the_shards_of_a_closed_loop_ensemble():
     assert [r["run"] for r in merged.runs] == [0, 1]
     assert [r["passed"] for r in merged.runs] == [r["passed"] for r in whole.runs]
     assert [r["deepest_m"] for r in merged.runs] == [r["deepest_m"] for r in whole.runs]
+
+
+def test_survey_equals_the_command_line():
+    """A three-line survey from a dict: every turn verified, the same survey.json as the CLI's."""
+    spec = {
+        "name": "three lines",
+        "problem": os.path.join(ROOT, "problems", "line-turn.json"),
+        "start_utc": "2026-06-01T06:00:00Z",
+        "lines": {"pattern": {"start": {"lat_deg": 57.5, "lon_deg": 1.25}, "heading_deg": 0,
+                              "length_m": 1500, "spacing_m": 500, "count": 3, "side": "starboard"}},
+        "run_in_m": 300, "run_out_m": 200, "cross_track_m": 10,
+    }
+    with tempfile.TemporaryDirectory() as d:
+        res = towcable.survey(spec, out=os.path.join(d, "py"))
+        assert res.verified and len(res.turns) == 2
+        assert res.helm["t_s"][0] == 0.0 and res.waypoints[-1]["name"] == "L3 end"
+        assert os.path.exists(os.path.join(d, "py", "route.rtz"))
+        path = os.path.join(d, "survey.json")
+        with open(path, "w", encoding="utf-8") as f:
+            json.dump(spec, f)
+        subprocess.run([cli(), "-q", "survey", path, "--out", os.path.join(d, "cli")], check=True)
+        with open(os.path.join(d, "cli", "survey.json"), encoding="utf-8") as f:
+            assert json.load(f) == res.summary
+    with pytest.raises(towcable.SceneError, match="run_in_m"):
+        towcable.survey({**spec, "run_in_m": -1})

@@ -25,12 +25,14 @@ __all__ = [
     "PlanResult",
     "EnsembleResult",
     "FlyResult",
+    "SurveyResult",
     "steady",
     "simulate",
     "plan",
     "ensemble",
     "merge",
     "fly",
+    "survey",
 ]
 
 
@@ -225,3 +227,31 @@ def fly(problem, plan, world=None, seed=1):
     text, base, _ = _document(problem)
     w = None if world is None else int(world)
     return FlyResult(json.loads(_towcable.fly(text, base, _plan_text(plan), w, int(seed))))
+
+
+class SurveyResult:
+    """A planned survey: `summary` (survey.json's content: each line and turn with its times,
+    margins and verdict), `waypoints` (the vessel's route, a dict per waypoint with its ETA in s
+    from the start) and `helm` (numpy arrays keyed by helm.csv's columns)."""
+
+    def __init__(self, data):
+        self.summary = data["summary"]
+        self.waypoints = data["waypoints"]
+        self.helm = {k: (np.asarray(v) if k not in ("time_utc", "part") else v) for k, v in data["helm"].items()}
+
+    @property
+    def verified(self):
+        return self.summary["verified"]
+
+    @property
+    def turns(self):
+        return self.summary["turns"]
+
+
+def survey(survey, out=None):
+    """Plans a whole survey (as `towcable survey`): every line change in the current of its
+    hour, checked as `plan` checks. `survey` is a survey file's path or its content as a dict
+    (its `problem` path then read from the working directory); with `out`, every file
+    `towcable survey` writes is written there too."""
+    text, base, _ = _document(survey)
+    return SurveyResult(json.loads(_towcable.survey(text, base, None if out is None else os.fspath(out))))

@@ -247,6 +247,11 @@ pub const RUN_FILES: &[&str] = &[
     "fly.svg",
     "flown.gpx",
     "flown.geojson",
+    "survey.json",
+    "survey.svg",
+    "route.rtz",
+    "route.gpx",
+    "route.geojson",
 ];
 
 /// The first of `inputs` that a run into `dir` would remove or write over (an input inside

@@ -288,4 +288,16 @@ impl CablePredictor {
     pub fn tow_tension(&self) -> f64 {
         self.disc.tension(&self.y, 0)
     }
+
+    /// Where the constrained section's nodes lie on average from the tow point, towed on
+    /// `heading_deg`: `[behind, to starboard]`, m (the layback and the feather).
+    pub fn section_offset(&self, heading_deg: f64) -> [f64; 2] {
+        let (model, disc) = (&self.problem.model, &self.disc);
+        let r = disc.positions(model, &self.y, nalgebra::Vector3::new(0.0, 0.0, -model.tow_depth));
+        let [a, b] = self.problem.bands.depth_nodes;
+        let n = (b + 1 - a) as f64;
+        let (x, y) = (r[a..=b].iter().map(|p| p.x).sum::<f64>() / n, r[a..=b].iter().map(|p| p.y).sum::<f64>() / n);
+        let h = heading_deg.to_radians();
+        [-(x * h.sin() + y * h.cos()), x * h.cos() - y * h.sin()]
+    }
 }

@@ -14,6 +14,7 @@ mod motion;
 pub mod problem;
 mod problem_build;
 mod strict;
+pub mod survey;
 mod types;
 pub mod uncertainty;
 
@@ -248,6 +249,11 @@ pub fn scene_schema() -> serde_json::Value {
 /// docs/schema/problem.schema.json.
 pub fn problem_schema() -> serde_json::Value {
     serde_json::to_value(schemars::schema_for!(problem::ProblemSpec)).unwrap_or_default()
+}
+
+/// The JSON Schema (draft 2020-12) of survey files; shipped as docs/schema/survey.schema.json.
+pub fn survey_schema() -> serde_json::Value {
+    serde_json::to_value(schemars::schema_for!(survey::SurveySpec)).unwrap_or_default()
 }
 
 /// Most steps a run may take.

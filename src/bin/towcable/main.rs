@@ -5,6 +5,7 @@ mod ensemble;
 mod fly;
 mod progress;
 mod study;
+mod survey;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -65,14 +66,20 @@ enum Command {
     /// and with the problem's origin DIR/flown.gpx and DIR/flown.geojson. Exit code 0 only if
     /// every band held.
     Fly(fly::Args),
+    /// Plan a whole survey: every line change in the current of its hour, from the array's
+    /// steady tow on its line, checked as `plan` checks: DIR/survey.json (each line and turn
+    /// with its times, margins and verdict), DIR/route.rtz (RTZ 1.1 for the ECDIS),
+    /// DIR/route.gpx, DIR/route.geojson, DIR/helm.csv, DIR/survey.svg and each turn's plan
+    /// files under DIR/turns/. Exit code 0 only if every turn is verified.
+    Survey(survey::Args),
     /// Studies: what accuracy costs in time, and when the reduced model is good enough.
     #[command(subcommand)]
     Study(study::Study),
-    /// Print the JSON Schema (draft 2020-12) of scene or problem files, for schema-aware editors
+    /// Print the JSON Schema (draft 2020-12) of scene, problem or survey files, for schema-aware editors
     /// (also shipped in docs/schema/).
     Schema {
-        /// `scene` or `problem`.
-        #[arg(value_parser = ["scene", "problem"])]
+        /// `scene`, `problem` or `survey`.
+        #[arg(value_parser = ["scene", "problem", "survey"])]
         kind: String,
     },
 }
@@ -326,9 +333,13 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
         Command::Study(s) => study::run(s, cli.quiet),
         Command::Ensemble(a) => Ok(ensemble::run(&a, cli.quiet)),
         Command::Fly(a) => Ok(fly::run(&a, cli.quiet)),
+        Command::Survey(a) => Ok(survey::run(&a, cli.quiet)),
         Command::Schema { kind } => {
-            let schema =
-                if kind == "scene" { towcable::scene::scene_schema() } else { towcable::scene::problem_schema() };
+            let schema = match kind.as_str() {
+                "scene" => towcable::scene::scene_schema(),
+                "survey" => towcable::scene::survey_schema(),
+                _ => towcable::scene::problem_schema(),
+            };
             println!("{}", serde_json::to_string_pretty(&schema).unwrap_or_default());
             Ok(ExitCode::SUCCESS)
         }
