@@ -250,3 +250,37 @@ fn a_turn_that_cannot_be_made_is_reported_and_the_rest_is_planned() {
     assert_eq!(o.lines[2].start_s, o.turns[1].end_s);
     assert!(o.lines[2].end_s > o.lines[2].start_s);
 }
+
+/// Four lines 300 m apart: the order is searched on turn times planned in still water, the
+/// survey planned in that order (and in the given one where it differs, the shorter kept), and
+/// the choice measured against the lower bound.
+#[test]
+fn the_best_order_is_no_longer_than_the_given_one() {
+    let mut v = small();
+    v["lines"]["pattern"]["count"] = 4.into();
+    v["lines"]["pattern"]["spacing_m"] = 300.into();
+    v["lines"]["pattern"]["length_m"] = 1000.into();
+    v["order"] = "best".into();
+    let survey = survey_of(&v).unwrap();
+    let o = towcable::survey::plan_best(&survey, &mut (), &|| false).unwrap();
+    let s = o.search.as_ref().expect("the search's record");
+    let c = &s.choice;
+    // The table has the three offsets the lines make, each planned and verified.
+    let offsets: Vec<f64> = c.table.iter().map(|e| e.offset_m.round()).collect();
+    assert_eq!(offsets, vec![300.0, 600.0, 900.0]);
+    assert!(c.table.iter().all(|e| e.verified && e.turn_s > 0.0));
+    // Every line once, the directions alternating.
+    let mut lines: Vec<usize> = c.order.iter().map(|f| f.line).collect();
+    lines.sort();
+    assert_eq!(lines, vec![0, 1, 2, 3]);
+    assert!(c.order.windows(2).all(|w| w[0].reversed != w[1].reversed));
+    // On the table: no worse than the given order, no better than the bound.
+    assert!(c.estimated_turn_s <= c.given_estimated_turn_s + 1e-6);
+    assert!(c.lower_bound_turn_s <= c.estimated_turn_s + 1e-6 && c.gap() >= 0.0);
+    // Planned in the tide: the kept survey is the shorter of the two.
+    assert_eq!(o.total_s(), s.given_total_s.map_or(s.chosen_total_s, |g| g.min(s.chosen_total_s)));
+    assert!(o.verified(), "{:?}", o.turns.iter().map(|t| &t.verdict).collect::<Vec<_>>());
+    let json = towcable::survey::survey_json(&survey, &o);
+    assert_eq!(json["order_policy"], "best");
+    assert!(json["why"].as_str().unwrap().contains("no order's less than"), "{}", json["why"]);
+}

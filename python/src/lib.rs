@@ -235,13 +235,13 @@ fn fly(
 #[pyfunction]
 #[pyo3(signature = (survey_json, base_dir, out_dir))]
 fn survey(py: Python<'_>, survey_json: &str, base_dir: &str, out_dir: Option<String>) -> PyResult<String> {
-    use towcable::survey::{plan_survey, route::Route, survey_json as summary, write_survey, Order};
+    use towcable::survey::{plan_best, plan_survey, route::Route, survey_json as summary, write_survey, Order};
     let s = towcable::scene::survey::SurveySpec::from_json(survey_json, Path::new(base_dir)).map_err(scene_error)?;
-    if s.order == Order::Best {
-        return Err(PyValueError::new_err("field `order`: \"best\" is not built yet; use \"given\""));
-    }
     let out = py.allow_threads(move || -> Result<Value, String> {
-        let o = plan_survey(&s, &s.given_order(), &mut (), &|| false)?;
+        let o = match s.order {
+            Order::Given => plan_survey(&s, &s.given_order(), &mut (), &|| false)?,
+            Order::Best => plan_best(&s, &mut (), &|| false)?,
+        };
         if let Some(dir) = out_dir {
             let dir = Path::new(&dir);
             std::fs::create_dir_all(dir).and_then(|_| write_survey(dir, &s, &o)).map_err(|e| format!("writing {}: {e}", dir.display()))?;

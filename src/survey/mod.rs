@@ -10,10 +10,12 @@
 //! then runs on along the line until the array reaches the run-in point (the transit).
 
 mod chart;
+pub mod order;
 pub mod route;
 mod timeline;
 
 pub use chart::survey_plot;
+pub use order::{choose_order, plan_best, OrderChoice, OrderSearch};
 pub use timeline::{plan_survey, LineLeg, SurveyObserver, SurveyOutcome, TurnLeg, TurnVerdict};
 
 use time::OffsetDateTime;
@@ -256,12 +258,31 @@ pub fn survey_json(survey: &Survey, o: &SurveyOutcome) -> serde_json::Value {
             v
         })
         .collect();
-    let why = match survey.order {
-        Order::Given => {
-            "given: the lines in the order listed, each flown the other way from the one before".to_string()
+    let why = match &o.search {
+        None => "given: the lines in the order listed, each flown the other way from the one before".to_string(),
+        Some(s) => {
+            let c = &s.choice;
+            let given = match s.given_total_s {
+                Some(g) => format!("; the given order planned so: {g:.0} s"),
+                None => "; it is the given order".to_string(),
+            };
+            format!(
+                "best: on turn times planned in still water for {} offsets, this order's line changes take {:.0} s, the given order's {:.0} s, and no order's less than {:.0} s (gap {:.1} %); planned in the tide: {:.0} s in all{given}; kept: {}",
+                c.table.len(),
+                c.estimated_turn_s,
+                c.given_estimated_turn_s,
+                c.lower_bound_turn_s,
+                100.0 * c.gap(),
+                s.chosen_total_s,
+                s.kept
+            )
         }
-        Order::Best => "best: the order and directions found shortest".to_string(),
     };
+    let order: Vec<_> = o
+        .lines
+        .iter()
+        .map(|l| json!({"line": l.name, "direction": if l.flown.reversed { "reversed" } else { "as listed" }}))
+        .collect();
     json!({
         "name": survey.name,
         "start_utc": utc(0.0),
@@ -273,6 +294,8 @@ pub fn survey_json(survey: &Survey, o: &SurveyOutcome) -> serde_json::Value {
         "interrupted": o.interrupted,
         "order_policy": match survey.order { Order::Given => "given", Order::Best => "best" },
         "why": why,
+        "order": order,
+        "order_search": o.search,
         "route_follows": "the vessel: its waypoints lie off the array's lines by the steady tow's layback and feather",
         "line_speed_m_s": survey.line_speed_m_s,
         "lines": lines,

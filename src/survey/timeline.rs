@@ -101,6 +101,8 @@ pub struct SurveyOutcome {
     pub turns: Vec<TurnLeg>,
     /// Stopped before the last line (Ctrl-C): what is here is what was planned.
     pub interrupted: bool,
+    /// How the `best` order was found (`None` for `given`).
+    pub search: Option<super::order::OrderSearch>,
 }
 
 impl SurveyOutcome {
@@ -147,7 +149,7 @@ pub fn plan_survey(
     stop: &dyn Fn() -> bool,
 ) -> Result<SurveyOutcome, String> {
     let v = survey.line_speed_m_s;
-    let mut out = SurveyOutcome { lines: Vec::new(), turns: Vec::new(), interrupted: false };
+    let mut out = SurveyOutcome { lines: Vec::new(), turns: Vec::new(), interrupted: false, search: None };
     // The first line: the array at its run-in point at the survey's start.
     let (a0, _, h0) = survey.ends(order[0]);
     let (d0, _) = axes(h0);
@@ -199,6 +201,17 @@ pub fn plan_survey(
         out.turns.push(turn);
     }
     Ok(out)
+}
+
+/// The line change from the end of line `from` to line `to` at `t` s, the array steady at the
+/// run-out point of `from`: what the best order's table of turn times plans.
+pub(crate) fn turn_between(survey: &Survey, from: Flown, to: Flown, t: f64) -> Result<TurnLeg, String> {
+    let (_, b, h) = survey.ends(from);
+    let (d, n) = axes(h);
+    let array = [b[0] + survey.run_out_m * d[0], b[1] + survey.run_out_m * d[1]];
+    let o = survey.section_offset(t, h)?;
+    let vessel = [array[0] + o[0] * d[0] - o[1] * n[0], array[1] + o[0] * d[1] - o[1] * n[1]];
+    plan_turn(survey, &[from, to], 0, t, vessel, h)
 }
 
 /// Plans the line change after line `k` of `order`, starting at `t` with the vessel at

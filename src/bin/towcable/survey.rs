@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use towcable::scene::survey::SurveySpec;
-use towcable::survey::{plan_survey, write_survey, Order, SurveyObserver, TurnLeg, TurnVerdict};
+use towcable::survey::{plan_best, plan_survey, write_survey, Order, SurveyObserver, TurnLeg, TurnVerdict};
 
 /// `towcable survey SURVEY [--out DIR]`.
 #[derive(clap::Args)]
@@ -53,9 +53,6 @@ pub fn run(a: &Args, quiet: bool) -> ExitCode {
         Ok(s) => s,
         Err(e) => return fail(&a.survey, e),
     };
-    if survey.order == Order::Best {
-        return fail(&a.survey, "field `order`: \"best\" is not built yet; use \"given\"");
-    }
     let out = crate::out_dir(&a.out, &a.survey, "survey");
     if let Err(code) = crate::run_dir(&out, &[&a.survey], quiet) {
         return code;
@@ -77,7 +74,15 @@ pub fn run(a: &Args, quiet: bool) -> ExitCode {
     );
     bar.set_length(order.len() as u64 - 1);
     let interrupted = || crate::INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst);
-    let outcome = plan_survey(&survey, &order, &mut Bar { bar: &bar, quiet }, &interrupted);
+    let outcome = match survey.order {
+        Order::Given => plan_survey(&survey, &order, &mut Bar { bar: &bar, quiet }, &interrupted),
+        Order::Best => {
+            if !quiet {
+                eprintln!("best order: turn times planned in still water, then the order chosen on them planned in the tide (and the given order, if it differs)");
+            }
+            plan_best(&survey, &mut Bar { bar: &bar, quiet }, &interrupted)
+        }
+    };
     bar.finish();
     let outcome = match outcome {
         Ok(o) => o,
@@ -87,6 +92,17 @@ pub fn run(a: &Args, quiet: bool) -> ExitCode {
         return crate::io_fail(e);
     }
     let verified = outcome.turns.iter().filter(|t| t.verdict == TurnVerdict::Verified).count();
+    if let (Some(s), false) = (&outcome.search, quiet) {
+        eprintln!(
+            "best order: {}; line changes {:.0} s on the still-water table (given {:.0} s, lower bound {:.0} s, gap {:.1} %); kept {}",
+            outcome.lines.iter().map(|l| l.name.as_str()).collect::<Vec<_>>().join(" "),
+            s.choice.estimated_turn_s,
+            s.choice.given_estimated_turn_s,
+            s.choice.lower_bound_turn_s,
+            100.0 * s.choice.gap(),
+            s.kept
+        );
+    }
     if !quiet || !outcome.verified() {
         eprintln!(
             "{}: {} lines, {verified} of {} turns verified; {:.2} h in all ({:.2} h on the lines, {:.2} h in the turns) -> {}",
