@@ -441,3 +441,34 @@ fn study_commands_write_their_tables_and_name_bad_input() {
     let o = bin().args(["study", "sweep", "--shard", "3/2", "--out"]).arg(&dir).arg(&scene).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// `--vtk`: a shape per output time (and per twentieth of a plan's check) as .vtu, their
+/// collection as .pvd with the times, an earlier run's shapes cleared; without it, none.
+#[test]
+fn vtk_writes_a_shape_per_output_time_and_their_collection() {
+    let dir = out_dir("vtk");
+    let o = bin().args(["-q", "simulate", &problem("u-turn"), "--vtk", "--out"]).arg(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let pvd = std::fs::read_to_string(dir.join("shapes.pvd")).unwrap();
+    let times: Vec<f64> =
+        pvd.split("timestep=\"").skip(1).map(|s| s[..s.find('"').unwrap()].parse().unwrap()).collect();
+    // u-turn.json: 900 s with an output every 30 s, the first and last included.
+    assert_eq!(times.len(), 31);
+    assert_eq!((times[0], times[30]), (0.0, 900.0));
+    let shape = std::fs::read_to_string(dir.join("vtk/shapes_0030.vtu")).unwrap();
+    assert!(shape.contains("NumberOfPoints=\"101\" NumberOfCells=\"100\""));
+    for name in ["tension_n", "depth_m", "s_m", "curvature_1_m", "section"] {
+        assert!(shape.contains(&format!("Name=\"{name}\"")), "{name}");
+    }
+    // Run again without --vtk: the earlier shapes go.
+    let o = bin().args(["-q", "simulate", &problem("u-turn"), "--out"]).arg(&dir).output().unwrap();
+    assert!(o.status.success());
+    assert!(!dir.join("vtk").exists() && !dir.join("shapes.pvd").exists());
+    // A plan's check.
+    let plan = out_dir("vtk-plan");
+    let o = bin().args(["-q", "plan", &problem("line-turn-on-line"), "--vtk", "--out"]).arg(&plan).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let pvd = std::fs::read_to_string(plan.join("check.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet ").count(), 21, "{pvd}");
+    assert!(plan.join("vtk/check_0020.vtu").is_file());
+}

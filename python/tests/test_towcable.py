@@ -172,3 +172,38 @@ def test_survey_equals_the_command_line():
             assert json.load(f) == res.summary
     with pytest.raises(towcable.SceneError, match="run_in_m"):
         towcable.survey({**spec, "run_in_m": -1})
+
+
+def test_vtk_shapes_read_back_in_meshio_and_in_vtks_reader():
+    """`simulate --vtk`: every output time's .vtu read by meshio and by VTK's XML reader (the one
+    ParaView opens .vtu with) gives shapes.csv's nodes and tensions; the .pvd lists the times."""
+    import xml.etree.ElementTree as ET
+
+    import meshio
+    import vtk
+
+    with tempfile.TemporaryDirectory() as d:
+        subprocess.run([cli(), "-q", "simulate", UTURN, "--vtk", "--out", d], check=True)
+        with open(os.path.join(d, "shapes.csv"), newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+        times = sorted({float(r["t_s"]) for r in rows})
+        sets = ET.parse(os.path.join(d, "shapes.pvd")).getroot().findall("./Collection/DataSet")
+        assert [float(s.get("timestep")) for s in sets] == times
+        for s in (sets[0], sets[len(sets) // 2], sets[-1]):
+            t, path = float(s.get("timestep")), os.path.join(d, s.get("file"))
+            at = [r for r in rows if float(r["t_s"]) == t]
+            xyz = np.array([[float(r["x_m"]), float(r["y_m"]), -float(r["depth_m"])] for r in at])
+            tension = np.array([float(r["tension_n"]) for r in at])
+            m = meshio.read(path)
+            assert np.allclose(m.points, xyz, atol=1e-6)
+            assert np.allclose(m.point_data["tension_n"], tension, rtol=1e-9)
+            assert np.allclose(m.point_data["depth_m"], -xyz[:, 2], atol=1e-6)
+            assert m.cells[0].type == "line" and len(m.cells[0].data) == len(at) - 1
+            assert set(np.unique(m.point_data["section"])) == {0.0, 1.0}
+            reader = vtk.vtkXMLUnstructuredGridReader()
+            reader.SetFileName(path)
+            reader.Update()
+            grid = reader.GetOutput()
+            assert grid.GetNumberOfPoints() == len(at) and grid.GetNumberOfCells() == len(at) - 1
+            assert grid.GetCell(0).GetCellType() == vtk.VTK_LINE
+            assert abs(grid.GetPointData().GetArray("tension_n").GetValue(0) - tension[0]) < 1e-6 * tension[0]

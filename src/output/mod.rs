@@ -4,6 +4,7 @@
 mod figures;
 mod plan_files;
 pub mod plot;
+pub mod vtk;
 
 use std::io::Write;
 use std::path::Path;
@@ -252,6 +253,8 @@ pub const RUN_FILES: &[&str] = &[
     "route.rtz",
     "route.gpx",
     "route.geojson",
+    "shapes.pvd",
+    "check.pvd",
 ];
 
 /// The first of `inputs` that a run into `dir` would remove or write over (an input inside
@@ -265,11 +268,15 @@ pub fn input_in_the_way(dir: &Path, inputs: &[&Path]) -> Option<std::path::PathB
     })
 }
 
-/// Creates the output directory and removes every file of [`RUN_FILES`] in it (other files are
-/// left alone); returns the names it removed.
+/// Creates the output directory and removes every file of [`RUN_FILES`] in it, and an earlier
+/// run's `vtk/` shapes (other files are left alone); returns the names it removed.
 pub fn prepare_dir(dir: &Path) -> std::io::Result<Vec<&'static str>> {
     std::fs::create_dir_all(dir)?;
     let mut removed = Vec::new();
+    if dir.join("vtk").is_dir() {
+        std::fs::remove_dir_all(dir.join("vtk"))?;
+        removed.push("vtk/");
+    }
     for name in RUN_FILES {
         match std::fs::remove_file(dir.join(name)) {
             Ok(()) => removed.push(*name),

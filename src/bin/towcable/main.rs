@@ -45,6 +45,10 @@ enum Command {
         /// Output directory (default out/NAME-COMMAND, NAME the input file's).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Also the check's shapes for ParaView: DIR/vtk/check_NNNN.vtu at every twentieth of
+        /// the maneuver and DIR/check.pvd.
+        #[arg(long)]
+        vtk: bool,
     },
     /// Simulate the maneuver: DIR/summary.json, DIR/timeseries.csv and DIR/shapes.csv.
     Simulate {
@@ -53,6 +57,10 @@ enum Command {
         /// Output directory (default out/NAME-COMMAND, NAME the input file's).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Also the shapes for ParaView: DIR/vtk/shapes_NNNN.vtu at every output time and
+        /// DIR/shapes.pvd.
+        #[arg(long)]
+        vtk: bool,
     },
     /// Monte Carlo: fly a plan's check in N worlds sampled from the problem's `uncertainty`:
     /// DIR/ensemble.csv (one row per run), DIR/ensemble.json (the pass fraction, its 95 %
@@ -273,7 +281,7 @@ fn check_line(c: &towcable::plan::Check) -> String {
     )
 }
 
-fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
+fn plan(path: &Path, out: &Path, vtk: bool, quiet: bool) -> Result<ExitCode, ExitCode> {
     use towcable::scene::ProblemSpec;
     let fail = |e: towcable::SceneError| {
         eprintln!("error: {}: {e}", path.display());
@@ -301,6 +309,18 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
     let (p, check) = (&outcome.plan, &outcome.check);
     let wall = start.elapsed().as_secs_f64();
     output::write_plan(out, &outcome, &setup, &spec, &scene, wall).map_err(io_fail)?;
+    if vtk {
+        // The check flown again, as its replayed scene, with its shapes written for ParaView.
+        let replay = spec.replay_scene(&scene, p, check.time_step_s);
+        let run = replay.build().map_err(|e| {
+            eprintln!("error: the check's scene: {e}");
+            ExitCode::from(1)
+        })?;
+        let lengths: Vec<f64> = run.model.sections.iter().map(|s| s.length).collect();
+        let mut writer = output::vtk::VtkWriter::new(out, "check", &lengths).map_err(io_fail)?;
+        sim::simulate(&run.model, run.motion.as_ref(), &run.settings, run.segments, &mut [&mut writer]);
+        writer.finish().map_err(io_fail)?;
+    }
     let verified = outcome.verified(&setup);
     if !quiet || !verified {
         let s = &p.smoothness;
@@ -329,7 +349,7 @@ fn plan(path: &Path, out: &Path, quiet: bool) -> Result<ExitCode, ExitCode> {
 
 fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
     match cli.command {
-        Command::Plan { problem, out } => plan(&problem, &out_dir(&out, &problem, "plan"), cli.quiet),
+        Command::Plan { problem, out, vtk } => plan(&problem, &out_dir(&out, &problem, "plan"), vtk, cli.quiet),
         Command::Study(s) => study::run(s, cli.quiet),
         Command::Ensemble(a) => Ok(ensemble::run(&a, cli.quiet)),
         Command::Fly(a) => Ok(fly::run(&a, cli.quiet)),
@@ -379,7 +399,7 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
                 }
             }
         }
-        Command::Simulate { scene, out } => {
+        Command::Simulate { scene, out, vtk } => {
             let out = out_dir(&out, &scene, "simulate");
             let (_, mut setup) = load(&scene)?;
             run_dir(&out, &[&scene], cli.quiet)?;
@@ -397,13 +417,18 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
             setup.settings.keep_history = false;
             let steps = (setup.settings.duration / setup.settings.time_step).ceil() as usize;
             let mut stream = output::StreamWriter::create(&out, steps, Some(&INTERRUPTED)).map_err(io_fail)?;
-            let result = sim::simulate(
-                &setup.model,
-                setup.motion.as_ref(),
-                &setup.settings,
-                setup.segments,
-                &mut [&mut progress, &mut stream],
-            );
+            let lengths: Vec<f64> = setup.model.sections.iter().map(|s| s.length).collect();
+            let mut shapes =
+                if vtk { Some(output::vtk::VtkWriter::new(&out, "shapes", &lengths).map_err(io_fail)?) } else { None };
+            let mut observers: Vec<&mut dyn sim::Observer> = vec![&mut progress, &mut stream];
+            if let Some(w) = shapes.as_mut() {
+                observers.push(w);
+            }
+            let result =
+                sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut observers);
+            if let Some(w) = shapes.as_mut() {
+                w.finish().map_err(io_fail)?;
+            }
             let info = RunInfo {
                 command: "simulate",
                 scene: &scene.display().to_string(),
