@@ -24,6 +24,8 @@ STDOUT_TIMES = re.compile(r"in [0-9.]+ s|[0-9.]+ s of planning|\[[0-9.]+ s\]")
 def run_all(binary, out):
     skip = set() if "--all" in sys.argv else {"speed-change-plan"}
     for f in sorted(os.listdir(os.path.join(ROOT, "problems"))):
+        if not f.endswith(".json"):
+            continue
         name, path = f[:-5], os.path.join(ROOT, "problems", f)
         if name in skip:
             continue

@@ -35,6 +35,10 @@ fn shipped_files_validate_and_a_misspelt_field_does_not() {
     let mut checked = 0;
     for entry in std::fs::read_dir(root().join("problems")).unwrap() {
         let path = entry.unwrap().path();
+        // problems/logs/ holds navigation logs, not JSON.
+        if path.extension().is_none_or(|e| e != "json") {
+            continue;
+        }
         let v = read(&path);
         let (validator, kind) = if v.get("lines").is_some() {
             (&survey, "survey")

@@ -116,6 +116,7 @@ impl Default for TowPointSpec {
             legs: Vec::new(),
             series: None,
             knots: None,
+            log: None,
             end: EndSpec::Pinned,
         }
     }

@@ -11,6 +11,7 @@ pub mod control;
 pub mod current;
 mod grid;
 mod motion;
+pub mod navlog;
 pub mod problem;
 mod problem_build;
 mod strict;
@@ -98,6 +99,8 @@ pub struct Setup {
     pub settings: SimSettings,
     /// Requested number of segments.
     pub segments: usize,
+    /// What building skipped or doubted (a navigation log's bad lines), for the user to see.
+    pub warnings: Vec<String>,
 }
 
 impl Scene {
@@ -106,9 +109,16 @@ impl Scene {
         parse_document(text)
     }
 
-    /// Reads a scene file (at most [`MAX_FILE_BYTES`]).
+    /// Reads a scene file (at most [`MAX_FILE_BYTES`]); a navigation log's file is then
+    /// relative to the scene file's directory.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Scene, SceneError> {
-        Scene::from_json(&read_capped(path.as_ref())?)
+        let mut scene = Scene::from_json(&read_capped(path.as_ref())?)?;
+        if let (Some(log), Some(dir)) = (scene.tow_point.log.as_mut(), path.as_ref().parent()) {
+            if Path::new(&log.file).is_relative() {
+                log.file = dir.join(&log.file).display().to_string();
+            }
+        }
+        Ok(scene)
     }
 
     /// Validates every value and builds the model, motion and settings.
@@ -165,7 +175,8 @@ impl Scene {
             twist_measure,
             tow_end,
         };
-        Ok(Setup { model, motion, settings, segments })
+        let warnings = self.motion_warnings();
+        Ok(Setup { model, motion, settings, segments, warnings })
     }
 
     /// The effects the scene asks for, sorted, drag always included.

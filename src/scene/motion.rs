@@ -7,6 +7,9 @@ use super::checks::{finite, invalid, non_negative, positive};
 use super::{KnotSpec, LegSpec, SampleSpec, Scene, SceneError, StartSpec, TurnDirection};
 use crate::motion::{KnotPath, Leg, LegPath, SeriesPath, TowMotion, VesselState};
 
+/// A navigation log's smoothing window by default, s.
+pub const DEFAULT_SMOOTHING_S: f64 = 60.0;
+
 impl Scene {
     /// The planned track the scene flies (`tow_point.knots`, what `plan` writes in its
     /// check-scene.json), validated as [`Scene::build`] does.
@@ -21,6 +24,12 @@ impl Scene {
         let tp = &self.tow_point;
         if let Some(knots) = &tp.knots {
             return Ok(Arc::new(self.knot_path_of(knots)?));
+        }
+        if let Some(log) = &tp.log {
+            if tp.start.is_some() || tp.series.is_some() || !tp.legs.is_empty() {
+                return Err(invalid("tow_point", "give `log` alone (not with `start`, `legs` or `series`)"));
+            }
+            return self.log_path(log).map(|(p, _)| p);
         }
         match (&tp.start, &tp.series) {
             (Some(_), Some(_)) => Err(invalid("tow_point", "give either `start` with `legs`, or `series`, not both")),
@@ -118,6 +127,83 @@ impl Scene {
         } else {
             Ok(Arc::new(SeriesPath::new(&samples)))
         }
+    }
+
+    /// What reading the tow point's log skipped, for the user to see.
+    pub(super) fn motion_warnings(&self) -> Vec<String> {
+        match &self.tow_point.log {
+            Some(log) => self.log_path(log).map(|(_, w)| w).unwrap_or_default(),
+            None => Vec::new(),
+        }
+    }
+
+    /// A navigation log: its fixes about its origin, the antenna's offset taken off along the
+    /// heading (the log's, else the smoothed course), smoothed ([`crate::motion::smooth_fixes`])
+    /// and flown as a cubic Hermite through the smoothed positions and velocities.
+    pub(super) fn log_path(
+        &self,
+        log: &super::navlog::LogSpec,
+    ) -> Result<(Arc<dyn TowMotion>, Vec<String>), SceneError> {
+        let window = log.smoothing_s.unwrap_or(DEFAULT_SMOOTHING_S);
+        positive("tow_point.log.smoothing_s", window)?;
+        let o = &log.origin;
+        if !(o.lat_deg.is_finite() && o.lat_deg.abs() < 89.0 && o.lon_deg.is_finite() && o.lon_deg.abs() <= 180.0) {
+            return Err(invalid(
+                "tow_point.log.origin",
+                format!("({}, {}) is not a latitude and longitude", o.lat_deg, o.lon_deg),
+            ));
+        }
+        let offset = log.antenna_offset_m.unwrap_or([0.0, 0.0]);
+        for (k, v) in offset.iter().enumerate() {
+            finite(&format!("tow_point.log.antenna_offset_m[{k}]"), *v)?;
+        }
+        let read = super::navlog::read_log(std::path::Path::new(&log.file), log.format)?;
+        let fixes = &read.fixes;
+        if let Some(k) = fixes.windows(2).position(|w| w[1].t - w[0].t > window) {
+            return Err(invalid(
+                "tow_point.log.file",
+                format!(
+                    "{}: a gap of {:.0} s after t = {:.0} s (fix {}), longer than the smoothing window of {window} s",
+                    log.file,
+                    fixes[k + 1].t - fixes[k].t,
+                    fixes[k].t,
+                    k + 1
+                ),
+            ));
+        }
+        let end = fixes[fixes.len() - 1].t;
+        if end < self.discretisation.duration_s {
+            return Err(invalid(
+                "discretisation.duration_s",
+                format!(
+                    "{} s is longer than the log ({end:.0} s from its first fix to its last)",
+                    self.discretisation.duration_s
+                ),
+            ));
+        }
+        let origin = crate::plan::export::Origin::at(o.lat_deg, o.lon_deg);
+        let antenna: Vec<(f64, f64, f64)> = fixes
+            .iter()
+            .map(|f| {
+                let (x, y) = origin.to_xy(f.lat, f.lon);
+                (f.t, x, y)
+            })
+            .collect();
+        let course = crate::motion::smooth_fixes(&antenna, window);
+        let tow: Vec<(f64, f64, f64)> = antenna
+            .iter()
+            .zip(&course)
+            .zip(fixes)
+            .map(|((a, c), f)| {
+                let h = f.heading.map_or(c.3.atan2(c.4), f64::to_radians);
+                let (d, n) = ((h.sin(), h.cos()), (h.cos(), -h.sin()));
+                (a.0, a.1 - offset[0] * d.0 - offset[1] * n.0, a.2 - offset[0] * d.1 - offset[1] * n.1)
+            })
+            .collect();
+        let smooth = crate::motion::smooth_fixes(&tow, window);
+        let samples: Vec<(f64, f64, f64)> = smooth.iter().map(|s| (s.0, s.1, s.2)).collect();
+        let velocities: Vec<(f64, f64)> = smooth.iter().map(|s| (s.3, s.4)).collect();
+        Ok((Arc::new(SeriesPath::with_velocities(&samples, &velocities)), read.warnings))
     }
 
     /// A start and legs.

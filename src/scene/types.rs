@@ -181,6 +181,9 @@ pub struct TowPointSpec {
     /// Or: a time series of positions.
     #[serde(default)]
     pub series: Option<Vec<SampleSpec>>,
+    /// Or: a navigation log (GPX, NMEA 0183 or CSV), its first fix at t = 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log: Option<super::navlog::LogSpec>,
     /// Or: a planned track's knots (turn rate and speed linear between them, heading and
     /// position their exact integral from each knot), as `towcable plan` writes them.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -53,6 +53,7 @@ pub fn reference_tow(speed: f64, segments: usize, effects: &[&str]) -> Scene {
             legs: vec![],
             series: None,
             knots: None,
+            log: None,
             end: EndSpec::Pinned,
         },
         discretisation: DiscretisationSpec {

@@ -115,10 +115,15 @@ impl Observer for SimProgress {
 
 fn load(path: &Path) -> Result<(Scene, Setup), ExitCode> {
     let scene = Scene::from_file(path).and_then(|s| s.build().map(|b| (s, b)));
-    scene.map_err(|e| {
+    let (scene, setup) = scene.map_err(|e| {
         eprintln!("error: {}: {e}", path.display());
         ExitCode::from(2)
-    })
+    })?;
+    // What building skipped (a navigation log's bad lines) is said, whatever --quiet says.
+    for w in &setup.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok((scene, setup))
 }
 
 /// Where a command writes: `--out`, or `out/NAME-COMMAND` beside the caller, NAME the input

@@ -1,0 +1,99 @@
+//! Navigation logs as the tow point's motion: the shipped logs (line-turn.json's planned track
+//! at 1 Hz with 2 m of GNSS noise per axis, as GPX and as NMEA) replayed against the plan's own
+//! check, and bad logs refused with the line named.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use towcable::sim::{self, Shape};
+use towcable::Scene;
+
+fn problems() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("problems")
+}
+
+/// The shapes of a scene's run, by output time.
+fn shapes(scene: &Scene) -> BTreeMap<u64, Shape> {
+    let setup = scene.build().unwrap();
+    let run = sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut []);
+    assert_eq!(run.status, sim::Status::Completed, "{:?}", run.failure);
+    run.shapes.into_iter().map(|s| ((s.t * 1000.0).round() as u64, s)).collect()
+}
+
+/// The plan's check: the log scene with the planned knots (the logs were made from them).
+fn check(log_scene: &Scene) -> Scene {
+    let mut s = log_scene.clone();
+    s.tow_point.log = None;
+    s.tow_point.knots =
+        Some(Scene::from_file(problems().join("line-turn-log-knots.json")).unwrap().tow_point.knots.unwrap());
+    s
+}
+
+#[test]
+fn the_shipped_logs_replay_the_plans_check() {
+    for log in ["line-turn-log-gpx.json", "line-turn-log-nmea.json"] {
+        let scene = Scene::from_file(problems().join(log)).unwrap();
+        assert!(scene.build().unwrap().warnings.is_empty());
+        let (flown, truth) = (shapes(&scene), shapes(&check(&scene)));
+        assert_eq!(flown.len(), truth.len());
+        let (mut depth_after_start, mut tension) = (0.0f64, 0.0f64);
+        for ((t, a), b) in truth.iter().zip(flown.values()) {
+            let t = *t as f64 / 1000.0;
+            let array: Vec<usize> = (0..a.s.len()).filter(|&j| a.s[j] >= 1000.0 - 1e-6).collect();
+            let depth = array.iter().map(|&j| (a.r[j][2] - b.r[j][2]).abs()).fold(0.0, f64::max);
+            if t >= 500.0 {
+                depth_after_start = depth_after_start.max(depth);
+            }
+            if t >= 60.0 {
+                tension = tension.max((a.tension[0] - b.tension[0]).abs() / a.tension[0]);
+            }
+        }
+        eprintln!(
+            "{log}: array depths within {depth_after_start:.2} m from 500 s, tow tension within {:.2} % from 60 s",
+            100.0 * tension
+        );
+        // The start's steady tow is at the log's first smoothed velocity: its error takes the
+        // cable some 450 s to forget (docs/scenes.md); after it the array follows within 1 m.
+        assert!(depth_after_start < 1.0, "{log}: {depth_after_start} m");
+        assert!(tension < 0.05, "{log}: {tension}");
+    }
+}
+
+#[test]
+fn a_bad_log_is_refused_with_its_line_and_a_bad_sentence_skipped_with_a_warning() {
+    let dir = common::Scratch::new("navlog-bad");
+    let text = std::fs::read_to_string(problems().join("logs/line-turn.nmea")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let scene_with = |file: &str| {
+        let mut s = Scene::from_file(problems().join("line-turn-log-nmea.json")).unwrap();
+        s.tow_point.log.as_mut().unwrap().file = dir.join(file).display().to_string();
+        s
+    };
+    // A sentence's checksum broken: skipped, said with its line.
+    let mut broken: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    broken[7] = broken[7].replacen("5730", "5731", 1);
+    std::fs::write(dir.join("checksum.nmea"), broken.join("\n")).unwrap();
+    let w = scene_with("checksum.nmea").build().unwrap().warnings;
+    assert!(w.iter().any(|w| w.contains("line 8") && w.contains("checksum")), "{w:?}");
+    // Two fixes swapped: refused, naming the line.
+    let mut swapped: Vec<&str> = lines.clone();
+    swapped.swap(3, 6);
+    swapped.swap(4, 7);
+    std::fs::write(dir.join("swapped.nmea"), swapped.join("\n")).unwrap();
+    let e = scene_with("swapped.nmea").build().unwrap_err();
+    assert_eq!(e.path(), "tow_point.log.file");
+    assert!(e.to_string().contains("back in time"), "{e}");
+    // A gap of five minutes.
+    let gap: Vec<&str> = lines[..300].iter().chain(&lines[1200..]).copied().collect();
+    std::fs::write(dir.join("gap.nmea"), gap.join("\n")).unwrap();
+    let e = scene_with("gap.nmea").build().unwrap_err();
+    assert!(e.to_string().contains("gap"), "{e}");
+    // Shorter than the run.
+    std::fs::write(dir.join("short.nmea"), lines[..600].join("\n")).unwrap();
+    assert_eq!(scene_with("short.nmea").build().unwrap_err().path(), "discretisation.duration_s");
+    // No format to go by.
+    std::fs::write(dir.join("log.bin"), "").unwrap();
+    assert_eq!(scene_with("log.bin").build().unwrap_err().path(), "tow_point.log.format");
+}
