@@ -97,3 +97,30 @@ fn a_bad_log_is_refused_with_its_line_and_a_bad_sentence_skipped_with_a_warning(
     std::fs::write(dir.join("log.bin"), "").unwrap();
     assert_eq!(scene_with("log.bin").build().unwrap_err().path(), "tow_point.log.format");
 }
+
+/// A log's replay writes the array's track in latitude and longitude: the tow point starts at
+/// the log's first fix, the array trails it by about a cable's length.
+#[test]
+fn a_replay_writes_the_arrays_track_on_the_chart() {
+    let dir = common::Scratch::new("navlog-track");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_towcable"))
+        .args(["-q", "simulate"])
+        .arg(problems().join("line-turn-log-gpx.json"))
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(dir.join("array_track.csv")).unwrap();
+    let first: Vec<f64> = csv.lines().nth(1).unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+    let origin = towcable::plan::export::Origin::at(57.5, 1.25);
+    let (tx, ty) = origin.to_xy(first[1], first[2]);
+    let (_, ay) = origin.to_xy(first[3], first[4]);
+    assert!(tx.hypot(ty) < 10.0, "the tow point starts {} m from the origin", tx.hypot(ty));
+    let behind = ty - ay;
+    assert!(behind > 900.0 && behind < 1300.0, "the array {behind} m behind");
+    let gj: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("array_track.geojson")).unwrap()).unwrap();
+    assert_eq!(gj["features"].as_array().unwrap().len(), 3);
+    assert_eq!(csv.lines().count() - 1, 21, "a row per output time");
+}

@@ -4,6 +4,7 @@
 mod figures;
 mod plan_files;
 pub mod plot;
+pub mod track;
 pub mod vtk;
 
 use std::io::Write;
@@ -255,6 +256,8 @@ pub const RUN_FILES: &[&str] = &[
     "route.geojson",
     "shapes.pvd",
     "check.pvd",
+    "array_track.csv",
+    "array_track.geojson",
 ];
 
 /// The first of `inputs` that a run into `dir` would remove or write over (an input inside

@@ -101,6 +101,9 @@ pub struct Setup {
     pub segments: usize,
     /// What building skipped or doubted (a navigation log's bad lines), for the user to see.
     pub warnings: Vec<String>,
+    /// Where x east and y north are measured from, when the scene says (a navigation log's
+    /// origin): the array's track is then written in latitude and longitude too.
+    pub origin: Option<crate::plan::export::Origin>,
 }
 
 impl Scene {
@@ -176,7 +179,9 @@ impl Scene {
             tow_end,
         };
         let warnings = self.motion_warnings();
-        Ok(Setup { model, motion, settings, segments, warnings })
+        let origin =
+            self.tow_point.log.as_ref().map(|l| crate::plan::export::Origin::at(l.origin.lat_deg, l.origin.lon_deg));
+        Ok(Setup { model, motion, settings, segments, warnings, origin })
     }
 
     /// The effects the scene asks for, sorted, drag always included.

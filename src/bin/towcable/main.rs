@@ -425,14 +425,21 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
             let lengths: Vec<f64> = setup.model.sections.iter().map(|s| s.length).collect();
             let mut shapes =
                 if vtk { Some(output::vtk::VtkWriter::new(&out, "shapes", &lengths).map_err(io_fail)?) } else { None };
+            let mut track = setup.origin.map(|o| output::track::ArrayTrack::new(o, &lengths));
             let mut observers: Vec<&mut dyn sim::Observer> = vec![&mut progress, &mut stream];
             if let Some(w) = shapes.as_mut() {
                 observers.push(w);
+            }
+            if let Some(t) = track.as_mut() {
+                observers.push(t);
             }
             let result =
                 sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut observers);
             if let Some(w) = shapes.as_mut() {
                 w.finish().map_err(io_fail)?;
+            }
+            if let Some(t) = &track {
+                t.write(&out).map_err(io_fail)?;
             }
             let info = RunInfo {
                 command: "simulate",
