@@ -18,7 +18,7 @@ fn ensemble(c: &mut Criterion) {
     let dt = plan.duration() / setup.problem.steps as f64 / 4.0;
     let check = CheckRun::of_plan(&setup, &plan, dt);
     let lines = goal_lines(&setup.problem).unwrap();
-    let runs = || run_ensemble(&setup, &check, &lines, &setup.uncertainty, 1, 200, Shard::WHOLE, &|| {});
+    let runs = || run_ensemble(&setup, &check, &lines, &setup.uncertainty, 1, 200, Shard::WHOLE, &|| true);
     let s = EnsembleSummary::of(&runs());
     eprintln!(
         "plan {:.1} s ({:?}), check step {dt:.2} s: {} of {} runs passed, {} break a band on their straight tow",

@@ -257,12 +257,22 @@ fn an_exact_world_is_the_plans_check_and_threads_do_not_change_the_runs() {
     .validate("uncertainty")
     .unwrap();
     let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
-    let whole1 = pool(1).install(|| run_ensemble(&setup, &check, &lines, &u, 9, 6, Shard::WHOLE, &|| {}));
-    let whole2 = pool(2).install(|| run_ensemble(&setup, &check, &lines, &u, 9, 6, Shard::WHOLE, &|| {}));
+    let whole1 = pool(1).install(|| run_ensemble(&setup, &check, &lines, &u, 9, 6, Shard::WHOLE, &|| true));
+    let whole2 = pool(2).install(|| run_ensemble(&setup, &check, &lines, &u, 9, 6, Shard::WHOLE, &|| true));
     let key = |o: &RunOutcome| (o.run, o.sample.values(), o.deepest_m, o.shallowest_m, o.max_tow_tension_n, o.passed);
+    // A stop (Ctrl-C) after the second run: the runs not started are left out, those made are
+    // the whole ensemble's own, in run order.
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let go_on = || done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1 < 2;
+    let part = pool(2).install(|| run_ensemble(&setup, &check, &lines, &u, 9, 6, Shard::WHOLE, &go_on));
+    assert!(part.len() >= 2 && part.len() < 6, "{} runs", part.len());
+    assert!(part.windows(2).all(|w| w[0].run < w[1].run));
+    for r in &part {
+        assert_eq!(key(r), key(&whole1[r.run]));
+    }
     assert_eq!(whole1.iter().map(key).collect::<Vec<_>>(), whole2.iter().map(key).collect::<Vec<_>>());
     let mut sharded: Vec<RunOutcome> = (1..=2)
-        .flat_map(|i| run_ensemble(&setup, &check, &lines, &u, 9, 6, Shard { index: i, count: 2 }, &|| {}))
+        .flat_map(|i| run_ensemble(&setup, &check, &lines, &u, 9, 6, Shard { index: i, count: 2 }, &|| true))
         .collect();
     sharded.sort_by_key(|o| o.run);
     assert_eq!(sharded.iter().map(key).collect::<Vec<_>>(), whole1.iter().map(key).collect::<Vec<_>>());
@@ -336,7 +346,7 @@ fn the_shipped_robust_plan_holds_its_bands_in_95_percent_of_200_worlds_and_the_n
         let dt = plan.duration() / setup.problem.steps as f64 / 4.0;
         let check = CheckRun::of_plan(&setup, plan, dt);
         let lines = towcable::plan::goal_lines(&setup.problem).unwrap();
-        let runs = run_ensemble(&setup, &check, &lines, &setup.uncertainty, 1, 200, Shard::WHOLE, &|| {});
+        let runs = run_ensemble(&setup, &check, &lines, &setup.uncertainty, 1, 200, Shard::WHOLE, &|| true);
         let s = EnsembleSummary::of(&runs);
         eprintln!(
             "{name}: {:.1} s, {} scenario(s); {} of 200 passed ({:?}), {} straight breaks",

@@ -241,3 +241,47 @@ fn a_goal_outside_the_vessel_limits_is_refused() {
         assert!(err.contains("goal.speed_m_s") && err.contains("limits.speed_m_s"), "{err}");
     }
 }
+
+/// Starts `args`, sends SIGTERM after `after_ms`, and gives its exit code and stderr.
+fn interrupted(args: &[&str], out: &Path, after_ms: u64) -> (Option<i32>, String) {
+    let child = bin().args(args).arg("--out").arg(out).stderr(std::process::Stdio::piped()).spawn().unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(after_ms));
+    assert!(Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap().success());
+    let done = child.wait_with_output().unwrap();
+    (done.status.code(), String::from_utf8_lossy(&done.stderr).to_string())
+}
+
+#[test]
+fn an_interrupted_ensemble_and_survey_keep_what_they_made() {
+    let d = dir("interrupt-many");
+    let problems = format!("{}/problems", env!("CARGO_MANIFEST_DIR"));
+    // An ensemble: the runs under way finish, the rest are not started, the files say so.
+    let plan = d.join("plan");
+    let o =
+        bin().args(["-q", "plan", &format!("{problems}/line-turn-on-line.json"), "--out"]).arg(&plan).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let ens = d.join("ens");
+    let problem = format!("{problems}/line-turn-on-line.json");
+    let args = ["-q", "ensemble", &problem, "--plan", plan.to_str().unwrap(), "--runs", "5000"];
+    let (code, said) = interrupted(&args, &ens, 2000);
+    assert_eq!(code, Some(130), "{said}");
+    assert!(said.contains("interrupted: kept the"), "{said}");
+    let j = json(&ens.join("ensemble.json"));
+    assert_eq!(j["interrupted"], true);
+    let made = j["runs"].as_u64().unwrap() as usize;
+    assert!(made > 0 && made < 5000, "{made} runs");
+    assert_eq!(lines(&ens.join("ensemble.csv")), 1 + made);
+    // An interrupted shard is not merged as if whole.
+    let m = bin().args(["ensemble", "merge"]).arg(&ens).arg("--out").arg(d.join("merged")).output().unwrap();
+    assert_eq!(m.status.code(), Some(2), "{}", String::from_utf8_lossy(&m.stderr));
+    assert!(String::from_utf8_lossy(&m.stderr).contains("interrupted"));
+    // A survey: the turn under way finishes, the files written for what is planned.
+    let survey = d.join("survey");
+    let (code, said) = interrupted(&["-q", "survey", &format!("{problems}/survey-12.json")], &survey, 3000);
+    assert_eq!(code, Some(130), "{said}");
+    let s = json(&survey.join("survey.json"));
+    assert_eq!(s["interrupted"], true);
+    let turns = s["turns"].as_array().unwrap().len();
+    assert!((1..11).contains(&turns), "{turns} turns");
+    assert!(survey.join("route.rtz").is_file());
+}

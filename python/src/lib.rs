@@ -156,7 +156,7 @@ fn ensemble(
             seed,
             runs,
             towcable::ensemble::Shard::WHOLE,
-            &|| {},
+            &|| true,
         );
         let summary = towcable::ensemble::EnsembleSummary::of(&outcomes);
         json!({"summary": summary, "runs": outcomes})
@@ -281,7 +281,7 @@ fn ensemble_closed_loop(
             seed,
             runs,
             shard,
-            &|| {},
+            &|| true,
         );
         let summary = towcable::ensemble::EnsembleSummary::of(&outcomes);
         json!({"summary": summary, "runs": outcomes})

@@ -205,7 +205,7 @@ pub fn run_closed_loop_ensemble(
     seed: u64,
     runs: usize,
     shard: Shard,
-    progress: &(dyn Fn() + Sync),
+    progress: &(dyn Fn() -> bool + Sync),
 ) -> Vec<RunOutcome> {
     in_parallel(runs, shard, progress, |run| run_one_closed(setup, plan, planned_bands, uncertainty, seed, run))
 }

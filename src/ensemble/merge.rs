@@ -120,6 +120,12 @@ pub fn merge(shards: &[PathBuf]) -> Result<Merged, MergeError> {
     let mut rows: Rows = Vec::new();
     for dir in shards {
         let (meta, h, shard_rows) = read_shard(dir)?;
+        if meta["interrupted"] == true {
+            return Err(MergeError::Unreadable {
+                path: dir.join("ensemble.json").display().to_string(),
+                reason: "the shard was interrupted before all its runs were made: run it again".into(),
+            });
+        }
         // The files' contents decide, not their paths (shards may run from other directories).
         if let Some((first, m)) = &origin {
             for field in SAME {

@@ -374,7 +374,8 @@ pub fn envelope(
 }
 
 /// Runs this shard's share of `runs` samples in parallel (rayon); `progress` is called once per
-/// finished run. The outcomes are in run order.
+/// finished run, and its `false` stops the runs not yet started (Ctrl-C: those under way
+/// finish). The outcomes of the runs made are in run order.
 #[allow(clippy::too_many_arguments)]
 pub fn run_ensemble(
     setup: &PlanSetup,
@@ -384,26 +385,33 @@ pub fn run_ensemble(
     seed: u64,
     runs: usize,
     shard: Shard,
-    progress: &(dyn Fn() + Sync),
+    progress: &(dyn Fn() -> bool + Sync),
 ) -> Vec<RunOutcome> {
     in_parallel(runs, shard, progress, |run| run_one(setup, nominal, lines, uncertainty, seed, run))
 }
 
 /// This shard's share of `runs`, each by `one` in parallel (rayon), `progress` called once per
-/// finished run; in run order.
+/// finished run (its `false` stops the runs not yet started); the runs made, in run order.
 pub(crate) fn in_parallel(
     runs: usize,
     shard: Shard,
-    progress: &(dyn Fn() + Sync),
+    progress: &(dyn Fn() -> bool + Sync),
     one: impl Fn(usize) -> RunOutcome + Sync,
 ) -> Vec<RunOutcome> {
-    shard
+    let stopped = std::sync::atomic::AtomicBool::new(false);
+    let made: Vec<Option<RunOutcome>> = shard
         .runs(runs)
         .into_par_iter()
         .map(|run| {
+            if stopped.load(std::sync::atomic::Ordering::SeqCst) {
+                return None;
+            }
             let o = one(run);
-            progress();
-            o
+            if !progress() {
+                stopped.store(true, std::sync::atomic::Ordering::SeqCst);
+            }
+            Some(o)
         })
-        .collect()
+        .collect();
+    made.into_iter().flatten().collect()
 }

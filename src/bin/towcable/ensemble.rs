@@ -136,12 +136,20 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
     let bar =
         crate::progress::Progress::new(quiet, "ensemble", "runs", 1.0, "{bar:30} {pos}/{len} runs [{elapsed_precise}]");
     bar.set_length(mine as u64);
+    // Ctrl-C: the runs under way finish, the rest are not started, and what was run is written.
+    crate::catch_interrupts();
+    let interrupted = || crate::INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst);
+    let tick = || {
+        bar.inc(1);
+        !interrupted()
+    };
     let outcomes = if a.closed_loop {
-        run_closed_loop_ensemble(&setup, &flown.0, &flown.1, &setup.uncertainty, a.seed, a.runs, shard, &|| bar.inc(1))
+        run_closed_loop_ensemble(&setup, &flown.0, &flown.1, &setup.uncertainty, a.seed, a.runs, shard, &tick)
     } else {
-        run_ensemble(&setup, &check, &lines, &setup.uncertainty, a.seed, a.runs, shard, &|| bar.inc(1))
+        run_ensemble(&setup, &check, &lines, &setup.uncertainty, a.seed, a.runs, shard, &tick)
     };
     bar.finish();
+    let stopped = outcomes.len() < mine;
     let summary = EnsembleSummary::of(&outcomes);
     if let Err(e) = write_csv(&out.join("ensemble.csv"), &outcomes) {
         return fail(&out, e);
@@ -162,10 +170,15 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
             "shard": shard,
             "uncertainty": spec.uncertainty,
             "closed_loop": a.closed_loop,
+            "interrupted": stopped,
         }),
     );
     if let Err(e) = output::write_json(&out.join("ensemble.json"), &json) {
         return fail(&out, e);
+    }
+    if stopped {
+        eprintln!("interrupted: kept the {} of {mine} runs made in {}", outcomes.len(), out.display());
+        return ExitCode::from(130);
     }
     report(&summary, &out, quiet)
 }

@@ -70,6 +70,7 @@ pub fn run(a: &Args, quiet: bool) -> ExitCode {
         crate::progress::Progress::new(quiet, "fly", "s", 1.0, "{bar:30} {pos}/{len} s {msg} [{elapsed_precise}]");
     let control = setup.control.as_ref().map_or((0.0, 0.0), |c| (c.run_in_s, c.hold_after_s));
     bar.set_length((control.0 + plan.duration() + control.1).round() as u64);
+    crate::catch_interrupts();
     let interrupted = || crate::INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst);
     let stop = |t: f64| {
         bar.set_position((t + control.0).max(0.0).round() as u64);

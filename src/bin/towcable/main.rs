@@ -171,7 +171,7 @@ pub(crate) fn run_dir(dir: &Path, inputs: &[&Path], quiet: bool) -> Result<(), E
 /// Set by SIGINT or SIGTERM: the run stops at the end of its current step and writes what it has.
 static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
-fn catch_interrupts() {
+pub(crate) fn catch_interrupts() {
     // Failing to install the handler leaves the default (the run dies, with what it streamed).
     let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst));
 }

@@ -73,6 +73,7 @@ pub fn run(a: &Args, quiet: bool) -> ExitCode {
         "{bar:30} {pos}/{len} turns {msg} [{elapsed_precise}]",
     );
     bar.set_length(order.len() as u64 - 1);
+    crate::catch_interrupts();
     let interrupted = || crate::INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst);
     let outcome = match survey.order {
         Order::Given => plan_survey(&survey, &order, &mut Bar { bar: &bar, quiet }, &interrupted),
