@@ -351,7 +351,7 @@ pub(crate) fn verify_motion(
     let heading_error = crate::angle::signed_deg(end.heading_deg - problem.goal.heading_deg).abs();
     let completed = run.status == sim::Status::Completed;
     // The steady tow the end is measured against is in the current of the end.
-    let at_end = if model.current.is_steady() { model.clone() } else { model.frozen_at(duration) };
+    let at_end = model.frozen_at(duration);
     let steady = steady_reference(&at_end, segments, problem.goal.heading_deg, problem.goal.speed_m_s);
     let (tail_err, tow_err) = match steady {
         Some((d, t)) if completed => (watch.tail_depth - d, watch.tow_tension - t),

@@ -12,6 +12,7 @@ pub mod current;
 mod grid;
 mod motion;
 pub mod navlog;
+mod origin;
 pub mod problem;
 mod problem_build;
 mod strict;
@@ -160,8 +161,8 @@ impl Scene {
         let current = self.current(self.start_utc(o.start_utc)?)?;
         let tp = &self.tow_point;
         non_negative("tow_point.depth_m", tp.depth_m)?;
-        let motion = match &o.maneuver {
-            Some(m) => m.motion.clone(),
+        let (motion, warnings) = match &o.maneuver {
+            Some(m) => (m.motion.clone(), Vec::new()),
             None => self.build_motion()?,
         };
         let tow_end = self.tow_end(bending_on)?;
@@ -178,7 +179,6 @@ impl Scene {
             twist_measure,
             tow_end,
         };
-        let warnings = self.motion_warnings();
         let origin =
             self.tow_point.log.as_ref().map(|l| crate::plan::export::Origin::at(l.origin.lat_deg, l.origin.lon_deg));
         Ok(Setup { model, motion, settings, segments, warnings, origin })

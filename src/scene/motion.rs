@@ -20,23 +20,25 @@ impl Scene {
         }
     }
 
-    pub(super) fn build_motion(&self) -> Result<Arc<dyn TowMotion>, SceneError> {
+    /// The tow point's motion, and what reading it skipped (a navigation log's bad lines).
+    pub(super) fn build_motion(&self) -> Result<(Arc<dyn TowMotion>, Vec<String>), SceneError> {
         let tp = &self.tow_point;
         if let Some(knots) = &tp.knots {
-            return Ok(Arc::new(self.knot_path_of(knots)?));
+            return Ok((Arc::new(self.knot_path_of(knots)?), Vec::new()));
         }
         if let Some(log) = &tp.log {
             if tp.start.is_some() || tp.series.is_some() || !tp.legs.is_empty() {
                 return Err(invalid("tow_point", "give `log` alone (not with `start`, `legs` or `series`)"));
             }
-            return self.log_path(log).map(|(p, _)| p);
+            return self.log_path(log);
         }
-        match (&tp.start, &tp.series) {
+        let motion = match (&tp.start, &tp.series) {
             (Some(_), Some(_)) => Err(invalid("tow_point", "give either `start` with `legs`, or `series`, not both")),
             (None, None) => Err(invalid("tow_point", "give `start` (with optional `legs`) or `series`")),
             (None, Some(series)) => self.series_path(series),
             (Some(start), None) => self.leg_path(start),
-        }
+        }?;
+        Ok((motion, Vec::new()))
     }
 
     /// Knots: position, heading, speed and turn rate at given times (what `plan` writes).
@@ -129,21 +131,10 @@ impl Scene {
         }
     }
 
-    /// What reading the tow point's log skipped, for the user to see.
-    pub(super) fn motion_warnings(&self) -> Vec<String> {
-        match &self.tow_point.log {
-            Some(log) => self.log_path(log).map(|(_, w)| w).unwrap_or_default(),
-            None => Vec::new(),
-        }
-    }
-
     /// A navigation log: its fixes about its origin, the antenna's offset taken off along the
     /// heading (the log's, else the smoothed course), smoothed ([`crate::motion::smooth_fixes`])
     /// and flown as a cubic Hermite through the smoothed positions and velocities.
-    pub(super) fn log_path(
-        &self,
-        log: &super::navlog::LogSpec,
-    ) -> Result<(Arc<dyn TowMotion>, Vec<String>), SceneError> {
+    fn log_path(&self, log: &super::navlog::LogSpec) -> Result<(Arc<dyn TowMotion>, Vec<String>), SceneError> {
         let window = log.smoothing_s.unwrap_or(DEFAULT_SMOOTHING_S);
         positive("tow_point.log.smoothing_s", window)?;
         let o = &log.origin;
