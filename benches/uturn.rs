@@ -1,4 +1,5 @@
-//! Criterion benchmarks: the u-turn of the reference tow, and the parts of one Newton iteration.
+//! Criterion benchmarks: the u-turn of the reference tow, a run with the winch against the same
+//! run without, and the parts of one Newton iteration.
 //!
 //! `cargo bench --bench uturn`. Figures and the command go to docs/performance.md.
 
@@ -38,6 +39,48 @@ fn uturn(c: &mut Criterion) {
     g.finish();
 }
 
+/// The u-turn with the winch paying out 100 m from t = 60 s (during the turn) against the
+/// u-turn itself, on the reduced model and with bending and torsion: what the moving map costs
+/// when both runs work. And pay-out.json against its drum held: there the run without the winch
+/// is a steady straight tow, which costs next to nothing.
+fn winch(c: &mut Criterion) {
+    use towcable::scene::{HoldSpec, PaySpec, WinchLegSpec, WinchSpec};
+    let pay_out = || WinchSpec {
+        scope_m: [900.0, 1200.0],
+        legs: vec![
+            WinchLegSpec::Hold(HoldSpec { duration_s: 60.0 }),
+            WinchLegSpec::Pay(PaySpec { to_m: 1100.0, rate_m_s: 1.0, accel_m_s2: 0.1 }),
+        ],
+        series: None,
+    };
+    let mut g = c.benchmark_group("winch");
+    g.sample_size(10);
+    let cases: [(&str, &str, &[&str]); 3] = [
+        ("u-turn", "reduced", &[]),
+        ("u-turn", "+ bending + torsion", &["bending", "torsion"]),
+        ("pay-out", "reduced", &[]),
+    ];
+    for (file, name, extra) in cases {
+        for with in [true, false] {
+            let path = format!("{}/problems/{file}.json", env!("CARGO_MANIFEST_DIR"));
+            let mut scene = Scene::from_file(path).unwrap();
+            scene.effects.extend(extra.iter().map(|e| towcable::model::Effect::from_name(e).expect("a known effect")));
+            scene.tow_point.winch = if with { Some(pay_out()) } else { None };
+            let setup = scene.build().unwrap();
+            let label = if with { "paying out 100 m" } else { "drum held" };
+            g.bench_function(format!("{file}, {name}, {label}"), |b| {
+                b.iter(|| {
+                    let r =
+                        sim::simulate(&setup.model, setup.motion.as_ref(), &setup.settings, setup.segments, &mut []);
+                    assert_eq!(r.status, sim::Status::Completed);
+                    r.steps
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
 fn newton_parts(c: &mut Criterion) {
     let setup = load("u-turn");
     let model = &setup.model;
@@ -50,7 +93,7 @@ fn newton_parts(c: &mut Criterion) {
     let lv = Levels { cy: 0.55, cd: 2.0 };
     let mut res = vec![0.0; y.len()];
     let mut jac = disc.new_jacobian();
-    let at = EvalPoint { y_new: &y, y_mid: &y, ydot_mid: &zero, top, levels: lv, time: 0.0 };
+    let at = EvalPoint { y_new: &y, y_mid: &y, ydot_mid: &zero, top, levels: lv, time: 0.0, reel: None };
     let mut g = c.benchmark_group("newton iteration, 100 segments");
     g.bench_function("residual only", |b| b.iter(|| disc.assemble(model, &at, &mut res, None)));
     g.bench_function("residual and Jacobian", |b| b.iter(|| disc.assemble(model, &at, &mut res, Some(&mut jac))));
@@ -117,5 +160,5 @@ fn adaptive(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, uturn, newton_parts, adaptive);
+criterion_group!(benches, uturn, winch, newton_parts, adaptive);
 criterion_main!(benches);

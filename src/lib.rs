@@ -241,6 +241,7 @@ pub mod sim;
 pub mod study;
 pub mod survey;
 pub mod uncertainty;
+pub mod winch;
 
 pub use scene::{Scene, SceneError, Setup};
 pub use sim::{simulate, SimResult, SimSettings, Status};

@@ -36,6 +36,12 @@ pub trait TowMotion: Send + Sync + std::fmt::Debug {
     fn breakpoints(&self) -> Vec<f64> {
         Vec::new()
     }
+
+    /// The winch at time `t`: the tow cable's length out and its rate (default: no winch, the
+    /// scope fixed at the first section's length).
+    fn reel(&self, _t: f64) -> Option<crate::disc::Reel> {
+        None
+    }
 }
 
 /// One maneuver leg, already resolved to a duration.

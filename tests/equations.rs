@@ -16,7 +16,7 @@ use std::sync::Arc;
 
 use common::Lcg;
 use nalgebra::Vector3;
-use towcable::disc::{Boundary, Discretisation, EvalPoint, Grid, Levels};
+use towcable::disc::{Boundary, Discretisation, EvalPoint, Grid, Levels, Reel, ReelStep};
 use towcable::model::reduced::{point_residual, PointJet};
 use towcable::model::*;
 use towcable::scene::{CurrentPoint, DrogueSpec, TailSpec};
@@ -227,6 +227,12 @@ fn vertical_tangent_is_an_ordinary_state() {
 /// Compares the assembled Jacobian with central differences of the residual, entry by entry,
 /// over the whole matrix (so the fixed band pattern is also checked for completeness).
 fn check_jacobian(scene: &towcable::Scene, seed: u64) {
+    check_jacobian_reeled(scene, seed, None);
+}
+
+/// [`check_jacobian`] with the winch at `reel` (scope, rate): its convective terms and the tow
+/// point's moving material.
+fn check_jacobian_reeled(scene: &towcable::Scene, seed: u64, reel: Option<(f64, f64)>) {
     let setup = scene.build().unwrap();
     let model = &setup.model;
     let disc = Discretisation::new(model, Grid::new(model, setup.segments));
@@ -252,13 +258,14 @@ fn check_jacobian(scene: &towcable::Scene, seed: u64) {
         }
     }
     let lv = Levels { cy: 0.57, cd: 2.9 };
-    let vel = Boundary::new(Vector3::new(0.3, 2.9, 0.0), -3.0);
+    let (mid, step) = reel_levels(model, reel);
+    let vel = Boundary::new(Vector3::new(0.3, 2.9, 0.0), -3.0).with_reel(step);
     let eval = |y: &[f64], res: &mut [f64], jac: Option<&mut towcable::linalg::BandMatrix>| {
         let ym: Vec<f64> = (0..n).map(|j| yn[j] + lv.cy * (y[j] - yn[j])).collect();
         let ydm: Vec<f64> = (0..n).map(|j| yd[j] + lv.cd * (y[j] - yn[j])).collect();
         disc.assemble(
             model,
-            &EvalPoint { y_new: y, y_mid: &ym, ydot_mid: &ydm, top: vel, levels: lv, time: 0.0 },
+            &EvalPoint { y_new: y, y_mid: &ym, ydot_mid: &ydm, top: vel, levels: lv, time: 0.0, reel: mid },
             res,
             jac,
         );
@@ -287,6 +294,15 @@ fn check_jacobian(scene: &towcable::Scene, seed: u64) {
     assert!(worst.is_finite());
 }
 
+/// A winch at `(scope as a share of the first section, rate)`: the mid level's and the step's.
+fn reel_levels(model: &CableModel, reel: Option<(f64, f64)>) -> (Option<Reel>, Option<ReelStep>) {
+    let Some((share, rate)) = reel else { return (None, None) };
+    let l0 = model.sections[0].length;
+    let start = Reel { scope: share * l0, rate: 0.6 * rate };
+    let end = Reel { scope: (share + 0.01) * l0, rate };
+    (Some(Reel { scope: (share + 0.005) * l0, rate: 0.8 * rate }), Some(ReelStep { start, end }))
+}
+
 #[test]
 fn jacobian_matches_finite_differences_drogue_all_effects_sheared_current() {
     let mut s = common::reference_tow(3.0, 12, &["added_mass", "extension"]);
@@ -296,6 +312,9 @@ fn jacobian_matches_finite_differences_drogue_all_effects_sheared_current() {
     ];
     s.tail = TailSpec::Drogue(DrogueSpec { drag_area_m2: 0.3, weight_in_water_n: 40.0, mass_kg: 25.0 });
     check_jacobian(&s, 11);
+    // Paying out and hauling in.
+    check_jacobian_reeled(&s, 14, Some((0.9, 1.3)));
+    check_jacobian_reeled(&s, 15, Some((1.2, -0.8)));
 }
 
 #[test]
@@ -303,6 +322,7 @@ fn jacobian_matches_finite_differences_free_end_reduced() {
     let mut s = common::reference_tow(3.0, 9, &[]);
     s.tail = TailSpec::Free;
     check_jacobian(&s, 12);
+    check_jacobian_reeled(&s, 16, Some((1.05, 0.9)));
 }
 
 #[test]
@@ -323,6 +343,11 @@ fn a_scene_without_a_sheared_current_carries_no_depth_unknown() {
 
 /// The complete model's Jacobian against central differences, every entry.
 fn check_full_jacobian(scene: &towcable::Scene, seed: u64) {
+    check_full_jacobian_reeled(scene, seed, None);
+}
+
+/// [`check_full_jacobian`] with the winch at `reel` (see [`reel_levels`]).
+fn check_full_jacobian_reeled(scene: &towcable::Scene, seed: u64, reel: Option<(f64, f64)>) {
     use towcable::disc::full::FullDiscretisation;
     let setup = scene.build().unwrap();
     let model = &setup.model;
@@ -355,11 +380,19 @@ fn check_full_jacobian(scene: &towcable::Scene, seed: u64) {
         clamp: Some(Vector3::new(0.0, -0.8, -0.6)),
         tail_torque: 1.5,
         time: 0.0,
+        reel: None,
     };
+    let (mid, step) = reel_levels(model, reel);
+    let top = top.with_reel(step);
     let eval = |y: &[f64], res: &mut [f64], jac: Option<&mut towcable::linalg::BandMatrix>| {
         let ym: Vec<f64> = (0..n).map(|j| yn[j] + lv.cy * (y[j] - yn[j])).collect();
         let ydm: Vec<f64> = (0..n).map(|j| yd[j] + lv.cd * (y[j] - yn[j])).collect();
-        disc.assemble(model, &EvalPoint { y_new: y, y_mid: &ym, ydot_mid: &ydm, top, levels: lv, time: 0.0 }, res, jac);
+        disc.assemble(
+            model,
+            &EvalPoint { y_new: y, y_mid: &ym, ydot_mid: &ydm, top, levels: lv, time: 0.0, reel: mid },
+            res,
+            jac,
+        );
     };
     let mut jac = disc.new_jacobian();
     let mut r0 = vec![0.0; n];
@@ -397,6 +430,7 @@ fn full_jacobian_bending_only_free_tail() {
     let mut s = common::reference_tow(3.0, 8, &["bending"]);
     s.tail = TailSpec::Free;
     check_full_jacobian(&s, 21);
+    check_full_jacobian_reeled(&s, 25, Some((0.9, 1.1)));
 }
 
 #[test]
@@ -410,8 +444,10 @@ fn full_jacobian_every_effect_drogue_sheared_current_report_twist() {
     ];
     s.tail = TailSpec::Drogue(DrogueSpec { drag_area_m2: 0.3, weight_in_water_n: 40.0, mass_kg: 25.0 });
     check_full_jacobian(&s, 22);
+    check_full_jacobian_reeled(&s, 26, Some((1.1, -0.7)));
     s.twist_measure = Some(TwistMeasure::Report);
     check_full_jacobian(&s, 23);
+    check_full_jacobian_reeled(&s, 27, Some((0.95, 1.4)));
 }
 
 #[test]
@@ -419,6 +455,7 @@ fn full_jacobian_clamped_torsion_without_rotary_inertia() {
     let mut s = common::reference_tow(3.0, 7, &["bending", "torsion", "extension"]);
     s.tow_point.end = towcable::scene::EndSpec::Clamped(towcable::scene::ClampedSpec { pitch_deg: 30.0 });
     check_full_jacobian(&s, 24);
+    check_full_jacobian_reeled(&s, 28, Some((0.9, 0.8)));
 }
 
 /// The solver's assembled cell rows are the model's point residual at the box centre: the
@@ -465,6 +502,7 @@ fn solver_cell_is_the_point_residual_at_the_box_centre() {
         top: Boundary::new(Vector3::new(0.0, 3.0, 0.0), 0.0),
         levels: Levels { cy: 0.5, cd: 0.1 },
         time: when,
+        reel: None,
     };
     let mut res = vec![0.0; n];
     disc.assemble(&model, &at, &mut res, None);

@@ -97,6 +97,7 @@ fn run_manual(
             clamp: None,
             tail_torque: torque(t),
             time: t,
+            reel: None,
         };
         st.step(&y, &ydot, dt, bc, &mut yn, &mut ydn).unwrap_or_else(|e| panic!("step {k} failed: {e:?}"));
         std::mem::swap(&mut y, &mut yn);

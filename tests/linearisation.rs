@@ -24,6 +24,7 @@ fn check(effects: &[&str]) {
         clamp: None,
         tail_torque: 0.0,
         time: 2.0,
+        reel: None,
     };
     let mut y1 = vec![0.0; y0.len()];
     let mut ydot = vec![0.0; y0.len()];

@@ -237,3 +237,34 @@ fn the_accuracy_study_has_adaptive_rows_beside_the_fixed_steps() {
     let err = run_accuracy(&scene, &bad, &|_, _, _| {}).unwrap_err().to_string();
     assert!(err.contains("position_tols_m"), "{err}");
 }
+
+/// The studies fly the scene's winch: their runs are the plain runs of the scene with its drum
+/// paying out, and the accuracy grid runs through on it.
+#[test]
+fn the_studies_fly_the_winch() {
+    let mut scene = small_turn();
+    scene.tow_point.winch = Some(WinchSpec {
+        scope_m: [250.0, 400.0],
+        legs: vec![
+            WinchLegSpec::Hold(HoldSpec { duration_s: 20.0 }),
+            WinchLegSpec::Pay(PaySpec { to_m: 350.0, rate_m_s: 1.0, accel_m_s2: 0.1 }),
+        ],
+        series: None,
+    });
+    let setup = build(&scene, &[], Default::default()).unwrap();
+    let reel = setup.motion.reel(200.0).expect("the study's run has the winch");
+    assert!((reel.scope - 350.0).abs() < 1e-9 && reel.rate == 0.0);
+    let report = run_reduced(&scene, Tolerance::default()).unwrap();
+    let all = towcable::model::Effect::OPTIONAL;
+    assert_eq!(report.reduced_vs_full.depth.value, depth_difference(&scene, &[], &all));
+    let mut held = scene.clone();
+    held.tow_point.winch = None;
+    let paid = run_reduced(&held, Tolerance::default()).unwrap();
+    assert_ne!(paid.reduced_vs_full.depth.value, report.reduced_vs_full.depth.value);
+    let acc = run_accuracy(&scene, &settings(&["reduced"]), &|_, _, _| {}).unwrap();
+    assert!(
+        acc.rows.iter().all(|r| r.status.starts_with("completed")),
+        "{:?}",
+        acc.rows.iter().map(|r| &r.status).collect::<Vec<_>>()
+    );
+}

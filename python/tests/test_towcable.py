@@ -43,6 +43,16 @@ def test_simulate_equals_the_command_line():
     assert len(run.shapes[-1]["depth_m"]) == 101
 
 
+def test_simulate_carries_the_winchs_scope():
+    run = towcable.simulate(os.path.join(ROOT, "problems", "pay-out.json"))
+    assert run.status == "completed"
+    scope = run.timeseries["scope_m"]
+    assert scope[0] == 1000.0 and abs(scope[-1] - 1100.0) < 1e-9
+    assert np.all(np.diff(scope) >= 0.0)
+    assert abs(run.shapes[-1]["s_m"][-1] - 1400.0) < 1e-9
+    assert "scope_m" not in towcable.steady(UTURN).timeseries
+
+
 def test_a_dict_and_a_path_give_the_same_result():
     with open(UTURN) as f:
         scene = json.load(f)

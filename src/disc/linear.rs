@@ -41,6 +41,7 @@ impl AnyDisc {
             top: bc,
             levels: Levels { cy, cd },
             time: bc.time - 0.5 * dt,
+            reel: bc.reel.map(|r| r.at(0.5)),
         };
         let mut d_new = self.new_jacobian();
         self.assemble(model, &at(0.5, 1.0 / dt), &mut residual, Some(&mut d_new));

@@ -61,6 +61,111 @@ impl Grid {
     pub fn nodes(&self) -> usize {
         self.s.len()
     }
+
+    /// The last node of the first section (the tow cable a winch pays out and hauls in).
+    pub fn first_section_end(&self) -> usize {
+        self.cell_section.iter().take_while(|&&k| k == 0).count()
+    }
+}
+
+/// The winch at one time level: the first section's unstretched length out and its rate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reel {
+    /// Length of the first section out, m.
+    pub scope: f64,
+    /// Its rate, m/s (positive paying out).
+    pub rate: f64,
+}
+
+/// The winch over one step: at its start (`n`) and its end (`n + 1`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReelStep {
+    /// At `n`.
+    pub start: Reel,
+    /// At `n + 1`.
+    pub end: Reel,
+}
+
+impl ReelStep {
+    /// The winch at the share `alpha` of the step (the scheme's mid level): linear between
+    /// the ends, which is second order like the states' own levels.
+    pub fn at(&self, alpha: f64) -> Reel {
+        let mix = |a: f64, b: f64| a + alpha * (b - a);
+        Reel { scope: mix(self.start.scope, self.end.scope), rate: mix(self.start.rate, self.end.rate) }
+    }
+
+    /// A winch held at `reel` over the step (a steady solve).
+    pub fn held(reel: Reel) -> Self {
+        Self { start: reel, end: reel }
+    }
+}
+
+/// The moving map of the first section under a winch. Its cells keep their share of the
+/// section while the section's length out changes, so node `j` of it sits at the material
+/// coordinate `sigma_j = L0 - (L0 - s_j) scope / L0` (the section's end, where the second
+/// section starts, is fixed in the material) and moves through the material at
+/// `dsigma_j/dt = -(L0 - s_j) rate / L0`. A rate at a node is then the material rate plus the
+/// convection `dy/dt|_sigma = dy_j/dt - dsigma_j/dt y_sigma`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct ReelMap {
+    /// The first section's built length `L0`, m.
+    length: f64,
+    /// Its last node.
+    end: usize,
+    /// `scope / L0`.
+    scale: f64,
+    /// `rate / L0`, 1/s.
+    scale_rate: f64,
+}
+
+impl ReelMap {
+    /// The map for `reel` on `grid` (the identity without a winch).
+    pub(crate) fn new(grid: &Grid, reel: Option<Reel>) -> Self {
+        let end = grid.first_section_end();
+        let length = grid.s[end];
+        match reel {
+            Some(r) => Self { length, end, scale: r.scope / length, scale_rate: r.rate / length },
+            None => Self { length, end, scale: 1.0, scale_rate: 0.0 },
+        }
+    }
+
+    /// Whether the section moves through its nodes (the convective terms are on).
+    #[inline]
+    pub(crate) fn moving(&self) -> bool {
+        self.scale_rate != 0.0
+    }
+
+    /// Cell `i`'s unstretched length now, m.
+    #[inline]
+    pub(crate) fn cell_length(&self, grid: &Grid, i: usize) -> f64 {
+        let h = grid.s[i + 1] - grid.s[i];
+        if i < self.end {
+            h * self.scale
+        } else {
+            h
+        }
+    }
+
+    /// Node `j`'s speed through the material, `dsigma_j/dt`, m/s (0 from the first section's
+    /// end on).
+    #[inline]
+    pub(crate) fn node_speed(&self, grid: &Grid, j: usize) -> f64 {
+        if j < self.end {
+            -(self.length - grid.s[j]) * self.scale_rate
+        } else {
+            0.0
+        }
+    }
+
+    /// Node `j`'s unstretched arc length from the tow point now, m.
+    pub(crate) fn arc(&self, grid: &Grid, j: usize) -> f64 {
+        let s = grid.s[j];
+        if j <= self.end {
+            s * self.scale
+        } else {
+            s + self.length * (self.scale - 1.0)
+        }
+    }
 }
 
 /// Time-level coefficients of one residual evaluation.
@@ -88,6 +193,8 @@ pub struct EvalPoint<'a> {
     pub levels: Levels,
     /// Time of the loads (`n + alpha_f`; a steady solve's own time), s: the current's clock.
     pub time: f64,
+    /// The winch at the loads' level, if the scene has one.
+    pub reel: Option<Reel>,
 }
 
 /// Boundary values at `n + 1`: the tow point's motion and frame, and any torque on the tail.
@@ -105,12 +212,21 @@ pub struct Boundary {
     pub tail_torque: f64,
     /// Time at `n + 1`, s (the current's clock).
     pub time: f64,
+    /// The winch over the step, if the scene has one: the tow point's material then moves
+    /// along the tangent, `u_0 = v + rate e q_0`, and the first section's cells stretch with
+    /// the scope.
+    pub reel: Option<ReelStep>,
 }
 
 impl Boundary {
     /// Velocity and height only (the reduced model needs no more).
     pub fn new(velocity: Vector3<f64>, z: f64) -> Self {
-        Self { velocity, z, frame_ref: [1.0, 0.0, 0.0, 0.0], clamp: None, tail_torque: 0.0, time: 0.0 }
+        Self { velocity, z, frame_ref: [1.0, 0.0, 0.0, 0.0], clamp: None, tail_torque: 0.0, time: 0.0, reel: None }
+    }
+
+    /// These values with the winch `reel` over the step.
+    pub fn with_reel(self, reel: Option<ReelStep>) -> Self {
+        Self { reel, ..self }
     }
 
     /// These values at time `t` s.
@@ -269,10 +385,30 @@ impl AnyDisc {
 
     /// Node positions from the tow point at `top`.
     pub fn positions(&self, model: &CableModel, y: &[f64], top: Vector3<f64>) -> Vec<Vector3<f64>> {
+        self.positions_reeled(model, y, top, None)
+    }
+
+    /// Node positions from the tow point at `top` with the winch at `reel` (the first
+    /// section's cells stretched to its scope).
+    pub fn positions_reeled(
+        &self,
+        model: &CableModel,
+        y: &[f64],
+        top: Vector3<f64>,
+        reel: Option<Reel>,
+    ) -> Vec<Vector3<f64>> {
+        let map = ReelMap::new(self.grid(), reel);
         match self {
-            AnyDisc::Reduced(d) => d.positions(model, y, top),
-            AnyDisc::Full(d) => d.positions(model, y, top),
+            AnyDisc::Reduced(d) => d.positions_mapped(model, y, top, &map),
+            AnyDisc::Full(d) => d.positions_mapped(model, y, top, &map),
         }
+    }
+
+    /// The nodes' unstretched arc lengths from the tow point with the winch at `reel`, m.
+    pub fn arcs(&self, reel: Option<Reel>) -> Vec<f64> {
+        let grid = self.grid();
+        let map = ReelMap::new(grid, reel);
+        (0..grid.nodes()).map(|j| map.arc(grid, j)).collect()
     }
 
     /// The column of the tension at node `j` (an unknown of both models).

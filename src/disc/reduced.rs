@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::{EvalPoint, Grid};
+use super::{EvalPoint, Grid, ReelMap};
 use crate::linalg::BandMatrix;
 use crate::model::reduced::{
     compatibility, distributed_load, drogue_drag, inertia, momentum, stretch, stretched_tangent_rate,
@@ -144,13 +144,25 @@ impl Discretisation {
         }
     }
 
-    /// Positions of the nodes (trapezoidal integral of `e q` from the tow point at `top`).
+    /// Node positions from the tow point at `top`, every cell at its built length.
     pub fn positions(&self, model: &CableModel, y: &[f64], top: Vector3<f64>) -> Vec<Vector3<f64>> {
+        self.positions_mapped(model, y, top, &super::ReelMap::new(&self.grid, None))
+    }
+
+    /// Positions of the nodes (trapezoidal integral of `e q` from the tow point at `top`), the
+    /// first section's cells as long as `map` says.
+    pub(crate) fn positions_mapped(
+        &self,
+        model: &CableModel,
+        y: &[f64],
+        top: Vector3<f64>,
+        map: &ReelMap,
+    ) -> Vec<Vector3<f64>> {
         let mut r = Vec::with_capacity(self.grid.nodes());
         r.push(top);
         for i in 0..self.grid.cells() {
             let sec = &model.sections[self.grid.cell_section[i]];
-            let h = self.grid.s[i + 1] - self.grid.s[i];
+            let h = map.cell_length(&self.grid, i);
             let pa = self.q(y, i) * stretch(sec, self.tension(y, i)).0;
             let pb = self.q(y, i + 1) * stretch(sec, self.tension(y, i + 1)).0;
             let next = r[i] + (pa + pb) * (0.5 * h);
@@ -187,7 +199,8 @@ impl Discretisation {
         if let Some(j) = jac.as_deref_mut() {
             j.clear();
         }
-        // Top: the tow point's velocity (and depth) at n+1.
+        // Top: the tow point's velocity (and depth) at n+1; under a winch its material moves
+        // along the tangent, u_0 = v + rate e q_0.
         let u0 = self.u(y_new, 0);
         for k in 0..3 {
             res[k] = u0[k] - top.velocity[k];
@@ -197,6 +210,19 @@ impl Discretisation {
                 j.add(k, var::U + k, 1.0);
             }
         }
+        if let Some(reel) = top.reel.map(|r| r.end).filter(|r| r.rate != 0.0) {
+            let (q0, t0) = (self.q(y_new, 0), self.tension(y_new, 0));
+            let (e, de) = stretch(&model.sections[0], t0);
+            for k in 0..3 {
+                res[k] -= reel.rate * e * q0[k];
+            }
+            if let Some(j) = jac.as_deref_mut() {
+                for k in 0..3 {
+                    j.add(k, var::Q + k, -reel.rate * e);
+                    j.add(k, var::T, -reel.rate * de * q0[k]);
+                }
+            }
+        }
         if self.with_depth {
             res[3] = y_new[var::Z] - top.z;
             if let Some(j) = jac.as_deref_mut() {
@@ -204,6 +230,7 @@ impl Discretisation {
             }
         }
         let n_cells = self.grid.cells();
+        let map = ReelMap::new(&self.grid, at.reel);
         for i in 0..n_cells {
             let row = self.cell_row(i);
             // Node constraint |q|^2 = 1 at n+1.
@@ -214,7 +241,14 @@ impl Discretisation {
                     j.add(row, i * nv + var::Q + k, qn[k]);
                 }
             }
-            self.cell(model, i, at, &mut res[row + 1..row + 1 + self.nc], jac.as_deref_mut().map(|j| (j, row + 1)));
+            self.cell(
+                model,
+                i,
+                at,
+                &map,
+                &mut res[row + 1..row + 1 + self.nc],
+                jac.as_deref_mut().map(|j| (j, row + 1)),
+            );
         }
         let row = self.bottom_row();
         let nn = n_cells;
@@ -268,34 +302,48 @@ impl Discretisation {
     }
 
     /// Cell `i`'s box-averaged momentum and compatibility (and height) equations, and their
-    /// Jacobian rows from `row` when asked.
+    /// Jacobian rows from `row` when asked; `map` gives the cell's length and, under a winch,
+    /// its nodes' speeds through the material.
     #[inline]
     fn cell(
         &self,
         model: &CableModel,
         i: usize,
         at: &EvalPoint<'_>,
+        map: &ReelMap,
         res: &mut [f64],
         jac: Option<(&mut BandMatrix, usize)>,
     ) {
         let (y, yd, lv) = (at.y_mid, at.ydot_mid, at.levels);
         let sec = &model.sections[self.grid.cell_section[i]];
         let (a, b) = (i, i + 1);
-        let h = self.grid.s[b] - self.grid.s[a];
+        let h = map.cell_length(&self.grid, i);
         let (qa, qb) = (self.q(y, a), self.q(y, b));
         let (ua, ub) = (self.u(y, a), self.u(y, b));
         let (ta, tb) = (self.tension(y, a), self.tension(y, b));
         let (za, zb) = (self.z(y, a, model), self.z(y, b, model));
-        let (qda, qdb) = (self.q(yd, a), self.q(yd, b));
+        let (mut qda, mut qdb) = (self.q(yd, a), self.q(yd, b));
         let (uda, udb) = (self.u(yd, a), self.u(yd, b));
-        let (tda, tdb) = (self.tension(yd, a), self.tension(yd, b));
+        let (mut tda, mut tdb) = (self.tension(yd, a), self.tension(yd, b));
+        let mut acc = (uda + udb) * 0.5;
+        // Under a winch the nodes move through the material at speeds (sa, sb): the material
+        // rates are the nodes' own less the convection, y_t|_sigma = y_t|_j - s_j y_sigma.
+        let moving = map.moving() && i < self.grid.first_section_end();
+        let (sa, sb) = if moving { (map.node_speed(&self.grid, a), map.node_speed(&self.grid, b)) } else { (0.0, 0.0) };
+        if moving {
+            let (dq, dt) = ((qb - qa) / h, (tb - ta) / h);
+            qda -= dq * sa;
+            qdb -= dq * sb;
+            tda -= dt * sa;
+            tdb -= dt * sb;
+            acc -= (ub - ua) * (0.5 * (sa + sb) / h);
+        }
 
         // The model's point terms at the box centre; the flux (q T)_s differenced across the
         // cell, the stretched tangent's rate averaged over its two nodes.
         let qm = (qa + qb) * 0.5;
         let um = (ua + ub) * 0.5;
         let load = distributed_load(model, sec, &qm, &um, 0.5 * (ta + tb), at.time, 0.5 * (za + zb));
-        let acc = (uda + udb) * 0.5;
         let inert = inertia(sec, &qm, &acc);
         let mom = momentum(&((qb * tb - qa * ta) / h), &load, &inert);
         let (ea, de) = stretch(sec, ta);
@@ -347,6 +395,17 @@ impl Discretisation {
                 jac.add(row + 3 + k, c0 + var::U + k, sign / h * cy);
                 jac.add(row + 3 + k, c0 + var::Q + k, -0.5 * (de * tdj * cy + ej * cd));
                 jac.add(row + 3 + k, c0 + var::T, -0.5 * de * (qdj[k] * cy + qj[k] * cd));
+            }
+            if moving {
+                // The convection's part: the difference across the cell in the rates.
+                let c = sign * cy / h;
+                put3(jac, row, c0 + var::U, &(inert.d_a * (0.5 * (sa + sb) * c)));
+                let wq = 0.5 * c * (ea * sa + eb * sb);
+                let wt = (qa * sa + qb * sb) * (0.5 * c * de);
+                for k in 0..3 {
+                    jac.add(row + 3 + k, c0 + var::Q + k, wq);
+                    jac.add(row + 3 + k, c0 + var::T, wt[k]);
+                }
             }
             if self.with_depth {
                 jac.add(row + 6, c0 + var::Z, sign / h * cy);

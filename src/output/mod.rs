@@ -139,6 +139,9 @@ pub struct TimeseriesRow {
     pub newton_iterations: usize,
     /// Length of the step that ended here, s.
     pub time_step_s: f64,
+    /// The tow cable's length out, m (only with a winch).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scope_m: Option<f64>,
 }
 
 impl From<&StepRecord> for TimeseriesRow {
@@ -161,6 +164,7 @@ impl From<&StepRecord> for TimeseriesRow {
             max_twist_rad_m: r.max_twist,
             newton_iterations: r.newton_iterations,
             time_step_s: r.time_step_s,
+            scope_m: r.scope,
         }
     }
 }

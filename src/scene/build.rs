@@ -118,6 +118,7 @@ impl Default for TowPointSpec {
             knots: None,
             log: None,
             end: EndSpec::Pinned,
+            winch: None,
         }
     }
 }

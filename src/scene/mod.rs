@@ -19,6 +19,7 @@ mod strict;
 pub mod survey;
 mod types;
 pub mod uncertainty;
+mod winch;
 
 use std::path::Path;
 use std::sync::Arc;
@@ -34,6 +35,7 @@ pub use types::{
     LegSpec, SampleSpec, Scene, SectionSpec, SolverSpec, SpeedSpec, StartSpec, TailSpec, TowPointSpec, TurnDirection,
     TurnSpec, WaterSpec,
 };
+pub use winch::{PaySpec, ScopeSampleSpec, WinchLegSpec, WinchSpec};
 
 use crate::model::{CableModel, Effect, Morison};
 use crate::motion::TowMotion;
@@ -164,6 +166,10 @@ impl Scene {
         let (motion, warnings) = match &o.maneuver {
             Some(m) => (m.motion.clone(), Vec::new()),
             None => self.build_motion()?,
+        };
+        let motion: Arc<dyn crate::motion::TowMotion> = match self.winch_path()? {
+            Some(winch) if o.maneuver.is_none() => Arc::new(crate::winch::Winched { motion, winch }),
+            _ => motion,
         };
         let tow_end = self.tow_end(bending_on)?;
         let total: f64 = sections.iter().map(|s| s.length).sum();

@@ -52,6 +52,8 @@ impl ProblemSpec {
                     heading_deg: k.psi.to_degrees(),
                     speed_m_s: k.v,
                     turn_rate_deg_s: k.r.to_degrees(),
+                    scope_m: None,
+                    winch_m_s: None,
                 })
                 .collect(),
         );
@@ -78,6 +80,14 @@ impl ProblemSpec {
     /// the problem file), the planning, check and scenario models built from the scene.
     pub fn build(&self, scene: &Scene) -> Result<PlanSetup, SceneError> {
         self.validate_settings()?;
+        if scene.tow_point.winch.is_some() {
+            // Until the planner commands the scope, a winch's schedule would be flown by the
+            // check and not by the plan: refused, not dropped.
+            return Err(invalid(
+                "scene.tow_point.winch",
+                "the planner does not command the winch yet: plan without it (simulate the scene to fly a winch schedule)",
+            ));
+        }
         let origin = match &self.origin {
             None => None,
             Some(o) => {

@@ -192,6 +192,10 @@ pub struct TowPointSpec {
     /// `{"clamped": {"pitch_deg": 20}}` (tangent held aft, that far below the horizontal).
     #[serde(default)]
     pub end: EndSpec,
+    /// A winch that pays out and hauls in the first section (the tow cable) on its own
+    /// schedule from t = 0, independent of the vessel's legs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub winch: Option<super::winch::WinchSpec>,
 }
 
 /// End condition at the tow point.
@@ -307,6 +311,13 @@ pub struct KnotSpec {
     pub speed_m_s: f64,
     /// Turn rate, deg/s (positive to starboard).
     pub turn_rate_deg_s: f64,
+    /// The first section's length out, m, when the track commands the winch (with
+    /// `winch_m_s`, on every knot; the drum's limits in `tow_point.winch`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scope_m: Option<f64>,
+    /// The winch's rate, m/s (positive paying out).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub winch_m_s: Option<f64>,
 }
 
 /// One sample of a position series.

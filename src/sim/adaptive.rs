@@ -93,8 +93,14 @@ impl ErrorControl {
     }
 
     /// What the estimate needs of a state: its node positions and tensions.
-    pub(super) fn measure(disc: &AnyDisc, model: &CableModel, y: &[f64], top: Vector3<f64>) -> Measured {
-        let r = disc.positions(model, y, top);
+    pub(super) fn measure(
+        disc: &AnyDisc,
+        model: &CableModel,
+        y: &[f64],
+        top: Vector3<f64>,
+        reel: Option<crate::disc::Reel>,
+    ) -> Measured {
+        let r = disc.positions_reeled(model, y, top, reel);
         let tension = (0..r.len()).map(|j| disc.tension(y, j)).collect();
         (r, tension)
     }

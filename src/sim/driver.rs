@@ -8,7 +8,7 @@ use super::adaptive::ErrorControl;
 use super::result::{empty_result, Observer, Shape, SimResult, StateView, Status, StepRecord};
 use super::stepper::{NewtonError, Stepper};
 use super::{steady, Failure, SimSettings};
-use crate::disc::{AnyDisc, Boundary, Grid};
+use crate::disc::{AnyDisc, Boundary, Grid, Reel, ReelStep};
 use crate::model::{CableModel, TailModel};
 use crate::motion::TowMotion;
 
@@ -18,9 +18,10 @@ fn record(
     y: &[f64],
     t: f64,
     top: Vector3<f64>,
+    reel: Option<Reel>,
     iters: usize,
 ) -> (StepRecord, Vec<Vector3<f64>>) {
-    let r = disc.positions(model, y, top);
+    let r = disc.positions_reeled(model, y, top, reel);
     let nn = disc.grid().nodes();
     let (mut tmin, mut jmin, mut tmax) = (f64::INFINITY, 0, f64::NEG_INFINITY);
     for j in 0..nn {
@@ -59,17 +60,23 @@ fn record(
         max_twist: tw,
         newton_iterations: iters,
         time_step_s: 0.0,
+        scope: reel.map(|r| r.scope),
     };
     (rec, r)
 }
 
-fn shape(disc: &AnyDisc, y: &[f64], t: f64, r: &[Vector3<f64>]) -> Shape {
+fn shape(disc: &AnyDisc, y: &[f64], t: f64, reel: Option<Reel>, r: &[Vector3<f64>]) -> Shape {
     Shape {
         t,
-        s: disc.grid().s.clone(),
+        s: disc.arcs(reel),
         r: r.iter().map(|p| [p.x, p.y, p.z]).collect(),
         tension: (0..disc.grid().nodes()).map(|j| disc.tension(y, j)).collect(),
     }
+}
+
+/// The winch over a step from `t0` to `t1`, if the motion has one.
+fn reel_step(motion: &dyn TowMotion, t0: f64, t1: f64) -> Option<ReelStep> {
+    Some(ReelStep { start: motion.reel(t0)?, end: motion.reel(t1)? })
 }
 
 /// The tow point's position and velocity at `t`.
@@ -118,8 +125,9 @@ pub fn steady_tow(model: &CableModel, motion: &dyn TowMotion, settings: &SimSett
     let (top, vel) = tow_point(motion, model, 0.0);
     match steady(&mut stepper, vel) {
         Ok(y) => {
-            let (rec, r) = record(model, &stepper.disc, &y, 0.0, top, 0);
-            result.shapes.push(shape(&stepper.disc, &y, 0.0, &r));
+            let reel = motion.reel(0.0);
+            let (rec, r) = record(model, &stepper.disc, &y, 0.0, top, reel, 0);
+            result.shapes.push(shape(&stepper.disc, &y, 0.0, reel, &r));
             result.extremes.add(&rec);
             result.records.push(rec);
             result.status = Status::Completed;
@@ -168,11 +176,11 @@ pub fn simulate(
         }
     };
     let disc = stepper.disc.clone();
-    let (rec, r) = record(model, &disc, &y, 0.0, top0, 0);
+    let (rec, r) = record(model, &disc, &y, 0.0, top0, motion.reel(0.0), 0);
     let t_ref = rec.max_tension.max(1.0);
     let m_ref = disc.moment_scale(&y);
     stepper.set_scales(vel0.norm().max(motion.state(settings.duration).speed).max(1.0), t_ref, m_ref);
-    let first_shape = shape(&disc, &y, 0.0, &r);
+    let first_shape = shape(&disc, &y, 0.0, motion.reel(0.0), &r);
     // The steady start's rates.
     let ydot = vec![0.0; y.len()];
     result.extremes.add(&rec);
@@ -187,7 +195,7 @@ pub fn simulate(
     // Adaptive steps: the controller (with its history) and its proposed next step.
     let adaptive = settings.adaptive.as_ref().map(|a| {
         let mut c = ErrorControl::new(a, model, vel0.norm(), settings.duration);
-        c.accept(0.0, ErrorControl::measure(&disc, model, &y, top0));
+        c.accept(0.0, ErrorControl::measure(&disc, model, &y, top0, motion.reel(0.0)));
         c
     });
     let mut run = Run {
@@ -283,7 +291,8 @@ impl Run<'_> {
             self.result.newton_iterations += iters;
             let (model, disc, t) = (self.model, &self.disc, self.t);
             let (top, _) = tow_point(self.motion, model, t);
-            let (mut rec, r) = record(model, disc, &self.y, t, top, iters);
+            let reel = self.motion.reel(t);
+            let (mut rec, r) = record(model, disc, &self.y, t, top, reel, iters);
             rec.time_step_s = t - t_start;
             self.result.extremes.add(&rec);
             for o in observers.iter_mut() {
@@ -293,7 +302,7 @@ impl Run<'_> {
             let last = t >= settings.duration - 1e-12 * dt;
             let keep = settings.keep_history;
             if t >= next_output - 1e-9 * dt || last || stop {
-                let sh = shape(disc, &self.y, t, &r);
+                let sh = shape(disc, &self.y, t, reel, &r);
                 for o in observers.iter_mut() {
                     o.on_shape(&sh);
                 }
@@ -346,6 +355,7 @@ impl Run<'_> {
                 clamp,
                 tail_torque: 0.0,
                 time: t + h,
+                reel: reel_step(motion, t, t + h),
             };
             self.stepper.careful = cuts > 0;
             let last = self.last_step.as_ref().map(|(h_last, before)| (*h_last, before.as_slice()));
@@ -354,7 +364,7 @@ impl Run<'_> {
                 Ok(it) => {
                     iters += it;
                     if let Some(c) = self.adaptive.as_mut() {
-                        let measured = ErrorControl::measure(disc, model, &self.y_new, pos);
+                        let measured = ErrorControl::measure(disc, model, &self.y_new, pos, motion.reel(t + h));
                         let judged = c.estimate(t + h, h, &measured).then(|| c.decide(h));
                         match judged {
                             Some(None) => {
@@ -444,7 +454,8 @@ impl Run<'_> {
         let result = &mut self.result;
         if result.failure.is_some() {
             let (top, _) = tow_point(self.motion, model, t);
-            let (rec, r) = record(model, disc, &self.y, t, top, 0);
+            let reel = self.motion.reel(t);
+            let (rec, r) = record(model, disc, &self.y, t, top, reel, 0);
             result.extremes.add(&rec);
             if result.records.last().map(|l| l.t) != Some(t) {
                 if !keep && result.records.len() > 1 {
@@ -455,7 +466,7 @@ impl Run<'_> {
                     o.on_step(&rec, &StateView { disc, y: &self.y, ydot: &self.ydot, positions: &r });
                 }
             }
-            let sh = shape(disc, &self.y, t, &r);
+            let sh = shape(disc, &self.y, t, reel, &r);
             for o in observers.iter_mut() {
                 o.on_shape(&sh);
             }

@@ -36,6 +36,8 @@ pub struct StepRecord {
     pub newton_iterations: usize,
     /// Length of the step that ended here, s (0 at the start).
     pub time_step_s: f64,
+    /// The tow cable's length out, m, when the scene has a winch.
+    pub scope: Option<f64>,
 }
 
 /// The cable's shape at one output time.

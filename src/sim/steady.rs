@@ -296,6 +296,7 @@ fn steady_full(
         clamp,
         tail_torque,
         time: 0.0,
+        reel: None,
     };
     let top = top_for(&y);
     let first = solve_exactly(stepper, &mut y, top);

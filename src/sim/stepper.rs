@@ -9,7 +9,7 @@
 //! A-stable, and `rho` (rho_infinity) is the amplification of the highest frequencies:
 //! `rho = 1` is the undamped trapezoidal box scheme.
 
-use crate::disc::{AnyDisc, Boundary, EvalPoint, Levels, VarKind};
+use crate::disc::{AnyDisc, Boundary, EvalPoint, Levels, Reel, VarKind};
 use crate::linalg::BandMatrix;
 use crate::model::CableModel;
 
@@ -200,6 +200,7 @@ impl<'a> Stepper<'a> {
         y: &mut [f64],
         top: Boundary,
         time: f64,
+        reel: Option<Reel>,
         reuse: bool,
         mut levels: impl FnMut(&[f64], &mut [f64], &mut [f64]) -> Levels,
     ) -> Result<usize, NewtonError> {
@@ -216,7 +217,7 @@ impl<'a> Stepper<'a> {
             let lv = levels(y, &mut self.y_mid, &mut self.ydot_mid);
             let factor = refresh || self.factored != Some(lv);
             let jac = if factor { Some(&mut self.jac) } else { None };
-            let at = EvalPoint { y_new: y, y_mid: &self.y_mid, ydot_mid: &self.ydot_mid, top, levels: lv, time };
+            let at = EvalPoint { y_new: y, y_mid: &self.y_mid, ydot_mid: &self.ydot_mid, top, levels: lv, time, reel };
             self.disc.assemble(self.model, &at, &mut self.res, jac);
             if let Some(r) = self.res.iter().position(|v| !v.is_finite()) {
                 self.factored = None;
@@ -272,8 +273,15 @@ impl<'a> Stepper<'a> {
                         y[j] = self.y_trial[j] + lambda * self.res[j];
                     }
                     let lv = levels(y, &mut self.y_mid, &mut self.ydot_mid);
-                    let at =
-                        EvalPoint { y_new: y, y_mid: &self.y_mid, ydot_mid: &self.ydot_mid, top, levels: lv, time };
+                    let at = EvalPoint {
+                        y_new: y,
+                        y_mid: &self.y_mid,
+                        ydot_mid: &self.ydot_mid,
+                        top,
+                        levels: lv,
+                        time,
+                        reel,
+                    };
                     self.disc.assemble(self.model, &at, &mut self.res_trial, None);
                     let merit: f64 = self.res_trial.iter().zip(&self.row_scale).map(|(v, r)| (v * r) * (v * r)).sum();
                     if merit.is_finite() && merit < (1.0 - 1e-4 * lambda) * merit0 {
@@ -312,7 +320,7 @@ impl<'a> Stepper<'a> {
     /// Solves the steady residual (`Ydot = 0`) from the guess in `y`.
     pub fn solve_steady(&mut self, y: &mut [f64], top: Boundary) -> Result<usize, NewtonError> {
         self.factored = None;
-        self.newton(y, top, top.time, false, |y, ym, yd| {
+        self.newton(y, top, top.time, top.reel.map(|r| r.end), false, |y, ym, yd| {
             ym.copy_from_slice(y);
             yd.iter_mut().for_each(|v| *v = 0.0);
             Levels { cy: 1.0, cd: 0.0 }
@@ -339,7 +347,8 @@ impl<'a> Stepper<'a> {
         let reuse = self.reuse_jacobian && !self.careful;
         // The loads act at n + alpha_f, where the scheme's states are.
         let time = top.time - (1.0 - alpha_f) * dt;
-        let iters = self.newton(y, top, time, reuse, |y, ym, yd| {
+        let reel = top.reel.map(|r| r.at(alpha_f));
+        let iters = self.newton(y, top, time, reel, reuse, |y, ym, yd| {
             for j in 0..y.len() {
                 let ydot_new = (y[j] - y_n[j]) * c1 - c2 * ydot_n[j];
                 ym[j] = y_n[j] + alpha_f * (y[j] - y_n[j]);

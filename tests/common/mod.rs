@@ -55,6 +55,7 @@ pub fn reference_tow(speed: f64, segments: usize, effects: &[&str]) -> Scene {
             knots: None,
             log: None,
             end: EndSpec::Pinned,
+            winch: None,
         },
         discretisation: DiscretisationSpec {
             segments: Some(segments),

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 
 use super::FullDiscretisation;
 use crate::ad::{Dual, Quat, Real, V3};
-use crate::disc::{Boundary, EvalPoint};
+use crate::disc::{Boundary, EvalPoint, ReelMap};
 use crate::linalg::BandMatrix;
 use crate::model::full::{self, azimuth_twist, body_rate, d_tangent, law_curvature, rotary_torque, strain_and_rates};
 use crate::model::reduced::drogue_drag;
@@ -18,22 +18,42 @@ impl FullDiscretisation {
     // Kept out of line: inlined into the group dispatch it crowds out the inlining of its own
     // vector arithmetic (measured: 2.5 % more instructions on stop-full.json).
     #[inline(never)]
-    fn cell<S: Real>(&self, model: &CableModel, i: usize, y: &[S], yd: &[S], time: f64, out: &mut [S]) {
+    fn cell<S: Real>(&self, model: &CableModel, i: usize, w: Window<'_, S>, out: &mut [S]) {
+        let Window { mid: y, rate: yd, time, map, .. } = w;
         let l = &self.lay;
         let sec = &model.sections[self.grid.cell_section[i]];
-        let h = self.grid.s[i + 1] - self.grid.s[i];
+        let h = map.cell_length(&self.grid, i);
         let (a, b) = (self.node(&y[..l.nv], model), self.node(&y[l.nb..], model));
-        let (da, db) = (self.node(&yd[..l.nv], model), self.node(&yd[l.nb..], model));
+        let (mut da, mut db) = (self.node(&yd[..l.nv], model), self.node(&yd[l.nb..], model));
         let (m, dm) = (self.moment(&y[l.nv..]), self.moment(&yd[l.nv..]));
         let half = S::cst(0.5);
         let inv_h = 1.0 / h;
         let (ra, rb) = (a.p.axes(), b.p.axes());
         let tension = (a.f.at(2) + b.f.at(2)) * half;
         let ((eps, tau), (de_dt, de_dmt)) = strain_and_rates(sec, tension, m.at(2));
+        // Under a winch the nodes move through the material at (sa, sb): the material rates are
+        // the nodes' own less the convection `s y_sigma`, differenced across the cell.
+        let moving = map.moving() && i < self.grid.first_section_end();
+        let (sa, sb) =
+            if moving { (map.node_speed(&self.grid, i), map.node_speed(&self.grid, i + 1)) } else { (0.0, 0.0) };
+        if moving {
+            for (d, s) in [(&mut da, sa), (&mut db, sb)] {
+                let c = s * inv_h;
+                d.p = Quat(std::array::from_fn(|k| d.p.0[k] - (b.p.0[k] - a.p.0[k]).scale(c)));
+                d.u = d.u.sub(b.u.sub(a.u).scale(c));
+                d.f = d.f.sub(b.f.sub(a.f).scale(c));
+            }
+        }
         // With extension the strain is an unknown whose rate the time scheme integrates: the
         // chain rule `eps'(T) dT/dt` at the scheme's mid level folds the step (no solution)
         // when the tension sweeps through the slack law's transition within it.
         let (e, edot) = match l.eps {
+            Some(o) if moving => {
+                // The strain's gradient along the cell from its law at the two nodes' tensions.
+                let strain_at = |t: S| strain_and_rates(sec, t, m.at(2)).0 .0;
+                let grad = (strain_at(b.f.at(2)) - strain_at(a.f.at(2))).scale(inv_h);
+                (S::cst(1.0) + y[l.nv + o], yd[l.nv + o] - grad.scale(0.5 * (sa + sb)))
+            }
             Some(o) => (S::cst(1.0) + y[l.nv + o], yd[l.nv + o]),
             None => (S::cst(1.0) + eps, (da.f.at(2) + db.f.at(2)) * half * de_dt + dm.at(2) * de_dmt),
         };
@@ -83,7 +103,7 @@ impl FullDiscretisation {
     /// Node `j`'s equations on its window `[cell j-1 | node j | cell j]` (with the tow-point
     /// unknowns ahead of node 0).
     fn node_eqs<S: Real>(&self, model: &CableModel, j: usize, w: Window<'_, S>, bc: &Boundary, out: &mut [S]) {
-        let Window { new: yn, mid: ym, rate: yd, .. } = w;
+        let Window { new: yn, mid: ym, rate: yd, map, .. } = w;
         let l = &self.lay;
         let n_cells = self.grid.cells();
         let at = if j == 0 { l.nx } else { l.ncv };
@@ -103,8 +123,8 @@ impl FullDiscretisation {
             }
             m
         };
-        let hprev = if j > 0 { self.grid.s[j] - self.grid.s[j - 1] } else { 0.0 };
-        let hnext = if j < n_cells { self.grid.s[j + 1] - self.grid.s[j] } else { 0.0 };
+        let hprev = if j > 0 { map.cell_length(&self.grid, j - 1) } else { 0.0 };
+        let hnext = if j < n_cells { map.cell_length(&self.grid, j) } else { 0.0 };
         let t = node.f.at(2);
         let (m_prev, k_prev, e_prev) = if j > 0 {
             let m = self.moment(ym);
@@ -143,7 +163,11 @@ impl FullDiscretisation {
         }
         if l.w.is_some() {
             let d = self.node(&yd[at..], model);
-            let rate = body_rate(node.p, d.p).sub(node.w);
+            let mut rate = body_rate(node.p, d.p).sub(node.w);
+            if map.moving() {
+                // A node moving through the material at s turns with it at s kappa less.
+                rate = rate.sub(kappa.scale(map.node_speed(&self.grid, j)));
+            }
             out[k..k + 3].copy_from_slice(&rate.0);
         }
     }
@@ -152,6 +176,15 @@ impl FullDiscretisation {
         let n = self.node(&yn[self.lay.nx..], model);
         for c in 0..3 {
             out[c] = n.u.at(c) - S::cst(top.velocity[c]);
+        }
+        if let Some(reel) = top.reel.map(|r| r.end).filter(|r| r.rate != 0.0) {
+            // Under a winch the tow point's material moves along the tangent, u_0 = v + rate e e3
+            // (the strain from the law at the node's tension, without the twist's coupling).
+            let e = S::cst(1.0) + strain_and_rates(&model.sections[0], n.f.at(2), S::cst(0.0)).0 .0;
+            let e3 = n.p.axes()[2];
+            for c in 0..3 {
+                out[c] = out[c] - e3.at(c) * e.scale(reel.rate);
+            }
         }
         let mut k = 3;
         if let Some(o) = self.lay.z {
@@ -172,7 +205,7 @@ impl FullDiscretisation {
     }
 
     fn bottom_eqs<S: Real>(&self, model: &CableModel, w: Window<'_, S>, out: &mut [S]) {
-        let Window { new: yn, mid: ym, rate: yd, time } = w;
+        let Window { new: yn, mid: ym, rate: yd, time, .. } = w;
         match model.tail {
             TailModel::Free => {
                 let n = self.node(yn, model);
@@ -225,7 +258,7 @@ impl FullDiscretisation {
         bc: &Boundary,
         out: &mut [S],
     ) -> usize {
-        let Window { new: yn, mid: ym, rate: yd, time } = w;
+        let Window { new: yn, .. } = w;
         let l = &self.lay;
         match group {
             Group::Top => {
@@ -237,7 +270,7 @@ impl FullDiscretisation {
                 l.nne
             }
             Group::Cell(i) => {
-                self.cell(model, i, ym, yd, time, &mut out[..l.nce]);
+                self.cell(model, i, w, &mut out[..l.nce]);
                 l.nce
             }
             Group::Bottom => {
@@ -251,13 +284,20 @@ impl FullDiscretisation {
     pub fn assemble(&self, model: &CableModel, at: &EvalPoint<'_>, res: &mut [f64], jac: Option<&mut BandMatrix>) {
         let EvalPoint { y_new, y_mid, ydot_mid, top, .. } = *at;
         let width = self.lay.nb + self.lay.nv;
+        let map = ReelMap::new(&self.grid, at.reel);
         match jac {
             None => {
                 for &(row, lo, hi, g) in &self.groups {
                     self.eval_group(
                         model,
                         g,
-                        Window { new: &y_new[lo..hi], mid: &y_mid[lo..hi], rate: &ydot_mid[lo..hi], time: at.time },
+                        Window {
+                            new: &y_new[lo..hi],
+                            mid: &y_mid[lo..hi],
+                            rate: &ydot_mid[lo..hi],
+                            time: at.time,
+                            map,
+                        },
                         &top,
                         &mut res[row..],
                     );
@@ -287,6 +327,7 @@ impl FullDiscretisation {
         let mut bufs =
             [vec![Dual::<N>::cst(0.0); width], vec![Dual::<N>::cst(0.0); width], vec![Dual::<N>::cst(0.0); width]];
         let mut out = vec![Dual::<N>::cst(0.0); self.lay.nb.max(self.lay.ntop)];
+        let map = ReelMap::new(&self.grid, at.reel);
         for &(row, lo, hi, g) in &self.groups {
             let w = hi - lo;
             for (buf, (y, level)) in bufs.iter_mut().zip([(y_new, 1.0), (y_mid, lv.cy), (ydot_mid, lv.cd)]) {
@@ -300,7 +341,7 @@ impl FullDiscretisation {
             let rows = self.eval_group(
                 model,
                 g,
-                Window { new: &yn[..w], mid: &ym[..w], rate: &yd[..w], time: at.time },
+                Window { new: &yn[..w], mid: &ym[..w], rate: &yd[..w], time: at.time, map },
                 top,
                 &mut out,
             );
@@ -325,6 +366,8 @@ struct Window<'a, S> {
     rate: &'a [S],
     /// Time of the loads (the mid level's), s.
     time: f64,
+    /// The first section's map under a winch (the identity without one).
+    map: ReelMap,
 }
 
 #[derive(Clone, Copy, Debug)]

@@ -300,13 +300,25 @@ impl FullDiscretisation {
         law_curvature(sec, 1.0 + eps, m[0], m[1], tau, az, self.twist).0
     }
 
-    /// Node positions: trapezoidal integral of `e e3` from the tow point at `top`.
+    /// Node positions from the tow point at `top`, every cell at its built length.
     pub fn positions(&self, model: &CableModel, y: &[f64], top: Vector3<f64>) -> Vec<Vector3<f64>> {
+        self.positions_mapped(model, y, top, &super::ReelMap::new(&self.grid, None))
+    }
+
+    /// Node positions: trapezoidal integral of `e e3` from the tow point at `top`, the first
+    /// section's cells as long as `map` says.
+    pub(crate) fn positions_mapped(
+        &self,
+        model: &CableModel,
+        y: &[f64],
+        top: Vector3<f64>,
+        map: &super::ReelMap,
+    ) -> Vec<Vector3<f64>> {
         let mut r = Vec::with_capacity(self.grid.nodes());
         r.push(top);
         for i in 0..self.grid.cells() {
             let sec = &model.sections[self.grid.cell_section[i]];
-            let h = self.grid.s[i + 1] - self.grid.s[i];
+            let h = map.cell_length(&self.grid, i);
             let e = self.cell_stretch(sec, y, i);
             let next = r[i] + (self.tangent(y, i) + self.tangent(y, i + 1)) * (0.5 * h * e);
             r.push(next);
