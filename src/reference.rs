@@ -62,5 +62,6 @@ pub fn small_line_turn_with(segments: usize, steps: usize, effects: Option<&[Eff
         scp: ScpSettings::default(),
         scenarios: Vec::new(),
         restart: None,
+        winch: None,
     }
 }

@@ -306,6 +306,7 @@ fn a_round_tightens_the_tow_tension_row_that_failed() {
     let straight = Schedule {
         turn_rate_deg_s: vec![0.0; target.steps + 1],
         speed_m_s: vec![3.0; target.steps + 1],
+        winch_m_s: Vec::new(),
         time_s: 1300.0,
     };
     let plan = Planner::warm(&target, &straight).unwrap().into_plan();
@@ -336,7 +337,12 @@ fn verification_fails_when_an_end_condition_misses() {
     // Straight on for 1300 s: the bands hold, but the vessel never reaches the new line.
     let plan = Planner::warm(
         &p,
-        &Schedule { turn_rate_deg_s: vec![0.0; p.steps + 1], speed_m_s: vec![3.0; p.steps + 1], time_s: 1300.0 },
+        &Schedule {
+            turn_rate_deg_s: vec![0.0; p.steps + 1],
+            speed_m_s: vec![3.0; p.steps + 1],
+            winch_m_s: Vec::new(),
+            time_s: 1300.0,
+        },
     )
     .unwrap()
     .into_plan();

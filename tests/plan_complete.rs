@@ -47,7 +47,8 @@ fn sharp_slow_turn(effects: Vec<Effect>) -> Result<Planner<'static>, PlanError> 
     let dt = 45.0;
     // A 180 deg turn at 0.5 deg/s: 8 steps after one straight one.
     let turn_rate_deg_s = (0..=k).map(|j| if (2..=8).contains(&j) { 0.5 } else { 0.0 }).collect();
-    let schedule = Schedule { turn_rate_deg_s, speed_m_s: vec![1.5; k + 1], time_s: dt * k as f64 };
+    let schedule =
+        Schedule { turn_rate_deg_s, speed_m_s: vec![1.5; k + 1], winch_m_s: Vec::new(), time_s: dt * k as f64 };
     Planner::warm(&setup.problem, &schedule)
 }
 

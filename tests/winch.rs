@@ -388,14 +388,103 @@ fn every_bad_winch_value_is_named() {
     assert!((r.records.last().unwrap().scope.unwrap() - 1050.0).abs() < 1e-6);
 }
 
-/// The planner does not command the winch yet: a problem whose scene has one is refused by name.
+fn problem_setup(name: &str) -> (towcable::scene::ProblemSpec, Scene) {
+    let path = format!("{}/problems/{name}", env!("CARGO_MANIFEST_DIR"));
+    towcable::scene::ProblemSpec::from_file(&path).unwrap()
+}
+
+/// The slow-down turn in shallow water, planned with the winch as a third control: verified by
+/// the complete model flying the planned scope, the drum within its limits at every knot (its
+/// rate and its rate's change too), at rest at the end on the goal's scope, and the plan shorter
+/// than the same problem planned with speed and helm alone. helm.csv and the check's replayed
+/// scene carry the scope.
 #[test]
-fn a_problem_with_a_winch_is_refused_until_the_planner_commands_it() {
+fn the_planner_commands_the_winch_within_its_limits_and_the_check_flies_it() {
+    use towcable::plan::{plan_with_rounds, Quiet};
+    let (spec, scene) = problem_setup("slow-down-turn-shallow-winch.json");
+    let setup = spec.build(&scene).unwrap();
+    let w = setup.problem.winch.clone().expect("a winch the planner commands");
+    let out = plan_with_rounds(&setup, &mut Quiet).unwrap();
+    assert!(out.verified(&setup), "{:?}", out.check);
+    let plan = &out.plan;
+    assert_eq!(plan.scope.len(), plan.t.len());
+    let dt = plan.t[1] - plan.t[0];
+    for (k, s) in plan.scope.iter().enumerate() {
+        assert!(s[0] >= w.scope_m[0] - 1e-6 && s[0] <= w.scope_m[1] + 1e-6, "scope {} at knot {k}", s[0]);
+        assert!(s[1].abs() <= w.rate_m_s + 1e-9, "winch rate {} at knot {k}", s[1]);
+        if k > 0 {
+            let accel = (s[1] - plan.scope[k - 1][1]) / dt;
+            assert!(accel.abs() <= w.accel_m_s2 + 1e-9, "winch acceleration {accel} over step {k}");
+        }
+    }
+    let end = plan.scope.last().unwrap();
+    assert!((end[0] - 1000.0).abs() < 1e-3 && end[1].abs() < 1e-9, "{end:?}");
+    // The winch was used: hauled in by tens of metres.
+    let least = plan.scope.iter().map(|s| s[0]).fold(f64::INFINITY, f64::min);
+    assert!(least < 950.0, "least scope {least}");
+    // The flown motion is the planned one: the scope at every knot.
+    let motion = plan.motion();
+    for (t, s) in plan.t.iter().zip(&plan.scope) {
+        let reel = motion.reel(*t).unwrap();
+        assert!((reel.scope - s[0]).abs() < 1e-9 && (reel.rate - s[1]).abs() < 1e-9);
+    }
+    let helm = towcable::plan::export::helm_samples(plan, None);
+    assert!(helm.iter().all(|h| h.scope_m.is_some() && h.winch_m_s.is_some()));
+    let replay = spec.replay_scene(&scene, plan, out.check.time_step_s);
+    let flown = run(&replay);
+    assert!((flown.records.last().unwrap().scope.unwrap() - 1000.0).abs() < 1e-3);
+    // Speed and helm alone take longer.
+    let (spec0, scene0) = problem_setup("slow-down-turn-shallow.json");
+    let setup0 = spec0.build(&scene0).unwrap();
+    let without = plan_with_rounds(&setup0, &mut Quiet).unwrap();
+    eprintln!(
+        "slow-down turn in shallow water: {:.1} s with the winch, {:.1} s without",
+        plan.duration(),
+        without.plan.duration()
+    );
+    assert!(plan.duration() < without.plan.duration(), "{} against {}", plan.duration(), without.plan.duration());
+}
+
+/// Bad winch settings in a problem are refused by name.
+#[test]
+fn a_problems_bad_winch_settings_are_named() {
     let root = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/problems"));
-    let text = std::fs::read_to_string(root.join("line-turn.json")).unwrap();
-    let (spec, mut scene) = ProblemSpec::from_json(&text, root).unwrap();
-    let first = scene.cable.sections[0].length_m;
-    scene.tow_point.winch = Some(WinchSpec { scope_m: [first, first + 100.0], legs: vec![], series: None });
-    let Err(err) = spec.build(&scene) else { panic!("a problem with a winch was planned") };
-    assert_eq!(err.path(), "scene.tow_point.winch", "{err}");
+    let text = std::fs::read_to_string(root.join("slow-down-turn-shallow-winch.json")).unwrap();
+    let base: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let plain = std::fs::read_to_string(root.join("slow-down-turn-shallow.json")).unwrap();
+    let plain: serde_json::Value = serde_json::from_str(&plain).unwrap();
+    type Mutation = Box<dyn Fn(&mut serde_json::Value, &mut Scene)>;
+    let cases: Vec<(serde_json::Value, Mutation, &str)> = vec![
+        (plain.clone(), Box::new(|v, _| v["limits"]["winch_m_s"] = 1.0.into()), "limits.winch_m_s"),
+        (plain.clone(), Box::new(|v, _| v["goal"]["scope_m"] = 1000.0.into()), "goal.scope_m"),
+        (base.clone(), Box::new(|v, _| v["limits"]["winch_m_s"] = serde_json::Value::Null), "limits.winch_m_s"),
+        (base.clone(), Box::new(|v, _| v["limits"]["winch_accel_m_s2"] = (-0.1).into()), "limits.winch_accel_m_s2"),
+        (base.clone(), Box::new(|v, _| v["goal"]["scope_m"] = 1400.0.into()), "goal.scope_m"),
+        (
+            base.clone(),
+            Box::new(|v, _| {
+                v["goal"]["scope_m"] = serde_json::Value::Null;
+                v["goal"]["steady_depth_m"] = 5.0.into();
+            }),
+            "goal.steady_depth_m",
+        ),
+        (
+            base.clone(),
+            Box::new(|_, s| s.tow_point.winch.as_mut().unwrap().legs = vec![hold(10.0)]),
+            "scene.tow_point.winch",
+        ),
+        (
+            base.clone(),
+            Box::new(|_, s| s.tow_point.winch.as_mut().unwrap().scope_m = [1100.0, 1300.0]),
+            "scene.tow_point.winch.scope_m",
+        ),
+    ];
+    for (v, mutate, path) in cases {
+        let mut v = v;
+        let (_, mut scene) = towcable::scene::ProblemSpec::from_json(&v.to_string(), root).unwrap();
+        mutate(&mut v, &mut scene);
+        let spec = towcable::scene::ProblemSpec::from_json(&v.to_string(), root).unwrap().0;
+        let Err(err) = spec.build(&scene) else { panic!("{path} should be refused") };
+        assert_eq!(err.path(), path, "{err}");
+    }
 }

@@ -71,4 +71,56 @@ impl AnyDisc {
         rate.mul_vec(&w, &mut d_dt);
         BoxStep { residual, d_new, d_old, d_dt }
     }
+
+    /// The box step's residual's derivatives with respect to the winch at the step's start
+    /// and end, `dR/d(L_0, w_0, L_1, w_1)` (scope, m, and rate, m/s), by central differences
+    /// of the residual (the map enters every first-section cell, smoothly): `None` without a
+    /// winch in `bc`.
+    pub fn box_step_reel_derivative(
+        &self,
+        model: &CableModel,
+        y0: &[f64],
+        y1: &[f64],
+        dt: f64,
+        bc: Boundary,
+    ) -> Option<[Vec<f64>; 4]> {
+        let reel = bc.reel?;
+        let n = self.n();
+        let ym: Vec<f64> = y0.iter().zip(y1).map(|(a, b)| 0.5 * (a + b)).collect();
+        let yd: Vec<f64> = y0.iter().zip(y1).map(|(a, b)| (b - a) / dt).collect();
+        let residual = |r: super::ReelStep| {
+            let top = Boundary { reel: Some(r), ..bc };
+            let at = EvalPoint {
+                y_new: y1,
+                y_mid: &ym,
+                ydot_mid: &yd,
+                top,
+                levels: Levels { cy: 0.5, cd: 1.0 / dt },
+                time: bc.time - 0.5 * dt,
+                reel: Some(r.at(0.5)),
+            };
+            let mut out = vec![0.0; n];
+            self.assemble(model, &at, &mut out, None);
+            out
+        };
+        // The residual is linear in the rates (the convection and the tow point's pay-out).
+        let scope_step = 1e-5 * reel.start.scope.abs().max(1.0);
+        let rate_step = 1e-4;
+        let derivative = |which: usize| {
+            let h = if which.is_multiple_of(2) { scope_step } else { rate_step };
+            let moved = |sgn: f64| {
+                let mut r = reel;
+                let end = if which < 2 { &mut r.start } else { &mut r.end };
+                if which.is_multiple_of(2) {
+                    end.scope += sgn * h;
+                } else {
+                    end.rate += sgn * h;
+                }
+                residual(r)
+            };
+            let (a, b) = (moved(1.0), moved(-1.0));
+            a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect::<Vec<f64>>()
+        };
+        Some([derivative(0), derivative(1), derivative(2), derivative(3)])
+    }
 }

@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::model::CableModel;
-use crate::motion::{KnotPath, TowMotion};
+use crate::motion::KnotPath;
 use crate::plan::verify::{straight_checks, verify_motion, CheckKind};
 use crate::plan::GoalLines;
 use crate::plan::PlanSetup;
@@ -183,6 +183,8 @@ pub struct CheckRun {
     pub model: CableModel,
     /// The planned track.
     pub track: KnotPath,
+    /// The planned scope, when the plan commands the winch.
+    pub winch: Option<crate::winch::WinchPath>,
     /// Grid segments.
     pub segments: usize,
     /// Fixed time step, s.
@@ -200,6 +202,7 @@ impl CheckRun {
         Self {
             model: setup.check_model.clone(),
             track: KnotPath::new(plan.knots()),
+            winch: plan.winch_path(),
             segments: setup.check_segments,
             time_step: dt,
             rho_infinity: setup.check_rho_infinity,
@@ -212,6 +215,7 @@ impl CheckRun {
         let built = scene.build()?;
         Ok(Self {
             track: scene.knot_path()?,
+            winch: scene.winch_path()?,
             model: built.model,
             segments: built.segments,
             time_step: built.settings.time_step,
@@ -233,10 +237,17 @@ pub fn run_one(
 ) -> RunOutcome {
     let sample = uncertainty.sample(seed, run);
     let track = sample.fly(&nominal.track);
+    // The drum flies its plan in every world: the uncertainty is the vessel's and the sea's.
+    let winched =
+        nominal.winch.clone().map(|winch| crate::winch::Winched { motion: std::sync::Arc::new(track.clone()), winch });
+    let motion: &dyn crate::motion::TowMotion = match &winched {
+        Some(w) => w,
+        None => &track,
+    };
     let world = World {
         model: sample.world(&nominal.model),
         duration: sample.flown_duration(nominal.duration),
-        motion: &track,
+        motion,
         segments: nominal.segments,
     };
     let (straight_failed, straight_miss) = straight(setup, &world);
@@ -315,7 +326,7 @@ impl Serialize for StraightMiss {
 /// One sampled world's check: its model, and the track as its vessel flies it.
 struct World<'a> {
     model: CableModel,
-    motion: &'a KnotPath,
+    motion: &'a dyn crate::motion::TowMotion,
     duration: f64,
     segments: usize,
 }

@@ -431,8 +431,21 @@ pub fn plan_json(
         "least_time_s": p.least_time_s,
         "smoothing_price": p.least_time_s.map(|t| p.duration() / t - 1.0),
         "t_s": p.t,
-        "vessel": p.vessel.iter().zip(&p.turn_rate).map(|(v, r)| serde_json::json!({"x_m": v[0], "y_m": v[1], "heading_deg": v[2], "speed_m_s": v[3], "turn_rate_deg_s": r})).collect::<Vec<_>>(),
-        "controls": p.controls.iter().map(|c| serde_json::json!({"turn_accel_deg_s2": c[0], "accel_m_s2": c[1]})).collect::<Vec<_>>(),
+        "vessel": p.vessel.iter().zip(&p.turn_rate).enumerate().map(|(k, (v, r))| {
+            let mut knot = serde_json::json!({"x_m": v[0], "y_m": v[1], "heading_deg": v[2], "speed_m_s": v[3], "turn_rate_deg_s": r});
+            if let Some(s) = p.scope.get(k) {
+                knot["scope_m"] = s[0].into();
+                knot["winch_m_s"] = s[1].into();
+            }
+            knot
+        }).collect::<Vec<_>>(),
+        "controls": p.controls.iter().map(|c| {
+            let mut step = serde_json::json!({"turn_accel_deg_s2": c[0], "accel_m_s2": c[1]});
+            if !p.scope.is_empty() {
+                step["winch_accel_m_s2"] = c[2].into();
+            }
+            step
+        }).collect::<Vec<_>>(),
         "predicted": {"depth_deepest_m": p.depth_range.iter().map(|d| d.deepest).collect::<Vec<_>>(), "depth_shallowest_m": p.depth_range.iter().map(|d| d.shallowest).collect::<Vec<_>>(), "tow_tension_n": p.tow_tension, "least_tension_n": p.min_tension},
         "planned_bands": outcome.planned_bands,
         "planned_goal": outcome.planned_goal,

@@ -108,6 +108,8 @@ pub fn plan_from_json(v: &serde_json::Value) -> Result<crate::plan::Plan, String
     }
     let mut vessel = Vec::with_capacity(t.len());
     let mut turn_rate = Vec::with_capacity(t.len());
+    // The winch's scope and rate, on every knot when the plan commands it.
+    let mut scope = Vec::new();
     for (k, knot) in knots.iter().enumerate() {
         let f = |name: &str| {
             knot[name]
@@ -117,11 +119,17 @@ pub fn plan_from_json(v: &serde_json::Value) -> Result<crate::plan::Plan, String
         };
         vessel.push([f("x_m")?, f("y_m")?, f("heading_deg")?, f("speed_m_s")?]);
         turn_rate.push(f("turn_rate_deg_s")?);
+        if !knot["scope_m"].is_null() || !scope.is_empty() {
+            scope.push([f("scope_m")?, f("winch_m_s")?]);
+        }
     }
     let controls = match v["controls"].as_array() {
         Some(c) => c
             .iter()
-            .map(|c| [c["turn_accel_deg_s2"].as_f64().unwrap_or(0.0), c["accel_m_s2"].as_f64().unwrap_or(0.0)])
+            .map(|c| {
+                let f = |name: &str| c[name].as_f64().unwrap_or(0.0);
+                [f("turn_accel_deg_s2"), f("accel_m_s2"), f("winch_accel_m_s2")]
+            })
             .collect(),
         None => Vec::new(),
     };
@@ -144,6 +152,7 @@ pub fn plan_from_json(v: &serde_json::Value) -> Result<crate::plan::Plan, String
         vessel,
         turn_rate,
         controls,
+        scope,
         infeasible: None,
         least_time_s: v["least_time_s"].as_f64(),
         slack: None,

@@ -11,8 +11,9 @@
 //! (nodes x steps) whose factorisation grew as `K ny^3`: 27 s per subproblem at 30 nodes and
 //! 100 steps, against a fraction of a second condensed.
 
-use super::decision::{control, width, SIGMA};
+use super::decision::{Layout, SIGMA};
 use super::rollout::Reference;
+use super::track::{self, SCOPE};
 use super::LineFrame;
 use crate::disc::AnyDisc;
 use crate::model::CableModel;
@@ -27,6 +28,10 @@ pub(super) struct Sensitivities {
     pub z: Vec<Vec<f64>>,
     /// `d cross_K / d(...)`: the vessel's final offset in the lines' frame.
     pub cross: Vec<f64>,
+    /// `d L_k / d(...)`: the winch's scope at every knot (empty without a winch).
+    pub scope: Vec<Vec<f64>>,
+    /// Where the columns are.
+    pub layout: Layout,
 }
 
 /// A failure to condense: the box step's Newton matrix was singular at this step.
@@ -37,6 +42,7 @@ pub(super) struct SingularStep(pub usize);
 /// one world's states `y` (the nominal `r.y` or a scenario's); `nz` is the deepest node whose
 /// depth is constrained, `frame` the lines' (for the final offset).
 pub(super) fn sensitivities(
+    layout: Layout,
     model: &CableModel,
     any: &AnyDisc,
     r: &Reference,
@@ -48,9 +54,16 @@ pub(super) fn sensitivities(
     let sigma = *sigma;
     let k_steps = y.len() - 1;
     let ny = y[0].len();
-    let ncol = width(k_steps);
+    let winch = layout.stride > 2;
+    let ncol = layout.width(k_steps);
     let dt = sigma / k_steps as f64;
     let start_rate = s[0][4];
+    // The scope at every knot as a row of the columns (with the winch).
+    let scope_rows: Vec<Vec<f64>> = if winch {
+        (0..=k_steps).map(|kk| track::scope_gradient(layout, s, controls, sigma, kk, ncol)).collect()
+    } else {
+        Vec::new()
+    };
     let mut sy = vec![vec![0.0; ny * ncol]];
     let mut pivots = Vec::new();
     for kk in 0..k_steps {
@@ -58,10 +71,25 @@ pub(super) fn sensitivities(
         let (psi, v) = (s[kk + 1][2], s[kk + 1][3]);
         // The current's change with the step's length is left out (the rollout has it exactly).
         let bc = any.tow_boundary(model, y0, psi, v).at_time((kk + 1) as f64 * dt);
+        let bc = if winch { bc.with_reel(Some(track::reel_step(s, kk))) } else { bc };
         let step = any.box_step(model, y0, y1, dt, bc);
-        let w = width(kk + 1);
+        let w = layout.width(kk + 1);
         let mut rhs = vec![0.0; ny * ncol];
-        step.d_old.mul_many_add(&sy[kk], &mut rhs, ncol, width(kk));
+        step.d_old.mul_many_add(&sy[kk], &mut rhs, ncol, layout.width(kk));
+        // The winch's scope and rate at both knots: the scope's rows, and the rate
+        // `w_j = w_0 + sum_(i < j) dw_i`.
+        if let Some(d_reel) = any.box_step_reel_derivative(model, y0, y1, dt, bc) {
+            let [d_l0, d_w0, d_l1, d_w1] = &d_reel;
+            for i in 0..ny {
+                for (c, (a, b)) in scope_rows[kk].iter().zip(&scope_rows[kk + 1]).enumerate().take(w) {
+                    rhs[i * ncol + c] += d_l0[i] * a + d_l1[i] * b;
+                }
+                for j in 0..=kk {
+                    let by_rate = if j < kk { d_w0[i] + d_w1[i] } else { d_w1[i] };
+                    rhs[i * ncol + layout.control(j, 2)] += by_rate;
+                }
+            }
+        }
         for i in 0..ny {
             rhs[i * ncol + SIGMA] += step.d_dt[i] / k_steps as f64;
         }
@@ -73,8 +101,8 @@ pub(super) fn sensitivities(
             rhs[row * ncol + SIGMA] += 0.5 * dpsi * start_rate / k_steps as f64;
             for j in 0..=kk {
                 let half = if j == kk { 0.5 } else { 1.0 };
-                rhs[row * ncol + control(j, 0)] += half * dpsi;
-                rhs[row * ncol + control(j, 1)] += dv;
+                rhs[row * ncol + layout.control(j, 0)] += half * dpsi;
+                rhs[row * ncol + layout.control(j, 1)] += dv;
             }
         }
         let mut d_new = step.d_new;
@@ -83,23 +111,49 @@ pub(super) fn sensitivities(
         rhs.iter_mut().for_each(|x| *x = -*x);
         sy.push(rhs);
     }
-    let z = (0..=k_steps).map(|kk| depth_rows(model, any, &y[kk], &sy[kk], ncol, width(kk), nz)).collect();
-    let (_, cross) = super::track::cross(frame, s, controls, sigma, ncol);
-    Ok(Sensitivities { ncol, y: sy, z, cross })
+    let z = (0..=k_steps)
+        .map(|kk| {
+            let scope = winch.then(|| (s[kk][SCOPE], &scope_rows[kk][..]));
+            depth_rows(model, any, &y[kk], &sy[kk], ncol, layout.width(kk), nz, scope)
+        })
+        .collect();
+    let (_, cross) = super::track::cross(layout, frame, s, controls, sigma, ncol);
+    Ok(Sensitivities { ncol, y: sy, z, cross, scope: scope_rows, layout })
 }
 
 /// Depth sensitivities by the chain of chords from the tow point (fixed):
-/// `depth_j = depth_(j-1) - chord_(j-1).z`.
-fn depth_rows(model: &CableModel, d: &AnyDisc, y: &[f64], sy: &[f64], ncol: usize, w: usize, nz: usize) -> Vec<f64> {
+/// `depth_j = depth_(j-1) - chord_(j-1).z`. With the winch (`scope`: the scope and its row of
+/// the columns) the first section's chords are as long as the scope makes them,
+/// `chord_i (L / L_0)`, and move with it.
+#[allow(clippy::too_many_arguments)]
+fn depth_rows(
+    model: &CableModel,
+    d: &AnyDisc,
+    y: &[f64],
+    sy: &[f64],
+    ncol: usize,
+    w: usize,
+    nz: usize,
+    scope: Option<(f64, &[f64])>,
+) -> Vec<f64> {
     let mut out = vec![0.0; nz * ncol];
     let mut row = vec![0.0; w];
+    let grid = d.grid();
+    let (first, built) = (grid.first_section_end(), grid.s[grid.first_section_end()]);
     for j in 1..=nz {
         let i = j - 1;
-        for (col, g) in d.chord(model, y, i).1 {
+        let (chord, grads) = d.chord(model, y, i);
+        let stretched = scope.filter(|_| i < first);
+        let factor = stretched.map_or(1.0, |(l, _)| l / built);
+        for (col, g) in grads {
             if g.z != 0.0 {
                 let s = &sy[col * ncol..col * ncol + w];
-                row.iter_mut().zip(s).for_each(|(r, x)| *r -= g.z * x);
+                row.iter_mut().zip(s).for_each(|(r, x)| *r -= factor * g.z * x);
             }
+        }
+        if let Some((_, by_scope)) = stretched {
+            let c = chord.z / built;
+            row.iter_mut().zip(by_scope).for_each(|(r, x)| *r -= c * x);
         }
         out[i * ncol..i * ncol + w].copy_from_slice(&row);
     }

@@ -5,8 +5,9 @@
 use nalgebra::Vector3;
 use serde::Serialize;
 
-use super::decision::{control, Rows, SIGMA};
+use super::decision::{Rows, SIGMA};
 use super::rollout::{KindScale, Reference, Worlds};
+use super::track::{SCOPE, WINCH};
 use super::{GoalLines, PlanProblem};
 use crate::disc::AnyDisc;
 use crate::model::CableModel;
@@ -77,6 +78,8 @@ pub(super) enum Var {
     WorldZ(usize, usize, usize),
     /// The vessel's final cross-track offset.
     Cross,
+    /// The winch's scope at step `k`.
+    Scope(usize),
     /// The total time.
     Sigma,
 }
@@ -101,10 +104,11 @@ impl Soft {
     }
 }
 
-/// Depth of every node of `y` on `d`, m (the discretisation's own positions from the tow point).
-pub(super) fn depths_in(d: &AnyDisc, model: &CableModel, y: &[f64]) -> Vec<f64> {
+/// Depth of every node of `y` on `d` with the first section `scope` long (`None`: as built), m.
+pub(super) fn depths_on(d: &AnyDisc, model: &CableModel, y: &[f64], scope: Option<f64>) -> Vec<f64> {
     let top = Vector3::new(0.0, 0.0, -model.tow_depth);
-    d.positions(model, y, top).iter().map(|r| -r.z).collect()
+    let reel = scope.map(|scope| crate::disc::Reel { scope, rate: 0.0 });
+    d.positions_reeled(model, y, top, reel).iter().map(|r| -r.z).collect()
 }
 
 /// The penalty units, what one unit of violation is in each constraint's measure: a metre of
@@ -119,16 +123,35 @@ pub(super) const TOW_TENSION_UNIT_N: f64 = 1000.0;
 pub(super) const OFFSET_UNIT_M: f64 = 10.0;
 
 /// Position of node `j` of `y` on `d` along `dir` relative to the tow point, and its gradient
-/// with respect to the cable state (columns of `y`): the sum of the chords above it.
-fn along(d: &AnyDisc, model: &CableModel, y: &[f64], j: usize, dir: Vector3<f64>) -> (f64, Vec<(usize, f64)>) {
+/// with respect to the cable state (columns of `y`): the sum of the chords above it. With the
+/// first section `scope` long its chords are stretched to it, and the last value is the
+/// position's derivative by the scope (0 without).
+fn along(
+    d: &AnyDisc,
+    model: &CableModel,
+    y: &[f64],
+    j: usize,
+    dir: Vector3<f64>,
+    scope: Option<f64>,
+) -> (f64, Vec<(usize, f64)>, f64) {
+    let grid = d.grid();
+    let (first, built) = (grid.first_section_end(), grid.s[grid.first_section_end()]);
     let mut value = 0.0;
+    let mut by_scope = 0.0;
     let mut grad = Vec::new();
     for i in 0..j {
         let (chord, g) = d.chord(model, y, i);
-        value += chord.dot(&dir);
-        grad.extend(g.into_iter().map(|(col, d)| (col, d.dot(&dir))).filter(|(_, v)| *v != 0.0));
+        let factor = match scope {
+            Some(l) if i < first => {
+                by_scope += chord.dot(&dir) / built;
+                l / built
+            }
+            _ => 1.0,
+        };
+        value += factor * chord.dot(&dir);
+        grad.extend(g.into_iter().map(|(col, d)| (col, factor * d.dot(&dir))).filter(|(_, v)| *v != 0.0));
     }
-    (value, grad)
+    (value, grad, by_scope)
 }
 
 /// The constraints of a problem: what its rows are measured against (the unknowns' scales,
@@ -166,13 +189,13 @@ impl<'a> Constraints<'a> {
         model: &CableModel,
         y: &[f64],
         world: Option<usize>,
-        kk: usize,
+        (kk, scope): (usize, Option<f64>),
         out: &mut Vec<Soft>,
     ) {
         let b = &self.problem.bands;
         let var_y = |i: usize| world.map_or(Var::Y(kk, i), |w| Var::WorldY(w, kk, i));
         let var_z = |j: usize| world.map_or(Var::Z(kk, j), |w| Var::WorldZ(w, kk, j));
-        let depths = depths_in(d, model, y);
+        let depths = depths_on(d, model, y, scope);
         for j in b.depth_nodes[0]..=b.depth_nodes[1] {
             let depth = depths[j];
             // The tow point (node 0) is held at its depth: no gradient.
@@ -218,11 +241,12 @@ impl<'a> Constraints<'a> {
         let b = &p.bands;
         let d = &worlds.nominal.disc;
         let mut out = Vec::new();
+        let scope = |kk: usize| p.winch.as_ref().map(|_| r.s[kk][SCOPE]);
         // The bands at every step, in the nominal world and in every scenario.
         for kk in 1..=k {
-            self.bands(d, &p.model, &r.y[kk], None, kk, &mut out);
+            self.bands(d, &p.model, &r.y[kk], None, (kk, scope(kk)), &mut out);
             for (w, world) in worlds.scenarios.iter().enumerate() {
-                self.bands(&world.disc, world.model, &r.worlds[w][kk], Some(w), kk, &mut out);
+                self.bands(&world.disc, world.model, &r.worlds[w][kk], Some(w), (kk, scope(kk)), &mut out);
             }
         }
         // Steady at the end: over the last step every steady quantity (tangent, velocity,
@@ -260,7 +284,7 @@ impl<'a> Constraints<'a> {
             equality: true,
         });
         if let Some(tol) = p.goal.steady_depth_m {
-            let depths = depths_in(d, &p.model, &r.y[k]);
+            let depths = depths_on(d, &p.model, &r.y[k], scope(k));
             for j in b.depth_nodes[0].max(1)..=b.depth_nodes[1] {
                 let off = depths[j] - self.steady_depths[j];
                 for sgn in [1.0, -1.0] {
@@ -276,11 +300,14 @@ impl<'a> Constraints<'a> {
         }
         if let Some(tol) = p.goal.array_on_line_m {
             for j in b.depth_nodes[0]..=b.depth_nodes[1] {
-                let (side, g) = along(d, &p.model, &r.y[k], j, normal);
+                let (side, g, by_scope) = along(d, &p.model, &r.y[k], j, normal, scope(k));
                 let off = cross + side - self.lines.array_offset_m;
                 for sgn in [1.0, -1.0] {
                     let mut grad: Vec<(Var, f64)> = g.iter().map(|(i, v)| (Var::Y(k, *i), sgn * v)).collect();
                     grad.push((Var::Cross, sgn));
+                    if by_scope != 0.0 {
+                        grad.push((Var::Scope(k), sgn * by_scope));
+                    }
                     out.push(Soft {
                         kind: SoftKind::ArrayOnLine,
                         value: sgn * off - tol,
@@ -316,6 +343,8 @@ impl<'a> Constraints<'a> {
         let p = self.problem;
         let k = self.k();
         let sigma = r.sigma;
+        let layout = p.layout();
+        let control = |kk: usize, i: usize| layout.control(kk, i);
         let (mut eq, mut ineq) = (Rows::default(), Rows::default());
         let (vmin, vmax) = (p.limits.speed_m_s[0], p.limits.speed_m_s[1]);
         let kf = k as f64;
@@ -333,7 +362,7 @@ impl<'a> Constraints<'a> {
         }
         let start_rho_per_sigma = r.start_rho_per_sigma();
         for kk in 0..k {
-            let [rho1, dv] = r.controls[kk];
+            let [rho1, dv, _] = r.controls[kk];
             let rho0 = if kk > 0 { r.controls[kk - 1][0] } else { r.start_rho() };
             for sgn in [1.0, -1.0] {
                 // The turn rate at knot kk + 1, |rho| <= r_max sigma / K, and the acceleration,
@@ -365,6 +394,46 @@ impl<'a> Constraints<'a> {
         eq.push(&speed, p.goal.speed_m_s - end[3]);
         // Straight at the end.
         eq.push(&[(control(k - 1, 0), 1.0)], -r.controls[k - 1][0]);
+        if let Some(w) = &p.winch {
+            self.winch_rows(w, r, &mut eq, &mut ineq);
+        }
         (eq, ineq)
+    }
+
+    /// The winch's rows: its rate within its limit at every knot, `|w_k| <= w_max` with
+    /// `w_k = w_0 + sum_(i < k) dw_i`; its rate's change over every step,
+    /// `|dw_k| <= a_max sigma / K`; the scope within the drum's limits at every knot (the scope
+    /// is bilinear in the time and the controls: linearised, exact at convergence); at rest at
+    /// the end, and on the goal's scope if there is one.
+    fn winch_rows(&self, w: &super::PlanWinch, r: &Reference, eq: &mut Rows, ineq: &mut Rows) {
+        let p = self.problem;
+        let k = self.k();
+        let layout = p.layout();
+        let ncol = layout.width(k);
+        let amax = w.accel_m_s2 / k as f64;
+        let mut rate_row = Vec::with_capacity(k);
+        for kk in 0..k {
+            let dw = r.controls[kk][2];
+            for sgn in [1.0, -1.0] {
+                ineq.push(&[(layout.control(kk, 2), sgn), (SIGMA, -amax)], amax * r.sigma - sgn * dw);
+            }
+            rate_row.push((layout.control(kk, 2), 1.0));
+            let rate = r.s[kk + 1][WINCH];
+            ineq.push(&rate_row, w.rate_m_s - rate);
+            let neg: Vec<(usize, f64)> = rate_row.iter().map(|(c, x)| (*c, -x)).collect();
+            ineq.push(&neg, w.rate_m_s + rate);
+            let grad = super::track::scope_gradient(layout, &r.s, &r.controls, r.sigma, kk + 1, ncol);
+            let row: Vec<(usize, f64)> = grad.iter().enumerate().map(|(c, g)| (c, *g)).filter(|x| x.1 != 0.0).collect();
+            let scope = r.s[kk + 1][SCOPE];
+            ineq.push(&row, w.scope_m[1] - scope);
+            let neg: Vec<(usize, f64)> = row.iter().map(|(c, x)| (*c, -x)).collect();
+            ineq.push(&neg, scope - w.scope_m[0]);
+            if kk + 1 == k {
+                if let Some(goal) = w.goal_scope_m {
+                    eq.push(&row, goal - scope);
+                }
+            }
+        }
+        eq.push(&rate_row, -r.s[k][WINCH]);
     }
 }

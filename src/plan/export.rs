@@ -15,7 +15,6 @@ use serde::Serialize;
 use time::OffsetDateTime;
 
 use super::Plan;
-use crate::motion::{KnotPath, TowMotion};
 
 /// Largest interval between helm.csv's samples, s.
 pub const HELM_INTERVAL_S: f64 = 5.0;
@@ -76,12 +75,18 @@ pub struct HelmSample {
     /// Longitude, degrees (with an origin).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lon_deg: Option<f64>,
+    /// The winch's scope, m (when the plan commands it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scope_m: Option<f64>,
+    /// The winch's rate, m/s, paying out positive (when the plan commands it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub winch_m_s: Option<f64>,
 }
 
 /// The plan's schedule at every knot and at most [`HELM_INTERVAL_S`] apart between them, from
 /// the track the plan flies.
 pub fn helm_samples(plan: &Plan, origin: Option<&Origin>) -> Vec<HelmSample> {
-    let path = KnotPath::new(plan.knots());
+    let path = plan.motion();
     let mut times = Vec::new();
     for w in plan.t.windows(2) {
         let n = ((w[1] - w[0]) / HELM_INTERVAL_S).ceil().max(1.0) as usize;
@@ -92,6 +97,7 @@ pub fn helm_samples(plan: &Plan, origin: Option<&Origin>) -> Vec<HelmSample> {
         .into_iter()
         .map(|t| {
             let s = path.state(t);
+            let reel = path.reel(t);
             let ll = origin.map(|o| o.to_lat_lon(s.x, s.y));
             HelmSample {
                 t_s: t,
@@ -102,6 +108,8 @@ pub fn helm_samples(plan: &Plan, origin: Option<&Origin>) -> Vec<HelmSample> {
                 turn_rate_deg_s: s.turn_rate_deg_s,
                 lat_deg: ll.map(|l| l.0),
                 lon_deg: ll.map(|l| l.1),
+                scope_m: reel.map(|r| r.scope),
+                winch_m_s: reel.map(|r| r.rate),
             }
         })
         .collect()
@@ -130,10 +138,14 @@ fn waypoint(origin: &Origin, s: &HelmSample) -> gpx::Waypoint {
     let mut w = gpx::Waypoint::new(geo_types::Point::new(lon, lat));
     w.time = Some(gpx_time(origin, s.t_s));
     w.speed = Some(s.speed_m_s);
-    w.comment = Some(format!(
+    let mut comment = format!(
         "t {:.1} s, heading {:.1} deg, speed {:.2} m/s, turn rate {:.3} deg/s",
         s.t_s, s.heading_deg, s.speed_m_s, s.turn_rate_deg_s
-    ));
+    );
+    if let (Some(scope), Some(rate)) = (s.scope_m, s.winch_m_s) {
+        comment.push_str(&format!(", scope {scope:.1} m, winch {rate:.2} m/s"));
+    }
+    w.comment = Some(comment);
     w
 }
 
@@ -195,6 +207,10 @@ pub fn geojson_of(plan: &Plan, origin: &Origin, name: &str) -> geojson::FeatureC
         p.insert("heading_deg".into(), s.heading_deg.into());
         p.insert("speed_m_s".into(), s.speed_m_s.into());
         p.insert("turn_rate_deg_s".into(), s.turn_rate_deg_s.into());
+        if let (Some(scope), Some(rate)) = (s.scope_m, s.winch_m_s) {
+            p.insert("scope_m".into(), scope.into());
+            p.insert("winch_m_s".into(), rate.into());
+        }
         features.push(Feature {
             geometry: Some(Geometry::new(Value::Point(pos(s)))),
             properties: Some(p),

@@ -47,7 +47,7 @@ impl Naive {
             rho.iter_mut().for_each(|r| *r *= total / sum);
         }
         rho.push(0.0);
-        (0..steps).map(|k| [rho[k], states[k + 1].speed - states[k].speed]).collect()
+        (0..steps).map(|k| [rho[k], states[k + 1].speed - states[k].speed, 0.0]).collect()
     }
 }
 

@@ -83,6 +83,6 @@ pub use settings::{
 pub use setup::{CornerWorld, PlanSetup};
 pub use subproblem::SubproblemStatus;
 pub use types::{
-    Bands, DepthBand, DepthRange, Goal, GoalLines, LineFrame, PlanProblem, Restart, Scenario, VesselLimits,
+    Bands, DepthBand, DepthRange, Goal, GoalLines, LineFrame, PlanProblem, PlanWinch, Restart, Scenario, VesselLimits,
 };
 pub use verify::{fastest_semicircle, semicircle, verify, verify_with, Check, Semicircle, Verification};

@@ -219,6 +219,8 @@ pub struct Schedule {
     pub turn_rate_deg_s: Vec<f64>,
     /// Speed at each knot, m/s (`K + 1`).
     pub speed_m_s: Vec<f64>,
+    /// The winch's rate at each knot, m/s (`K + 1`; empty without a winch).
+    pub winch_m_s: Vec<f64>,
     /// Total time, s.
     pub time_s: f64,
 }
@@ -316,8 +318,12 @@ pub struct Plan {
     pub vessel: Vec<[f64; 4]>,
     /// Turn rate at each time, deg/s (linear between them).
     pub turn_rate: Vec<f64>,
-    /// `(turn acceleration deg/s^2, acceleration m/s^2)` over each step.
+    /// `(turn acceleration deg/s^2, acceleration m/s^2, winch acceleration m/s^2)` over each
+    /// step.
     pub controls: Vec<StepControls>,
+    /// The winch's `(scope m, rate m/s)` at each time (empty when the plan does not command
+    /// it).
+    pub scope: Vec<[f64; 2]>,
     /// The constraint missed by most, when infeasible.
     pub infeasible: Option<Infeasibility>,
     /// How smooth the turn rate is.
@@ -365,6 +371,7 @@ impl Plan {
         Schedule {
             turn_rate_deg_s: self.turn_rate.clone(),
             speed_m_s: self.vessel.iter().map(|v| v[3]).collect(),
+            winch_m_s: self.scope.iter().map(|s| s[1]).collect(),
             time_s: self.duration() - self.t.first().copied().unwrap_or(0.0),
         }
     }
@@ -381,6 +388,7 @@ impl Plan {
             status: PlanStatus::Converged,
             smoothness: Smoothness::of(&turn_rate, &speeds, dt),
             controls: Vec::new(),
+            scope: Vec::new(),
             t,
             vessel,
             turn_rate,
@@ -395,6 +403,23 @@ impl Plan {
             iterations: Vec::new(),
             violation: 0.0,
             states: Vec::new(),
+        }
+    }
+
+    /// The winch's scope in time when the plan commands it: a cubic Hermite through its scope
+    /// and rate at the knots (exact: over a step the rate is linear, the scope quadratic).
+    pub fn winch_path(&self) -> Option<crate::winch::WinchPath> {
+        (!self.scope.is_empty()).then(|| {
+            crate::winch::WinchPath::from_knots(self.t.iter().zip(&self.scope).map(|(t, s)| (*t, s[0], s[1])).collect())
+        })
+    }
+
+    /// The motion the plan flies: its track, with the winch when it commands one.
+    pub fn motion(&self) -> std::sync::Arc<dyn crate::motion::TowMotion> {
+        let track = std::sync::Arc::new(crate::motion::KnotPath::new(self.knots()));
+        match self.winch_path() {
+            Some(winch) => std::sync::Arc::new(crate::winch::Winched { motion: track, winch }),
+            None => track,
         }
     }
 

@@ -54,6 +54,10 @@ impl Remainder {
         if problem.restart.is_some() {
             return refuse("problem", "is already a remainder: re-plan from the maneuver's own problem".into());
         }
+        if problem.winch.is_some() {
+            // A remainder would start with the drum running and part-way out: not built yet.
+            return refuse("problem", "commands the winch: re-planning with the winch is not built yet".into());
+        }
         let (start, end) = (last.t.first().copied().unwrap_or(0.0), last.duration());
         let t_m = now.elapsed_s;
         if !(t_m.is_finite() && t_m >= start && t_m < end) {
@@ -119,6 +123,7 @@ impl Remainder {
         let warm = Schedule {
             turn_rate_deg_s: last.turn_rate[k..].to_vec(),
             speed_m_s: last.vessel[k..].iter().map(|v| v[3]).collect(),
+            winch_m_s: Vec::new(),
             time_s: end - t0,
         };
         Ok(Self { problem: remainder, warm, least_time_s })

@@ -45,24 +45,26 @@ pub(super) struct Guess<'g> {
     pub worlds: &'g [Vec<Vec<f64>>],
 }
 
-/// One world's rollout along the track `s` from `y0` with `stepper`, every step started at the
+/// One world's rollout along the track `s` from its start with its stepper (the winch's scope
+/// and rate from the knots when `winch`), every step started at the
 /// guess if given (its rate makes the stepper's first iterate the guess), else at the previous
 /// state; a reduced model stops where it goes slack.
 fn roll(
-    stepper: &mut Stepper<'_>,
-    disc: &AnyDisc,
-    model: &CableModel,
+    world: &mut World<'_>,
     s: &[Knot],
-    y0: &[f64],
     guess: Option<&[Vec<f64>]>,
     dt: f64,
+    winch: bool,
 ) -> Result<Vec<Vec<f64>>, RolloutFailure> {
+    let World { model, disc, stepper, y0 } = world;
+    let (model, disc, y0) = (*model, &*disc, &y0[..]);
     let ny = y0.len();
     let mut y = vec![y0.to_vec()];
     let mut rate = vec![0.0; ny];
     let (mut y1, mut ydot) = (vec![0.0; ny], vec![0.0; ny]);
     for kk in 0..s.len() - 1 {
         let bc = disc.tow_boundary(model, &y[kk], s[kk + 1][2], s[kk + 1][3]).at_time((kk + 1) as f64 * dt);
+        let bc = if winch { bc.with_reel(Some(track::reel_step(s, kk))) } else { bc };
         let mut last = f64::INFINITY;
         let mut converged = false;
         for start in [guess.map(|g| &g[kk + 1]), Some(&y[kk])].into_iter().flatten() {
@@ -78,7 +80,7 @@ fn roll(
         if !converged {
             return Err(RolloutFailure { step: kk + 1, residual: last, slack: None });
         }
-        if let Some(slack) = slack(model, disc, &y1, (kk + 1) as f64 * dt) {
+        if let Some(slack) = slack(model, disc, &y1, (kk + 1) as f64 * dt, s[kk + 1][track::SCOPE]) {
             return Err(RolloutFailure { step: kk + 1, residual: 0.0, slack: Some(slack) });
         }
         y.push(y1.clone());
@@ -89,13 +91,14 @@ fn roll(
 /// Where the reduced model is slack in `y` at time `t` (the least tension, at or below
 /// [`SLACK_TENSION_N`], but for a free tail's own zero), as the simulator stops there; the
 /// complete model carries compression through its bending stiffness.
-fn slack(model: &CableModel, disc: &AnyDisc, y: &[f64], t: f64) -> Option<Slack> {
+fn slack(model: &CableModel, disc: &AnyDisc, y: &[f64], t: f64, scope: f64) -> Option<Slack> {
     if model.is_full() {
         return None;
     }
     let nodes = disc.grid().nodes() - (model.tail == TailModel::Free) as usize;
     let (node, tension_n) = (0..nodes).map(|j| (j, disc.tension(y, j))).min_by(|a, b| a.1.total_cmp(&b.1))?;
-    (tension_n <= SLACK_TENSION_N).then(|| Slack { time_s: t, node, tension_n, s_m: disc.grid().s[node] })
+    let reel = crate::disc::Reel { scope, rate: 0.0 };
+    (tension_n <= SLACK_TENSION_N).then(|| Slack { time_s: t, node, tension_n, s_m: disc.arcs(Some(reel))[node] })
 }
 
 /// Why a rollout failed: the planning step (from 1) and the last residual, or where the
@@ -240,6 +243,8 @@ pub(super) struct Worlds<'a> {
     pub scenarios: Vec<World<'a>>,
     /// The vessel's start.
     pub s0: Knot,
+    /// Whether the boundary carries the winch (the knots' scope and rate).
+    pub winch: bool,
 }
 
 impl Worlds<'_> {
@@ -266,8 +271,9 @@ impl Worlds<'_> {
     ) -> Result<Reference, RolloutFailure> {
         let dt = sigma / controls.len() as f64;
         let s = track::integrate(self.s0, controls, sigma);
+        let winch = self.winch;
         let n = &mut self.nominal;
-        let mut nominal = || roll(&mut n.stepper, &n.disc, n.model, &s, &n.y0, guess.map(|g| g.y), dt);
+        let mut nominal = || roll(n, &s, guess.map(|g| g.y), dt, winch);
         if self.scenarios.is_empty() {
             // No pool job: a thread outside rayon's pool (the first start) would wait for a
             // worker busy with another start.
@@ -282,7 +288,7 @@ impl Worlds<'_> {
                 .enumerate()
                 .map(|(w, world)| {
                     let g = guess.map(|g| &g.worlds[w][..]);
-                    roll(&mut world.stepper, &world.disc, world.model, &s, &world.y0, g, dt)
+                    roll(world, &s, g, dt, winch)
                 })
                 .collect::<Result<Vec<_>, _>>()
         });

@@ -9,7 +9,7 @@ use rayon::prelude::*;
 
 use super::condense::{self, Sensitivities, SingularStep};
 use super::constraints::{Constraints, Soft, Var};
-use super::decision::{column_scale, control, width, Rows, SIGMA};
+use super::decision::{column_scale, Rows, SIGMA};
 use super::objective::Cost;
 use super::rollout::{Reference, Worlds};
 use super::StepControls;
@@ -118,6 +118,7 @@ pub(super) struct Proposal {
 /// nominal world's sensitivities and each scenario's.
 fn dense_grad(sens: &Sensitivities, worlds: &[Sensitivities], grad: &[(Var, f64)]) -> Vec<f64> {
     let n = sens.ncol;
+    let width = |k: usize| sens.layout.width(k);
     let mut g = vec![0.0; n];
     for &(v, c) in grad {
         let row = match v {
@@ -126,6 +127,7 @@ fn dense_grad(sens: &Sensitivities, worlds: &[Sensitivities], grad: &[(Var, f64)
             Var::WorldY(w, k, i) => &worlds[w].y[k][i * n..i * n + width(k)],
             Var::WorldZ(w, k, j) => &worlds[w].z[k][(j - 1) * n..(j - 1) * n + width(k)],
             Var::Cross => &sens.cross[..],
+            Var::Scope(k) => &sens.scope[k][..],
             Var::Sigma => {
                 g[SIGMA] += c;
                 continue;
@@ -142,7 +144,7 @@ fn predicted(y: &[Vec<f64>], sens: &Sensitivities, d: &[f64]) -> Vec<Vec<f64>> {
     y.iter()
         .enumerate()
         .map(|(kk, yk)| {
-            let w = width(kk);
+            let w = sens.layout.width(kk);
             yk.iter()
                 .enumerate()
                 .map(|(i, v)| v + sens.y[kk][i * n..i * n + w].iter().zip(d).map(|(a, b)| a * b).sum::<f64>())
@@ -197,7 +199,8 @@ impl<'a> Subproblem<'a> {
         let frame = p.line_frame();
         // Each world's sensitivities are its own: computed in parallel where there are several
         // (no pool job otherwise: see `Worlds::rollout`).
-        let nominal = || condense::sensitivities(&p.model, &worlds.nominal.disc, r, &r.y, nz, &frame);
+        let layout = p.layout();
+        let nominal = || condense::sensitivities(layout, &p.model, &worlds.nominal.disc, r, &r.y, nz, &frame);
         let (sens, world_sens) = if worlds.scenarios.is_empty() {
             (nominal(), Ok(Vec::new()))
         } else {
@@ -206,7 +209,7 @@ impl<'a> Subproblem<'a> {
                     .scenarios
                     .par_iter()
                     .zip(&r.worlds)
-                    .map(|(w, y)| condense::sensitivities(w.model, &w.disc, r, y, nz, &frame))
+                    .map(|(w, y)| condense::sensitivities(layout, w.model, &w.disc, r, y, nz, &frame))
                     .collect::<Result<Vec<_>, _>>()
             })
         };
@@ -231,7 +234,7 @@ impl<'a> Subproblem<'a> {
             let (w_r, w_a) = cost.effort_weights();
             for kk in 0..k {
                 for (ci, w) in [(0, w_r), (1, w_a)] {
-                    let col = control(kk, ci);
+                    let col = layout.control(kk, ci);
                     let sc = colscale[col];
                     add(col, col, 2.0 * w * sc * sc / dt);
                     q[col] = 2.0 * w * sc * r.controls[kk][ci] / dt;
@@ -247,13 +250,13 @@ impl<'a> Subproblem<'a> {
         if c > 0.0 {
             for kk in 0..k {
                 let aux = ncol + kk;
-                colscale.push(colscale[control(0, 0)]);
+                colscale.push(colscale[layout.control(0, 0)]);
                 q.push(c * colscale[aux]);
                 let diff = r.controls[kk][0] - if kk > 0 { r.controls[kk - 1][0] } else { r.start_rho() };
                 for sgn in [1.0, -1.0] {
-                    let mut row = vec![(control(kk, 0), sgn), (aux, -1.0)];
+                    let mut row = vec![(layout.control(kk, 0), sgn), (aux, -1.0)];
                     if kk > 0 {
-                        row.push((control(kk - 1, 0), -sgn));
+                        row.push((layout.control(kk - 1, 0), -sgn));
                     } else {
                         row.push((SIGMA, -sgn * r.start_rho_per_sigma()));
                     }
@@ -266,10 +269,10 @@ impl<'a> Subproblem<'a> {
         if ch > 0.0 {
             for kk in 0..k {
                 let aux = colscale.len();
-                colscale.push(colscale[control(0, 0)]);
+                colscale.push(colscale[layout.control(0, 0)]);
                 q.push(ch * colscale[aux]);
                 for sgn in [1.0, -1.0] {
-                    hard.push(&[(control(kk, 0), sgn), (aux, -1.0)], -sgn * r.controls[kk][0]);
+                    hard.push(&[(layout.control(kk, 0), sgn), (aux, -1.0)], -sgn * r.controls[kk][0]);
                 }
             }
         }
@@ -314,6 +317,7 @@ impl<'a> Subproblem<'a> {
         let lin = self;
         let p = self.problem;
         let k = p.steps;
+        let layout = p.layout();
         let (soft, colscale) = (&lin.soft, &lin.colscale);
         let ncol = colscale.len();
         let widths = self.pair_widths(values);
@@ -346,7 +350,13 @@ impl<'a> Subproblem<'a> {
         let y = predicted(&r.y, &lin.sens, &d);
         let worlds = r.worlds.iter().zip(&lin.world_sens).map(|(y, s)| predicted(y, s, &d)).collect();
         let cand = Candidate {
-            controls: (0..k).map(|kk| std::array::from_fn(|i| r.controls[kk][i] + d[control(kk, i)])).collect(),
+            controls: (0..k)
+                .map(|kk| {
+                    std::array::from_fn(|i| {
+                        r.controls[kk][i] + if i < layout.stride { d[layout.control(kk, i)] } else { 0.0 }
+                    })
+                })
+                .collect(),
             sigma: r.sigma + d[SIGMA],
             y,
             worlds,

@@ -12,14 +12,23 @@
 
 use nalgebra::Vector3;
 
-use super::decision::{control, width, SIGMA};
+use super::decision::{Layout, SIGMA};
 use super::{LineFrame, PlanProblem, StepControls};
+use crate::disc::{Reel, ReelStep};
 use crate::motion::{step_displacement, step_heading, step_quadrature};
 
-/// A knot of the track: `(x, y, psi, v, r)` (m, m, rad, m/s, rad/s).
-pub(super) type Knot = [f64; 5];
+/// A knot of the track: `(x, y, psi, v, r, L, w)` (m, m, rad, m/s, rad/s, and the winch's
+/// scope, m, and rate, m/s).
+pub(super) type Knot = [f64; 7];
 
-/// The knots the controls produce from `s0` over total time `sigma`.
+/// Index of the scope in a [`Knot`].
+pub(super) const SCOPE: usize = 5;
+/// Index of the winch's rate in a [`Knot`].
+pub(super) const WINCH: usize = 6;
+
+/// The knots the controls produce from `s0` over total time `sigma`. The winch's rate changes
+/// linearly over a step by its control, `w_(k+1) = w_k + dw_k`, and the scope is its integral,
+/// `L_(k+1) = L_k + dt (w_k + w_(k+1)) / 2`.
 pub(super) fn integrate(s0: Knot, controls: &[StepControls], sigma: f64) -> Vec<Knot> {
     let dt = sigma / controls.len() as f64;
     let mut s = Vec::with_capacity(controls.len() + 1);
@@ -27,18 +36,53 @@ pub(super) fn integrate(s0: Knot, controls: &[StepControls], sigma: f64) -> Vec<
     let mut rho0 = s0[4] * dt;
     for c in controls {
         let a = *s.last().expect("start");
-        let (rho1, dv) = (c[0], c[1]);
+        let (rho1, dv, dw) = (c[0], c[1], c[2]);
         let (dx, dy) = step_displacement(a[2], a[3], rho0, rho1, dv, dt, 1.0);
-        s.push([a[0] + dx, a[1] + dy, a[2] + 0.5 * (rho0 + rho1), a[3] + dv, rho1 / dt]);
+        let w1 = a[WINCH] + dw;
+        s.push([
+            a[0] + dx,
+            a[1] + dy,
+            a[2] + 0.5 * (rho0 + rho1),
+            a[3] + dv,
+            rho1 / dt,
+            a[SCOPE] + 0.5 * dt * (a[WINCH] + w1),
+            w1,
+        ]);
         rho0 = rho1;
     }
     s
+}
+
+/// The winch over step `kk` (knots `kk` and `kk + 1`), for the box step's boundary.
+pub(super) fn reel_step(s: &[Knot], kk: usize) -> ReelStep {
+    let at = |k: &Knot| Reel { scope: k[SCOPE], rate: k[WINCH] };
+    ReelStep { start: at(&s[kk]), end: at(&s[kk + 1]) }
+}
+
+/// The gradient of the scope at knot `kk` in the subproblem's columns (`ncol` of them):
+/// `L_kk = L_0 + (sigma / K) (kk w_0 + sum_(i < kk) (kk - i - 1/2) dw_i)`.
+pub(super) fn scope_gradient(
+    layout: Layout,
+    s: &[Knot],
+    controls: &[StepControls],
+    sigma: f64,
+    kk: usize,
+    ncol: usize,
+) -> Vec<f64> {
+    let dt = sigma / controls.len() as f64;
+    let mut grad = vec![0.0; ncol];
+    grad[SIGMA] = (s[kk][SCOPE] - s[0][SCOPE]) / sigma;
+    for i in 0..kk {
+        grad[layout.control(i, 2)] = dt * (kk as f64 - i as f64 - 0.5);
+    }
+    grad
 }
 
 /// The final cross-track offset in the lines' `frame` (positive to starboard of its course)
 /// of the track `s` made by `controls` over `sigma`, and its gradient in the subproblem's
 /// columns (`ncol` of them).
 pub(super) fn cross(
+    layout: Layout,
     frame: &LineFrame,
     s: &[Knot],
     controls: &[StepControls],
@@ -82,13 +126,13 @@ pub(super) fn cross(
     // later step by 1 and step j by its profile.
     let (mut later_h, mut later_s) = (0.0, 0.0);
     for j in (0..k_steps).rev() {
-        grad[control(j, 1)] = later_s + own_dv[j];
+        grad[layout.control(j, 1)] = later_s + own_dv[j];
         let rho = j + 1;
         let mut d = own_rho1[j];
         if rho < k_steps {
             d += later_h - heading_w[rho] + 0.5 * heading_w[rho] + own_rho0[rho];
         }
-        grad[control(j, 0)] = d;
+        grad[layout.control(j, 0)] = d;
         later_h += heading_w[j];
         later_s += speed_w[j];
     }
@@ -114,18 +158,19 @@ pub(super) fn correct_offset(
 ) -> Option<Vec<StepControls>> {
     let k = p.steps;
     let dt = sigma / k as f64;
-    let ncol = width(k);
+    let layout = p.layout();
+    let ncol = layout.width(k);
     let frame = p.line_frame();
     let mut c = controls.to_vec();
     for _ in 0..4 {
         let s = integrate(s0, &c, sigma);
-        let (offset, grad) = cross(&frame, &s, &c, sigma, ncol);
+        let (offset, grad) = cross(layout, &frame, &s, &c, sigma, ncol);
         let e = offset - vessel_offset_m;
         if e.abs() < 1e-6 {
             break;
         }
-        let mut gp: Vec<f64> = (0..k).map(|j| grad[control(j, 0)]).collect();
-        let mut gv: Vec<f64> = (0..k).map(|j| grad[control(j, 1)]).collect();
+        let mut gp: Vec<f64> = (0..k).map(|j| grad[layout.control(j, 0)]).collect();
+        let mut gv: Vec<f64> = (0..k).map(|j| grad[layout.control(j, 1)]).collect();
         // The straight end holds rho_K; the heading goal fixes the sum of the others.
         gp[k - 1] = 0.0;
         let mean_p = gp[..k - 1].iter().sum::<f64>() / (k - 1) as f64;
@@ -166,39 +211,75 @@ pub(super) fn correct_offset(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::decision::CONTROLS;
+
+    /// The central difference of `f` by column `col` (the time, or a control).
+    fn central(
+        layout: Layout,
+        controls: &[StepControls],
+        sigma: f64,
+        col: usize,
+        f: impl Fn(&[StepControls], f64) -> f64,
+    ) -> f64 {
+        let eps = if col == SIGMA { 1e-3 } else { 1e-6 };
+        let run = |sgn: f64| {
+            let (mut c, mut sg) = (controls.to_vec(), sigma);
+            if col == SIGMA {
+                sg += sgn * eps;
+            } else {
+                let (step, i) = layout.of_column(col);
+                c[step][i] += sgn * eps;
+            }
+            f(&c, sg)
+        };
+        (run(1.0) - run(-1.0)) / (2.0 * eps)
+    }
 
     /// The offset's gradient against central differences, every column.
     #[test]
     fn cross_gradient_matches_central_differences() {
         let k = 7;
         let controls: Vec<StepControls> = (0..k)
-            .map(|i| [0.1 * ((i as f64) * 0.9).sin() * if i == k - 1 { 0.0 } else { 1.0 }, 0.02 * i as f64 - 0.05])
+            .map(|i| [0.1 * ((i as f64) * 0.9).sin() * if i == k - 1 { 0.0 } else { 1.0 }, 0.02 * i as f64 - 0.05, 0.0])
             .collect();
         // A start part-way through a turn, measured in another start's frame.
-        let s0 = [10.0, -5.0, 0.3, 3.0, 0.002];
+        let s0 = [10.0, -5.0, 0.3, 3.0, 0.002, 1000.0, 0.0];
         let frame = LineFrame { x: -40.0, y: 25.0, heading_rad: 0.1 };
         let sigma = 500.0;
-        let ncol = width(k);
+        let layout = Layout::new(false);
+        let ncol = layout.width(k);
         let s = integrate(s0, &controls, sigma);
-        let (value, grad) = cross(&frame, &s, &controls, sigma, ncol);
+        let (value, grad) = cross(layout, &frame, &s, &controls, sigma, ncol);
         let h0 = frame.heading_rad;
         let direct = (s[k][0] - frame.x) * h0.cos() - (s[k][1] - frame.y) * h0.sin();
         assert!((value - direct).abs() < 1e-9, "{value} vs {direct}");
         for col in 0..ncol {
-            let eps = if col == SIGMA { 1e-3 } else { 1e-6 };
-            let run = |sgn: f64| {
-                let (mut c, mut sg) = (controls.clone(), sigma);
-                if col == SIGMA {
-                    sg += sgn * eps;
-                } else {
-                    c[(col - 1) / CONTROLS][(col - 1) % CONTROLS] += sgn * eps;
-                }
-                let s = integrate(s0, &c, sg);
-                cross(&frame, &s, &c, sg, ncol).0
-            };
-            let fd = (run(1.0) - run(-1.0)) / (2.0 * eps);
+            let fd = central(layout, &controls, sigma, col, |c, sg| {
+                cross(layout, &frame, &integrate(s0, c, sg), c, sg, ncol).0
+            });
             assert!((fd - grad[col]).abs() < 1e-5 * (1.0 + fd.abs()), "column {col}: fd {fd} analytic {}", grad[col]);
+        }
+    }
+
+    /// The scope's gradient against central differences, every column, the drum starting at a
+    /// rate (a re-plan's start).
+    #[test]
+    fn scope_gradient_matches_central_differences() {
+        let k = 6;
+        let controls: Vec<StepControls> = (0..k).map(|i| [0.01, 0.0, 0.3 * ((i as f64) * 1.3).cos() - 0.1]).collect();
+        let s0 = [0.0, 0.0, 0.0, 3.0, 0.0, 1000.0, 0.4];
+        let (sigma, layout) = (300.0, Layout::new(true));
+        let ncol = layout.width(k);
+        let s = integrate(s0, &controls, sigma);
+        for kk in 0..=k {
+            let grad = scope_gradient(layout, &s, &controls, sigma, kk, ncol);
+            for col in 0..ncol {
+                let fd = central(layout, &controls, sigma, col, |c, sg| integrate(s0, c, sg)[kk][SCOPE]);
+                assert!(
+                    (fd - grad[col]).abs() < 1e-6 * (1.0 + fd.abs()),
+                    "knot {kk} column {col}: fd {fd} analytic {}",
+                    grad[col]
+                );
+            }
         }
     }
 }

@@ -88,6 +88,20 @@ impl VesselLimits {
     }
 }
 
+/// The winch as the planner commands it: the drum's limits and the rate's. The scope starts
+/// at the first section's length, the drum at rest, and ends at rest.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PlanWinch {
+    /// `[least, greatest]` length of the first section out, m.
+    pub scope_m: [f64; 2],
+    /// Largest rate, paying out or hauling in, m/s.
+    pub rate_m_s: f64,
+    /// Largest change of the rate, m/s^2.
+    pub accel_m_s2: f64,
+    /// The scope to end at, m (`None`: anywhere within the drum's limits).
+    pub goal_scope_m: Option<f64>,
+}
+
 /// A depth band, m, positive down: the constrained nodes stay between `shallow` and `deep`.
 /// Written as `[shallow, deep]`, as problem files give it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -150,6 +164,9 @@ pub struct PlanProblem {
     pub goal: Goal,
     /// Vessel limits.
     pub limits: VesselLimits,
+    /// The winch, when the plan commands it (`None`: the scope stays at the first section's
+    /// length).
+    pub winch: Option<PlanWinch>,
     /// Bands.
     pub bands: Bands,
     /// What to minimise.
@@ -174,6 +191,16 @@ impl PlanProblem {
     /// The vessel's turn rate at the start, rad/s (0 but for a re-plan part-way through a turn).
     pub fn start_turn_rate_rad_s(&self) -> f64 {
         self.start.turn_rate_deg_s.to_radians()
+    }
+
+    /// The decision columns: two per step, three with a winch.
+    pub(super) fn layout(&self) -> super::decision::Layout {
+        super::decision::Layout::new(self.winch.is_some())
+    }
+
+    /// The scope at the start, m: the first section's length.
+    pub fn start_scope_m(&self) -> f64 {
+        self.model.sections.first().map_or(0.0, |s| s.length)
     }
 
     /// The frame the lines are measured in: the maneuver's start (the restart's, for a re-plan).

@@ -8,7 +8,7 @@ use super::guess::start_state;
 use super::{GoalLines, Plan, PlanProblem};
 use crate::disc::Grid;
 use crate::model::CableModel;
-use crate::motion::{KnotPath, Leg, LegPath, TowMotion};
+use crate::motion::{Leg, LegPath, TowMotion};
 use crate::sim::{self, Observer, SimSettings, StateView, StepRecord};
 
 /// What a check measures.
@@ -324,8 +324,8 @@ pub fn verify_with(
     dt: f64,
     rho_infinity: f64,
 ) -> Verification {
-    let motion = KnotPath::new(plan.knots());
-    verify_motion(&motion, plan.duration(), problem, &plan.lines, model, segments, dt, rho_infinity)
+    let motion = plan.motion();
+    verify_motion(motion.as_ref(), plan.duration(), problem, &plan.lines, model, segments, dt, rho_infinity)
 }
 
 /// The checks of [`verify_with`] for any tow-point motion over `duration`: what a plan's check
@@ -350,8 +350,12 @@ pub(crate) fn verify_motion(
     let line = Line::of(problem, lines.vessel_offset_m);
     let heading_error = crate::angle::signed_deg(end.heading_deg - problem.goal.heading_deg).abs();
     let completed = run.status == sim::Status::Completed;
-    // The steady tow the end is measured against is in the current of the end.
-    let at_end = model.frozen_at(duration);
+    // The steady tow the end is measured against is in the current of the end, on the scope
+    // of the end.
+    let mut at_end = model.frozen_at(duration);
+    if let (Some(reel), Some(first)) = (motion.reel(duration), at_end.sections.first_mut()) {
+        first.length = reel.scope;
+    }
     let steady = steady_reference(&at_end, segments, problem.goal.heading_deg, problem.goal.speed_m_s);
     let (tail_err, tow_err) = match steady {
         Some((d, t)) if completed => (watch.tail_depth - d, watch.tow_tension - t),

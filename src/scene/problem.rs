@@ -18,6 +18,13 @@ pub struct Limits {
     pub accel_m_s2: f64,
     /// Largest rate of change of the turn rate, deg/s^2.
     pub turn_accel_deg_s2: f64,
+    /// With a winch in the scene (`tow_point.winch`, the drum's limits alone): its largest
+    /// rate, paying out or hauling in, m/s. The planner then commands the scope.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub winch_m_s: Option<f64>,
+    /// With a winch: the largest change of its rate, m/s^2.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub winch_accel_m_s2: Option<f64>,
 }
 
 /// A planning problem file.
@@ -231,6 +238,10 @@ pub struct GoalSpec {
     /// `[low, high]` m/s, within `limits.speed_m_s` (default: `speed_m_s` alone).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub line_speed_m_s: Option<[f64; 2]>,
+    /// With a winch: the scope to end at, m, within the drum's limits (default: anywhere
+    /// within them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scope_m: Option<f64>,
 }
 
 fn steady_depth() -> Option<f64> {

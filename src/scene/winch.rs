@@ -62,7 +62,7 @@ pub struct ScopeSampleSpec {
 impl Scene {
     /// The winch's scope in time, if the scene has a winch (`tow_point.winch`) or its knots
     /// carry a scope, validated.
-    pub(super) fn winch_path(&self) -> Result<Option<WinchPath>, SceneError> {
+    pub fn winch_path(&self) -> Result<Option<WinchPath>, SceneError> {
         let tp = &self.tow_point;
         let first = self.cable.sections.first().map(|s| s.length_m).unwrap_or(0.0);
         let knots = tp.knots.as_deref().map(knot_scope).transpose()?.flatten();

@@ -4,7 +4,8 @@
 use super::Planner;
 use crate::disc::AnyDisc;
 use crate::model::CableModel;
-use crate::plan::constraints::{depths_in, Soft};
+use crate::plan::constraints::{depths_on, Soft};
+use crate::plan::track::{SCOPE, WINCH};
 use crate::plan::{DepthRange, Infeasibility, IterRecord, Plan, PlanStatus, ScenarioPrediction, Smoothness};
 
 impl Planner<'_> {
@@ -19,8 +20,10 @@ impl Planner<'_> {
     ) -> (Vec<DepthRange>, Vec<f64>, Vec<f64>) {
         let b = &self.problem.bands;
         let (mut range, mut tow, mut least) = (Vec::new(), Vec::new(), Vec::new());
-        for yk in y {
-            let depths = depths_in(d, model, yk);
+        let r = &self.reference;
+        for (kk, yk) in y.iter().enumerate() {
+            let scope = self.problem.winch.as_ref().map(|_| r.s[kk][SCOPE]);
+            let depths = depths_on(d, model, yk, scope);
             let (mut lo, mut hi, mut tmin) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY);
             for j in b.depth_nodes[0]..=b.depth_nodes[1] {
                 lo = lo.min(depths[j]);
@@ -52,10 +55,15 @@ impl Planner<'_> {
             status,
             t: Vec::new(),
             vessel: Vec::new(),
+            scope: Vec::new(),
             controls: (0..k)
                 .map(|kk| {
                     let rho0 = if kk > 0 { r.controls[kk - 1][0] } else { r.start_rho() };
-                    [(r.controls[kk][0] - rho0).to_degrees() / (dt * dt), r.controls[kk][1] / dt]
+                    [
+                        (r.controls[kk][0] - rho0).to_degrees() / (dt * dt),
+                        r.controls[kk][1] / dt,
+                        r.controls[kk][2] / dt,
+                    ]
                 })
                 .collect(),
             infeasible: if status == PlanStatus::Infeasible { self.worst_miss() } else { None },
@@ -82,6 +90,9 @@ impl Planner<'_> {
             let s = r.s[kk];
             plan.t.push(elapsed + kk as f64 * dt);
             plan.vessel.push([s[0], s[1], crate::angle::heading_deg(s[2].to_degrees()), s[3]]);
+            if p.winch.is_some() {
+                plan.scope.push([s[SCOPE], s[WINCH]]);
+            }
         }
         (plan.depth_range, plan.tow_tension, plan.min_tension) =
             self.predicted_bands(&self.worlds.nominal.disc, &p.model, &r.y);
@@ -102,7 +113,8 @@ impl Planner<'_> {
                     self.predicted_bands(&world.disc, world.model, &r.worlds[w]);
                 soft.clear();
                 for kk in 1..=self.k() {
-                    self.rows.bands(&world.disc, world.model, &r.worlds[w][kk], Some(w), kk, &mut soft);
+                    let scope = self.problem.winch.as_ref().map(|_| r.s[kk][SCOPE]);
+                    self.rows.bands(&world.disc, world.model, &r.worlds[w][kk], Some(w), (kk, scope), &mut soft);
                 }
                 ScenarioPrediction {
                     name: self.problem.scenarios[w].name.clone(),

@@ -8,7 +8,7 @@
 mod finish;
 mod step;
 
-use super::constraints::{depths_in, Constraints};
+use super::constraints::Constraints;
 use super::guess::{self, Naive, RADIUS_FACTORS, SETTLE_LENGTHS};
 use super::objective::Cost;
 use super::rollout::{Reference, World, Worlds};
@@ -29,6 +29,27 @@ fn feather(d: &AnyDisc, problem: &PlanProblem, y: &[f64], psi0: f64) -> f64 {
     let normal = nalgebra::Vector3::new(psi0.cos(), -psi0.sin(), 0.0);
     let [a, b] = problem.bands.depth_nodes;
     (a..=b).map(|j| (r[j] - top).dot(&normal)).sum::<f64>() / (b + 1 - a) as f64
+}
+
+/// The steady tow on the scope `to` from the steady tow `y` on `from`: the drum's length moved
+/// in a few steps, each solved from the last.
+fn steady_on_scope(
+    stepper: &mut sim::Stepper<'_>,
+    mut y: Vec<f64>,
+    tow: nalgebra::Vector3<f64>,
+    from: f64,
+    to: f64,
+) -> Result<Vec<f64>, String> {
+    let top = stepper.disc.tow_boundary(stepper.model, &y, tow.x.atan2(tow.y), tow.norm());
+    let top = crate::disc::Boundary { velocity: tow, ..top };
+    const PARTS: usize = 4;
+    for i in 1..=PARTS {
+        let scope = from + (to - from) * i as f64 / PARTS as f64;
+        let reel = crate::disc::Reel { scope, rate: 0.0 };
+        let bc = top.with_reel(Some(crate::disc::ReelStep { start: reel, end: reel }));
+        stepper.solve_steady(&mut y, bc).map_err(|e| format!("on a scope of {scope:.1} m: {e:?}"))?;
+    }
+    Ok(y)
 }
 
 /// The new lines of `problem`'s goal ([`GoalLines`]): the steady tows at the start and at the
@@ -127,10 +148,11 @@ impl<'a> Planner<'a> {
     /// starts, in the nominal world and every scenario.
     fn follow(&mut self, schedule: &Schedule) -> Result<(), PlanError> {
         let k = self.k();
-        let (rates, speeds) = (&schedule.turn_rate_deg_s, &schedule.speed_m_s);
+        let (rates, speeds, winch) = (&schedule.turn_rate_deg_s, &schedule.speed_m_s, &schedule.winch_m_s);
         let dt = schedule.time_s / k as f64;
+        let dw = |j: usize| if winch.len() == k + 1 { winch[j + 1] - winch[j] } else { 0.0 };
         let c: Vec<StepControls> =
-            (0..k).map(|j| [rates[j + 1].to_radians() * dt, speeds[j + 1] - speeds[j]]).collect();
+            (0..k).map(|j| [rates[j + 1].to_radians() * dt, speeds[j + 1] - speeds[j], dw(j)]).collect();
         let r = self.worlds.rollout(&c, schedule.time_s, None)?;
         self.set_reference(r);
         Ok(())
@@ -176,15 +198,23 @@ impl<'a> Planner<'a> {
         for sc in &problem.scenarios {
             scenarios.push(World::new(problem, &sc.model, vel(psi0, start.speed))?.0);
         }
-        let s0 = [start.x, start.y, psi0, start.speed, problem.start_turn_rate_rad_s()];
-        let steady_depths = depths_in(&nominal.disc, model, &y_end);
+        let s0 = [start.x, start.y, psi0, start.speed, problem.start_turn_rate_rad_s(), problem.start_scope_m(), 0.0];
+        // With the winch the goal's steady tow is on the goal's scope (validation asks for one
+        // where the array must settle at its steady depth).
+        let end_scope = problem.winch.as_ref().and_then(|w| w.goal_scope_m);
+        let y_end = match end_scope {
+            Some(scope) => steady_on_scope(&mut nominal.stepper, y_end, goal_tow, problem.start_scope_m(), scope)
+                .map_err(|e| PlanError::SteadyTow { which: "at the goal's speed and scope", reason: e })?,
+            None => y_end,
+        };
+        let steady_depths = super::constraints::depths_on(&nominal.disc, model, &y_end, end_scope);
         let feather = |y: &[f64]| feather(&nominal.disc, problem, y, psi0);
         // A re-plan keeps its maneuver's lines.
         let lines = match &problem.restart {
             Some(restart) => restart.lines,
             None => GoalLines::new(problem.goal.offset_m, [feather(&nominal.y0), feather(&y_end)]),
         };
-        let worlds = Worlds { nominal, scenarios, s0 };
+        let worlds = Worlds { nominal, scenarios, s0, winch: problem.winch.is_some() };
         Ok(Self {
             problem,
             reference: worlds.start(),
@@ -354,7 +384,8 @@ impl<'a> Planner<'a> {
 mod tests {
     use super::*;
     use crate::plan::condense;
-    use crate::plan::decision::{column_scale, control, CONTROLS, SIGMA};
+    use crate::plan::constraints::depths_on;
+    use crate::plan::decision::{column_scale, SIGMA};
     use crate::plan::rollout::Guess;
 
     /// The condensed linearisation (states, depths and the final offset as linear maps of the
@@ -374,6 +405,38 @@ mod tests {
         check_sensitivities(&p);
         p.model.tow_end = TowEnd::Clamped { pitch_deg: 20.0 };
         check_sensitivities(&p);
+    }
+
+    /// With the winch as a third control, about a reference that pays out and hauls in (the
+    /// scope stretches the first section's cells, and the depths move with it), on both
+    /// models.
+    #[test]
+    fn winch_sensitivities_match_finite_differences_of_rollouts() {
+        use crate::model::Effect;
+        for effects in [None, Some(&[Effect::AddedMass, Effect::Extension, Effect::Bending][..])] {
+            let mut p = crate::reference::small_line_turn_with(8, 12, effects);
+            let first = p.start_scope_m();
+            p.winch = Some(crate::plan::PlanWinch {
+                scope_m: [0.5 * first, 1.5 * first],
+                rate_m_s: 2.0,
+                accel_m_s2: 0.1,
+                goal_scope_m: None,
+            });
+            p.goal.steady_depth_m = None;
+            check_sensitivities_about(&p, |planner| {
+                let k = planner.k();
+                let winch: Vec<f64> =
+                    (0..=k).map(|j| 0.8 * (std::f64::consts::PI * j as f64 / k as f64).sin()).collect();
+                let mut schedule = crate::plan::Schedule {
+                    turn_rate_deg_s: vec![0.0; k + 1],
+                    speed_m_s: vec![3.0; k + 1],
+                    winch_m_s: winch,
+                    time_s: 600.0,
+                };
+                schedule.turn_rate_deg_s[3] = 0.3;
+                planner.follow(&schedule).unwrap();
+            });
+        }
     }
 
     /// And each robust-planning scenario's (here a current across the track and less drag).
@@ -417,12 +480,48 @@ mod tests {
     /// they bound, column by column, from a turning start.
     #[test]
     fn hard_rows_match_central_differences_from_a_turning_start() {
-        let p = mid_turn_remainder();
-        let mut planner = Planner::new(&p).unwrap();
+        check_hard_rows(&mid_turn_remainder(), |_| {});
+    }
+
+    /// And the winch's (its rate, its rate's change, the drum's limits on the scope, at rest
+    /// at the end, on the goal's scope), about a reference that pays out and hauls in.
+    #[test]
+    fn winch_hard_rows_match_central_differences() {
+        let mut p = crate::reference::small_line_turn(8, 12);
+        let first = p.start_scope_m();
+        p.winch = Some(crate::plan::PlanWinch {
+            scope_m: [0.5 * first, 1.5 * first],
+            rate_m_s: 2.0,
+            accel_m_s2: 0.1,
+            goal_scope_m: Some(1.1 * first),
+        });
+        check_hard_rows(&p, |planner| {
+            let k = planner.k();
+            let winch: Vec<f64> = (0..=k).map(|j| 0.8 * (std::f64::consts::PI * j as f64 / k as f64).sin()).collect();
+            // Turning a little: a straight reference is half a turn from the goal's heading,
+            // where the nearest turn flips.
+            let mut turn_rate_deg_s = vec![0.0; k + 1];
+            turn_rate_deg_s[3] = 0.3;
+            let schedule =
+                crate::plan::Schedule { turn_rate_deg_s, speed_m_s: vec![3.0; k + 1], winch_m_s: winch, time_s: 600.0 };
+            planner.follow(&schedule).unwrap();
+        });
+    }
+
+    fn check_hard_rows(p: &PlanProblem, about: impl FnOnce(&mut Planner<'_>)) {
+        let mut planner = Planner::new(p).unwrap();
+        about(&mut planner);
         let r = planner.reference.clone();
         let k = planner.k();
+        let layout = p.layout();
+        let control = |k: usize, i: usize| layout.control(k, i);
         let (eq, ineq) = planner.rows.hard_rows(&r, None);
-        for col in [SIGMA, control(0, 0), control(0, 1), control(1, 0), control(k / 2, 1), control(k - 1, 0)] {
+        let mut columns =
+            vec![SIGMA, control(0, 0), control(0, 1), control(1, 0), control(k / 2, 1), control(k - 1, 0)];
+        if p.winch.is_some() {
+            columns.extend([control(0, 2), control(k / 2, 2), control(k - 1, 2)]);
+        }
+        for col in columns {
             let eps = if col == SIGMA { 1e-3 } else { 1e-6 };
             let mut rows = Vec::new();
             for sgn in [1.0, -1.0] {
@@ -430,7 +529,8 @@ mod tests {
                 if col == SIGMA {
                     sigma += sgn * eps;
                 } else {
-                    c[(col - 1) / CONTROLS][(col - 1) % CONTROLS] += sgn * eps;
+                    let (step, i) = layout.of_column(col);
+                    c[step][i] += sgn * eps;
                 }
                 let guess = Guess { y: &r.y, worlds: &r.worlds };
                 let moved = planner.worlds.rollout(&c, sigma, Some(&guess)).unwrap();
@@ -459,7 +559,13 @@ mod tests {
     }
 
     fn check_sensitivities(p: &PlanProblem) {
+        check_sensitivities_about(p, |_| {});
+    }
+
+    /// [`check_sensitivities`] about the reference `about` makes.
+    fn check_sensitivities_about(p: &PlanProblem, about: impl FnOnce(&mut Planner<'_>)) {
         let mut planner = Planner::new(p).unwrap();
+        about(&mut planner);
         // Differences of rollouts converged to round-off (full Newton): a reused Jacobian
         // stops within the tolerance, which a difference over 1e-6 would magnify.
         planner.worlds.nominal.stepper.reuse_jacobian = false;
@@ -467,11 +573,18 @@ mod tests {
         let r = planner.reference.clone();
         let nz = p.bands.depth_nodes[1];
         let frame = p.line_frame();
-        let sens = condense::sensitivities(&p.model, &planner.worlds.nominal.disc, &r, &r.y, nz, &frame).unwrap();
+        let layout = p.layout();
+        let control = |k: usize, i: usize| layout.control(k, i);
+        let sens =
+            condense::sensitivities(layout, &p.model, &planner.worlds.nominal.disc, &r, &r.y, nz, &frame).unwrap();
         let k = planner.k();
         let cross = |rr: &Reference| frame.cross(rr.s[k][0], rr.s[k][1]);
         let mut worst = 0.0f64;
-        for col in [SIGMA, control(0, 0), control(0, 1), control(5, 0), control(7, 1), control(k - 1, 0)] {
+        let mut columns = vec![SIGMA, control(0, 0), control(0, 1), control(5, 0), control(7, 1), control(k - 1, 0)];
+        if p.winch.is_some() {
+            columns.extend([control(0, 2), control(4, 2), control(k - 1, 2)]);
+        }
+        for col in columns {
             let eps = if col == SIGMA { 1e-3 } else { 1e-6 };
             let mut runs = Vec::new();
             for sgn in [1.0, -1.0] {
@@ -480,7 +593,8 @@ mod tests {
                 if col == SIGMA {
                     sigma += sgn * eps;
                 } else {
-                    c[(col - 1) / CONTROLS][(col - 1) % CONTROLS] += sgn * eps;
+                    let (step, i) = layout.of_column(col);
+                    c[step][i] += sgn * eps;
                 }
                 let guess = Guess { y: &r.y, worlds: &r.worlds };
                 runs.push(planner.worlds.rollout(&c, sigma, Some(&guess)).unwrap());
@@ -495,8 +609,9 @@ mod tests {
                     assert!(err < 1e-5, "dy[{kk}][{i}]/d col {col}: fd {fd:e} analytic {an:e}");
                     worst = worst.max(err);
                 }
-                let depths = |y: &[f64]| depths_in(&planner.worlds.nominal.disc, &p.model, y);
-                let (d0, d1) = (depths(&runs[0].y[kk]), depths(&runs[1].y[kk]));
+                let scope = |rr: &Reference| p.winch.as_ref().map(|_| rr.s[kk][crate::plan::track::SCOPE]);
+                let depths = |rr: &Reference| depths_on(&planner.worlds.nominal.disc, &p.model, &rr.y[kk], scope(rr));
+                let (d0, d1) = (depths(&runs[0]), depths(&runs[1]));
                 for j in 1..=nz {
                     let fd = (d0[j] - d1[j]) / (2.0 * eps);
                     let an = sens.z[kk][(j - 1) * n + col];
@@ -504,7 +619,8 @@ mod tests {
                 }
                 // Each scenario's states, from its own sensitivities.
                 for (w, world) in planner.worlds.scenarios.iter().enumerate() {
-                    let ws = condense::sensitivities(world.model, &world.disc, &r, &r.worlds[w], nz, &frame).unwrap();
+                    let ws = condense::sensitivities(layout, world.model, &world.disc, &r, &r.worlds[w], nz, &frame)
+                        .unwrap();
                     for i in 0..world.disc.n() {
                         let fd = (runs[0].worlds[w][kk][i] - runs[1].worlds[w][kk][i]) / (2.0 * eps);
                         let an = ws.y[kk][i * n + col];
