@@ -417,6 +417,10 @@ fn the_planner_commands_the_winch_within_its_limits_and_the_check_flies_it() {
             assert!(accel.abs() <= w.accel_m_s2 + 1e-9, "winch acceleration {accel} over step {k}");
         }
     }
+    // The check flew the planned scope, and says how far it went.
+    let [lo, hi] = out.check.scope_m.expect("the check reports the scope it flew");
+    let planned = plan.scope.iter().fold([f64::INFINITY, f64::NEG_INFINITY], |[a, b], s| [a.min(s[0]), b.max(s[0])]);
+    assert!(lo <= planned[0] + 1e-6 && hi >= planned[1] - 1e-6 && lo >= w.scope_m[0] - 1e-3, "{lo} {hi} {planned:?}");
     let end = plan.scope.last().unwrap();
     assert!((end[0] - 1000.0).abs() < 1e-3 && end[1].abs() < 1e-9, "{end:?}");
     // The winch was used: hauled in by tens of metres.

@@ -53,6 +53,18 @@ def test_simulate_carries_the_winchs_scope():
     assert "scope_m" not in towcable.steady(UTURN).timeseries
 
 
+def test_plan_carries_the_winchs_scope():
+    result = towcable.plan(os.path.join(ROOT, "problems", "slow-down-turn-shallow-winch.json"))
+    assert result.verification["passed"]
+    scope = result.helm["scope_m"]
+    assert abs(scope[0] - 1000.0) < 1e-9 and abs(scope[-1] - 1000.0) < 1e-3
+    assert np.min(scope) < 950.0
+    assert "winch_m_s" in result.helm
+    assert abs(result.plan["vessel"][-1]["scope_m"] - 1000.0) < 1e-3
+    least, greatest = result.verification["scope_m"]
+    assert least < 950.0 and abs(greatest - 1000.0) < 1e-3
+
+
 def test_a_dict_and_a_path_give_the_same_result():
     with open(UTURN) as f:
         scene = json.load(f)

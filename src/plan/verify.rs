@@ -138,6 +138,10 @@ pub struct Verification {
     pub segments: usize,
     /// Time step of the check, s.
     pub time_step_s: f64,
+    /// The least and greatest scope the check flew, m, when the winch moves (the planned
+    /// scope: the drum flies its plan in every world).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scope_m: Option<[f64; 2]>,
     /// The extremes over time, for the plot.
     #[serde(skip)]
     pub series: CheckSeries,
@@ -163,6 +167,8 @@ pub(crate) struct BandWatch {
     pub(crate) off_line: Vec<(f64, f64)>,
     tail_depth: f64,
     tow_tension: f64,
+    /// The least and greatest scope seen, with a winch.
+    scope: Option<[f64; 2]>,
     series: CheckSeries,
 }
 
@@ -203,6 +209,7 @@ impl BandWatch {
             off_line: Vec::new(),
             tail_depth: f64::NAN,
             tow_tension: f64::NAN,
+            scope: None,
             series: CheckSeries::default(),
         }
     }
@@ -263,6 +270,10 @@ impl Observer for BandWatch {
         self.max_tow = self.max_tow.max(r.tow_tension);
         self.tail_depth = -s.positions[g.nodes() - 1].z;
         self.tow_tension = r.tow_tension;
+        if let Some(scope) = r.scope {
+            let [lo, hi] = self.scope.unwrap_or([scope, scope]);
+            self.scope = Some([lo.min(scope), hi.max(scope)]);
+        }
     }
 }
 
@@ -395,6 +406,7 @@ pub(crate) fn verify_motion(
         simulation: crate::sim::RunEnd::of(&run),
         segments,
         time_step_s: dt,
+        scope_m: watch.scope,
         series: watch.series,
     }
 }
