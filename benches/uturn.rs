@@ -67,7 +67,7 @@ fn winch(c: &mut Criterion) {
             scene.effects.extend(extra.iter().map(|e| towcable::model::Effect::from_name(e).expect("a known effect")));
             scene.tow_point.winch = if with { Some(pay_out()) } else { None };
             let setup = scene.build().unwrap();
-            let label = if with { "paying out 100 m" } else { "drum held" };
+            let label = if with { "paying out 100 m" } else { "without the winch" };
             g.bench_function(format!("{file}, {name}, {label}"), |b| {
                 b.iter(|| {
                     let r =
