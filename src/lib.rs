@@ -142,7 +142,8 @@
 //! let plan = Planner::new(&problem)?.solve(&mut []);
 //! // Measured at the plan's fourth knot (here: its own prediction there).
 //! let t = plan.t[3];
-//! let now = Measured { elapsed_s: t, vessel: KnotPath::new(plan.knots()).state(t), cable: plan.states[3].clone() };
+//! let vessel = KnotPath::new(plan.knots()).state(t);
+//! let now = Measured { elapsed_s: t, vessel, cable: plan.states[3].clone(), winch: None };
 //! let rest = Remainder::new(&problem, &plan, now)?;
 //! let replanned = rest.plan(&mut [])?;
 //! assert_eq!(replanned.t[0], plan.t[4], "it takes over at the next knot");

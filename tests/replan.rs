@@ -20,7 +20,7 @@ fn turning_knot(plan: &Plan) -> usize {
 /// The plan's own state at its knot `k`, as a measurement.
 fn at_knot(plan: &Plan, k: usize) -> Measured {
     let vessel = KnotPath::new(plan.knots()).state(plan.t[k]);
-    Measured { elapsed_s: plan.t[k], vessel, cable: plan.states[k].clone() }
+    Measured { elapsed_s: plan.t[k], vessel, cable: plan.states[k].clone(), winch: None }
 }
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -118,4 +118,46 @@ fn a_replan_that_cannot_be_made_is_refused_naming_what_is_wrong() {
     let remainder = Remainder::new(&p, &plan, good.clone()).unwrap();
     let e = refused(good, &remainder.problem);
     assert!(e.contains("already a remainder"), "{e}");
+}
+
+/// With the winch: measured part-way through a plan that pays out and hauls in, the remainder
+/// starts with the drum where the plan has it (part-way out, running), its warm start is the
+/// rest of the plan (scope included), and re-planned it meets every constraint, ending at rest
+/// on the goal's scope. A measurement without the drum's state is refused.
+#[test]
+fn with_the_winch_the_remainder_takes_the_drum_over_running() {
+    let mut p = problem();
+    let first = p.start_scope_m();
+    p.winch = Some(PlanWinch {
+        scope_m: [0.6 * first, 1.3 * first],
+        rate_m_s: 1.0,
+        accel_m_s2: 0.05,
+        goal_scope_m: Some(first),
+    });
+    p.goal.steady_depth_m = None;
+    let plan = Planner::new(&p).unwrap().solve(&mut []);
+    assert!(plan.feasible(&p.scp), "{:?}", plan.status);
+    // Where the drum runs fastest, before the last few knots.
+    let last = plan.t.len() - 1 - replan::MIN_REMAINDER_STEPS;
+    let k = (1..=last).max_by(|a, b| plan.scope[*a][1].abs().total_cmp(&plan.scope[*b][1].abs())).unwrap();
+    assert!(plan.scope[k][1].abs() > 0.05, "the drum barely runs: {:?}", plan.scope[k]);
+    let mut now = at_knot(&plan, k - 1);
+    now.winch = Some(towcable::disc::Reel { scope: plan.scope[k - 1][0], rate: plan.scope[k - 1][1] });
+    let remainder = Remainder::new(&p, &plan, now.clone()).unwrap();
+    let restart = remainder.problem.restart.as_ref().unwrap().winch.unwrap();
+    assert!(close(restart.scope, plan.scope[k][0], 1e-9) && close(restart.rate, plan.scope[k][1], 1e-9), "{restart:?}");
+    let warm = Planner::warm(&remainder.problem, &remainder.warm).unwrap().into_plan();
+    for (j, kk) in (k..plan.t.len()).enumerate() {
+        assert!(close(warm.scope[j][0], plan.scope[kk][0], 1e-9), "scope at knot {kk}");
+        assert!(close(warm.tow_tension[j], plan.tow_tension[kk], 1e-6), "tow tension at knot {kk}");
+    }
+    let replanned = remainder.plan(&mut []).unwrap();
+    assert!(replanned.feasible(&p.scp), "{:?}, violation {}", replanned.status, replanned.violation);
+    let end = replanned.scope.last().unwrap();
+    assert!(close(end[0], first, 1e-6) && end[1].abs() < 1e-9, "{end:?}");
+    // Without the drum's state, or with a drum the problem does not have: refused by name.
+    let err = Remainder::new(&p, &plan, Measured { winch: None, ..now.clone() }).unwrap_err();
+    assert!(err.to_string().contains("winch"), "{err}");
+    let err = Remainder::new(&problem(), &plan, now).unwrap_err();
+    assert!(err.to_string().contains("winch"), "{err}");
 }

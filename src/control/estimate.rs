@@ -288,6 +288,7 @@ impl Estimator {
             elapsed_s: self.coarse.track.last().map_or(self.est.t, |k| k.0),
             vessel: self.at_knot,
             cable: self.coarse.cable.state().to_vec(),
+            winch: None,
         }
     }
 

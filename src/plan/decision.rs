@@ -6,7 +6,8 @@ pub(super) const SIGMA: usize = 0;
 
 /// Controls per step: 0, the turn rate at the step's end times the step length, rad; 1, the
 /// speed change over the step, m/s (the track they fly: `plan/track.rs`); 2, the winch rate's
-/// change over the step, m/s (0 and no column without a winch: see [`Layout`]).
+/// change over the step, m/s (0, and no column, without a winch: the layout then keeps two
+/// columns per step).
 pub const CONTROLS: usize = 3;
 
 /// One step's controls, in the order of [`CONTROLS`].

@@ -15,6 +15,7 @@
 
 use super::rollout::World;
 use super::{Plan, PlanError, PlanObserver, PlanProblem, Planner, Restart, Schedule};
+use crate::disc::{Reel, ReelStep};
 use crate::motion::{Knot, KnotPath, TowMotion, VesselState};
 use crate::sim::stepper::NewtonError;
 
@@ -32,6 +33,8 @@ pub struct Measured {
     pub vessel: VesselState,
     /// The cable's unknowns on the planning grid.
     pub cable: Vec<f64>,
+    /// The winch's scope and rate (its drum's encoder), when the plan commands the winch.
+    pub winch: Option<Reel>,
 }
 
 /// The rest of a maneuver, ready to plan.
@@ -54,9 +57,19 @@ impl Remainder {
         if problem.restart.is_some() {
             return refuse("problem", "is already a remainder: re-plan from the maneuver's own problem".into());
         }
-        if problem.winch.is_some() {
-            // A remainder would start with the drum running and part-way out: not built yet.
-            return refuse("problem", "commands the winch: re-planning with the winch is not built yet".into());
+        if problem.winch.is_some() != now.winch.is_some() {
+            let reason = if now.winch.is_none() {
+                "the problem commands the winch: give its scope and rate as measured"
+            } else {
+                "the problem has no winch to command: leave it out"
+            };
+            return refuse("winch", reason.into());
+        }
+        if let Some(w) = now.winch.filter(|w| !(w.scope.is_finite() && w.scope > 0.0 && w.rate.is_finite())) {
+            return refuse(
+                "winch",
+                format!("needs a positive finite scope and a finite rate; got {} m, {} m/s", w.scope, w.rate),
+            );
         }
         let (start, end) = (last.t.first().copied().unwrap_or(0.0), last.duration());
         let t_m = now.elapsed_s;
@@ -92,7 +105,7 @@ impl Remainder {
                 ),
             );
         }
-        let (vessel, cable) = predict(problem, last, &now, k)?;
+        let (vessel, cable, winch) = predict(problem, last, &now, k)?;
         // The unknowns' sizes are the maneuver's: its steady start's, in this model.
         let first = super::guess::start_state(problem);
         let tow = super::track::vel(first.heading_deg.to_radians(), first.speed);
@@ -117,13 +130,20 @@ impl Remainder {
             time_s: [(problem.time_s[0] - t0).max(0.0), problem.time_s[1] - t0],
             start: vessel,
             smoothing_budget,
-            restart: Some(Restart { elapsed_s: t0, cable, sizes_from, lines: last.lines, frame: problem.line_frame() }),
+            restart: Some(Restart {
+                elapsed_s: t0,
+                cable,
+                sizes_from,
+                lines: last.lines,
+                frame: problem.line_frame(),
+                winch,
+            }),
             ..problem.clone()
         };
         let warm = Schedule {
             turn_rate_deg_s: last.turn_rate[k..].to_vec(),
             speed_m_s: last.vessel[k..].iter().map(|v| v[3]).collect(),
-            winch_m_s: Vec::new(),
+            winch_m_s: last.scope.get(k..).map_or(Vec::new(), |s| s.iter().map(|s| s[1]).collect()),
             time_s: end - t0,
         };
         Ok(Self { problem: remainder, warm, least_time_s })
@@ -145,8 +165,14 @@ impl Remainder {
 /// The vessel and the cable predicted from the moment measured `now` to the last plan's knot
 /// `k` (ahead of it): the vessel flies the last plan's turn rate and speed (what it is ordered)
 /// from its measured position and heading, and reaches the knot at the plan's turn rate and
-/// speed; the cable takes one box step in `problem`'s model.
-fn predict(problem: &PlanProblem, last: &Plan, now: &Measured, k: usize) -> Result<(VesselState, Vec<f64>), PlanError> {
+/// speed; the drum runs the last plan's rate from its measured scope; the cable takes one box
+/// step in `problem`'s model.
+fn predict(
+    problem: &PlanProblem,
+    last: &Plan,
+    now: &Measured,
+    k: usize,
+) -> Result<(VesselState, Vec<f64>, Option<Reel>), PlanError> {
     let knots = last.knots();
     let (t_m, t0) = (now.elapsed_s, last.t[k]);
     let (knot, m) = (knots[k], &now.vessel);
@@ -160,18 +186,27 @@ fn predict(problem: &PlanProblem, last: &Plan, now: &Measured, k: usize) -> Resu
         r: ordered.turn_rate_deg_s.to_radians(),
     };
     let vessel = KnotPath::new(vec![from, Knot { t: t0, ..knot }]).state(t0);
+    // The drum is ordered the plan's rate: its scope moves by what the plan's does.
+    let reel = match (now.winch, last.winch_path()) {
+        (Some(at), Some(path)) => {
+            let (from, to) = (path.at(t_m), path.at(t0));
+            Some(ReelStep { start: at, end: Reel { scope: at.scope + to.scope - from.scope, rate: to.rate } })
+        }
+        _ => None,
+    };
     let (mut world, _) = World::from_state(problem, &problem.model, &now.cable)?;
-    let cable = step_to(&mut world, problem, &now.cable, &vessel, t0, t0 - t_m, 1)?;
-    Ok((VesselState { speed: knot.v, turn_rate_deg_s: knot.r.to_degrees(), ..vessel }, cable))
+    let cable = step_to(&mut world, problem, &now.cable, (&vessel, reel), t0, t0 - t_m, 1)?;
+    let vessel = VesselState { speed: knot.v, turn_rate_deg_s: knot.r.to_degrees(), ..vessel };
+    Ok((vessel, cable, reel.map(|r| r.end)))
 }
 
-/// One step of `world` from `y` over `dt` to the tow point's state `to` at time `t` (`step`:
-/// which, for the error).
+/// One step of `world` from `y` over `dt` to the tow point's state `to` at time `t`, with the
+/// winch over the step if there is one (`step`: which, for the error).
 fn step_to(
     world: &mut World<'_>,
     problem: &PlanProblem,
     y: &[f64],
-    to: &VesselState,
+    (to, reel): (&VesselState, Option<ReelStep>),
     t: f64,
     dt: f64,
     step: usize,
@@ -179,6 +214,7 @@ fn step_to(
     let n = y.len();
     let (mut y1, mut ydot, rate) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let bc = world.disc.tow_boundary(&problem.model, y, to.heading_deg.to_radians(), to.speed).at_time(t);
+    let bc = bc.with_reel(reel);
     world.stepper.step(y, &rate, dt, bc, &mut y1, &mut ydot).map_err(|e| PlanError::Rollout {
         step,
         residual: match e {
@@ -204,6 +240,7 @@ pub fn fly_to(problem: &PlanProblem, plan: &Plan, t: f64) -> Result<Measured, Pl
         return Err(PlanError::Replan { field: "t", reason: format!("must lie within the plan, [{start}, {end}] s") });
     }
     let path = KnotPath::new(plan.knots());
+    let winch = plan.winch_path();
     let first = path.state(start);
     let tow = super::track::vel(first.heading_deg.to_radians(), first.speed);
     let (mut world, _) = World::new(problem, &problem.model, tow)?;
@@ -213,10 +250,11 @@ pub fn fly_to(problem: &PlanProblem, plan: &Plan, t: f64) -> Result<Measured, Pl
     for step in 1..=steps {
         let (from, to) = (start + (step - 1) as f64 * h, (start + step as f64 * h).min(t));
         if to > from {
-            y = step_to(&mut world, problem, &y, &path.state(to), to, to - from, step)?;
+            let reel = winch.as_ref().map(|w| ReelStep { start: w.at(from), end: w.at(to) });
+            y = step_to(&mut world, problem, &y, (&path.state(to), reel), to, to - from, step)?;
         }
     }
-    Ok(Measured { elapsed_s: t, vessel: path.state(t), cable: y })
+    Ok(Measured { elapsed_s: t, vessel: path.state(t), cable: y, winch: winch.map(|w| w.at(t)) })
 }
 
 /// The planner's own model flown from a cable state, step by step along a track: what a
@@ -245,7 +283,7 @@ impl CablePredictor {
     /// One box step of `dt` s to the tow point's state `to`.
     pub fn step(&mut self, to: &VesselState, dt: f64) -> Result<(), PlanError> {
         let (mut world, _) = World::from_state(&self.problem, &self.problem.model, &self.y)?;
-        self.y = step_to(&mut world, &self.problem, &self.y, to, self.t + dt, dt, 1)?;
+        self.y = step_to(&mut world, &self.problem, &self.y, (to, None), self.t + dt, dt, 1)?;
         self.t += dt;
         Ok(())
     }

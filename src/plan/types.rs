@@ -247,6 +247,8 @@ pub struct Restart {
     pub lines: GoalLines,
     /// The frame they are measured in (the maneuver's start).
     pub frame: LineFrame,
+    /// The winch's scope and rate at the restart, when the plan commands it.
+    pub winch: Option<crate::disc::Reel>,
 }
 
 /// A world besides the nominal one that a robust plan must hold its bands in: the cable and

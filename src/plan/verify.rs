@@ -317,8 +317,8 @@ fn steady_reference(model: &CableModel, segments: usize, heading_deg: f64, speed
 }
 
 /// Re-simulates a plan with the forward simulator on a grid of `segments` at time step `dt`
-/// (the vessel flies the plan's track exactly: [`KnotPath`] through its knots), and measures
-/// the margins of every band and end condition. The
+/// (the vessel flies the plan's track exactly, [`crate::motion::KnotPath`] through its knots,
+/// and the drum its scope), and measures the margins of every band and end condition. The
 /// simulator's damping is the scenes' default for the model (`rho_infinity` 0.3 with bending,
 /// 0.8 without); [`verify_with`] takes it from the check's scene.
 pub fn verify(plan: &Plan, problem: &PlanProblem, model: &CableModel, segments: usize, dt: f64) -> Verification {

@@ -198,7 +198,10 @@ impl<'a> Planner<'a> {
         for sc in &problem.scenarios {
             scenarios.push(World::new(problem, &sc.model, vel(psi0, start.speed))?.0);
         }
-        let s0 = [start.x, start.y, psi0, start.speed, problem.start_turn_rate_rad_s(), problem.start_scope_m(), 0.0];
+        // A re-plan's drum may be part-way out and running.
+        let reel = problem.restart.as_ref().and_then(|r| r.winch);
+        let (scope0, rate0) = reel.map_or((problem.start_scope_m(), 0.0), |r| (r.scope, r.rate));
+        let s0 = [start.x, start.y, psi0, start.speed, problem.start_turn_rate_rad_s(), scope0, rate0];
         // With the winch the goal's steady tow is on the goal's scope (validation asks for one
         // where the array must settle at its steady depth).
         let end_scope = problem.winch.as_ref().and_then(|w| w.goal_scope_m);
@@ -461,7 +464,7 @@ mod tests {
         let k = (1..=last).max_by(|a, b| plan.turn_rate[*a].abs().total_cmp(&plan.turn_rate[*b].abs())).unwrap();
         let t = plan.t[k - 1];
         let vessel = crate::motion::TowMotion::state(&crate::motion::KnotPath::new(plan.knots()), t);
-        let now = crate::plan::Measured { elapsed_s: t, vessel, cable: plan.states[k - 1].clone() };
+        let now = crate::plan::Measured { elapsed_s: t, vessel, cable: plan.states[k - 1].clone(), winch: None };
         let remainder = crate::plan::Remainder::new(&p, &plan, now).unwrap().problem;
         assert!(remainder.start.turn_rate_deg_s.abs() > 0.05, "{}", remainder.start.turn_rate_deg_s);
         remainder
