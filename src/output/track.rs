@@ -36,8 +36,8 @@ pub struct TrackRow {
 /// Collects the track at every output time (a simulation observer).
 pub struct ArrayTrack {
     origin: Origin,
-    /// Arc length of the last section's middle, m.
-    array_s: f64,
+    /// The last section's middle, m from the tail.
+    array_from_tail: f64,
     /// The rows so far.
     pub rows: Vec<TrackRow>,
 }
@@ -45,9 +45,8 @@ pub struct ArrayTrack {
 impl ArrayTrack {
     /// For a cable of `section_lengths` about `origin`.
     pub fn new(origin: Origin, section_lengths: &[f64]) -> Self {
-        let total: f64 = section_lengths.iter().sum();
         let last = section_lengths.last().copied().unwrap_or(0.0);
-        Self { origin, array_s: total - 0.5 * last, rows: Vec::new() }
+        Self { origin, array_from_tail: 0.5 * last, rows: Vec::new() }
     }
 
     /// Writes array_track.csv and array_track.geojson into `dir`.
@@ -86,7 +85,9 @@ impl Observer for ArrayTrack {
         if n == 0 {
             return;
         }
-        let k = (shape.s.partition_point(|s| *s < self.array_s)).min(n - 1);
+        // Counted from the tail: a winch changes the tow cable's length, not the array's.
+        let array_s = shape.s[n - 1] - self.array_from_tail;
+        let k = (shape.s.partition_point(|s| *s < array_s)).min(n - 1);
         let at = |p: [f64; 3]| self.origin.to_lat_lon(p[0], p[1]);
         let (tow, array, tail) = (at(shape.r[0]), at(shape.r[k]), at(shape.r[n - 1]));
         self.rows.push(TrackRow {

@@ -44,9 +44,24 @@ impl VtkWriter {
         })
     }
 
-    /// The section holding arc length `s` (the segment's midpoint for a cell).
-    fn section(&self, s: f64) -> usize {
+    /// The section holding arc length `s` (the segment's midpoint for a cell) on a cable
+    /// `total` long: a winch changes the first section's length only, so the others' ends are
+    /// counted back from the tail.
+    fn section_on(&self, s: f64, total: f64) -> usize {
+        let built = self.section_ends.last().copied().unwrap_or(0.0);
+        let s = s - (total - built);
+        let first = self.section_ends.first().copied().unwrap_or(0.0);
+        // On the first section (the tow cable, paid out or hauled in) whatever its length.
+        if s <= first + 1e-9 {
+            return 0;
+        }
         self.section_ends.partition_point(|e| *e < s - 1e-9).min(self.section_ends.len().saturating_sub(1))
+    }
+
+    /// The section holding arc length `s` on the cable as built.
+    #[cfg(test)]
+    fn section(&self, s: f64) -> usize {
+        self.section_on(s, self.section_ends.last().copied().unwrap_or(0.0))
     }
 
     /// Writes the .pvd and says how it went.
@@ -82,7 +97,8 @@ impl VtkWriter {
         let _ = writeln!(s, "    <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{}\">", n.saturating_sub(1));
         let _ = writeln!(s, "      <PointData Scalars=\"tension_n\">");
         let curvature = curvature(&shape.r);
-        let sections: Vec<f64> = shape.s.iter().map(|&x| self.section(x) as f64).collect();
+        let total = shape.s.last().copied().unwrap_or(0.0);
+        let sections: Vec<f64> = shape.s.iter().map(|&x| self.section_on(x, total) as f64).collect();
         let depth: Vec<f64> = shape.r.iter().map(|p| 0.0 - p[2]).collect();
         for (name, values) in [
             ("tension_n", &shape.tension),
@@ -95,7 +111,7 @@ impl VtkWriter {
         }
         let _ = writeln!(s, "      </PointData>");
         let _ = writeln!(s, "      <CellData Scalars=\"section\">");
-        let cell_sections = shape.s.windows(2).map(|w| self.section(0.5 * (w[0] + w[1])) as f64);
+        let cell_sections = shape.s.windows(2).map(|w| self.section_on(0.5 * (w[0] + w[1]), total) as f64);
         array(&mut s, "section", 1, cell_sections);
         let _ = writeln!(s, "      </CellData>");
         let _ = writeln!(s, "      <Points>");
@@ -191,6 +207,13 @@ mod tests {
         )
         .unwrap();
         assert_eq!((w.section(0.0), w.section(1000.0), w.section(1000.1), w.section(1300.0)), (0, 0, 1, 1));
+        // A winch paid out 100 m: the tow cable runs to 1100 m, the array keeps its 300 m.
+        assert_eq!(
+            (w.section_on(1050.0, 1400.0), w.section_on(1100.0, 1400.0), w.section_on(1100.1, 1400.0)),
+            (0, 0, 1)
+        );
+        // Hauled in 100 m.
+        assert_eq!((w.section_on(899.0, 1200.0), w.section_on(900.1, 1200.0), w.section_on(1200.0, 1200.0)), (0, 1, 1));
         let shape = Shape {
             t: 1.0,
             s: vec![0.0, 1000.0, 1300.0],
