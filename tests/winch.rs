@@ -298,11 +298,14 @@ fn the_timeseries_carries_the_scope_and_the_shape_its_length() {
     let col = header.iter().position(|h| *h == "scope_m").expect("a scope_m column");
     let last: Vec<_> = text.lines().last().unwrap().split(',').collect();
     assert!((last[col].parse::<f64>().unwrap() - 1100.0).abs() < 1e-9, "{}", last[col]);
+    // The run's picture has the scope's panel; without a winch it has none.
+    assert!(towcable::output::run_plot(&r).contains("Winch: the tow cable out"));
     // Without a winch there is no such column.
     let plain = run(&common::reference_tow(3.0, 20, &[]));
     towcable::output::write_timeseries(&dir.path().join("plain.csv"), &plain).unwrap();
     let text = std::fs::read_to_string(dir.path().join("plain.csv")).unwrap();
     assert!(!text.lines().next().unwrap().contains("scope_m"));
+    assert!(!towcable::output::run_plot(&plain).contains("Winch"));
 }
 
 fn with_winch(winch: serde_json::Value) -> Result<Scene, SceneError> {

@@ -70,6 +70,9 @@ pub fn run_plot_of(records: &[StepRecord]) -> String {
             ..Default::default()
         },
     ];
+    if r.iter().any(|x| x.scope.is_some()) {
+        panels.push(scope_panel("winch", r.iter().filter_map(|x| Some((x.t, x.scope?))).collect()));
+    }
     if r.iter().any(|x| x.max_bending_moment > 0.0) {
         panels.push(Panel {
             title: "Largest bending moment".into(),
@@ -181,99 +184,112 @@ pub fn ensemble_plot(outcomes: &[crate::ensemble::RunOutcome], bands: &crate::pl
 /// and the tow tension, with the bands drawn.
 pub fn plan_plot(plan: &crate::plan::Plan, check: &crate::plan::Verification, bands: &crate::plan::Bands) -> String {
     use crate::output::plot::{svg, Panel, Series};
-    svg(
-        &[
-            Panel {
-                title: "Vessel track".into(),
-                x_label: "east (m)".into(),
-                y_label: "north (m)".into(),
-                series: vec![Series {
+    let mut panels = vec![
+        Panel {
+            title: "Vessel track".into(),
+            x_label: "east (m)".into(),
+            y_label: "north (m)".into(),
+            series: vec![Series {
+                label: "planned".into(),
+                points: plan.vessel.iter().map(|v| (v[0], v[1])).collect(),
+                color: "#1f77b4",
+                dashed: false,
+            }],
+            equal_aspect: true,
+            ..Default::default()
+        },
+        Panel {
+            title: "Depth of the constrained section".into(),
+            x_label: "time (s)".into(),
+            y_label: "depth (m)".into(),
+            series: vec![
+                Series {
+                    label: "deepest".into(),
+                    points: plan.t.iter().zip(&plan.depth_range).map(|(t, d)| (*t, d.deepest)).collect(),
+                    color: "#d62728",
+                    dashed: false,
+                },
+                Series {
+                    label: "shallowest".into(),
+                    points: plan.t.iter().zip(&plan.depth_range).map(|(t, d)| (*t, d.shallowest)).collect(),
+                    color: "#ff7f0e",
+                    dashed: false,
+                },
+                Series {
+                    label: format!("check ({} segments)", check.segments),
+                    points: check.series.t.iter().zip(&check.series.deepest_m).map(|(t, d)| (*t, *d)).collect(),
+                    color: "#d62728",
+                    dashed: true,
+                },
+                Series {
+                    label: String::new(),
+                    points: check.series.t.iter().zip(&check.series.shallowest_m).map(|(t, d)| (*t, *d)).collect(),
+                    color: "#ff7f0e",
+                    dashed: true,
+                },
+            ],
+            bands: depth_band_lines(bands),
+            y_down: true,
+            ..Default::default()
+        },
+        Panel {
+            title: "Tension at the tow point".into(),
+            x_label: "time (s)".into(),
+            y_label: "tension (N)".into(),
+            series: vec![
+                Series {
                     label: "planned".into(),
-                    points: plan.vessel.iter().map(|v| (v[0], v[1])).collect(),
+                    points: plan.t.iter().zip(&plan.tow_tension).map(|(t, v)| (*t, *v)).collect(),
                     color: "#1f77b4",
                     dashed: false,
-                }],
-                equal_aspect: true,
-                ..Default::default()
-            },
-            Panel {
-                title: "Depth of the constrained section".into(),
-                x_label: "time (s)".into(),
-                y_label: "depth (m)".into(),
-                series: vec![
-                    Series {
-                        label: "deepest".into(),
-                        points: plan.t.iter().zip(&plan.depth_range).map(|(t, d)| (*t, d.deepest)).collect(),
-                        color: "#d62728",
-                        dashed: false,
-                    },
-                    Series {
-                        label: "shallowest".into(),
-                        points: plan.t.iter().zip(&plan.depth_range).map(|(t, d)| (*t, d.shallowest)).collect(),
-                        color: "#ff7f0e",
-                        dashed: false,
-                    },
-                    Series {
-                        label: format!("check ({} segments)", check.segments),
-                        points: check.series.t.iter().zip(&check.series.deepest_m).map(|(t, d)| (*t, *d)).collect(),
-                        color: "#d62728",
-                        dashed: true,
-                    },
-                    Series {
-                        label: String::new(),
-                        points: check.series.t.iter().zip(&check.series.shallowest_m).map(|(t, d)| (*t, *d)).collect(),
-                        color: "#ff7f0e",
-                        dashed: true,
-                    },
-                ],
-                bands: depth_band_lines(bands),
-                y_down: true,
-                ..Default::default()
-            },
-            Panel {
-                title: "Tension at the tow point".into(),
-                x_label: "time (s)".into(),
-                y_label: "tension (N)".into(),
-                series: vec![
-                    Series {
-                        label: "planned".into(),
-                        points: plan.t.iter().zip(&plan.tow_tension).map(|(t, v)| (*t, *v)).collect(),
-                        color: "#1f77b4",
-                        dashed: false,
-                    },
-                    Series {
-                        label: "check".into(),
-                        points: check.series.t.iter().zip(&check.series.tow_tension_n).map(|(t, v)| (*t, *v)).collect(),
-                        color: "#1f77b4",
-                        dashed: true,
-                    },
-                ],
-                bands: vec![tow_limit_line(bands)],
-                ..Default::default()
-            },
-            Panel {
-                title: "Speed and turn rate".into(),
-                x_label: "time (s)".into(),
-                y_label: "m/s, deg/s x 10".into(),
-                series: vec![
-                    Series {
-                        label: "speed".into(),
-                        points: plan.t.iter().zip(&plan.vessel).map(|(t, v)| (*t, v[3])).collect(),
-                        color: "#2ca02c",
-                        dashed: false,
-                    },
-                    Series {
-                        label: "turn rate x 10".into(),
-                        points: plan.t.iter().zip(&plan.turn_rate).map(|(t, r)| (*t, 10.0 * r)).collect(),
-                        color: "#9467bd",
-                        dashed: true,
-                    },
-                ],
-                ..Default::default()
-            },
-        ],
-        2,
-    )
+                },
+                Series {
+                    label: "check".into(),
+                    points: check.series.t.iter().zip(&check.series.tow_tension_n).map(|(t, v)| (*t, *v)).collect(),
+                    color: "#1f77b4",
+                    dashed: true,
+                },
+            ],
+            bands: vec![tow_limit_line(bands)],
+            ..Default::default()
+        },
+        Panel {
+            title: "Speed and turn rate".into(),
+            x_label: "time (s)".into(),
+            y_label: "m/s, deg/s x 10".into(),
+            series: vec![
+                Series {
+                    label: "speed".into(),
+                    points: plan.t.iter().zip(&plan.vessel).map(|(t, v)| (*t, v[3])).collect(),
+                    color: "#2ca02c",
+                    dashed: false,
+                },
+                Series {
+                    label: "turn rate x 10".into(),
+                    points: plan.t.iter().zip(&plan.turn_rate).map(|(t, r)| (*t, 10.0 * r)).collect(),
+                    color: "#9467bd",
+                    dashed: true,
+                },
+            ],
+            ..Default::default()
+        },
+    ];
+    if !plan.scope.is_empty() {
+        panels.push(scope_panel("planned", plan.t.iter().zip(&plan.scope).map(|(t, s)| (*t, s[0])).collect()));
+    }
+    svg(&panels, 2)
+}
+
+/// The winch's scope against time.
+fn scope_panel(label: &str, points: Vec<(f64, f64)>) -> crate::output::plot::Panel {
+    use crate::output::plot::{Panel, Series};
+    Panel {
+        title: "Winch: the tow cable out".into(),
+        x_label: "time (s)".into(),
+        y_label: "scope (m)".into(),
+        series: vec![Series { label: label.into(), points, color: "#8c564b", dashed: false }],
+        ..Default::default()
+    }
 }
 
 /// A picture of a closed-loop run: the array's depth range against its band, the tow
