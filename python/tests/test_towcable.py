@@ -61,8 +61,10 @@ def test_plan_carries_the_winchs_scope():
     assert np.min(scope) < 950.0
     assert "winch_m_s" in result.helm
     assert abs(result.plan["vessel"][-1]["scope_m"] - 1000.0) < 1e-3
+    # The check flew the planned scope: hauled in below 950 m, within the drum's 600-1300 m.
     least, greatest = result.verification["scope_m"]
-    assert least < 950.0 and abs(greatest - 1000.0) < 1e-3
+    assert 600.0 - 1e-6 <= least < 950.0 and 1000.0 - 1e-6 <= greatest <= 1300.0 + 1e-6
+    assert least <= np.min(scope) + 1e-6 and greatest >= np.max(scope) - 1e-6
 
 
 def test_a_dict_and_a_path_give_the_same_result():
