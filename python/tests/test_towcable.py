@@ -64,7 +64,9 @@ def test_plan_carries_the_winchs_scope():
     # The check flew the planned scope: hauled in below 950 m, within the drum's 600-1300 m.
     least, greatest = result.verification["scope_m"]
     assert 600.0 - 1e-6 <= least < 950.0 and 1000.0 - 1e-6 <= greatest <= 1300.0 + 1e-6
-    assert least <= np.min(scope) + 1e-6 and greatest >= np.max(scope) - 1e-6
+    # Sampled at other times than the helm (the check's steps), near the turning points the
+    # two differ by at most half the drum's acceleration times a step squared.
+    assert abs(least - np.min(scope)) < 1.0 and abs(greatest - np.max(scope)) < 1.0
 
 
 def test_a_dict_and_a_path_give_the_same_result():
