@@ -388,64 +388,6 @@ impl ProblemSpec {
     }
 
     /// The goal's and the vessel limits' values.
-    /// The winch the planner commands: the scene's drum limits (`tow_point.winch` with no
-    /// schedule of its own) and the problem's `limits.winch_m_s` and `limits.winch_accel_m_s2`.
-    fn winch(&self, scene: &Scene) -> Result<Option<plan::PlanWinch>, SceneError> {
-        let (rate, accel) = (self.limits.winch_m_s, self.limits.winch_accel_m_s2);
-        let Some(w) = &scene.tow_point.winch else {
-            if rate.is_some() || accel.is_some() || self.goal.scope_m.is_some() {
-                let field = if rate.is_some() {
-                    "limits.winch_m_s"
-                } else if accel.is_some() {
-                    "limits.winch_accel_m_s2"
-                } else {
-                    "goal.scope_m"
-                };
-                return Err(invalid(field, "needs a winch in the scene: `tow_point.winch` with the drum's `scope_m`"));
-            }
-            return Ok(None);
-        };
-        if !w.legs.is_empty() || w.series.is_some() {
-            // The planner commands the scope: a schedule of the scene's own would be flown by
-            // nobody. Refused, not dropped.
-            return Err(invalid(
-                "scene.tow_point.winch",
-                "the planner commands the winch: give the drum's limits alone (`{\"scope_m\": [least, greatest]}`), no `legs` or `series`",
-            ));
-        }
-        let positive = |path: &str, v: Option<f64>| match v {
-            Some(v) if v > 0.0 && v.is_finite() => Ok(v),
-            Some(_) => Err(invalid(path, "must be greater than zero")),
-            None => Err(invalid(path, "the scene has a winch: give its largest rate (and its acceleration)")),
-        };
-        let rate = positive("limits.winch_m_s", rate)?;
-        let accel = positive("limits.winch_accel_m_s2", accel)?;
-        let [lo, hi] = w.scope_m;
-        let first = scene.cable.sections.first().map_or(0.0, |s| s.length_m);
-        if !(lo > 0.0 && lo <= first && first <= hi && hi.is_finite()) {
-            return Err(invalid(
-                "scene.tow_point.winch.scope_m",
-                format!("needs 0 < least <= the first section's length ({first} m) <= greatest; got [{lo}, {hi}]"),
-            ));
-        }
-        if let Some(goal) = self.goal.scope_m {
-            if !(goal >= lo && goal <= hi) {
-                return Err(invalid("goal.scope_m", format!("{goal} m is outside the drum's limits [{lo}, {hi}] m")));
-            }
-        } else if self.goal.steady_depth_m.is_some() {
-            return Err(invalid(
-                "goal.steady_depth_m",
-                "with the winch the end's scope is free: give `goal.scope_m` to settle the array at its steady depth on it, or set `steady_depth_m` to null",
-            ));
-        }
-        Ok(Some(plan::PlanWinch {
-            scope_m: [lo, hi],
-            rate_m_s: rate,
-            accel_m_s2: accel,
-            goal_scope_m: self.goal.scope_m,
-        }))
-    }
-
     fn validate_goal_and_limits(&self) -> Result<(), SceneError> {
         for (field, v) in
             [("goal.array_on_line_m", self.goal.array_on_line_m), ("goal.steady_depth_m", self.goal.steady_depth_m)]
