@@ -76,8 +76,16 @@ fn a_small_survey_is_planned_verified_and_routed() {
 
     let dir = common::Scratch::new("survey-small");
     write_survey(&dir, &survey, &o).unwrap();
-    for f in ["survey.json", "route.rtz", "route.gpx", "route.geojson", "helm.csv", "survey.svg"] {
+    for f in ["survey.json", "route.rtz", "route.gpx", "route.geojson", "helm.csv", "survey.svg", "report.html"] {
         assert!(dir.join(f).is_file(), "{f}");
+    }
+    // The overview page lists every turn and links each to its own page, which exists.
+    let page = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert_eq!(page.matches("<tr class=").count(), o.turns.len());
+    let links: Vec<&str> = page.split("<a href=\"").skip(1).filter_map(|x| x.split('"').next()).collect();
+    assert_eq!(links.len(), o.turns.len());
+    for l in links {
+        assert!(dir.join(l).is_file(), "{l}");
     }
     assert!(dir.join("turns/01-L1-L2/plan.json").is_file() && dir.join("turns/02-L2-L3/verification.json").is_file());
     let summary: serde_json::Value =

@@ -8,6 +8,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use serde_json::{json, Value};
 
+use towcable::output::report::{self, Report};
 use towcable::output::{self, RunInfo, TimeseriesRow};
 use towcable::plan::export;
 use towcable::scene::ProblemSpec;
@@ -72,18 +73,32 @@ fn run_scene(py: Python<'_>, text: &str, name: &str, command: &'static str) -> P
     let setup = scene.build().map_err(scene_error)?;
     let name = name.to_string();
     let out = py.allow_threads(move || {
-        let result = if command == "steady" { setup.steady() } else { setup.simulate(&mut []) };
+        let mut frames = towcable::sim::Frames::new(setup.settings.duration, report::MAX_FRAMES);
+        let result = if command == "steady" { setup.steady() } else { setup.simulate(&mut [&mut frames]) };
         let info = RunInfo {
             command,
             scene: &name,
             effects: setup.model.effects.iter().map(|e| e.name()).collect(),
             time_step_s: setup.settings.time_step,
         };
-        json!({
+        let mut v = json!({
             "summary": output::summary(&info, &result),
             "timeseries": columns(result.records.iter().map(TimeseriesRow::from)),
             "shapes": shapes(&result),
-        })
+        });
+        if command == "simulate" {
+            let lengths: Vec<f64> = setup.model.sections.iter().map(|s| s.length).collect();
+            let subtitle = format!(
+                "simulate: {:.1} s simulated, {}; effects {}",
+                result.records.last().map_or(0.0, |r| r.t),
+                towcable::sim::RunEnd::of(&result),
+                info.effects.join(", ")
+            );
+            let title = Path::new(&name).file_stem().map_or(name.clone(), |s| s.to_string_lossy().into_owned());
+            let page = Report::simulate(&title, &subtitle, &frames.into_shapes(), &result.records, &lengths);
+            v["report_html"] = report::html(&page).into();
+        }
+        v
     });
     Ok(out.to_string())
 }
@@ -113,7 +128,10 @@ fn plan(py: Python<'_>, problem_json: &str, base_dir: &str) -> PyResult<String> 
             Ok(outcome) => {
                 let helm = export::helm_samples(&outcome.plan, setup.origin.as_ref());
                 let check_scene = spec.replay_scene(&scene, &outcome.plan, outcome.check.time_step_s);
+                let title = spec.name.as_deref().unwrap_or("towcable plan");
+                let page = Report::plan(title, &outcome.plan, &outcome.check, &setup.problem.bands);
                 json!({
+                    "report_html": report::html(&page),
                     "plan": output::plan_json(&outcome, &setup, start.elapsed().as_secs_f64()),
                     "verification": serde_json::to_value(&outcome.check).unwrap_or_default(),
                     "helm": columns(&helm),
@@ -159,7 +177,9 @@ fn ensemble(
             &|| true,
         );
         let summary = towcable::ensemble::EnsembleSummary::of(&outcomes);
-        json!({"summary": summary, "runs": outcomes})
+        // A closed-loop run is the controller's: the page shows the envelopes, no run flown again.
+        let page = Report::ensemble("towcable closed-loop ensemble", &outcomes, &summary, &setup.problem, None);
+        json!({"summary": summary, "runs": outcomes, "report_html": report::html(&page)})
     });
     Ok(out.to_string())
 }
@@ -284,7 +304,9 @@ fn ensemble_closed_loop(
             &|| true,
         );
         let summary = towcable::ensemble::EnsembleSummary::of(&outcomes);
-        json!({"summary": summary, "runs": outcomes})
+        // A closed-loop run is the controller's: the page shows the envelopes, no run flown again.
+        let page = Report::ensemble("towcable closed-loop ensemble", &outcomes, &summary, &setup.problem, None);
+        json!({"summary": summary, "runs": outcomes, "report_html": report::html(&page)})
     });
     Ok(out.to_string())
 }

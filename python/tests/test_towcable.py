@@ -43,6 +43,25 @@ def test_simulate_equals_the_command_line():
     assert len(run.shapes[-1]["depth_m"]) == 101
 
 
+def test_results_write_and_open_their_report(tmp_path, monkeypatch):
+    run = towcable.simulate(UTURN)
+    # The same page the command line writes beside its files.
+    subprocess.run([cli(), "simulate", UTURN, "--out", str(tmp_path / "cli"), "--quiet"], check=True)
+    with open(tmp_path / "cli" / "report.html", encoding="utf-8") as f:
+        assert run.report_html == f.read()
+    path = run.write_report(str(tmp_path))
+    assert path == str(tmp_path / "report.html") and os.path.getsize(path) == len(run.report_html.encode())
+    opened = []
+    import webbrowser
+
+    monkeypatch.setattr(webbrowser, "open", lambda url: opened.append(url))
+    shown = run.open_report(str(tmp_path / "shown.html"))
+    assert opened == ["file://" + shown] and os.path.exists(shown)
+    assert towcable.steady(UTURN).report_html is None
+    with pytest.raises(ValueError):
+        towcable.steady(UTURN).write_report(str(tmp_path / "none.html"))
+
+
 def test_simulate_carries_the_winchs_scope():
     run = towcable.simulate(os.path.join(ROOT, "problems", "pay-out.json"))
     assert run.status == "completed"
@@ -136,6 +155,10 @@ def test_plan_gives_the_plan_its_check_and_the_helm():
     assert all(0.2 <= r["sample"]["current_speed_m_s"] <= 0.3 for r in moved.runs)
     again = towcable.ensemble(spec, res.check_scene, runs=3, seed=3)
     assert [r["deepest_m"] for r in again.runs] == [r["deepest_m"] for r in moved.runs]
+    # Both carry their report page: the plan's lists its checks, the ensemble's its runs.
+    for name in [c["name"] for c in res.verification["checks"]]:
+        assert '"name":"%s"' % name in res.report_html
+    assert '"kind":"ensemble"' in moved.report_html and '"runs":3' in moved.report_html
 
 
 def _sea():

@@ -49,11 +49,43 @@ def _document(x):
     return text, os.path.dirname(os.path.abspath(path)), path
 
 
+class _Report:
+    """A result with a report page (report.html, as the command line writes beside its files):
+    `report_html` is the page's text."""
+
+    report_html = None
+
+    def write_report(self, path="report.html"):
+        """Writes the report page to `path` (a file, or a directory to hold report.html);
+        returns the file's path."""
+        if self.report_html is None:
+            raise ValueError("this result has no report page")
+        path = os.fspath(path)
+        if os.path.isdir(path):
+            path = os.path.join(path, "report.html")
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(self.report_html)
+        return path
+
+    def open_report(self, path=None):
+        """Writes the report page (to `path`, or to a new temporary file) and opens it in the
+        web browser; returns the file's path."""
+        import tempfile
+        import webbrowser
+
+        if path is None:
+            fd, path = tempfile.mkstemp(prefix="towcable-", suffix=".html")
+            os.close(fd)
+        path = self.write_report(path)
+        webbrowser.open("file://" + os.path.abspath(path))
+        return path
+
+
 def _arrays(columns):
     return {k: np.asarray(v) for k, v in (columns or {}).items()}
 
 
-class RunResult:
+class RunResult(_Report):
     """A simulation or steady tow: `summary` (the content of summary.json), `timeseries`
     (numpy arrays keyed by timeseries.csv's columns) and `shapes` (one dict of arrays per
     output time: t_s, s_m, x_m, y_m, depth_m, tension_n)."""
@@ -62,6 +94,7 @@ class RunResult:
         self.summary = data["summary"]
         self.timeseries = _arrays(data["timeseries"])
         self.shapes = [{k: (np.asarray(v) if isinstance(v, list) else v) for k, v in s.items()} for s in data["shapes"]]
+        self.report_html = data.get("report_html")
 
     @property
     def status(self):
@@ -75,7 +108,7 @@ class RunResult:
         return pd.DataFrame(self.timeseries)
 
 
-class PlanResult:
+class PlanResult(_Report):
     """A planned maneuver: `plan` and `verification` (the content of plan.json and
     verification.json), `helm` (numpy arrays keyed by helm.csv's columns) and `check_scene`
     (check-scene.json: the check as a scene, what `ensemble` flies)."""
@@ -85,6 +118,7 @@ class PlanResult:
         self.verification = data["verification"]
         self.helm = _arrays(data["helm"])
         self.check_scene = data.get("check_scene")
+        self.report_html = data.get("report_html")
 
     @property
     def status(self):
@@ -121,13 +155,14 @@ def plan(problem):
     return PlanResult(json.loads(_towcable.plan(text, base)))
 
 
-class EnsembleResult:
+class EnsembleResult(_Report):
     """A Monte Carlo ensemble: `summary` (as ensemble.json: runs, passed, pass_fraction,
     pass_fraction_95, the worst run) and `runs` (one dict per run, as ensemble.csv's rows)."""
 
     def __init__(self, data):
         self.summary = data["summary"]
         self.runs = data["runs"]
+        self.report_html = data.get("report_html")
 
     @property
     def pass_fraction(self):

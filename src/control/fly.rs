@@ -137,6 +137,11 @@ pub struct FlyOutcome {
     /// Truth and estimate at every tick.
     #[serde(skip)]
     pub series: Vec<Sample>,
+    /// The truth's cable at evenly spaced times (at most
+    /// [`crate::plan::verify::CHECK_FRAMES`]), times counted from the maneuver's start as
+    /// `series`' are, for the report.
+    #[serde(skip)]
+    pub frames: Vec<crate::sim::Shape>,
 }
 
 /// The vessel's track as it is flown: knots appended tick by tick from the orders.
@@ -444,7 +449,9 @@ pub fn fly(
         rho_infinity: setup.check_rho_infinity,
         ..Default::default()
     };
-    let run = sim::simulate(&model, &path, &settings, setup.check_segments, &mut [&mut bridge, &mut watch]);
+    let mut frames = sim::Frames::new(duration, crate::plan::verify::CHECK_FRAMES);
+    let run =
+        sim::simulate(&model, &path, &settings, setup.check_segments, &mut [&mut bridge, &mut watch, &mut frames]);
     let simulation = match RunEnd::of(&run) {
         RunEnd::Interrupted if bridge.finished => RunEnd::Completed,
         other => other,
@@ -482,5 +489,6 @@ pub fn fly(
         straight_failed,
         straight_miss,
         series: bridge.series,
+        frames: frames.into_shapes().into_iter().map(|sh| crate::sim::Shape { t: sh.t - run_in, ..sh }).collect(),
     })
 }

@@ -235,6 +235,20 @@ pub fn run_one(
     seed: u64,
     run: usize,
 ) -> RunOutcome {
+    run_one_framed(setup, nominal, lines, uncertainty, seed, run, 0).0
+}
+
+/// [`run_one`], keeping at most `frames` of the run's shapes (for its report: the worst run
+/// flown again).
+pub fn run_one_framed(
+    setup: &PlanSetup,
+    nominal: &CheckRun,
+    lines: &GoalLines,
+    uncertainty: &Uncertainty,
+    seed: u64,
+    run: usize,
+    frames: usize,
+) -> (RunOutcome, Vec<crate::sim::Shape>) {
     let sample = uncertainty.sample(seed, run);
     let track = sample.fly(&nominal.track);
     // The drum flies its plan in every world: the uncertainty is the vessel's and the sea's.
@@ -260,11 +274,12 @@ pub fn run_one(
         world.segments,
         nominal.time_step,
         nominal.rho_infinity,
+        frames,
     );
     let missed: Vec<_> = check.checks.iter().filter(|c| judged(c.name) && !c.passed).collect();
     let worst = missed.iter().max_by(|a, b| (-a.margin * weight(a.name)).total_cmp(&(-b.margin * weight(b.name))));
     let completed = check.simulation.completed();
-    RunOutcome {
+    let outcome = RunOutcome {
         run,
         sample,
         deepest_m: check.deepest_m,
@@ -282,7 +297,8 @@ pub fn run_one(
         straight_failed,
         straight_miss,
         closed_loop: None,
-    }
+    };
+    (outcome, check.frames)
 }
 
 /// The end of a run whose straight steady tow is judged.

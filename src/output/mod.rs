@@ -4,6 +4,7 @@
 mod figures;
 mod plan_files;
 pub mod plot;
+pub mod report;
 pub mod track;
 pub mod vtk;
 
@@ -262,6 +263,7 @@ pub const RUN_FILES: &[&str] = &[
     "check.pvd",
     "array_track.csv",
     "array_track.geojson",
+    "report.html",
 ];
 
 /// The first of `inputs` that a run into `dir` would remove or write over (an input inside

@@ -1,5 +1,5 @@
 //! A plan's files: plan.json, verification.json, iterations.csv, plan.svg, check-scene.json,
-//! helm.csv, and with the problem's origin plan.gpx and plan.geojson.
+//! helm.csv, report.html, and with the problem's origin plan.gpx and plan.geojson.
 
 use std::path::Path;
 
@@ -8,8 +8,8 @@ use crate::scene::ProblemSpec;
 use crate::scene::Scene;
 
 /// The files every plan writes (with an origin, also [`ORIGIN_FILES`]).
-pub const PLAN_FILES: [&str; 6] =
-    ["plan.json", "verification.json", "iterations.csv", "plan.svg", "check-scene.json", "helm.csv"];
+pub const PLAN_FILES: [&str; 7] =
+    ["plan.json", "verification.json", "iterations.csv", "plan.svg", "check-scene.json", "helm.csv", "report.html"];
 
 /// The files a plan writes when its problem has an origin.
 pub const ORIGIN_FILES: [&str; 2] = ["plan.gpx", "plan.geojson"];
@@ -32,6 +32,8 @@ pub fn write_plan(
     let replay = spec.replay_scene(scene, p, check.time_step_s);
     super::write_json(&dir.join("check-scene.json"), &serde_json::to_value(&replay).unwrap_or_default())?;
     export::write_helm(&dir.join("helm.csv"), &export::helm_samples(p, setup.origin.as_ref()))?;
+    let title = spec.name.as_deref().unwrap_or("towcable plan");
+    super::report::write(dir, &super::report::Report::plan(title, p, check, &setup.problem.bands))?;
     if let Some(origin) = &setup.origin {
         let name = spec.name.as_deref().unwrap_or("towcable plan");
         export::write_gpx(&dir.join("plan.gpx"), p, origin, name)?;

@@ -47,6 +47,15 @@ impl CheckKind {
             Self::FinalOffset => "final_offset",
         }
     }
+
+    /// The unit of its limit, value and margin.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Self::TowTension | Self::LeastTension => "N",
+            Self::FinalHeading => "deg",
+            _ => "m",
+        }
+    }
 }
 
 /// One checked limit: `margin` is how far inside it the value stayed (negative: missed).
@@ -145,7 +154,25 @@ pub struct Verification {
     /// The extremes over time, for the plot.
     #[serde(skip)]
     pub series: CheckSeries,
+    /// The cable's shape at evenly spaced times (at most [`CHECK_FRAMES`]), for the report.
+    #[serde(skip)]
+    pub frames: Vec<crate::sim::Shape>,
+    /// The constrained section as distances from the tail, m: `[nearest, farthest]`.
+    #[serde(skip)]
+    pub constrained_from_tail_m: [f64; 2],
 }
+
+/// The section under the depth band as distances from the tail, m `[nearest, farthest]` (on
+/// the planning grid; the same material whatever the scope, as the sections behind the first
+/// keep their length).
+pub fn constrained_from_tail_m(problem: &PlanProblem) -> [f64; 2] {
+    let g = Grid::new(&problem.model, problem.segments);
+    let length = g.s.last().copied().unwrap_or(0.0);
+    [length - g.s[problem.bands.depth_nodes[1]], length - g.s[problem.bands.depth_nodes[0]]]
+}
+
+/// The most shapes a plan's check keeps for its report.
+pub const CHECK_FRAMES: usize = 240;
 
 impl Verification {
     /// The checks that failed.
@@ -336,11 +363,22 @@ pub fn verify_with(
     rho_infinity: f64,
 ) -> Verification {
     let motion = plan.motion();
-    verify_motion(motion.as_ref(), plan.duration(), problem, &plan.lines, model, segments, dt, rho_infinity)
+    verify_motion(
+        motion.as_ref(),
+        plan.duration(),
+        problem,
+        &plan.lines,
+        model,
+        segments,
+        dt,
+        rho_infinity,
+        CHECK_FRAMES,
+    )
 }
 
 /// The checks of [`verify_with`] for any tow-point motion over `duration`: what a plan's check
-/// scene gives, also in a perturbed world (the Monte Carlo ensemble, [`crate::ensemble`]).
+/// scene gives, also in a perturbed world (the Monte Carlo ensemble, [`crate::ensemble`]),
+/// keeping at most `frames` shapes (none with 0).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn verify_motion(
     motion: &dyn TowMotion,
@@ -351,11 +389,17 @@ pub(crate) fn verify_motion(
     segments: usize,
     dt: f64,
     rho_infinity: f64,
+    frames: usize,
 ) -> Verification {
     let settings =
         SimSettings { time_step: dt, duration, output_interval: duration.max(dt), rho_infinity, ..Default::default() };
     let mut watch = BandWatch::new(problem, lines);
-    let run = sim::simulate(model, motion, &settings, segments, &mut [&mut watch]);
+    let mut shapes = sim::Frames::new(duration, frames);
+    let run = if frames > 0 {
+        sim::simulate(model, motion, &settings, segments, &mut [&mut watch, &mut shapes])
+    } else {
+        sim::simulate(model, motion, &settings, segments, &mut [&mut watch])
+    };
     let (depth_violation, tension_violation) = watch.violations(problem);
     let end = motion.state(duration);
     let line = Line::of(problem, lines.vessel_offset_m);
@@ -407,7 +451,9 @@ pub(crate) fn verify_motion(
         segments,
         time_step_s: dt,
         scope_m: watch.scope,
+        constrained_from_tail_m: constrained_from_tail_m(problem),
         series: watch.series,
+        frames: if frames > 0 { shapes.into_shapes() } else { Vec::new() },
     }
 }
 

@@ -65,7 +65,7 @@ fn record(
     (rec, r)
 }
 
-fn shape(disc: &AnyDisc, y: &[f64], t: f64, reel: Option<Reel>, r: &[Vector3<f64>]) -> Shape {
+pub(crate) fn shape(disc: &AnyDisc, y: &[f64], t: f64, reel: Option<Reel>, r: &[Vector3<f64>]) -> Shape {
     Shape {
         t,
         s: disc.arcs(reel),
@@ -186,7 +186,7 @@ pub fn simulate(
     result.extremes.add(&rec);
     result.records.push(rec);
     for o in observers.iter_mut() {
-        o.on_step(&rec, &StateView { disc: &disc, y: &y, ydot: &ydot, positions: &r });
+        o.on_step(&rec, &StateView { disc: &disc, y: &y, ydot: &ydot, positions: &r, reel: motion.reel(0.0) });
         o.on_shape(&first_shape);
     }
     result.shapes.push(first_shape);
@@ -296,7 +296,7 @@ impl Run<'_> {
             rec.time_step_s = t - t_start;
             self.result.extremes.add(&rec);
             for o in observers.iter_mut() {
-                o.on_step(&rec, &StateView { disc, y: &self.y, ydot: &self.ydot, positions: &r });
+                o.on_step(&rec, &StateView { disc, y: &self.y, ydot: &self.ydot, positions: &r, reel });
             }
             let stop = observers.iter().any(|o| o.should_stop());
             let last = t >= settings.duration - 1e-12 * dt;
@@ -463,7 +463,7 @@ impl Run<'_> {
                 }
                 result.records.push(rec);
                 for o in observers.iter_mut() {
-                    o.on_step(&rec, &StateView { disc, y: &self.y, ydot: &self.ydot, positions: &r });
+                    o.on_step(&rec, &StateView { disc, y: &self.y, ydot: &self.ydot, positions: &r, reel });
                 }
             }
             let sh = shape(disc, &self.y, t, reel, &r);

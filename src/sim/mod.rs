@@ -6,11 +6,13 @@
 
 mod adaptive;
 pub mod driver;
+pub mod frames;
 pub mod result;
 pub mod steady;
 pub mod stepper;
 
 pub use driver::{simulate, steady_tow};
+pub use frames::Frames;
 pub use result::{Extremes, Observer, RunEnd, Shape, SimResult, StateView, Status, StepRecord};
 pub use steady::{steady, steady_with_tail_torque, SteadyError};
 pub use stepper::{GenAlpha, Stepper};

@@ -182,6 +182,15 @@ pub struct StateView<'a> {
     pub ydot: &'a [f64],
     /// Node positions, m.
     pub positions: &'a [Vector3<f64>],
+    /// The winch's scope and rate at this time, when the motion has a winch.
+    pub reel: Option<crate::disc::Reel>,
+}
+
+impl StateView<'_> {
+    /// The cable's shape at time `t` (this state's).
+    pub fn shape(&self, t: f64) -> Shape {
+        super::driver::shape(self.disc, self.y, t, self.reel, self.positions)
+    }
 }
 
 /// Hooks into a run: the CLI's progress bar, a test's recorder.

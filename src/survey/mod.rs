@@ -204,18 +204,46 @@ fn turn_dir(o: &SurveyOutcome, k: usize) -> String {
 }
 
 /// Writes a planned survey into `dir`: survey.json, route.rtz, route.gpx, route.geojson,
-/// helm.csv, survey.svg, and each planned turn's own plan files under `turns/`.
+/// helm.csv, survey.svg, report.html (the chart and every turn, linked to the turn's own
+/// page), and each planned turn's own plan files under `turns/`.
 pub fn write_survey(dir: &std::path::Path, survey: &Survey, o: &SurveyOutcome) -> std::io::Result<()> {
     let route = route::Route::of(survey, o);
     route.write(dir, survey)?;
-    std::fs::write(dir.join("survey.svg"), survey_plot(survey, o, &route))?;
+    let chart = survey_plot(survey, o, &route);
+    std::fs::write(dir.join("survey.svg"), &chart)?;
+    let mut rows = Vec::new();
     for (k, t) in o.turns.iter().enumerate() {
         if let Some(p) = &t.planned {
             let d = dir.join(turn_dir(o, k));
             std::fs::create_dir_all(&d)?;
             crate::output::write_plan(&d, &p.outcome, &p.setup, &p.spec, &p.scene, 0.0)?;
         }
+        let verdict = match &t.verdict {
+            TurnVerdict::Verified => "verified".to_string(),
+            TurnVerdict::NotVerified { missed } => format!("not verified: missed {}", missed.join(", ")),
+            TurnVerdict::Failed { reason } => format!("failed: {reason}"),
+        };
+        rows.push(crate::output::report::SurveyTurnRow {
+            name: format!("{} to {}", o.lines[t.from].name, o.lines[t.to].name),
+            utc: [survey.utc_text(t.start_s), survey.utc_text(t.end_s)],
+            maneuver_s: t.maneuver_s,
+            passed: t.verdict == TurnVerdict::Verified,
+            verdict,
+            smallest_depth_margin_m: t.smallest_depth_margin_m,
+            page: t.planned.as_ref().map(|_| format!("{}/report.html", turn_dir(o, k))),
+        });
     }
+    let subtitle = format!(
+        "survey: {} lines from {} to {}, {:.0} s on the lines and {:.0} s in the line changes; {}",
+        o.lines.len(),
+        survey.utc_text(0.0),
+        survey.utc_text(o.total_s()),
+        o.line_time_s(),
+        o.turn_time_s(),
+        if o.verified() { "every turn verified" } else { "NOT every turn verified" }
+    );
+    let page = crate::output::report::survey_html(&survey.name, &subtitle, &chart, &rows);
+    std::fs::write(dir.join("report.html"), page)?;
     crate::output::write_json(&dir.join("survey.json"), &survey_json(survey, o))
 }
 

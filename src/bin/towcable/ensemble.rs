@@ -4,7 +4,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use towcable::ensemble::{
-    run_closed_loop_ensemble, run_ensemble, CheckRun, ClosedLoopRun, EnsembleSummary, RunOutcome, Sample, Shard,
+    run_closed_loop_ensemble, run_ensemble, run_one_framed, CheckRun, ClosedLoopRun, EnsembleSummary, RunOutcome,
+    Sample, Shard,
 };
 use towcable::output;
 use towcable::scene::ProblemSpec;
@@ -156,6 +157,31 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
     }
     let picture = output::ensemble_plot(&outcomes, &setup.problem.bands);
     if let Err(e) = std::fs::write(out.join("ensemble.svg"), picture) {
+        return fail(&out, e);
+    }
+    // The page animates the worst run (or, if every run held, the deepest), flown again for its
+    // shapes; a closed-loop run is the controller's and is not flown again.
+    let shown = if a.closed_loop {
+        None
+    } else {
+        summary
+            .worst_run
+            .and_then(|w| outcomes.iter().find(|o| o.run == w))
+            .or_else(|| outcomes.iter().max_by(|x, y| x.deepest_m.total_cmp(&y.deepest_m)))
+            .map(|o| {
+                let frames = output::report::MAX_FRAMES;
+                (o, run_one_framed(&setup, &check, &lines, &setup.uncertainty, a.seed, o.run, frames).1)
+            })
+    };
+    let title = spec.name.clone().unwrap_or_else(|| problem.display().to_string());
+    let page = output::report::Report::ensemble(
+        &title,
+        &outcomes,
+        &summary,
+        &setup.problem,
+        shown.as_ref().map(|(o, f)| (*o, f.as_slice())),
+    );
+    if let Err(e) = output::report::write(&out, &page) {
         return fail(&out, e);
     }
     let json = summary_json(

@@ -276,5 +276,7 @@ fn write(
         }
     }
     std::fs::write(out.join("fly.svg"), output::fly_plot(o, &setup.problem.bands))?;
+    let title = a.problem.file_stem().map_or(String::new(), |s| s.to_string_lossy().into_owned());
+    output::report::write(out, &output::report::Report::fly(&title, o, &setup.problem))?;
     Ok(())
 }

@@ -37,7 +37,7 @@ enum Command {
         out: Option<PathBuf>,
     },
     /// Plan a maneuver (SCP), check it with the simulator: DIR/plan.json, DIR/verification.json,
-    /// DIR/helm.csv, DIR/iterations.csv, DIR/plan.svg, DIR/check-scene.json, and with the
+    /// DIR/helm.csv, DIR/iterations.csv, DIR/plan.svg, DIR/check-scene.json, DIR/report.html, and with the
     /// problem's origin DIR/plan.gpx and DIR/plan.geojson. Exit code 0 only for a verified plan.
     Plan {
         /// Problem file (JSON), see docs/problems.md.
@@ -50,7 +50,8 @@ enum Command {
         #[arg(long)]
         vtk: bool,
     },
-    /// Simulate the maneuver: DIR/summary.json, DIR/timeseries.csv and DIR/shapes.csv.
+    /// Simulate the maneuver: DIR/summary.json, DIR/timeseries.csv, DIR/shapes.csv, DIR/plot.svg
+    /// and DIR/report.html (the cable animated, in one self-contained page).
     Simulate {
         /// Scene file (JSON).
         scene: PathBuf,
@@ -70,9 +71,9 @@ enum Command {
     /// Fly a plan closed loop: the problem's `control` re-plans from what the vessel measures
     /// (in the nominal world, or in world N of the ensemble with `--world N --seed S`):
     /// DIR/summary.json (the bands' verdicts, the world, every re-plan), DIR/flight.csv (truth
-    /// and estimate at every tick), DIR/replans.csv, DIR/helm.csv (ordered and flown), DIR/fly.svg
-    /// and with the problem's origin DIR/flown.gpx and DIR/flown.geojson. Exit code 0 only if
-    /// every band held.
+    /// and estimate at every tick), DIR/replans.csv, DIR/helm.csv (ordered and flown), DIR/fly.svg,
+    /// DIR/report.html and with the problem's origin DIR/flown.gpx and DIR/flown.geojson. Exit
+    /// code 0 only if every band held.
     Fly(fly::Args),
     /// Plan a whole survey: every line change in the current of its hour, from the array's
     /// steady tow on its line, checked as `plan` checks: DIR/survey.json (each line and turn
@@ -426,7 +427,8 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
             let mut shapes =
                 if vtk { Some(output::vtk::VtkWriter::new(&out, "shapes", &lengths).map_err(io_fail)?) } else { None };
             let mut track = setup.origin.map(|o| output::track::ArrayTrack::new(o, &lengths));
-            let mut observers: Vec<&mut dyn sim::Observer> = vec![&mut progress, &mut stream];
+            let mut frames = sim::Frames::new(setup.settings.duration, output::report::MAX_FRAMES);
+            let mut observers: Vec<&mut dyn sim::Observer> = vec![&mut progress, &mut stream, &mut frames];
             if let Some(w) = shapes.as_mut() {
                 observers.push(w);
             }
@@ -457,6 +459,15 @@ fn run(cli: Cli) -> Result<ExitCode, ExitCode> {
                 }
             }
             std::fs::write(out.join("plot.svg"), output::run_plot_of(&plotted)).map_err(io_fail)?;
+            let title = scene.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            let subtitle = format!(
+                "simulate: {} s simulated, {}; effects {}",
+                result.records.last().map_or("0".into(), |r| format!("{:.1}", r.t)),
+                sim::RunEnd::of(&result),
+                info.effects.join(", ")
+            );
+            let report = output::report::Report::simulate(&title, &subtitle, &frames.into_shapes(), &plotted, &lengths);
+            output::report::write(&out, &report).map_err(io_fail)?;
             let reached = result.records.last().map(|r| r.t).unwrap_or(0.0);
             match (&result.failure, result.status) {
                 (_, sim::Status::Interrupted) => {
