@@ -127,7 +127,7 @@ fn frames_stay_bounded_when_the_run_is_longer_than_told() {
 }
 
 #[test]
-fn a_plans_report_lists_its_checks_and_its_band() {
+fn a_plans_report_lists_its_checks_and_its_ensembles_its_worst_runs() {
     let dir = Scratch::new("report-plan");
     let o = bin().args(["plan", &problem("line-turn"), "--quiet", "--out"]).arg(dir.path()).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -164,4 +164,35 @@ fn a_plans_report_lists_its_checks_and_its_band() {
     assert!(deepest <= checked + 0.01 && deepest > checked - 1.0, "frames {deepest} m, check {checked} m");
     // The worst moment is the smallest margin's: line-turn's is the shallow edge.
     assert!(d["worst"][0]["label"].as_str().unwrap().starts_with("shallowest"));
+
+    // That plan flown in a few worlds of the robust problem's uncertainty: some runs miss.
+    let ens = Scratch::new("report-ensemble");
+    let o = bin()
+        .args(["ensemble", &problem("line-turn-robust"), "--runs", "6", "--seed", "3", "--quiet", "--plan"])
+        .arg(dir.path())
+        .arg("--out")
+        .arg(ens.path())
+        .output()
+        .unwrap();
+    assert!(o.status.code().is_some(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ens.join("ensemble.json")).unwrap()).unwrap();
+    let d = page_data(&std::fs::read_to_string(ens.join("report.html")).unwrap());
+    let e = &d["ensemble"];
+    for key in ["runs", "passed", "straight_breaks"] {
+        assert_eq!(e[key], summary[key], "{key}");
+    }
+    assert_eq!(e["interval_95"], summary["pass_fraction_95"]);
+    assert!(summary["worst_run"].is_u64(), "no run missed: the test needs one that does");
+    // The worst run is the one animated, flown again over the whole maneuver, and the first of
+    // the worst runs, which come by their miss.
+    assert_eq!(e["shown_run"], summary["worst_run"]);
+    assert_eq!(e["worst_runs"][0][0], summary["worst_run"]);
+    let misses: Vec<f64> = e["worst_runs"].as_array().unwrap().iter().map(|r| r[2].as_f64().unwrap()).collect();
+    assert!(
+        misses.windows(2).all(|w| w[0] >= w[1]) && misses.len() == 6 - summary["passed"].as_u64().unwrap() as usize
+    );
+    let t = numbers(&d["frames"]["t"]);
+    assert!(t.len() > 100 && t[0] == 0.0);
+    assert!(d["worst"][0]["label"].as_str().unwrap().starts_with(&format!("run {}:", summary["worst_run"])));
 }

@@ -177,8 +177,9 @@ fn ensemble(
             &|| true,
         );
         let summary = towcable::ensemble::EnsembleSummary::of(&outcomes);
-        // A closed-loop run is the controller's: the page shows the envelopes, no run flown again.
-        let page = Report::ensemble("towcable closed-loop ensemble", &outcomes, &summary, &setup.problem, None);
+        let title = spec.name.clone().unwrap_or_else(|| "towcable ensemble".into());
+        let flight = report::EnsembleFlight { setup: &setup, check: &check, lines: &lines, seed };
+        let page = Report::ensemble_flown(&title, &outcomes, &summary, &flight);
         json!({"summary": summary, "runs": outcomes, "report_html": report::html(&page)})
     });
     Ok(out.to_string())

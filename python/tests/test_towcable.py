@@ -159,6 +159,8 @@ def test_plan_gives_the_plan_its_check_and_the_helm():
     for name in [c["name"] for c in res.verification["checks"]]:
         assert '"name":"%s"' % name in res.report_html
     assert '"kind":"ensemble"' in moved.report_html and '"runs":3' in moved.report_html
+    # The open-loop page animates a run, flown again: its frames are there.
+    assert '"shown_run":null' not in moved.report_html and '"frames":{"t":[0.0,' in moved.report_html
 
 
 def _sea():

@@ -4,8 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use towcable::ensemble::{
-    run_closed_loop_ensemble, run_ensemble, run_one_framed, CheckRun, ClosedLoopRun, EnsembleSummary, RunOutcome,
-    Sample, Shard,
+    run_closed_loop_ensemble, run_ensemble, CheckRun, ClosedLoopRun, EnsembleSummary, RunOutcome, Sample, Shard,
 };
 use towcable::output;
 use towcable::scene::ProblemSpec;
@@ -159,28 +158,15 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
     if let Err(e) = std::fs::write(out.join("ensemble.svg"), picture) {
         return fail(&out, e);
     }
-    // The page animates the worst run (or, if every run held, the deepest), flown again for its
-    // shapes; a closed-loop run is the controller's and is not flown again.
-    let shown = if a.closed_loop {
-        None
-    } else {
-        summary
-            .worst_run
-            .and_then(|w| outcomes.iter().find(|o| o.run == w))
-            .or_else(|| outcomes.iter().max_by(|x, y| x.deepest_m.total_cmp(&y.deepest_m)))
-            .map(|o| {
-                let frames = output::report::MAX_FRAMES;
-                (o, run_one_framed(&setup, &check, &lines, &setup.uncertainty, a.seed, o.run, frames).1)
-            })
-    };
+    // The page animates the worst run, flown again for its shapes; a closed-loop run is the
+    // controller's, and its page shows the envelopes alone.
     let title = spec.name.clone().unwrap_or_else(|| problem.display().to_string());
-    let page = output::report::Report::ensemble(
-        &title,
-        &outcomes,
-        &summary,
-        &setup.problem,
-        shown.as_ref().map(|(o, f)| (*o, f.as_slice())),
-    );
+    let page = if a.closed_loop {
+        output::report::Report::ensemble(&title, &outcomes, &summary, &setup.problem, None)
+    } else {
+        let flight = output::report::EnsembleFlight { setup: &setup, check: &check, lines: &lines, seed: a.seed };
+        output::report::Report::ensemble_flown(&title, &outcomes, &summary, &flight)
+    };
     if let Err(e) = output::report::write(&out, &page) {
         return fail(&out, e);
     }

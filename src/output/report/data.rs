@@ -464,6 +464,41 @@ impl CheckRow {
     }
 }
 
+/// How an open-loop ensemble was flown, so that its report can fly one run again.
+pub struct EnsembleFlight<'a> {
+    /// The problem as built.
+    pub setup: &'a crate::plan::PlanSetup,
+    /// The check the runs flew.
+    pub check: &'a crate::ensemble::CheckRun,
+    /// The lines the runs were judged against.
+    pub lines: &'a crate::plan::GoalLines,
+    /// The seed of the worlds.
+    pub seed: u64,
+}
+
+impl Report {
+    /// An open-loop ensemble's report: the envelopes and figures of [`Report::ensemble`], with
+    /// the worst run (the deepest if every run held) flown again for its shapes and animated.
+    pub fn ensemble_flown(
+        title: &str,
+        outcomes: &[crate::ensemble::RunOutcome],
+        summary: &crate::ensemble::EnsembleSummary,
+        flight: &EnsembleFlight<'_>,
+    ) -> Self {
+        let shown = summary
+            .worst_run
+            .and_then(|w| outcomes.iter().find(|o| o.run == w))
+            .or_else(|| outcomes.iter().max_by(|x, y| x.deepest_m.total_cmp(&y.deepest_m)));
+        let frames = shown.map(|o| {
+            let f = &flight;
+            crate::ensemble::run_one_framed(f.setup, f.check, f.lines, &f.setup.uncertainty, f.seed, o.run, MAX_FRAMES)
+                .1
+        });
+        let shown = shown.zip(frames.as_deref());
+        Self::ensemble(title, outcomes, summary, &flight.setup.problem, shown)
+    }
+}
+
 /// The depth and tension panels of a check, with the bands.
 fn band_panels(depth: Vec<Line>, tension: Vec<Line>, bands: &crate::plan::Bands) -> Vec<Panel> {
     vec![
