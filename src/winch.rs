@@ -138,21 +138,7 @@ impl WinchPath {
                     return Reel { scope: last.1 + last.2 * (t - last.0), rate: last.2 };
                 }
                 let k = knots.partition_point(|p| p.0 <= t) - 1;
-                let ((t0, s0, v0), (t1, s1, v1)) = (knots[k], knots[k + 1]);
-                let h = t1 - t0;
-                let x = (t - t0) / h;
-                let (h00, h10, h01, h11) = (
-                    2.0 * x.powi(3) - 3.0 * x * x + 1.0,
-                    x.powi(3) - 2.0 * x * x + x,
-                    3.0 * x * x - 2.0 * x.powi(3),
-                    x.powi(3) - x * x,
-                );
-                let (d00, d10, d01, d11) =
-                    (6.0 * x * x - 6.0 * x, 3.0 * x * x - 4.0 * x + 1.0, 6.0 * x - 6.0 * x * x, 3.0 * x * x - 2.0 * x);
-                Reel {
-                    scope: h00 * s0 + h10 * h * v0 + h01 * s1 + h11 * h * v1,
-                    rate: (d00 * s0 + d01 * s1) / h + d10 * v0 + d11 * v1,
-                }
+                hermite(knots[k], knots[k + 1], t)
             }
         }
     }
@@ -173,6 +159,66 @@ impl WinchPath {
             WinchPath::Hermite(knots) => knots.iter().map(|k| k.1).collect(),
         };
         values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v)))
+    }
+}
+
+/// The cubic Hermite between knots `(t, scope, rate)` `a` and `b`, at `t`.
+fn hermite((t0, s0, v0): (f64, f64, f64), (t1, s1, v1): (f64, f64, f64), t: f64) -> Reel {
+    let h = t1 - t0;
+    let x = (t - t0) / h;
+    let (h00, h10, h01, h11) = (
+        2.0 * x.powi(3) - 3.0 * x * x + 1.0,
+        x.powi(3) - 2.0 * x * x + x,
+        3.0 * x * x - 2.0 * x.powi(3),
+        x.powi(3) - x * x,
+    );
+    let (d00, d10, d01, d11) =
+        (6.0 * x * x - 6.0 * x, 3.0 * x * x - 4.0 * x + 1.0, 6.0 * x - 6.0 * x * x, 3.0 * x * x - 2.0 * x);
+    Reel {
+        scope: h00 * s0 + h10 * h * v0 + h01 * s1 + h11 * h * v1,
+        rate: (d00 * s0 + d01 * s1) / h + d10 * v0 + d11 * v1,
+    }
+}
+
+/// The drum as a closed loop's orders fly it: each order's rate is reached at the next tick,
+/// linearly (as the actuators fly the speed), and the scope is its integral, so that the
+/// truth and the filter, given the same orders, have the same drum.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OrderedDrum {
+    knots: Vec<(f64, f64, f64)>,
+}
+
+impl OrderedDrum {
+    /// At rest at `scope` m at `t`.
+    pub fn new(t: f64, scope: f64) -> Self {
+        Self { knots: vec![(t, scope, 0.0)] }
+    }
+
+    /// The rate `rate` m/s ordered, reached at `t` (ignored unless after the last order).
+    pub fn order(&mut self, t: f64, rate: f64) {
+        let (t0, s0, r0) = self.knots[self.knots.len() - 1];
+        if t > t0 + 1e-12 {
+            self.knots.push((t, s0 + 0.5 * (r0 + rate) * (t - t0), rate));
+        }
+    }
+
+    /// The scope and rate at `t` (before the first order, the start; after the last, its rate
+    /// held).
+    pub fn at(&self, t: f64) -> Reel {
+        let (first, last) = (self.knots[0], self.knots[self.knots.len() - 1]);
+        if t <= first.0 {
+            return Reel { scope: first.1, rate: first.2 };
+        }
+        if t >= last.0 {
+            return Reel { scope: last.1 + last.2 * (t - last.0), rate: last.2 };
+        }
+        let k = self.knots.partition_point(|p| p.0 <= t) - 1;
+        hermite(self.knots[k], self.knots[k + 1], t)
+    }
+
+    /// The last order's time, scope and rate.
+    pub fn last(&self) -> (f64, f64, f64) {
+        self.knots[self.knots.len() - 1]
     }
 }
 
@@ -205,6 +251,34 @@ impl TowMotion for Winched {
 
 #[cfg(test)]
 mod tests {
+
+    /// The drum flies each order as the actuators fly the speed: the rate linear over the
+    /// tick to the order, the scope its integral, continuous at every tick.
+    #[test]
+    fn an_ordered_drum_ramps_to_each_order_and_integrates_it() {
+        let mut d = OrderedDrum::new(-5.0, 1000.0);
+        assert_eq!(d.at(-10.0), Reel { scope: 1000.0, rate: 0.0 });
+        let orders = [-0.05, -0.1, -0.12, 0.0, 0.3];
+        for (k, r) in orders.iter().enumerate() {
+            d.order(-4.0 + k as f64, *r);
+        }
+        d.order(-4.0, 9.0); // not after the last order: ignored
+        let mut scope = 1000.0;
+        let mut last = 0.0;
+        for (k, r) in orders.iter().enumerate() {
+            let t = -4.0 + k as f64;
+            let mid = d.at(t - 0.5);
+            assert!((mid.rate - 0.5 * (last + r)).abs() < 1e-12, "rate half way to {t} s");
+            scope += 0.5 * (last + r);
+            let at = d.at(t);
+            assert!((at.scope - scope).abs() < 1e-12 && (at.rate - r).abs() < 1e-12, "at {t} s: {at:?}");
+            last = *r;
+        }
+        assert_eq!(d.last(), (0.0, scope, 0.3));
+        let after = d.at(2.0);
+        assert!((after.scope - (scope + 0.6)).abs() < 1e-12 && after.rate == 0.3);
+    }
+
     use super::*;
 
     #[test]

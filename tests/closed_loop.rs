@@ -115,3 +115,60 @@ fn still_water_without_noise_flies_the_plan_and_finds_the_world() {
     assert!((o.final_drag_scale - 1.0).abs() < 0.005, "drag estimate {}", o.final_drag_scale);
     assert!(o.largest_current_error_m_s < 1e-6, "{}", o.largest_current_error_m_s);
 }
+
+/// problems/slow-down-turn-shallow-winch-sea.json, its check (the truth) on the reduced model
+/// with added mass and stretch so that the run takes seconds.
+fn winch_sea() -> PlanSetup {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/slow-down-turn-shallow-winch-sea.json");
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    v["verification"]["effects"] = serde_json::json!(["added_mass", "extension"]);
+    let base = std::path::Path::new(path).parent().unwrap();
+    let (spec, scene) = ProblemSpec::from_json(&v.to_string(), base).unwrap();
+    spec.build(&scene).unwrap()
+}
+
+#[test]
+fn the_closed_loop_commands_the_winch_within_its_limits() {
+    let setup = winch_sea();
+    let w = setup.problem.winch.clone().expect("the problem has a winch");
+    let plan = planned(&setup);
+    let planned_scope = plan.0.winch_path().expect("the plan commands the winch");
+    let o = flown(&setup, &plan, Sample::nominal());
+    assert!(o.simulation.completed(), "{}", o.simulation);
+    assert!(o.passed, "{:?} by {}", o.failed, o.miss);
+    assert!(o.filter_failure.is_none(), "{:?}", o.filter_failure);
+    let dt = setup.control.as_ref().unwrap().time_step_s;
+    let mut last = 0.0;
+    for s in &o.series {
+        let (scope, rate) = (s.scope_m.expect("the truth's scope"), s.ordered.winch_m_s.expect("a winch order"));
+        // The drum's limits, its rate and the rate's change per tick.
+        assert!(scope >= w.scope_m[0] - 1e-6 && scope <= w.scope_m[1] + 1e-6, "scope {scope} m at {} s", s.t);
+        assert!(rate.abs() <= w.rate_m_s + 1e-9, "rate {rate} m/s at {} s", s.t);
+        assert!((rate - last).abs() <= w.accel_m_s2 * dt + 1e-9, "rate step {} at {} s", rate - last, s.t);
+        last = rate;
+        // At rest on the first line; until the first re-plan takes over, the plan's scope.
+        if s.t < 0.0 {
+            assert_eq!((scope, rate), (plan.0.scope[0][0], 0.0), "at {} s", s.t);
+        } else if s.t < 25.0 {
+            assert!(
+                (scope - planned_scope.at(s.t).scope).abs() < 1.0,
+                "scope {scope} m at {} s, planned {:?}",
+                s.t,
+                planned_scope.at(s.t)
+            );
+        }
+    }
+    // The drum paid out and hauled in as the plan does, and ends at rest on the goal's scope.
+    let (lo, hi) =
+        o.series.iter().filter_map(|s| s.scope_m).fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(x), b.max(x)));
+    let (plo, phi) = planned_scope.range();
+    assert!((lo - plo).abs() < 30.0 && (hi - phi).abs() < 30.0, "flown {lo}..{hi} m, planned {plo}..{phi} m");
+    let end = o.series.last().unwrap();
+    assert!((end.scope_m.unwrap() - 1000.0).abs() < 1.0 && end.ordered.winch_m_s == Some(0.0), "{:?}", end.scope_m);
+    // In the nominal world the filter keeps the drag it started with while the drum moves:
+    // its predictors fly the drum's scope (a predictor that did not drove it to its bound).
+    for s in &o.series {
+        assert!((s.est_drag_scale - 1.0).abs() < 0.08, "drag estimate {} at {} s", s.est_drag_scale, s.t);
+    }
+    assert!(o.replans.iter().filter(|r| r.status == towcable::control::ReplanStatus::Taken).count() >= 5);
+}

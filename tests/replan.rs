@@ -160,4 +160,24 @@ fn with_the_winch_the_remainder_takes_the_drum_over_running() {
     assert!(err.to_string().contains("winch"), "{err}");
     let err = Remainder::new(&problem(), &plan, now).unwrap_err();
     assert!(err.to_string().contains("winch"), "{err}");
+
+    // The cable predictor flown knot by knot along the plan with its drum is the plan's own
+    // rollout, its depths on the scope out (the first section stretched to it).
+    let [a, b] = p.bands.depth_nodes;
+    let grid = towcable::disc::Grid::new(&p.model, p.segments);
+    let arcs: Vec<f64> = grid.s[a..=b].to_vec();
+    let motion = plan.motion();
+    let s0 = motion.state(0.0);
+    let mut cable = CablePredictor::steady(&p, s0.heading_deg, s0.speed).unwrap();
+    let mut moved = 0.0f64;
+    for kk in 1..plan.t.len() {
+        let (t0, t1) = (plan.t[kk - 1], plan.t[kk]);
+        let reel = towcable::disc::ReelStep { start: motion.reel(t0).unwrap(), end: motion.reel(t1).unwrap() };
+        cable.step_reeled(&motion.state(t1), t1 - t0, Some(reel)).unwrap();
+        let depths = cable.depths(&arcs);
+        let deep = depths.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        assert!((deep - plan.depth_range[kk].deepest).abs() < 1e-6, "knot {kk}: {deep} m");
+        moved = moved.max((plan.scope[kk][0] - first).abs());
+    }
+    assert!(moved > 5.0, "the drum moved only {moved} m");
 }

@@ -1,7 +1,9 @@
 //! The winch: a pay-out ends on the steady tow of the longer cable and a haul-in returns to the
 //! shorter one (both models), the time scheme keeps its order with the drum running, the cable
 //! out weighs what its length says at every step, a fast pay-out that slackens the cable runs
-//! through with bending, and every bad value is refused with its path.
+//! through with bending, a slow pay-out tends to the steady tows of its scopes (the steady
+//! solver, with no moving map, as the independent reference), and every bad value is refused
+//! with its path.
 
 mod common;
 
@@ -493,5 +495,35 @@ fn a_problems_bad_winch_settings_are_named() {
         let spec = towcable::scene::ProblemSpec::from_json(&v.to_string(), root).unwrap().0;
         let Err(err) = spec.build(&scene) else { panic!("{path} should be refused") };
         assert_eq!(err.path(), path, "{err}");
+    }
+}
+
+/// Against an independent computation, the steady solver on a grid built for each scope (no
+/// moving map at all): a slow pay-out lags the steady tows of the scopes it passes by an amount
+/// that halves as the rate halves (first order in the rate, the quasi-static limit), on both
+/// models.
+#[test]
+fn a_slow_pay_out_tends_to_the_steady_tows_of_its_scopes() {
+    for (effects, segments) in [(&["added_mass", "extension"][..], 100), (COMPLETE, 50)] {
+        let (depth, _) = steady(segments, effects, 1100.0);
+        let lags: Vec<f64> = [0.1, 0.05, 0.025]
+            .iter()
+            .map(|&rate| {
+                // Out to 1100 m at `rate` (10 s to reach it and to stop), then the tail's depth
+                // when the drum stops, against the 1100 m steady tow.
+                let accel = rate / 10.0;
+                let mut s = winched(segments, effects, vec![hold(10.0), pay(1100.0, rate, accel)], 30.0 + 100.0 / rate);
+                s.discretisation.time_step_s = 2.0;
+                let r = run(&s);
+                let at = r.records.iter().find(|x| x.scope.unwrap() >= 1100.0 - 1e-6).expect("the drum reaches 1100 m");
+                depth - at.tail_depth
+            })
+            .collect();
+        // The array trails the scope: shallower than the steady tow, by less and less.
+        assert!(lags.iter().all(|l| *l > 0.0), "{effects:?}: lags {lags:?}");
+        for w in lags.windows(2) {
+            let ratio = w[0] / w[1];
+            assert!((1.7..2.3).contains(&ratio), "{effects:?}: lags {lags:?}, ratio {ratio}");
+        }
     }
 }

@@ -225,6 +225,10 @@ fn fly(
         None => towcable::uncertainty::Sample::nominal(),
     };
     let flying = towcable::control::FlyWorld { sample, seed, run: world.unwrap_or(0) };
+    let title = serde_json::from_str::<Value>(problem_json)
+        .ok()
+        .and_then(|v| v["name"].as_str().map(str::to_owned))
+        .unwrap_or_else(|| "towcable fly".into());
     let out = py.allow_threads(move || {
         towcable::control::fly(&setup, &plan, &bands, &flying, &|_| false).map(|o| {
             let s = &o.series;
@@ -244,7 +248,13 @@ fn fly(
                 "shallowest_m": col(&|x| x.shallowest_m),
                 "tow_tension_n": col(&|x| x.tow_tension_n),
             });
-            json!({"summary": o, "series": series})
+            let mut series = series;
+            if s.first().is_some_and(|x| x.scope_m.is_some()) {
+                series["scope_m"] = col(&|x| x.scope_m.unwrap_or(f64::NAN)).into();
+                series["ordered_winch_m_s"] = col(&|x| x.ordered.winch_m_s.unwrap_or(f64::NAN)).into();
+            }
+            let page = Report::fly(&title, &o, &setup.problem);
+            json!({"summary": o, "series": series, "report_html": report::html(&page)})
         })
     });
     out.map(|v| v.to_string()).map_err(PyValueError::new_err)

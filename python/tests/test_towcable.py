@@ -174,6 +174,7 @@ def test_fly_closes_the_loop_and_shards_merge_to_the_whole():
     run = towcable.fly(problem, res, world=3, seed=1)
     assert run.summary["world"]["run"] == 3 and len(run.replans) > 5
     assert run.series["t_s"][0] < 0 and np.all(np.isfinite(run.series["est_drag_scale"]))
+    assert "scope_m" not in run.series and '"kind":"fly"' in run.report_html
     # Shards of a closed-loop ensemble merge to the same runs as one process.
     whole = towcable.ensemble(problem, res, runs=2, seed=1, closed_loop=True)
     parts = [towcable.ensemble(problem, res, runs=2, seed=1, closed_loop=True, shard=(i, 2)) for i in (1, 2)]

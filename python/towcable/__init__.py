@@ -237,14 +237,16 @@ def _summary(runs):
     }
 
 
-class FlyResult:
+class FlyResult(_Report):
     """One closed-loop run: `summary` (as fly's summary.json: the bands' checks, the world,
     every re-plan, the maneuver's time) and `series` (numpy arrays of the truth, the estimate
-    and the orders at every tick)."""
+    and the orders at every tick; `scope_m` and `ordered_winch_m_s` when the plan commands the
+    winch)."""
 
     def __init__(self, data):
         self.summary = data["summary"]
         self.series = _arrays(data["series"])
+        self.report_html = data.get("report_html")
 
     @property
     def passed(self):

@@ -8,11 +8,13 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::estimate::Estimator;
+use super::line_speed::best_line_speed;
 use super::{Control, Measurement};
 use crate::disc::Grid;
 use crate::model::CableModel;
 use crate::motion::{KnotPath, TowMotion};
-use crate::plan::{goal_lines, CablePredictor, Plan, PlanProblem, PlanStatus, Remainder};
+use crate::plan::{goal_lines, Plan, PlanProblem, PlanStatus, Remainder};
+use crate::winch::WinchPath;
 
 /// The line-keeping loop's natural frequency, rad/s: the cross-track error decays over
 /// about a minute, slower than the compass and the GNSS fix settle, faster than the array.
@@ -34,12 +36,9 @@ const CHECK_ROOM_M: f64 = 2.5;
 /// The drag is fitted this often, s.
 const FIT_INTERVAL_S: f64 = 30.0;
 
-/// A line speed keeps the array at least this far inside its depth band in the steady tow
-/// (m; a tenth of a newton's worth per newton of tension band).
-const LINE_MARGIN_M: f64 = 3.0;
-
-/// Candidate line speeds across the range.
-const LINE_SPEEDS: usize = 13;
+/// The drum closes the gap between the planned scope and its own over this time, s: the drum
+/// does as ordered, so only the orders' own clipping leaves a gap.
+const WINCH_TAU_S: f64 = 20.0;
 
 /// The orders of one tick.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -48,6 +47,9 @@ pub struct Command {
     pub speed_m_s: f64,
     /// The turn rate ordered, deg/s.
     pub turn_rate_deg_s: f64,
+    /// The winch's rate ordered, m/s (positive paying out), when the plan commands the winch.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub winch_m_s: Option<f64>,
 }
 
 /// What the controller is doing.
@@ -123,9 +125,13 @@ pub struct Controller {
     control: Control,
     plan: Plan,
     path: KnotPath,
+    /// The plan's scope, when it commands the winch.
+    winch_path: Option<WinchPath>,
     estimator: Option<Estimator>,
     /// The last orders: speed m/s, turn rate rad/s.
     order: (f64, f64),
+    /// The last winch rate ordered, m/s.
+    winch_order: f64,
     /// The speeds chosen for the first and the new line, m/s.
     line_speeds: [f64; 2],
     next_replan: f64,
@@ -147,8 +153,10 @@ impl Controller {
             control: control.clone(),
             plan: plan.clone(),
             path: KnotPath::new(plan.knots()),
+            winch_path: plan.winch_path(),
             estimator: None,
             order: (problem.start.speed, 0.0),
+            winch_order: 0.0,
             line_speeds: [problem.start.speed, problem.goal.speed_m_s],
             next_replan: 0.0,
             replanning: true,
@@ -231,7 +239,7 @@ impl Controller {
                 Err(why) => self.filter_failure = Some(why),
             },
             Some(e) if self.filter_failure.is_none() => {
-                if let Err(why) = e.advance(t, self.order) {
+                if let Err(why) = e.advance(t, self.order, self.winch_order) {
                     self.filter_failure = Some(why);
                 }
                 e.correct(readings);
@@ -254,7 +262,44 @@ impl Controller {
             }
         }
         let (speed, turn_rate) = self.steer(t);
-        self.limit(speed, turn_rate)
+        let mut cmd = self.limit(speed, turn_rate);
+        if self.problem.winch.is_some() {
+            let wanted = self.winch_wanted(t);
+            cmd.winch_m_s = Some(self.limit_winch(wanted));
+        }
+        cmd
+    }
+
+    /// The winch rate wanted at `t`: in the maneuver the plan's a tick ahead (the order takes
+    /// a tick to act) and the gap to its scope closed over [`WINCH_TAU_S`]; on the lines, the
+    /// drum at rest.
+    fn winch_wanted(&self, t: f64) -> f64 {
+        let (Some(path), Some(drum)) = (&self.winch_path, self.estimator.as_ref().and_then(|e| e.reel(t))) else {
+            return 0.0;
+        };
+        if self.phase(t) != Phase::Maneuver {
+            return 0.0;
+        }
+        let ahead = path.at(t + self.control.time_step_s);
+        ahead.rate + (ahead.scope - drum.scope - drum.rate * self.control.time_step_s) / WINCH_TAU_S
+    }
+
+    /// The winch's order within its rate and its change per tick, and within the drum's
+    /// limits at the next tick (those stop it first).
+    fn limit_winch(&mut self, wanted: f64) -> f64 {
+        let Some(w) = &self.problem.winch else { return 0.0 };
+        let dt = self.control.time_step_s;
+        let w0 = self.winch_order;
+        let dw = w.accel_m_s2 * dt;
+        let wanted = if wanted.is_finite() { wanted } else { w0 };
+        let mut rate = wanted.clamp(w0 - dw, w0 + dw).clamp(-w.rate_m_s, w.rate_m_s);
+        if let Some(drum) = self.estimator.as_ref().and_then(|e| e.reel(e.estimate().t)) {
+            // The scope at the next tick, the rate ramping from the last order to this one.
+            let [lo, hi] = w.scope_m;
+            rate = rate.clamp(2.0 * (lo - drum.scope) / dt - w0, 2.0 * (hi - drum.scope) / dt - w0);
+        }
+        self.winch_order = rate;
+        rate
     }
 
     /// The wanted speed over ground and turn rate (rad/s) before the limits.
@@ -307,7 +352,7 @@ impl Controller {
         let v = speed.clamp(v0 - dv, v0 + dv).clamp(l.speed_m_s[0], l.speed_m_s[1]);
         let r = turn_rate.clamp(r0 - dr, r0 + dr).clamp(-r_max, r_max);
         self.order = (v, r);
-        Command { speed_m_s: v, turn_rate_deg_s: r.to_degrees() }
+        Command { speed_m_s: v, turn_rate_deg_s: r.to_degrees(), winch_m_s: None }
     }
 
     /// The line speeds in the estimated world, for the first line's heading and the new one's.
@@ -316,9 +361,14 @@ impl Controller {
         let model = e.model().clone();
         let s = &self.problem.start;
         let g = &self.problem.goal;
+        // The new line's steady tow is on the scope the plan ends at.
+        let mut at_end = model.clone();
+        if let (Some(end), Some(first)) = (self.plan.scope.last(), at_end.sections.first_mut()) {
+            first.length = end[0];
+        }
         self.line_speeds = [
             best_line_speed(&self.problem, &model, s.heading_deg, s.speed, self.control.line_speed_m_s),
-            best_line_speed(&self.problem, &model, g.heading_deg, g.speed_m_s, self.control.line_speed_m_s),
+            best_line_speed(&self.problem, &at_end, g.heading_deg, g.speed_m_s, self.control.line_speed_m_s),
         ];
     }
 
@@ -327,6 +377,12 @@ impl Controller {
     fn take(&mut self, plan: Plan, bands: crate::plan::Bands) {
         self.problem.bands = bands;
         self.path = KnotPath::new(plan.knots());
+        // The drum flies the last plan's scope until the new plan takes over at its first knot.
+        let knots = |p: &Plan| p.t.iter().zip(&p.scope).map(|(t, s)| (*t, s[0], s[1])).collect::<Vec<_>>();
+        let start = plan.t.first().copied().unwrap_or(0.0);
+        let mut scope: Vec<_> = knots(&self.plan).into_iter().filter(|k| k.0 < start - 1e-9).collect();
+        scope.extend(knots(&plan));
+        self.winch_path = (!plan.scope.is_empty()).then(|| WinchPath::from_knots(scope));
         if let Some(e) = &mut self.estimator {
             e.set_knots(&plan_knots(&plan));
         }
@@ -342,8 +398,13 @@ impl Controller {
         let [first, last] = self.problem.bands.depth_nodes;
         let (a, b) = (grid.s[first], grid.s[last]);
         let arcs: Vec<f64> = (0..=16).map(|i| a + (b - a) * i as f64 / 16.0).collect();
-        let after = KnotPath::new(plan.knots());
-        let w = est.check_flight(&self.path, &after, remainder.start_s(), plan.duration(), &arcs)?;
+        let w = est.check_flight(
+            self.plan.motion().as_ref(),
+            plan.motion().as_ref(),
+            remainder.start_s(),
+            plan.duration(),
+            &arcs,
+        )?;
         // The check asks for room: its grid is the truth's, its steps and its track are not.
         let room = CHECK_ROOM_M;
         Some([
@@ -511,46 +572,4 @@ fn run_in_knots(plan: &Plan, problem: &PlanProblem, t0: f64) -> Vec<(f64, f64, f
     let mut knots: Vec<_> = (1..=n).map(|i| (t0 + (start - t0) * i as f64 / n as f64, h, f64::NAN)).collect();
     knots.extend(plan_knots(plan).into_iter().skip(1));
     knots
-}
-
-/// The line speed for `heading_deg` in `model`: of the speeds in `range`, the one nearest
-/// `prefer` whose steady tow keeps the array [`LINE_MARGIN_M`] inside its band and the tow
-/// tension under its limit; if none does, the one that keeps the array farthest inside.
-pub(crate) fn best_line_speed(
-    problem: &PlanProblem,
-    model: &CableModel,
-    heading_deg: f64,
-    prefer: f64,
-    range: [f64; 2],
-) -> f64 {
-    let prefer = prefer.clamp(range[0], range[1]);
-    if range[1] - range[0] < 1e-9 {
-        return prefer;
-    }
-    let mut speeds: Vec<f64> =
-        (0..LINE_SPEEDS).map(|i| range[0] + (range[1] - range[0]) * i as f64 / (LINE_SPEEDS - 1) as f64).collect();
-    speeds.push(prefer);
-    speeds.sort_by(|a, b| (a - prefer).abs().total_cmp(&(b - prefer).abs()).then(a.total_cmp(b)));
-    let grid = Grid::new(model, problem.segments);
-    let [first, last] = problem.bands.depth_nodes;
-    let arcs: Vec<f64> = grid.s[first..=last].to_vec();
-    let p = PlanProblem { model: model.clone(), restart: None, scenarios: Vec::new(), ..problem.clone() };
-    let b = &problem.bands;
-    let mut best = (f64::NEG_INFINITY, prefer);
-    for v in speeds {
-        let Ok(cable) = CablePredictor::steady(&p, heading_deg, v) else { continue };
-        let depths = cable.depths(&arcs);
-        let deep = depths.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let shallow = depths.iter().copied().fold(f64::INFINITY, f64::min);
-        let margin = (b.depth_m.deep - deep)
-            .min(shallow - b.depth_m.shallow)
-            .min(0.1 * (b.max_tow_tension_n - cable.tow_tension()));
-        if margin >= LINE_MARGIN_M {
-            return v;
-        }
-        if margin > best.0 {
-            best = (margin, v);
-        }
-    }
-    best.1
 }

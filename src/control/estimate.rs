@@ -3,11 +3,12 @@
 
 use serde::Serialize;
 
-use super::flown::{towed, with_estimate, Flown};
+use super::flown::{reel_step, towed, with_estimate, Flown};
 use super::{Control, Measurement, Reading};
 use crate::model::CableModel;
 use crate::motion::{TowMotion, VesselState};
 use crate::plan::{CablePredictor, Measured, PlanProblem};
+use crate::winch::OrderedDrum;
 
 /// The cable predictor's step, s: the re-plan's own prediction takes eight per planning step.
 pub const PREDICT_STEP_S: f64 = 4.0;
@@ -130,6 +131,11 @@ pub struct Estimator {
     knots_ahead: Vec<(f64, f64, f64)>,
     /// The vessel's estimate at the coarse predictor's last knot.
     at_knot: VesselState,
+    /// The drum as ordered (the truth's: it does as it is told), when the plan commands the
+    /// winch.
+    drum: Option<OrderedDrum>,
+    /// The winch rate ordered since the last advance, m/s.
+    winch_order: f64,
     /// The estimate at the previous tick: `(t, x, y, heading rad, speed)`, to interpolate a
     /// knot between ticks, and the towing heading then.
     before: (f64, f64, f64, f64, f64, f64),
@@ -234,7 +240,10 @@ impl Estimator {
         let model = with_estimate(&problem.model, 1.0, est.current_error_m_s);
         let first_problem = PlanProblem { model, restart: None, scenarios: Vec::new(), ..problem.clone() };
         let cable = CablePredictor::steady(&first_problem, h, speed).map_err(|e| format!("{e}"))?;
-        let fine = Flown { cable: cable.clone(), track: vec![(t, h, speed)] };
+        // The drum at rest at the start's scope, then as ordered.
+        let drum = problem.winch.as_ref().map(|_| OrderedDrum::new(t, problem.model.sections[0].length));
+        let reel = drum.as_ref().map(|d| d.at(t));
+        let fine = Flown::new(cable.clone(), (t, h, speed), reel);
         let mut me = Self {
             reference,
             base: problem.model.clone(),
@@ -244,7 +253,9 @@ impl Estimator {
             forecast_surface,
             current_readings: pairs,
             order: (speed, 0.0),
-            coarse: Flown { cable, track: vec![(t, h, speed)] },
+            coarse: Flown::new(cable, (t, h, speed), reel),
+            drum,
+            winch_order: 0.0,
             check: None,
             fine,
             knots_ahead: Vec::new(),
@@ -257,7 +268,7 @@ impl Estimator {
         };
         me.check = me.reference.as_ref().and_then(|(model, segments)| {
             let p = me.check_problem(model, *segments);
-            Some(Flown { cable: CablePredictor::steady(&p, h, speed).ok()?, track: vec![(t, h, speed)] })
+            Some(Flown::new(CablePredictor::steady(&p, h, speed).ok()?, (t, h, speed), reel))
         });
         // The first look is of a steady tow: its misfit is fitted to convergence (each step
         // against the steady tow of the drag the last one found).
@@ -288,8 +299,13 @@ impl Estimator {
             elapsed_s: self.coarse.track.last().map_or(self.est.t, |k| k.0),
             vessel: self.at_knot,
             cable: self.coarse.cable.state().to_vec(),
-            winch: None,
+            winch: self.reel(self.coarse.last_t()),
         }
+    }
+
+    /// The drum at `t`, when the plan commands the winch.
+    pub fn reel(&self, t: f64) -> Option<crate::disc::Reel> {
+        self.drum.as_ref().map(|d| d.at(t))
     }
 
     /// The knots the coarse predictor steps to from now on, `(t, heading deg, speed)` (a
@@ -302,13 +318,19 @@ impl Estimator {
     }
 
     /// Dead-reckons to `t` on the orders given since the last call (`speed` ordered, m/s,
-    /// and `turn_rate`, rad/s), and flies the cable predictor along.
-    pub fn advance(&mut self, t: f64, order: (f64, f64)) -> Result<(), String> {
+    /// and `turn_rate`, rad/s; the winch's rate, m/s, when it is commanded), and flies the
+    /// cable predictor along.
+    pub fn advance(&mut self, t: f64, order: (f64, f64), winch: f64) -> Result<(), String> {
         let dt = t - self.est.t;
         if dt <= 0.0 {
             self.order = order;
+            self.winch_order = winch;
             return Ok(());
         }
+        if let Some(d) = &mut self.drum {
+            d.order(t, self.winch_order);
+        }
+        self.winch_order = winch;
         let e = &mut self.est;
         let (v0, r0) = (e.speed_m_s, e.turn_rate_rad_s);
         let (v1, r1) = (e.speed_ratio * self.order.0, self.order.1);
@@ -325,12 +347,13 @@ impl Estimator {
         self.order = order;
         if t - self.fine.last_t() >= PREDICT_STEP_S - 1e-9 {
             let h = crate::angle::heading_deg(self.towing_heading.to_degrees());
+            let reel = self.reel(t);
             self.fine
-                .step_to(t, h, self.est.speed_m_s)
+                .step_to(t, h, self.est.speed_m_s, reel)
                 .map_err(|e| format!("the cable's prediction at {t:.1} s: {e}"))?;
             if let Some(check) = &mut self.check {
                 // The check's own predictor failing only leaves the re-plans unchecked.
-                if check.step_to(t, h, self.est.speed_m_s).is_err() {
+                if check.step_to(t, h, self.est.speed_m_s, reel).is_err() {
                     self.check = None;
                 }
             }
@@ -351,8 +374,9 @@ impl Estimator {
             let w = if e.t > t0 { ((tk - t0) / (e.t - t0)).clamp(0.0, 1.0) } else { 1.0 };
             let lerp = |a: f64, b: f64| a + w * (b - a);
             let v = if speed.is_nan() { lerp(v0, e.speed_m_s) } else { speed };
+            let reel = self.reel(tk);
             self.coarse
-                .step_to(tk, heading_deg, v)
+                .step_to(tk, heading_deg, v, reel)
                 .map_err(|err| format!("the cable's prediction at {tk:.1} s: {err}"))?;
             let (s, c) = heading_deg.to_radians().sin_cos();
             self.at_knot = VesselState {
@@ -441,19 +465,31 @@ impl Estimator {
             let d0 = self.est.drag_scale;
             let h = self.est.heading_rad.to_degrees();
             let v = self.est.speed_m_s.max(0.1);
+            // The steady tows are on the drum's scope now, and the sensors (on the sections
+            // behind the first) as far along it as the scope has moved.
+            let reel = self.reel(self.est.t);
+            let shift = reel.map_or(0.0, |r| r.scope - self.base.sections[0].length);
+            let arcs: Vec<f64> =
+                sensors.depth.as_ref().map_or(Vec::new(), |s| s.positions_m.iter().map(|a| a + shift).collect());
+            let on_scope = |mut model: CableModel| {
+                if let (Some(r), Some(first)) = (reel, model.sections.first_mut()) {
+                    first.length = r.scope;
+                }
+                model
+            };
             let at = |d: f64| {
-                let model = with_estimate(&self.base, d, self.est.current_error_m_s);
+                let model = on_scope(with_estimate(&self.base, d, self.est.current_error_m_s));
                 let p = PlanProblem { model, ..self.problem.clone() };
                 CablePredictor::steady(&p, h, v).ok()
             };
             // The planning grid's steady error against the check's, at this estimate.
             let grid_error = self.reference.as_ref().and_then(|(model, segments)| {
                 let here = at(d0)?;
-                let check_model = with_estimate(model, d0, self.est.current_error_m_s);
+                let check_model = on_scope(with_estimate(model, d0, self.est.current_error_m_s));
                 let p = PlanProblem { model: check_model, segments: *segments, ..self.problem.clone() };
                 let check = CablePredictor::steady(&p, h, v).ok()?;
-                let depths = sensors.depth.as_ref().map(|s| {
-                    let (a, b) = (check.depths(&s.positions_m), here.depths(&s.positions_m));
+                let depths = sensors.depth.as_ref().map(|_| {
+                    let (a, b) = (check.depths(&arcs), here.depths(&arcs));
                     a.iter().zip(&b).map(|(a, b)| a - b).collect::<Vec<_>>()
                 });
                 Some((depths.unwrap_or_default(), check.tow_tension() - here.tow_tension()))
@@ -462,7 +498,7 @@ impl Estimator {
             if let (Some(lo), Some(hi)) = (at(d0 * 0.98), at(d0 * 1.02)) {
                 let step = 0.04 * d0;
                 if let (Some(s), true) = (&sensors.depth, m.depth_n > 0) {
-                    let (a, b) = (lo.depths(&s.positions_m), hi.depths(&s.positions_m));
+                    let (a, b) = (lo.depths(&arcs), hi.depths(&arcs));
                     let var = s.std_m.max(1e-3).powi(2) / m.depth_n as f64;
                     for i in 0..a.len().min(m.depth.len()) {
                         let sens = (b[i] - a[i]) / step;
@@ -532,8 +568,10 @@ impl Estimator {
         let mut worst = [f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY];
         while t < end - 1e-9 {
             let t1 = (t + CHECK_STEP_S).min(end);
-            let s = if t1 < takes_over { before.state(t1) } else { after.state(t1) };
-            cable.step(&towed(s.heading_deg, s.speed), t1 - t).ok()?;
+            let motion = if t1 < takes_over { before } else { after };
+            let s = motion.state(t1);
+            let reel = reel_step(motion.reel(t), motion.reel(t1));
+            cable.step_reeled(&towed(s.heading_deg, s.speed), t1 - t, reel).ok()?;
             let depths = cable.depths(arcs);
             worst[0] = depths.iter().copied().fold(worst[0], f64::max);
             worst[1] = depths.iter().copied().fold(worst[1], f64::min);

@@ -1,27 +1,44 @@
 //! The filter's cable predictors: the planner's model flown along a track and flown again
 //! in a re-estimated model, and the estimated world itself.
 
+use crate::disc::{Reel, ReelStep};
 use crate::model::CableModel;
 use crate::motion::VesselState;
 use crate::plan::{CablePredictor, PlanProblem};
 use crate::uncertainty::Sample;
 
 /// A cable predictor and the tow point's `(t, heading deg, speed)` at each of its steps from
-/// the start, to fly it again in a re-estimated model.
+/// the start (with the winch's scope and rate there, when the drum moves), to fly it again in
+/// a re-estimated model.
 #[derive(Clone, Debug)]
 pub(super) struct Flown {
     pub(super) cable: CablePredictor,
     pub(super) track: Vec<(f64, f64, f64)>,
+    pub(super) reels: Vec<Option<Reel>>,
 }
 
 impl Flown {
+    /// A predictor at its start `(t, heading deg, speed)`, the drum at `reel`.
+    pub(super) fn new(cable: CablePredictor, start: (f64, f64, f64), reel: Option<Reel>) -> Self {
+        Self { cable, track: vec![start], reels: vec![reel] }
+    }
+
     pub(super) fn last_t(&self) -> f64 {
         self.track.last().map_or(f64::NEG_INFINITY, |k| k.0)
     }
 
-    pub(super) fn step_to(&mut self, t: f64, heading_deg: f64, speed: f64) -> Result<(), crate::plan::PlanError> {
-        self.cable.step(&towed(heading_deg, speed), t - self.last_t())?;
+    /// One step to `t`, the drum at `reel` then.
+    pub(super) fn step_to(
+        &mut self,
+        t: f64,
+        heading_deg: f64,
+        speed: f64,
+        reel: Option<Reel>,
+    ) -> Result<(), crate::plan::PlanError> {
+        let step = reel_step(self.reels.last().copied().flatten(), reel);
+        self.cable.step_reeled(&towed(heading_deg, speed), t - self.last_t(), step)?;
         self.track.push((t, heading_deg, speed));
+        self.reels.push(reel);
         Ok(())
     }
 
@@ -30,12 +47,17 @@ impl Flown {
         let (t0, h0, v0) = self.track[0];
         let mut cable = CablePredictor::steady(problem, h0, v0).ok()?;
         let mut t = t0;
-        for &(tk, h, v) in &self.track[1..] {
-            cable.step(&towed(h, v), tk - t).ok()?;
+        for (k, &(tk, h, v)) in self.track.iter().enumerate().skip(1) {
+            cable.step_reeled(&towed(h, v), tk - t, reel_step(self.reels[k - 1], self.reels[k])).ok()?;
             t = tk;
         }
-        Some(Self { cable, track: self.track.clone() })
+        Some(Self { cable, track: self.track.clone(), reels: self.reels.clone() })
     }
+}
+
+/// The winch over a step from its two ends, when the drum is known at both.
+pub(super) fn reel_step(start: Option<Reel>, end: Option<Reel>) -> Option<ReelStep> {
+    Some(ReelStep { start: start?, end: end? })
 }
 
 /// A tow point heading `h` degrees at `v` m/s (all the predictor's step reads).

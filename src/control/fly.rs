@@ -23,6 +23,7 @@ use crate::plan::{Plan, PlanSetup};
 use crate::settings::SimSettings;
 use crate::sim::{self, Observer, RunEnd, StateView, StepRecord};
 use crate::uncertainty::Sample as World;
+use crate::winch::OrderedDrum;
 
 /// The controller's first look, s: its readings of the world's steady tow at the plan's start
 /// speed before the run starts, at the speed it chooses from them.
@@ -79,6 +80,8 @@ pub struct Sample {
     pub tow_tension_n: f64,
     /// The tail's depth, m.
     pub tail_depth_m: f64,
+    /// The tow cable's length out, m, when the plan commands the winch.
+    pub scope_m: Option<f64>,
 }
 
 /// What a closed-loop run found.
@@ -144,13 +147,18 @@ pub struct FlyOutcome {
     pub frames: Vec<crate::sim::Shape>,
 }
 
-/// The vessel's track as it is flown: knots appended tick by tick from the orders.
+/// The vessel's track as it is flown: knots appended tick by tick from the orders, and the
+/// drum as ordered, when the plan commands the winch.
 #[derive(Debug)]
-struct FlownPath(Mutex<Vec<Knot>>);
+struct FlownPath(Mutex<Vec<Knot>>, Option<Mutex<OrderedDrum>>);
 
 impl TowMotion for FlownPath {
     fn state(&self, t: f64) -> VesselState {
         knot_state(&self.0.lock().unwrap_or_else(|p| p.into_inner()), t)
+    }
+
+    fn reel(&self, t: f64) -> Option<crate::disc::Reel> {
+        self.1.as_ref().map(|d| d.lock().unwrap_or_else(|p| p.into_inner()).at(t))
     }
 }
 
@@ -161,6 +169,13 @@ impl FlownPath {
 
     fn push(&self, k: Knot) {
         self.0.lock().unwrap_or_else(|p| p.into_inner()).push(k);
+    }
+
+    /// The winch's order `rate`, reached at `t`.
+    fn order_winch(&self, t: f64, rate: f64) {
+        if let Some(d) = &self.1 {
+            d.lock().unwrap_or_else(|p| p.into_inner()).order(t, rate);
+        }
     }
 }
 
@@ -217,6 +232,8 @@ impl Bridge<'_> {
             let (dx, dy) = step_displacement(a.psi, a.v, rho0, rho1, v1 - a.v, dt, 1.0);
             let psi = step_heading(a.psi, rho0, rho1, 1.0);
             self.path.push(Knot { t: a.t + dt, x: a.x + dx, y: a.y + dy, psi, v: v1, r: r1 });
+            // The drum does as it is ordered.
+            self.path.order_winch(a.t + dt, cmd.winch_m_s.unwrap_or(0.0));
         }
         cmd
     }
@@ -263,6 +280,7 @@ impl Observer for Bridge<'_> {
             shallowest_m: shallow,
             tow_tension_n: rec.tow_tension,
             tail_depth_m: rec.tail_depth,
+            scope_m: rec.scope,
         });
         self.finished = self.controller.finished(t);
         self.last_t = t;
@@ -420,7 +438,9 @@ pub fn fly(
     // The run starts steady at the speed the controller chose from that look.
     let v0 = cmd.speed_m_s * speed_factor;
     let s0 = place(v0);
-    let path = FlownPath(Mutex::new(vec![Knot { t: 0.0, x: s0.x, y: s0.y, psi: h0, v: v0, r: 0.0 }]));
+    // The drum at rest at the start's scope (the model's tow cable).
+    let drum = problem.winch.as_ref().map(|_| Mutex::new(OrderedDrum::new(0.0, model.sections[0].length)));
+    let path = FlownPath(Mutex::new(vec![Knot { t: 0.0, x: s0.x, y: s0.y, psi: h0, v: v0, r: 0.0 }]), drum);
     let (straight_failed, straight_miss) = straight_speeds_hold(setup, &model, control.line_speed_m_s);
     let mut bridge = Bridge {
         controller,

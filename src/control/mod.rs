@@ -25,6 +25,7 @@ mod controller;
 mod estimate;
 mod flown;
 mod fly;
+mod line_speed;
 mod measure;
 
 pub use controller::{Command, Controller, Phase, ReplanRecord, ReplanStatus};

@@ -268,6 +268,9 @@ pub struct CablePredictor {
     y: Vec<f64>,
     /// The state's time on the model's clock, s.
     t: f64,
+    /// The winch at the state's time, once a step has moved it (the positions stretch the
+    /// first section to its scope).
+    reel: Option<Reel>,
 }
 
 impl CablePredictor {
@@ -277,14 +280,21 @@ impl CablePredictor {
         let problem = PlanProblem { restart: None, ..problem.clone() };
         let tow = super::track::vel(heading_deg.to_radians(), speed);
         let (world, _) = World::new(&problem, &problem.model, tow)?;
-        Ok(Self { disc: world.disc, y: world.y0, problem, t: 0.0 })
+        Ok(Self { disc: world.disc, y: world.y0, problem, t: 0.0, reel: None })
     }
 
     /// One box step of `dt` s to the tow point's state `to`.
     pub fn step(&mut self, to: &VesselState, dt: f64) -> Result<(), PlanError> {
+        self.step_reeled(to, dt, None)
+    }
+
+    /// [`CablePredictor::step`] with the winch over the step (its scope and rate at both ends),
+    /// when the drum moves.
+    pub fn step_reeled(&mut self, to: &VesselState, dt: f64, reel: Option<ReelStep>) -> Result<(), PlanError> {
         let (mut world, _) = World::from_state(&self.problem, &self.problem.model, &self.y)?;
-        self.y = step_to(&mut world, &self.problem, &self.y, (to, None), self.t + dt, dt, 1)?;
+        self.y = step_to(&mut world, &self.problem, &self.y, (to, reel), self.t + dt, dt, 1)?;
         self.t += dt;
+        self.reel = reel.map(|r| r.end);
         Ok(())
     }
 
@@ -304,10 +314,12 @@ impl CablePredictor {
         &self.y
     }
 
-    /// Depths at arc lengths `s_m` from the tow point, m (linear between the grid's nodes).
+    /// Depths at arc lengths `s_m` from the tow point of the cable as built, m (linear between
+    /// the grid's nodes; material points: with a winch the first section's cells stretch to the
+    /// scope, and `s_m` on the sections behind it stays on the same material).
     pub fn depths(&self, s_m: &[f64]) -> Vec<f64> {
         let (model, disc) = (&self.problem.model, &self.disc);
-        let r = disc.positions(model, &self.y, nalgebra::Vector3::new(0.0, 0.0, -model.tow_depth));
+        let r = disc.positions_reeled(model, &self.y, nalgebra::Vector3::new(0.0, 0.0, -model.tow_depth), self.reel);
         let s = &disc.grid().s;
         s_m.iter()
             .map(|&x| {
@@ -336,7 +348,7 @@ impl CablePredictor {
     /// `heading_deg`: `[behind, to starboard]`, m (the layback and the feather).
     pub fn section_offset(&self, heading_deg: f64) -> [f64; 2] {
         let (model, disc) = (&self.problem.model, &self.disc);
-        let r = disc.positions(model, &self.y, nalgebra::Vector3::new(0.0, 0.0, -model.tow_depth));
+        let r = disc.positions_reeled(model, &self.y, nalgebra::Vector3::new(0.0, 0.0, -model.tow_depth), self.reel);
         let [a, b] = self.problem.bands.depth_nodes;
         let n = (b + 1 - a) as f64;
         let (x, y) = (r[a..=b].iter().map(|p| p.x).sum::<f64>() / n, r[a..=b].iter().map(|p| p.y).sum::<f64>() / n);

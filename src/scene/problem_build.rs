@@ -182,12 +182,6 @@ impl ProblemSpec {
             Some(range) => range,
         };
         let Some(spec) = &self.control else { return Ok(None) };
-        if problem.winch.is_some() {
-            return Err(invalid(
-                "control",
-                "the closed loop does not command the winch yet: plan with the winch, or fly the loop without it",
-            ));
-        }
         if !problem.model.current.is_steady() {
             return Err(invalid(
                 "control",

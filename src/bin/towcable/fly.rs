@@ -131,8 +131,10 @@ fn write(
         m.insert("world_index".into(), serde_json::json!(a.world));
     }
     output::write_json(&out.join("summary.json"), &summary)?;
+    // With the winch commanded: the scope flown and the rate ordered, last.
+    let winch = o.series.first().is_some_and(|s| s.scope_m.is_some());
     let mut w = csv::Writer::from_path(out.join("flight.csv"))?;
-    w.write_record([
+    let mut head = vec![
         "t_s",
         "phase",
         "x_m",
@@ -153,7 +155,11 @@ fn write(
         "shallowest_m",
         "tow_tension_n",
         "tail_depth_m",
-    ])?;
+    ];
+    if winch {
+        head.extend(["scope_m", "ordered_winch_m_s"]);
+    }
+    w.write_record(&head)?;
     for s in &o.series {
         let phase = serde_json::to_value(s.phase)?.as_str().unwrap_or_default().to_string();
         let mut row = vec![format!("{}", s.t), phase];
@@ -181,6 +187,9 @@ fn write(
             .iter()
             .map(|v| format!("{v}")),
         );
+        if winch {
+            row.extend([s.scope_m, s.ordered.winch_m_s].map(|v| format!("{}", v.unwrap_or(f64::NAN))));
+        }
         w.write_record(&row)?;
     }
     w.flush()?;
@@ -239,6 +248,9 @@ fn write(
     if origin.is_some() {
         head.extend(["lat_deg", "lon_deg"]);
     }
+    if winch {
+        head.extend(["ordered_winch_m_s", "scope_m"]);
+    }
     w.write_record(&head)?;
     for s in &o.series {
         let mut row: Vec<String> = [
@@ -257,6 +269,9 @@ fn write(
         if let Some(org) = origin {
             let (lat, lon) = org.to_lat_lon(s.x, s.y);
             row.extend([format!("{lat}"), format!("{lon}")]);
+        }
+        if winch {
+            row.extend([s.ordered.winch_m_s, s.scope_m].map(|v| format!("{}", v.unwrap_or(f64::NAN))));
         }
         w.write_record(&row)?;
     }
