@@ -519,6 +519,7 @@ fn a_slow_pay_out_tends_to_the_steady_tows_of_its_scopes() {
                 depth - at.tail_depth
             })
             .collect();
+        eprintln!("{effects:?}: the tail's lag behind the steady tow at 0.1, 0.05, 0.025 m/s: {lags:?} m");
         // The array trails the scope: shallower than the steady tow, by less and less.
         assert!(lags.iter().all(|l| *l > 0.0), "{effects:?}: lags {lags:?}");
         for w in lags.windows(2) {
