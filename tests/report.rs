@@ -78,6 +78,29 @@ fn the_u_turns_report_is_small_self_contained_and_holds_its_shapes() {
 }
 
 #[test]
+fn a_winch_runs_page_has_the_scopes_panel_and_the_cable_paid_out() {
+    let dir = Scratch::new("report-pay-out");
+    let o = bin().args(["simulate", &problem("pay-out"), "--quiet", "--out"]).arg(dir.path()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let d = page_data(&std::fs::read_to_string(dir.join("report.html")).unwrap());
+    let scope = d["panels"].as_array().unwrap().iter().find(|p| p["id"] == "scope").expect("a scope panel");
+    let v = numbers(&scope["lines"][0]["v"]);
+    assert_eq!((v[0], *v.last().unwrap()), (1000.0, 1100.0));
+    // The shapes run over the cable as it is out: 1300 m, then 1400 m.
+    let s = |k: usize| *numbers(&d["frames"]["s"][k]).last().unwrap();
+    let last = d["frames"]["s"].as_array().unwrap().len() - 1;
+    assert_eq!((s(0), s(last)), (1300.0, 1400.0));
+    // The array is still the last 300 m.
+    assert_eq!(numbers(&d["highlight_from_tail_m"]), vec![0.0, 300.0]);
+    // Without a winch there is no such panel.
+    let u = Scratch::new("report-no-winch");
+    let o = bin().args(["simulate", &problem("u-turn"), "--quiet", "--out"]).arg(u.path()).output().unwrap();
+    assert!(o.status.success());
+    let d = page_data(&std::fs::read_to_string(u.join("report.html")).unwrap());
+    assert!(d["panels"].as_array().unwrap().iter().all(|p| p["id"] != "scope"));
+}
+
+#[test]
 fn a_long_fine_run_keeps_its_page_bounded() {
     // 3600 s on 400 segments, shapes at every 2 s step: 1801 output times of 401 nodes.
     let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(problem("u-turn")).unwrap()).unwrap();

@@ -34,8 +34,10 @@ def reports():
     """One run of each kind, into a temporary directory: {kind: its output directory}."""
     exe = cli()
     base = tempfile.mkdtemp(prefix="towcable-report-")
-    dirs = {k: os.path.join(base, k) for k in ["simulate", "plan", "ensemble"]}
+    dirs = {k: os.path.join(base, k) for k in ["simulate", "winch", "plan", "ensemble"]}
     subprocess.run([exe, "simulate", os.path.join(PROBLEMS, "u-turn.json"), "--out", dirs["simulate"], "--quiet"], check=True)
+    # With the winch: a third panel, the scope's.
+    subprocess.run([exe, "simulate", os.path.join(PROBLEMS, "pay-out.json"), "--out", dirs["winch"], "--quiet"], check=True)
     subprocess.run([exe, "plan", os.path.join(PROBLEMS, "line-turn.json"), "--out", dirs["plan"], "--quiet"], check=True)
     # line-turn-robust.json's uncertainty, flown on line-turn.json's plan: some runs miss.
     subprocess.run(
@@ -79,9 +81,9 @@ def browser():
 def load(driver, directory, size):
     w, h = size
     driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride", {"width": w, "height": h, "deviceScaleFactor": 1, "mobile": False})
-    driver.get("file://" + os.path.join(directory, "report.html"))
+    driver.get("about:blank")
     driver.get_log("browser")  # what an earlier page logged
-    driver.refresh()
+    driver.get("file://" + os.path.join(directory, "report.html"))
     from selenium.webdriver.support.ui import WebDriverWait
 
     WebDriverWait(driver, 10).until(lambda d: d.execute_script("return document.body.dataset.frame !== undefined"))
@@ -109,9 +111,11 @@ def not_blank(png, least=0.1):
     import numpy as np
     from PIL import Image
 
-    img = Image.open(io.BytesIO(png)).convert("RGB")
-    pixels = np.asarray(img).reshape(-1, 3)
-    colours, counts = np.unique(pixels, axis=0, return_counts=True)
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(np.int32)
+    # Every other pixel each way, each colour packed into one integer.
+    rgb = img[::2, ::2].reshape(-1, 3)
+    pixels = (rgb[:, 0] << 16) | (rgb[:, 1] << 8) | rgb[:, 2]
+    colours, counts = np.unique(pixels, return_counts=True)
     drawn = 1.0 - counts.max() / len(pixels)
     return len(colours) > 20 and drawn > least
 
@@ -123,9 +127,10 @@ const box = (e) => e.getBoundingClientRect();
 const meets = (a, b) => a.width > 0 && b.width > 0 && a.left < b.right - 0.5 && b.left < a.right - 0.5 && a.top < b.bottom - 0.5 && b.top < a.bottom - 0.5;
 const name = (e) => e.id || e.className.baseVal || e.className || e.tagName;
 function pairs(list, where) {
+  const boxes = Array.from(list, box);
   for (let i = 0; i < list.length; i++)
     for (let j = i + 1; j < list.length; j++)
-      if (meets(box(list[i]), box(list[j]))) hits.push(where + ": " + name(list[i]) + " '" + list[i].textContent.slice(0, 30) + "' x " + name(list[j]) + " '" + list[j].textContent.slice(0, 30) + "'");
+      if (meets(boxes[i], boxes[j])) hits.push(where + ": " + name(list[i]) + " '" + list[i].textContent.slice(0, 30) + "' x " + name(list[j]) + " '" + list[j].textContent.slice(0, 30) + "'");
 }
 const visible = (nodes) => Array.from(nodes).filter((e) => !e.closest("[hidden]"));
 pairs(visible(document.querySelectorAll("body > *:not(script)")), "page");
@@ -140,7 +145,7 @@ return hits;
 """
 
 
-@pytest.mark.parametrize("kind", ["simulate", "plan", "ensemble"])
+@pytest.mark.parametrize("kind", ["simulate", "winch", "plan", "ensemble"])
 @pytest.mark.parametrize("size", SIZES, ids=["1280x800", "390x844"])
 def test_report_draws_without_errors_or_overlaps(browser, reports, kind, size):
     load(browser, reports[kind], size)
@@ -152,12 +157,13 @@ def test_report_draws_without_errors_or_overlaps(browser, reports, kind, size):
     assert not_blank(png), shot
     from selenium.webdriver.common.by import By
 
-    for plot in ["plan-plot", "elevation-plot", "depth-plot", "tension-plot"]:
+    plots = ["plan-plot", "elevation-plot", "depth-plot", "tension-plot"] + (["scope-plot"] if kind == "winch" else [])
+    for plot in plots:
         assert not_blank(browser.find_element(By.ID, plot).screenshot_as_png, 0.02), plot
     assert browser.execute_script(OVERLAPS) == []
 
 
-@pytest.mark.parametrize("kind", ["simulate", "plan", "ensemble"])
+@pytest.mark.parametrize("kind", ["simulate", "winch", "plan", "ensemble"])
 def test_the_slider_moves_the_cable(browser, reports, kind):
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys

@@ -273,6 +273,9 @@ impl Report {
                 bands: Vec::new(),
             },
         ];
+        if records.iter().any(|x| x.scope.is_some()) {
+            r.panels.push(scope_panel(&t, &records.iter().map(|x| x.scope.unwrap_or(f64::NAN)).collect::<Vec<_>>()));
+        }
         let mut worst = Vec::new();
         if let Some((t, v)) = time_of_extreme(&t, &tail, false) {
             worst.push(Worst { label: format!("deepest tail, {v:.1} m"), t });
@@ -326,6 +329,9 @@ impl Report {
             vec![Line::new("at the tow point", "#1f77b4", &s.t, &s.tow_tension_n, 0)],
             bands,
         );
+        if !plan.scope.is_empty() {
+            r.panels.push(scope_panel(&plan.t, &plan.scope.iter().map(|s| s[0]).collect::<Vec<_>>()));
+        }
         r.worst = band_worst(s, bands);
         r.checks = check.checks.iter().map(CheckRow::of).collect();
         r
@@ -445,6 +451,10 @@ impl Report {
             vec![Line::new("at the tow point", "#1f77b4", &series.t, &series.tow_tension_n, 0)],
             bands,
         );
+        if o.series.iter().any(|s| s.scope_m.is_some()) {
+            let scope: Vec<f64> = o.series.iter().map(|s| s.scope_m.unwrap_or(f64::NAN)).collect();
+            r.panels.push(scope_panel(&series.t, &scope));
+        }
         r.worst = band_worst(&series, bands);
         r.checks = o.checks.iter().map(CheckRow::of).collect();
         r
@@ -496,6 +506,18 @@ impl Report {
         });
         let shown = shown.zip(frames.as_deref());
         Self::ensemble(title, outcomes, summary, &flight.setup.problem, shown)
+    }
+}
+
+/// The winch's panel: the tow cable's length out against time.
+fn scope_panel(t: &[f64], scope: &[f64]) -> Panel {
+    Panel {
+        id: "scope",
+        title: "The winch: tow cable out".into(),
+        y_label: "scope (m)".into(),
+        y_down: false,
+        lines: vec![Line::new("scope", "#8c564b", t, scope, 1)],
+        bands: Vec::new(),
     }
 }
 

@@ -366,6 +366,22 @@
     }
   }
 
+  // Panels beyond the page's own (the winch's scope): a section each, after the tension's.
+  let after = document.getElementById("tension-panel");
+  for (const p of data.panels) {
+    if (document.getElementById(p.id + "-plot")) continue;
+    const sec = document.createElement("section");
+    sec.className = "panel";
+    sec.id = p.id + "-panel";
+    for (const [tag, suffix, cls] of [["h2", "-title", ""], ["div", "-plot", "plot"], ["div", "-legend", "legend"]]) {
+      const e = document.createElement(tag);
+      e.id = p.id + suffix;
+      if (cls) e.className = cls;
+      sec.appendChild(e);
+    }
+    after.after(sec);
+    after = sec;
+  }
   header();
   tables();
   const slider = document.getElementById("slider");
