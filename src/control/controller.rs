@@ -14,7 +14,7 @@ use crate::disc::Grid;
 use crate::model::CableModel;
 use crate::motion::{KnotPath, TowMotion};
 use crate::plan::{goal_lines, Plan, PlanProblem, PlanStatus, Remainder};
-use crate::winch::WinchPath;
+use crate::winch::{OrderedDrum, WinchPath};
 
 /// The line-keeping loop's natural frequency, rad/s: the cross-track error decays over
 /// about a minute, slower than the compass and the GNSS fix settle, faster than the array.
@@ -132,6 +132,9 @@ pub struct Controller {
     order: (f64, f64),
     /// The last winch rate ordered, m/s.
     winch_order: f64,
+    /// The drum as ordered (it does as it is told), from the first tick, when the plan commands
+    /// the winch: the controller's own, whatever becomes of the filter.
+    drum: Option<OrderedDrum>,
     /// The speeds chosen for the first and the new line, m/s.
     line_speeds: [f64; 2],
     next_replan: f64,
@@ -157,6 +160,7 @@ impl Controller {
             estimator: None,
             order: (problem.start.speed, 0.0),
             winch_order: 0.0,
+            drum: None,
             line_speeds: [problem.start.speed, problem.goal.speed_m_s],
             next_replan: 0.0,
             replanning: true,
@@ -219,6 +223,11 @@ impl Controller {
 
     /// The orders at `t` (s of the maneuver) given the readings taken at `t`.
     pub fn tick(&mut self, t: f64, readings: &[Measurement]) -> Command {
+        if self.problem.winch.is_some() {
+            let scope = self.problem.model.sections[0].length;
+            let order = self.winch_order;
+            self.drum.get_or_insert_with(|| OrderedDrum::new(t, scope)).order(t, order);
+        }
         match &mut self.estimator {
             None => match Estimator::start(
                 &self.problem,
@@ -274,7 +283,7 @@ impl Controller {
     /// a tick to act) and the gap to its scope closed over [`WINCH_TAU_S`]; on the lines, the
     /// drum at rest.
     fn winch_wanted(&self, t: f64) -> f64 {
-        let (Some(path), Some(drum)) = (&self.winch_path, self.estimator.as_ref().and_then(|e| e.reel(t))) else {
+        let (Some(path), Some(drum)) = (&self.winch_path, self.drum.as_ref().map(|d| d.at(t))) else {
             return 0.0;
         };
         if self.phase(t) != Phase::Maneuver {
@@ -293,7 +302,7 @@ impl Controller {
         let dw = w.accel_m_s2 * dt;
         let wanted = if wanted.is_finite() { wanted } else { w0 };
         let mut rate = wanted.clamp(w0 - dw, w0 + dw).clamp(-w.rate_m_s, w.rate_m_s);
-        if let Some(drum) = self.estimator.as_ref().and_then(|e| e.reel(e.estimate().t)) {
+        if let Some(drum) = self.drum.as_ref().map(|d| d.at(d.last().0)) {
             // The scope at the next tick, the rate ramping from the last order to this one.
             let [lo, hi] = w.scope_m;
             rate = rate.clamp(2.0 * (lo - drum.scope) / dt - w0, 2.0 * (hi - drum.scope) / dt - w0);

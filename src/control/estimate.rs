@@ -134,8 +134,6 @@ pub struct Estimator {
     /// The drum as ordered (the truth's: it does as it is told), when the plan commands the
     /// winch.
     drum: Option<OrderedDrum>,
-    /// The winch rate ordered since the last advance, m/s.
-    winch_order: f64,
     /// The estimate at the previous tick: `(t, x, y, heading rad, speed)`, to interpolate a
     /// knot between ticks, and the towing heading then.
     before: (f64, f64, f64, f64, f64, f64),
@@ -255,7 +253,6 @@ impl Estimator {
             order: (speed, 0.0),
             coarse: Flown::new(cable, (t, h, speed), reel),
             drum,
-            winch_order: 0.0,
             check: None,
             fine,
             knots_ahead: Vec::new(),
@@ -318,19 +315,18 @@ impl Estimator {
     }
 
     /// Dead-reckons to `t` on the orders given since the last call (`speed` ordered, m/s,
-    /// and `turn_rate`, rad/s; the winch's rate, m/s, when it is commanded), and flies the
-    /// cable predictor along.
+    /// and `turn_rate`, rad/s; `winch`, the winch's rate ordered at the last tick, m/s, which
+    /// the drum reaches now), and flies the cable predictor along.
     pub fn advance(&mut self, t: f64, order: (f64, f64), winch: f64) -> Result<(), String> {
         let dt = t - self.est.t;
         if dt <= 0.0 {
             self.order = order;
-            self.winch_order = winch;
             return Ok(());
         }
+        // The drum reaches now the rate ordered at the last tick (the truth's actuator does).
         if let Some(d) = &mut self.drum {
-            d.order(t, self.winch_order);
+            d.order(t, winch);
         }
-        self.winch_order = winch;
         let e = &mut self.est;
         let (v0, r0) = (e.speed_m_s, e.turn_rate_rad_s);
         let (v1, r1) = (e.speed_ratio * self.order.0, self.order.1);
