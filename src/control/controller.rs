@@ -133,7 +133,8 @@ pub struct Controller {
     /// The last winch rate ordered, m/s.
     winch_order: f64,
     /// The drum as ordered (it does as it is told), from the first tick, when the plan commands
-    /// the winch: the controller's own, whatever becomes of the filter.
+    /// the winch: its scope flown whatever becomes of the filter, and the one the filter's
+    /// predictors fly.
     drum: Option<OrderedDrum>,
     /// The speeds chosen for the first and the new line, m/s.
     line_speeds: [f64; 2],
@@ -235,6 +236,7 @@ impl Controller {
                 self.reference.clone().map(|r| (r.0, r.1)),
                 t,
                 readings,
+                self.drum.as_ref(),
             ) {
                 Ok(mut e) => {
                     e.set_knots(&run_in_knots(&self.plan, &self.problem, t));
@@ -248,15 +250,15 @@ impl Controller {
                 Err(why) => self.filter_failure = Some(why),
             },
             Some(e) if self.filter_failure.is_none() => {
-                if let Err(why) = e.advance(t, self.order, self.winch_order) {
+                if let Err(why) = e.advance(t, self.order, self.drum.as_ref()) {
                     self.filter_failure = Some(why);
                 }
-                e.correct(readings);
+                e.correct(readings, self.drum.as_ref());
                 if let Some(why) = e.failure() {
                     self.filter_failure = Some(why.to_string());
                 }
                 if t >= self.next_fit {
-                    e.fit_drag();
+                    e.fit_drag(self.drum.as_ref());
                     self.next_fit += FIT_INTERVAL_S;
                     self.choose_line_speeds();
                 }
@@ -456,7 +458,7 @@ impl Controller {
             drag_scale: e.drag_scale,
             current_error_m_s: e.current_error_m_s,
         };
-        let remainder = match Remainder::new(&problem, &self.plan, est.measured()) {
+        let remainder = match Remainder::new(&problem, &self.plan, est.measured(self.drum.as_ref())) {
             Ok(mut r) => {
                 // The array's line stays where it was sent; the vessel's moves with the
                 // feather the estimated current gives it there.

@@ -131,9 +131,6 @@ pub struct Estimator {
     knots_ahead: Vec<(f64, f64, f64)>,
     /// The vessel's estimate at the coarse predictor's last knot.
     at_knot: VesselState,
-    /// The drum as ordered (the truth's: it does as it is told), when the plan commands the
-    /// winch.
-    drum: Option<OrderedDrum>,
     /// The estimate at the previous tick: `(t, x, y, heading rad, speed)`, to interpolate a
     /// knot between ticks, and the towing heading then.
     before: (f64, f64, f64, f64, f64, f64),
@@ -187,6 +184,7 @@ impl Estimator {
         reference: Option<(CableModel, usize)>,
         t: f64,
         first: &[Measurement],
+        drum: Option<&OrderedDrum>,
     ) -> Result<Self, String> {
         // The first look may span a while of the steady tow: its readings by instant.
         let mut batches: Vec<Batch<'_>> = Vec::new();
@@ -238,9 +236,7 @@ impl Estimator {
         let model = with_estimate(&problem.model, 1.0, est.current_error_m_s);
         let first_problem = PlanProblem { model, restart: None, scenarios: Vec::new(), ..problem.clone() };
         let cable = CablePredictor::steady(&first_problem, h, speed).map_err(|e| format!("{e}"))?;
-        // The drum at rest at the start's scope, then as ordered.
-        let drum = problem.winch.as_ref().map(|_| OrderedDrum::new(t, problem.model.sections[0].length));
-        let reel = drum.as_ref().map(|d| d.at(t));
+        let reel = drum.map(|d| d.at(t));
         let fine = Flown::new(cable.clone(), (t, h, speed), reel);
         let mut me = Self {
             reference,
@@ -252,7 +248,6 @@ impl Estimator {
             current_readings: pairs,
             order: (speed, 0.0),
             coarse: Flown::new(cable, (t, h, speed), reel),
-            drum,
             check: None,
             fine,
             knots_ahead: Vec::new(),
@@ -273,7 +268,7 @@ impl Estimator {
             for b in &batches {
                 me.take_misfit(b);
             }
-            me.fit_drag();
+            me.fit_drag(drum);
         }
         Ok(me)
     }
@@ -290,19 +285,14 @@ impl Estimator {
     }
 
     /// What a re-plan starts from: the estimate at the last knot the coarse predictor
-    /// reached (the re-plan takes over at the next).
-    pub fn measured(&self) -> Measured {
+    /// reached (the re-plan takes over at the next), the drum there.
+    pub fn measured(&self, drum: Option<&OrderedDrum>) -> Measured {
         Measured {
             elapsed_s: self.coarse.track.last().map_or(self.est.t, |k| k.0),
             vessel: self.at_knot,
             cable: self.coarse.cable.state().to_vec(),
-            winch: self.reel(self.coarse.last_t()),
+            winch: drum.map(|d| d.at(self.coarse.last_t())),
         }
-    }
-
-    /// The drum at `t`, when the plan commands the winch.
-    pub fn reel(&self, t: f64) -> Option<crate::disc::Reel> {
-        self.drum.as_ref().map(|d| d.at(t))
     }
 
     /// The knots the coarse predictor steps to from now on, `(t, heading deg, speed)` (a
@@ -315,17 +305,13 @@ impl Estimator {
     }
 
     /// Dead-reckons to `t` on the orders given since the last call (`speed` ordered, m/s,
-    /// and `turn_rate`, rad/s; `winch`, the winch's rate ordered at the last tick, m/s, which
-    /// the drum reaches now), and flies the cable predictor along.
-    pub fn advance(&mut self, t: f64, order: (f64, f64), winch: f64) -> Result<(), String> {
+    /// and `turn_rate`, rad/s), and flies the cable predictor along, on the `drum` as ordered
+    /// (the controller's) when the plan commands the winch.
+    pub fn advance(&mut self, t: f64, order: (f64, f64), drum: Option<&OrderedDrum>) -> Result<(), String> {
         let dt = t - self.est.t;
         if dt <= 0.0 {
             self.order = order;
             return Ok(());
-        }
-        // The drum reaches now the rate ordered at the last tick (the truth's actuator does).
-        if let Some(d) = &mut self.drum {
-            d.order(t, winch);
         }
         let e = &mut self.est;
         let (v0, r0) = (e.speed_m_s, e.turn_rate_rad_s);
@@ -343,7 +329,7 @@ impl Estimator {
         self.order = order;
         if t - self.fine.last_t() >= PREDICT_STEP_S - 1e-9 {
             let h = crate::angle::heading_deg(self.towing_heading.to_degrees());
-            let reel = self.reel(t);
+            let reel = drum.map(|d| d.at(t));
             self.fine
                 .step_to(t, h, self.est.speed_m_s, reel)
                 .map_err(|e| format!("the cable's prediction at {t:.1} s: {e}"))?;
@@ -359,7 +345,7 @@ impl Estimator {
 
     /// Steps the coarse predictor to every knot the estimate has passed, the vessel's state
     /// there between the last two ticks' estimates.
-    fn pass_knots(&mut self) -> Result<(), String> {
+    fn pass_knots(&mut self, drum: Option<&OrderedDrum>) -> Result<(), String> {
         let (t0, x0, y0, _, v0, _) = self.before;
         let e = self.est;
         while let Some(&(tk, heading_deg, speed)) = self.knots_ahead.first() {
@@ -370,7 +356,7 @@ impl Estimator {
             let w = if e.t > t0 { ((tk - t0) / (e.t - t0)).clamp(0.0, 1.0) } else { 1.0 };
             let lerp = |a: f64, b: f64| a + w * (b - a);
             let v = if speed.is_nan() { lerp(v0, e.speed_m_s) } else { speed };
-            let reel = self.reel(tk);
+            let reel = drum.map(|d| d.at(tk));
             self.coarse
                 .step_to(tk, heading_deg, v, reel)
                 .map_err(|err| format!("the cable's prediction at {tk:.1} s: {err}"))?;
@@ -391,8 +377,9 @@ impl Estimator {
         Ok(())
     }
 
-    /// Takes in the readings of the estimate's time.
-    pub fn correct(&mut self, ms: &[Measurement]) {
+    /// Takes in the readings of the estimate's time (the coarse predictor flies to the knots
+    /// passed on `drum`).
+    pub fn correct(&mut self, ms: &[Measurement], drum: Option<&OrderedDrum>) {
         let b = Batch::of(ms);
         let e = &mut self.est;
         if let Some(h) = b.heading {
@@ -420,7 +407,7 @@ impl Estimator {
             }
         }
         self.take_misfit(&b);
-        if let Err(why) = self.pass_knots() {
+        if let Err(why) = self.pass_knots(drum) {
             self.failure = Some(why);
         }
     }
@@ -453,7 +440,7 @@ impl Estimator {
     /// Fits the drag's scale to the misfit gathered since the last fit (one Gauss-Newton
     /// step, the sensitivity that of the steady tow at the estimated heading and speed),
     /// then flies the cable predictor again from its start if the drag or the current moved.
-    pub fn fit_drag(&mut self) {
+    pub fn fit_drag(&mut self, drum: Option<&OrderedDrum>) {
         let m = std::mem::take(&mut self.misfit);
         let sensors = &self.control.sensors;
         let (mut num, mut den) = (0.0, 0.0);
@@ -463,7 +450,7 @@ impl Estimator {
             let v = self.est.speed_m_s.max(0.1);
             // The steady tows are on the drum's scope now, and the sensors (on the sections
             // behind the first) as far along it as the scope has moved.
-            let reel = self.reel(self.est.t);
+            let reel = drum.map(|d| d.at(self.est.t));
             let shift = reel.map_or(0.0, |r| r.scope - self.base.sections[0].length);
             let arcs: Vec<f64> =
                 sensors.depth.as_ref().map_or(Vec::new(), |s| s.positions_m.iter().map(|a| a + shift).collect());

@@ -395,11 +395,11 @@ pub(crate) fn verify_motion(
         SimSettings { time_step: dt, duration, output_interval: duration.max(dt), rho_infinity, ..Default::default() };
     let mut watch = BandWatch::new(problem, lines);
     let mut shapes = sim::Frames::new(duration, frames);
-    let run = if frames > 0 {
-        sim::simulate(model, motion, &settings, segments, &mut [&mut watch, &mut shapes])
-    } else {
-        sim::simulate(model, motion, &settings, segments, &mut [&mut watch])
-    };
+    let mut observers: Vec<&mut dyn sim::Observer> = vec![&mut watch];
+    if frames > 0 {
+        observers.push(&mut shapes);
+    }
+    let run = sim::simulate(model, motion, &settings, segments, &mut observers);
     let (depth_violation, tension_violation) = watch.violations(problem);
     let end = motion.state(duration);
     let line = Line::of(problem, lines.vessel_offset_m);

@@ -34,8 +34,6 @@ impl Frames {
                 (k - 1) % 2 == 0
             });
             self.interval *= 2.0;
-            let t = self.kept.last().map_or(0.0, |s| s.t);
-            self.next = t + self.interval;
         }
     }
 
