@@ -241,6 +241,7 @@ pub mod shard;
 pub mod sim;
 pub mod study;
 pub mod survey;
+pub mod track_smoothing;
 pub mod uncertainty;
 pub mod winch;
 

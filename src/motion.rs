@@ -211,56 +211,6 @@ impl SeriesPath {
     }
 }
 
-/// Noisy fixes `(t, x, y)` smoothed: each replaced by the value and slope at its time of a
-/// cubic fitted by least squares to the fixes within `window_s / 2` of it, weighted by the
-/// tricube kernel `(1 - |dt / (window_s / 2)|^3)^3` (a local regression, LOESS of degree 3: a
-/// steady turn's path has no cubic bias, so the window can be long enough to average the
-/// noise). Returns `(t, x, y, vx, vy)` at every fix.
-pub fn smooth_fixes(fixes: &[(f64, f64, f64)], window_s: f64) -> Vec<(f64, f64, f64, f64, f64)> {
-    let half = 0.5 * window_s;
-    let n = fixes.len();
-    let mut out = Vec::with_capacity(n);
-    let (mut lo, mut hi) = (0, 0);
-    for i in 0..n {
-        let ti = fixes[i].0;
-        while fixes[lo].0 < ti - half {
-            lo += 1;
-        }
-        while hi < n && fixes[hi].0 <= ti + half {
-            hi += 1;
-        }
-        let mut m = nalgebra::Matrix4::<f64>::zeros();
-        let (mut bx, mut by) = (nalgebra::Vector4::<f64>::zeros(), nalgebra::Vector4::<f64>::zeros());
-        for f in &fixes[lo..hi] {
-            // Scaled by the half-width, so the normal equations stay well conditioned.
-            let d = (f.0 - ti) / half;
-            let u = d.abs().min(1.0);
-            let w = (1.0 - u * u * u).powi(3);
-            let phi = nalgebra::Vector4::new(1.0, d, d * d, d * d * d);
-            m += w * phi * phi.transpose();
-            bx += w * f.1 * phi;
-            by += w * f.2 * phi;
-        }
-        let solved = m.lu();
-        match (solved.solve(&bx), solved.solve(&by)) {
-            (Some(cx), Some(cy)) if hi - lo >= 5 => out.push((ti, cx[0], cy[0], cx[1] / half, cy[1] / half)),
-            // Too few fixes in the window for a cubic: the fix as it is, the slope to the next.
-            _ => {
-                let j = (i + 1).min(n - 1).max(1);
-                let dt = fixes[j].0 - fixes[j - 1].0;
-                out.push((
-                    ti,
-                    fixes[i].1,
-                    fixes[i].2,
-                    (fixes[j].1 - fixes[j - 1].1) / dt,
-                    (fixes[j].2 - fixes[j - 1].2) / dt,
-                ));
-            }
-        }
-    }
-    out
-}
-
 impl TowMotion for SeriesPath {
     fn breakpoints(&self) -> Vec<f64> {
         // A cubic Hermite's acceleration jumps at its samples.

@@ -1,6 +1,7 @@
 //! Navigation logs as the tow point's motion: the shipped logs (line-turn.json's planned track
-//! at 1 Hz with 2 m of GNSS noise per axis, as GPX and as NMEA) replayed against the plan's own
-//! check, and bad logs refused with the line named.
+//! after a straight run-in on its line, at 1 Hz with GNSS noise of 2 m per axis in position and
+//! 0.05 m/s in velocity, as GPX and as NMEA) replayed against the plan's own check, and bad
+//! logs refused with the line named.
 
 mod common;
 
@@ -13,6 +14,9 @@ use towcable::Scene;
 fn problems() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("problems")
 }
+
+/// The shipped logs' straight approach before the plan's start, s (two output intervals).
+const RUN_IN_S: f64 = 129.99;
 
 /// The shapes of a scene's run, by output time.
 fn shapes(scene: &Scene) -> BTreeMap<u64, Shape> {
@@ -27,7 +31,7 @@ fn check(log_scene: &Scene) -> Scene {
     let mut s = log_scene.clone();
     s.tow_point.log = None;
     s.tow_point.knots =
-        Some(Scene::from_file(problems().join("line-turn-log-knots.json")).unwrap().tow_point.knots.unwrap());
+        Some(Scene::from_file(problems().join("line-turn-log-check.json")).unwrap().tow_point.knots.unwrap());
     s
 }
 
@@ -38,26 +42,19 @@ fn the_shipped_logs_replay_the_plans_check() {
         assert!(scene.build().unwrap().warnings.is_empty());
         let (flown, truth) = (shapes(&scene), shapes(&check(&scene)));
         assert_eq!(flown.len(), truth.len());
-        let (mut depth_after_start, mut tension) = (0.0f64, 0.0f64);
+        let (mut depth, mut tension) = (0.0f64, 0.0f64);
         for ((t, a), b) in truth.iter().zip(flown.values()) {
-            let t = *t as f64 / 1000.0;
-            let array: Vec<usize> = (0..a.s.len()).filter(|&j| a.s[j] >= 1000.0 - 1e-6).collect();
-            let depth = array.iter().map(|&j| (a.r[j][2] - b.r[j][2]).abs()).fold(0.0, f64::max);
-            if t >= 500.0 {
-                depth_after_start = depth_after_start.max(depth);
+            // The target: from the plan's first 60 s on, at every output time.
+            if (*t as f64 / 1000.0) < RUN_IN_S + 60.0 {
+                continue;
             }
-            if t >= 60.0 {
-                tension = tension.max((a.tension[0] - b.tension[0]).abs() / a.tension[0]);
-            }
+            let array = (0..a.s.len()).filter(|&j| a.s[j] >= 1000.0 - 1e-6);
+            depth = array.map(|j| (a.r[j][2] - b.r[j][2]).abs()).fold(depth, f64::max);
+            tension = tension.max((a.tension[0] - b.tension[0]).abs() / a.tension[0]);
         }
-        eprintln!(
-            "{log}: array depths within {depth_after_start:.2} m from 500 s, tow tension within {:.2} % from 60 s",
-            100.0 * tension
-        );
-        // The start's steady tow is at the log's first smoothed velocity: its error takes the
-        // cable some 450 s to forget (docs/scenes.md); after it the array follows within 1 m.
-        assert!(depth_after_start < 1.0, "{log}: {depth_after_start} m");
-        assert!(tension < 0.05, "{log}: {tension}");
+        eprintln!("{log}: the array's depths within {depth:.2} m, the tow tension within {:.2} %", 100.0 * tension);
+        assert!(depth < 1.0, "{log}: {depth} m");
+        assert!(tension < 0.02, "{log}: {tension}");
     }
 }
 
@@ -73,14 +70,16 @@ fn a_bad_log_is_refused_with_its_line_and_a_bad_sentence_skipped_with_a_warning(
     };
     // A sentence's checksum broken: skipped, said with its line.
     let mut broken: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
-    broken[7] = broken[7].replacen("5730", "5731", 1);
+    // Four sentences a second (RMC, GGA, VTG, HDT): line 6 is the second second's GGA.
+    assert!(lines[5].starts_with("$GPGGA"), "{}", lines[5]);
+    broken[5] = broken[5].replacen("5729", "5728", 1);
     std::fs::write(dir.join("checksum.nmea"), broken.join("\n")).unwrap();
     let w = scene_with("checksum.nmea").build().unwrap().warnings;
-    assert!(w.iter().any(|w| w.contains("line 8") && w.contains("checksum")), "{w:?}");
+    assert!(w.iter().any(|w| w.contains("line 6") && w.contains("checksum")), "{w:?}");
     // Two fixes swapped: refused, naming the line.
     let mut swapped: Vec<&str> = lines.clone();
-    swapped.swap(3, 6);
-    swapped.swap(4, 7);
+    swapped.swap(4, 8);
+    swapped.swap(5, 9);
     std::fs::write(dir.join("swapped.nmea"), swapped.join("\n")).unwrap();
     let e = scene_with("swapped.nmea").build().unwrap_err();
     assert_eq!(e.path(), "tow_point.log.file");
@@ -99,7 +98,8 @@ fn a_bad_log_is_refused_with_its_line_and_a_bad_sentence_skipped_with_a_warning(
 }
 
 /// A log's replay writes the array's track in latitude and longitude: the tow point starts at
-/// the log's first fix, the array trails it by about a cable's length.
+/// the log's first fix (on the line, before the plan's start at the origin), the array trails
+/// it by about a cable's length.
 #[test]
 fn a_replay_writes_the_arrays_track_on_the_chart() {
     let dir = common::Scratch::new("navlog-track");
@@ -116,11 +116,13 @@ fn a_replay_writes_the_arrays_track_on_the_chart() {
     let origin = towcable::plan::export::Origin::at(57.5, 1.25);
     let (tx, ty) = origin.to_xy(first[1], first[2]);
     let (_, ay) = origin.to_xy(first[3], first[4]);
-    assert!(tx.hypot(ty) < 10.0, "the tow point starts {} m from the origin", tx.hypot(ty));
+    let knots = Scene::from_file(problems().join("line-turn-log-check.json")).unwrap().tow_point.knots.unwrap();
+    let start = (tx - knots[0].x_m).hypot(ty - knots[0].y_m);
+    assert!(start < 10.0, "the tow point starts {start} m from the log's first fix");
     let behind = ty - ay;
     assert!(behind > 900.0 && behind < 1300.0, "the array {behind} m behind");
     let gj: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("array_track.geojson")).unwrap()).unwrap();
     assert_eq!(gj["features"].as_array().unwrap().len(), 3);
-    assert_eq!(csv.lines().count() - 1, 21, "a row per output time");
+    assert_eq!(csv.lines().count() - 1, 23, "a row per output time");
 }

@@ -6,9 +6,18 @@ use std::sync::Arc;
 use super::checks::{finite, invalid, non_negative, positive};
 use super::{KnotSpec, LegSpec, SampleSpec, Scene, SceneError, StartSpec, TurnDirection};
 use crate::motion::{KnotPath, Leg, LegPath, SeriesPath, TowMotion, VesselState};
+use crate::track_smoothing::{FixNoise, Observed};
 
-/// A navigation log's smoothing window by default, s.
+/// A navigation log's smoothing window by default, s: of positions alone.
 pub const DEFAULT_SMOOTHING_S: f64 = 60.0;
+/// The same for a log with speeds over ground, s.
+pub const DEFAULT_SMOOTHING_WITH_SPEEDS_S: f64 = 30.0;
+/// The window over which a log's positions set the track's level, s.
+pub const DEFAULT_POSITION_SMOOTHING_S: f64 = 200.0;
+/// A logged fix's default position error per axis, m.
+pub const DEFAULT_POSITION_SIGMA_M: f64 = 2.0;
+/// A logged speed over ground's default error, m/s.
+pub const DEFAULT_SPEED_SIGMA_M_S: f64 = 0.05;
 
 impl Scene {
     /// The planned track the scene flies (`tow_point.knots`, what `plan` writes in its
@@ -132,11 +141,20 @@ impl Scene {
     }
 
     /// A navigation log: its fixes about its origin, the antenna's offset taken off along the
-    /// heading (the log's, else the smoothed course), smoothed ([`crate::motion::smooth_fixes`])
+    /// heading (the log's, else the smoothed course), smoothed ([`crate::track_smoothing::smooth`])
     /// and flown as a cubic Hermite through the smoothed positions and velocities.
     fn log_path(&self, log: &super::navlog::LogSpec) -> Result<(Arc<dyn TowMotion>, Vec<String>), SceneError> {
-        let window = log.smoothing_s.unwrap_or(DEFAULT_SMOOTHING_S);
-        positive("tow_point.log.smoothing_s", window)?;
+        if let Some(w) = log.smoothing_s {
+            positive("tow_point.log.smoothing_s", w)?;
+        }
+        let position_window = log.position_smoothing_s.unwrap_or(DEFAULT_POSITION_SMOOTHING_S);
+        positive("tow_point.log.position_smoothing_s", position_window)?;
+        let noise = FixNoise {
+            position_m: log.position_sigma_m.unwrap_or(DEFAULT_POSITION_SIGMA_M),
+            speed_m_s: log.speed_sigma_m_s.unwrap_or(DEFAULT_SPEED_SIGMA_M_S),
+        };
+        positive("tow_point.log.position_sigma_m", noise.position_m)?;
+        positive("tow_point.log.speed_sigma_m_s", noise.speed_m_s)?;
         let o = &log.origin;
         if !(o.lat_deg.is_finite() && o.lat_deg.abs() < 89.0 && o.lon_deg.is_finite() && o.lon_deg.abs() <= 180.0) {
             return Err(invalid(
@@ -150,6 +168,11 @@ impl Scene {
         }
         let read = super::navlog::read_log(std::path::Path::new(&log.file), log.format)?;
         let fixes = &read.fixes;
+        let window = log.smoothing_s.unwrap_or(if fixes.iter().any(|f| f.speed_m_s.is_some()) {
+            DEFAULT_SMOOTHING_WITH_SPEEDS_S
+        } else {
+            DEFAULT_SMOOTHING_S
+        });
         if let Some(k) = fixes.windows(2).position(|w| w[1].t - w[0].t > window) {
             return Err(invalid(
                 "tow_point.log.file",
@@ -173,27 +196,61 @@ impl Scene {
             ));
         }
         let origin = crate::plan::export::Origin::at(o.lat_deg, o.lon_deg);
-        let antenna: Vec<(f64, f64, f64)> = fixes
+        let antenna: Vec<Observed> = fixes
             .iter()
             .map(|f| {
                 let (x, y) = origin.to_xy(f.lat, f.lon);
-                (f.t, x, y)
+                Observed { t: f.t, x, y, speed: f.speed_m_s, course: f.course_deg.map(f64::to_radians) }
             })
             .collect();
-        let course = crate::motion::smooth_fixes(&antenna, window);
-        let tow: Vec<(f64, f64, f64)> = antenna
-            .iter()
-            .zip(&course)
-            .zip(fixes)
-            .map(|((a, c), f)| {
-                let h = f.heading.map_or(c.3.atan2(c.4), f64::to_radians);
-                let (d, n) = ((h.sin(), h.cos()), (h.cos(), -h.sin()));
-                (a.0, a.1 - offset[0] * d.0 - offset[1] * n.0, a.2 - offset[0] * d.1 - offset[1] * n.1)
-            })
-            .collect();
-        let smooth = crate::motion::smooth_fixes(&tow, window);
-        let samples: Vec<(f64, f64, f64)> = smooth.iter().map(|s| (s.0, s.1, s.2)).collect();
-        let velocities: Vec<(f64, f64)> = smooth.iter().map(|s| (s.3, s.4)).collect();
+        let smooth = crate::track_smoothing::smooth(&antenna, window, noise);
+        let (mut smooth, tow): (Vec<_>, Vec<_>) = if offset == [0.0, 0.0] {
+            smooth.into_iter().zip(antenna.iter().copied()).unzip()
+        } else {
+            // Each fix and its velocity moved from the antenna to the tow point along the
+            // heading (the log's, else the smoothed course), turning at the smoothed course's
+            // rate, and smoothed again.
+            let tow: Vec<Observed> = antenna
+                .iter()
+                .zip(&smooth)
+                .zip(fixes)
+                .map(|((a, c), f)| {
+                    let speed2 = c.v[0] * c.v[0] + c.v[1] * c.v[1];
+                    let h = f.heading.map_or(c.v[0].atan2(c.v[1]), f64::to_radians);
+                    let r = if speed2 > 1e-12 { (c.v[1] * c.a[0] - c.v[0] * c.a[1]) / speed2 } else { 0.0 };
+                    let (d, n) = ([h.sin(), h.cos()], [h.cos(), -h.sin()]);
+                    // The tow point's velocity is the antenna's less the offset's turning.
+                    let dv =
+                        [-offset[0] * r * n[0] + offset[1] * r * d[0], -offset[0] * r * n[1] + offset[1] * r * d[1]];
+                    let (speed, course) = match (a.speed, a.course) {
+                        (Some(s), Some(cog)) => {
+                            let v = [s * cog.sin() + dv[0], s * cog.cos() + dv[1]];
+                            (Some(v[0].hypot(v[1])), Some(v[0].atan2(v[1])))
+                        }
+                        (Some(s), None) if speed2 > 1e-12 => {
+                            let u = [c.v[0] / speed2.sqrt(), c.v[1] / speed2.sqrt()];
+                            (Some(s + u[0] * dv[0] + u[1] * dv[1]), None)
+                        }
+                        _ => (None, None),
+                    };
+                    Observed {
+                        t: a.t,
+                        x: a.x - offset[0] * d[0] - offset[1] * n[0],
+                        y: a.y - offset[0] * d[1] - offset[1] * n[1],
+                        speed,
+                        course,
+                    }
+                })
+                .collect();
+            crate::track_smoothing::smooth(&tow, window, noise).into_iter().zip(tow).collect()
+        };
+        let straight = crate::track_smoothing::opening_straight(&tow, noise);
+        if let Some(line) = &straight {
+            crate::track_smoothing::hold_straight(&mut smooth, line, window);
+        }
+        crate::track_smoothing::integrate(&mut smooth, position_window, noise);
+        let samples: Vec<(f64, f64, f64)> = smooth.iter().map(|s| (s.t, s.p[0], s.p[1])).collect();
+        let velocities: Vec<(f64, f64)> = smooth.iter().map(|s| (s.v[0], s.v[1])).collect();
         Ok((Arc::new(SeriesPath::with_velocities(&samples, &velocities)), read.warnings))
     }
 

@@ -1,11 +1,14 @@
 //! A navigation log as the tow point's motion (`tow_point.log`): GPX tracks, NMEA 0183 sentences
 //! or CSV read into timed fixes, each bad line named by its number, then taken to the scene's
-//! frame about the log's origin and smoothed (see [`crate::motion::smooth_fixes`]).
+//! frame about the log's origin and smoothed (see [`crate::track_smoothing::smooth`]).
 //!
 //! NMEA: GGA or RMC give position and time, RMC the date (without one, times of day, a day
-//! added where they wrap past midnight), HDT the heading; a sentence whose checksum fails is
-//! skipped with a warning, as is a fix marked invalid. CSV: a header naming `lat_deg`,
-//! `lon_deg` and `t_s` (s) or `time_utc` (RFC 3339). A log whose times go back or repeat, that
+//! added where they wrap past midnight), RMC or VTG the speed and course over ground, HDT the
+//! heading; a sentence whose checksum fails is skipped with a warning, as is a fix marked
+//! invalid. GPX: track points with their times, and their speed and course where given (GPX
+//! 1.0's elements, or the same names in a point's extensions). CSV: a header naming `lat_deg`,
+//! `lon_deg` and `t_s` (s) or `time_utc` (RFC 3339), and optionally `speed_m_s` and
+//! `course_deg`. A log whose times go back or repeat, that
 //! jumps (faster than 25 m/s between fixes) or that has a gap longer than the smoothing window
 //! is refused with the line (or point) named.
 
@@ -31,10 +34,23 @@ pub struct LogSpec {
     /// The antenna's place from the tow point, `[forward, starboard]` m (default `[0, 0]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub antenna_offset_m: Option<[f64; 2]>,
-    /// The smoothing window, s (default 60): each fix is replaced by a weighted local quadratic
-    /// fit over this long a window of fixes about it.
+    /// The smoothing window, s (default 30 where the log has speeds over ground, 60 where it
+    /// has positions alone): each fix's velocity is a weighted local cubic's, fitted over this
+    /// long a window of fixes about it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub smoothing_s: Option<f64>,
+    /// The window over which the positions set the track's level, s (default 200): the track
+    /// is the smoothed velocities' integral, moved to the positions smoothed over this window.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_smoothing_s: Option<f64>,
+    /// A fix's position error, standard deviation per axis, m (default 2): weighs the
+    /// positions against the logged speeds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_sigma_m: Option<f64>,
+    /// A logged speed over ground's error, standard deviation, m/s (default 0.05; with a
+    /// course, each velocity component's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_sigma_m_s: Option<f64>,
 }
 
 /// A log's format.
@@ -49,9 +65,9 @@ pub enum LogFormat {
     Csv,
 }
 
-/// One fix: s from the log's first, latitude and longitude, and the heading where the log has
-/// one (degrees).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// One fix: s from the log's first, latitude and longitude, and the heading, speed and course
+/// over ground where the log has them.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Fix {
     /// s from the first fix.
     pub t: f64,
@@ -61,7 +77,14 @@ pub struct Fix {
     pub lon: f64,
     /// Heading, degrees true, where logged.
     pub heading: Option<f64>,
+    /// Speed over ground, m/s, where logged.
+    pub speed_m_s: Option<f64>,
+    /// Course over ground, degrees true, where logged.
+    pub course_deg: Option<f64>,
 }
+
+/// One knot in m/s.
+const KNOT_M_S: f64 = 1852.0 / 3600.0;
 
 /// The fixes of a log and what was skipped, in the words a warning needs.
 #[derive(Clone, Debug, Default)]
@@ -142,24 +165,88 @@ pub(crate) fn check_sequence(fixes: &[Fix], lines: &[usize], name: &str, what: &
     Ok(())
 }
 
+/// GPX 1.0 or 1.1 track points: `lat` and `lon`, `<time>`, and the speed (m/s) and course
+/// (degrees true) over ground where present: GPX 1.0's `<speed>` and `<course>`, or the same
+/// names inside a point's `<extensions>` (Garmin's TrackPointExtension v2 in GPX 1.1).
 fn gpx_fixes(text: &str, name: &str) -> Result<Fixes, SceneError> {
-    let g = gpx::read(text.as_bytes())
-        .map_err(|e| invalid("tow_point.log.file", format!("{name}: not a GPX file: {e}")))?;
+    use xml::reader::{EventReader, XmlEvent};
+    let not_gpx = |e: String| invalid("tow_point.log.file", format!("{name}: not a GPX file: {e}"));
     let mut fixes = Vec::new();
     let mut points = Vec::new();
-    let mut k = 0;
-    for track in &g.tracks {
-        for seg in &track.segments {
-            for p in &seg.points {
-                k += 1;
-                let time = p
-                    .time
-                    .ok_or_else(|| invalid("tow_point.log.file", format!("{name}: track point {k} has no time")))?;
-                let t: time::OffsetDateTime = time.into();
-                let c = p.point();
-                fixes.push(Fix { t: t.unix_timestamp_nanos() as f64 * 1e-9, lat: c.y(), lon: c.x(), heading: None });
-                points.push(k);
+    let (mut root, mut k) = (false, 0);
+    // The point being read, and whether it has had its time.
+    let mut point: Option<(Fix, bool)> = None;
+    let mut field: Option<String> = None;
+    for event in EventReader::new(text.as_bytes()) {
+        match event.map_err(|e| not_gpx(e.to_string()))? {
+            XmlEvent::StartElement { name: tag, attributes, .. } => {
+                let tag = tag.local_name;
+                if !root {
+                    if tag != "gpx" {
+                        return Err(not_gpx(format!("its root element is `{tag}`, not `gpx`")));
+                    }
+                    root = true;
+                }
+                if tag == "trkpt" {
+                    k += 1;
+                    let attr = |a: &str| {
+                        attributes
+                            .iter()
+                            .find(|x| x.name.local_name == a)
+                            .and_then(|x| x.value.trim().parse::<f64>().ok())
+                            .filter(|v| v.is_finite())
+                    };
+                    let (Some(lat), Some(lon)) = (attr("lat"), attr("lon")) else {
+                        return Err(invalid(
+                            "tow_point.log.file",
+                            format!("{name}: track point {k}: its `lat` or `lon` does not read"),
+                        ));
+                    };
+                    if lat.abs() > 90.0 || lon.abs() > 180.0 {
+                        return Err(invalid(
+                            "tow_point.log.file",
+                            format!("{name}: track point {k}: ({lat}, {lon}) is not a latitude and longitude"),
+                        ));
+                    }
+                    point = Some((Fix { lat, lon, ..Fix::default() }, false));
+                }
+                field = point.is_some().then_some(tag);
             }
+            XmlEvent::Characters(v) => {
+                let (Some(p), Some(f)) = (point.as_mut(), field.as_deref()) else { continue };
+                let number = || {
+                    v.trim().parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
+                        invalid("tow_point.log.file", format!("{name}: track point {k}: its `{f}` `{v}` does not read"))
+                    })
+                };
+                match f {
+                    "time" => {
+                        let at = time::OffsetDateTime::parse(v.trim(), &time::format_description::well_known::Rfc3339)
+                            .map_err(|_| {
+                                invalid(
+                                    "tow_point.log.file",
+                                    format!("{name}: track point {k}: `{v}` is not an RFC 3339 time"),
+                                )
+                            })?;
+                        (p.0.t, p.1) = (at.unix_timestamp_nanos() as f64 * 1e-9, true);
+                    }
+                    "speed" => p.0.speed_m_s = Some(number()?).filter(|s| *s >= 0.0),
+                    "course" => p.0.course_deg = Some(number()?),
+                    _ => {}
+                }
+            }
+            XmlEvent::EndElement { name: tag } => {
+                field = None;
+                if tag.local_name == "trkpt" {
+                    let Some((fix, timed)) = point.take() else { continue };
+                    if !timed {
+                        return Err(invalid("tow_point.log.file", format!("{name}: track point {k} has no time")));
+                    }
+                    fixes.push(fix);
+                    points.push(k);
+                }
+            }
+            _ => {}
         }
     }
     check_sequence(&fixes, &points, name, "track point")?;
@@ -210,6 +297,7 @@ fn nmea_fixes(text: &str, name: &str) -> Result<Fixes, SceneError> {
     let (mut day, mut last_tod): (Option<f64>, Option<f64>) = (None, None);
     let mut rollover = 0.0;
     let mut heading: Option<f64> = None;
+    let mut pending: (Option<f64>, Option<f64>) = (None, None);
     for (i, raw) in text.lines().enumerate() {
         let line = i + 1;
         let s = raw.trim();
@@ -236,17 +324,35 @@ fn nmea_fixes(text: &str, name: &str) -> Result<Fixes, SceneError> {
         }
         let f: Vec<&str> = body.split(',').collect();
         let kind = f[0].get(2..).unwrap_or("");
-        let position = match kind {
+        // Speed (knots) and course over ground, where the sentence's fields read.
+        let velocity = |speed: Option<&&str>, course: Option<&&str>| {
+            let speed = speed.and_then(|v| v.trim().parse::<f64>().ok()).filter(|v| v.is_finite() && *v >= 0.0);
+            let course = course.and_then(|v| v.trim().parse::<f64>().ok()).filter(|v| v.is_finite());
+            (speed.map(|v| v * KNOT_M_S), course)
+        };
+        let (position, over_ground) = match kind {
             "HDT" => {
                 heading = f.get(1).and_then(|v| v.parse().ok());
-                None
+                (None, (None, None))
+            }
+            "VTG" => {
+                // Course true, then speed in knots; it belongs to its epoch's fix, which may
+                // come before it or after.
+                let v = velocity(f.get(5), f.get(1));
+                match out.fixes.last_mut() {
+                    Some(last) if last.speed_m_s.is_none() && v.0.is_some() => {
+                        (last.speed_m_s, last.course_deg) = v;
+                    }
+                    _ => pending = v,
+                }
+                (None, (None, None))
             }
             "GGA" if f.len() >= 7 => {
                 if f[6] == "0" {
                     out.warnings.push(format!("{name}: line {line}: GGA without a fix, skipped"));
-                    None
+                    (None, (None, None))
                 } else {
-                    Some((nmea_time(f[1]), nmea_angle(f[2], f[3], 2), nmea_angle(f[4], f[5], 3)))
+                    (Some((nmea_time(f[1]), nmea_angle(f[2], f[3], 2), nmea_angle(f[4], f[5], 3))), (None, None))
                 }
             }
             "RMC" if f.len() >= 10 => {
@@ -255,12 +361,15 @@ fn nmea_fixes(text: &str, name: &str) -> Result<Fixes, SceneError> {
                 }
                 if f[2] != "A" {
                     out.warnings.push(format!("{name}: line {line}: RMC marked void, skipped"));
-                    None
+                    (None, (None, None))
                 } else {
-                    Some((nmea_time(f[1]), nmea_angle(f[3], f[4], 2), nmea_angle(f[5], f[6], 3)))
+                    (
+                        Some((nmea_time(f[1]), nmea_angle(f[3], f[4], 2), nmea_angle(f[5], f[6], 3))),
+                        velocity(f.get(7), f.get(8)),
+                    )
                 }
             }
-            _ => None,
+            _ => (None, (None, None)),
         };
         let Some((tod, lat, lon)) = position else { continue };
         let (Some(tod), Some(lat), Some(lon)) = (tod, lat, lon) else {
@@ -274,12 +383,17 @@ fn nmea_fixes(text: &str, name: &str) -> Result<Fixes, SceneError> {
         last_tod = Some(tod);
         let t = day.map_or(tod + rollover, |d| d * 86_400.0 + tod);
         // A GGA and an RMC of the same second are one fix.
-        if let Some(last) = out.fixes.last() {
+        if let Some(last) = out.fixes.last_mut() {
             if (t - last.t).abs() < 1e-6 && (lat - last.lat).abs() < 1e-7 && (lon - last.lon).abs() < 1e-7 {
+                if last.speed_m_s.is_none() {
+                    (last.speed_m_s, last.course_deg) = over_ground;
+                }
                 continue;
             }
         }
-        out.fixes.push(Fix { t, lat, lon, heading });
+        let waiting = std::mem::take(&mut pending);
+        let (speed_m_s, course_deg) = if over_ground.0.is_some() { over_ground } else { waiting };
+        out.fixes.push(Fix { t, lat, lon, heading, speed_m_s, course_deg });
         lines.push(line);
     }
     check_sequence(&out.fixes, &lines, name, "line")?;
@@ -295,6 +409,7 @@ fn csv_fixes(text: &str, name: &str) -> Result<Fixes, SceneError> {
         _ => return Err(bad(name, 1, "the header needs `lat_deg` and `lon_deg`")),
     };
     let (t_s, t_utc) = (col("t_s"), col("time_utc"));
+    let (speed, course) = (col("speed_m_s"), col("course_deg"));
     if t_s.is_none() && t_utc.is_none() {
         return Err(bad(name, 1, "the header needs `t_s` or `time_utc`"));
     }
@@ -323,7 +438,23 @@ fn csv_fixes(text: &str, name: &str) -> Result<Fixes, SceneError> {
         if la.abs() > 90.0 || lo.abs() > 180.0 {
             return Err(bad(name, line, format!("({la}, {lo}) is not a latitude and longitude")));
         }
-        fixes.push(Fix { t, lat: la, lon: lo, heading: None });
+        let optional = |c: Option<usize>, what: &str| -> Result<Option<f64>, SceneError> {
+            match c.and_then(|c| rec.get(c)).map(str::trim).filter(|v| !v.is_empty()) {
+                None => Ok(None),
+                Some(v) => v
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .map(Some)
+                    .ok_or_else(|| bad(name, line, format!("`{what}` `{v}` is not a number"))),
+            }
+        };
+        let speed_m_s = optional(speed, "speed_m_s")?;
+        if speed_m_s.is_some_and(|v| v < 0.0) {
+            return Err(bad(name, line, "`speed_m_s` is negative"));
+        }
+        let course_deg = optional(course, "course_deg")?;
+        fixes.push(Fix { t, lat: la, lon: lo, heading: None, speed_m_s, course_deg });
         lines.push(line);
     }
     check_sequence(&fixes, &lines, name, "line")?;
@@ -373,6 +504,45 @@ mod tests {
     }
 
     #[test]
+    fn speeds_and_courses_are_read_from_rmc_vtg_and_gpx() {
+        // RMC's speed (knots) and course; a VTG after a GGA belongs to that GGA's fix.
+        let text = [
+            sentence("GPRMC,080000.00,A,5730.0000,N,00115.0000,E,5.83,10.0,010626,,,A"),
+            sentence("GPGGA,080001.00,5730.0016,N,00115.0000,E,1,12,0.8,0.0,M,0.0,M,,"),
+            sentence("GPVTG,12.5,T,,M,6.00,N,11.11,K,A"),
+        ]
+        .join("\n");
+        let f = nmea_fixes(&text, "log").unwrap();
+        assert!((f.fixes[0].speed_m_s.unwrap() - 5.83 * KNOT_M_S).abs() < 1e-12);
+        assert_eq!(f.fixes[0].course_deg, Some(10.0));
+        assert!((f.fixes[1].speed_m_s.unwrap() - 6.0 * KNOT_M_S).abs() < 1e-12);
+        assert_eq!(f.fixes[1].course_deg, Some(12.5));
+        // GPX 1.0's speed and course; GPX 1.1 with Garmin's TrackPointExtension; none at all.
+        let gpx10 = r#"<gpx version="1.0" xmlns="http://www.topografix.com/GPX/1/0"><trk><trkseg>
+            <trkpt lat="57.5" lon="1.25"><time>2026-06-01T08:00:00Z</time><course>359.5</course><speed>3.01</speed></trkpt>
+            <trkpt lat="57.50003" lon="1.25"><time>2026-06-01T08:00:01Z</time></trkpt></trkseg></trk></gpx>"#;
+        let f = gpx_fixes(gpx10, "log.gpx").unwrap();
+        assert_eq!((f.fixes[0].speed_m_s, f.fixes[0].course_deg), (Some(3.01), Some(359.5)));
+        assert_eq!((f.fixes[1].speed_m_s, f.fixes[1].course_deg), (None, None));
+        assert!((f.fixes[1].t - f.fixes[0].t - 1.0).abs() < 1e-9);
+        let gpx11 = r#"<gpx version="1.1" xmlns="http://www.topografix.com/GPX/1/1"
+            xmlns:gpxtpx="http://www.garmin.com/xmlschemas/TrackPointExtension/v2"><trk><trkseg>
+            <trkpt lat="57.5" lon="1.25"><ele>0</ele><time>2026-06-01T08:00:00.5Z</time><extensions>
+            <gpxtpx:TrackPointExtension><gpxtpx:speed>2.9</gpxtpx:speed><gpxtpx:course>90</gpxtpx:course>
+            </gpxtpx:TrackPointExtension></extensions></trkpt></trkseg></trk></gpx>"#;
+        let f = gpx_fixes(gpx11, "log.gpx").unwrap();
+        assert_eq!((f.fixes[0].speed_m_s, f.fixes[0].course_deg), (Some(2.9), Some(90.0)));
+        // Bad points are named.
+        let e = gpx_fixes(&gpx10.replace("<speed>3.01", "<speed>fast"), "log.gpx").unwrap_err().to_string();
+        assert!(e.contains("track point 1") && e.contains("speed"), "{e}");
+        let e =
+            gpx_fixes(&gpx10.replace(r#"<time>2026-06-01T08:00:01Z</time>"#, ""), "log.gpx").unwrap_err().to_string();
+        assert!(e.contains("track point 2 has no time"), "{e}");
+        let e = gpx_fixes("<kml></kml>", "log.gpx").unwrap_err().to_string();
+        assert!(e.contains("not a GPX file") && e.contains("kml"), "{e}");
+    }
+
+    #[test]
     fn csv_names_its_bad_lines() {
         let e = csv_fixes("t_s,lat_deg,lon_deg\n0,57.5,1.25\n1,57.5,x\n", "log.csv").unwrap_err().to_string();
         assert!(e.contains("line 3") && e.contains("lon_deg"), "{e}");
@@ -384,5 +554,12 @@ mod tests {
         )
         .unwrap();
         assert!((ok.fixes[1].t - ok.fixes[0].t - 1.0).abs() < 1e-9);
+        let with =
+            csv_fixes("t_s,lat_deg,lon_deg,speed_m_s,course_deg\n0,57.5,1.25,3.0,90\n1,57.5,1.25005,,\n", "log.csv")
+                .unwrap();
+        assert_eq!((with.fixes[0].speed_m_s, with.fixes[0].course_deg), (Some(3.0), Some(90.0)));
+        assert_eq!((with.fixes[1].speed_m_s, with.fixes[1].course_deg), (None, None));
+        let e = csv_fixes("t_s,lat_deg,lon_deg,speed_m_s\n0,57.5,1.25,-1\n", "log.csv").unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("negative"), "{e}");
     }
 }
