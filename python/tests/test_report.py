@@ -1,5 +1,6 @@
 """report.html in a real browser: headless Chromium, driven through ChromeDriver (WebDriver),
-loads the report of a simulation, a plan and an ensemble at a desktop and at a phone's size.
+loads the report of a simulation, a plan, an ensemble, a closed-loop flight and a survey at a
+desktop and at a phone's size.
 Each page loads without a console error, draws something (a screenshot that is not blank),
 redraws the cable when the slider moves (real key presses on the slider), lists every check of
 verification.json, and nothing on it overlaps.
@@ -34,7 +35,7 @@ def reports():
     """One run of each kind, into a temporary directory: {kind: its output directory}."""
     exe = cli()
     base = tempfile.mkdtemp(prefix="towcable-report-")
-    dirs = {k: os.path.join(base, k) for k in ["simulate", "winch", "plan", "ensemble"]}
+    dirs = {k: os.path.join(base, k) for k in ["simulate", "winch", "plan", "ensemble", "fly", "survey"]}
     subprocess.run([exe, "simulate", os.path.join(PROBLEMS, "u-turn.json"), "--out", dirs["simulate"], "--quiet"], check=True)
     # With the winch: a third panel, the scope's.
     subprocess.run([exe, "simulate", os.path.join(PROBLEMS, "pay-out.json"), "--out", dirs["winch"], "--quiet"], check=True)
@@ -45,6 +46,24 @@ def reports():
          "--seed", "3", "--out", dirs["ensemble"], "--quiet"],
         check=False,
     )
+    # line-turn.json's plan flown closed loop at sea (line-turn-sea.json's sensors and control).
+    subprocess.run(
+        [exe, "fly", os.path.join(PROBLEMS, "line-turn-sea.json"), "--plan", dirs["plan"], "--out", dirs["fly"],
+         "--quiet"],
+        check=False,
+    )
+    # A survey of two lines: one line change, its own page linked from the survey's.
+    survey = os.path.join(base, "two-lines.json")
+    with open(survey, "w") as f:
+        json.dump({
+            "name": "two lines", "problem": os.path.join(PROBLEMS, "line-turn.json"), "start_utc": "2026-06-01T06:00:00Z",
+            "lines": {"pattern": {"start": {"lat_deg": 57.5, "lon_deg": 1.25}, "heading_deg": 0, "length_m": 1500,
+                                  "spacing_m": 500, "count": 2, "side": "starboard"}},
+            "run_in_m": 300, "run_out_m": 200, "cross_track_m": 10,
+            "tide": {"epoch_utc": "2026-06-01T00:00:00Z",
+                     "constituents": [{"name": "M2", "major_m_s": 0.3, "direction_deg": 45, "phase_deg": 0}]},
+        }, f)
+    subprocess.run([exe, "survey", survey, "--out", dirs["survey"], "--quiet"], check=False)
     yield dirs
     shutil.rmtree(base, ignore_errors=True)
 
@@ -78,12 +97,12 @@ def browser():
     shutil.rmtree(profile, ignore_errors=True)
 
 
-def load(driver, directory, size):
+def load(driver, directory, size, page="report.html"):
     w, h = size
     driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride", {"width": w, "height": h, "deviceScaleFactor": 1, "mobile": False})
     driver.get("about:blank")
     driver.get_log("browser")  # what an earlier page logged
-    driver.get("file://" + os.path.join(directory, "report.html"))
+    driver.get("file://" + os.path.join(directory, page))
     from selenium.webdriver.support.ui import WebDriverWait
 
     WebDriverWait(driver, 10).until(lambda d: d.execute_script("return document.body.dataset.frame !== undefined"))
@@ -145,7 +164,7 @@ return hits;
 """
 
 
-@pytest.mark.parametrize("kind", ["simulate", "winch", "plan", "ensemble"])
+@pytest.mark.parametrize("kind", ["simulate", "winch", "plan", "ensemble", "fly"])
 @pytest.mark.parametrize("size", SIZES, ids=["1280x800", "390x844"])
 def test_report_draws_without_errors_or_overlaps(browser, reports, kind, size):
     load(browser, reports[kind], size)
@@ -163,7 +182,7 @@ def test_report_draws_without_errors_or_overlaps(browser, reports, kind, size):
     assert browser.execute_script(OVERLAPS) == []
 
 
-@pytest.mark.parametrize("kind", ["simulate", "winch", "plan", "ensemble"])
+@pytest.mark.parametrize("kind", ["simulate", "winch", "plan", "ensemble", "fly"])
 def test_the_slider_moves_the_cable(browser, reports, kind):
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
@@ -226,3 +245,54 @@ def test_the_ensemble_page_gives_the_pass_fraction(browser, reports):
     assert len(rows) == max(1, min(10, failed))
     if summary["worst_run"] is not None:
         assert rows[0].find_elements(By.TAG_NAME, "td")[0].text == str(summary["worst_run"])
+
+
+@pytest.mark.parametrize("size", SIZES, ids=["1280x800", "390x844"])
+def test_the_survey_page_draws_its_chart_and_links_every_turn(browser, reports, size):
+    from selenium.webdriver.common.by import By
+
+    directory = reports["survey"]
+    with open(os.path.join(directory, "survey.json")) as f:
+        survey = json.load(f)
+    load(browser, directory, size)
+    assert console_errors(browser) == []
+    png = browser.get_screenshot_as_png()
+    with open(os.path.join(directory, "report-%dx%d.png" % size), "wb") as f:
+        f.write(png)
+    assert not_blank(png)
+    assert not_blank(browser.find_element(By.CSS_SELECTOR, "#chart-panel svg").screenshot_as_png, 0.02)
+    assert browser.execute_script(OVERLAPS) == []
+    rows = browser.find_elements(By.CSS_SELECTOR, "#turns tbody tr")
+    assert [r.get_attribute("data-turn") for r in rows] == ["%s to %s" % (t["from"], t["to"]) for t in survey["turns"]]
+    # Each turn's link opens its own page, which animates its cable.
+    links = [a.get_attribute("href") for a in browser.find_elements(By.CSS_SELECTOR, "#turns a")]
+    assert len(links) == len(survey["turns"])
+    for href in links:
+        assert href.startswith("file://") and os.path.isfile(href[len("file://"):]), href
+        page = os.path.relpath(href[len("file://"):], directory)
+        load(browser, directory, size, page)
+        assert console_errors(browser) == []
+        assert len(browser.find_element(By.ID, "plan-cable").get_attribute("points").split()) > 10
+
+
+def test_a_page_without_frames_hides_its_player(browser, reports, tmp_path):
+    """A report with no frames (a run that kept none) has no cable to animate: its player and
+    cable views are hidden, and the rest draws without an error or an overlap."""
+    import re
+    from selenium.webdriver.common.by import By
+
+    with open(os.path.join(reports["ensemble"], "report.html")) as f:
+        page = f.read()
+    pattern = re.compile(r'(<script type="application/json" id="report-data">)(.*?)(</script>)', re.S)
+    data = json.loads(pattern.search(page).group(2))
+    data["frames"] = {k: [] for k in data["frames"]}
+    data["worst"] = []
+    page = pattern.sub(lambda m: m.group(1) + json.dumps(data).replace("<", "\\u003c") + m.group(3), page)
+    (tmp_path / "report.html").write_text(page)
+    load(browser, str(tmp_path), SIZES[1])
+    assert console_errors(browser) == []
+    assert browser.execute_script("return document.body.dataset.frame") == "none"
+    for hidden in ["controls", "plan-panel", "elevation-panel"]:
+        assert not browser.find_element(By.ID, hidden).is_displayed(), hidden
+    assert not_blank(browser.find_element(By.ID, "depth-plot").screenshot_as_png, 0.02)
+    assert browser.execute_script(OVERLAPS) == []

@@ -158,11 +158,21 @@ fn run_shard(a: &Args, quiet: bool) -> ExitCode {
     if let Err(e) = std::fs::write(out.join("ensemble.svg"), picture) {
         return fail(&out, e);
     }
-    // The page animates the worst run, flown again for its shapes; a closed-loop run is the
-    // controller's, and its page shows the envelopes alone.
+    // The page animates the worst run, flown again (closed loop, as `fly --world N` flies it)
+    // for its shapes.
     let title = spec.name.clone().unwrap_or_else(|| problem.display().to_string());
     let page = if a.closed_loop {
-        output::report::Report::ensemble(&title, &outcomes, &summary, &setup.problem, None)
+        let shown = output::report::shown_run(&outcomes, &summary);
+        let frames = shown.and_then(|o| {
+            let world = towcable::control::FlyWorld {
+                sample: setup.uncertainty.sample(a.seed, o.run),
+                seed: a.seed,
+                run: o.run,
+            };
+            towcable::control::fly(&setup, &flown.0, &flown.1, &world, &|_| interrupted()).ok().map(|f| f.frames)
+        });
+        let shown = shown.zip(frames.as_deref()).filter(|(_, f)| !f.is_empty());
+        output::report::Report::ensemble(&title, &outcomes, &summary, &setup.problem, shown)
     } else {
         let flight = output::report::EnsembleFlight { setup: &setup, check: &check, lines: &lines, seed: a.seed };
         output::report::Report::ensemble_flown(&title, &outcomes, &summary, &flight)

@@ -495,10 +495,7 @@ impl Report {
         summary: &crate::ensemble::EnsembleSummary,
         flight: &EnsembleFlight<'_>,
     ) -> Self {
-        let shown = summary
-            .worst_run
-            .and_then(|w| outcomes.iter().find(|o| o.run == w))
-            .or_else(|| outcomes.iter().max_by(|x, y| x.deepest_m.total_cmp(&y.deepest_m)));
+        let shown = shown_run(outcomes, summary);
         let frames = shown.map(|o| {
             let f = &flight;
             crate::ensemble::run_one_framed(f.setup, f.check, f.lines, &f.setup.uncertainty, f.seed, o.run, MAX_FRAMES)
@@ -507,6 +504,17 @@ impl Report {
         let shown = shown.zip(frames.as_deref());
         Self::ensemble(title, outcomes, summary, &flight.setup.problem, shown)
     }
+}
+
+/// The run an ensemble's page animates: the worst (the band missed by most), else the deepest.
+pub fn shown_run<'a>(
+    outcomes: &'a [crate::ensemble::RunOutcome],
+    summary: &crate::ensemble::EnsembleSummary,
+) -> Option<&'a crate::ensemble::RunOutcome> {
+    summary
+        .worst_run
+        .and_then(|w| outcomes.iter().find(|o| o.run == w))
+        .or_else(|| outcomes.iter().max_by(|x, y| x.deepest_m.total_cmp(&y.deepest_m)))
 }
 
 /// The winch's panel: the tow cable's length out against time.

@@ -12,7 +12,7 @@ mod data;
 
 use std::path::Path;
 
-pub use data::{Band, EnsembleFlight, Line, Panel, Report, Worst};
+pub use data::{shown_run, Band, EnsembleFlight, Line, Panel, Report, Worst};
 
 /// The most cable shapes a report animates.
 pub const MAX_FRAMES: usize = 240;

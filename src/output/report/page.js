@@ -240,7 +240,7 @@
   }
 
   function show(k) {
-    if (!nFrames) return;
+    if (!nFrames) { document.body.dataset.frame = "none"; return; }
     current = Math.max(0, Math.min(nFrames - 1, k));
     const mark = highlighted(current);
     const x = frames.x[current], y = frames.y[current], s = frames.s[current], d = frames.depth[current];
@@ -384,6 +384,8 @@
   }
   header();
   tables();
+  // Without frames there is no cable to animate: the player and the cable's views go.
+  if (!nFrames) for (const id of ["controls", "plan-panel", "elevation-panel"]) document.getElementById(id).hidden = true;
   const slider = document.getElementById("slider");
   slider.max = String(Math.max(0, nFrames - 1));
   slider.addEventListener("input", () => { stop(); show(Number(slider.value)); });
