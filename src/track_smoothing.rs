@@ -1,11 +1,15 @@
-//! Noisy navigation fixes smoothed into a track a cable can be towed along: at each fix, a
-//! local cubic in time is fitted by weighted least squares to the fixes about it (LOESS of
-//! degree 3, tricube weights over a window) — to their positions and, where the log has them,
-//! to their speeds and courses over ground. A steady turn's path has no cubic bias, so the
-//! window can be long enough to average the noise; a GNSS receiver's speed over ground (from
-//! the carrier's Doppler shift) is some forty times better than the slope a window of 2 m
-//! fixes gives, so where it is logged the velocity comes from it and the positions only hold
-//! the level.
+//! Noisy navigation fixes smoothed into a track a cable can be towed along, in three steps
+//! (docs/scenes.md, `tow_point.log`):
+//!
+//! 1. [`smooth`]: at each fix, a local cubic in time fitted by weighted least squares to the
+//!    fixes about it (LOESS of degree 3, tricube weights over a window), to their positions
+//!    and, where the log has them, to their speeds and courses over ground, each weighed by
+//!    its noise. A steady turn's path has no cubic bias.
+//! 2. [`integrate`]: the positions made the integral of the smoothed velocities, moved to the
+//!    positions smoothed over a longer window, so the path does not accelerate back and forth
+//!    between fixes.
+//! 3. [`opening_straight`] and [`hold_straight`]: the log's opening straight found and flown as
+//!    one velocity, which the start's steady tow takes.
 
 use nalgebra::{SMatrix, SVector};
 
