@@ -87,18 +87,17 @@ pub fn smooth(fixes: &[Observed], window_s: f64, noise: FixNoise) -> Vec<Smoothe
 
 /// The local fits; `along[j]` is fix `j`'s speed and the direction it is taken along, if any.
 fn fit(fixes: &[Observed], window_s: f64, noise: FixNoise, along: &[Option<(f64, [f64; 2])>]) -> Vec<Smoothed> {
-    (0..fixes.len()).map(|i| local_fit(fixes, i, window_s, noise, along).0).collect()
+    (0..fixes.len()).map(|i| local_fit(fixes, i, window_s, noise, along)).collect()
 }
 
-/// The local cubic about fix `i` over `window_s`, and its velocity's standard deviation per
-/// axis (the weighted least squares' sandwich covariance, the noise as `noise` says).
+/// The local cubic about fix `i` over `window_s`.
 fn local_fit(
     fixes: &[Observed],
     i: usize,
     window_s: f64,
     noise: FixNoise,
     along: &[Option<(f64, [f64; 2])>],
-) -> (Smoothed, [f64; 2]) {
+) -> Smoothed {
     let (wp, wv) = (1.0 / (noise.position_m * noise.position_m), 1.0 / (noise.speed_m_s * noise.speed_m_s));
     let n = fixes.len();
     let (first, last) = (fixes[0].t, fixes[n - 1].t);
@@ -110,12 +109,9 @@ fn local_fit(
     let half = (ti - start).max(end - ti);
     let (lo, hi) = (fixes.partition_point(|f| f.t < start), fixes.partition_point(|f| f.t <= end));
     let mut m = SMatrix::<f64, 8, 8>::zeros();
-    let mut spread = SMatrix::<f64, 8, 8>::zeros();
     let mut b = SVector::<f64, 8>::zeros();
     let mut add = |row: SVector<f64, 8>, value: f64, kernel: f64, weight: f64| {
-        let outer = row * row.transpose();
-        m += kernel * weight * outer;
-        spread += kernel * kernel * weight * outer;
+        m += kernel * weight * row * row.transpose();
         b += kernel * weight * value * row;
     };
     let mut rows = 0;
@@ -155,31 +151,23 @@ fn local_fit(
     match m.cholesky() {
         Some(ch) if rows >= 5 => {
             let c = ch.solve(&b);
-            let inv = ch.inverse();
-            let cov = inv * spread * inv;
-            (
-                Smoothed {
-                    t: ti,
-                    p: [c[0], c[4]],
-                    v: [c[1] / half, c[5] / half],
-                    a: [2.0 * c[2] / (half * half), 2.0 * c[6] / (half * half)],
-                },
-                [cov[(1, 1)].sqrt() / half, cov[(5, 5)].sqrt() / half],
-            )
+            Smoothed {
+                t: ti,
+                p: [c[0], c[4]],
+                v: [c[1] / half, c[5] / half],
+                a: [2.0 * c[2] / (half * half), 2.0 * c[6] / (half * half)],
+            }
         }
         // Too few fixes in the window for a cubic: the fix as it is, the slope to the next.
         _ => {
             let j = (i + 1).min(n - 1).max(1);
             let dt = fixes[j].t - fixes[j - 1].t;
-            (
-                Smoothed {
-                    t: ti,
-                    p: [fixes[i].x, fixes[i].y],
-                    v: [(fixes[j].x - fixes[j - 1].x) / dt, (fixes[j].y - fixes[j - 1].y) / dt],
-                    a: [0.0, 0.0],
-                },
-                [f64::INFINITY; 2],
-            )
+            Smoothed {
+                t: ti,
+                p: [fixes[i].x, fixes[i].y],
+                v: [(fixes[j].x - fixes[j - 1].x) / dt, (fixes[j].y - fixes[j - 1].y) / dt],
+                a: [0.0, 0.0],
+            }
         }
     }
 }
@@ -197,11 +185,15 @@ pub struct Straight {
 
 /// The shortest opening straight worth fitting, s.
 const MIN_STRAIGHT_S: f64 = 20.0;
+/// The longest opening straight fitted, s: the cable forgets its start in about 450 s, and
+/// ten minutes of fixes give the straight's velocity to millimetres a second.
+const MAX_STRAIGHT_S: f64 = 600.0;
 /// The straight is tried this much longer each time, s.
 const STRAIGHT_STEP_S: f64 = 10.0;
 
 /// The log's opening straight, in two steps. First, how long it may be: the longest stretch
-/// from the first fix (at least 20 s, tried in 10 s steps) over which one constant velocity
+/// from the first fix (at least 20 s and at most 600 s, tried in 10 s steps) over which one
+/// constant velocity
 /// fits the positions and speeds as well as their noise allows (a χ² within three of its
 /// standard deviations of its degrees of freedom). Such a test notices a gentle maneuver only
 /// once it has grown out of the noise, so, second, where it starts: the time `τ` (in 1 s
@@ -215,15 +207,23 @@ pub fn opening_straight(fixes: &[Observed], noise: FixNoise) -> Option<Straight>
     let t_end = fixes[fixes.len() - 1].t;
     let mut longest = None;
     let mut end = t0 + MIN_STRAIGHT_S;
-    while end <= t_end {
+    let mut broken = false;
+    while end <= t_end.min(t0 + MAX_STRAIGHT_S) {
         let n = fixes.partition_point(|f| f.t <= end);
         match straight_fit(&fixes[..n], None, noise) {
-            Some((_, chi2, dof)) if chi2 <= dof + 3.0 * (2.0 * dof).sqrt() => longest = Some(end),
-            _ => break,
+            Some((fit, chi2, dof)) if chi2 <= dof + 3.0 * (2.0 * dof).sqrt() => longest = Some((end, fit)),
+            _ => {
+                broken = true;
+                break;
+            }
         }
         end += STRAIGHT_STEP_S;
     }
-    let longest = longest?;
+    let (longest, fit) = longest?;
+    if !broken {
+        // Straight as far as it is looked at: no maneuver to place.
+        return Some(Straight { end_t: longest, ..fit });
+    }
     let span = &fixes[..fixes.partition_point(|f| f.t <= (longest + MANEUVER_FIT_S).min(t_end))];
     // From the first fix on: where the maneuver fits best as starting before the shortest
     // straight, the log opens in it.
@@ -231,7 +231,7 @@ pub fn opening_straight(fixes: &[Observed], noise: FixNoise) -> Option<Straight>
     let mut tau = t0;
     while tau <= longest + 1e-9 {
         if let Some((fit, chi2, _)) = straight_fit(span, Some(tau), noise) {
-            if best.is_none_or(|(_, c)| chi2 < c) {
+            if best.is_none_or(|(_, c)| chi2 <= c) {
                 best = Some((Straight { end_t: tau, ..fit }, chi2));
             }
         }
@@ -247,56 +247,50 @@ const MANEUVER_FIT_S: f64 = 30.0;
 /// the positions' own direction), after `maneuver` with a quadratic in velocity added, with
 /// its χ² and degrees of freedom.
 fn straight_fit(fixes: &[Observed], maneuver: Option<f64>, noise: FixNoise) -> Option<(Straight, f64, f64)> {
-    use nalgebra::{DMatrix, DVector};
-    let t0 = fixes[0].t;
+    let (t0, x0, y0) = (fixes[0].t, fixes[0].x, fixes[0].y);
     let unknowns = if maneuver.is_some() { 8 } else { 4 };
     let (wp, wv) = (1.0 / (noise.position_m * noise.position_m), 1.0 / (noise.speed_m_s * noise.speed_m_s));
-    // Unknowns: x0, y0, vx, vy, then (after the maneuver's start) ax, ay, bx, by.
-    let solve = |dir: Option<[f64; 2]>| -> Option<(DVector<f64>, f64, f64)> {
-        let mut m = DMatrix::<f64>::zeros(unknowns, unknowns);
-        let mut b = DVector::<f64>::zeros(unknowns);
-        let mut rows: Vec<(DVector<f64>, f64, f64)> = Vec::new();
+    // Unknowns: x0, y0, vx, vy, then (after the maneuver's start) ax, ay, bx, by; positions
+    // about the first fix. The normal equations are summed as the rows come, and the χ² is
+    // `Σ w y² - c·b` at their solution.
+    let solve = |dir: Option<[f64; 2]>| -> Option<(SVector<f64, 8>, f64, f64)> {
+        let mut m = SMatrix::<f64, 8, 8>::zeros();
+        let mut b = SVector::<f64, 8>::zeros();
+        let (mut yy, mut rows) = (0.0, 0usize);
+        let mut add = |r: SVector<f64, 8>, y: f64, w: f64| {
+            m += w * r * r.transpose();
+            b += w * y * r;
+            yy += w * y * y;
+            rows += 1;
+        };
         for f in fixes {
             let dt = f.t - t0;
             let h = maneuver.map_or(0.0, |tau| (f.t - tau).max(0.0));
             let row = |pos: bool, ex: f64, ey: f64| {
-                let mut r = DVector::<f64>::zeros(unknowns);
                 let (basis, lin, quad) = if pos { (dt, 0.5 * h * h, h * h * h / 3.0) } else { (1.0, h, h * h) };
-                if pos {
-                    r[0] = ex;
-                    r[1] = ey;
-                }
-                r[2] = ex * basis;
-                r[3] = ey * basis;
-                if unknowns == 8 {
-                    r[4] = ex * lin;
-                    r[5] = ey * lin;
-                    r[6] = ex * quad;
-                    r[7] = ey * quad;
-                }
-                r
+                let (px, py) = if pos { (ex, ey) } else { (0.0, 0.0) };
+                SVector::<f64, 8>::from([px, py, ex * basis, ey * basis, ex * lin, ey * lin, ex * quad, ey * quad])
             };
-            rows.push((row(true, 1.0, 0.0), f.x, wp));
-            rows.push((row(true, 0.0, 1.0), f.y, wp));
+            add(row(true, 1.0, 0.0), f.x - x0, wp);
+            add(row(true, 0.0, 1.0), f.y - y0, wp);
             if let Some(s) = f.speed {
                 let u = match (f.course, dir) {
                     (Some(c), _) => [c.sin(), c.cos()],
                     (None, Some(u)) => u,
                     (None, None) => continue,
                 };
-                rows.push((row(false, u[0], u[1]), s, wv));
+                add(row(false, u[0], u[1]), s, wv);
                 if f.course.is_some() {
-                    rows.push((row(false, u[1], -u[0]), 0.0, wv));
+                    add(row(false, u[1], -u[0]), 0.0, wv);
                 }
             }
         }
-        for (a, y, w) in &rows {
-            m += *w * a * a.transpose();
-            b += *w * *y * a;
+        // Without a maneuver its columns are empty: held at zero.
+        for k in unknowns..8 {
+            m[(k, k)] = 1.0;
         }
         let c = m.cholesky()?.solve(&b);
-        let chi2: f64 = rows.iter().map(|(a, y, w)| w * (a.dot(&c) - y).powi(2)).sum();
-        Some((c, chi2, rows.len() as f64 - unknowns as f64))
+        Some((c, (yy - c.dot(&b)).max(0.0), rows as f64 - unknowns as f64))
     };
     let (mut c, mut chi2, mut dof) = solve(None)?;
     if fixes.iter().any(|f| f.speed.is_some() && f.course.is_none()) {
@@ -305,7 +299,8 @@ fn straight_fit(fixes: &[Observed], maneuver: Option<f64>, noise: FixNoise) -> O
             (c, chi2, dof) = solve(Some([c[2] / norm, c[3] / norm]))?;
         }
     }
-    (dof > 0.0).then_some((Straight { end_t: fixes[fixes.len() - 1].t, p0: [c[0], c[1]], v: [c[2], c[3]] }, chi2, dof))
+    let straight = Straight { end_t: fixes[fixes.len() - 1].t, p0: [x0 + c[0], y0 + c[1]], v: [c[2], c[3]] };
+    (dof > 0.0).then_some((straight, chi2, dof))
 }
 
 /// The smoothed track with its opening straight held: the straight's line up to half a window
@@ -500,5 +495,31 @@ mod tests {
         // Here 0.18 m fix by fix, 0.004 m integrated.
         assert!(jerk(&track) < 0.01, "{}", jerk(&track));
         assert!(jerk(&raw) > 10.0 * jerk(&track), "{} against {}", jerk(&raw), jerk(&track));
+    }
+
+    #[test]
+    fn a_long_straight_is_fitted_to_its_first_ten_minutes() {
+        let noise = FixNoise { position_m: 2.0, speed_m_s: 0.05 };
+        let mut state = 3u64;
+        let mut u = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64 - 0.5
+        };
+        // An hour north at 3 m/s, the fixes off by up to 3 m and the speeds by 0.05 m/s.
+        let fixes: Vec<Observed> = (0..3600)
+            .map(|k| {
+                let t = k as f64;
+                Observed {
+                    t,
+                    x: 6.0 * u(),
+                    y: 3.0 * t + 6.0 * u(),
+                    speed: Some(3.0 + 0.1 * u()),
+                    course: Some(0.01 * u()),
+                }
+            })
+            .collect();
+        let s = opening_straight(&fixes, noise).unwrap();
+        assert_eq!(s.end_t, 600.0);
+        assert!(s.v[0].abs() < 0.01 && (s.v[1] - 3.0).abs() < 0.01, "{s:?}");
     }
 }
