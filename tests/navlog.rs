@@ -126,3 +126,57 @@ fn a_replay_writes_the_arrays_track_on_the_chart() {
     assert_eq!(gj["features"].as_array().unwrap().len(), 3);
     assert_eq!(csv.lines().count() - 1, 23, "a row per output time");
 }
+
+/// An antenna 20 m forward of the tow point and 5 m to starboard: its fixes and their
+/// velocities (the offset turning with the vessel) taken off give the tow point's track back,
+/// as near as the tow point's own fixes do; taken as the tow point's, the same fixes are
+/// metres off.
+#[test]
+fn the_antennas_offset_is_taken_off_its_fixes_and_their_velocities() {
+    use towcable::motion::TowMotion;
+    let dir = common::Scratch::new("navlog-antenna");
+    let check = Scene::from_file(problems().join("line-turn-log-check.json")).unwrap();
+    let path = check.knot_path().unwrap();
+    let origin = towcable::plan::export::Origin::at(57.5, 1.25);
+    // Noise-free fixes at 1 Hz of a point `forward` and `starboard` of the tow point.
+    let log = |name: &str, forward: f64, starboard: f64| {
+        let mut csv = String::from("t_s,lat_deg,lon_deg,speed_m_s,course_deg\n");
+        for k in 0..=1500 {
+            let s = path.state(k as f64);
+            let (h, r) = (s.heading_deg.to_radians(), s.turn_rate_deg_s.to_radians());
+            let (d, n) = ([h.sin(), h.cos()], [h.cos(), -h.sin()]);
+            let at = |i: usize| [s.x, s.y][i] + forward * d[i] + starboard * n[i];
+            let v = |i: usize| [s.vx, s.vy][i] + forward * r * n[i] - starboard * r * d[i];
+            let (lat, lon) = origin.to_lat_lon(at(0), at(1));
+            let course = v(0).atan2(v(1)).to_degrees().rem_euclid(360.0);
+            csv.push_str(&format!("{k},{lat:.9},{lon:.9},{:.4},{course:.3}\n", v(0).hypot(v(1))));
+        }
+        std::fs::write(dir.join(name), csv).unwrap();
+    };
+    log("tow.csv", 0.0, 0.0);
+    log("antenna.csv", 20.0, 5.0);
+    // The largest position and velocity differences from the planned track.
+    let replay = |file: &str, offset: Option<[f64; 2]>| {
+        let mut s = Scene::from_file(problems().join("line-turn-log-gpx.json")).unwrap();
+        let log = s.tow_point.log.as_mut().unwrap();
+        log.file = dir.join(file).display().to_string();
+        log.antenna_offset_m = offset;
+        let motion = s.build().unwrap().motion;
+        let (mut position, mut velocity) = (0.0f64, 0.0f64);
+        for k in 0..=1400 {
+            let (a, b) = (motion.state(k as f64), path.state(k as f64));
+            position = position.max((a.x - b.x).hypot(a.y - b.y));
+            velocity = velocity.max((a.vx - b.vx).hypot(a.vy - b.vy));
+        }
+        (position, velocity)
+    };
+    let own = replay("tow.csv", None);
+    let off = replay("antenna.csv", Some([20.0, 5.0]));
+    eprintln!(
+        "the tow point's own fixes: within {:.3} m and {:.4} m/s; the antenna's, taken off: {:.3} m and {:.4} m/s",
+        own.0, own.1, off.0, off.1
+    );
+    assert!(off.0 < own.0 + 0.3 && off.1 < own.1 + 0.005, "{off:?} against {own:?}");
+    let (position, _) = replay("antenna.csv", None);
+    assert!(position > 15.0, "{position} m");
+}

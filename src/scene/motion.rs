@@ -207,41 +207,12 @@ impl Scene {
         let (mut smooth, tow): (Vec<_>, Vec<_>) = if offset == [0.0, 0.0] {
             smooth.into_iter().zip(antenna.iter().copied()).unzip()
         } else {
-            // Each fix and its velocity moved from the antenna to the tow point along the
-            // heading (the log's, else the smoothed course), turning at the smoothed course's
-            // rate, and smoothed again.
-            let tow: Vec<Observed> = antenna
-                .iter()
-                .zip(&smooth)
-                .zip(fixes)
-                .map(|((a, c), f)| {
-                    let speed2 = c.v[0] * c.v[0] + c.v[1] * c.v[1];
-                    let h = f.heading.map_or(c.v[0].atan2(c.v[1]), f64::to_radians);
-                    let r = if speed2 > 1e-12 { (c.v[1] * c.a[0] - c.v[0] * c.a[1]) / speed2 } else { 0.0 };
-                    let (d, n) = ([h.sin(), h.cos()], [h.cos(), -h.sin()]);
-                    // The tow point's velocity is the antenna's less the offset's turning.
-                    let dv =
-                        [-offset[0] * r * n[0] + offset[1] * r * d[0], -offset[0] * r * n[1] + offset[1] * r * d[1]];
-                    let (speed, course) = match (a.speed, a.course) {
-                        (Some(s), Some(cog)) => {
-                            let v = [s * cog.sin() + dv[0], s * cog.cos() + dv[1]];
-                            (Some(v[0].hypot(v[1])), Some(v[0].atan2(v[1])))
-                        }
-                        (Some(s), None) if speed2 > 1e-12 => {
-                            let u = [c.v[0] / speed2.sqrt(), c.v[1] / speed2.sqrt()];
-                            (Some(s + u[0] * dv[0] + u[1] * dv[1]), None)
-                        }
-                        _ => (None, None),
-                    };
-                    Observed {
-                        t: a.t,
-                        x: a.x - offset[0] * d[0] - offset[1] * n[0],
-                        y: a.y - offset[0] * d[1] - offset[1] * n[1],
-                        speed,
-                        course,
-                    }
-                })
-                .collect();
+            // The fixes moved to the tow point along the antenna's smoothed track, then again
+            // along the tow point's (whose course and turn rate are the vessel's), and smoothed.
+            let headings: Vec<Option<f64>> = fixes.iter().map(|f| f.heading.map(f64::to_radians)).collect();
+            let first = off_antenna(&antenna, &smooth, &headings, offset, Reference::Antenna);
+            let first = crate::track_smoothing::smooth(&first, window, noise);
+            let tow = off_antenna(&antenna, &first, &headings, offset, Reference::TowPoint);
             crate::track_smoothing::smooth(&tow, window, noise).into_iter().zip(tow).collect()
         };
         let straight = crate::track_smoothing::opening_straight(&tow, noise);
@@ -335,4 +306,70 @@ impl Scene {
         };
         Ok(Arc::new(LegPath::new(st, &legs)))
     }
+}
+
+/// Whose smoothed track [`off_antenna`] takes the heading and turn rate from.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Reference {
+    /// The antenna's: its course swings out in a turn by the offset's turning.
+    Antenna,
+    /// The tow point's: its course is the heading (the vessel does not crab).
+    TowPoint,
+}
+
+/// Each fix and its velocity moved from the antenna to the tow point, `offset` `[forward,
+/// starboard]` m: along the logged heading (else the reference's course, the antenna's
+/// corrected for the offset's turning), turning at the reference's rate.
+fn off_antenna(
+    antenna: &[Observed],
+    reference: &[crate::track_smoothing::Smoothed],
+    headings: &[Option<f64>],
+    offset: [f64; 2],
+    whose: Reference,
+) -> Vec<Observed> {
+    antenna
+        .iter()
+        .zip(reference)
+        .zip(headings)
+        .map(|((a, c), logged)| {
+            let speed2 = c.v[0] * c.v[0] + c.v[1] * c.v[1];
+            let r = if speed2 > 1e-12 { (c.v[1] * c.a[0] - c.v[0] * c.a[1]) / speed2 } else { 0.0 };
+            // The tow point's velocity is the antenna's less the offset's turning.
+            let turning = |h: f64| {
+                let (d, n) = ([h.sin(), h.cos()], [h.cos(), -h.sin()]);
+                [-offset[0] * r * n[0] + offset[1] * r * d[0], -offset[0] * r * n[1] + offset[1] * r * d[1]]
+            };
+            let h = logged.unwrap_or_else(|| {
+                let mut h = c.v[0].atan2(c.v[1]);
+                if whose == Reference::Antenna {
+                    // A few fixed-point steps: the tow point's course from the antenna's.
+                    for _ in 0..4 {
+                        let dv = turning(h);
+                        h = (c.v[0] + dv[0]).atan2(c.v[1] + dv[1]);
+                    }
+                }
+                h
+            });
+            let (d, n) = ([h.sin(), h.cos()], [h.cos(), -h.sin()]);
+            let dv = turning(h);
+            let (speed, course) = match (a.speed, a.course) {
+                (Some(s), Some(cog)) => {
+                    let v = [s * cog.sin() + dv[0], s * cog.cos() + dv[1]];
+                    (Some(v[0].hypot(v[1])), Some(v[0].atan2(v[1])))
+                }
+                (Some(s), None) => {
+                    let u = [h.sin(), h.cos()];
+                    (Some(s + u[0] * dv[0] + u[1] * dv[1]), None)
+                }
+                _ => (None, None),
+            };
+            Observed {
+                t: a.t,
+                x: a.x - offset[0] * d[0] - offset[1] * n[0],
+                y: a.y - offset[0] * d[1] - offset[1] * n[1],
+                speed,
+                course,
+            }
+        })
+        .collect()
 }
