@@ -60,9 +60,12 @@ pub struct Smoothed {
 /// c'(d_j) = 0` across it. A speed without a course is taken along the course the positions
 /// alone give (a first pass), whose error enters only at second order.
 pub fn smooth(fixes: &[Observed], window_s: f64, noise: FixNoise) -> Vec<Smoothed> {
-    let needs_course = fixes.iter().any(|f| f.speed.is_some() && f.course.is_none());
-    let positions_only: Vec<Observed> = fixes.iter().map(|f| Observed { speed: None, course: None, ..*f }).collect();
-    let first = if needs_course { fit(&positions_only, window_s, noise, &[]) } else { Vec::new() };
+    // Speeds without a course are taken along the positions' own course: a first pass.
+    let first = if fixes.iter().any(|f| f.speed.is_some() && f.course.is_none()) {
+        fit(fixes, window_s, noise, &[])
+    } else {
+        Vec::new()
+    };
     let directions: Vec<Option<(f64, [f64; 2])>> = fixes
         .iter()
         .enumerate()

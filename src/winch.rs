@@ -128,18 +128,7 @@ impl WinchPath {
                 let tau = (t - p.t0).max(0.0);
                 Reel { scope: p.scope + p.rate * tau + 0.5 * p.accel * tau * tau, rate: p.rate + p.accel * tau }
             }
-            WinchPath::Hermite(knots) => {
-                let first = knots[0];
-                let last = knots[knots.len() - 1];
-                if t <= first.0 {
-                    return Reel { scope: first.1 + first.2 * (t - first.0), rate: first.2 };
-                }
-                if t >= last.0 {
-                    return Reel { scope: last.1 + last.2 * (t - last.0), rate: last.2 };
-                }
-                let k = knots.partition_point(|p| p.0 <= t) - 1;
-                hermite(knots[k], knots[k + 1], t)
-            }
+            WinchPath::Hermite(knots) => knots_at(knots, t),
         }
     }
 
@@ -160,6 +149,20 @@ impl WinchPath {
         };
         values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v)))
     }
+}
+
+/// Knots `(t, scope, rate)` at `t`: the cubic Hermite between the two about it, and before the
+/// first or after the last, its rate held.
+fn knots_at(knots: &[(f64, f64, f64)], t: f64) -> Reel {
+    let (first, last) = (knots[0], knots[knots.len() - 1]);
+    if t <= first.0 {
+        return Reel { scope: first.1 + first.2 * (t - first.0), rate: first.2 };
+    }
+    if t >= last.0 {
+        return Reel { scope: last.1 + last.2 * (t - last.0), rate: last.2 };
+    }
+    let k = knots.partition_point(|p| p.0 <= t) - 1;
+    hermite(knots[k], knots[k + 1], t)
 }
 
 /// The cubic Hermite between knots `(t, scope, rate)` `a` and `b`, at `t`.
@@ -202,18 +205,10 @@ impl OrderedDrum {
         }
     }
 
-    /// The scope and rate at `t` (before the first order, the start; after the last, its rate
-    /// held).
+    /// The scope and rate at `t` (before the first order, the start, at rest; after the last,
+    /// its rate held).
     pub fn at(&self, t: f64) -> Reel {
-        let (first, last) = (self.knots[0], self.knots[self.knots.len() - 1]);
-        if t <= first.0 {
-            return Reel { scope: first.1, rate: first.2 };
-        }
-        if t >= last.0 {
-            return Reel { scope: last.1 + last.2 * (t - last.0), rate: last.2 };
-        }
-        let k = self.knots.partition_point(|p| p.0 <= t) - 1;
-        hermite(self.knots[k], self.knots[k + 1], t)
+        knots_at(&self.knots, t)
     }
 
     /// The last order's time, scope and rate.
@@ -251,6 +246,7 @@ impl TowMotion for Winched {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
 
     /// The drum flies each order as the actuators fly the speed: the rate linear over the
     /// tick to the order, the scope its integral, continuous at every tick.
@@ -278,8 +274,6 @@ mod tests {
         let after = d.at(2.0);
         assert!((after.scope - (scope + 0.6)).abs() < 1e-12 && after.rate == 0.3);
     }
-
-    use super::*;
 
     #[test]
     fn a_pay_out_reaches_its_length_at_rest_with_a_continuous_rate() {

@@ -204,8 +204,8 @@ impl Scene {
             })
             .collect();
         let smooth = crate::track_smoothing::smooth(&antenna, window, noise);
-        let (mut smooth, tow): (Vec<_>, Vec<_>) = if offset == [0.0, 0.0] {
-            smooth.into_iter().zip(antenna.iter().copied()).unzip()
+        let (mut smooth, tow) = if offset == [0.0, 0.0] {
+            (smooth, antenna)
         } else {
             // The fixes moved to the tow point along the antenna's smoothed track, then again
             // along the tow point's (whose course and turn rate are the vessel's), and smoothed.
@@ -213,7 +213,7 @@ impl Scene {
             let first = off_antenna(&antenna, &smooth, &headings, offset, Reference::Antenna);
             let first = crate::track_smoothing::smooth(&first, window, noise);
             let tow = off_antenna(&antenna, &first, &headings, offset, Reference::TowPoint);
-            crate::track_smoothing::smooth(&tow, window, noise).into_iter().zip(tow).collect()
+            (crate::track_smoothing::smooth(&tow, window, noise), tow)
         };
         let straight = crate::track_smoothing::opening_straight(&tow, noise);
         if let Some(line) = &straight {
