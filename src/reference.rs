@@ -59,6 +59,7 @@ pub fn small_line_turn_with(segments: usize, steps: usize, effects: Option<&[Eff
         objective: Objective::MinTime,
         turn_accel_weight: crate::plan::TURN_ACCEL_WEIGHT,
         smoothing_budget: crate::plan::SMOOTHING_BUDGET,
+        speed_variation_weight: 0.0,
         scp: ScpSettings::default(),
         scenarios: Vec::new(),
         restart: None,

@@ -135,6 +135,14 @@ fn problem_files_name_their_bad_fields() {
     let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
     assert_eq!(spec.build(&scene).unwrap().problem.bands.depth_nodes, [10, 13]);
     v["constraints"]["nodes"] = serde_json::Value::Null;
+    v["constraints"]["section"] = "array".into();
+    v["objective"] = serde_json::json!({"kind": "min_time", "speed_variation_weight": -1.0});
+    std::fs::write(&path, v.to_string()).unwrap();
+    let (spec, scene) = ProblemSpec::from_file(&path).unwrap();
+    assert!(
+        matches!(spec.build(&scene), Err(SceneError::Invalid { path, .. }) if path == "objective.speed_variation_weight")
+    );
+    v["objective"] = "min_time".into();
     // A horizon too short for the turn at the vessel's limits (180 deg at 1 deg/s, the rate
     // ramping at 0.02 deg/s^2: at least 230 s).
     v["constraints"]["section"] = "array".into();
@@ -523,4 +531,24 @@ fn a_scene_built_with_overrides_is_the_scene_patched_with_them() {
     let long = towcable::scene::Maneuver { motion: flown.motion.clone(), duration_s: 3.2e7 };
     let e = scene.build_with(&Overrides { maneuver: Some(long), ..Default::default() }).unwrap_err();
     assert_eq!(e.path(), "discretisation.time_step_s");
+}
+
+/// The smoothing phase's speed term: asked for, it takes the speed's total variation down (every
+/// reversal of its change is an engine order) within the same time budget, and the plan still
+/// meets every constraint.
+#[test]
+fn a_speed_variation_weight_smooths_the_speed_within_the_budget() {
+    let mut p = problem();
+    p.scp.step_tol = 5e-3;
+    let plain = Planner::new(&p).unwrap().solve(&mut []);
+    p.speed_variation_weight = 100.0;
+    let smooth = Planner::new(&p).unwrap().solve(&mut []);
+    eprintln!("speed smoothed {:?}, not {:?}", smooth.smoothness, plain.smoothness);
+    assert!(smooth.feasible(&p.scp), "{:?}", smooth.status);
+    assert_every_limit_holds_from_the_first_second(&p, &smooth);
+    let least = smooth.least_time_s.expect("smoothed");
+    assert!(smooth.duration() <= least * (1.0 + p.smoothing_budget) + 1e-6, "{} over {least}", smooth.duration());
+    let (a, b) = (&smooth.smoothness, &plain.smoothness);
+    assert!(a.speed_variation_m_s < 0.9 * b.speed_variation_m_s, "{a:?} against {b:?}");
+    assert!(a.speed_reversals < b.speed_reversals, "{a:?} against {b:?}");
 }

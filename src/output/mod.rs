@@ -430,6 +430,7 @@ pub fn plan_json(
         "smoothness": p.smoothness,
         "turn_accel_weight_s": setup.problem.turn_accel_weight,
         "smoothing_budget": setup.problem.smoothing_budget,
+        "speed_variation_weight": setup.problem.speed_variation_weight,
         "least_time_s": p.least_time_s,
         "smoothing_price": p.least_time_s.map(|t| p.duration() / t - 1.0),
         "t_s": p.t,

@@ -1,6 +1,7 @@
 //! The objective and its phase: least time or least effort, the turn-acceleration
 //! regularisation, and in the smoothing phase the turn rate's total variation with the time
-//! capped (see the module docs of [`super`]).
+//! capped, with the heading turned and, if asked, the speed's total variation (see the module
+//! docs of [`super`]).
 
 use super::rollout::Reference;
 use super::{Objective, PlanProblem, StepControls};
@@ -9,7 +10,7 @@ use super::{Objective, PlanProblem, StepControls};
 pub(super) struct Cost<'a> {
     problem: &'a PlanProblem,
     /// In the smoothing phase, the time the plan may take: the objective is then the turn
-    /// rate's total variation alone.
+    /// rate's total variation, the heading turned and, if asked, the speed's total variation.
     pub time_cap: Option<f64>,
 }
 
@@ -33,7 +34,10 @@ impl<'a> Cost<'a> {
     pub(super) fn of_controls(&self, controls: &[StepControls], sigma: f64) -> f64 {
         if self.time_cap.is_some() {
             let turned: f64 = controls.iter().map(|c| c[0].abs()).sum();
-            return self.regularisation(controls, sigma) + self.heading_weight() * turned;
+            let speed_swing: f64 = controls.iter().map(|c| c[1].abs()).sum();
+            return self.regularisation(controls, sigma)
+                + self.heading_weight() * turned
+                + self.speed_weight() * speed_swing;
         }
         let base = match self.problem.objective {
             Objective::MinTime => sigma,
@@ -67,6 +71,15 @@ impl<'a> Cost<'a> {
     pub(super) fn heading_weight(&self) -> f64 {
         if self.time_cap.is_some() {
             super::SMOOTHING_HEADING_WEIGHT
+        } else {
+            0.0
+        }
+    }
+
+    /// The smoothing phase's weight of the speed's total variation, per m/s (the problem's).
+    pub(super) fn speed_weight(&self) -> f64 {
+        if self.time_cap.is_some() {
+            self.problem.speed_variation_weight
         } else {
             0.0
         }

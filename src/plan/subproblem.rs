@@ -276,6 +276,18 @@ impl<'a> Subproblem<'a> {
                 }
             }
         }
+        // The speed's total variation: an auxiliary column per step, t_k >= |dv_k|.
+        let cv = cost.speed_weight();
+        if cv > 0.0 {
+            for kk in 0..k {
+                let aux = colscale.len();
+                colscale.push(colscale[layout.control(0, 1)]);
+                q.push(cv * colscale[aux]);
+                for sgn in [1.0, -1.0] {
+                    hard.push(&[(layout.control(kk, 1), sgn), (aux, -1.0)], -sgn * r.controls[kk][1]);
+                }
+            }
+        }
         Ok(Self {
             problem,
             sens,

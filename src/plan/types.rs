@@ -176,6 +176,9 @@ pub struct PlanProblem {
     /// Share of the least time a min-time plan may give up to be smoothed (see
     /// [`super::SMOOTHING_BUDGET`]; 0 skips the smoothing).
     pub smoothing_budget: f64,
+    /// Weight of the speed's total variation in the smoothing phase, s per m/s (0: the speed
+    /// is not smoothed). Every reversal of the speed's change is an engine order.
+    pub speed_variation_weight: f64,
     /// SCP settings.
     pub scp: ScpSettings,
     /// Other worlds the plan must hold its bands in (robust planning; empty: the nominal one

@@ -109,11 +109,19 @@ pub struct ObjectiveSpec {
     /// Share of the least time a min-time plan may give up to smooth its turn rate (default
     /// [`crate::plan::SMOOTHING_BUDGET`]; 0 skips the smoothing).
     pub smoothing_budget: Option<f64>,
+    /// Weight of the speed's total variation in the smoothing phase, s per m/s (default 0:
+    /// the speed is not smoothed; 100 takes line-turn.json's speed orders from 13 to 4).
+    pub speed_variation_weight: Option<f64>,
 }
 
 impl Default for ObjectiveSpec {
     fn default() -> Self {
-        Self { kind: ObjectiveKind::MinTime, turn_accel_weight: None, smoothing_budget: None }
+        Self {
+            kind: ObjectiveKind::MinTime,
+            turn_accel_weight: None,
+            smoothing_budget: None,
+            speed_variation_weight: None,
+        }
     }
 }
 
@@ -126,6 +134,8 @@ struct ObjectiveObject {
     turn_accel_weight: Option<f64>,
     #[serde(default)]
     smoothing_budget: Option<f64>,
+    #[serde(default)]
+    speed_variation_weight: Option<f64>,
 }
 
 fn min_time() -> String {
@@ -138,15 +148,20 @@ impl<'de> Deserialize<'de> for ObjectiveSpec {
         match serde_json::Value::deserialize(d)? {
             serde_json::Value::String(kind) => {
                 let kind = ObjectiveKind::parse(&kind)?;
-                Ok(Self { kind, turn_accel_weight: None, smoothing_budget: None })
+                Ok(Self { kind, turn_accel_weight: None, smoothing_budget: None, speed_variation_weight: None })
             }
             v @ serde_json::Value::Object(_) => {
                 let o: ObjectiveObject = serde_json::from_value(v).map_err(D::Error::custom)?;
                 let kind = ObjectiveKind::parse(&o.kind)?;
-                Ok(Self { kind, turn_accel_weight: o.turn_accel_weight, smoothing_budget: o.smoothing_budget })
+                Ok(Self {
+                    kind,
+                    turn_accel_weight: o.turn_accel_weight,
+                    smoothing_budget: o.smoothing_budget,
+                    speed_variation_weight: o.speed_variation_weight,
+                })
             }
             _ => Err(D::Error::custom(
-                "expected \"min_time\", \"least_effort\" or an object {\"kind\", \"turn_accel_weight\", \"smoothing_budget\"}",
+                "expected \"min_time\", \"least_effort\" or an object {\"kind\", \"turn_accel_weight\", \"smoothing_budget\", \"speed_variation_weight\"}",
             )),
         }
     }
@@ -503,7 +518,7 @@ impl schemars::JsonSchema for ObjectiveSpec {
 
     fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
         schemars::json_schema!({
-            "description": "What the plan minimises: `min_time` (default) or `least_effort` (a fixed horizon), or an object naming it, the turn-acceleration regularisation's weight (s; 0 turns it off) and the smoothing budget (the share of the least time a min-time plan may give up to smooth its turn rate; 0 skips the smoothing).",
+            "description": "What the plan minimises: `min_time` (default) or `least_effort` (a fixed horizon), or an object naming it, the turn-acceleration regularisation's weight (s; 0 turns it off) and the smoothing budget (the share of the least time a min-time plan may give up to smooth its turn rate; 0 skips the smoothing) and the smoothing phase's weight of the speed's total variation (s per m/s; default 0, the speed not smoothed).",
             "oneOf": [
                 { "type": "string", "enum": ["min_time", "least_effort"] },
                 {
@@ -511,7 +526,8 @@ impl schemars::JsonSchema for ObjectiveSpec {
                     "properties": {
                         "kind": { "type": "string", "enum": ["min_time", "least_effort"] },
                         "turn_accel_weight": { "type": "number", "minimum": 0 },
-                        "smoothing_budget": { "type": "number", "minimum": 0, "maximum": 0.5 }
+                        "smoothing_budget": { "type": "number", "minimum": 0, "maximum": 0.5 },
+                        "speed_variation_weight": { "type": "number", "minimum": 0 }
                     },
                     "additionalProperties": false
                 }

@@ -96,7 +96,7 @@ impl ProblemSpec {
         let planning = self.planning_overrides(scene);
         let setup = scene.build_with(&planning).map_err(|e| self.planning_error(e))?;
         let scenarios = self.worlds(self.planning.scenarios.listed(), &setup.model)?;
-        let (objective, turn_accel_weight, smoothing_budget) = self.objective()?;
+        let (objective, turn_accel_weight, smoothing_budget, speed_variation_weight) = self.objective()?;
         self.validate_goal_and_limits()?;
         let bands = self.bands(&setup.model)?;
         let start = setup.motion.state(0.0);
@@ -126,6 +126,7 @@ impl ProblemSpec {
             objective,
             turn_accel_weight,
             smoothing_budget,
+            speed_variation_weight,
             scp: ScpSettings {
                 max_iterations: self.scp.max_iterations.unwrap_or(scp_default.max_iterations),
                 violation_tol: self.scp.violation_tol.unwrap_or(scp_default.violation_tol),
@@ -285,8 +286,9 @@ impl ProblemSpec {
         Ok(out)
     }
 
-    /// The objective, its turn-acceleration weight and its smoothing budget.
-    fn objective(&self) -> Result<(Objective, f64, f64), SceneError> {
+    /// The objective, its turn-acceleration weight, its smoothing budget and the smoothing's
+    /// weight of the speed's variation.
+    fn objective(&self) -> Result<(Objective, f64, f64, f64), SceneError> {
         let objective = match self.objective.kind {
             ObjectiveKind::MinTime => Objective::MinTime,
             ObjectiveKind::LeastEffort if self.horizon.min_s == self.horizon.max_s => Objective::LeastEffort,
@@ -302,7 +304,14 @@ impl ProblemSpec {
         if !(0.0..=0.5).contains(&smoothing_budget) {
             return Err(invalid("objective.smoothing_budget", "must be a share of the time from 0 to 0.5"));
         }
-        Ok((objective, turn_accel_weight, smoothing_budget))
+        let speed_variation_weight = self.objective.speed_variation_weight.unwrap_or(0.0);
+        if !(speed_variation_weight >= 0.0 && speed_variation_weight.is_finite()) {
+            return Err(invalid(
+                "objective.speed_variation_weight",
+                "must be a finite number of s per m/s, zero or more",
+            ));
+        }
+        Ok((objective, turn_accel_weight, smoothing_budget, speed_variation_weight))
     }
 
     /// The planning, SCP and verification settings, each bounded so that a plan and its
