@@ -28,6 +28,78 @@ pub trait Real:
     fn exp(self) -> Self;
     /// Natural logarithm.
     fn ln(self) -> Self;
+    /// [`Quat::axes`] of `q`. Dual numbers override it with the chain rule over its 4 inputs:
+    /// the same derivatives for a third of the arithmetic.
+    fn quat_axes(q: [Self; 4]) -> [V3<Self>; 3] {
+        axes_formula(q)
+    }
+    /// The tangent's derivative `d e3(p) / dp . dp` (see `model::full::d_tangent`). Dual numbers
+    /// override it with the chain rule over its 8 inputs.
+    fn quat_tangent_rate(p: [Self; 4], dp: [Self; 4]) -> V3<Self> {
+        tangent_rate_formula(p, dp)
+    }
+}
+
+/// The rotation's columns `A(q) / |q|^2` written out (`A` quadratic in `q`).
+fn axes_formula<S: Real>(q: [S; 4]) -> [V3<S>; 3] {
+    let [w, x, y, z] = q;
+    let n = w * w + x * x + y * y + z * z;
+    let two = |a: S| a + a;
+    let e1 = V3([(w * w + x * x - y * y - z * z) / n, two(x * y + w * z) / n, two(x * z - w * y) / n]);
+    let e2 = V3([two(x * y - w * z) / n, (w * w - x * x + y * y - z * z) / n, two(y * z + w * x) / n]);
+    let e3 = V3([two(x * z + w * y) / n, two(y * z - w * x) / n, (w * w - x * x - y * y + z * z) / n]);
+    [e1, e2, e3]
+}
+
+/// `d e3 / dp . dp` written out: `(dA3 - e3 dn) / n` with `n = |p|^2`.
+fn tangent_rate_formula<S: Real>(p: [S; 4], dp: [S; 4]) -> V3<S> {
+    let [w, x, y, z] = p;
+    let [dw, dx, dy, dz] = dp;
+    let two = |a: S| a + a;
+    let n = w * w + x * x + y * y + z * z;
+    let num = V3([two(x * z + w * y), two(y * z - w * x), w * w - x * x - y * y + z * z]);
+    let dnum = V3([
+        two(dx * z + x * dz + dw * y + w * dy),
+        two(dy * z + y * dz - dw * x - w * dx),
+        two(w * dw - x * dx - y * dy + z * dz),
+    ]);
+    let dn = two(w * dw + x * dx + y * dy + z * dz);
+    dnum.mul(S::cst(1.0) / n).sub(num.mul(dn / (n * n)))
+}
+
+/// The gradients of the rotation's columns' numerators `A(q)`, `grad[column][component]` over
+/// `(w, x, y, z)`, each linear in `q`.
+fn axes_numerator_gradients([w, x, y, z]: [f64; 4]) -> [[[f64; 4]; 3]; 3] {
+    let t = |a: f64| 2.0 * a;
+    [
+        [[t(w), t(x), -t(y), -t(z)], [t(z), t(y), t(x), t(w)], [-t(y), t(z), -t(w), t(x)]],
+        [[-t(z), t(y), t(x), -t(w)], [t(w), -t(x), t(y), -t(z)], [t(x), t(w), t(z), t(y)]],
+        [[t(y), t(z), t(w), t(x)], [-t(x), -t(w), t(z), t(y)], [t(w), -t(x), -t(y), t(z)]],
+    ]
+}
+
+/// The Hessians of the tangent's numerators `A3(q)` (constant): `[component][k][m]`.
+const TANGENT_NUMERATOR_HESSIANS: [[[f64; 4]; 4]; 3] = [
+    // 2 (x z + w y)
+    [[0.0, 0.0, 2.0, 0.0], [0.0, 0.0, 0.0, 2.0], [2.0, 0.0, 0.0, 0.0], [0.0, 2.0, 0.0, 0.0]],
+    // 2 (y z - w x)
+    [[0.0, -2.0, 0.0, 0.0], [-2.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 2.0], [0.0, 0.0, 2.0, 0.0]],
+    // w^2 - x^2 - y^2 + z^2
+    [[2.0, 0.0, 0.0, 0.0], [0.0, -2.0, 0.0, 0.0], [0.0, 0.0, -2.0, 0.0], [0.0, 0.0, 0.0, 2.0]],
+];
+
+/// A dual number of value `v` whose derivative is `sum_k g[k] x[k].d`.
+#[inline(always)]
+fn chain<const N: usize, const M: usize>(v: f64, g: &[f64; M], x: &[Dual<N>; M]) -> Dual<N> {
+    let mut d = [0.0; N];
+    for (gk, xk) in g.iter().zip(x) {
+        if *gk != 0.0 {
+            for (dd, xd) in d.iter_mut().zip(&xk.d) {
+                *dd += gk * xd;
+            }
+        }
+    }
+    Dual { v, d }
 }
 
 impl Real for f64 {
@@ -163,6 +235,49 @@ impl<const N: usize> Real for Dual<N> {
     fn ln(self) -> Self {
         self.map(self.v.ln(), 1.0 / self.v)
     }
+    fn quat_axes(q: [Self; 4]) -> [V3<Self>; 3] {
+        // e = A / n: de/dq_k = (dA/dq_k - e dn/dq_k) / n, with dn/dq_k = 2 q_k.
+        let p = q.map(|c| c.v);
+        let e = axes_formula(p);
+        let n = p.iter().map(|c| c * c).sum::<f64>();
+        let grads = axes_numerator_gradients(p);
+        std::array::from_fn(|col| {
+            V3(std::array::from_fn(|c| {
+                let v = e[col].0[c];
+                let g: [f64; 4] = std::array::from_fn(|k| (grads[col][c][k] - v * 2.0 * p[k]) / n);
+                chain(v, &g, &q)
+            }))
+        })
+    }
+    fn quat_tangent_rate(p: [Self; 4], dp: [Self; 4]) -> V3<Self> {
+        // g = sum_k f_k dp_k with f = A3 / n: dg/d(dp_k) = f_k and
+        // dg/dp_m = sum_k dp_k f_km, f_km = (A_km - f_m n_k - f n_km - f_k n_m) / n.
+        let (pv, dv) = (p.map(|c| c.v), dp.map(|c| c.v));
+        let value = tangent_rate_formula(pv, dv);
+        let n = pv.iter().map(|c| c * c).sum::<f64>();
+        let e3 = axes_formula(pv)[2];
+        let grads = axes_numerator_gradients(pv)[2];
+        let inputs: [Self; 8] = std::array::from_fn(|k| if k < 4 { dp[k] } else { p[k - 4] });
+        V3(std::array::from_fn(|c| {
+            let f = e3.0[c];
+            let fk: [f64; 4] = std::array::from_fn(|k| (grads[c][k] - f * 2.0 * pv[k]) / n);
+            let h = &TANGENT_NUMERATOR_HESSIANS[c];
+            let g: [f64; 8] = std::array::from_fn(|i| {
+                if i < 4 {
+                    return fk[i];
+                }
+                let m = i - 4;
+                (0..4)
+                    .map(|k| {
+                        let nkm = if k == m { 2.0 } else { 0.0 };
+                        let fkm = (h[k][m] - fk[m] * 2.0 * pv[k] - f * nkm - fk[k] * 2.0 * pv[m]) / n;
+                        dv[k] * fkm
+                    })
+                    .sum()
+            });
+            chain(value.0[c], &g, &inputs)
+        }))
+    }
 }
 
 /// A 3-vector over a [`Real`].
@@ -258,24 +373,24 @@ impl<S: Real> Quat<S> {
     }
     /// The rotation `R(p / |p|)` as columns `[e1, e2, e3]` (body axes in inertial components).
     pub fn axes(self) -> [V3<S>; 3] {
-        let [w, x, y, z] = self.0;
-        let n = self.norm2();
-        let two = |a: S| a + a;
-        let e1 = V3([(w * w + x * x - y * y - z * z) / n, two(x * y + w * z) / n, two(x * z - w * y) / n]);
-        let e2 = V3([two(x * y - w * z) / n, (w * w - x * x + y * y - z * z) / n, two(y * z + w * x) / n]);
-        let e3 = V3([two(x * z + w * y) / n, two(y * z - w * x) / n, (w * w - x * x - y * y + z * z) / n]);
-        [e1, e2, e3]
+        S::quat_axes(self.0)
     }
     /// Rotates a body vector to inertial components.
     pub fn rotate(self, v: V3<S>) -> V3<S> {
-        let [e1, e2, e3] = self.axes();
-        e1.mul(v.0[0]).add(e2.mul(v.0[1])).add(e3.mul(v.0[2]))
+        rotate_by(&self.axes(), v)
     }
     /// Inertial vector to body components.
     pub fn unrotate(self, v: V3<S>) -> V3<S> {
         let [e1, e2, e3] = self.axes();
         V3([e1.dot(v), e2.dot(v), e3.dot(v)])
     }
+}
+
+/// A body vector in inertial components, by the rotation's columns `axes` (from
+/// [`Quat::axes`]): where the axes are at hand, [`Quat::rotate`] without computing them again.
+pub fn rotate_by<S: Real>(axes: &[V3<S>; 3], v: V3<S>) -> V3<S> {
+    let [e1, e2, e3] = axes;
+    e1.mul(v.0[0]).add(e2.mul(v.0[1])).add(e3.mul(v.0[2]))
 }
 
 #[cfg(test)]
@@ -308,6 +423,42 @@ mod tests {
         let back = p.unrotate(p.rotate(v));
         for k in 0..3 {
             assert!((back.0[k] - v.0[k]).abs() < 1e-14);
+        }
+    }
+
+    /// Dual numbers with every direction mixed into every input, so that no zero hides a
+    /// wrong partial.
+    fn mixed_duals<const M: usize>(values: [f64; M], seed: u64) -> [Dual<6>; M] {
+        let mut state = seed;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        values.map(|v| Dual { v, d: std::array::from_fn(|_| next()) })
+    }
+
+    #[test]
+    fn the_chain_rule_kernels_equal_the_formulas_in_dual_arithmetic() {
+        // The formulas evaluated in dual arithmetic are the reference; the kernels must give
+        // the same values and derivatives to round-off, on a quaternion of any norm.
+        for (k, (p, dp)) in
+            [([0.3, -0.5, 0.7, 0.2], [0.01, 0.2, -0.03, 0.4]), ([1.3, 0.1, -0.2, 0.9], [-0.5, 0.0, 0.3, 0.1])]
+                .into_iter()
+                .enumerate()
+        {
+            let (q, dq) = (mixed_duals(p, 1 + k as u64), mixed_duals(dp, 7 + k as u64));
+            let (fast, slow) = (Dual::quat_axes(q), axes_formula(q));
+            let (fast_rate, slow_rate) = (Dual::quat_tangent_rate(q, dq), tangent_rate_formula(q, dq));
+            let pairs = fast.iter().zip(&slow).flat_map(|(a, b)| a.0.iter().zip(&b.0));
+            for (a, b) in pairs.chain(fast_rate.0.iter().zip(&slow_rate.0)) {
+                assert!((a.v - b.v).abs() < 1e-14, "{} against {}", a.v, b.v);
+                for (x, y) in a.d.iter().zip(&b.d) {
+                    assert!((x - y).abs() < 1e-13 * (1.0 + y.abs()), "{x} against {y}");
+                }
+            }
+            // And the plain numbers take the formulas themselves.
+            let plain = f64::quat_tangent_rate(p, dp);
+            assert_eq!(plain.0, tangent_rate_formula(p, dp).0);
         }
     }
 }

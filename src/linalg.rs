@@ -44,6 +44,14 @@ impl BandMatrix {
         (self.kl + self.ku + row - col) + col * self.ld
     }
 
+    /// Column `j`'s stored entries inside the band, rows `lo..`, with `lo`.
+    fn column(&self, j: usize) -> (usize, &[f64]) {
+        let lo = j.saturating_sub(self.ku);
+        let hi = (j + self.kl).min(self.n - 1);
+        let start = self.idx(lo, j);
+        (lo, &self.data[start..=start + hi - lo])
+    }
+
     /// Whether `(row, col)` lies inside the band.
     pub(crate) fn in_band(&self, row: usize, col: usize) -> bool {
         row < self.n && col < self.n && row <= col + self.kl && col <= row + self.ku
@@ -235,12 +243,11 @@ impl BandMatrix {
     pub fn row_scales(&self, c: &[f64], r: &mut [f64]) {
         r.iter_mut().for_each(|v| *v = 0.0);
         for j in 0..self.n {
-            let lo = j.saturating_sub(self.ku);
-            let hi = (j + self.kl).min(self.n - 1);
-            for i in lo..=hi {
-                let v = (self.data[self.idx(i, j)] * c[j]).abs();
-                if v > r[i] {
-                    r[i] = v;
+            let (lo, col) = self.column(j);
+            for (ri, a) in r[lo..].iter_mut().zip(col) {
+                let v = (a * c[j]).abs();
+                if v > *ri {
+                    *ri = v;
                 }
             }
         }
@@ -252,9 +259,9 @@ impl BandMatrix {
         for j in 0..self.n {
             let lo = j.saturating_sub(self.ku);
             let hi = (j + self.kl).min(self.n - 1);
-            for i in lo..=hi {
-                let k = self.idx(i, j);
-                self.data[k] *= r[i] * c[j];
+            let start = self.idx(lo, j);
+            for (a, ri) in self.data[start..=start + hi - lo].iter_mut().zip(&r[lo..=hi]) {
+                *a *= ri * c[j];
             }
         }
     }

@@ -79,18 +79,7 @@ pub fn strain_and_rates<S: Real>(sec: &SectionModel, tension: S, mt: S) -> ((S, 
 
 /// Derivative of the tangent `e3(p)` along `dp` (any scaling of `p`).
 pub(crate) fn d_tangent<S: Real>(p: Quat<S>, dp: Quat<S>) -> V3<S> {
-    let [w, x, y, z] = p.0;
-    let [dw, dx, dy, dz] = dp.0;
-    let two = |a: S| a + a;
-    let n = p.norm2();
-    let num = V3([two(x * z + w * y), two(y * z - w * x), w * w - x * x - y * y + z * z]);
-    let dnum = V3([
-        two(dx * z + x * dz + dw * y + w * dy),
-        two(dy * z + y * dz - dw * x - w * dx),
-        two(w * dw - x * dx - y * dy + z * dz),
-    ]);
-    let dn = two(w * dw + x * dx + y * dy + z * dz);
-    dnum.mul(S::cst(1.0) / n).sub(num.mul(dn / (n * n)))
+    S::quat_tangent_rate(p.0, dp.0)
 }
 
 /// Body angular rate of a frame moving as `dp`: `2 vec(p* dp) / |p|^2` (as for `kappa` along s).

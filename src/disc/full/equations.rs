@@ -6,7 +6,7 @@
 use nalgebra::Vector3;
 
 use super::FullDiscretisation;
-use crate::ad::{Dual, Quat, Real, V3};
+use crate::ad::{rotate_by, Dual, Quat, Real, V3};
 use crate::disc::{Boundary, EvalPoint, ReelMap};
 use crate::linalg::BandMatrix;
 use crate::model::full::{self, azimuth_twist, body_rate, d_tangent, law_curvature, rotary_torque, strain_and_rates};
@@ -57,8 +57,8 @@ impl FullDiscretisation {
             Some(o) => (S::cst(1.0) + y[l.nv + o], yd[l.nv + o]),
             None => (S::cst(1.0) + eps, (da.f.at(2) + db.f.at(2)) * half * de_dt + dm.at(2) * de_dmt),
         };
-        let fa = a.p.rotate(a.f);
-        let fb = b.p.rotate(b.f);
+        let fa = rotate_by(&ra, a.f);
+        let fb = rotate_by(&rb, b.f);
         let qm = ra[2].add(rb[2]).mul(half);
         let um = a.u.add(b.u).mul(half);
         let zm = (a.z + b.z) * half;
@@ -107,7 +107,7 @@ impl FullDiscretisation {
         let l = &self.lay;
         let n_cells = self.grid.cells();
         let at = if j == 0 { l.nx } else { l.ncv };
-        let pn = self.node(&yn[at..], model).p;
+        let pn = Quat([yn[at + super::P], yn[at + super::P + 1], yn[at + super::P + 2], yn[at + super::P + 3]]);
         out[0] = (pn.norm2() - S::cst(1.0)).scale(0.5);
         let node = self.node(&ym[at..], model);
         let zero = S::cst(0.0);
@@ -150,8 +150,10 @@ impl FullDiscretisation {
         let mbar = m_prev.add(m_next).scale(0.5);
         let z = V3([zero, zero, S::cst(1.0)]);
         let mut g = m_next.sub(m_prev).scale(1.0 / dual_h).add(kappa.cross(mbar)).add(z.cross(node.f).mul(e));
-        if let Some(i0) = model.sections[self.grid.cell_section[j.min(n_cells - 1)]].rotary_inertia {
-            let d = self.node(&yd[at..], model);
+        // The node's rates, with rotary inertia (its torque and its kinematics need them).
+        let rates = l.w.map(|_| self.node(&yd[at..], model));
+        if let (Some(i0), Some(d)) = (model.sections[self.grid.cell_section[j.min(n_cells - 1)]].rotary_inertia, &rates)
+        {
             g = g.sub(rotary_torque(i0, node.w, d.w, self.torsion));
         }
         out[1] = g.at(0);
@@ -161,8 +163,7 @@ impl FullDiscretisation {
             out[3] = g.at(2);
             k = 4;
         }
-        if l.w.is_some() {
-            let d = self.node(&yd[at..], model);
+        if let Some(d) = rates {
             let mut rate = body_rate(node.p, d.p).sub(node.w);
             if map.moving() {
                 // A node moving through the material at s turns with it at s kappa less.
@@ -324,17 +325,17 @@ impl FullDiscretisation {
         jac.clear();
         // Seeds live in three buffers reused across groups: unknown `lo + k` in direction `k`.
         let width = self.lay.nb + self.lay.nv;
+        // Unknown `k` of a window always seeds direction `k` at its level, so the seeds are set
+        // once and only the values change from group to group.
         let mut bufs =
-            [vec![Dual::<N>::cst(0.0); width], vec![Dual::<N>::cst(0.0); width], vec![Dual::<N>::cst(0.0); width]];
+            [1.0, lv.cy, lv.cd].map(|level| (0..width).map(|k| Dual::<N>::var(0.0, k, level)).collect::<Vec<_>>());
         let mut out = vec![Dual::<N>::cst(0.0); self.lay.nb.max(self.lay.ntop)];
         let map = ReelMap::new(&self.grid, at.reel);
         for &(row, lo, hi, g) in &self.groups {
             let w = hi - lo;
-            for (buf, (y, level)) in bufs.iter_mut().zip([(y_new, 1.0), (y_mid, lv.cy), (ydot_mid, lv.cd)]) {
-                for (k, d) in buf[..w].iter_mut().enumerate() {
-                    d.v = y[lo + k];
-                    d.d.iter_mut().for_each(|x| *x = 0.0);
-                    d.d[k] = level;
+            for (buf, y) in bufs.iter_mut().zip([y_new, y_mid, ydot_mid]) {
+                for (d, v) in buf[..w].iter_mut().zip(&y[lo..hi]) {
+                    d.v = *v;
                 }
             }
             let [yn, ym, yd] = &bufs;
