@@ -35,8 +35,8 @@
 //! `sum dt ((r/r_max)^2 + (a/a_max)^2)` over a fixed horizon, optionally plus an L1
 //! regularisation `w integral |turn acceleration| dt / r_max` ([`TURN_ACCEL_WEIGHT`], off by
 //! default). A converged least-time plan is then smoothed: a second run of the loop with
-//! `J = 12 integral |turn acceleration| dt / r_max + 60 integral |turn rate| dt
-//! + w_v integral |dv/dt| dt` (`w_v`: the problem's `speed_variation_weight`, 0 by default) and
+//! `J = 12 integral |turn acceleration| dt / r_max + 60 integral |turn rate| dt +
+//! w_v integral |dv/dt| dt` (`w_v`: the problem's `speed_variation_weight`, 0 by default) and
 //! the time held by a row within [`SMOOTHING_BUDGET`] of the least time (an epsilon-constraint),
 //! so the turn rate (and, asked, the speed) does not chatter on the coarse planning grid and the
 //! price is stated. Only the bands and the goal can

@@ -265,26 +265,17 @@ impl<'a> Subproblem<'a> {
             }
             q[SIGMA] -= cost.regularisation(&r.controls, r.sigma) / r.sigma * colscale[SIGMA];
         }
-        let ch = cost.heading_weight();
-        if ch > 0.0 {
-            for kk in 0..k {
-                let aux = colscale.len();
-                colscale.push(colscale[layout.control(0, 0)]);
-                q.push(ch * colscale[aux]);
-                for sgn in [1.0, -1.0] {
-                    hard.push(&[(layout.control(kk, 0), sgn), (aux, -1.0)], -sgn * r.controls[kk][0]);
-                }
-            }
-        }
-        // The speed's total variation: an auxiliary column per step, t_k >= |dv_k|.
-        let cv = cost.speed_weight();
-        if cv > 0.0 {
-            for kk in 0..k {
-                let aux = colscale.len();
-                colscale.push(colscale[layout.control(0, 1)]);
-                q.push(cv * colscale[aux]);
-                for sgn in [1.0, -1.0] {
-                    hard.push(&[(layout.control(kk, 1), sgn), (aux, -1.0)], -sgn * r.controls[kk][1]);
+        // The heading turned and the speed's total variation: an auxiliary column per step,
+        // `t_k >= |control_k|`, costing the weight times `t_k`.
+        for (ci, weight) in [(0, cost.heading_weight()), (1, cost.speed_weight())] {
+            if weight > 0.0 {
+                for kk in 0..k {
+                    let aux = colscale.len();
+                    colscale.push(colscale[layout.control(0, ci)]);
+                    q.push(weight * colscale[aux]);
+                    for sgn in [1.0, -1.0] {
+                        hard.push(&[(layout.control(kk, ci), sgn), (aux, -1.0)], -sgn * r.controls[kk][ci]);
+                    }
                 }
             }
         }
