@@ -40,6 +40,12 @@ pub trait Real:
     }
 }
 
+/// The tangent's numerator `A3(q)`: `e3 = A3 / |q|^2`.
+fn tangent_numerator<S: Real>([w, x, y, z]: [S; 4]) -> V3<S> {
+    let two = |a: S| a + a;
+    V3([two(x * z + w * y), two(y * z - w * x), w * w - x * x - y * y + z * z])
+}
+
 /// The rotation's columns `A(q) / |q|^2` written out (`A` quadratic in `q`).
 fn axes_formula<S: Real>(q: [S; 4]) -> [V3<S>; 3] {
     let [w, x, y, z] = q;
@@ -47,7 +53,8 @@ fn axes_formula<S: Real>(q: [S; 4]) -> [V3<S>; 3] {
     let two = |a: S| a + a;
     let e1 = V3([(w * w + x * x - y * y - z * z) / n, two(x * y + w * z) / n, two(x * z - w * y) / n]);
     let e2 = V3([two(x * y - w * z) / n, (w * w - x * x + y * y - z * z) / n, two(y * z + w * x) / n]);
-    let e3 = V3([two(x * z + w * y) / n, two(y * z - w * x) / n, (w * w - x * x - y * y + z * z) / n]);
+    let a3 = tangent_numerator(q);
+    let e3 = V3([a3.0[0] / n, a3.0[1] / n, a3.0[2] / n]);
     [e1, e2, e3]
 }
 
@@ -57,7 +64,7 @@ fn tangent_rate_formula<S: Real>(p: [S; 4], dp: [S; 4]) -> V3<S> {
     let [dw, dx, dy, dz] = dp;
     let two = |a: S| a + a;
     let n = w * w + x * x + y * y + z * z;
-    let num = V3([two(x * z + w * y), two(y * z - w * x), w * w - x * x - y * y + z * z]);
+    let num = tangent_numerator(p);
     let dnum = V3([
         two(dx * z + x * dz + dw * y + w * dy),
         two(dy * z + y * dz - dw * x - w * dx),
@@ -255,11 +262,11 @@ impl<const N: usize> Real for Dual<N> {
         let (pv, dv) = (p.map(|c| c.v), dp.map(|c| c.v));
         let value = tangent_rate_formula(pv, dv);
         let n = pv.iter().map(|c| c * c).sum::<f64>();
-        let e3 = axes_formula(pv)[2];
+        let e3 = tangent_numerator(pv).0.map(|a| a / n);
         let grads = axes_numerator_gradients(pv)[2];
         let inputs: [Self; 8] = std::array::from_fn(|k| if k < 4 { dp[k] } else { p[k - 4] });
         V3(std::array::from_fn(|c| {
-            let f = e3.0[c];
+            let f = e3[c];
             let fk: [f64; 4] = std::array::from_fn(|k| (grads[c][k] - f * 2.0 * pv[k]) / n);
             let h = &TANGENT_NUMERATOR_HESSIANS[c];
             let g: [f64; 8] = std::array::from_fn(|i| {

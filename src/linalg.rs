@@ -44,12 +44,13 @@ impl BandMatrix {
         (self.kl + self.ku + row - col) + col * self.ld
     }
 
-    /// Column `j`'s stored entries inside the band, rows `lo..`, with `lo`.
-    fn column(&self, j: usize) -> (usize, &[f64]) {
+    /// Where column `j`'s entries inside the band are stored: its first row `lo` and the range
+    /// of `data` that holds rows `lo..`.
+    fn column_span(&self, j: usize) -> (usize, std::ops::RangeInclusive<usize>) {
         let lo = j.saturating_sub(self.ku);
         let hi = (j + self.kl).min(self.n - 1);
         let start = self.idx(lo, j);
-        (lo, &self.data[start..=start + hi - lo])
+        (lo, start..=start + hi - lo)
     }
 
     /// Whether `(row, col)` lies inside the band.
@@ -243,8 +244,8 @@ impl BandMatrix {
     pub fn row_scales(&self, c: &[f64], r: &mut [f64]) {
         r.iter_mut().for_each(|v| *v = 0.0);
         for j in 0..self.n {
-            let (lo, col) = self.column(j);
-            for (ri, a) in r[lo..].iter_mut().zip(col) {
+            let (lo, span) = self.column_span(j);
+            for (ri, a) in r[lo..].iter_mut().zip(&self.data[span]) {
                 let v = (a * c[j]).abs();
                 if v > *ri {
                     *ri = v;
@@ -257,10 +258,8 @@ impl BandMatrix {
     /// `A <- diag(r) A diag(c)`.
     pub fn scale(&mut self, r: &[f64], c: &[f64]) {
         for j in 0..self.n {
-            let lo = j.saturating_sub(self.ku);
-            let hi = (j + self.kl).min(self.n - 1);
-            let start = self.idx(lo, j);
-            for (a, ri) in self.data[start..=start + hi - lo].iter_mut().zip(&r[lo..=hi]) {
+            let (lo, span) = self.column_span(j);
+            for (a, ri) in self.data[span].iter_mut().zip(&r[lo..]) {
                 *a *= ri * c[j];
             }
         }

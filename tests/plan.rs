@@ -145,7 +145,6 @@ fn problem_files_name_their_bad_fields() {
     v["objective"] = "min_time".into();
     // A horizon too short for the turn at the vessel's limits (180 deg at 1 deg/s, the rate
     // ramping at 0.02 deg/s^2: at least 230 s).
-    v["constraints"]["section"] = "array".into();
     v["horizon"] = serde_json::json!({"min_s": 100.0, "max_s": 200.0});
     std::fs::write(&path, v.to_string()).unwrap();
     let (spec, scene) = ProblemSpec::from_file(&path).unwrap();

@@ -14,6 +14,14 @@ use crate::plan::{
     self, Bands, CornerWorld, DepthBand, Goal, Objective, PlanProblem, PlanSetup, ScpSettings, VesselLimits,
 };
 
+/// The objective's settings as the planner takes them (named: three of them are numbers).
+struct ObjectiveSettings {
+    objective: Objective,
+    turn_accel_weight: f64,
+    smoothing_budget: f64,
+    speed_variation_weight: f64,
+}
+
 impl ProblemSpec {
     /// The check as a scene file: the check's cable, grid and effects, the vessel following the
     /// plan's positions and velocities, over the plan's duration at time step `dt`. Simulating
@@ -96,7 +104,8 @@ impl ProblemSpec {
         let planning = self.planning_overrides(scene);
         let setup = scene.build_with(&planning).map_err(|e| self.planning_error(e))?;
         let scenarios = self.worlds(self.planning.scenarios.listed(), &setup.model)?;
-        let (objective, turn_accel_weight, smoothing_budget, speed_variation_weight) = self.objective()?;
+        let ObjectiveSettings { objective, turn_accel_weight, smoothing_budget, speed_variation_weight } =
+            self.objective()?;
         self.validate_goal_and_limits()?;
         let bands = self.bands(&setup.model)?;
         let start = setup.motion.state(0.0);
@@ -286,9 +295,8 @@ impl ProblemSpec {
         Ok(out)
     }
 
-    /// The objective, its turn-acceleration weight, its smoothing budget and the smoothing's
-    /// weight of the speed's variation.
-    fn objective(&self) -> Result<(Objective, f64, f64, f64), SceneError> {
+    /// The objective with its weights and smoothing budget, each validated.
+    fn objective(&self) -> Result<ObjectiveSettings, SceneError> {
         let objective = match self.objective.kind {
             ObjectiveKind::MinTime => Objective::MinTime,
             ObjectiveKind::LeastEffort if self.horizon.min_s == self.horizon.max_s => Objective::LeastEffort,
@@ -311,7 +319,7 @@ impl ProblemSpec {
                 "must be a finite number of s per m/s, zero or more",
             ));
         }
-        Ok((objective, turn_accel_weight, smoothing_budget, speed_variation_weight))
+        Ok(ObjectiveSettings { objective, turn_accel_weight, smoothing_budget, speed_variation_weight })
     }
 
     /// The planning, SCP and verification settings, each bounded so that a plan and its

@@ -323,10 +323,10 @@ impl FullDiscretisation {
         let EvalPoint { y_new, y_mid, ydot_mid, levels: lv, .. } = *at;
         let top = &at.top;
         jac.clear();
-        // Seeds live in three buffers reused across groups: unknown `lo + k` in direction `k`.
+        // Seeds live in three buffers (the levels) reused across groups: unknown `lo + k` seeds
+        // direction `k` at its level in every group, so the seeds are set once and only the
+        // values change from group to group.
         let width = self.lay.nb + self.lay.nv;
-        // Unknown `k` of a window always seeds direction `k` at its level, so the seeds are set
-        // once and only the values change from group to group.
         let mut bufs =
             [1.0, lv.cy, lv.cd].map(|level| (0..width).map(|k| Dual::<N>::var(0.0, k, level)).collect::<Vec<_>>());
         let mut out = vec![Dual::<N>::cst(0.0); self.lay.nb.max(self.lay.ntop)];
