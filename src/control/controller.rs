@@ -426,6 +426,14 @@ impl Controller {
         ])
     }
 
+    /// Whether the rest of the last plan, flown from the remainder's start in the estimated
+    /// world, holds every band on the planning grid and, with the check's room, on the check's.
+    fn rest_holds(&self, remainder: &Remainder) -> bool {
+        let Ok(rest) = remainder.warm_plan() else { return false };
+        band_margins(&rest, &self.problem.bands).2
+            && self.check_misses(remainder, &rest).is_some_and(|m| m.iter().all(|x| *x <= 0.0))
+    }
+
     /// Re-plans the rest of the maneuver from the estimate at `t`.
     fn replan(&mut self, t: f64) {
         let Some(est) = &self.estimator else { return };
@@ -501,15 +509,7 @@ impl Controller {
             record.rounds = round + 1;
             record.iterations += plan.iterations.len();
             let b = &self.problem.bands;
-            let deep = plan.depth_range.iter().map(|d| d.deepest).fold(f64::NEG_INFINITY, f64::max);
-            let shallow = plan.depth_range.iter().map(|d| d.shallowest).fold(f64::INFINITY, f64::min);
-            let tow = plan.tow_tension.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            let least = plan.min_tension.iter().copied().fold(f64::INFINITY, f64::min);
-            let margins = [b.depth_m.deep - deep, shallow - b.depth_m.shallow];
-            let bands_held = margins[0] >= 0.0
-                && margins[1] >= 0.0
-                && tow <= b.max_tow_tension_n
-                && least.partial_cmp(&b.min_tension_n) != Some(std::cmp::Ordering::Less);
+            let (margins, tow, bands_held) = band_margins(&plan, b);
             // An end condition missed while every band holds: the new line's keeping
             // settles the array, and the plan is still the best one for the bands.
             let end_only = plan.infeasible.as_ref().filter(|i| !i.constraint.is_band() && bands_held).cloned();
@@ -553,6 +553,19 @@ impl Controller {
                 }
                 remainder.problem.bands = before;
             }
+            // A plan that only ends later, still missing its end, buys nothing while the rest of
+            // the last plan holds every band: the vessel keeps that plan and its end.
+            if let Some(i) = end_only.as_ref().filter(|_| plan.duration() > self.plan.duration()) {
+                if self.rest_holds(&remainder) {
+                    record.status = ReplanStatus::Rejected;
+                    record.reason = format!(
+                        "ends {:.1} s later and still misses its end ({i}), while the rest of the last plan holds \
+                         every band: flying the last plan",
+                        plan.duration() - self.plan.duration()
+                    );
+                    break;
+                }
+            }
             record.status = ReplanStatus::Taken;
             record.reason = match (end_only, miss > 0.0) {
                 (_, true) => format!("taken, its check still missing a band by {miss:.2}"),
@@ -565,6 +578,21 @@ impl Controller {
         }
         self.replans.push(record);
     }
+}
+
+/// A plan's depth margins to the deep and the shallow edge (m), its greatest tow tension (N),
+/// and whether it holds every band of `b` on its grid.
+fn band_margins(plan: &Plan, b: &crate::plan::Bands) -> ([f64; 2], f64, bool) {
+    let deep = plan.depth_range.iter().map(|d| d.deepest).fold(f64::NEG_INFINITY, f64::max);
+    let shallow = plan.depth_range.iter().map(|d| d.shallowest).fold(f64::INFINITY, f64::min);
+    let tow = plan.tow_tension.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let least = plan.min_tension.iter().copied().fold(f64::INFINITY, f64::min);
+    let margins = [b.depth_m.deep - deep, shallow - b.depth_m.shallow];
+    let held = margins[0] >= 0.0
+        && margins[1] >= 0.0
+        && tow <= b.max_tow_tension_n
+        && least.partial_cmp(&b.min_tension_n) != Some(std::cmp::Ordering::Less);
+    (margins, tow, held)
 }
 
 /// A plan's knots as the coarse predictor takes them: `(t, heading deg, speed)`.

@@ -160,6 +160,13 @@ impl Remainder {
     pub fn plan(&self, observers: &mut [&mut dyn PlanObserver]) -> Result<Plan, PlanError> {
         Ok(Planner::warm(&self.problem, &self.warm)?.smoothing_from(self.least_time_s).solve(observers))
     }
+
+    /// The rest of the last plan as a plan of the remainder, not iterated (status
+    /// `iteration_limit`): its warm start flown from the measured state, to judge whether it
+    /// still holds the bands.
+    pub fn warm_plan(&self) -> Result<Plan, PlanError> {
+        Ok(Planner::warm(&self.problem, &self.warm)?.into_plan())
+    }
 }
 
 /// The vessel and the cable predicted from the moment measured `now` to the last plan's knot

@@ -217,6 +217,9 @@ pub fn write_survey(dir: &std::path::Path, survey: &Survey, o: &SurveyOutcome) -
             let d = dir.join(turn_dir(o, k));
             std::fs::create_dir_all(&d)?;
             crate::output::write_plan(&d, &p.outcome, &p.setup, &p.spec, &p.scene, 0.0)?;
+            // The turn's own problem (its scene inline, in the current of its hour): planned,
+            // flown or ensembled again from here.
+            crate::output::write_json(&d.join("problem.json"), &serde_json::to_value(&p.spec).unwrap_or_default())?;
         }
         let verdict = match &t.verdict {
             TurnVerdict::Verified => "verified".to_string(),
