@@ -114,6 +114,11 @@ fn still_water_without_noise_flies_the_plan_and_finds_the_world() {
     );
     assert!((o.final_drag_scale - 1.0).abs() < 0.005, "drag estimate {}", o.final_drag_scale);
     assert!(o.largest_current_error_m_s < 1e-6, "{}", o.largest_current_error_m_s);
+    // Every re-plan within its budget, its phases and its check's rounds together.
+    let budget = setup.control.as_ref().unwrap().replan_max_iterations;
+    for r in &o.replans {
+        assert!(r.iterations <= budget, "re-plan at {} s: {} iterations", r.t_s, r.iterations);
+    }
 }
 
 /// problems/slow-down-turn-shallow-winch-sea.json, its check (the truth) on the reduced model

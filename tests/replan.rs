@@ -181,3 +181,30 @@ fn with_the_winch_the_remainder_takes_the_drum_over_running() {
     }
     assert!(moved > 5.0, "the drum moved only {moved} m");
 }
+
+#[test]
+fn a_total_budget_bounds_both_phases_together() {
+    let p = problem();
+    let free = Planner::new(&p).unwrap().solve(&mut []);
+    let least_time = free.iterations.iter().filter(|r| r.phase == Phase::Objective).count();
+    let smoothing = free.iterations.len() - least_time;
+    assert!(least_time >= 2 && smoothing >= 2, "{least_time} and {smoothing} iterations: both phases needed");
+    // One iteration into the smoothing: the least time found as before, then the budget ends.
+    let mut capped = p.clone();
+    capped.scp.total_iterations = Some(least_time + 1);
+    let plan = Planner::new(&capped).unwrap().solve(&mut []);
+    assert_eq!(plan.iterations.len(), least_time + 1);
+    for (a, b) in plan.iterations.iter().zip(&free.iterations).take(least_time) {
+        assert_eq!((a.phase, a.time_s, a.accepted), (b.phase, b.time_s, b.accepted));
+    }
+    assert_eq!(plan.iterations[least_time].phase, Phase::Smoothing);
+    // A remainder keeps the budget: its re-plan takes no more than it.
+    let k = turning_knot(&free);
+    capped.scp.total_iterations = Some(2);
+    let remainder = Remainder::new(&capped, &free, at_knot(&free, k - 1)).unwrap();
+    assert!(remainder.plan(&mut []).unwrap().iterations.len() <= 2);
+    // The rest of the last plan as a plan of the remainder is its warm start, not iterated.
+    let rest = remainder.warm_plan().unwrap();
+    assert!(rest.iterations.is_empty());
+    assert!(close(rest.duration(), free.duration(), 1e-9), "{} against {}", rest.duration(), free.duration());
+}

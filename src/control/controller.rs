@@ -440,7 +440,9 @@ impl Controller {
         let e = *est.estimate();
         let mut problem = PlanProblem { model: est.model().clone(), scenarios: Vec::new(), ..self.problem.clone() };
         problem.goal.speed_m_s = self.line_speeds[1];
-        problem.scp.max_iterations = self.control.replan_max_iterations;
+        let budget = self.control.replan_max_iterations;
+        problem.scp.max_iterations = budget;
+        problem.scp.total_iterations = Some(budget);
         let margin = self.control.band_margin_m;
         let b = &mut problem.bands;
         if b.depth_m.deep - b.depth_m.shallow > 2.0 * margin {
@@ -494,8 +496,21 @@ impl Controller {
         let mut fallback: Option<(Plan, crate::plan::Bands, f64)> = None;
         for round in 0..=CHECK_ROUNDS {
             if round > 0 {
-                // A tighter round starts from a plan near the answer: half the budget.
-                remainder.problem.scp.max_iterations = (self.control.replan_max_iterations / 2).max(1);
+                // A tighter round starts from a plan near the answer: at most half the budget,
+                // and never past what is left of it.
+                let left = budget.saturating_sub(record.iterations).min((budget / 2).max(1));
+                if left == 0 {
+                    if let Some((earlier, bands, miss)) = fallback.take() {
+                        record.status = ReplanStatus::Taken;
+                        record.reason = format!(
+                            "taken from round {round}, its check missing a band by {miss:.2} (no budget left for round {})",
+                            round + 1
+                        );
+                        self.take(earlier, bands);
+                    }
+                    break;
+                }
+                remainder.problem.scp.total_iterations = Some(left);
             }
             let planned = remainder.plan(&mut []);
             record.wall_time_s = clock.elapsed().as_secs_f64();

@@ -130,8 +130,9 @@ pub struct Dropout {
 pub struct Control {
     /// Re-plan the rest of the maneuver every this many seconds of it, s.
     pub replan_interval_s: f64,
-    /// The most SCP iterations a re-plan may take: its time budget, counted, not timed (so a
-    /// run is the same on any machine); past it the vessel flies the last plan.
+    /// The most SCP iterations a re-plan may take, its phases and its check's rounds
+    /// together: its time budget, counted, not timed (so a run is the same on any machine);
+    /// past it the vessel flies the last plan.
     pub replan_max_iterations: usize,
     /// A re-plan keeps the array this much inside the depth band, m, and the tensions ten
     /// newtons per metre inside theirs: room for the planning grid's error against the

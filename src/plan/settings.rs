@@ -50,6 +50,10 @@ pub(super) const SMOOTHING_STEP_TOL: f64 = 1e-2;
 pub struct ScpSettings {
     /// Iteration limit (default 100).
     pub max_iterations: usize,
+    /// Iteration limit over every phase of one solve, least time and smoothing together
+    /// (default none: each phase has its own `max_iterations`): a re-plan's budget.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub total_iterations: Option<usize>,
     /// Converged only when the bands and goal are missed by less than this, summed over the
     /// constraints in their units (10 m of depth, 1 kN of tension, ...; default 1e-4).
     pub violation_tol: f64,
@@ -68,6 +72,7 @@ impl Default for ScpSettings {
     fn default() -> Self {
         Self {
             max_iterations: 100,
+            total_iterations: None,
             violation_tol: 1e-4,
             step_tol: 1e-3,
             penalty: 1e4,

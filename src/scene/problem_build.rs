@@ -138,6 +138,7 @@ impl ProblemSpec {
             speed_variation_weight,
             scp: ScpSettings {
                 max_iterations: self.scp.max_iterations.unwrap_or(scp_default.max_iterations),
+                total_iterations: None,
                 violation_tol: self.scp.violation_tol.unwrap_or(scp_default.violation_tol),
                 step_tol: self.scp.step_tol.unwrap_or(scp_default.step_tol),
                 penalty: self.scp.penalty.unwrap_or(scp_default.penalty),

@@ -325,7 +325,11 @@ impl<'a> Planner<'a> {
         let mut rejections = 0;
         let mut looked_looser = false;
         let first = records.len() + 1;
-        for it in first..first + p.scp.max_iterations {
+        let budget = p
+            .scp
+            .total_iterations
+            .map_or(p.scp.max_iterations, |total| total.saturating_sub(records.len()).min(p.scp.max_iterations));
+        for it in first..first + budget {
             let rec = self.iterate(it);
             for o in observers.iter_mut() {
                 o.on_iter(&rec);
