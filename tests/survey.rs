@@ -90,7 +90,7 @@ fn a_small_survey_is_planned_verified_and_routed() {
     assert!(dir.join("turns/01-L1-L2/plan.json").is_file() && dir.join("turns/02-L2-L3/verification.json").is_file());
     // Each turn's problem.json is the problem it was planned as: read back, it builds the same.
     for (k, name) in ["01-L1-L2", "02-L2-L3"].iter().enumerate() {
-        let (spec, scene) = towcable::scene::ProblemSpec::from_file(&dir.join("turns").join(name).join("problem.json"))
+        let (spec, scene) = towcable::scene::ProblemSpec::from_file(dir.join("turns").join(name).join("problem.json"))
             .unwrap_or_else(|e| panic!("{name}/problem.json: {e}"));
         let built = spec.build(&scene).unwrap();
         let planned = o.turns[k].planned.as_ref().unwrap();
