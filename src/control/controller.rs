@@ -434,6 +434,21 @@ impl Controller {
             && self.check_misses(remainder, &rest).is_some_and(|m| m.iter().all(|x| *x <= 0.0))
     }
 
+    /// Takes round `round`'s plan, whose check missed by `miss`, because round `round + 1`
+    /// could not be (`why`).
+    fn take_earlier_round(
+        &mut self,
+        record: &mut ReplanRecord,
+        (plan, bands, miss): (Plan, crate::plan::Bands, f64),
+        round: usize,
+        why: &str,
+    ) {
+        record.status = ReplanStatus::Taken;
+        record.reason =
+            format!("taken from round {round}, its check missing a band by {miss:.2} (round {} {why})", round + 1);
+        self.take(plan, bands);
+    }
+
     /// Re-plans the rest of the maneuver from the estimate at `t`.
     fn replan(&mut self, t: f64) {
         let Some(est) = &self.estimator else { return };
@@ -500,13 +515,8 @@ impl Controller {
                 // and never past what is left of it.
                 let left = budget.saturating_sub(record.iterations).min((budget / 2).max(1));
                 if left == 0 {
-                    if let Some((earlier, bands, miss)) = fallback.take() {
-                        record.status = ReplanStatus::Taken;
-                        record.reason = format!(
-                            "taken from round {round}, its check missing a band by {miss:.2} (no budget left for round {})",
-                            round + 1
-                        );
-                        self.take(earlier, bands);
+                    if let Some(earlier) = fallback.take() {
+                        self.take_earlier_round(&mut record, earlier, round, "had no budget left");
                     }
                     break;
                 }
@@ -531,13 +541,8 @@ impl Controller {
             if !(plan.feasible(&remainder.problem.scp) || end_only.is_some()) {
                 let why =
                     plan.infeasible.as_ref().map_or(format!("violation {:.3}", plan.violation), |i| format!("{i}"));
-                if let Some((earlier, bands, miss)) = fallback.take() {
-                    record.status = ReplanStatus::Taken;
-                    record.reason = format!(
-                        "taken from round {round}, its check missing a band by {miss:.2} (round {} {why})",
-                        round + 1
-                    );
-                    self.take(earlier, bands);
+                if let Some(earlier) = fallback.take() {
+                    self.take_earlier_round(&mut record, earlier, round, &why);
                 } else {
                     record.status = ReplanStatus::Rejected;
                     record.reason = format!("{} ({why}): flying the last plan", plan.status.as_str());
