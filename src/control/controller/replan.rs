@@ -1,0 +1,235 @@
+//! The controller's re-plans: the rest of the maneuver planned from the estimate, checked on
+//! the check's grid from the filter's state there, tightened where the check misses, and
+//! taken or refused.
+
+use std::time::Instant;
+
+use super::{Controller, ReplanRecord, ReplanStatus};
+use crate::disc::Grid;
+use crate::plan::{goal_lines, Plan, PlanProblem, Remainder};
+
+/// Extra rounds a re-plan may take when its check on the check's grid misses a band.
+const CHECK_ROUNDS: usize = 2;
+
+/// A missed side is tightened this far past the miss, m (ten newtons per metre of tension).
+const CHECK_MARGIN_M: f64 = 0.5;
+
+/// The room a re-plan's check asks for inside each band, m (ten newtons per metre of
+/// tension): the check's box steps along the planned track are not the truth's.
+const CHECK_ROOM_M: f64 = 2.5;
+
+impl Controller {
+    /// By how much `plan` (the remainder's) misses each band on the check's grid, flown from
+    /// the filter's state there: `[deep m, shallow m, tow tension N, least tension N]`.
+    fn check_misses(&self, remainder: &Remainder, plan: &Plan) -> Option<[f64; 4]> {
+        let est = self.estimator.as_ref()?;
+        let (_, _, bands) = self.reference.as_ref()?;
+        let grid = Grid::new(&self.problem.model, self.problem.segments);
+        let [first, last] = self.problem.bands.depth_nodes;
+        let (a, b) = (grid.s[first], grid.s[last]);
+        let arcs: Vec<f64> = (0..=16).map(|i| a + (b - a) * i as f64 / 16.0).collect();
+        let w = est.check_flight(
+            self.plan.motion().as_ref(),
+            plan.motion().as_ref(),
+            remainder.start_s(),
+            plan.duration(),
+            &arcs,
+        )?;
+        // The check asks for room: its grid is the truth's, its steps and its track are not.
+        let room = CHECK_ROOM_M;
+        Some([
+            w[0] - (bands.depth_m.deep - room),
+            (bands.depth_m.shallow + room) - w[1],
+            w[2] - (bands.max_tow_tension_n - 10.0 * room),
+            (bands.min_tension_n + 10.0 * room) - w[3],
+        ])
+    }
+
+    /// Whether the rest of the last plan, flown from the remainder's start in the estimated
+    /// world, holds every band on the planning grid and, with the check's room, on the check's.
+    fn rest_holds(&self, remainder: &Remainder) -> bool {
+        let Ok(rest) = remainder.warm_plan() else { return false };
+        band_margins(&rest, &self.problem.bands).2
+            && self.check_misses(remainder, &rest).is_some_and(|m| m.iter().all(|x| *x <= 0.0))
+    }
+
+    /// Takes round `round`'s plan, whose check missed by `miss`, because round `round + 1`
+    /// could not be (`why`).
+    fn take_earlier_round(
+        &mut self,
+        record: &mut ReplanRecord,
+        (plan, bands, miss): (Plan, crate::plan::Bands, f64),
+        round: usize,
+        why: &str,
+    ) {
+        record.status = ReplanStatus::Taken;
+        record.reason =
+            format!("taken from round {round}, its check missing a band by {miss:.2} (round {} {why})", round + 1);
+        self.take(plan, bands);
+    }
+
+    /// Re-plans the rest of the maneuver from the estimate at `t`.
+    pub(super) fn replan(&mut self, t: f64) {
+        let Some(est) = &self.estimator else { return };
+        let e = *est.estimate();
+        let mut problem = PlanProblem { model: est.model().clone(), scenarios: Vec::new(), ..self.problem.clone() };
+        problem.goal.speed_m_s = self.line_speeds[1];
+        let budget = self.control.replan_max_iterations;
+        problem.scp.max_iterations = budget;
+        problem.scp.total_iterations = Some(budget);
+        let margin = self.control.band_margin_m;
+        let b = &mut problem.bands;
+        if b.depth_m.deep - b.depth_m.shallow > 2.0 * margin {
+            b.depth_m.deep -= margin;
+            b.depth_m.shallow += margin;
+        }
+        b.max_tow_tension_n -= 10.0 * margin;
+        b.min_tension_n += 10.0 * margin;
+        let mut record = ReplanRecord {
+            t_s: t,
+            takes_over_s: None,
+            status: ReplanStatus::Failed,
+            reason: String::new(),
+            plan_status: None,
+            iterations: 0,
+            wall_time_s: 0.0,
+            planned_end_s: None,
+            predicted_depth_margins_m: None,
+            predicted_tension_margin_n: None,
+            goal_speed_m_s: problem.goal.speed_m_s,
+            rounds: 0,
+            checked_misses: None,
+            drag_scale: e.drag_scale,
+            current_error_m_s: e.current_error_m_s,
+        };
+        let remainder = match Remainder::new(&problem, &self.plan, est.measured(self.drum.as_ref())) {
+            Ok(mut r) => {
+                // The array's line stays where it was sent; the vessel's moves with the
+                // feather the estimated current gives it there.
+                if let (Ok(lines), Some(restart)) = (goal_lines(&problem), r.problem.restart.as_mut()) {
+                    let l = &mut restart.lines;
+                    l.feather_m[1] = lines.feather_m[1];
+                    l.vessel_offset_m = l.array_offset_m - lines.feather_m[1];
+                }
+                r
+            }
+            Err(why) => {
+                // Too close to the end (or past it): the rest of the plan is flown as it is.
+                self.replanning = false;
+                record.status = ReplanStatus::Refused;
+                record.reason = format!("{why}");
+                self.replans.push(record);
+                return;
+            }
+        };
+        record.takes_over_s = Some(remainder.start_s());
+        let mut remainder = remainder;
+        let clock = Instant::now();
+        // The last round's plan whose check missed, and the bands it was planned to: taken
+        // if a tighter round cannot be (it is the estimated world's, the last plan is not).
+        let mut fallback: Option<(Plan, crate::plan::Bands, f64)> = None;
+        for round in 0..=CHECK_ROUNDS {
+            if round > 0 {
+                // A tighter round starts from a plan near the answer: at most half the budget,
+                // and never past what is left of it.
+                let left = budget.saturating_sub(record.iterations).min((budget / 2).max(1));
+                if left == 0 {
+                    if let Some(earlier) = fallback.take() {
+                        self.take_earlier_round(&mut record, earlier, round, "had no budget left");
+                    }
+                    break;
+                }
+                remainder.problem.scp.total_iterations = Some(left);
+            }
+            let planned = remainder.plan(&mut []);
+            record.wall_time_s = clock.elapsed().as_secs_f64();
+            let plan = match planned {
+                Err(why) => {
+                    record.reason = format!("{why}: flying the last plan");
+                    break;
+                }
+                Ok(plan) => plan,
+            };
+            record.rounds = round + 1;
+            record.iterations += plan.iterations.len();
+            let b = &self.problem.bands;
+            let (margins, tow, bands_held) = band_margins(&plan, b);
+            // An end condition missed while every band holds: the new line's keeping
+            // settles the array, and the plan is still the best one for the bands.
+            let end_only = plan.infeasible.as_ref().filter(|i| !i.constraint.is_band() && bands_held).cloned();
+            if !(plan.feasible(&remainder.problem.scp) || end_only.is_some()) {
+                let why =
+                    plan.infeasible.as_ref().map_or(format!("violation {:.3}", plan.violation), |i| format!("{i}"));
+                if let Some(earlier) = fallback.take() {
+                    self.take_earlier_round(&mut record, earlier, round, &why);
+                } else {
+                    record.status = ReplanStatus::Rejected;
+                    record.reason = format!("{} ({why}): flying the last plan", plan.status.as_str());
+                }
+                break;
+            }
+            record.plan_status = Some(plan.status);
+            record.planned_end_s = Some(plan.duration());
+            record.predicted_depth_margins_m = Some(margins);
+            record.predicted_tension_margin_n = Some(b.max_tow_tension_n - tow);
+            // Judged on the check's grid, from the filter's own state on it.
+            let misses = self.check_misses(&remainder, &plan);
+            record.checked_misses = misses;
+            let miss = misses.map_or(0.0, |m| m.iter().copied().fold(0.0, f64::max));
+            if miss > 0.0 && round < CHECK_ROUNDS {
+                // As the planner's rounds do: the missed sides tightened past the miss.
+                let m = misses.unwrap_or_default();
+                let before = remainder.problem.bands.clone();
+                let bands = &mut remainder.problem.bands;
+                let past = |x: f64, scale: f64| if x > 0.0 { x + scale * CHECK_MARGIN_M } else { 0.0 };
+                bands.depth_m.deep -= past(m[0], 1.0);
+                bands.depth_m.shallow += past(m[1], 1.0);
+                bands.max_tow_tension_n -= past(m[2], 10.0);
+                bands.min_tension_n += past(m[3], 10.0);
+                if bands.depth_m.shallow < bands.depth_m.deep {
+                    fallback = Some((plan, before, miss));
+                    continue;
+                }
+                remainder.problem.bands = before;
+            }
+            // A plan that only ends later, still missing its end, buys nothing while the rest of
+            // the last plan holds every band: the vessel keeps that plan and its end.
+            if let Some(i) = end_only.as_ref().filter(|_| plan.duration() > self.plan.duration()) {
+                if self.rest_holds(&remainder) {
+                    record.status = ReplanStatus::Rejected;
+                    record.reason = format!(
+                        "ends {:.1} s later and still misses its end ({i}), while the rest of the last plan holds \
+                         every band: flying the last plan",
+                        plan.duration() - self.plan.duration()
+                    );
+                    break;
+                }
+            }
+            record.status = ReplanStatus::Taken;
+            record.reason = match (end_only, miss > 0.0) {
+                (_, true) => format!("taken, its check still missing a band by {miss:.2}"),
+                (Some(i), false) => format!("taken: every band held, {i}"),
+                (None, false) => format!("taken ({})", plan.status.as_str()),
+            };
+            let bands = remainder.problem.bands.clone();
+            self.take(plan, bands);
+            break;
+        }
+        self.replans.push(record);
+    }
+}
+
+/// A plan's depth margins to the deep and the shallow edge (m), its greatest tow tension (N),
+/// and whether it holds every band of `b` on its grid.
+fn band_margins(plan: &Plan, b: &crate::plan::Bands) -> ([f64; 2], f64, bool) {
+    let deep = plan.depth_range.iter().map(|d| d.deepest).fold(f64::NEG_INFINITY, f64::max);
+    let shallow = plan.depth_range.iter().map(|d| d.shallowest).fold(f64::INFINITY, f64::min);
+    let tow = plan.tow_tension.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let least = plan.min_tension.iter().copied().fold(f64::INFINITY, f64::min);
+    let margins = [b.depth_m.deep - deep, shallow - b.depth_m.shallow];
+    let held = margins[0] >= 0.0
+        && margins[1] >= 0.0
+        && tow <= b.max_tow_tension_n
+        && least.partial_cmp(&b.min_tension_n) != Some(std::cmp::Ordering::Less);
+    (margins, tow, held)
+}
