@@ -268,8 +268,9 @@ fn a_turn_that_cannot_be_made_is_reported_and_the_rest_is_planned() {
 }
 
 /// Four lines 300 m apart: the order is searched on turn times planned in still water, the
-/// survey planned in that order (and in the given one where it differs, the shorter kept), and
-/// the choice measured against the lower bound.
+/// survey planned in that order (and in the given one where it differs), searched again on the
+/// line changes planned in the tide, the shortest kept, and the choice measured against the
+/// lower bound.
 #[test]
 fn the_best_order_is_no_longer_than_the_given_one() {
     let mut v = small();
@@ -293,9 +294,17 @@ fn the_best_order_is_no_longer_than_the_given_one() {
     // On the table: no worse than the given order, no better than the bound.
     assert!(c.estimated_turn_s <= c.given_estimated_turn_s + 1e-6);
     assert!(c.lower_bound_turn_s <= c.estimated_turn_s + 1e-6 && c.gap() >= 0.0);
-    // Planned in the tide: the kept survey is the shorter of the two.
-    assert_eq!(o.total_s(), s.given_total_s.map_or(s.chosen_total_s, |g| g.min(s.chosen_total_s)));
+    // Planned in the tide: the table's order, the given one, and the orders searched again on
+    // the line changes planned before them, each new; the kept survey is the shortest.
     assert!(o.verified(), "{:?}", o.turns.iter().map(|t| &t.verdict).collect::<Vec<_>>());
+    let given = survey.given_order();
+    for (k, r) in s.tide_rounds.iter().enumerate() {
+        assert!(r.order != c.order && r.order != given && s.tide_rounds[..k].iter().all(|q| q.order != r.order));
+    }
+    let mut totals = vec![s.chosen_total_s];
+    totals.extend(s.given_total_s);
+    totals.extend(s.tide_rounds.iter().filter(|r| r.verified).map(|r| r.total_s));
+    assert!(totals.contains(&o.total_s()) && totals.iter().all(|t| o.total_s() <= *t), "{totals:?}");
     let json = towcable::survey::survey_json(&survey, &o);
     assert_eq!(json["order_policy"], "best");
     assert!(json["why"].as_str().unwrap().contains("no order's less than"), "{}", json["why"]);

@@ -12,10 +12,12 @@
 mod chart;
 pub mod order;
 pub mod route;
+mod tide_search;
 mod timeline;
 
 pub use chart::survey_plot;
-pub use order::{choose_order, plan_best, OrderChoice, OrderSearch};
+pub use order::{choose_order, OrderChoice};
+pub use tide_search::{plan_best, OrderSearch, TideRound};
 pub use timeline::{plan_survey, LineLeg, SurveyObserver, SurveyOutcome, TurnLeg, TurnVerdict};
 
 use time::OffsetDateTime;
@@ -297,15 +299,35 @@ pub fn survey_json(survey: &Survey, o: &SurveyOutcome) -> serde_json::Value {
                 Some(g) => format!("; the given order planned so: {g:.0} s"),
                 None => "; it is the given order".to_string(),
             };
+            let rounds = if s.tide_rounds.is_empty() {
+                "; searched again on the line changes planned in the tide: no new order predicted shorter".to_string()
+            } else {
+                let each: Vec<String> = s
+                    .tide_rounds
+                    .iter()
+                    .map(|r| {
+                        format!(
+                            "{:.0} s in all, its line changes {:.0} s predicted and {:.0} s planned",
+                            r.total_s, r.predicted_turn_s, r.turn_s
+                        )
+                    })
+                    .collect();
+                format!(
+                    "; searched again on the line changes planned in the tide, {} more order(s) planned: {}",
+                    each.len(),
+                    each.join("; ")
+                )
+            };
             format!(
-                "best: on turn times planned in still water for {} offsets, this order's line changes take {:.0} s, the given order's {:.0} s, and no order's less than {:.0} s (gap {:.1} %); planned in the tide: {:.0} s in all{given}; kept: {}",
+                "best: on turn times planned in still water for {} offsets, this order's line changes take {:.0} s, the given order's {:.0} s, and no order's less than {:.0} s (gap {:.1} %); planned in the tide: {:.0} s in all{given}{rounds}; kept: {} ({:.0} s in the line changes)",
                 c.table.len(),
                 c.estimated_turn_s,
                 c.given_estimated_turn_s,
                 c.lower_bound_turn_s,
                 100.0 * c.gap(),
                 s.chosen_total_s,
-                s.kept
+                s.kept,
+                o.turn_time_s()
             )
         }
     };

@@ -60,7 +60,7 @@ fn across(survey: &Survey) -> Vec<f64> {
 }
 
 /// The table's time for an offset: linear between its entries, and on from the last two.
-fn time_at(table: &[TableEntry], offset: f64) -> f64 {
+pub(super) fn time_at(table: &[TableEntry], offset: f64) -> f64 {
     let k = table.partition_point(|e| e.offset_m < offset);
     let (a, b) = match k {
         0 => return table[0].turn_s,
@@ -98,9 +98,9 @@ fn racetrack(n: usize, by_place: &[usize], m: usize) -> Vec<usize> {
 }
 
 /// Improves `order` by reversing stretches (the changes at their two ends) and moving single
-/// lines, until no such move shortens it.
-fn improve(mut order: Vec<usize>, x: &[f64], table: &[TableEntry]) -> Vec<usize> {
-    let mut best = cost(&order, x, table);
+/// lines, until no such move shortens it on `cost`.
+pub(super) fn improve_on(mut order: Vec<usize>, cost: &dyn Fn(&[usize]) -> f64) -> Vec<usize> {
+    let mut best = cost(&order);
     loop {
         let mut better = false;
         let n = order.len();
@@ -108,7 +108,7 @@ fn improve(mut order: Vec<usize>, x: &[f64], table: &[TableEntry]) -> Vec<usize>
             for j in i + 1..n {
                 let mut o = order.clone();
                 o[i..=j].reverse();
-                let c = cost(&o, x, table);
+                let c = cost(&o);
                 if c < best - 1e-6 {
                     (order, best, better) = (o, c, true);
                 }
@@ -122,7 +122,7 @@ fn improve(mut order: Vec<usize>, x: &[f64], table: &[TableEntry]) -> Vec<usize>
                 let mut o = order.clone();
                 let line = o.remove(i);
                 o.insert(j, line);
-                let c = cost(&o, x, table);
+                let c = cost(&o);
                 if c < best - 1e-6 {
                     (order, best, better) = (o, c, true);
                 }
@@ -134,8 +134,25 @@ fn improve(mut order: Vec<usize>, x: &[f64], table: &[TableEntry]) -> Vec<usize>
     }
 }
 
+/// [`improve_on`] the table's turn times.
+fn improve(order: Vec<usize>, x: &[f64], table: &[TableEntry]) -> Vec<usize> {
+    improve_on(order, &|o| cost(o, x, table))
+}
+
+/// The orders the searches start from: the lines as listed, by their place across, and every
+/// racetrack.
+pub(super) fn start_orders(survey: &Survey) -> Vec<Vec<usize>> {
+    let x = across(survey);
+    let n = x.len();
+    let mut by_place: Vec<usize> = (0..n).collect();
+    by_place.sort_by(|a, b| x[*a].total_cmp(&x[*b]));
+    let mut candidates = vec![(0..n).collect(), by_place.clone()];
+    candidates.extend((2..=(n / 2).min(MAX_PARTNER)).map(|m| racetrack(n, &by_place, m)));
+    candidates
+}
+
 /// The order of `lines` (indices) flown: the first as listed, each after the other way.
-fn flown(survey: &Survey, lines: &[usize]) -> Vec<Flown> {
+pub(super) fn flown(survey: &Survey, lines: &[usize]) -> Vec<Flown> {
     let h0 = survey.lines[lines[0]].heading_deg();
     lines
         .iter()
@@ -189,9 +206,7 @@ pub fn choose_order(survey: &Survey) -> Result<OrderChoice, String> {
         })
         .collect::<Result<_, String>>()?;
     let given: Vec<usize> = (0..n).collect();
-    let mut candidates = vec![given.clone(), by_place.clone()];
-    candidates.extend((2..=(n / 2).min(MAX_PARTNER)).map(|m| racetrack(n, &by_place, m)));
-    let best = candidates
+    let best = start_orders(survey)
         .into_iter()
         .map(|c| improve(c, &x, &table))
         .min_by(|a, b| cost(a, &x, &table).total_cmp(&cost(b, &x, &table)))
@@ -259,41 +274,4 @@ mod tests {
             }
         }
     }
-}
-
-/// The `best` survey: the order chosen on the table, planned in the tide, and the given order
-/// planned too where it differs (the shorter kept, so `best` is never longer than `given`).
-#[derive(Clone, Debug, Serialize)]
-pub struct OrderSearch {
-    /// The search on the table.
-    pub choice: OrderChoice,
-    /// The chosen order planned: its total, s.
-    pub chosen_total_s: f64,
-    /// The given order planned, where it differs: its total, s.
-    pub given_total_s: Option<f64>,
-    /// Which was kept: `"best"` or `"given"`.
-    pub kept: &'static str,
-}
-
-/// Chooses the order, plans it (and the given order where it differs) and keeps the shorter.
-pub fn plan_best(
-    survey: &Survey,
-    observer: &mut dyn super::SurveyObserver,
-    stop: &dyn Fn() -> bool,
-) -> Result<super::SurveyOutcome, String> {
-    let choice = choose_order(survey)?;
-    let given = survey.given_order();
-    let mut chosen = super::plan_survey(survey, &choice.order, observer, stop)?;
-    let chosen_total_s = chosen.total_s();
-    let mut search = OrderSearch { chosen_total_s, given_total_s: None, kept: "best", choice };
-    if search.choice.order != given && !chosen.interrupted {
-        let other = super::plan_survey(survey, &given, observer, stop)?;
-        search.given_total_s = Some(other.total_s());
-        if !other.interrupted && other.total_s() < chosen_total_s {
-            search.kept = "given";
-            chosen = other;
-        }
-    }
-    chosen.search = Some(search);
-    Ok(chosen)
 }

@@ -102,7 +102,7 @@ pub struct SurveyOutcome {
     /// Stopped before the last line (Ctrl-C): what is here is what was planned.
     pub interrupted: bool,
     /// How the `best` order was found (`None` for `given`).
-    pub search: Option<super::order::OrderSearch>,
+    pub search: Option<super::OrderSearch>,
 }
 
 impl SurveyOutcome {

@@ -77,14 +77,8 @@ impl Controller {
         let budget = self.control.replan_max_iterations;
         problem.scp.max_iterations = budget;
         problem.scp.total_iterations = Some(budget);
-        let margin = self.control.band_margin_m;
-        let b = &mut problem.bands;
-        if b.depth_m.deep - b.depth_m.shallow > 2.0 * margin {
-            b.depth_m.deep -= margin;
-            b.depth_m.shallow += margin;
-        }
-        b.max_tow_tension_n -= 10.0 * margin;
-        b.min_tension_n += 10.0 * margin;
+        let margin = Margin::of(&problem.bands, self.control.band_margin_m);
+        margin.apply(&mut problem.bands);
         let mut record = ReplanRecord {
             t_s: t,
             takes_over_s: None,
@@ -187,7 +181,7 @@ impl Controller {
                 bands.max_tow_tension_n -= past(m[2], 10.0);
                 bands.min_tension_n += past(m[3], 10.0);
                 if bands.depth_m.shallow < bands.depth_m.deep {
-                    fallback = Some((plan, before, miss));
+                    fallback = Some((plan, margin.undone(&before), miss));
                     continue;
                 }
                 remainder.problem.bands = before;
@@ -211,11 +205,44 @@ impl Controller {
                 (Some(i), false) => format!("taken: every band held, {i}"),
                 (None, false) => format!("taken ({})", plan.status.as_str()),
             };
-            let bands = remainder.problem.bands.clone();
-            self.take(plan, bands);
+            self.take(plan, margin.undone(&remainder.problem.bands));
             break;
         }
         self.replans.push(record);
+    }
+}
+
+/// `control.band_margin_m` as a re-plan applies it: the depth band narrowed on both sides (if
+/// it is wide enough), the tensions ten newtons per metre inside their limits.
+#[derive(Clone, Copy, Debug)]
+struct Margin {
+    depth_m: f64,
+    tension_n: f64,
+}
+
+impl Margin {
+    fn of(bands: &crate::plan::Bands, margin_m: f64) -> Self {
+        let wide = bands.depth_m.deep - bands.depth_m.shallow > 2.0 * margin_m;
+        Self { depth_m: if wide { margin_m } else { 0.0 }, tension_n: 10.0 * margin_m }
+    }
+
+    fn apply(&self, b: &mut crate::plan::Bands) {
+        self.shift(b, 1.0);
+    }
+
+    /// `b` without the margin: the bands a taken re-plan keeps for the next, which applies
+    /// the margin again (kept with it, the margins piled up re-plan after re-plan).
+    fn undone(&self, b: &crate::plan::Bands) -> crate::plan::Bands {
+        let mut b = b.clone();
+        self.shift(&mut b, -1.0);
+        b
+    }
+
+    fn shift(&self, b: &mut crate::plan::Bands, sign: f64) {
+        b.depth_m.deep -= sign * self.depth_m;
+        b.depth_m.shallow += sign * self.depth_m;
+        b.max_tow_tension_n -= sign * self.tension_n;
+        b.min_tension_n += sign * self.tension_n;
     }
 }
 
@@ -232,4 +259,39 @@ fn band_margins(plan: &Plan, b: &crate::plan::Bands) -> ([f64; 2], f64, bool) {
         && tow <= b.max_tow_tension_n
         && least.partial_cmp(&b.min_tension_n) != Some(std::cmp::Ordering::Less);
     (margins, tow, held)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{Bands, DepthBand};
+
+    fn bands(deep: f64, shallow: f64) -> Bands {
+        Bands {
+            depth_m: DepthBand { deep, shallow },
+            depth_nodes: [3, 9],
+            max_tow_tension_n: 15000.0,
+            min_tension_n: 100.0,
+        }
+    }
+
+    #[test]
+    fn a_margin_is_applied_to_each_re_plan_and_not_kept() {
+        let b = bands(292.0, 232.0);
+        let m = Margin::of(&b, 1.5);
+        let mut planned = b.clone();
+        m.apply(&mut planned);
+        assert_eq!((planned.depth_m.deep, planned.depth_m.shallow), (290.5, 233.5));
+        assert_eq!((planned.max_tow_tension_n, planned.min_tension_n), (14985.0, 115.0));
+        // A check's round tightened the deep side by 2 m more: the kept bands keep that alone.
+        planned.depth_m.deep -= 2.0;
+        let kept = m.undone(&planned);
+        assert_eq!((kept.depth_m.deep, kept.depth_m.shallow), (290.0, 232.0));
+        assert_eq!((kept.max_tow_tension_n, kept.min_tension_n), (15000.0, 100.0));
+        // A band narrower than twice the margin keeps its depths.
+        let narrow = bands(235.0, 232.0);
+        let mut n = narrow.clone();
+        Margin::of(&narrow, 1.5).apply(&mut n);
+        assert_eq!((n.depth_m.deep, n.depth_m.shallow), (235.0, 232.0));
+    }
 }
