@@ -117,6 +117,14 @@ impl Survey {
         }
     }
 
+    /// How far `to`'s line lies across from `from`'s, m to starboard of `from`'s heading (the
+    /// array's lines, not the vessel's: the feather sets the vessel off its array's line).
+    pub fn offset_m(&self, from: Flown, to: Flown) -> f64 {
+        let (a, _, h) = self.ends(from);
+        let (b, _, _) = self.ends(to);
+        dot(axes(h).1, [b[0] - a[0], b[1] - a[1]])
+    }
+
     /// The lines in the order listed, each flown the other way from the one before (the `given`
     /// policy).
     pub fn given_order(&self) -> Vec<Flown> {

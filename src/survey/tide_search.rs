@@ -13,7 +13,7 @@
 use serde::Serialize;
 
 use super::order::{flown, improve_on, start_orders, time_at, OrderChoice, TableEntry};
-use super::{axes, dot, Flown, Survey, SurveyObserver, SurveyOutcome};
+use super::{axes, Flown, Survey, SurveyObserver, SurveyOutcome};
 
 /// At most this many orders planned after the table's and the given one.
 pub const TIDE_ROUNDS: usize = 3;
@@ -71,8 +71,8 @@ pub const AHEAD_S: f64 = 900.0;
 /// starboard, at its start and [`AHEAD_S`] on) differs by no more than this in any part, m/s
 /// (the nearest of them, if several): the physics turns with the heading, so a line change
 /// learned heading north in a north-going stream stands for one heading south in a
-/// south-going stream. A quarter of survey-tight's M2 amplitude: its slow line changes are
-/// those to starboard in a stream from ahead and to starboard, its fast ones the others.
+/// south-going stream. A quarter of survey-tight's M2 amplitude (with 0.02 m/s its search kept
+/// a slower order: docs/survey.md).
 pub const STREAM_MATCH_M_S: f64 = 0.08;
 
 /// The survey's stream, on the survey's clock, at the depth band's middle.
@@ -143,10 +143,9 @@ fn predict(survey: &Survey, order: &[Flown], table: &[TableEntry], memory: &Memo
     let (mut t, mut turns, mut cost) = (0.0, 0.0, 0.0);
     for k in 0..order.len() {
         t += (survey.lines[order[k].line].length() + survey.run_in_m + survey.run_out_m) / v;
-        let Some(next) = order.get(k + 1) else { break };
-        let (a, _, h) = survey.ends(order[k]);
-        let (b, _, _) = survey.ends(*next);
-        let offset = dot(axes(h).1, [b[0] - a[0], b[1] - a[1]]);
+        let Some(&next) = order.get(k + 1) else { break };
+        let (_, _, h) = survey.ends(order[k]);
+        let offset = survey.offset_m(order[k], next);
         let (dt, extra) = match memory.recall(offset, stream.relative(t, h)) {
             Some(l) => (l.turn_s, if l.verified { 0.0 } else { UNVERIFIED_S }),
             None => (time_at(table, offset.abs()), 0.0),
@@ -202,13 +201,11 @@ pub fn plan_best(
         let cost = |lines: &[usize]| predict(survey, &flown(survey, lines), &table, &memory, &stream).1;
         let mut starts = start_orders(survey);
         starts.push(kept.lines.iter().map(|l| l.flown.line).collect());
-        let Some(order) = starts
-            .into_iter()
-            .map(|c| flown(survey, &improve_on(c, &cost)))
-            .min_by(|a, b| cost(&lines_of(a)).total_cmp(&cost(&lines_of(b))))
+        let Some(lines) = starts.into_iter().map(|c| improve_on(c, &cost)).min_by(|a, b| cost(a).total_cmp(&cost(b)))
         else {
             break;
         };
+        let order = flown(survey, &lines);
         let (predicted_turn_s, predicted_cost) = predict(survey, &order, &table, &memory, &stream);
         // Nothing new to learn, or nothing to gain by what is known.
         if tried.contains(&order) || predicted_cost >= kept.turn_time_s() - 1.0 {
@@ -231,11 +228,6 @@ pub fn plan_best(
     }
     kept.search = Some(search);
     Ok(kept)
-}
-
-/// The lines of a flown order.
-fn lines_of(order: &[Flown]) -> Vec<usize> {
-    order.iter().map(|f| f.line).collect()
 }
 
 #[cfg(test)]

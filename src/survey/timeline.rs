@@ -220,10 +220,7 @@ fn plan_turn(survey: &Survey, order: &[Flown], k: usize, t: f64, vessel: [f64; 2
     let v = survey.line_speed_m_s;
     let (ab, _, hb) = survey.ends(order[k + 1]);
     let (db, nb) = axes(hb);
-    let (_, n) = axes(h);
-    // The array's lines, not the vessel's (the feather sets the vessel off its array's line).
-    let (aa, _, _) = survey.ends(order[k]);
-    let offset_m = dot(n, [ab[0] - aa[0], ab[1] - aa[1]]);
+    let offset_m = survey.offset_m(order[k], order[k + 1]);
     let (spec, scene) = survey.turn_problem(t, vessel, h, hb, offset_m);
     let leg = |maneuver_s: f64, array_end: [f64; 2], verdict, checks: Vec<Check>, planned| {
         // The array's along-track place on the new line when steady, from the line's start.

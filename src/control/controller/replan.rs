@@ -96,7 +96,7 @@ impl Controller {
             drag_scale: e.drag_scale,
             current_error_m_s: e.current_error_m_s,
         };
-        let remainder = match Remainder::new(&problem, &self.plan, est.measured(self.drum.as_ref())) {
+        let mut remainder = match Remainder::new(&problem, &self.plan, est.measured(self.drum.as_ref())) {
             Ok(mut r) => {
                 // The array's line stays where it was sent; the vessel's moves with the
                 // feather the estimated current gives it there.
@@ -117,7 +117,6 @@ impl Controller {
             }
         };
         record.takes_over_s = Some(remainder.start_s());
-        let mut remainder = remainder;
         let clock = Instant::now();
         // The last round's plan whose check missed, and the bands it was planned to: taken
         // if a tighter round cannot be (it is the estimated world's, the last plan is not).
