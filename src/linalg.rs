@@ -265,6 +265,12 @@ impl BandMatrix {
         }
     }
 
+    /// `A <- A + a B`, `B` of the same size and bandwidths (unfactorised, both).
+    pub fn add_scaled(&mut self, a: f64, other: &BandMatrix) {
+        assert_eq!((self.n, self.kl, self.ku), (other.n, other.kl, other.ku), "band shapes differ");
+        self.data.iter_mut().zip(&other.data).for_each(|(x, y)| *x += a * y);
+    }
+
     /// Triplets `(row, col, value)` of the stored (unfactorised) entries that are non-zero.
     pub fn triplets(&self) -> Vec<(usize, usize, f64)> {
         let mut out = Vec::new();

@@ -201,6 +201,23 @@ fn plan_writes_a_check_scene_that_replays_the_check() {
     let first_smoothing = phases.iter().position(|p| p == "smoothing").expect("line-turn.json smooths");
     assert_eq!(phases[0], "objective");
     assert!(first_smoothing > 0);
+    // Each iteration's Clarabel work: at least the passes its note names (one solve each), at
+    // least one interior-point iteration per solve; plan.json sums them over the rounds.
+    let mut rd = csv::Reader::from_path(dir.join("iterations.csv")).unwrap();
+    let headers = rd.headers().unwrap().clone();
+    let col = |name: &str| headers.iter().position(|h| h == name).expect(name);
+    let (note, solves, ipm) = (col("subproblem"), col("qp_solves"), col("interior_point_iterations"));
+    let (mut total_solves, mut total_ipm) = (0, 0);
+    for r in rd.records() {
+        let r = r.unwrap();
+        let passes: usize = r[note].split(" pass(es)").next().unwrap().rsplit(' ').next().unwrap().parse().unwrap();
+        let (s, i): (usize, usize) = (r[solves].parse().unwrap(), r[ipm].parse().unwrap());
+        assert!(s >= passes && i >= s, "{:?}", r);
+        total_solves += s;
+        total_ipm += i;
+    }
+    assert_eq!(plan["qp_solves"].as_u64().unwrap() as usize, total_solves);
+    assert_eq!(plan["interior_point_iterations"].as_u64().unwrap() as usize, total_ipm);
     // helm.csv: every knot and no gap over 5 s; with the problem's origin, its first point is
     // the origin, in helm.csv, plan.gpx and plan.geojson.
     let spec: serde_json::Value =

@@ -6,7 +6,8 @@
 //! only, not on the history of rates. The Jacobians come from the same assembly the simulator
 //! uses: `dR/dy1` at levels `(1/2, 1/dt)`; `dR/dy0` is the part through `(Y, Ydot)` at levels
 //! `(1/2, -1/dt)`, without the rows imposed at `n + 1`; `dR/d(dt)` is the `Ydot` part applied
-//! to `-(y1 - y0)/dt^2`. The boundary is the one [`AnyDisc::tow_boundary`] gives from `y0`:
+//! to `-(y1 - y0)/dt^2`; three assemblies give the three (the Jacobian is linear in the
+//! levels). The boundary is the one [`AnyDisc::tow_boundary`] gives from `y0`:
 //! the complete model's roll gauge then depends on `y0` too, which `dR/dy0` includes.
 
 use super::{AnyDisc, Boundary, EvalPoint, Levels};
@@ -43,28 +44,26 @@ impl AnyDisc {
             time: bc.time - 0.5 * dt,
             reel: bc.reel.map(|r| r.at(0.5)),
         };
+        // The assembly's Jacobian is linear in its levels, `J(cy, cd) = C + cy A + cd B` (`C`:
+        // the rows imposed at n+1, constraints and boundary values, at every level), so three
+        // assemblies give all three: `d_new = J(1/2, 1/dt)`, `C = J(0, 0)`, `B = J(0, 1) - C`,
+        // and `dR/dy0 = A/2 - B/dt = d_new - 2 B/dt - C`.
         let mut d_new = self.new_jacobian();
         self.assemble(model, &at(0.5, 1.0 / dt), &mut residual, Some(&mut d_new));
-        // Rows imposed at n+1 (constraints, boundary values) appear at every level; remove them.
         let mut at_new = self.new_jacobian();
         self.assemble(model, &at(0.0, 0.0), &mut scratch, Some(&mut at_new));
-        let at_new = at_new.triplets();
-        let mut d_old = self.new_jacobian();
-        self.assemble(model, &at(0.5, -1.0 / dt), &mut scratch, Some(&mut d_old));
-        for &(i, j, v) in &at_new {
-            d_old.add(i, j, -v);
-        }
+        let mut rate = self.new_jacobian();
+        self.assemble(model, &at(0.0, 1.0), &mut scratch, Some(&mut rate));
+        rate.add_scaled(-1.0, &at_new);
+        let mut d_old = d_new.clone();
+        d_old.add_scaled(-2.0 / dt, &rate);
+        d_old.add_scaled(-1.0, &at_new);
         // The complete model's roll gauge follows the old step's tow-point frame.
         if let AnyDisc::Full(d) = self {
             let (row, g) = d.gauge_reference_derivative(y1, bc.frame_ref);
             for (k, v) in g.into_iter().enumerate() {
                 d_old.add(row, d.node_offset(0) + super::full::P + k, v);
             }
-        }
-        let mut rate = self.new_jacobian();
-        self.assemble(model, &at(0.0, 1.0), &mut scratch, Some(&mut rate));
-        for &(i, j, v) in &at_new {
-            rate.add(i, j, -v);
         }
         let w: Vec<f64> = yd.iter().map(|v| -v / dt).collect();
         let mut d_dt = vec![0.0; n];

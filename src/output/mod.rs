@@ -380,13 +380,13 @@ pub fn write_iterations(path: &Path, rounds: &[Vec<crate::plan::IterRecord>]) ->
     let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
     writeln!(
         w,
-        "round,iteration,phase,time_s,cost,violation,predicted,actual,trust_weight,step,subproblem,variables,solve_time_s,accepted"
+        "round,iteration,phase,time_s,cost,violation,predicted,actual,trust_weight,step,subproblem,variables,solve_time_s,accepted,qp_solves,interior_point_iterations"
     )?;
     for (k, round) in rounds.iter().enumerate() {
         for r in round {
             writeln!(
                 w,
-                "{},{},{},{:.6},{:.6},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{},{:.6},{}",
+                "{},{},{},{:.6},{:.6},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{},{:.6},{},{},{}",
                 k + 1,
                 r.iteration,
                 r.phase,
@@ -400,7 +400,9 @@ pub fn write_iterations(path: &Path, rounds: &[Vec<crate::plan::IterRecord>]) ->
                 r.subproblem.replace(',', ";"),
                 r.variables,
                 r.solve_time_s,
-                r.accepted
+                r.accepted,
+                r.qp_solves,
+                r.interior_point_iterations
             )?;
         }
     }
@@ -426,6 +428,8 @@ pub fn plan_json(
         "wall_time_s": wall_time_s,
         "rounds": outcome.rounds.len(),
         "iterations": outcome.rounds.iter().map(|r| r.len()).sum::<usize>(),
+        "qp_solves": outcome.rounds.iter().flatten().map(|r| r.qp_solves).sum::<usize>(),
+        "interior_point_iterations": outcome.rounds.iter().flatten().map(|r| r.interior_point_iterations).sum::<usize>(),
         "start_settle_lengths": outcome.settle_lengths,
         "smoothness": p.smoothness,
         "turn_accel_weight_s": setup.problem.turn_accel_weight,

@@ -257,6 +257,11 @@ pub struct IterRecord {
     pub solve_time_s: f64,
     /// Whether the candidate became the reference.
     pub accepted: bool,
+    /// Clarabel solves in the iteration: every pass of the subproblem and of its second-order
+    /// correction.
+    pub qp_solves: usize,
+    /// Their interior-point iterations, summed (each a factorisation of the KKT system).
+    pub interior_point_iterations: usize,
 }
 
 impl std::fmt::Display for IterRecord {

@@ -112,6 +112,25 @@ pub(super) struct Proposal {
     /// The soft rows (equalities aside, always in) near their bound at the solution, as the
     /// screen judges them: where the next subproblem starts ([`Subproblem::solve`]'s `near`).
     pub near: Vec<bool>,
+    /// What the answer cost Clarabel: its solves (one per pass) and their iterations.
+    pub effort: Effort,
+}
+
+/// Clarabel's work: solves and interior-point iterations (each one a factorisation of the
+/// KKT system, most of a reduced-model plan's time).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Effort {
+    /// Clarabel solves.
+    pub solves: usize,
+    /// Their interior-point iterations, summed.
+    pub iterations: usize,
+}
+
+impl std::ops::AddAssign for Effort {
+    fn add_assign(&mut self, other: Self) {
+        self.solves += other.solves;
+        self.iterations += other.iterations;
+    }
 }
 
 /// A soft constraint's gradient in the subproblem's columns (natural units), from the
@@ -328,10 +347,12 @@ impl<'a> Subproblem<'a> {
             .map(|i| near.get(i).copied().unwrap_or(false) || self.within_screen(i, values[i], widths[i]))
             .collect();
         let mut passes = 0;
+        let mut effort = Effort::default();
         let (x, at, status, note, n) = loop {
             passes += 1;
             let rows: Vec<usize> = (0..soft.len()).filter(|&i| included[i]).collect();
             let (x, status, iterations, n) = self.solve_qp(values, &rows)?;
+            effort += Effort { solves: 1, iterations: iterations as usize };
             let at = self.values_at(values, &x);
             // A left-out row the step would break joins, and the subproblem is solved again.
             let mut added = 0;
@@ -366,7 +387,7 @@ impl<'a> Subproblem<'a> {
         };
         let slack: f64 = x[ncol..].iter().map(|s| s.max(0.0)).sum();
         let predicted = cost.of_controls(&cand.controls, cand.sigma) + p.scp.penalty * slack;
-        Ok(Proposal { cand, d, predicted, status, note, variables: n, near })
+        Ok(Proposal { cand, d, predicted, status, note, variables: n, near, effort })
     }
 
     /// Whether soft row `i` at `value` is near enough its bound to be in the subproblem: within

@@ -38,6 +38,8 @@ impl Planner<'_> {
             variables: 0,
             solve_time_s: start.elapsed().as_secs_f64(),
             accepted: false,
+            qp_solves: 0,
+            interior_point_iterations: 0,
         };
         let (lin, mut prop) = match (lin, proposal) {
             (Ok(lin), Ok(prop)) => (lin, prop),
@@ -49,6 +51,8 @@ impl Planner<'_> {
             }
         };
         rec.subproblem = prop.note.clone();
+        let mut effort = prop.effort;
+        (rec.qp_solves, rec.interior_point_iterations) = (effort.solves, effort.iterations);
         self.near = std::mem::take(&mut prop.near);
         rec.subproblem_status = prop.status;
         rec.variables = prop.variables;
@@ -77,6 +81,8 @@ impl Planner<'_> {
                             .collect();
                         if let Ok(mut p2) = lin.solve(&self.reference, &self.cost, &values, &self.near) {
                             rec.solve_time_s += t0.elapsed().as_secs_f64();
+                            effort += p2.effort;
+                            (rec.qp_solves, rec.interior_point_iterations) = (effort.solves, effort.iterations);
                             self.near = std::mem::take(&mut p2.near);
                             if let Ok(t2) = self.trial(&p2.cand, 1.0) {
                                 let m2 = self.merit_of(&t2);
