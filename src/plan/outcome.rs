@@ -258,7 +258,7 @@ pub struct IterRecord {
     /// Whether the candidate became the reference.
     pub accepted: bool,
     /// Clarabel solves in the iteration: every pass of the subproblem and of its second-order
-    /// correction.
+    /// correction (a subproblem or correction Clarabel could not solve counts none).
     pub qp_solves: usize,
     /// Their interior-point iterations, summed (each a factorisation of the KKT system).
     pub interior_point_iterations: usize,
