@@ -118,6 +118,8 @@ fn still_water_without_noise_flies_the_plan_and_finds_the_world() {
     let budget = setup.control.as_ref().unwrap().replan_max_iterations;
     for r in &o.replans {
         assert!(r.iterations <= budget, "re-plan at {} s: {} iterations", r.t_s, r.iterations);
+        // Its iterations' Clarabel solves are counted with it.
+        assert!(r.iterations == 0 || r.qp_solves > 0, "re-plan at {} s: {} iterations, no solve", r.t_s, r.iterations);
     }
 }
 

@@ -83,6 +83,8 @@ pub struct ReplanRecord {
     pub plan_status: Option<PlanStatus>,
     /// SCP iterations.
     pub iterations: usize,
+    /// Clarabel solves in them (most of a re-plan's wall time: about three per iteration).
+    pub qp_solves: usize,
     /// Wall time, s (not reproducible; nothing depends on it).
     pub wall_time_s: f64,
     /// The maneuver's planned end, s.

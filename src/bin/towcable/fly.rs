@@ -209,6 +209,7 @@ fn write(
         "drag_scale",
         "current_error_east_m_s",
         "current_error_north_m_s",
+        "qp_solves",
         "reason",
     ])?;
     let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
@@ -228,6 +229,7 @@ fn write(
             format!("{}", r.drag_scale),
             format!("{}", r.current_error_m_s[0]),
             format!("{}", r.current_error_m_s[1]),
+            format!("{}", r.qp_solves),
             r.reason.clone(),
         ])?;
     }

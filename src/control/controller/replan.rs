@@ -86,6 +86,7 @@ impl Controller {
             reason: String::new(),
             plan_status: None,
             iterations: 0,
+            qp_solves: 0,
             wall_time_s: 0.0,
             planned_end_s: None,
             predicted_depth_margins_m: None,
@@ -145,6 +146,7 @@ impl Controller {
             };
             record.rounds = round + 1;
             record.iterations += plan.iterations.len();
+            record.qp_solves += plan.iterations.iter().map(|r| r.qp_solves).sum::<usize>();
             let b = &self.problem.bands;
             let (margins, tow, bands_held) = band_margins(&plan, b);
             // An end condition missed while every band holds: the new line's keeping
