@@ -270,22 +270,6 @@ impl BandMatrix {
         assert_eq!((self.n, self.kl, self.ku), (other.n, other.kl, other.ku), "band shapes differ");
         self.data.iter_mut().zip(&other.data).for_each(|(x, y)| *x += a * y);
     }
-
-    /// Triplets `(row, col, value)` of the stored (unfactorised) entries that are non-zero.
-    pub fn triplets(&self) -> Vec<(usize, usize, f64)> {
-        let mut out = Vec::new();
-        for j in 0..self.n {
-            let lo = j.saturating_sub(self.ku);
-            let hi = (j + self.kl).min(self.n - 1);
-            for i in lo..=hi {
-                let v = self.data[self.idx(i, j)];
-                if v != 0.0 {
-                    out.push((i, j, v));
-                }
-            }
-        }
-        out
-    }
 }
 
 #[cfg(test)]

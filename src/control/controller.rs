@@ -83,7 +83,7 @@ pub struct ReplanRecord {
     pub plan_status: Option<PlanStatus>,
     /// SCP iterations.
     pub iterations: usize,
-    /// Clarabel solves in them (most of a re-plan's wall time: about three per iteration).
+    /// Clarabel solves in them: every pass of their subproblems and corrections.
     pub qp_solves: usize,
     /// Wall time, s (not reproducible; nothing depends on it).
     pub wall_time_s: f64,

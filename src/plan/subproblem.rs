@@ -117,20 +117,13 @@ pub(super) struct Proposal {
 }
 
 /// Clarabel's work: solves and interior-point iterations (each one a factorisation of the
-/// KKT system, most of a reduced-model plan's time).
+/// KKT system; the factorisations are half of a reduced-model plan's time).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Effort {
+pub(super) struct Effort {
     /// Clarabel solves.
     pub solves: usize,
     /// Their interior-point iterations, summed.
     pub iterations: usize,
-}
-
-impl std::ops::AddAssign for Effort {
-    fn add_assign(&mut self, other: Self) {
-        self.solves += other.solves;
-        self.iterations += other.iterations;
-    }
 }
 
 /// A soft constraint's gradient in the subproblem's columns (natural units), from the
@@ -352,7 +345,8 @@ impl<'a> Subproblem<'a> {
             passes += 1;
             let rows: Vec<usize> = (0..soft.len()).filter(|&i| included[i]).collect();
             let (x, status, iterations, n) = self.solve_qp(values, &rows)?;
-            effort += Effort { solves: 1, iterations: iterations as usize };
+            effort.solves += 1;
+            effort.iterations += iterations as usize;
             let at = self.values_at(values, &x);
             // A left-out row the step would break joins, and the subproblem is solved again.
             let mut added = 0;

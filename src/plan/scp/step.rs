@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use super::Planner;
 use crate::plan::rollout::{Guess, Reference, RolloutFailure};
-use crate::plan::subproblem::{Candidate, Failed, Subproblem};
+use crate::plan::subproblem::{Candidate, Effort, Failed, Subproblem};
 use crate::plan::track::correct_offset;
 use crate::plan::{IterRecord, Phase, StepControls};
 
@@ -51,8 +51,7 @@ impl Planner<'_> {
             }
         };
         rec.subproblem = prop.note.clone();
-        let mut effort = prop.effort;
-        (rec.qp_solves, rec.interior_point_iterations) = (effort.solves, effort.iterations);
+        count(&mut rec, prop.effort);
         self.near = std::mem::take(&mut prop.near);
         rec.subproblem_status = prop.status;
         rec.variables = prop.variables;
@@ -81,8 +80,7 @@ impl Planner<'_> {
                             .collect();
                         if let Ok(mut p2) = lin.solve(&self.reference, &self.cost, &values, &self.near) {
                             rec.solve_time_s += t0.elapsed().as_secs_f64();
-                            effort += p2.effort;
-                            (rec.qp_solves, rec.interior_point_iterations) = (effort.solves, effort.iterations);
+                            count(&mut rec, p2.effort);
                             self.near = std::mem::take(&mut p2.near);
                             if let Ok(t2) = self.trial(&p2.cand, 1.0) {
                                 let m2 = self.merit_of(&t2);
@@ -146,4 +144,10 @@ impl Planner<'_> {
         let controls = corrected.unwrap_or(controls);
         self.worlds.rollout(&controls, sigma, Some(&Guess { y: &y, worlds: &worlds }))
     }
+}
+
+/// Adds a solve's Clarabel work to the iteration's record.
+fn count(rec: &mut IterRecord, effort: Effort) {
+    rec.qp_solves += effort.solves;
+    rec.interior_point_iterations += effort.iterations;
 }
