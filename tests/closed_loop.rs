@@ -112,6 +112,18 @@ fn still_water_without_noise_flies_the_plan_and_finds_the_world() {
         "shallow margin {} against the check's {shallow}",
         o.shallowest_m - b.shallow
     );
+    // Nothing to mend: the rest of the plan holds at every re-plan, and the maneuver ends
+    // when the plan does.
+    assert!(
+        (o.maneuver_time_s - plan.0.duration()).abs() < 1e-6,
+        "{} against {}",
+        o.maneuver_time_s,
+        plan.0.duration()
+    );
+    use towcable::control::ReplanStatus::{Kept, Refused};
+    for r in &o.replans {
+        assert!(matches!(r.status, Kept | Refused), "re-plan at {} s: {:?}, {}", r.t_s, r.status, r.reason);
+    }
     assert!((o.final_drag_scale - 1.0).abs() < 0.005, "drag estimate {}", o.final_drag_scale);
     assert!(o.largest_current_error_m_s < 1e-6, "{}", o.largest_current_error_m_s);
     // Every re-plan within its budget, its phases and its check's rounds together.
@@ -177,5 +189,15 @@ fn the_closed_loop_commands_the_winch_within_its_limits() {
     for s in &o.series {
         assert!((s.est_drag_scale - 1.0).abs() < 0.08, "drag estimate {} at {} s", s.est_drag_scale, s.t);
     }
-    assert!(o.replans.iter().filter(|r| r.status == towcable::control::ReplanStatus::Taken).count() >= 5);
+    // Re-plans took the drum over part-way (not only at the start), and where none was needed
+    // the rest of the plan was kept.
+    use towcable::control::ReplanStatus::{Kept, Taken};
+    let count = |s: towcable::control::ReplanStatus| o.replans.iter().filter(|r| r.status == s).count();
+    let later = o.replans.iter().filter(|r| r.status == Taken && r.t_s > 0.0).count();
+    assert!(
+        later >= 1 && count(Taken) + count(Kept) >= 5,
+        "{} taken ({later} after the start), {} kept",
+        count(Taken),
+        count(Kept)
+    );
 }

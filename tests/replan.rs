@@ -208,3 +208,31 @@ fn a_total_budget_bounds_both_phases_together() {
     assert!(rest.iterations.is_empty());
     assert!(close(rest.duration(), free.duration(), 1e-9), "{} against {}", rest.duration(), free.duration());
 }
+
+#[test]
+fn a_replan_out_of_budget_returns_where_its_smoothing_got() {
+    // The real-time iteration's step: a re-plan of one iteration after the current changed
+    // is not converged, but it is nearer the changed world's constraints than the rest of the
+    // last plan, and keeps the last plan's least time for the next re-plan to smooth from.
+    let p = problem();
+    let plan = Planner::new(&p).unwrap().solve(&mut []);
+    let mut world = p.clone();
+    world.model.current = CurrentProfile::new(vec![(0.0, [0.1, 0.0])]).into();
+    world.scp.total_iterations = Some(1);
+    let k = turning_knot(&plan);
+    let now = fly_to(&world, &plan, 0.5 * (plan.t[k - 1] + plan.t[k])).unwrap();
+    let remainder = Remainder::new(&world, &plan, now).unwrap();
+    let rest = remainder.warm_plan().unwrap();
+    let replanned = remainder.plan(&mut []).unwrap();
+    assert_eq!(replanned.iterations.len(), 1);
+    assert!(replanned.iterations.iter().all(|r| r.phase == Phase::Smoothing));
+    assert_eq!(replanned.status, PlanStatus::IterationLimit);
+    assert!(
+        replanned.violation < 0.9 * rest.violation,
+        "violation {} against the rest's {}",
+        replanned.violation,
+        rest.violation
+    );
+    assert_ne!(replanned.turn_rate, rest.turn_rate, "it moved off its warm start");
+    assert_eq!(replanned.least_time_s, plan.least_time_s);
+}

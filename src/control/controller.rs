@@ -59,8 +59,11 @@ pub enum Phase {
 pub enum ReplanStatus {
     /// Planned and taken.
     Taken,
-    /// The planner's answer missed a constraint or its iteration budget: the vessel flies
-    /// the last plan.
+    /// Not planned: the rest of the last plan, flown from the estimated state in the estimated
+    /// world, still meets every constraint on the planning grid, so the vessel flies it on.
+    Kept,
+    /// The planner's answer missed a constraint, or ran out of its iteration budget no nearer
+    /// the constraints than the rest of the last plan: the vessel flies the last plan.
     Rejected,
     /// The planner failed: the vessel flies the last plan.
     Failed,
@@ -138,6 +141,10 @@ pub struct Controller {
     /// The check's model and grid, for the filter's drag fit and the re-plans' check, and the
     /// bands the check judges.
     reference: Option<(CableModel, usize, crate::plan::Bands)>,
+    /// The room the plan's own check had inside each band, at most the re-plans' check's room:
+    /// deep m, shallow m, tow tension N, least tension N. The rest of a plan is kept while it
+    /// stays within it.
+    plan_room: [f64; 4],
 }
 
 impl Controller {
@@ -160,6 +167,7 @@ impl Controller {
             replans: Vec::new(),
             filter_failure: None,
             reference: None,
+            plan_room: [1.0, 1.0, 10.0, 10.0].map(|unit| unit * replan::CHECK_ROOM_M),
         }
     }
 
@@ -169,6 +177,25 @@ impl Controller {
     /// state there and planned again, tighter, where it misses.
     pub fn with_reference(mut self, model: CableModel, segments: usize, bands: crate::plan::Bands) -> Self {
         self.reference = Some((model, segments, bands));
+        self
+    }
+
+    /// The plan's own check (open loop, the nominal world, the check's grid): the rest of the
+    /// plan is kept, not re-planned, while it eats no more into its planned bands than the
+    /// room that check had on each side (the plan was taken with that room; a stricter test
+    /// re-planned in still water, where the filter's drag wanders by half a per cent). The
+    /// tensions' margins are measured against the check's bands ([`Controller::with_reference`]).
+    pub fn with_plan_check(mut self, check: &crate::plan::Verification) -> Self {
+        let bands = self.reference.as_ref().map_or(&self.problem.bands, |r| &r.2);
+        let had = [
+            check.depth_margin_deep_m,
+            check.depth_margin_shallow_m,
+            bands.max_tow_tension_n - check.max_tow_tension_n,
+            check.min_tension_n - bands.min_tension_n,
+        ];
+        for (room, had) in self.plan_room.iter_mut().zip(had) {
+            *room = room.min(had.max(0.0));
+        }
         self
     }
 

@@ -408,11 +408,19 @@ pub fn fly(
     let grid = crate::disc::Grid::new(&problem.model, problem.segments);
     let s_range = [grid.s[problem.bands.depth_nodes[0]], grid.s[problem.bands.depth_nodes[1]]];
     let replanned = crate::plan::PlanProblem { bands: planned_bands.clone(), ..problem.clone() };
-    let mut controller = Controller::new(&replanned, plan, control).with_reference(
-        setup.check_model.clone(),
+    // The plan's own check, as `towcable plan` ran it: the room it had is the most a re-plan asks.
+    let check_dt = setup.check_dt.unwrap_or(plan.duration() / problem.steps as f64 / 4.0);
+    let own_check = crate::plan::verify_with(
+        plan,
+        problem,
+        &setup.check_model,
         setup.check_segments,
-        problem.bands.clone(),
+        check_dt,
+        setup.check_rho_infinity,
     );
+    let mut controller = Controller::new(&replanned, plan, control)
+        .with_reference(setup.check_model.clone(), setup.check_segments, problem.bands.clone())
+        .with_plan_check(&own_check);
     let mut sensors = Sensors::new(control, sample.heading_error_deg, world.seed, world.run, -run_in - FIRST_LOOK_S);
     // The first look: the world's steady tow at the plan's start speed, where the vessel is.
     let speed_factor = 1.0 + sample.speed_error;

@@ -131,8 +131,9 @@ pub struct Control {
     /// Re-plan the rest of the maneuver every this many seconds of it, s.
     pub replan_interval_s: f64,
     /// The most SCP iterations a re-plan may take, its phases and its check's rounds
-    /// together: its time budget, counted, not timed (so a run is the same on any machine);
-    /// past it the vessel flies the last plan.
+    /// together: its time budget, counted, not timed (so a run is the same on any machine).
+    /// Out of budget it is taken if nearer the constraints than the rest of the last plan (a
+    /// real-time iteration: the next re-plan carries on from it); else the last plan is flown.
     pub replan_max_iterations: usize,
     /// A re-plan keeps the array this much inside the depth band, m, and the tensions ten
     /// newtons per metre inside theirs: room for the planning grid's error against the

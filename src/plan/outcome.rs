@@ -329,7 +329,8 @@ pub struct Plan {
     /// The winch's `(scope m, rate m/s)` at each time (empty when the plan does not command
     /// it).
     pub scope: Vec<[f64; 2]>,
-    /// The constraint missed by most, when infeasible.
+    /// The constraint missed by most, when infeasible or stopped at the iteration limit
+    /// missing one (where it got).
     pub infeasible: Option<Infeasibility>,
     /// How smooth the turn rate is.
     pub smoothness: Smoothness,

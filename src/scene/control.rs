@@ -7,14 +7,20 @@ use super::checks::invalid;
 use super::SceneError;
 use crate::control::{Control, DepthSensors, Dropout, Gnss, Noise, SensorKind, SensorSet};
 
+/// A re-plan's iterations by default: under a second on one core in the line turn's first
+/// re-plans (docs/problems.md), real time with room on a minute's interval.
+pub const DEFAULT_REPLAN_ITERATIONS: usize = 4;
+
 /// The closed-loop controller: `towcable fly` and `towcable ensemble --closed-loop`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ControlSpec {
     /// Re-plan the rest of the maneuver every this many seconds of it.
     pub replan_interval_s: f64,
-    /// The most SCP iterations one re-plan may take (default 30): its time budget, counted so
-    /// that a run is the same on any machine. Past it the vessel flies the last plan.
+    /// The most SCP iterations one re-plan may take (default 4): its time budget, counted so
+    /// that a run is the same on any machine. A re-plan out of budget is taken if it is nearer
+    /// the constraints than the rest of the last plan, and the next carries on from it;
+    /// otherwise the vessel flies the last plan.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub replan_max_iterations: Option<usize>,
     /// A re-plan keeps the array this much inside its depth band, m, and the tensions ten
@@ -210,7 +216,7 @@ impl ControlSpec {
             let duration = positive(&path("duration_s"), d.duration_s)?;
             dropouts.push(Dropout { sensor, from_s: d.from_s, until_s: d.from_s + duration });
         }
-        let replan_max_iterations = self.replan_max_iterations.unwrap_or(30);
+        let replan_max_iterations = self.replan_max_iterations.unwrap_or(DEFAULT_REPLAN_ITERATIONS);
         if !(1..=super::MAX_SCP_ITERATIONS).contains(&replan_max_iterations) {
             return Err(invalid(
                 "control.replan_max_iterations",

@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use super::{Controller, ReplanRecord, ReplanStatus};
 use crate::disc::Grid;
-use crate::plan::{goal_lines, Plan, PlanProblem, Remainder};
+use crate::motion::TowMotion;
+use crate::plan::{goal_lines, Measured, Plan, PlanProblem, Remainder};
 
 /// Extra rounds a re-plan may take when its check on the check's grid misses a band.
 const CHECK_ROUNDS: usize = 2;
@@ -14,9 +15,13 @@ const CHECK_ROUNDS: usize = 2;
 /// A missed side is tightened this far past the miss, m (ten newtons per metre of tension).
 const CHECK_MARGIN_M: f64 = 0.5;
 
+/// A re-plan that ran out of budget is taken if its violation is below this share of the
+/// rest of the last plan's (flown from the same state in the same world).
+const PART_WAY_GAIN: f64 = 0.9;
+
 /// The room a re-plan's check asks for inside each band, m (ten newtons per metre of
 /// tension): the check's box steps along the planned track are not the truth's.
-const CHECK_ROOM_M: f64 = 2.5;
+pub(super) const CHECK_ROOM_M: f64 = 2.5;
 
 impl Controller {
     /// By how much `plan` (the remainder's) misses each band on the check's grid, flown from
@@ -51,6 +56,24 @@ impl Controller {
         let Ok(rest) = remainder.warm_plan() else { return false };
         band_margins(&rest, &self.problem.bands).2
             && self.check_misses(remainder, &rest).is_some_and(|m| m.iter().all(|x| *x <= 0.0))
+    }
+
+    /// The rest of the last plan, if it still meets every constraint in the estimated world:
+    /// then there is nothing to mend. It is flown from the estimated cable along the plan's own
+    /// track (the vessel's track loop, not a re-plan, corrects the vessel's own errors) and
+    /// judged on the lines it was planned to (the array's line is the same; the vessel's moves
+    /// with each estimate of the feather, and the array's end on its line is asked either way),
+    /// its bands eased into the room the plan's own check had, never past the problem's bands.
+    fn rest_that_holds(&self, problem: &PlanProblem, measured: Measured) -> Option<Plan> {
+        let (_, _, own) = self.reference.as_ref()?;
+        let on_track = Measured { vessel: self.path.state(measured.elapsed_s), ..measured };
+        let mut rest = Remainder::new(problem, &self.plan, on_track).ok()?;
+        let (b, room) = (&mut rest.problem.bands, self.plan_room);
+        b.depth_m.deep = (b.depth_m.deep + room[0]).min(own.depth_m.deep.max(b.depth_m.deep));
+        b.depth_m.shallow = (b.depth_m.shallow - room[1]).max(own.depth_m.shallow.min(b.depth_m.shallow));
+        b.max_tow_tension_n = (b.max_tow_tension_n + room[2]).min(own.max_tow_tension_n.max(b.max_tow_tension_n));
+        b.min_tension_n = (b.min_tension_n - room[3]).max(own.min_tension_n.min(b.min_tension_n));
+        rest.warm_plan().ok().filter(|plan| plan.feasible(&problem.scp))
     }
 
     /// Takes round `round`'s plan, whose check missed by `miss`, because round `round + 1`
@@ -97,7 +120,8 @@ impl Controller {
             drag_scale: e.drag_scale,
             current_error_m_s: e.current_error_m_s,
         };
-        let mut remainder = match Remainder::new(&problem, &self.plan, est.measured(self.drum.as_ref())) {
+        let measured = est.measured(self.drum.as_ref());
+        let mut remainder = match Remainder::new(&problem, &self.plan, measured.clone()) {
             Ok(mut r) => {
                 // The array's line stays where it was sent; the vessel's moves with the
                 // feather the estimated current gives it there.
@@ -119,6 +143,17 @@ impl Controller {
         };
         record.takes_over_s = Some(remainder.start_s());
         let clock = Instant::now();
+        if let Some(rest) = self.rest_that_holds(&problem, measured) {
+            let (margins, tow, _) = band_margins(&rest, &self.problem.bands);
+            record.status = ReplanStatus::Kept;
+            record.reason = format!("the rest of the last plan holds (violation {:.1e}): flying it", rest.violation);
+            record.planned_end_s = Some(rest.duration());
+            record.predicted_depth_margins_m = Some(margins);
+            record.predicted_tension_margin_n = Some(self.problem.bands.max_tow_tension_n - tow);
+            record.wall_time_s = clock.elapsed().as_secs_f64();
+            self.replans.push(record);
+            return;
+        }
         // The last round's plan whose check missed, and the bands it was planned to: taken
         // if a tighter round cannot be (it is the estimated world's, the last plan is not).
         let mut fallback: Option<(Plan, crate::plan::Bands, f64)> = None;
@@ -128,8 +163,11 @@ impl Controller {
                 // and never past what is left of it.
                 let left = budget.saturating_sub(record.iterations).min((budget / 2).max(1));
                 if left == 0 {
-                    if let Some(earlier) = fallback.take() {
-                        self.take_earlier_round(&mut record, earlier, round, "had no budget left");
+                    if let Some((plan, _, miss)) = fallback.take() {
+                        // The tightening stays for the next re-plan, which has the budget to plan it.
+                        let tightened = margin.undone(&remainder.problem.bands);
+                        let why = "had no budget left; its tightening kept for the next re-plan";
+                        self.take_earlier_round(&mut record, (plan, tightened, miss), round, why);
                     }
                     break;
                 }
@@ -153,6 +191,23 @@ impl Controller {
             // settles the array, and the plan is still the best one for the bands.
             let end_only = plan.infeasible.as_ref().filter(|i| !i.constraint.is_band() && bands_held).cloned();
             if !(plan.feasible(&remainder.problem.scp) || end_only.is_some()) {
+                // Out of budget part-way, but nearer every constraint than the rest of the last
+                // plan: a real-time iteration's step, taken; the next re-plan carries on from it.
+                let part_way = round == 0 && record.iterations >= budget;
+                let rest = part_way.then(|| remainder.warm_plan().ok()).flatten().map(|rest| rest.violation);
+                if let Some(rest) = rest.filter(|rest| plan.violation < PART_WAY_GAIN * rest) {
+                    record.status = ReplanStatus::Taken;
+                    record.reason = format!(
+                        "taken part-way: violation {:.3} against the rest of the last plan's {rest:.3}",
+                        plan.violation
+                    );
+                    record.plan_status = Some(plan.status);
+                    record.planned_end_s = Some(plan.duration());
+                    record.predicted_depth_margins_m = Some(margins);
+                    record.predicted_tension_margin_n = Some(b.max_tow_tension_n - tow);
+                    self.take(plan, margin.undone(&remainder.problem.bands));
+                    break;
+                }
                 let why =
                     plan.infeasible.as_ref().map_or(format!("violation {:.3}", plan.violation), |i| format!("{i}"));
                 if let Some(earlier) = fallback.take() {

@@ -66,7 +66,11 @@ impl Planner<'_> {
                     ]
                 })
                 .collect(),
-            infeasible: if status == PlanStatus::Infeasible { self.worst_miss() } else { None },
+            infeasible: if status == PlanStatus::Infeasible || status == PlanStatus::IterationLimit {
+                self.worst_miss()
+            } else {
+                None
+            },
             smoothness: Smoothness::of(&turn_rate, &r.s.iter().map(|s| s[3]).collect::<Vec<_>>(), dt),
             least_time_s: self.least_time,
             slack: self.slack,

@@ -265,6 +265,12 @@ impl<'a> Planner<'a> {
             if let Some(status) = self.smooth(least, observers, &mut records) {
                 return self.finish(status, records);
             }
+            if self.budget_spent(&records) {
+                // Out of budget part-way (a re-plan in real time): where the smoothing got,
+                // on the same base, for the next re-plan to carry on from.
+                self.least_time = Some(least);
+                return self.finish(PlanStatus::IterationLimit, records);
+            }
             (self.reference, self.merit) = start;
         }
         self.least_time = None;
@@ -284,6 +290,11 @@ impl<'a> Planner<'a> {
     pub fn smoothing_from(mut self, least_time_s: Option<f64>) -> Self {
         self.least_time = least_time_s;
         self
+    }
+
+    /// Whether the iterations a re-plan may take in all ([`super::ScpSettings::total_iterations`]) are spent.
+    fn budget_spent(&self, records: &[IterRecord]) -> bool {
+        self.problem.scp.total_iterations.is_some_and(|total| records.len() >= total)
     }
 
     fn smooths(&self) -> bool {
