@@ -144,12 +144,9 @@ impl Controller {
         record.takes_over_s = Some(remainder.start_s());
         let clock = Instant::now();
         if let Some(rest) = self.rest_that_holds(&problem, measured) {
-            let (margins, tow, _) = band_margins(&rest, &self.problem.bands);
             record.status = ReplanStatus::Kept;
             record.reason = format!("the rest of the last plan holds (violation {:.1e}): flying it", rest.violation);
-            record.planned_end_s = Some(rest.duration());
-            record.predicted_depth_margins_m = Some(margins);
-            record.predicted_tension_margin_n = Some(self.problem.bands.max_tow_tension_n - tow);
+            record.predicted(&rest, &self.problem.bands);
             record.wall_time_s = clock.elapsed().as_secs_f64();
             self.replans.push(record);
             return;
@@ -185,8 +182,7 @@ impl Controller {
             record.rounds = round + 1;
             record.iterations += plan.iterations.len();
             record.qp_solves += plan.iterations.iter().map(|r| r.qp_solves).sum::<usize>();
-            let b = &self.problem.bands;
-            let (margins, tow, bands_held) = band_margins(&plan, b);
+            let (_, _, bands_held) = band_margins(&plan, &self.problem.bands);
             // An end condition missed while every band holds: the new line's keeping
             // settles the array, and the plan is still the best one for the bands.
             let end_only = plan.infeasible.as_ref().filter(|i| !i.constraint.is_band() && bands_held).cloned();
@@ -202,9 +198,7 @@ impl Controller {
                         plan.violation
                     );
                     record.plan_status = Some(plan.status);
-                    record.planned_end_s = Some(plan.duration());
-                    record.predicted_depth_margins_m = Some(margins);
-                    record.predicted_tension_margin_n = Some(b.max_tow_tension_n - tow);
+                    record.predicted(&plan, &self.problem.bands);
                     self.take(plan, margin.undone(&remainder.problem.bands));
                     break;
                 }
@@ -219,9 +213,7 @@ impl Controller {
                 break;
             }
             record.plan_status = Some(plan.status);
-            record.planned_end_s = Some(plan.duration());
-            record.predicted_depth_margins_m = Some(margins);
-            record.predicted_tension_margin_n = Some(b.max_tow_tension_n - tow);
+            record.predicted(&plan, &self.problem.bands);
             // Judged on the check's grid, from the filter's own state on it.
             let misses = self.check_misses(&remainder, &plan);
             record.checked_misses = misses;
@@ -265,6 +257,16 @@ impl Controller {
             break;
         }
         self.replans.push(record);
+    }
+}
+
+impl ReplanRecord {
+    /// `plan`'s end and its predicted margins to `bands` on the planning grid.
+    fn predicted(&mut self, plan: &Plan, bands: &crate::plan::Bands) {
+        let (margins, tow, _) = band_margins(plan, bands);
+        self.planned_end_s = Some(plan.duration());
+        self.predicted_depth_margins_m = Some(margins);
+        self.predicted_tension_margin_n = Some(bands.max_tow_tension_n - tow);
     }
 }
 
