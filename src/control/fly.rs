@@ -409,15 +409,7 @@ pub fn fly(
     let s_range = [grid.s[problem.bands.depth_nodes[0]], grid.s[problem.bands.depth_nodes[1]]];
     let replanned = crate::plan::PlanProblem { bands: planned_bands.clone(), ..problem.clone() };
     // The plan's own check, as `towcable plan` ran it: the room it had is the most a re-plan asks.
-    let check_dt = setup.check_dt.unwrap_or(plan.duration() / problem.steps as f64 / 4.0);
-    let own_check = crate::plan::verify_with(
-        plan,
-        problem,
-        &setup.check_model,
-        setup.check_segments,
-        check_dt,
-        setup.check_rho_infinity,
-    );
+    let own_check = setup.check_in(plan, &setup.check_model);
     let mut controller = Controller::new(&replanned, plan, control)
         .with_reference(setup.check_model.clone(), setup.check_segments, problem.bands.clone())
         .with_plan_check(&own_check);

@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use super::guess::START_SETTLE_LENGTHS;
 use super::verify::CheckKind;
-use super::{verify_with, Plan, PlanError, PlanObserver, PlanProblem, PlanSetup, PlanStatus, Planner, Verification};
+use super::{Plan, PlanError, PlanObserver, PlanProblem, PlanSetup, PlanStatus, Planner, Verification};
 
 /// Hooks into the rounds (and, through [`PlanObserver`], the SCP iterations).
 pub trait RoundObserver: PlanObserver {
@@ -466,15 +466,10 @@ fn rounds_from(
             let mut obs: [&mut dyn PlanObserver; 1] = [&mut Forward(observer)];
             planner.solve(&mut obs)
         };
-        let dt = setup.check_dt.unwrap_or(plan.duration() / problem.steps as f64 / 4.0);
-        let check =
-            verify_with(&plan, &setup.problem, &setup.check_model, setup.check_segments, dt, setup.check_rho_infinity);
+        let check = setup.check_in(&plan, &setup.check_model);
         // A robust plan: every scenario's bands on the check grid too, the worst of each kept.
-        let worlds: Vec<Verification> = setup
-            .check_scenarios
-            .iter()
-            .map(|sc| verify_with(&plan, &setup.problem, &sc.model, setup.check_segments, dt, setup.check_rho_infinity))
-            .collect();
+        let worlds: Vec<Verification> =
+            setup.check_scenarios.iter().map(|sc| setup.check_in(&plan, &sc.model)).collect();
         let check = with_worst_bands(check, &worlds);
         observer.on_round_end(round, &plan, &check);
         rounds.push(plan.iterations.clone());

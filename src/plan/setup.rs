@@ -2,7 +2,7 @@
 //! grid and step, the rounds, the uncertainty and the robust plan's worlds (built from a
 //! problem file by [`crate::scene::ProblemSpec::build`]).
 
-use super::PlanProblem;
+use super::{verify_with, Plan, PlanProblem, Verification};
 
 /// Everything a planning run needs.
 #[derive(Clone, Debug)]
@@ -38,6 +38,20 @@ pub struct PlanSetup {
     pub corners: Vec<CornerWorld>,
     /// The closed-loop controller and its sensors (`control`), if the problem has one.
     pub control: Option<crate::control::Control>,
+}
+
+impl PlanSetup {
+    /// The check's time step for `plan`, s: `verification.time_step_s`, or a quarter of its
+    /// planning step.
+    pub fn check_step_s(&self, plan: &Plan) -> f64 {
+        self.check_dt.unwrap_or(plan.duration() / self.problem.steps as f64 / 4.0)
+    }
+
+    /// `plan` flown in `model` (the check's own, or a scenario's on the check's grid) on the
+    /// check's grid and step, and judged against the problem's bands.
+    pub fn check_in(&self, plan: &Plan, model: &crate::model::CableModel) -> Verification {
+        verify_with(plan, &self.problem, model, self.check_segments, self.check_step_s(plan), self.check_rho_infinity)
+    }
 }
 
 /// A corner of the uncertainty, a candidate scenario: its world on the planning grid, on the

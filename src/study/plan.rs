@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use super::StudyError;
 use crate::plan::verify::CheckSeries;
-use crate::plan::{plan_with_rounds, verify_with, RoundObserver, Verification};
+use crate::plan::{plan_with_rounds, RoundObserver, Verification};
 use crate::scene::{PlanningEffects, ProblemSpec};
 use crate::scene::{Scene, SceneError};
 
@@ -151,8 +151,7 @@ pub fn run_plan_study(
         let mut s = spec.clone();
         s.verification.effects = Some(effects);
         let su = s.build(scene)?;
-        let dt = su.check_dt.unwrap_or(plan.duration() / su.problem.steps as f64 / 4.0);
-        Ok(verify_with(plan, &su.problem, &su.check_model, su.check_segments, dt, su.check_rho_infinity))
+        Ok(su.check_in(plan, &su.check_model))
     };
     let reduced = check(planning.clone())?;
     let full = check(complete.clone())?;

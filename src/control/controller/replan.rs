@@ -122,16 +122,7 @@ impl Controller {
         };
         let measured = est.measured(self.drum.as_ref());
         let mut remainder = match Remainder::new(&problem, &self.plan, measured.clone()) {
-            Ok(mut r) => {
-                // The array's line stays where it was sent; the vessel's moves with the
-                // feather the estimated current gives it there.
-                if let (Ok(lines), Some(restart)) = (goal_lines(&problem), r.problem.restart.as_mut()) {
-                    let l = &mut restart.lines;
-                    l.feather_m[1] = lines.feather_m[1];
-                    l.vessel_offset_m = l.array_offset_m - lines.feather_m[1];
-                }
-                r
-            }
+            Ok(r) => r,
             Err(why) => {
                 // Too close to the end (or past it): the rest of the plan is flown as it is.
                 self.replanning = false;
@@ -150,6 +141,13 @@ impl Controller {
             record.wall_time_s = clock.elapsed().as_secs_f64();
             self.replans.push(record);
             return;
+        }
+        // The array's line stays where it was sent; the vessel's moves with the feather the
+        // estimated current gives it there (its steady tows solved only for a re-plan planned).
+        if let (Ok(lines), Some(restart)) = (goal_lines(&problem), remainder.problem.restart.as_mut()) {
+            let l = &mut restart.lines;
+            l.feather_m[1] = lines.feather_m[1];
+            l.vessel_offset_m = l.array_offset_m - lines.feather_m[1];
         }
         // The last round's plan whose check missed, and the bands it was planned to: taken
         // if a tighter round cannot be (it is the estimated world's, the last plan is not).

@@ -66,7 +66,7 @@ impl Planner<'_> {
                     ]
                 })
                 .collect(),
-            infeasible: if status == PlanStatus::Infeasible || status == PlanStatus::IterationLimit {
+            infeasible: if matches!(status, PlanStatus::Infeasible | PlanStatus::IterationLimit) {
                 self.worst_miss()
             } else {
                 None
