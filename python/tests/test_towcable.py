@@ -184,6 +184,10 @@ def test_fly_closes_the_loop_and_shards_merge_to_the_whole():
     assert [strip(r) for r in merged.runs] == [strip(r) for r in whole.runs]
     assert merged.summary["passed"] == whole.summary["passed"]
     assert [r["closed_loop"]["replans"] for r in merged.runs] == [r["closed_loop"]["replans"] for r in whole.runs]
+    # Every re-plan is taken, kept (the rest of the last plan flown on) or neither.
+    kept = [r["closed_loop"]["replans_kept"] for r in whole.runs]
+    assert [r["closed_loop"]["replans_kept"] for r in merged.runs] == kept
+    assert all(r["closed_loop"]["replans_taken"] + k <= r["closed_loop"]["replans"] for r, k in zip(whole.runs, kept))
 
 
 def test_dask_runs_the_shards_of_a_closed_loop_ensemble():

@@ -13,6 +13,9 @@ pub struct ClosedLoopRun {
     pub replans: usize,
     /// Of them taken.
     pub replans_taken: usize,
+    /// Of them not planned: the rest of the last plan still met every constraint, and was
+    /// flown on. `None` in a row merged from a shard written before the column was.
+    pub replans_kept: Option<usize>,
     /// The median re-plan's wall time, s (not reproducible).
     pub replan_wall_median_s: f64,
     /// The longest re-plan's wall time, s (not reproducible).
@@ -30,8 +33,9 @@ pub struct ClosedLoopRun {
 }
 
 impl ClosedLoopRun {
-    /// The names of its columns in ensemble.csv, in the order of [`ClosedLoopRun::values`].
-    pub const NAMES: [&'static str; 8] = [
+    /// The names of its columns in ensemble.csv, in the order of [`ClosedLoopRun::values`]
+    /// (`replans_kept` last: the older columns keep their places).
+    pub const NAMES: [&'static str; 9] = [
         "replans",
         "replans_taken",
         "replan_wall_median_s",
@@ -40,10 +44,11 @@ impl ClosedLoopRun {
         "largest_drag_error",
         "maneuver_time_s",
         "settled_s",
+        "replans_kept",
     ];
 
-    /// Its values.
-    pub fn values(&self) -> [f64; 8] {
+    /// Its values (an unknown count as NaN).
+    pub fn values(&self) -> [f64; 9] {
         [
             self.replans as f64,
             self.replans_taken as f64,
@@ -53,6 +58,7 @@ impl ClosedLoopRun {
             self.largest_drag_error,
             self.maneuver_time_s,
             self.settled_s,
+            self.replans_kept.map_or(f64::NAN, |k| k as f64),
         ]
     }
 }
@@ -64,6 +70,9 @@ pub struct ClosedLoopSummary {
     pub replans: usize,
     /// Of them taken.
     pub replans_taken: usize,
+    /// Of them kept (the rest of the last plan flown on); `None` if some run's count is
+    /// unknown (a shard written before the column was).
+    pub replans_kept: Option<usize>,
     /// The median over the runs of each run's median re-plan wall time, s.
     pub replan_wall_median_s: f64,
     /// The longest re-plan of any run, s.
@@ -104,6 +113,7 @@ impl ClosedLoopSummary {
         Some(Self {
             replans: runs.iter().map(|r| r.replans).sum(),
             replans_taken: runs.iter().map(|r| r.replans_taken).sum(),
+            replans_kept: runs.iter().map(|r| r.replans_kept).sum(),
             replan_wall_median_s: median(runs.iter().map(|r| r.replan_wall_median_s).collect()),
             replan_wall_max_s: max(|r| r.replan_wall_max_s),
             median_maneuver_time_s: median(runs.iter().map(|r| r.maneuver_time_s).collect()),
@@ -184,6 +194,7 @@ pub fn run_one_closed(
         closed_loop: Some(ClosedLoopRun {
             replans: o.replans.len(),
             replans_taken: o.replans.iter().filter(|r| r.status == crate::control::ReplanStatus::Taken).count(),
+            replans_kept: Some(o.replans.iter().filter(|r| r.status == crate::control::ReplanStatus::Kept).count()),
             replan_wall_median_s: median(walls.clone()),
             replan_wall_max_s: walls.iter().copied().fold(0.0, f64::max),
             largest_current_error_m_s: o.largest_current_error_m_s,

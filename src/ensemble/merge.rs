@@ -189,8 +189,10 @@ fn summary_of(header: &csv::StringRecord, rows: &[(usize, csv::StringRecord)]) -
         let m = |r: &csv::StringRecord| r.get(cm).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::INFINITY);
         m(&a.1).total_cmp(&m(&b.1))
     });
-    // A closed-loop ensemble's own columns.
-    let closed: Vec<super::ClosedLoopRun> = match super::ClosedLoopRun::NAMES.map(col) {
+    // A closed-loop ensemble's own columns; `replans_kept` may be missing (a shard written
+    // before it was a column), its count then unknown.
+    let [a, b, c, d, e, f, g, h, kept] = super::ClosedLoopRun::NAMES.map(col);
+    let closed: Vec<super::ClosedLoopRun> = match [a, b, c, d, e, f, g, h] {
         [Some(a), Some(b), Some(c), Some(d), Some(e), Some(f), Some(g), Some(h)] => rows
             .iter()
             .map(|(_, r)| {
@@ -198,6 +200,7 @@ fn summary_of(header: &csv::StringRecord, rows: &[(usize, csv::StringRecord)]) -
                 super::ClosedLoopRun {
                     replans: v(a) as usize,
                     replans_taken: v(b) as usize,
+                    replans_kept: kept.map(v).filter(|k| k.is_finite()).map(|k| k as usize),
                     replan_wall_median_s: v(c),
                     replan_wall_max_s: v(d),
                     largest_current_error_m_s: v(e),
@@ -248,5 +251,41 @@ impl Merged {
             "merged_shards": self.count,
             "uncertainty": meta["uncertainty"],
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two closed-loop rows under `names` (the closed loop's columns after the judged ones).
+    fn summary(names: &[&str], closed: [&[&str]; 2]) -> EnsembleSummary {
+        let mut head = vec!["passed", "failed", "miss", "straight_holds"];
+        head.extend(names);
+        let header = csv::StringRecord::from(head);
+        let rows: Vec<(usize, csv::StringRecord)> = closed
+            .iter()
+            .enumerate()
+            .map(|(run, c)| {
+                let mut r = vec!["true", "", "-1", "true"];
+                r.extend(c.iter());
+                (run, csv::StringRecord::from(r))
+            })
+            .collect();
+        summary_of(&header, &rows).unwrap()
+    }
+
+    #[test]
+    fn kept_replans_are_summed_and_unknown_in_a_shard_without_their_column() {
+        let names = super::super::ClosedLoopRun::NAMES;
+        let row_a: [&str; 9] = ["10", "4", "0.05", "0.9", "0.01", "0.02", "1200", "1500", "5"];
+        let row_b: [&str; 9] = ["8", "2", "0.05", "0.8", "0.01", "0.02", "1210", "", "6"];
+        let now = summary(&names, [&row_a, &row_b]).closed_loop.unwrap();
+        assert_eq!((now.replans, now.replans_taken, now.replans_kept), (18, 6, Some(11)));
+        assert_eq!(now.unsettled_runs, 1);
+        // A shard written before `replans_kept` was a column: the rest as before, its count unknown.
+        let old = summary(&names[..8], [&row_a[..8], &row_b[..8]]).closed_loop.unwrap();
+        assert_eq!((old.replans, old.replans_taken, old.replans_kept), (18, 6, None));
+        assert_eq!(old.median_maneuver_time_s, now.median_maneuver_time_s);
     }
 }
