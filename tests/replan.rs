@@ -23,6 +23,19 @@ fn at_knot(plan: &Plan, k: usize) -> Measured {
     Measured { elapsed_s: plan.t[k], vessel, cable: plan.states[k].clone(), winch: None }
 }
 
+/// `p` with a steady current of `east` m/s more to starboard of the first line.
+fn with_more_current(p: &PlanProblem, east: f64) -> PlanProblem {
+    let mut world = p.clone();
+    world.model.current = CurrentProfile::new(vec![(0.0, [east, 0.0])]).into();
+    world
+}
+
+/// Halfway between the turning knot ([`turning_knot`]) and the one before: where the re-plans start.
+fn mid_turn(plan: &Plan) -> f64 {
+    let k = turning_knot(plan);
+    0.5 * (plan.t[k - 1] + plan.t[k])
+}
+
 fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol * (1.0 + b.abs())
 }
@@ -64,12 +77,9 @@ fn from_the_plans_own_state_the_remainder_is_the_rest_of_the_plan() {
 fn after_the_current_changes_the_replan_holds_the_bands_and_takes_over_continuously() {
     let p = problem();
     let plan = Planner::new(&p).unwrap().solve(&mut []);
-    // 0.05 m/s more current to starboard of the first line.
-    let mut world = p.clone();
-    world.model.current = CurrentProfile::new(vec![(0.0, [0.05, 0.0])]).into();
+    let world = with_more_current(&p, 0.05);
     let k = turning_knot(&plan);
-    let t = 0.5 * (plan.t[k - 1] + plan.t[k]);
-    let now = fly_to(&world, &plan, t).unwrap();
+    let now = fly_to(&world, &plan, mid_turn(&plan)).unwrap();
     // In the changed world the rest of the plan misses what the plan met.
     let remainder = Remainder::new(&world, &plan, now).unwrap();
     let warm = Planner::warm(&remainder.problem, &remainder.warm).unwrap().into_plan();
@@ -216,11 +226,9 @@ fn a_replan_out_of_budget_returns_where_its_smoothing_got() {
     // last plan, and keeps the last plan's least time for the next re-plan to smooth from.
     let p = problem();
     let plan = Planner::new(&p).unwrap().solve(&mut []);
-    let mut world = p.clone();
-    world.model.current = CurrentProfile::new(vec![(0.0, [0.1, 0.0])]).into();
+    let mut world = with_more_current(&p, 0.1);
     world.scp.total_iterations = Some(1);
-    let k = turning_knot(&plan);
-    let now = fly_to(&world, &plan, 0.5 * (plan.t[k - 1] + plan.t[k])).unwrap();
+    let now = fly_to(&world, &plan, mid_turn(&plan)).unwrap();
     let remainder = Remainder::new(&world, &plan, now).unwrap();
     let rest = remainder.warm_plan().unwrap();
     let replanned = remainder.plan(&mut []).unwrap();
